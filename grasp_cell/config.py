@@ -22,13 +22,335 @@ SCENES_DIR = PACKAGE_DIR / "data" / "scenes" if (PACKAGE_DIR / "data").exists() 
 ASSETS_DIR = PACKAGE_DIR / "data" / "assets" if (PACKAGE_DIR / "data").exists() else ROOT_DIR / "assets"
 
 # ---- section: workcell / action (issue 2) -------------------------------------------------------
+# Physical constants (link lengths, camera poses, grasp/approach heights, presentation pose, home,
+# gripper opening, pad sizes, grip force) are read from the compiled MJCF by name: see
+# grasp_cell.workcell.CellGeometry. The values below are the software's own parameters.
+
+
+@dataclass(frozen=True)
+class WorkcellConfig:
+    """How the cell is loaded and how an object is placed by hand before a trial."""
+
+    scene: Path = SCENES_DIR / "workcell.xml"
+    #: half-width [m] of the uniform position jitter around the work-area centre.
+    place_jitter: float = 0.02
+    #: the object is dropped from this gap [m] above the table, then left to settle.
+    drop_gap: float = 0.0005
+    #: settled when the object's linear speed is below this [m/s] ...
+    settle_speed: float = 1e-3
+    #: ... and its angular speed below this [rad/s] ...
+    settle_spin: float = 1e-2
+    #: ... for this long [s]; the settling is cut off after settle_max_s.
+    settle_hold_s: float = 0.02
+    settle_max_s: float = 1.0
+
+
+@dataclass(frozen=True)
+class ActionConfig:
+    """The action subsystem's motion parameters (paper, section 3.4)."""
+
+    #: a move is done within this distance [m] and angle [rad] of its target (issue 2).
+    position_tolerance: float = 1e-3
+    angle_tolerance: float = 0.5 * 3.141592653589793 / 180.0
+    #: peak joint speeds of the minimum-jerk trajectory: shoulder, elbow [rad/s], quill [m/s],
+    #: wrist [rad/s]. A minimum-jerk profile peaks at 1.875 x the mean speed, so a 120 deg
+    #: shoulder swing takes ~0.5 s.
+    max_speed: tuple[float, float, float, float] = (8.0, 10.0, 1.0, 12.0)
+    #: shortest trajectory [s] (fast servos; keeps short hops smooth).
+    min_duration: float = 0.12
+    #: after the trajectory, how long [s] the servos may take to settle before the move fails.
+    settle_timeout: float = 0.5
+    #: tolerance is checked every this many physics steps (cheap moves, issue 2 benchmark).
+    check_every: int = 5
+    #: the trajectory's set-point is updated every this many physics steps (a 250 Hz servo loop
+    #: at the 2 ms timestep); keeps Python's per-step cost small against mj_step.
+    servo_substeps: int = 2
+    #: +1 or -1: the sign of the elbow angle chosen by the inverse kinematics, always the same.
+    elbow: int = 1
+    #: the gripper's open/close motion is done when the fingers move slower than this [m/s]
+    #: (checked after min_gripper_s), and is cut off after gripper_timeout [s].
+    gripper_still_speed: float = 2e-3
+    min_gripper_s: float = 0.03
+    gripper_timeout: float = 0.4
 
 # ---- section: objects (issues 2, 5) -------------------------------------------------------------
 
+@dataclass(frozen=True)
+class DecompositionConfig:
+    """CoACD parameters for non-convex meshes (part of the cache key).
+
+    Tuned for speed on 2 CPU cores (~2-7 s per shared test mesh) rather than fidelity: a concavity
+    threshold of 0.1 keeps the grasped outline within a few millimetres, and at most 16 pieces
+    keeps collision cheap (see the shared MuJoCo notes: pieces dominate step cost).
+    """
+
+    threshold: float = 0.1
+    max_convex_hull: int = 16
+    resolution: int = 500
+    mcts_nodes: int = 10
+    mcts_iterations: int = 30
+    mcts_max_depth: int = 2
+    max_ch_vertex: int = 64
+    seed: int = 0
+    #: a watertight mesh whose volume is at least this fraction of its hull's stays one piece
+    convex_volume_ratio: float = 0.97
+
+
+@dataclass(frozen=True)
+class ObjectsConfig:
+    """Limits and defaults for objects (section "objects", :mod:`grasp_cell.objects`).
+
+    ``max_grasp_width_m``, ``finger_width_m`` and ``work_area_m`` are placeholders until the
+    workcell section exposes the gripper opening, pad width and work area: they must then be
+    read from there (the MJCF owns the gripper's geometry).
+    """
+
+    #: gripper opening [m]: an object must fit between the open jaws across some grasp
+    max_grasp_width_m: float = 0.10
+    #: finger (pad) width [m]: the strip of the object the jaws close on
+    finger_width_m: float = 0.02
+    #: work area (x, y) [m]: the object's footprint must fit in it at any yaw
+    work_area_m: tuple[float, float] = (0.40, 0.30)
+    #: tallest object [m] that passes under the raised gripper
+    max_height_m: float = 0.20
+    #: density [kg/m^3] used for a mesh given without a mass: hollow plastic / light wood
+    default_density_kg_m3: float = 600.0
+    #: a resting face must resist tipping by at least this angle [rad] (10 deg)
+    min_tip_angle_rad: float = 0.1745
+    #: decomposition cache; None: $GRASP_CELL_CACHE, else ~/.cache/grasp_cell
+    cache_dir: Path | None = None
+    decomposition: DecompositionConfig = field(default_factory=DecompositionConfig)
+
+
 # ---- section: vision / calibration / grading (issue 3) ------------------------------------------
 
+
+@dataclass(frozen=True)
+class VisionConfig:
+    """Top-image segmentation and boundary primitives (paper section 3.2.1, 3.3).
+
+    The object is brighter than the (black) table: pixels with grey value > ``threshold`` are object.
+    """
+
+    threshold: int = 60  #: fixed grey threshold [0..255]; object pixels are strictly brighter
+    min_patch_px: int = 50  #: object patches smaller than this are removed (paper: 50 pixels)
+    smooth_kernel_px: int = 5  #: diameter of the elliptic kernel of the opening+closing; <=1 disables
+    normal_neighbour_px: int = 6  #: arc distance (boundary steps) of the two points defining a normal
+    max_turn_angle: float = 0.70  #: rad (~40 deg); turning between the two half-chords above this:
+    #: the curvature is too high and the normal is undefined
+    max_repair_rounds: int = 50  #: bound on the thin-part repair of the boundary (never reached in tests)
+
+
+@dataclass(frozen=True)
+class CalibrationConfig:
+    """Four-point top-camera calibration (paper Appendix C) with a second plane for parallax.
+
+    A white disc marker (a mocap body added to a composed copy of the cell) is put at each of the
+    four ``marker_xy`` points on the table, then at the same points on a plane ``upper_z`` higher,
+    and found in the top image; one homography per plane. ``check_xy`` points are held out and
+    give the printed check error.
+    """
+
+    #: stored mapping (JSON); None: $GRASP_CELL_CACHE/calibration_top.json, else
+    #: ~/.cache/grasp_cell/calibration_top.json (the objects section's cache rule)
+    file: Path | None = None
+    camera: str = "top"  #: MJCF camera name; its image size is the camera's MJCF resolution
+    marker_radius: float = 0.006  #: m; 12 px across at 0.5 mm/px: centroid error << 0.1 px
+    marker_half_thickness: float = 0.00025  #: m; the seen face is 2x this above its plane
+    #: robot (x, y) [m] of the four calibration points: near the corners of the work area
+    marker_xy: tuple[tuple[float, float], ...] = (
+        (0.44, -0.16), (0.44, 0.16), (0.66, 0.16), (0.66, -0.16))
+    #: held-out points measured after the fit (reported, never fitted)
+    check_xy: tuple[tuple[float, float], ...] = (
+        (0.55, 0.0), (0.48, 0.09), (0.62, -0.11), (0.50, -0.05), (0.64, 0.06))
+    upper_z: float = 0.05  #: m, height of the second calibration plane (above the grasp height)
+    marker_threshold: int = 128  #: grey level of the white marker on the black table
+    home_key: str = "home"  #: keyframe of the calibration renders: the arm out of the top view
+
+
+@dataclass(frozen=True)
+class GradingConfig:
+    """Side-camera grading (paper section 3.2.2, Figure 6).
+
+    grade = 100                                   if sag <= tolerance
+          = 100 * exp(-(sag - tolerance) / scale)  otherwise,
+    sag = optimal height - minimal height [m]; grade = 0 when no object is held (no object pixels
+    below the gripper, or the minimal height below ``fall_height``). Constants: ``tolerance``
+    covers the side measurement error (<= 1.5 mm) plus the quill servo's sag under a 0.5 kg object
+    (0.55 mm, assets/scara.xml); ``scale`` = 10 mm gives 95 at 2.5 mm, 80 at 4.2 mm, 50 at 8.9 mm
+    and ~0 beyond 50 mm of sag.
+    """
+
+    camera: str = "side"  #: MJCF camera name
+    tolerance: float = 0.002  #: m, sag graded 100
+    scale: float = 0.010  #: m, e-folding sag of the grade
+    fall_height: float = 0.02  #: m above the table: lower than this the object fell (grade 0)
+    dark_value: int = 40  #: HSV value <= this is background (black backdrop, table, void)
+    gripper_hue_max: int = 14  #: OpenCV hue (0..180) range of the orange gripper: [0, max] ...
+    gripper_hue_min_wrap: int = 175  #: ... or [min_wrap, 180)
+    gripper_saturation_min: int = 170  #: orange gripper pixels are strongly saturated
+    min_object_px: int = 30  #: fewer object pixels than this below the gripper: not held
+
 # ---- section: section 2 study: cones, strategies, mechanical model (issue 4) --------------------
+
+
+@dataclass(frozen=True)
+class ConeConfig:
+    """Random generalized cones (section 2) and their synthetic top images.
+
+    Lengths are in image pixels; ``m_per_px`` turns them into metres for the mechanical model.
+    """
+
+    image_shape: tuple[int, int] = (240, 320)  # (rows, cols) of the synthetic top image
+    length_px: tuple[float, float] = (110.0, 200.0)  # uniform range of the axis length
+    radius_px: tuple[float, float] = (15.0, 35.0)  # uniform range of the radius at each knot
+    knots: int = 4  # radius knots along the axis, joined by a monotone (PCHIP) spline
+    margin_px: float = 8.0  # the cone is kept this far from the image border
+    object_grey: int = 200
+    background_grey: int = 30
+    m_per_px: float = 0.0005  # 0.5 mm per pixel: cones 55-100 mm long
+
+
+@dataclass(frozen=True)
+class StrategyConfig:
+    """Distribution parameters of the heuristic strategies s1..s5 (sections 2.1, 3.5).
+
+    ``f1`` is in image pixels along the main axis from the centre of mass (+X positive); its
+    standard deviation is given as a fraction of the object's h1 so that one setting suits
+    objects of any size. ``f2`` is the angle [rad] of the direction p1 -> p2 from the internal
+    normal at p1 (positive from +X toward +Y of the object frame).
+    """
+
+    s2_f2_sigma: float = 0.33  # rad
+    s3_f1_sigma_h1: float = 0.7
+    s3_f2_sigma: float = 0.30
+    s4_f1_sigma_h1: float = 0.35
+    s4_f2_sigma: float = 0.17
+    s5_f1_sigma_h1: float = 0.30
+    s5_f2_sigma: float = 0.15
+    s5_bias: float = 0.5  # mean of f2 = s5_bias * (angle from the normal at p1 to the centre)
+    s5_bias_max: float = 0.15  # rad, cap on that shift ("slightly shifted")
+    p1_side: str = "+Y"  # side of the main axis p1 is taken on: "+Y", "-Y" or "random"
+    max_tries: int = 50  # redraws per grasp when a draw cannot locate two points with normals
+
+
+@dataclass(frozen=True)
+class SafetyConfig:
+    """Appendix B safety checks: the gripper's opening and its fingers' footprint [m]."""
+
+    opening_m: float = 0.08
+    finger_width_m: float = 0.008  # across the grasping line
+    finger_thickness_m: float = 0.006  # along the grasping line
+    contact_margin_m: float = 0.0015  # the footprint starts this far outside the contact point
+    samples_along: int = 16
+    samples_across: int = 7
+
+
+@dataclass(frozen=True)
+class MechanicsConfig:
+    """Appendix A mechanical model. Torques in N*m.
+
+    ``k_mus_force`` is K*mu_s*Force, the resistance of one contact with the force along its
+    normal; ``best`` the net torque that grades 100; ``sigma`` how fast the grade falls with the
+    shortfall; ``mu`` the friction angle beyond which a finger slides (grade 0);
+    ``density_kg_m3`` the weight scale (uniform density of the cones).
+    """
+
+    # Calibrated against the paper's Table 1 (Nelder-Mead on mean, stdv, prob80..95 of s1..s5,
+    # seed 0, mu fixed at 30 deg; see docs/features.md). best = 2*k_mus_force: only a grasp
+    # with a1 = a2 = 0 through the solid's centre of mass grades 100, so grades spread over
+    # 60..100 as in Table 1.
+    k_mus_force: float = 0.0030
+    best: float = 0.0060
+    sigma: float = 0.0142
+    mu: float = 0.5235987755982988  # rad (30 deg), a round value: Table 5's angle bins edge on it
+    density_kg_m3: float = 1000.0
+    g: float = 9.81
+
+
+@dataclass(frozen=True)
+class StudyConfig:
+    """Section 2 study: Tables 1, 4 and 5."""
+
+    objects: int = 20
+    grasps_per_object: int = 100
+    seed: int = 0
+    # The paper grades the study by the mechanical model alone; Appendix B guards the real
+    # gripper. True: an unsafe grasp grades 0. Unsafe grasps are counted either way.
+    apply_safety: bool = False
+    regression_max_vars: int = 9
+    # Conditional average prediction (Table 5) binning: distances (d*) in equal-frequency bins,
+    # pair_bins / triplet_bins per feature; angles (a*) in fixed-width bins of angle_bin [rad]
+    # with edges on multiples of it (so edges fall on +-mu, where the grade jumps to 0).
+    pair_bins: int = 8
+    triplet_bins: int = 6
+    angle_bin: float = 0.17453292519943295  # rad (10 deg)
+    cones: ConeConfig = field(default_factory=ConeConfig)
+    strategies: StrategyConfig = field(default_factory=StrategyConfig)
+    safety: SafetyConfig = field(default_factory=SafetyConfig)
+    mechanics: MechanicsConfig = field(default_factory=MechanicsConfig)
 
 # ---- section: control / trial (issue 5) ---------------------------------------------------------
 
 # ---- section: learning / experiments (issue 6) --------------------------------------------------
+
+
+@dataclass(frozen=True)
+class LearningConfig:
+    """Section 3.7: stored grasps, nearest-neighbour boxes, acceptable ranges, selection loop.
+
+    Box sizes are the paper's numbers (3, 6, 9): each is the half-width of the box around a
+    stored example, in degrees for a1 and a2 and in percent of the normalised distance for d9
+    (:func:`grasp_cell.learning.box_half_widths` converts them to radians / fractions).
+    """
+
+    store_grade: float = 95.0  # a trial graded >= this is stored (section 3.7.2)
+    remove_average: float = 90.0  # an example whose average falls below this is removed
+    remove_trial_grade: float = 70.0  # ... or whose current matched trial grades below this
+    success_grade: float = 80.0  # a "good trial" for Portion and the success rate (section 4)
+    box_sizes: tuple[float, ...] = (3.0, 6.0, 9.0)  # deg for a1, a2; percent for d9
+    # A matched trial whose grade differs from the example's average by more than this is a
+    # contradiction: the example's neighbourhood is capped below the box size that matched.
+    contradiction_grade: float = 15.0
+    # A grade >= store_grade inside the smallest box of an existing example adds no new
+    # example (the matched average already counts it); this is what makes the count level off.
+    duplicate_box: float = 3.0
+    max_heuristic_tries: int = 20  # K consecutive failed candidates before the plain heuristic
+    portion_trials: float = 10.0  # Portion = exp(-n / portion_trials), section 3.7.3
+    # The parameters' possible extremes ("Minimum"/"Maximum" of section 3.7.3): a1, a2 are
+    # angles between the grasping line and an internal normal, so |a| <= pi/2 [rad]; d9 is the
+    # signed distance of the centre of mass from the grasping line over h1, which for the
+    # grasps the heuristic can make stays within +-1 (the grasping line crosses the object).
+    angle_limit: float = 1.5707963267948966  # [rad]
+    d9_limit: float = 1.0  # [fraction of h1]
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """One of the paper's experiments (section 4): objects, sessions and baseline."""
+
+    name: str
+    objects: tuple[str, ...]
+    iterations: tuple[int, ...]  # iterations per session; each session starts with no memory
+    baseline_iterations: int  # iterations of the heuristic-only baseline
+    random_order: bool  # True: a fresh random object order each iteration (Experiment 2)
+
+
+EXPERIMENT1 = ExperimentConfig(
+    name="experiment1",
+    objects=("o5", "o3", "o4", "o1", "o2"),  # the paper's order, section 4.1
+    iterations=(20, 20, 25),
+    baseline_iterations=10,
+    random_order=False,
+)
+
+EXPERIMENT2 = ExperimentConfig(
+    name="experiment2",
+    objects=(
+        "o1", "o2", "o3", "o4", "o5", "stone1", "stone2", "stone3", "cup", "soda_can",
+        "tennis_ball", "plug", "doll", "hammer", "dinosaur",
+    ),
+    iterations=(15,),
+    baseline_iterations=5,
+    random_order=True,
+)

@@ -1,0 +1,293 @@
+"""The action subsystem: the AdeptOne's serial-line commands ``move``, ``open``, ``close``
+(paper, section 3.4) on the simulated SCARA, and the paper's motions built from them.
+
+Kinematics are closed form (:class:`ScaraKinematics`, constants read from the compiled model).
+A move follows a minimum-jerk joint trajectory fed to the position servos with velocity
+feed-forward, precomputed in numpy and stepped with little Python per step; the tolerance is
+checked every few steps once the trajectory has ended.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import time
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import mujoco
+import numpy as np
+
+from grasp_cell.config import ActionConfig
+from grasp_cell.errors import UnreachableError
+from grasp_cell.workcell import CellGeometry, Workcell
+
+_JOINT_LABELS = ("shoulder", "elbow", "quill", "wrist")
+
+
+def wrap_angle(a: float) -> float:
+    """``a`` wrapped into (-pi, pi] [rad]."""
+    return math.pi - (math.pi - a) % (2.0 * math.pi)
+
+
+class MoveResult(NamedTuple):
+    """Outcome of one move; ``pose`` is the measured tool pose (x, y, z [m], theta [rad])."""
+
+    reached: bool
+    pose: tuple[float, float, float, float]
+    error_mm: float
+    error_deg: float
+    sim_s: float
+    wall_s: float
+
+    def as_dict(self) -> dict[str, object]:
+        """JSON-ready dict with the CLI's keys."""
+        return {
+            "reached": self.reached,
+            "pose": list(self.pose),
+            "error_mm": self.error_mm,
+            "error_deg": self.error_deg,
+            "sim_s": self.sim_s,
+            "wall_s": self.wall_s,
+        }
+
+
+class GripperState(enum.Enum):
+    """The observable state of the two-state gripper."""
+
+    OPEN = "open"
+    CLOSED_ON_OBJECT = "closed_on_object"
+    CLOSED_EMPTY = "closed_empty"
+
+
+@dataclass(frozen=True)
+class ScaraKinematics:
+    """Closed-form kinematics of the SCARA: joints (shoulder, elbow [rad], quill [m, down],
+    wrist [rad]) <-> tool pose (x, y, z [m], theta [rad])."""
+
+    inner_link: float
+    outer_link: float
+    tcp_z_top: float
+    theta_offset: float
+    ranges: np.ndarray  # (4, 2)
+    elbow: int = 1  # sign of the elbow angle, always the same
+
+    @classmethod
+    def from_geometry(cls, g: CellGeometry, elbow: int = 1) -> ScaraKinematics:
+        """Kinematics of the compiled cell."""
+        if elbow not in (1, -1):
+            raise ValueError(f"elbow must be +1 or -1, got {elbow!r}")
+        return cls(g.inner_link, g.outer_link, g.tcp_z_top, g.tcp_theta_offset, g.arm_ranges, elbow)
+
+    def fk(self, q: np.ndarray) -> np.ndarray:
+        """Tool pose (4,) of joint vector ``q`` (4,)."""
+        q1, q2, q3, q4 = (float(v) for v in q)
+        return np.array(
+            [
+                self.inner_link * math.cos(q1) + self.outer_link * math.cos(q1 + q2),
+                self.inner_link * math.sin(q1) + self.outer_link * math.sin(q1 + q2),
+                self.tcp_z_top - q3,
+                wrap_angle(q1 + q2 + q4 + self.theta_offset),
+            ]
+        )
+
+    def ik(self, x: float, y: float, z: float, theta: float) -> np.ndarray:
+        """Joint vector (4,) reaching the tool pose; raises UnreachableError outside the workspace
+        or the joint limits. The wrist angle is taken in (-pi, pi], always inside its +-277 deg."""
+        l1, l2 = self.inner_link, self.outer_link
+        r2 = x * x + y * y
+        c2 = (r2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+        if not -1.0 <= c2 <= 1.0:
+            raise UnreachableError(
+                f"pose ({x:.4f}, {y:.4f}) m is {math.sqrt(r2):.4f} m from the base axis; the arm reaches "
+                f"{abs(l1 - l2):.3f}..{l1 + l2:.3f} m"
+            )
+        q2 = self.elbow * math.acos(c2)
+        q1 = wrap_angle(math.atan2(y, x) - math.atan2(l2 * math.sin(q2), l1 + l2 * math.cos(q2)))
+        q3 = self.tcp_z_top - z
+        q4 = wrap_angle(theta - self.theta_offset - q1 - q2)
+        q = np.array([q1, q2, q3, q4])
+        eps = 1e-9
+        for i, label in enumerate(_JOINT_LABELS):
+            lo, hi = self.ranges[i]
+            if not lo - eps <= q[i] <= hi + eps:
+                unit = "m" if label == "quill" else "rad"
+                what = f"z = {z:.4f} m" if label == "quill" else f"pose ({x:.4f}, {y:.4f}, theta {theta:.3f})"
+                raise UnreachableError(
+                    f"{what} needs {label} = {q[i]:.4f} {unit}, outside its limits [{lo:.4f}, {hi:.4f}] {unit}"
+                )
+        return np.clip(q, self.ranges[:, 0], self.ranges[:, 1])
+
+
+class Arm:
+    """The robot's command interface on a :class:`Workcell`: move / open / close and the paper's
+    composable motions (approach, descend, close, lift, present, put_back, retreat)."""
+
+    def __init__(self, cell: Workcell, config: ActionConfig = ActionConfig()) -> None:
+        self.cell = cell
+        self.config = config
+        self.kin = ScaraKinematics.from_geometry(cell.geometry, config.elbow)
+        m, n = cell.model, cell.names
+        act = n.arm_actuators
+        if not np.array_equal(act, np.arange(act[0], act[0] + 4)):
+            raise ValueError("arm actuators must be contiguous")  # lets a move write one slice
+        self._ctrl = slice(int(act[0]), int(act[0]) + 4)
+        # position servo: force = kp (ctrl - q) - kv qdot; feeding ctrl = q_d + (kv/kp) qdot_d
+        # removes the velocity lag of the servo.
+        kp = m.actuator_gainprm[act, 0]
+        kv = -m.actuator_biasprm[act, 2]
+        self._lead = kv / kp
+        self._ctrl_lo, self._ctrl_hi = m.actuator_ctrlrange[act, 0], m.actuator_ctrlrange[act, 1]
+        self._target: np.ndarray | None = None  # last commanded pose (x, y, z, theta)
+
+    # ---- measurement ----------------------------------------------------------------------------
+    def joints(self) -> np.ndarray:
+        """Current arm joint positions (4,)."""
+        return self.cell.data.qpos[self.cell.names.arm_qpos].copy()
+
+    def pose(self) -> np.ndarray:
+        """Measured tool pose (x, y, z, theta) from the ``gripper_tcp`` site (runs kinematics)."""
+        mujoco.mj_kinematics(self.cell.model, self.cell.data)
+        return self._site_pose()
+
+    def _site_pose(self) -> np.ndarray:
+        d, s = self.cell.data, self.cell.names.tcp_site
+        xmat = d.site_xmat[s]
+        return np.array([*d.site_xpos[s], math.atan2(xmat[3], xmat[0])])
+
+    @staticmethod
+    def _errors(pose: np.ndarray, target: np.ndarray) -> tuple[float, float]:
+        return float(np.linalg.norm(pose[:3] - target[:3])), abs(wrap_angle(float(pose[3] - target[3])))
+
+    # ---- move -----------------------------------------------------------------------------------
+    def move(self, x: float, y: float, z: float, theta: float) -> MoveResult:
+        """Move the tool point to (x, y, z) [m] with the grasping line at ``theta`` [rad].
+
+        Refuses (UnreachableError, before moving) a pose outside the workspace or joint limits.
+        Done when within ``config.position_tolerance`` and ``config.angle_tolerance``; reports
+        ``reached=False`` if the servos do not settle within ``config.settle_timeout``.
+        """
+        q_goal = self.kin.ik(x, y, z, theta)
+        self._target = np.array([x, y, z, theta], dtype=float)
+        return self._run(q_goal, self._target)
+
+    def move_joints(self, q_goal: np.ndarray) -> MoveResult:
+        """Joint-space move to ``q_goal`` (4,) (e.g. home); its target pose is fk(q_goal)."""
+        q_goal = np.asarray(q_goal, dtype=float)
+        target = self.kin.fk(q_goal)
+        self._target = target
+        return self._run(q_goal, target)
+
+    def _run(self, q_goal: np.ndarray, target: np.ndarray) -> MoveResult:
+        m, d, cfg = self.cell.model, self.cell.data, self.config
+        wall0, sim0 = time.perf_counter(), d.time
+        q0 = self.joints()
+        dq = q_goal - q0
+        # minimum-jerk duration: peak speed 1.875 * |dq| / T must stay under max_speed.
+        duration = max(cfg.min_duration, float(np.max(1.875 * np.abs(dq) / np.asarray(cfg.max_speed))))
+        sub = max(1, cfg.servo_substeps)
+        nset = max(1, math.ceil(duration / (sub * m.opt.timestep)))
+        # each set-point is held for `sub` steps: sample the profile at the middle of its hold.
+        s = (np.arange(nset) + 0.5) / nset
+        pos = s**3 * (10.0 - 15.0 * s + 6.0 * s**2)
+        vel = s**2 * (30.0 - 60.0 * s + 30.0 * s**2) / (nset * sub * m.opt.timestep)
+        ctrl = q0 + np.outer(pos, dq) + np.outer(vel, dq * self._lead)
+        np.clip(ctrl, self._ctrl_lo, self._ctrl_hi, out=ctrl)
+        ctrl_view, step = d.ctrl[self._ctrl], mujoco.mj_step
+        for row in ctrl:
+            ctrl_view[:] = row
+            step(m, d, sub)
+        ctrl_view[:] = q_goal
+        pos_tol, ang_tol, k = cfg.position_tolerance, cfg.angle_tolerance, cfg.check_every
+        reached = False
+        xpos, xmat, site = d.site_xpos, d.site_xmat, self.cell.names.tcp_site
+        tx, ty, tz, tt = (float(v) for v in target)
+        for _ in range(max(1, math.ceil(cfg.settle_timeout / (k * m.opt.timestep)))):
+            # cheap check on the kinematics of the last step (plain floats: no numpy temporaries)
+            px, py, pz = xpos[site]
+            e_pos = math.sqrt((px - tx) ** 2 + (py - ty) ** 2 + (pz - tz) ** 2)
+            e_ang = abs(wrap_angle(math.atan2(xmat[site, 3], xmat[site, 0]) - tt))
+            if e_pos <= pos_tol and e_ang <= ang_tol:
+                mujoco.mj_kinematics(m, d)
+                e_pos, e_ang = self._errors(self._site_pose(), target)
+                if e_pos <= pos_tol and e_ang <= ang_tol:
+                    reached = True
+                    break
+            step(m, d, k)
+        pose = self.pose()
+        e_pos, e_ang = self._errors(pose, target)
+        return MoveResult(
+            reached=reached,
+            pose=tuple(float(v) for v in pose),  # type: ignore[arg-type]
+            error_mm=e_pos * 1e3,
+            error_deg=math.degrees(e_ang),
+            sim_s=float(d.time - sim0),
+            wall_s=time.perf_counter() - wall0,
+        )
+
+    # ---- gripper --------------------------------------------------------------------------------
+    def open(self) -> GripperState:
+        """Open the fingers to the fixed opening; returns the state once they stop."""
+        return self._grip(float(self.cell.model.actuator_ctrlrange[self.cell.names.grip_actuator, 0]))
+
+    def close(self) -> GripperState:
+        """Close the fingers with the fixed force; returns the state once they stop."""
+        return self._grip(float(self.cell.model.actuator_ctrlrange[self.cell.names.grip_actuator, 1]))
+
+    def _grip(self, ctrl: float) -> GripperState:
+        m, d, cfg, n = self.cell.model, self.cell.data, self.config, self.cell.names
+        d.ctrl[n.grip_actuator] = ctrl
+        k = self.config.check_every
+        mujoco.mj_step(m, d, max(1, round(cfg.min_gripper_s / m.opt.timestep)))
+        for _ in range(max(1, math.ceil(cfg.gripper_timeout / (k * m.opt.timestep)))):
+            if np.max(np.abs(d.qvel[n.finger_dof])) < cfg.gripper_still_speed:
+                break
+            mujoco.mj_step(m, d, k)
+        return self.gripper_state()
+
+    def gripper_state(self) -> GripperState:
+        """open (commanded open), closed on an object (a gripper geom touches it), or closed empty."""
+        n = self.cell.names
+        if self.cell.data.ctrl[n.grip_actuator] <= self.cell.model.actuator_ctrlrange[n.grip_actuator, 0]:
+            return GripperState.OPEN
+        return GripperState.CLOSED_ON_OBJECT if self.cell.gripper_touches_object() else GripperState.CLOSED_EMPTY
+
+    def finger_gap(self) -> float:
+        """Current distance between the pad faces [m]."""
+        g, d = self.cell.geometry, self.cell.data
+        return float(g.gripper_opening - np.sum(d.qpos[self.cell.names.finger_qpos]))
+
+    # ---- the paper's motions --------------------------------------------------------------------
+    def _current_target(self) -> np.ndarray:
+        return self._target if self._target is not None else self.pose()
+
+    def approach(self, x: float, y: float, theta: float) -> MoveResult:
+        """Above the target: (x, y, approach height, theta)."""
+        return self.move(x, y, self.cell.geometry.approach_height, theta)
+
+    def descend(self) -> MoveResult:
+        """Straight down to the fixed grasping height at the last commanded (x, y, theta)."""
+        x, y, _, theta = self._current_target()
+        return self.move(x, y, self.cell.geometry.grasp_height, theta)
+
+    def lift(self) -> MoveResult:
+        """Straight up to the approach height at the last commanded (x, y, theta)."""
+        x, y, _, theta = self._current_target()
+        return self.move(x, y, self.cell.geometry.approach_height, theta)
+
+    def present(self) -> MoveResult:
+        """Carry the tool to the presentation pose in front of the side camera (site ``present``)."""
+        x, y, z, theta = self.cell.geometry.present_pose
+        return self.move(x, y, z, theta)
+
+    def put_back(self, x: float, y: float, theta: float) -> list[MoveResult]:
+        """Return the object where it was taken: approach, lower to the grasping height, open,
+        and rise to the approach height. Returns the three moves' results."""
+        results = [self.approach(x, y, theta), self.descend()]
+        self.open()
+        results.append(self.lift())
+        return results
+
+    def retreat(self) -> MoveResult:
+        """Back to the home joints (keyframe ``home``), out of the top camera's view."""
+        return self.move_joints(self.cell.geometry.home_arm_qpos)

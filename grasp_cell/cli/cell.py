@@ -1,0 +1,114 @@
+"""``grasp-cell render`` and ``grasp-cell move``: look at the cell and drive the arm."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from grasp_cell.errors import ConfigError, GraspCellError
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``render`` and ``move`` commands."""
+    p = sub.add_parser(
+        "render",
+        help="render the top or side camera to a PNG",
+        description="Render a camera of the cell. top: the 768x576 8-bit grey image vision sees; "
+        "side: the side camera's RGB view with the arm holding the object at the presentation pose.",
+    )
+    p.add_argument("--camera", choices=("top", "side", "overview"), default="top")
+    _object_args(p)
+    p.add_argument("--seed", type=int, default=0, help="seed of the object's placement (default 0)")
+    p.add_argument("--out", type=Path, required=True, help="output PNG file")
+    p.set_defaults(func=_render)
+
+    p = sub.add_parser(
+        "move",
+        help="move the arm from home to (X, Y, Z, THETA) and print the reached pose",
+        description="Run one move in the cell from home and print the reached pose and error. "
+        "Robot coordinates: metres, z = 0 at the table top; THETA in radians.",
+    )
+    for name in ("x", "y", "z"):
+        p.add_argument(name, type=float, metavar=name.upper(), help=f"{name} [m]")
+    p.add_argument("theta", type=float, metavar="THETA", help="wrist angle of the grasping line [rad]")
+    _object_args(p)
+    p.add_argument("--seed", type=int, default=0, help="seed of the object's placement (default 0)")
+    p.add_argument("--json", action="store_true", help="print a JSON object instead of text")
+    p.set_defaults(func=_move)
+
+
+def _object_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--object", help="object name (box, cylinder, ...) or STL/OBJ path; default: none")
+    p.add_argument("--mass", type=float, help="object mass [kg]")
+    p.add_argument("--scale", type=float, help="mesh scale factor")
+
+
+def _load_object(args: argparse.Namespace):  # -> ObjectSpec | None
+    for field in ("mass", "scale"):
+        value = getattr(args, field)
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise ConfigError(f"--{field} must be a positive number, got {value}")
+    if args.object is None:
+        if args.mass is not None or args.scale is not None:
+            raise ConfigError("--mass/--scale need --object")
+        return None
+    from grasp_cell.objects import get_object  # owned by the objects subsystem
+
+    return get_object(args.object, mass=args.mass, scale=args.scale)
+
+
+def _render(args: argparse.Namespace) -> int:
+    import cv2
+
+    from grasp_cell.action import Arm
+    from grasp_cell.workcell import Workcell
+
+    obj = _load_object(args)
+    with Workcell(obj) as cell:
+        cell.reset(np.random.default_rng(args.seed))
+        if args.camera == "side":
+            arm = Arm(cell)
+            if obj is not None:
+                # a centred grasp across the object's frame x axis (the sim knows its pose).
+                pos, quat = cell.object_pose()
+                yaw = 2.0 * math.atan2(quat[3], quat[0]) + math.pi / 2
+                yaw = math.atan2(math.sin(yaw), math.cos(yaw))
+                arm.approach(float(pos[0]), float(pos[1]), yaw)
+                arm.descend()
+                arm.close()
+                arm.lift()
+            arm.present()
+            image = cv2.cvtColor(cell.render_side(), cv2.COLOR_RGB2BGR)
+        elif args.camera == "top":
+            image = cell.render_top()
+        else:
+            image = cv2.cvtColor(cell.render(args.camera), cv2.COLOR_RGB2BGR)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    if not cv2.imwrite(str(args.out), image):
+        raise GraspCellError(f"cannot write image {args.out}")
+    print(f"{args.out}: {args.camera} {image.shape[1]}x{image.shape[0]}")
+    return 0
+
+
+def _move(args: argparse.Namespace) -> int:
+    from grasp_cell.action import Arm
+    from grasp_cell.workcell import Workcell
+
+    obj = _load_object(args)
+    with Workcell(obj) as cell:
+        cell.reset(np.random.default_rng(args.seed))
+        result = Arm(cell).move(args.x, args.y, args.z, args.theta)
+    if args.json:
+        print(json.dumps(result.as_dict()))
+    else:
+        x, y, z, t = result.pose
+        print(
+            f"{'reached' if result.reached else 'FAILED'}: pose x={x:.4f} y={y:.4f} z={z:.4f} m "
+            f"theta={t:.4f} rad; error {result.error_mm:.3f} mm {result.error_deg:.3f} deg; "
+            f"sim {result.sim_s:.3f} s, wall {result.wall_s * 1e3:.1f} ms"
+        )
+    return 0 if result.reached else 1

@@ -1,0 +1,71 @@
+"""``grasp-cell vision IMAGE.png [--json] [--overlay OUT.png]``: analyse any image's object."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from grasp_cell.errors import VisionError
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``vision`` command."""
+    p = subparsers.add_parser(
+        "vision", help="segment an image's object: centre, main axis, boundary (paper Figure 5)",
+        description="Segment the bright object of an image (colour is converted to grey) and "
+                    "report its area, centre of mass, main axis, h1/h2 and boundary length.")
+    p.add_argument("image", type=Path, help="image file (PNG, or anything OpenCV reads)")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    p.add_argument("--overlay", type=Path, metavar="OUT.png",
+                   help="write the image with boundary, centre of mass and axis drawn")
+    p.set_defaults(func=run)
+
+
+def _read_grey(path: Path) -> np.ndarray:
+    if not path.is_file():
+        raise VisionError(f"{path}: no such image file")
+    grey = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+    if grey is None:
+        raise VisionError(f"{path}: not a readable image")
+    return grey
+
+
+def run(args: argparse.Namespace) -> int:
+    """Handler of ``grasp-cell vision``."""
+    from grasp_cell import vision  # noqa: PLC0415 (keep --help fast)
+
+    grey = _read_grey(args.image)
+    sil = vision.analyse(grey)
+    defined = int(np.count_nonzero(~np.isnan(sil.normals[:, 0])))
+    result = {
+        "image": str(args.image),
+        "width_px": int(grey.shape[1]),
+        "height_px": int(grey.shape[0]),
+        "area_px": sil.area_px,
+        "center_px": [round(float(sil.center[0]), 3), round(float(sil.center[1]), 3)],
+        "axis_angle_deg": round(math.degrees(sil.axis_angle), 3),
+        "x_axis": [round(float(sil.axis[0]), 6), round(float(sil.axis[1]), 6)],
+        "h1_px": round(sil.h1, 3),
+        "h2_px": round(sil.h2, 3),
+        "boundary_px": int(len(sil.boundary)),
+        "normals_defined": defined,
+        "n_objects": sil.n_objects,
+    }
+    if args.overlay is not None:
+        out = vision.draw_overlay(grey, sil)
+        if not cv2.imwrite(str(args.overlay), out):
+            raise VisionError(f"{args.overlay}: cannot write the overlay image")
+        result["overlay"] = str(args.overlay)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        for key, value in result.items():
+            print(f"{key:16s} {value}")
+        if sil.n_objects > 1:
+            print(f"note: {sil.n_objects} objects found; the largest was analysed")
+    return 0

@@ -1,0 +1,518 @@
+"""The learning subsystem (paper, section 3.7): stored grasps, matching, ranges, selection.
+
+A grasp is coded by its *location parameters* (f1, f2), which place the two points on an
+object's boundary, and its *quality parameters* (a1, a2, d9), which predict its grade. The
+memory is a list of :class:`StoredGrasp` kept sorted by average grade, then matched count.
+
+Units: a1, a2, f2 in radians, d9 as a signed fraction of h1; f1 in whatever unit the grasp
+locator uses (metres in the cell, pixels on the synthetic cones). The paper's box sizes 3, 6, 9
+(degrees / percent) are converted by :func:`box_half_widths`.
+
+Rules, each a function below:
+
+* store a trial graded >= ``store_grade`` (95) unless it duplicates an example
+  (:func:`is_duplicate`);
+* sort by average grade then matched count (:func:`sort_examples`);
+* match a quality point to the first example whose box contains it, scanning the list with
+  boxes 3, then 6, then 9 (:func:`match_example`); an example only matches with boxes up to
+  its ``neighbourhood``;
+* on each matched trial update that example's average (:func:`updated_average`);
+* remove it when the average falls below 90 or the trial grades below 70 (:func:`should_remove`);
+* *contradiction*: when a trial matched at box b grades more than ``contradiction_grade``
+  away from the example's average (and the example survives), cap the example's neighbourhood
+  to the next smaller box size, or b / 2 below the smallest (:func:`limited_neighbourhood`);
+* acceptable ranges with margins ``Portion = exp(-n/10)``, n = good trials (grade >= 80),
+  Minimum/Maximum = -/+ ``angle_limit`` for a1, a2 and -/+ ``d9_limit`` for d9
+  (:func:`acceptable_ranges`);
+* the selection loop of section 3.7 (:func:`select_grasp`).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+from grasp_cell.config import LearningConfig
+from grasp_cell.errors import MemoryFileError
+
+MEMORY_FORMAT = "grasp_cell.memory"
+MEMORY_VERSION = 1
+
+#: Which path of the selection loop chose a grasp.
+PATH_STORED = "stored"  # a stored grasp's (f1, f2) applied to the new object, and matched
+PATH_MATCHED_HEURISTIC = "matched-heuristic"  # an s5 candidate that matched and was in range
+PATH_FALLBACK = "heuristic-fallback"  # K candidates failed: s5 without the stored knowledge
+PATH_HEURISTIC = "heuristic"  # no stored knowledge yet (or a heuristic-only run)
+PATH_NONE = "none"  # no candidate could even be located on the object
+PATHS = (PATH_STORED, PATH_MATCHED_HEURISTIC, PATH_FALLBACK, PATH_HEURISTIC, PATH_NONE)
+
+Quality = tuple[float, float, float]  # (a1 [rad], a2 [rad], d9 [fraction of h1])
+Points = tuple[Any, Any]  # (p1, p2): image points (x, y) or boundary indices (backend's choice)
+
+
+# ---- protocols the selection loop is written against --------------------------------------------
+
+
+class GraspLocator(Protocol):
+    """Places the two grasp points from location parameters, or None where it cannot.
+
+    The points are opaque to this module: image points (x, y) or boundary indices, whatever
+    the backend's :class:`QualityFunction` takes.
+    """
+
+    def __call__(self, silhouette: Any, f1: float, f2: float) -> Points | None: ...
+
+
+class QualityFunction(Protocol):
+    """The quality parameters (a1, a2, d9) of two points, or None where they are undefined."""
+
+    def __call__(self, silhouette: Any, p1: Any, p2: Any) -> Quality | None: ...
+
+
+class HeuristicProposer(Protocol):
+    """Draws location parameters (f1, f2) of a heuristic (s5) candidate; None for a failed draw."""
+
+    def __call__(self, silhouette: Any, rng: np.random.Generator
+                 ) -> tuple[float, float] | None: ...
+
+
+class FeasibilityCheck(Protocol):
+    """True when the located grasp may be performed (e.g. the Appendix B safety checks)."""
+
+    def __call__(self, silhouette: Any, p1: Any, p2: Any) -> bool: ...
+
+
+# ---- the stored grasp and the pure rules ---------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class StoredGrasp:
+    """One stored example (section 3.7.2)."""
+
+    id: int  # unique within a memory, never reused: trials.csv refers to it
+    f1: float  # location parameters
+    f2: float  # [rad]
+    a1: float  # quality parameters [rad]
+    a2: float  # [rad]
+    d9: float  # [fraction of h1]
+    average: float  # average grade over the storing trial and every matched trial
+    matched: int  # number of trials averaged (the storing trial counts as the first)
+    neighbourhood: float  # the largest box size (paper units) this example may match with
+
+    @property
+    def quality(self) -> Quality:
+        """(a1, a2, d9)."""
+        return (self.a1, self.a2, self.d9)
+
+
+@dataclass(frozen=True)
+class Match:
+    """A quality point matched an example with a box of the given size (paper units)."""
+
+    example_id: int
+    box: float
+    expected_grade: float
+
+
+@dataclass(frozen=True)
+class Ranges:
+    """Acceptable ranges of (a1, a2, d9) [rad, rad, fraction]."""
+
+    low: tuple[float, float, float]
+    high: tuple[float, float, float]
+
+    def contains(self, q: Quality) -> bool:
+        """True when every quality parameter lies within its range (bounds included)."""
+        return all(lo <= v <= hi for v, lo, hi in zip(q, self.low, self.high))
+
+
+def box_half_widths(box: float) -> np.ndarray:
+    """Half-widths (a1 [rad], a2 [rad], d9 [fraction]) of the paper's box size ``box``.
+
+    The paper's units are degrees for the angles and percent for the normalised distance.
+    """
+    return np.array([math.radians(box), math.radians(box), box / 100.0])
+
+
+def in_box(q: Quality, centre: Quality, box: float) -> bool:
+    """True when ``q`` lies in the box of size ``box`` (paper units) centred at ``centre``."""
+    diff = np.abs(np.asarray(q, float) - np.asarray(centre, float))
+    # A tiny tolerance so that points exactly on the box surface, as written in degrees, match.
+    return bool(np.all(diff <= box_half_widths(box) * (1 + 1e-12)))
+
+
+def sort_examples(examples: Iterable[StoredGrasp]) -> list[StoredGrasp]:
+    """Sorted by average grade, then by matched count, both descending; ties keep id order."""
+    return sorted(examples, key=lambda e: (-e.average, -e.matched, e.id))
+
+
+def match_example(
+    examples: Sequence[StoredGrasp], q: Quality, box_sizes: Sequence[float]
+) -> Match | None:
+    """The nearest neighbour of section 3.7.1: for each box size in turn, the first example in
+    list order whose box contains ``q`` and whose neighbourhood allows that box."""
+    for box in box_sizes:
+        for e in examples:
+            if box <= e.neighbourhood + 1e-9 and in_box(q, e.quality, box):
+                return Match(e.id, float(box), e.average)
+    return None
+
+
+def is_duplicate(examples: Sequence[StoredGrasp], q: Quality, box: float) -> bool:
+    """True when ``q`` lies within the box of size ``box`` of any example."""
+    return any(in_box(q, e.quality, box) for e in examples)
+
+
+def updated_average(average: float, matched: int, grade: float) -> tuple[float, int]:
+    """The running average after one more matched trial, and the new count."""
+    return (average * matched + grade) / (matched + 1), matched + 1
+
+
+def should_remove(average: float, grade: float, config: LearningConfig) -> bool:
+    """Section 3.7.2: removed when the average is below 90 or the current trial below 70."""
+    return average < config.remove_average or grade < config.remove_trial_grade
+
+
+def limited_neighbourhood(
+    neighbourhood: float, box: float, average_before: float, grade: float, config: LearningConfig
+) -> float:
+    """The neighbourhood after a trial matched at ``box``: capped below ``box`` when the trial's
+    grade contradicts the example's average by more than ``contradiction_grade``."""
+    if abs(grade - average_before) <= config.contradiction_grade:
+        return neighbourhood
+    smaller = [b for b in config.box_sizes if b < box - 1e-9]
+    cap = max(smaller) if smaller else box / 2.0
+    return min(neighbourhood, cap)
+
+
+def portion(n_good: int, config: LearningConfig) -> float:
+    """Margin portion of section 3.7.3: exp(-n / 10), n = number of good trials so far."""
+    return math.exp(-n_good / config.portion_trials)
+
+
+def quality_extremes(config: LearningConfig) -> tuple[np.ndarray, np.ndarray]:
+    """The possible Minimum and Maximum of (a1, a2, d9)."""
+    hi = np.array([config.angle_limit, config.angle_limit, config.d9_limit])
+    return -hi, hi
+
+
+def acceptable_ranges(
+    examples: Sequence[StoredGrasp], n_good: int, config: LearningConfig
+) -> Ranges:
+    """Section 3.7.3: example min/max widened by Portion of the gap to the possible extremes;
+    the whole space while there are no examples."""
+    minimum, maximum = quality_extremes(config)
+    if not examples:
+        return Ranges(tuple(minimum.tolist()), tuple(maximum.tolist()))
+    q = np.array([e.quality for e in examples])
+    ex_min, ex_max = q.min(axis=0), q.max(axis=0)
+    p = portion(n_good, config)
+    low = ex_min - p * (ex_min - minimum)
+    high = ex_max + p * (maximum - ex_max)
+    return Ranges(tuple(low.tolist()), tuple(high.tolist()))
+
+
+# ---- the memory ---------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class MemoryUpdate:
+    """What one trial did to the memory."""
+
+    updated: int | None = None  # id of the matched example whose average was updated
+    removed: int | None = None  # id of the example removed
+    limited: int | None = None  # id of the example whose neighbourhood was capped
+    stored: int | None = None  # id of the new example
+
+
+@dataclass
+class Memory:
+    """The stored grasps and the counters the ranges need."""
+
+    config: LearningConfig = field(default_factory=LearningConfig)
+    examples: list[StoredGrasp] = field(default_factory=list)
+    n_trials: int = 0
+    n_good: int = 0  # trials graded >= success_grade
+    next_id: int = 0
+
+    def ranges(self) -> Ranges:
+        """The current acceptable ranges."""
+        return acceptable_ranges(self.examples, self.n_good, self.config)
+
+    def match(self, q: Quality) -> Match | None:
+        """The nearest stored example of ``q``, or None."""
+        return match_example(self.examples, q, self.config.box_sizes)
+
+    def example(self, example_id: int) -> StoredGrasp | None:
+        """The example with that id, or None if it was removed."""
+        return next((e for e in self.examples if e.id == example_id), None)
+
+    def record(
+        self,
+        *,
+        grade: float,
+        quality: Quality | None,
+        f1: float | None,
+        f2: float | None,
+        matched_id: int | None = None,
+        match_box: float | None = None,
+    ) -> MemoryUpdate:
+        """Apply one trial's outcome: update/remove/limit the matched example, then store.
+
+        Pure in its inputs, so a run is rebuilt exactly by replaying trials.csv rows.
+        """
+        cfg = self.config
+        self.n_trials += 1
+        if grade >= cfg.success_grade:
+            self.n_good += 1
+        updated = removed = limited = stored = None
+        if matched_id is not None:
+            e = self.example(matched_id)
+            if e is not None:
+                avg, n = updated_average(e.average, e.matched, grade)
+                rest = [x for x in self.examples if x.id != e.id]
+                if should_remove(avg, grade, cfg):
+                    removed = e.id
+                    self.examples = rest
+                else:
+                    nb = limited_neighbourhood(
+                        e.neighbourhood, match_box or max(cfg.box_sizes), e.average, grade, cfg
+                    )
+                    if nb < e.neighbourhood:
+                        limited = e.id
+                    updated = e.id
+                    self.examples = sort_examples(
+                        [*rest, replace(e, average=avg, matched=n, neighbourhood=nb)]
+                    )
+        if (
+            grade >= cfg.store_grade
+            and quality is not None
+            and f1 is not None
+            and f2 is not None
+            and not is_duplicate(self.examples, quality, cfg.duplicate_box)
+        ):
+            a1, a2, d9 = (float(v) for v in quality)
+            new = StoredGrasp(
+                id=self.next_id, f1=float(f1), f2=float(f2), a1=a1, a2=a2, d9=d9,
+                average=float(grade), matched=1, neighbourhood=float(max(cfg.box_sizes)),
+            )
+            self.next_id += 1
+            stored = new.id
+            self.examples = sort_examples([*self.examples, new])
+        return MemoryUpdate(updated=updated, removed=removed, limited=limited, stored=stored)
+
+    # -- the memory file --
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready dict of the memory (radians and fractions inside)."""
+        return {
+            "format": MEMORY_FORMAT,
+            "version": MEMORY_VERSION,
+            "config": {k: list(v) if isinstance(v, tuple) else v
+                       for k, v in asdict(self.config).items()},
+            "n_trials": self.n_trials,
+            "n_good": self.n_good,
+            "next_id": self.next_id,
+            "examples": [asdict(e) for e in self.examples],
+            "ranges": asdict(self.ranges()),
+        }
+
+    @classmethod
+    def from_dict(cls, data: Any, source: str = "memory") -> Memory:
+        """Rebuild a memory from :meth:`to_dict`'s output; MemoryFileError names what is wrong."""
+        if not isinstance(data, dict) or data.get("format") != MEMORY_FORMAT:
+            raise MemoryFileError(f"{source}: not a grasp_cell memory file (format field)")
+        if data.get("version") != MEMORY_VERSION:
+            raise MemoryFileError(
+                f"{source}: memory version {data.get('version')!r} is not supported "
+                f"(expected {MEMORY_VERSION})"
+            )
+        try:
+            raw_cfg = dict(data["config"])
+            known = LearningConfig.__dataclass_fields__
+            unknown = sorted(set(raw_cfg) - set(known))
+            if unknown:
+                raise MemoryFileError(f"{source}: unknown config field {unknown[0]!r}")
+            if "box_sizes" in raw_cfg:
+                raw_cfg["box_sizes"] = tuple(float(b) for b in raw_cfg["box_sizes"])
+            config = LearningConfig(**raw_cfg)
+            examples = [
+                StoredGrasp(
+                    id=int(e["id"]), f1=float(e["f1"]), f2=float(e["f2"]), a1=float(e["a1"]),
+                    a2=float(e["a2"]), d9=float(e["d9"]), average=float(e["average"]),
+                    matched=int(e["matched"]), neighbourhood=float(e["neighbourhood"]),
+                )
+                for e in data["examples"]
+            ]
+            mem = cls(config=config, examples=sort_examples(examples),
+                      n_trials=int(data["n_trials"]), n_good=int(data["n_good"]),
+                      next_id=int(data["next_id"]))
+        except MemoryFileError:
+            raise
+        except (KeyError, TypeError, ValueError) as exc:
+            raise MemoryFileError(f"{source}: missing or invalid field ({exc!s})") from exc
+        if len({e.id for e in examples}) != len(examples) or any(
+            e.id >= mem.next_id for e in examples
+        ):
+            raise MemoryFileError(f"{source}: example ids are duplicated or >= next_id")
+        return mem
+
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Write the memory as JSON atomically (temp file in the same folder + os.replace)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "w", encoding="utf-8") as f:
+                json.dump(self.to_dict(), f, indent=1)
+                f.write("\n")
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        return path
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> Memory:
+        """Read a memory file; a missing, corrupt or incompatible file raises MemoryFileError."""
+        path = Path(path)
+        try:
+            text = path.read_text(encoding="utf-8")
+        except OSError as exc:
+            raise MemoryFileError(f"{path}: cannot read memory file ({exc.strerror})") from exc
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise MemoryFileError(f"{path}: corrupt memory file (line {exc.lineno}: {exc.msg})") \
+                from exc
+        return cls.from_dict(data, source=str(path))
+
+
+# ---- the selection loop -------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class GraspChoice:
+    """The grasp the selection loop chose, and why."""
+
+    path: str  # one of PATHS
+    f1: float | None = None
+    f2: float | None = None
+    p1: Any = None  # the locator's points (None when nothing was located)
+    p2: Any = None
+    quality: Quality | None = None
+    matched_id: int | None = None  # the example matched in quality space
+    match_box: float | None = None  # the box size it matched with (paper units)
+    expected_grade: float | None = None
+    source_id: int | None = None  # the stored grasp whose (f1, f2) were used (path "stored")
+    candidates: int = 0  # heuristic candidates drawn
+
+
+def _heuristic_candidate(
+    silhouette: Any, locate: GraspLocator, quality: QualityFunction,
+    propose: HeuristicProposer, rng: np.random.Generator, feasible: FeasibilityCheck | None,
+) -> tuple[float, float, Points | None, Quality | None]:
+    """One s5 draw located on the object; points None when it cannot be located or performed."""
+    drawn = propose(silhouette, rng)
+    if drawn is None:
+        return math.nan, math.nan, None, None
+    f1, f2 = drawn
+    pts = _locate(silhouette, locate, feasible, f1, f2)
+    q = quality(silhouette, *pts) if pts is not None else None
+    return float(f1), float(f2), pts, q
+
+
+def _locate(silhouette: Any, locate: GraspLocator, feasible: FeasibilityCheck | None,
+            f1: float, f2: float) -> Points | None:
+    pts = locate(silhouette, f1, f2)
+    if pts is not None and feasible is not None and not feasible(silhouette, *pts):
+        return None
+    return pts
+
+
+def heuristic_grasp(
+    silhouette: Any, locate: GraspLocator, quality: QualityFunction,
+    propose: HeuristicProposer, rng: np.random.Generator, *, path: str = PATH_HEURISTIC,
+    max_tries: int = 20, drawn: int = 0, feasible: FeasibilityCheck | None = None,
+) -> GraspChoice:
+    """The plain heuristic: the first of up to ``max_tries`` s5 candidates that can be located
+    (and, given ``feasible``, performed)."""
+    for i in range(max_tries):
+        f1, f2, pts, q = _heuristic_candidate(silhouette, locate, quality, propose, rng,
+                                              feasible)
+        if pts is not None:
+            return GraspChoice(path=path, f1=f1, f2=f2, p1=pts[0], p2=pts[1], quality=q,
+                               candidates=drawn + i + 1)
+    return GraspChoice(path=PATH_NONE, candidates=drawn + max_tries)
+
+
+def select_grasp(
+    memory: Memory, silhouette: Any, locate: GraspLocator, quality: QualityFunction,
+    propose: HeuristicProposer, rng: np.random.Generator,
+    feasible: FeasibilityCheck | None = None,
+) -> GraspChoice:
+    """The selection loop of section 3.7.
+
+    1. Each stored grasp in list order: locate its (f1, f2) on this object, compute (a1, a2, d9),
+       match against all examples; the first match is used (path "stored").
+    2. Otherwise up to K = ``max_heuristic_tries`` s5 candidates, each of which must match an
+       example and lie in the acceptable ranges (path "matched-heuristic").
+    3. After K consecutive failures, a located s5 candidate is used without the stored
+       knowledge (path "heuristic-fallback"). With an empty memory: path "heuristic".
+
+    Given ``feasible`` (the safety checks), a grasp that fails it counts as not located: stored
+    grasps are skipped and heuristic candidates redrawn, as the real system would not perform
+    an unsafe grasp.
+    """
+    cfg = memory.config
+    if not memory.examples:
+        return heuristic_grasp(silhouette, locate, quality, propose, rng,
+                               max_tries=cfg.max_heuristic_tries, feasible=feasible)
+    for e in memory.examples:
+        pts = _locate(silhouette, locate, feasible, e.f1, e.f2)
+        if pts is None:
+            continue
+        q = quality(silhouette, *pts)
+        if q is None:
+            continue
+        m = memory.match(q)
+        if m is not None:
+            return GraspChoice(path=PATH_STORED, f1=e.f1, f2=e.f2, p1=pts[0], p2=pts[1],
+                               quality=q, matched_id=m.example_id, match_box=m.box,
+                               expected_grade=m.expected_grade, source_id=e.id)
+    ranges = memory.ranges()
+    last: GraspChoice | None = None
+    for i in range(cfg.max_heuristic_tries):
+        f1, f2, pts, q = _heuristic_candidate(silhouette, locate, quality, propose, rng,
+                                              feasible)
+        if pts is None:
+            continue
+        if q is not None and ranges.contains(q):
+            m = memory.match(q)
+            if m is not None:
+                return GraspChoice(path=PATH_MATCHED_HEURISTIC, f1=f1, f2=f2, p1=pts[0],
+                                   p2=pts[1], quality=q, matched_id=m.example_id,
+                                   match_box=m.box, expected_grade=m.expected_grade,
+                                   candidates=i + 1)
+        last = GraspChoice(path=PATH_FALLBACK, f1=f1, f2=f2, p1=pts[0], p2=pts[1], quality=q,
+                           candidates=i + 1)
+    if last is not None:
+        # The most recent located candidate: one more draw would only add another s5 sample.
+        return replace(last, candidates=cfg.max_heuristic_tries)
+    return heuristic_grasp(silhouette, locate, quality, propose, rng, path=PATH_FALLBACK,
+                           max_tries=cfg.max_heuristic_tries, drawn=cfg.max_heuristic_tries,
+                           feasible=feasible)
+
+
+#: A chooser is what a trial backend calls once it has seen the object: silhouette -> choice.
+Chooser = Callable[[Any], GraspChoice]

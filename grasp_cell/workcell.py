@@ -1,0 +1,379 @@
+"""The workcell: the MJCF scene composed with one object, its names, reset and cameras.
+
+The scene (``scenes/workcell.xml``) owns every physical constant. :class:`Workcell` compiles it
+once per object (a body with a free joint, one mesh geom per convex piece, class ``object``),
+resolves every name it needs once into :class:`CellNames`, reads the cell's geometry from the
+compiled model into :class:`CellGeometry`, resets from the ``home`` keyframe with the object
+placed by hand near the work-area centre, and renders the three cameras:
+
+- ``top``: 768 x 576 8-bit grey (what vision sees), from :meth:`Workcell.render_top`;
+- ``side``: 640 x 480 RGB uint8 (black table and backdrop, orange gripper, light object), from
+  :meth:`Workcell.render_side`;
+- ``overview``: 640 x 480 RGB, for videos.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import cv2
+import mujoco
+import numpy as np
+
+from grasp_cell.config import WorkcellConfig
+from grasp_cell.errors import MeshError, SceneError
+
+if TYPE_CHECKING:  # objects.py is owned by the objects engineer; only its interface is used.
+    from grasp_cell.objects import ObjectSpec
+
+#: Names of the cell, looked up in the compiled model (never indices).
+ARM_JOINTS = ("shoulder", "elbow", "quill", "wrist")
+ARM_ACTUATORS = ("shoulder", "elbow", "quill", "wrist")
+FINGER_JOINTS = ("gripper_slide_left", "gripper_slide_right")
+GRIP_ACTUATOR = "gripper_grip"
+PAD_GEOMS = ("gripper_pad_left", "gripper_pad_right")
+FINGER_GEOMS = ("gripper_finger_left", "gripper_finger_right")
+GRIPPER_GEOMS = ("gripper_palm", *FINGER_GEOMS, *PAD_GEOMS)
+TCP_SITE = "gripper_tcp"
+CAMERAS = ("top", "side", "overview")
+OBJECT_BODY = "object"
+OBJECT_JOINT = "object"
+HOME_KEY = "home"
+
+
+def _id(model: mujoco.MjModel, obj: mujoco.mjtObj, name: str) -> int:
+    index = mujoco.mj_name2id(model, obj, name)
+    if index < 0:
+        kind = obj.name.removeprefix("mjOBJ_").lower()
+        raise SceneError(f"scene has no {kind} named {name!r}")
+    return index
+
+
+@dataclass(frozen=True)
+class CellNames:
+    """Ids and addresses of everything the software touches, resolved once by name."""
+
+    arm_qpos: np.ndarray  # (4,) qpos addresses of shoulder, elbow, quill, wrist
+    arm_dof: np.ndarray  # (4,) dof addresses
+    arm_actuators: np.ndarray  # (4,) actuator ids
+    finger_qpos: np.ndarray  # (2,) qpos addresses of the finger slides
+    finger_dof: np.ndarray  # (2,)
+    grip_actuator: int
+    tcp_site: int
+    pad_geoms: tuple[int, int]  # left, right
+    gripper_geoms: frozenset[int]
+    table_geom: int
+    cameras: dict[str, int]
+    home_key: int
+    object_body: int | None  # None when the cell has no object
+    object_qpos: int | None  # qpos address of the object's free joint (pos then quat)
+    object_dof: int | None
+    object_geoms: frozenset[int]
+
+    @classmethod
+    def resolve(cls, model: mujoco.MjModel) -> CellNames:
+        """Look every name up in ``model``; raises SceneError naming the first missing one."""
+        J, A, G = mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_ACTUATOR, mujoco.mjtObj.mjOBJ_GEOM
+        arm_j = [_id(model, J, n) for n in ARM_JOINTS]
+        fin_j = [_id(model, J, n) for n in FINGER_JOINTS]
+        has_object = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, OBJECT_BODY) >= 0
+        obj_body = _id(model, mujoco.mjtObj.mjOBJ_BODY, OBJECT_BODY) if has_object else None
+        obj_joint = _id(model, J, OBJECT_JOINT) if has_object else None
+        obj_geoms = (
+            frozenset(int(g) for g in np.flatnonzero(model.geom_bodyid == obj_body))
+            if has_object
+            else frozenset()
+        )
+        return cls(
+            arm_qpos=np.array([model.jnt_qposadr[j] for j in arm_j]),
+            arm_dof=np.array([model.jnt_dofadr[j] for j in arm_j]),
+            arm_actuators=np.array([_id(model, A, n) for n in ARM_ACTUATORS]),
+            finger_qpos=np.array([model.jnt_qposadr[j] for j in fin_j]),
+            finger_dof=np.array([model.jnt_dofadr[j] for j in fin_j]),
+            grip_actuator=_id(model, A, GRIP_ACTUATOR),
+            tcp_site=_id(model, mujoco.mjtObj.mjOBJ_SITE, TCP_SITE),
+            pad_geoms=(_id(model, G, PAD_GEOMS[0]), _id(model, G, PAD_GEOMS[1])),
+            gripper_geoms=frozenset(_id(model, G, n) for n in GRIPPER_GEOMS),
+            table_geom=_id(model, G, "table"),
+            cameras={n: _id(model, mujoco.mjtObj.mjOBJ_CAMERA, n) for n in CAMERAS},
+            home_key=_id(model, mujoco.mjtObj.mjOBJ_KEY, HOME_KEY),
+            object_body=obj_body,
+            object_qpos=int(model.jnt_qposadr[obj_joint]) if obj_joint is not None else None,
+            object_dof=int(model.jnt_dofadr[obj_joint]) if obj_joint is not None else None,
+            object_geoms=obj_geoms,
+        )
+
+
+@dataclass(frozen=True)
+class CellGeometry:
+    """The cell's dimensions as compiled [m, rad, N]; every value is read from the model by name."""
+
+    table_z: float  # top of the table (0 by convention)
+    work_area_center: np.ndarray  # (2,) x, y of the top camera's view centre
+    work_area_half_extents: np.ndarray  # (2,) half extents along x and y
+    grasp_height: float  # fixed tool-point height for grasping (numeric "grasp_height")
+    approach_height: float  # tool-point height above the target (numeric "approach_height")
+    present_pose: np.ndarray  # (4,) x, y, z, theta of the presentation pose (site "present")
+    home_arm_qpos: np.ndarray  # (4,) shoulder, elbow, quill, wrist at the "home" keyframe
+    inner_link: float  # shoulder-to-elbow distance
+    outer_link: float  # elbow-to-quill distance
+    tcp_z_top: float  # tool-point height with the quill fully up
+    tcp_theta_offset: float  # tool yaw with shoulder + elbow + wrist = 0
+    arm_ranges: np.ndarray  # (4, 2) joint limits
+    gripper_opening: float  # distance between the pad faces when open
+    finger_stroke: float  # travel of each finger from open to its closed limit
+    pad_half_size: np.ndarray  # (3,) pad box half sizes: across (closing axis), width, height
+    finger_half_size: np.ndarray  # (3,) finger plate half sizes, same axes
+    grip_force: float  # squeeze per pad when closed (grip actuator force range x tendon coef)
+    tcp_to_pad_bottom: float  # vertical distance from the tool point down to the pads' bottom
+    tcp_to_finger_bottom: float
+
+    @classmethod
+    def read(cls, model: mujoco.MjModel, names: CellNames) -> CellGeometry:
+        """Measure the cell's geometry from the compiled ``model`` (runs kinematics on a scratch data)."""
+        data = mujoco.MjData(model)
+        mujoco.mj_resetData(model, data)
+        data.qpos[names.arm_qpos] = 0.0
+        data.qpos[names.finger_qpos] = [model.jnt_range[j][0] for j in _joint_ids(model, FINGER_JOINTS)]
+        mujoco.mj_kinematics(model, data)
+
+        def body_xy(name: str) -> np.ndarray:
+            return data.xpos[model.body(name).id][:2].copy()
+
+        shoulder, elbow, quill = body_xy("inner_link"), body_xy("outer_link"), body_xy("quill")
+        tcp = data.site_xpos[names.tcp_site]
+        tcp_xmat = data.site_xmat[names.tcp_site].reshape(3, 3)
+        pad_l, pad_r = names.pad_geoms
+        pad_half = model.geom_size[pad_l].copy()
+        finger_half = model.geom_size[model.geom(FINGER_GEOMS[0]).id].copy()
+        closing_axis = tcp_xmat[:, 0]
+        gap = float(np.dot(data.geom_xpos[pad_l] - data.geom_xpos[pad_r], closing_axis)) - 2 * pad_half[0]
+        finger_ids = _joint_ids(model, FINGER_JOINTS)
+        stroke = float(model.jnt_range[finger_ids[0]][1] - model.jnt_range[finger_ids[0]][0])
+        grip = model.actuator(GRIP_ACTUATOR)
+        tendon = model.tendon(int(grip.trnid[0]))
+        coef = float(model.wrap_prm[model.tendon_adr[tendon.id]])  # both fingers share the same coefficient
+        finger_geom = model.geom(FINGER_GEOMS[0]).id
+        present = model.site("present")
+        present_yaw = _yaw(data.site_xmat[present.id].reshape(3, 3))
+        work = model.site("work_area")
+        table = model.geom("table")
+        key = model.key(HOME_KEY)
+        return cls(
+            table_z=float(data.geom_xpos[table.id][2] + model.geom_size[table.id][2]),
+            work_area_center=data.site_xpos[work.id][:2].copy(),
+            work_area_half_extents=model.site_size[work.id][:2].copy(),
+            grasp_height=float(model.numeric("grasp_height").data[0]),
+            approach_height=float(model.numeric("approach_height").data[0]),
+            present_pose=np.array([*data.site_xpos[present.id], present_yaw]),
+            home_arm_qpos=key.qpos[names.arm_qpos].copy(),
+            inner_link=float(np.linalg.norm(elbow - shoulder)),
+            outer_link=float(np.linalg.norm(quill - elbow)),
+            tcp_z_top=float(tcp[2]),
+            tcp_theta_offset=_yaw(tcp_xmat),
+            arm_ranges=np.array([model.jnt_range[j] for j in _joint_ids(model, ARM_JOINTS)]),
+            gripper_opening=gap,
+            finger_stroke=stroke,
+            pad_half_size=pad_half,
+            finger_half_size=finger_half,
+            grip_force=float(grip.forcerange[1]) * abs(coef),
+            tcp_to_pad_bottom=float(tcp[2] - (data.geom_xpos[pad_l][2] - pad_half[2])),
+            tcp_to_finger_bottom=float(tcp[2] - (data.geom_xpos[finger_geom][2] - finger_half[2])),
+        )
+
+
+def _joint_ids(model: mujoco.MjModel, joint_names: tuple[str, ...]) -> list[int]:
+    return [_id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in joint_names]
+
+
+def _yaw(xmat: np.ndarray) -> float:
+    """Angle of a frame's x axis in the horizontal plane [rad]."""
+    return math.atan2(float(xmat[1, 0]), float(xmat[0, 0]))
+
+
+def compose(obj: ObjectSpec | None, scene: Path) -> mujoco.MjModel:
+    """Compile the scene with ``obj`` added as body/joint ``object`` (class ``object``).
+
+    The object's mass is spread over its convex pieces in proportion to their volumes, so MuJoCo
+    computes the inertia of the whole from the pieces' (convex) shapes.
+    """
+    try:
+        spec = mujoco.MjSpec.from_file(str(scene))
+    except (ValueError, OSError) as exc:
+        raise SceneError(f"{scene}: {exc}") from None
+    if obj is not None:
+        _add_object(spec, obj)
+    try:
+        return spec.compile()
+    except ValueError as exc:
+        raise SceneError(f"{scene}: cannot compile with object {obj.name if obj else None!r}: {exc}") from None
+
+
+def _add_object(spec: mujoco.MjSpec, obj: ObjectSpec) -> None:
+    import trimesh  # only needed when composing an object
+
+    if not obj.pieces:
+        raise MeshError(f"object {obj.name!r}: no convex pieces")
+    if not (obj.mass > 0 and math.isfinite(obj.mass)):
+        raise MeshError(f"object {obj.name!r}: mass must be a positive number of kg, got {obj.mass!r}")
+    volumes = np.array([trimesh.Trimesh(v, f, process=False).convex_hull.volume for v, f in obj.pieces])
+    if not np.all(np.isfinite(volumes)) or volumes.sum() <= 0:
+        raise MeshError(f"object {obj.name!r}: its pieces enclose no volume")
+    default = spec.find_default("object")
+    body = spec.worldbody.add_body(name=OBJECT_BODY)
+    body.add_freejoint(name=OBJECT_JOINT)
+    for i, ((verts, faces), volume) in enumerate(zip(obj.pieces, volumes, strict=True)):
+        mesh = spec.add_mesh(
+            name=f"object_{i}",
+            uservert=np.asarray(verts, dtype=np.float64).ravel().tolist(),
+            userface=np.asarray(faces, dtype=np.int32).ravel().tolist(),
+            inertia=mujoco.mjtMeshInertia.mjMESH_INERTIA_CONVEX,  # the pieces are convex
+        )
+        body.add_geom(
+            default=default,
+            name=f"object_{i}",
+            type=mujoco.mjtGeom.mjGEOM_MESH,
+            meshname=mesh.name,
+            mass=float(obj.mass * volume / volumes.sum()),
+            rgba=list(obj.rgba),
+        )
+
+
+class Workcell:
+    """The cell with (at most) one object, compiled once; reset between trials, never rebuilt.
+
+    Use as a context manager (or call :meth:`close`) so that the renderers are freed.
+    """
+
+    def __init__(self, obj: ObjectSpec | None = None, config: WorkcellConfig = WorkcellConfig()) -> None:
+        self.config = config
+        self.object = obj
+        self.model = compose(obj, config.scene)
+        self.data = mujoco.MjData(self.model)
+        self.names = CellNames.resolve(self.model)
+        self.geometry = CellGeometry.read(self.model, self.names)
+        self._renderers: dict[str, mujoco.Renderer] = {}
+        mujoco.mj_resetDataKeyframe(self.model, self.data, self.names.home_key)
+        mujoco.mj_forward(self.model, self.data)
+
+    # ---- state ----------------------------------------------------------------------------------
+    def reset(self, rng: np.random.Generator) -> None:
+        """Home keyframe; the object placed by hand near the work-area centre, then settled.
+
+        The position jitter (uniform, +-``config.place_jitter`` in x and y) and the yaw (uniform in
+        [0, 2 pi)) are drawn from ``rng``; the object falls ``config.drop_gap`` onto the table and
+        is stepped (arm at home) until it rests.
+        """
+        m, d, n = self.model, self.data, self.names
+        mujoco.mj_resetDataKeyframe(m, d, n.home_key)
+        if n.object_qpos is not None:
+            jitter = rng.uniform(-self.config.place_jitter, self.config.place_jitter, size=2)
+            yaw = rng.uniform(0.0, 2.0 * math.pi)
+            a = n.object_qpos
+            d.qpos[a : a + 2] = self.geometry.work_area_center + jitter
+            d.qpos[a + 2] = self.geometry.table_z + self.config.drop_gap
+            d.qpos[a + 3 : a + 7] = [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
+            self._settle_object()
+        d.time = 0.0
+        mujoco.mj_forward(m, d)
+
+    def _settle_object(self) -> None:
+        m, d, cfg = self.model, self.data, self.config
+        dof = self.names.object_dof
+        assert dof is not None
+        chunk = max(1, round(cfg.settle_hold_s / m.opt.timestep))
+        for _ in range(max(1, math.ceil(cfg.settle_max_s / (chunk * m.opt.timestep)))):
+            mujoco.mj_step(m, d, chunk)
+            v = d.qvel[dof : dof + 6]
+            if np.linalg.norm(v[:3]) < cfg.settle_speed and np.linalg.norm(v[3:]) < cfg.settle_spin:
+                return
+
+    def step(self, nstep: int = 1) -> None:
+        """Advance the physics ``nstep`` steps with the current controls."""
+        mujoco.mj_step(self.model, self.data, nstep)
+
+    def object_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """The object's body position (3,) [m] and quaternion (4,) (w, x, y, z), from qpos."""
+        a = self.names.object_qpos
+        if a is None:
+            raise SceneError("this cell has no object")
+        return self.data.qpos[a : a + 3].copy(), self.data.qpos[a + 3 : a + 7].copy()
+
+    def object_lowest_z(self) -> float:
+        """Height [m] of the object's lowest point (needs current kinematics: call mj_forward)."""
+        if not self.names.object_geoms:
+            raise SceneError("this cell has no object")
+        m, d = self.model, self.data
+        lows = []
+        for g in self.names.object_geoms:
+            mesh = m.mesh(int(m.geom_dataid[g]))
+            verts = m.mesh_vert[mesh.vertadr[0] : mesh.vertadr[0] + mesh.vertnum[0]]
+            lows.append((verts @ d.geom_xmat[g].reshape(3, 3).T + d.geom_xpos[g])[:, 2].min())
+        return float(min(lows))
+
+    def pad_forces(self) -> np.ndarray:
+        """Contact normal force [N] on the left and right pad from the object, summed over contacts."""
+        m, d, n = self.model, self.data, self.names
+        out = np.zeros(2)
+        f6 = np.zeros(6)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            g1, g2 = int(c.geom1), int(c.geom2)
+            for side, pad in enumerate(n.pad_geoms):
+                if (g1 == pad and g2 in n.object_geoms) or (g2 == pad and g1 in n.object_geoms):
+                    mujoco.mj_contactForce(m, d, i, f6)
+                    out[side] += f6[0]
+        return out
+
+    def gripper_touches_object(self) -> bool:
+        """Whether any gripper geom (pads, fingers, palm) is in contact with the object."""
+        n = self.names
+        for i in range(self.data.ncon):
+            c = self.data.contact[i]
+            g1, g2 = int(c.geom1), int(c.geom2)
+            if (g1 in n.gripper_geoms and g2 in n.object_geoms) or (g2 in n.gripper_geoms and g1 in n.object_geoms):
+                return True
+        return False
+
+    # ---- rendering ------------------------------------------------------------------------------
+    def render(self, camera: str) -> np.ndarray:
+        """RGB uint8 (H, W, 3) image of a named camera at its MJCF resolution (row 0 at the top)."""
+        if camera not in self.names.cameras:
+            raise SceneError(f"no camera named {camera!r}; cameras are {', '.join(CAMERAS)}")
+        renderer = self._renderers.get(camera)
+        if renderer is None:
+            width, height = self.model.cam_resolution[self.names.cameras[camera]]
+            renderer = mujoco.Renderer(self.model, int(height), int(width))
+            self._renderers[camera] = renderer
+        # kinematics of the current state (cheap), so the image shows exactly qpos.
+        mujoco.mj_kinematics(self.model, self.data)
+        mujoco.mj_camlight(self.model, self.data)
+        renderer.update_scene(self.data, camera=camera)
+        return renderer.render()
+
+    def render_top(self) -> np.ndarray:
+        """The top camera's 8-bit grey image, (576, 768) uint8: what vision sees."""
+        return cv2.cvtColor(self.render("top"), cv2.COLOR_RGB2GRAY)
+
+    def render_side(self) -> np.ndarray:
+        """The side camera's RGB image, (480, 640, 3) uint8.
+
+        Colours (for grading): table and backdrop black (~8/255), gripper orange (R high, B low),
+        arm dark blue-grey, objects light (their ObjectSpec rgba).
+        """
+        return self.render("side")
+
+    def close(self) -> None:
+        """Free the renderers (idempotent)."""
+        for renderer in self._renderers.values():
+            renderer.close()
+        self._renderers.clear()
+
+    def __enter__(self) -> Workcell:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

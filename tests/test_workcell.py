@@ -1,0 +1,225 @@
+"""The cell: scene, names, reset, cameras, gripper physics (issue 2). All measured in the sim."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import grasp_cell  # noqa: F401  (selects the OpenGL backend before mujoco is imported)
+import mujoco
+import numpy as np
+import pytest
+import trimesh
+
+from grasp_cell.action import Arm, GripperState
+from grasp_cell.config import WorkcellConfig
+from grasp_cell.errors import MeshError, SceneError
+from grasp_cell.workcell import Workcell
+
+
+@dataclass(frozen=True)
+class _Spec:
+    """Test double of grasp_cell.objects.ObjectSpec (same interface), from trimesh primitives."""
+
+    name: str
+    mass: float
+    pieces: tuple
+    rgba: tuple = (0.9, 0.9, 0.9, 1.0)
+    description: str = ""
+
+
+def box_spec(sx: float, sy: float, sz: float, mass: float) -> _Spec:
+    mesh = trimesh.creation.box(extents=(sx, sy, sz))
+    mesh.apply_translation((0, 0, sz / 2))  # object frame: z = 0 at the lowest vertex
+    return _Spec("box", mass, ((np.asarray(mesh.vertices), np.asarray(mesh.faces, dtype=np.int32)),))
+
+
+def cylinder_spec(radius: float, height: float, mass: float) -> _Spec:
+    mesh = trimesh.creation.cylinder(radius=radius, height=height, sections=32)
+    mesh.apply_translation((0, 0, height / 2))
+    return _Spec("cylinder", mass, ((np.asarray(mesh.vertices), np.asarray(mesh.faces, dtype=np.int32)),))
+
+
+SCENE = WorkcellConfig().scene
+
+
+def test_scene_loads_on_its_own() -> None:
+    m = mujoco.MjModel.from_xml_path(str(SCENE))
+    # 4 arm joints + 2 finger slides; 4 arm servos + 1 grip; 3 cameras.
+    assert (m.nq, m.nu, m.ncam) == (6, 5, 3)
+    assert m.key("home").qpos.shape == (6,)
+
+
+def test_everything_is_named_and_found_by_name() -> None:
+    with Workcell(box_spec(0.05, 0.04, 0.04, 0.2)) as cell:
+        m = cell.model
+        for kind, count in [
+            (mujoco.mjtObj.mjOBJ_BODY, m.nbody),
+            (mujoco.mjtObj.mjOBJ_JOINT, m.njnt),
+            (mujoco.mjtObj.mjOBJ_ACTUATOR, m.nu),
+            (mujoco.mjtObj.mjOBJ_CAMERA, m.ncam),
+            (mujoco.mjtObj.mjOBJ_GEOM, m.ngeom),
+            (mujoco.mjtObj.mjOBJ_SITE, m.nsite),
+        ]:
+            names = [mujoco.mj_id2name(m, kind, i) for i in range(1 if kind == mujoco.mjtObj.mjOBJ_BODY else 0, count)]
+            assert all(names), f"unnamed {kind.name}: {names}"
+            assert len(set(names)) == len(names)
+        assert cell.names.object_qpos == m.joint("object").qposadr[0]
+        assert set(cell.names.cameras) == {"top", "side", "overview"}
+
+
+def test_missing_name_is_a_scene_error(tmp_path) -> None:
+    text = SCENE.read_text().replace('name="top"', 'name="top_cam"')
+    bad = SCENE.parent / "_test_bad_scene.xml"
+    try:
+        bad.write_text(text)
+        with pytest.raises(SceneError, match="camera named 'top'"):
+            Workcell(None, WorkcellConfig(scene=bad))
+    finally:
+        bad.unlink()
+
+
+def test_random_controls_one_second_no_warnings() -> None:
+    rng = np.random.default_rng(1)
+    with Workcell(cylinder_spec(0.025, 0.05, 0.2)) as cell:
+        cell.reset(rng)
+        m, d = cell.model, cell.data
+        lo, hi = m.actuator_ctrlrange[:, 0], m.actuator_ctrlrange[:, 1]
+        for _ in range(int(round(1.0 / m.opt.timestep / 10))):
+            d.ctrl[:] = rng.uniform(lo, hi)
+            mujoco.mj_step(m, d, 10)
+        assert d.time == pytest.approx(1.0 + 0.0, abs=0.01)
+        assert all(w.number == 0 for w in d.warning), [(i, w.number) for i, w in enumerate(d.warning)]
+        assert np.all(np.isfinite(d.qpos))
+
+
+def test_geometry_matches_the_cameras_and_home() -> None:
+    with Workcell() as cell:
+        g, m = cell.geometry, cell.model
+        assert g.table_z == pytest.approx(0.0, abs=1e-9)
+        assert 0.08 <= g.gripper_opening <= 0.11
+        # the top camera sees the work area at 0.5 mm/px: 576 rows span 2 * half-extent x.
+        cam = m.camera("top")
+        height = cam.pos[2] - g.table_z
+        span = 2 * height * math.tan(math.radians(m.cam_fovy[cam.id]) / 2)
+        assert span == pytest.approx(2 * g.work_area_half_extents[0], rel=0.01)
+        assert tuple(m.cam_resolution[cam.id]) == (768, 576)
+        assert span / 576 == pytest.approx(0.0005, rel=0.01)
+        # home is out of the top view: no arm or gripper geom projects into the image.
+        mujoco.mj_forward(m, cell.data)
+        for gid in range(m.ngeom):
+            if m.geom_bodyid[gid] == 0:
+                continue
+            x, y = cell.data.geom_xpos[gid][:2]
+            inside = abs(x - g.work_area_center[0]) < g.work_area_half_extents[0] + 0.05 and abs(y) < g.work_area_half_extents[1] + 0.05
+            assert not inside, m.geom(gid).name
+
+
+def test_top_image_format_and_content() -> None:
+    with Workcell(box_spec(0.06, 0.04, 0.03, 0.2)) as cell:
+        cell.reset(np.random.default_rng(0))
+        image = cell.render_top()
+        assert image.shape == (576, 768) and image.dtype == np.uint8 and image.ndim == 2
+        # a bright object on a dark table; its area matches 60 x 40 mm at 0.5 mm/px (+- 10%).
+        assert np.median(image) < 30
+        bright = int(np.count_nonzero(image > 128))
+        assert bright == pytest.approx((60 / 0.5) * (40 / 0.5), rel=0.1)
+        side = cell.render_side()
+        assert side.shape == (480, 640, 3) and side.dtype == np.uint8
+
+
+def test_same_seed_same_images_and_qpos() -> None:
+    spec = box_spec(0.08, 0.03, 0.03, 0.2)
+    with Workcell(spec) as a, Workcell(spec) as b:
+        a.reset(np.random.default_rng(7))
+        b.reset(np.random.default_rng(7))
+        assert a.data.qpos.tobytes() == b.data.qpos.tobytes()
+        assert a.render_top().tobytes() == b.render_top().tobytes()
+        # a reset of a used cell gives the same state again (compiled once, reset from the keyframe).
+        a.step(100)
+        a.reset(np.random.default_rng(7))
+        assert a.data.qpos.tobytes() == b.data.qpos.tobytes()
+        b.reset(np.random.default_rng(8))
+        assert a.data.qpos.tobytes() != b.data.qpos.tobytes()
+
+
+def test_object_rests_near_the_centre_after_reset() -> None:
+    with Workcell(cylinder_spec(0.03, 0.04, 0.3)) as cell:
+        for seed in range(3):
+            cell.reset(np.random.default_rng(seed))
+            pos, _ = cell.object_pose()
+            assert np.all(np.abs(pos[:2] - cell.geometry.work_area_center) <= cell.config.place_jitter + 1e-3)
+            assert cell.object_lowest_z() == pytest.approx(0.0, abs=5e-4)
+            dof = cell.names.object_dof
+            assert np.linalg.norm(cell.data.qvel[dof : dof + 3]) < 2e-3
+
+
+def test_bad_mass_is_refused() -> None:
+    with pytest.raises(MeshError, match="mass"):
+        Workcell(box_spec(0.05, 0.04, 0.04, -1.0))
+
+
+def _grasp_centre(cell: Workcell, arm: Arm) -> tuple[float, float, float]:
+    """Grasp the object at its centre across its frame's x axis; returns (x, y, theta)."""
+    pos, quat = cell.object_pose()
+    theta = 2 * math.atan2(quat[3], quat[0])  # grasping line along the object's x axis
+    theta = math.atan2(math.sin(theta), math.cos(theta))
+    assert arm.approach(pos[0], pos[1], theta).reached
+    assert arm.descend().reached
+    return float(pos[0]), float(pos[1]), theta
+
+
+@pytest.mark.parametrize("width", [0.03, 0.07])
+def test_close_squeezes_with_the_fixed_force(width: float) -> None:
+    with Workcell(box_spec(width, 0.04, 0.04, 0.2)) as cell:
+        cell.reset(np.random.default_rng(3))
+        arm = Arm(cell)
+        _grasp_centre(cell, arm)
+        assert arm.close() is GripperState.CLOSED_ON_OBJECT
+        cell.step(50)
+        forces = cell.pad_forces()
+        assert forces == pytest.approx([cell.geometry.grip_force] * 2, rel=0.05)
+        assert arm.finger_gap() == pytest.approx(width, abs=1e-3)
+
+
+def test_lift_carries_a_centred_03kg_box() -> None:
+    with Workcell(box_spec(0.04, 0.06, 0.04, 0.3)) as cell:
+        cell.reset(np.random.default_rng(4))
+        arm = Arm(cell)
+        x, y, theta = _grasp_centre(cell, arm)
+        arm.close()
+        tcp0, (obj0, _) = arm.pose(), cell.object_pose()
+        assert arm.move(x, y, cell.geometry.grasp_height + 0.100, theta).reached
+        cell.step(100)  # hold 0.2 s
+        tcp1, (obj1, _) = arm.pose(), cell.object_pose()
+        assert obj1[2] - obj0[2] == pytest.approx(0.100, abs=2e-3)
+        slip = np.linalg.norm((obj1 - tcp1[:3]) - (obj0 - tcp0[:3]))
+        assert slip < 1e-3
+
+
+def _bar_tilt_after_lift(offset: float) -> float:
+    """Grip a 0.5 kg, 200 mm bar ``offset`` from its centre, lift and hold 1 s; tilt [rad]."""
+    with Workcell(box_spec(0.20, 0.03, 0.03, 0.5)) as cell:
+        cell.reset(np.random.default_rng(5))
+        arm = Arm(cell)
+        pos, quat = cell.object_pose()
+        yaw = 2 * math.atan2(quat[3], quat[0])
+        axis = np.array([math.cos(yaw), math.sin(yaw)])
+        gx, gy = pos[:2] + offset * axis
+        theta = yaw + math.pi / 2  # grasping line across the bar
+        arm.approach(gx, gy, theta)
+        arm.descend()
+        arm.close()
+        arm.lift()
+        cell.step(500)
+        _, q = cell.object_pose()
+        z_axis = np.array(
+            [2 * (q[1] * q[3] + q[0] * q[2]), 2 * (q[2] * q[3] - q[0] * q[1]), 1 - 2 * (q[1] ** 2 + q[2] ** 2)]
+        )
+        return float(math.acos(np.clip(z_axis[2], -1.0, 1.0)))
+
+
+def test_soft_pads_resist_rotation_only_up_to_a_torque() -> None:
+    # centred: held level; 80 mm off the centre of mass (0.39 N m > 0.2 N m): the bar turns.
+    assert _bar_tilt_after_lift(0.0) < math.radians(2)
+    assert _bar_tilt_after_lift(0.08) > math.radians(20)
