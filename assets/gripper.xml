@@ -36,14 +36,18 @@
              condim 4: sliding + torsional friction (the paper's soft-finger resistance to
              rotation about the grasping line).
              friction: slide 1.0 (rubber on plastic/wood); torsion 0.01 m = (2/3)*mu*a for a
-             contact patch of radius a ~ 15 mm on a 24 mm pad. Two pads at F = 10 N then resist
-             at most 2 * 0.01 * 10 = 0.2 N m: a 0.5 kg object gripped more than ~4 cm from its
-             centre of mass turns (0.5 * 9.81 * 0.04 = 0.196 N m), a 0.1 kg object holds
-             anywhere within 0.2 m; sliding capacity 2 * 1.0 * 10 = 20 N holds any object < 2 kg.
-             solref 0.01 (>= 2 * timestep 0.002): stiff but stable; solimp 0.95 0.99 0.001: the
-             pad compresses ~0.1 mm at 10 N (measured, shared notes). -->
+             contact patch of radius a ~ 15 mm on a 24 mm pad: two pads at F = 10 N resist
+             2 * 0.01 * 10 = 0.2 N m by torsion alone; on a flat face the several contact points'
+             sliding friction adds to it, measured ~0.3 N m in all: a 0.5 kg bar gripped 80 mm
+             from its centre of mass (0.39 N m) turns ~29 deg, centred it stays level; a 0.1 kg
+             one holds anywhere (assets/README.md). Sliding capacity 2 * 1.0 * 10 = 20 N.
+             solref 0.004 = 2 * timestep, the stiffest MuJoCo accepts: MuJoCo's friction is soft
+             (a held object creeps by about its velocity change x timeconst under the arm's
+             accelerations); measured creep of a held box over the fast carry to the presentation
+             pose: 13 mm at solref 0.01, 3.5 mm at 0.004 (1.5 mm at the carry speed).
+             solimp 0.95 0.99 0.001: the pad compresses ~0.1 mm at 10 N. -->
         <geom type="box" size="0.002 0.012 0.012" mass="0.002" priority="1" condim="4"
-              friction="1.0 0.01 0.0001" solref="0.01 1" solimp="0.95 0.99 0.001"
+              friction="1.0 0.01 0.0001" solref="0.004 1" solimp="0.95 0.99 0.001"
               rgba="0.80 0.25 0.02 1"/>
       </default>
     </default>

@@ -19,7 +19,7 @@ import mujoco
 import numpy as np
 
 from grasp_cell.config import ActionConfig
-from grasp_cell.errors import UnreachableError
+from grasp_cell.errors import ConfigError, SceneError, UnreachableError
 from grasp_cell.workcell import CellGeometry, Workcell
 
 _JOINT_LABELS = ("shoulder", "elbow", "quill", "wrist")
@@ -76,7 +76,7 @@ class ScaraKinematics:
     def from_geometry(cls, g: CellGeometry, elbow: int = 1) -> ScaraKinematics:
         """Kinematics of the compiled cell."""
         if elbow not in (1, -1):
-            raise ValueError(f"elbow must be +1 or -1, got {elbow!r}")
+            raise ConfigError(f"ActionConfig.elbow must be +1 or -1, got {elbow!r}")
         return cls(g.inner_link, g.outer_link, g.tcp_z_top, g.tcp_theta_offset, g.arm_ranges, elbow)
 
     def fk(self, q: np.ndarray) -> np.ndarray:
@@ -91,9 +91,11 @@ class ScaraKinematics:
             ]
         )
 
-    def ik(self, x: float, y: float, z: float, theta: float) -> np.ndarray:
+    def ik(self, x: float, y: float, z: float, theta: float, wrist_near: float | None = None) -> np.ndarray:
         """Joint vector (4,) reaching the tool pose; raises UnreachableError outside the workspace
-        or the joint limits. The wrist angle is taken in (-pi, pi], always inside its +-277 deg."""
+        or the joint limits. The wrist angle is taken in (-pi, pi] (always inside its +-277 deg),
+        or, given ``wrist_near``, as the equivalent angle within the limits nearest to it (so a
+        move never spins the wrist more than half a turn)."""
         l1, l2 = self.inner_link, self.outer_link
         r2 = x * x + y * y
         c2 = (r2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
@@ -106,6 +108,11 @@ class ScaraKinematics:
         q1 = wrap_angle(math.atan2(y, x) - math.atan2(l2 * math.sin(q2), l1 + l2 * math.cos(q2)))
         q3 = self.tcp_z_top - z
         q4 = wrap_angle(theta - self.theta_offset - q1 - q2)
+        if wrist_near is not None:
+            lo, hi = self.ranges[3]
+            turns = np.arange(-2, 3) * 2.0 * math.pi + q4
+            turns = turns[(turns >= lo) & (turns <= hi)]
+            q4 = float(turns[np.argmin(np.abs(turns - wrist_near))])
         q = np.array([q1, q2, q3, q4])
         eps = 1e-9
         for i, label in enumerate(_JOINT_LABELS):
@@ -130,7 +137,7 @@ class Arm:
         m, n = cell.model, cell.names
         act = n.arm_actuators
         if not np.array_equal(act, np.arange(act[0], act[0] + 4)):
-            raise ValueError("arm actuators must be contiguous")  # lets a move write one slice
+            raise SceneError("the arm actuators shoulder..wrist must be consecutive")  # one ctrl slice
         self._ctrl = slice(int(act[0]), int(act[0]) + 4)
         # position servo: force = kp (ctrl - q) - kv qdot; feeding ctrl = q_d + (kv/kp) qdot_d
         # removes the velocity lag of the servo.
@@ -167,7 +174,7 @@ class Arm:
         Done when within ``config.position_tolerance`` and ``config.angle_tolerance``; reports
         ``reached=False`` if the servos do not settle within ``config.settle_timeout``.
         """
-        q_goal = self.kin.ik(x, y, z, theta)
+        q_goal = self.kin.ik(x, y, z, theta, wrist_near=float(self.cell.data.qpos[self.cell.names.arm_qpos[3]]))
         self._target = np.array([x, y, z, theta], dtype=float)
         return self._run(q_goal, self._target)
 
@@ -184,7 +191,10 @@ class Arm:
         q0 = self.joints()
         dq = q_goal - q0
         # minimum-jerk duration: peak speed 1.875 * |dq| / T must stay under max_speed.
-        duration = max(cfg.min_duration, float(np.max(1.875 * np.abs(dq) / np.asarray(cfg.max_speed))))
+        speed = np.asarray(cfg.max_speed)
+        if self.gripper_state() is GripperState.CLOSED_ON_OBJECT:
+            speed = speed * cfg.carry_speed_scale
+        duration = max(cfg.min_duration, float(np.max(1.875 * np.abs(dq) / speed)))
         sub = max(1, cfg.servo_substeps)
         nset = max(1, math.ceil(duration / (sub * m.opt.timestep)))
         # each set-point is held for `sub` steps: sample the profile at the middle of its hold.

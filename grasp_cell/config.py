@@ -56,6 +56,9 @@ class ActionConfig:
     #: wrist [rad/s]. A minimum-jerk profile peaks at 1.875 x the mean speed, so a 120 deg
     #: shoulder swing takes ~0.5 s.
     max_speed: tuple[float, float, float, float] = (8.0, 10.0, 1.0, 12.0)
+    #: speed factor while the gripper holds an object (payload-dependent speed, as industrial
+    #: controllers do): halves the soft-friction creep of the object in the pads.
+    carry_speed_scale: float = 0.5
     #: shortest trajectory [s] (fast servos; keeps short hops smooth).
     min_duration: float = 0.12
     #: after the trajectory, how long [s] the servos may take to settle before the move fails.
@@ -100,17 +103,23 @@ class DecompositionConfig:
 class ObjectsConfig:
     """Limits and defaults for objects (section "objects", :mod:`grasp_cell.objects`).
 
-    ``max_grasp_width_m``, ``finger_width_m`` and ``work_area_m`` are placeholders until the
-    workcell section exposes the gripper opening, pad width and work area: they must then be
-    read from there (the MJCF owns the gripper's geometry).
+    ``max_grasp_width_m``, ``finger_width_m`` and ``work_area_m`` mirror the MJCF (the cell owns
+    them: ``assets/gripper.xml`` pads, ``scenes/workcell.xml`` site ``work_area``); the workcell
+    should pass its compiled values (``replace(ObjectsConfig(), max_grasp_width_m=...)``) so the
+    two cannot drift apart.
     """
 
-    #: gripper opening [m]: an object must fit between the open jaws across some grasp
-    max_grasp_width_m: float = 0.10
-    #: finger (pad) width [m]: the strip of the object the jaws close on
-    finger_width_m: float = 0.02
-    #: work area (x, y) [m]: the object's footprint must fit in it at any yaw
-    work_area_m: tuple[float, float] = (0.40, 0.30)
+    #: gripper opening [m]: pad inner faces at +-45 mm when open (assets/gripper.xml)
+    max_grasp_width_m: float = 0.090
+    #: clearance [m] kept between object and open jaws (both sides together), for the
+    #: vision/calibration error of a few mm per side
+    grasp_clearance_m: float = 0.010
+    #: finger (pad) width [m]: the 24 mm pads; the strip of the object the jaws close on
+    finger_width_m: float = 0.024
+    #: work area (x, y) [m]: site work_area, 2 x (0.144, 0.192); the footprint must fit at any yaw
+    work_area_m: tuple[float, float] = (0.288, 0.384)
+    #: smallest largest-dimension [m]: below this a mesh is almost surely in the wrong units
+    min_size_m: float = 0.010
     #: tallest object [m] that passes under the raised gripper
     max_height_m: float = 0.20
     #: density [kg/m^3] used for a mesh given without a mass: hollow plastic / light wood
@@ -190,6 +199,14 @@ class GradingConfig:
     gripper_hue_min_wrap: int = 175  #: ... or [min_wrap, 180)
     gripper_saturation_min: int = 170  #: orange gripper pixels are strongly saturated
     min_object_px: int = 30  #: fewer object pixels than this below the gripper: not held
+    #: depth of the lowest point = tool point's depth - depth_fraction x the near extent of the
+    #: object (top-image profile, max within +-profile_window of the lowest pixel's lateral
+    #: position). Measured on 14 objects x 4 poses (rotations about the grasping line 0..35 deg,
+    #: lowest point up to 50 mm below the camera axis): worst error 1.57 mm, mean 0.53 mm, and
+    #: 1.26 mm where the lowest point is within 28 mm of the axis (sag < ~12 mm). 1.0 (exactly the
+    #: near side, right for flat bottoms) gave 1.76 mm worst; 0.5 without the profile, 2.6 mm.
+    depth_fraction: float = 0.75
+    profile_window: float = 0.008  #: m
 
 # ---- section: section 2 study: cones, strategies, mechanical model (issue 4) --------------------
 
@@ -226,7 +243,7 @@ class StrategyConfig:
     s3_f2_sigma: float = 0.30
     s4_f1_sigma_h1: float = 0.35
     s4_f2_sigma: float = 0.17
-    s5_f1_sigma_h1: float = 0.30
+    s5_f1_sigma_h1: float = 0.25
     s5_f2_sigma: float = 0.15
     s5_bias: float = 0.5  # mean of f2 = s5_bias * (angle from the normal at p1 to the centre)
     s5_bias_max: float = 0.15  # rad, cap on that shift ("slightly shifted")
@@ -256,13 +273,13 @@ class MechanicsConfig:
     ``density_kg_m3`` the weight scale (uniform density of the cones).
     """
 
-    # Calibrated against the paper's Table 1 (Nelder-Mead on mean, stdv, prob80..95 of s1..s5,
-    # seed 0, mu fixed at 30 deg; see docs/features.md). best = 2*k_mus_force: only a grasp
-    # with a1 = a2 = 0 through the solid's centre of mass grades 100, so grades spread over
-    # 60..100 as in Table 1.
-    k_mus_force: float = 0.0030
-    best: float = 0.0060
-    sigma: float = 0.0142
+    # Calibrated against the paper's Table 1 by study.calibrate_mechanics (least squares over
+    # its 30 cells, seed 0, mu fixed at 30 deg; see docs/features.md). best = 2*k_mus_force:
+    # only a grasp with a1 = a2 = 0 through the solid's centre of mass grades 100, so grades
+    # spread over 60..100 as in Table 1.
+    k_mus_force: float = 0.0040
+    best: float = 0.0080
+    sigma: float = 0.0134
     mu: float = 0.5235987755982988  # rad (30 deg), a round value: Table 5's angle bins edge on it
     density_kg_m3: float = 1000.0
     g: float = 9.81
@@ -291,6 +308,39 @@ class StudyConfig:
     mechanics: MechanicsConfig = field(default_factory=MechanicsConfig)
 
 # ---- section: control / trial (issue 5) ---------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class TrialConfig:
+    """One grasping trial end to end (:mod:`grasp_cell.control`, paper section 3)."""
+
+    #: heuristic strategy used when a trial is given no other grasp choice (s1..s5)
+    strategy: str = "s5"
+    #: moves with the object in the gripper (lift, carry to the side camera, put back) run at this
+    #: fraction of ActionConfig.max_speed. At full speed the 0.8 m swing to the side camera
+    #: flings a centre-grasped 0.45 kg cone (o1) out of the pads (measured: inertial torque beyond
+    #: the pads' torsional friction); at 0.5 it sags 1.2 mm, at 0.25 the longer hold lets it creep
+    #: (3.9 mm). Moves without an object keep the full speed.
+    carry_speed_scale: float = 0.5
+    #: after the carry the servos settle this long [s] before the first side frame
+    present_settle_s: float = 0.1
+    #: side frames taken for the minimal height (the object may still swing), this far apart [s]
+    side_frames: int = 3
+    side_interval_s: float = 0.1
+    #: height [m] of the plane the grasp points are mapped through (calibration parallax);
+    #: None: the cell's grasping height, where the pads meet the object
+    map_height: float | None = None
+    #: Appendix B uses the cell's gripper (opening, 24 mm pad width, pad + finger thickness) with
+    #: its footprint starting this far [m] outside each contact point. A 24 mm flat pad on a
+    #: tapered outline, or a few degrees off the normal, first touches ~12 mm x tan(angle) beyond
+    #: the contact (harmless: the jaws still close on it); with the study's 1.5 mm only 3-33 % of
+    #: s5's grasps on o1-o5 and stone1 passed, with 4 mm 59-89 % (measured, 80 grasps each). A
+    #: finger landing on the object is still refused.
+    safety_margin_m: float = 0.004
+    #: video (only with --video): camera, size (width, height) [px] and frame rate [1/s]
+    video_camera: str = "overview"
+    video_size: tuple[int, int] = (480, 360)
+    video_fps: float = 25.0
 
 # ---- section: learning / experiments (issue 6) --------------------------------------------------
 
@@ -353,4 +403,39 @@ EXPERIMENT2 = ExperimentConfig(
     iterations=(15,),
     baseline_iterations=5,
     random_order=True,
+)
+
+# ---- section: reproduce (issue 6, `grasp-cell reproduce`) ---------------------------------------
+
+
+@dataclass(frozen=True)
+class ReproduceConfig:
+    """Sizes of one ``grasp-cell reproduce`` run (:mod:`grasp_cell.reproduce`).
+
+    ``None`` keeps the paper's value (the study's 20 cones x 100 grasps, the experiments'
+    sessions and iterations). ``experiment2_objects`` picks a subset of Experiment 2's objects
+    by index into ``EXPERIMENT2.objects`` (the mechanical backend maps index i to cone i).
+    """
+
+    study_objects: int | None = None
+    study_grasps_per_object: int | None = None
+    experiment1_iterations: tuple[int, ...] | None = None
+    experiment1_baseline: int | None = None
+    experiment2_objects: tuple[int, ...] | None = None
+    experiment2_iterations: tuple[int, ...] | None = None
+    experiment2_baseline: int | None = None
+
+
+REPRODUCE_FULL = ReproduceConfig()
+
+#: ``--quick``: a few minutes under OSMesa in CI. Experiment 2 keeps a cone, a heavy stone, the
+#: cup, the light soda can, the ball and the hammer, so its mix of easy and hard objects stays.
+REPRODUCE_QUICK = ReproduceConfig(
+    study_objects=5,
+    study_grasps_per_object=40,
+    experiment1_iterations=(3,),
+    experiment1_baseline=2,
+    experiment2_objects=(0, 5, 8, 9, 10, 13),
+    experiment2_iterations=(2,),
+    experiment2_baseline=1,
 )

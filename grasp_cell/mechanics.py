@@ -93,7 +93,8 @@ def rotation_torque(
     p1 = np.atleast_2d(np.asarray(p1, float))
     line = np.atleast_2d(np.asarray(p2, float)) - p1
     width = np.maximum(np.hypot(line[:, 0], line[:, 1]), 1e-12)
-    arm_px = (line[:, 0] * (props.com_xy[1] - p1[:, 1]) - line[:, 1] * (props.com_xy[0] - p1[:, 0])) / width
+    rel = props.com_xy - p1
+    arm_px = (line[:, 0] * rel[:, 1] - line[:, 1] * rel[:, 0]) / width
     return props.mass_kg * config.g * np.abs(arm_px) * m_per_px
 
 

@@ -19,6 +19,7 @@ import json
 import math
 import os
 import tempfile
+import zipfile
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, replace
 from functools import lru_cache
@@ -182,11 +183,17 @@ def _footprint_diameter(spec: ObjectSpec) -> float:
 
 def check_fits(spec: ObjectSpec, config: ObjectsConfig, source: str) -> None:
     """Raise MeshError (naming ``source``) if the object does not fit the gripper or the cell."""
+    largest = float(spec.extents.max())
+    if largest < config.min_size_m:
+        raise MeshError(f"{source}: too small: {largest * 1e3:.1f} mm across < {config.min_size_m * 1e3:.0f} mm "
+                        "(wrong units? --scale converts the file's units to metres)")
     width, _ = grasp_width(spec, config.finger_width_m)
-    if width > config.max_grasp_width_m:
+    fits = config.max_grasp_width_m - config.grasp_clearance_m
+    if width > fits:
         raise MeshError(
             f"{source}: too wide for the gripper: the narrowest grasp through the centre of mass spans "
-            f"{width * 1e3:.0f} mm > opening {config.max_grasp_width_m * 1e3:.0f} mm (try a smaller --scale)"
+            f"{width * 1e3:.0f} mm > {fits * 1e3:.0f} mm ({config.max_grasp_width_m * 1e3:.0f} mm opening less "
+            f"{config.grasp_clearance_m * 1e3:.0f} mm clearance; try a smaller --scale)"
         )
     diameter = _footprint_diameter(spec)
     if diameter > min(config.work_area_m):
@@ -233,7 +240,7 @@ def _resting_rotation(points: np.ndarray, com: np.ndarray, min_tip_rad: float) -
         if best_key is None or key < best_key:
             best_key, best_normal = key, n
     if best_normal is None:
-        raise MeshError("no resting face found")
+        raise ValueError("no resting face found")
     # the chosen outward normal becomes -z (pointing into the table)
     rot, _ = Rotation.align_vectors([[0.0, 0.0, -1.0]], [best_normal])
     r = rot.as_matrix()
@@ -364,7 +371,7 @@ class _Entry:
 
 
 def _cup() -> list[Piece]:
-    r_out, wall, height, base = 0.040, 0.004, 0.095, 0.006
+    r_out, wall, height, base = 0.037, 0.004, 0.095, 0.006
     pieces = [_cylinder((0, 0, 0), (0, 0, base), r_out, 32)]
     sectors = 8  # an octagonal cavity: few pieces, still a cup to the top camera
     for k in range(sectors):
@@ -397,8 +404,8 @@ def _doll() -> list[Piece]:
     return [
         _ellipsoid((0.075, 0, 0.020), (0.021, 0.019, 0.020), zmin=0.002),  # head
         _ellipsoid((0.020, 0, 0.014), (0.038, 0.022, 0.014), zmin=0.002),  # torso
-        _capsule((0.045, 0.028, 0.008), (0.000, 0.031, 0.008), 0.007),  # arms along the body
-        _capsule((0.045, -0.028, 0.008), (0.000, -0.031, 0.008), 0.007),
+        _capsule((0.045, 0.026, 0.007), (0.000, 0.028, 0.007), 0.006),  # arms along the body
+        _capsule((0.045, -0.026, 0.007), (0.000, -0.028, 0.007), 0.006),
         _capsule((-0.015, 0.011, 0.009), (-0.080, 0.013, 0.009), 0.009),  # legs
         _capsule((-0.015, -0.011, 0.009), (-0.080, -0.013, 0.009), 0.009),
     ]
@@ -429,9 +436,9 @@ def _dinosaur() -> list[Piece]:
 
 
 def _pear(t: np.ndarray) -> np.ndarray:
-    """o5's radius [m] along its axis: a bulb of 42 mm radius near one end, tapering to 12 mm."""
+    """o5's radius [m] along its axis: a bulb of 36 mm radius near one end, tapering to 12 mm."""
     bulb = np.sin(np.pi * np.clip(t, 0.0, 1.0) ** 0.6) * (1.0 - 0.5 * t)
-    return 0.012 + 0.030 * bulb / 0.8574  # 0.8574: the bulb's peak value, so the peak is 42 mm
+    return 0.012 + 0.024 * bulb / 0.8574  # 0.8574: the bulb's peak value, so the peak is 36 mm
 
 
 _CONE_DOC = "generalized cone, flat underneath"
@@ -441,28 +448,28 @@ _REGISTRY: dict[str, _Entry] = {
     "cylinder": _Entry(0.20, _PALE_BLUE, "cylinder 50 mm across, 80 mm tall, standing on its base",
                        lambda: [_cylinder((0, 0, 0), (0, 0, 0.080), 0.025, 32)]),
     # Experiment 1 (paper section 4.1, Figure 12): five generalized cones
-    "o1": _Entry(0.45, _WHITE, f"o1: tapered {_CONE_DOC}, 200 mm long, 36-80 mm wide",
-                 lambda: _cone(0.200, lambda t: 0.018 + 0.022 * t)),
-    "o2": _Entry(0.30, _CREAM, f"o2: barrel {_CONE_DOC}, 160 mm long, 44-76 mm wide",
-                 lambda: _cone(0.160, lambda t: 0.022 + 0.016 * np.sin(np.pi * t))),
-    "o3": _Entry(0.55, _PALE_YELLOW, f"o3: bottle {_CONE_DOC}, 220 mm long, body 76 mm, neck 28 mm",
-                 lambda: _cone(0.220, lambda t: 0.014 + 0.024 * np.clip((0.80 - t) / 0.25, 0.0, 1.0) ** 0.7)),
-    "o4": _Entry(0.35, _PALE_GREEN, f"o4: waisted {_CONE_DOC}, 180 mm long, 44-80 mm wide",
-                 lambda: _cone(0.180, lambda t: 0.040 - 0.018 * np.sin(np.pi * t))),
-    "o5": _Entry(0.20, _PALE_PINK, f"o5: pear {_CONE_DOC}, 140 mm long, 24-84 mm wide",
+    "o1": _Entry(0.45, _WHITE, f"o1: tapered {_CONE_DOC}, 200 mm long, 36-72 mm wide",
+                 lambda: _cone(0.200, lambda t: 0.018 + 0.018 * t)),
+    "o2": _Entry(0.30, _CREAM, f"o2: barrel {_CONE_DOC}, 160 mm long, 44-72 mm wide",
+                 lambda: _cone(0.160, lambda t: 0.022 + 0.014 * np.sin(np.pi * t))),
+    "o3": _Entry(0.55, _PALE_YELLOW, f"o3: bottle {_CONE_DOC}, 220 mm long, body 72 mm, neck 28 mm",
+                 lambda: _cone(0.220, lambda t: 0.014 + 0.022 * np.clip((0.80 - t) / 0.25, 0.0, 1.0) ** 0.7)),
+    "o4": _Entry(0.35, _PALE_GREEN, f"o4: waisted {_CONE_DOC}, 180 mm long, 42-72 mm wide",
+                 lambda: _cone(0.180, lambda t: 0.036 - 0.015 * np.sin(np.pi * t))),
+    "o5": _Entry(0.20, _PALE_PINK, f"o5: pear {_CONE_DOC}, 140 mm long, 24-72 mm wide",
                  lambda: _cone(0.140, _pear)),
     # Experiment 2 (section 4.2, Figure 15): the cones and ten everyday objects
-    "stone1": _Entry(0.83, _STONE_GREY, "stone, the heaviest object (830 g), 126 x 86 x 55 mm, resting on its flattest side",
-                     lambda: _stone((0.062, 0.042, 0.032), seed=101)),
+    "stone1": _Entry(0.83, _STONE_GREY, "stone, the heaviest object (830 g), 138 x 74 x 61 mm, resting on its flattest side",
+                     lambda: _stone((0.068, 0.036, 0.035), seed=101)),
     "stone2": _Entry(0.45, _STONE_GREY, "stone, 107 x 70 x 46 mm, resting on its flattest side", lambda: _stone((0.052, 0.036, 0.028), seed=102)),
     "stone3": _Entry(0.22, _STONE_GREY, "stone, 89 x 59 x 38 mm, resting on its flattest side", lambda: _stone((0.040, 0.030, 0.022), seed=103)),
-    "cup": _Entry(0.25, _WHITE, "mug 80 mm across (104 mm with the handle on +y), 95 mm tall, standing upright", _cup),
+    "cup": _Entry(0.23, _WHITE, "mug 74 mm across (98 mm with the handle on +y), 95 mm tall, standing upright", _cup),
     "soda_can": _Entry(0.030, _SILVER, "empty soda can (30 g, the lightest), 66 mm across, 122 mm tall, standing",
                        lambda: [_cylinder((0, 0, 0), (0, 0, 0.122), 0.033, 32)]),
     "tennis_ball": _Entry(0.057, _TENNIS, "tennis ball 67 mm across, flattened underneath (35 mm flat) so it cannot roll",
                           lambda: [_ellipsoid((0, 0, 0), 0.0335, zmin=-0.85 * 0.0335)]),
     "plug": _Entry(0.045, _WHITE, "mains plug lying flat: 50 x 36 x 24 mm body, two pins, cable relief; 99 mm long", _plug),
-    "doll": _Entry(0.12, _PALE_PINK, "plastic doll lying on its back, 185 x 76 x 40 mm", _doll),
+    "doll": _Entry(0.12, _PALE_PINK, "plastic doll lying on its back, 185 x 68 x 40 mm", _doll),
     "hammer": _Entry(0.15, _PALE_YELLOW, "plastic toy mallet lying flat, 205 mm long, head 90 mm across", _hammer),
     "dinosaur": _Entry(0.10, _PALE_GREEN, "plastic toy dinosaur standing on four legs, 227 x 50 x 100 mm", _dinosaur),
 }
@@ -557,7 +564,7 @@ def _read_cache(path: Path) -> list[Piece] | None:
         with np.load(path) as z:
             n = int(z["n"])
             return [(z[f"v{i}"].astype(np.float64), z[f"f{i}"].astype(np.int32)) for i in range(n)]
-    except (OSError, KeyError, ValueError):
+    except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile):
         return None  # missing or corrupt: recompute (and overwrite)
 
 
@@ -585,7 +592,17 @@ def _decompose(mesh: trimesh.Trimesh, config: ObjectsConfig) -> list[Piece]:
     d.pop("convex_volume_ratio")
     parts = coacd.run_coacd(coacd.Mesh(np.asarray(mesh.vertices), np.asarray(mesh.faces)),
                             preprocess_mode="off", **d)
-    return [_hull(v) for v, _ in parts]
+    pieces = []
+    for v, _ in parts:
+        try:
+            piece = _hull(v)
+        except Exception:  # qhull refuses a flat sliver; it carries no volume anyway
+            continue
+        if _piece_volume(*piece) > 0.0:
+            pieces.append(piece)
+    if not pieces:
+        raise ValueError("CoACD returned no solid piece")
+    return pieces
 
 
 def _decomposed(mesh: trimesh.Trimesh, data: bytes, scale: float, config: ObjectsConfig) -> tuple[list[Piece], bool]:
@@ -611,8 +628,8 @@ def load_mesh(path: str | os.PathLike[str], *, mass: float | None = None, scale:
 
     ``scale`` converts the file's units to metres (default 1). Without ``mass`` the mass is
     ``config.default_density_kg_m3`` times the volume. Watertight non-convex meshes are
-    decomposed with CoACD (cached); open meshes whose holes cannot be filled become their convex
-    hull (said in the description); triangle soups and degenerate meshes are refused. The
+    decomposed with CoACD (cached); open meshes become their convex hull (said in the
+    description); triangle soups and degenerate meshes are refused. The
     resting pose is the stable face of lowest centre of mass (see ``_resting_rotation``).
     """
     config = config or ObjectsConfig()
@@ -650,7 +667,10 @@ def load_mesh(path: str | os.PathLike[str], *, mass: float | None = None, scale:
         if mesh.volume >= config.decomposition.convex_volume_ratio * hull.volume:
             pieces, how = [_hull(mesh.vertices)], "convex: 1 piece"
         else:
-            pieces, hit = _decomposed(mesh, data, scale, config)
+            try:
+                pieces, hit = _decomposed(mesh, data, scale, config)
+            except ValueError as exc:
+                raise MeshError(f"{p}: convex decomposition failed ({exc})") from None
             how = f"CoACD: {len(pieces)} pieces{' (cached)' if hit else ''}"
     else:
         open_edges = int(len(mesh.edges_sorted) - 2 * np.count_nonzero(
@@ -660,7 +680,10 @@ def load_mesh(path: str | os.PathLike[str], *, mass: float | None = None, scale:
         pieces = [_hull(mesh.vertices)]
         how = f"open mesh ({open_edges} unpaired edges): replaced by its convex hull, 1 piece"
     com, volume = _centre_of_mass(pieces)
-    rot = _resting_rotation(np.concatenate([v for v, _ in pieces]), com, config.min_tip_angle_rad)
+    try:
+        rot = _resting_rotation(np.concatenate([v for v, _ in pieces]), com, config.min_tip_angle_rad)
+    except ValueError as exc:
+        raise MeshError(f"{p}: {exc}") from None
     pieces = _to_object_frame(pieces, rot)
     if mass is None:
         mass = config.default_density_kg_m3 * volume

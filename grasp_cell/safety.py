@@ -95,5 +95,6 @@ def check(
         return SafetyResult(True)
     if code == TOO_WIDE:
         width = float(np.hypot(*(np.asarray(p2, float) - p1))) * m_per_px
-        return SafetyResult(False, f"{REASONS[code]}: {width:.4f} m > opening_m {config.opening_m:.4f} m")
+        detail = f"{width:.4f} m > opening_m {config.opening_m:.4f} m"
+        return SafetyResult(False, f"{REASONS[code]}: {detail}")
     return SafetyResult(False, REASONS[code])

@@ -14,8 +14,9 @@ from __future__ import annotations
 import csv
 import itertools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy import stats
@@ -23,8 +24,11 @@ from scipy import stats
 from grasp_cell import cones as cones_mod
 from grasp_cell import features as feat
 from grasp_cell import mechanics, safety, strategies
-from grasp_cell.config import StudyConfig
+from grasp_cell.config import MechanicsConfig, StudyConfig
 from grasp_cell.strategies import Failure
+
+if TYPE_CHECKING:
+    from grasp_cell.vision import Silhouette
 
 #: Table 1 of the paper: mean, stdv, prob80, prob85, prob90, prob95 per strategy.
 PAPER_TABLE1 = {
@@ -38,7 +42,9 @@ PAPER_TABLE1 = {
 PAPER_TABLE4 = (("a2^2", 0.633), ("d1", 0.715), ("a7^2", 0.735), ("a2^3", 0.746), ("a1^2", 0.751))
 PAPER_FULL_R2 = 0.82
 #: Table 5 of the paper: best pairs; average over pairs 0.443; triplet a1, a2, d9: 0.97.
-PAPER_TABLE5 = ((("a2", "d9"), 0.95), (("a2", "a5"), 0.94), (("a2", "d8"), 0.94), (("a2", "d1"), 0.93))
+PAPER_TABLE5 = (
+    (("a2", "d9"), 0.95), (("a2", "a5"), 0.94), (("a2", "d8"), 0.94), (("a2", "d1"), 0.93),
+)
 PAPER_PAIR_MEAN = 0.443
 PAPER_TRIPLET = 0.97
 TABLE1_COLUMNS = ("strategy", "mean", "stdv", "prob80", "prob85", "prob90", "prob95")
@@ -49,7 +55,7 @@ class StudyObject:
     """One cone with its analysed silhouette and reconstructed mass properties."""
 
     cone: cones_mod.Cone
-    sil: object  # grasp_cell.vision.Silhouette
+    sil: Silhouette
     props: mechanics.MassProperties
 
 
@@ -146,6 +152,41 @@ def table1(config: StudyConfig = StudyConfig(), objects: list[StudyObject] | Non
     test = {"welch_t": float(welch.statistic), "welch_p": float(welch.pvalue),
             "mannwhitney_u": float(mwu.statistic), "mannwhitney_p": float(mwu.pvalue)}
     return rows, test, sets
+
+
+def table1_fit(rows: dict[str, tuple[float, ...]]) -> float:
+    """RMS difference [grade points / percent] between our Table 1 and the paper's (30 cells)."""
+    d = [a - b for n, p in PAPER_TABLE1.items() for a, b in zip(rows[n], p)]
+    return float(np.sqrt(np.mean(np.square(d))))
+
+
+def calibrate_mechanics(
+    sets: dict[str, GraspSet], config: StudyConfig = StudyConfig()
+) -> tuple[MechanicsConfig, float]:
+    """Fit k_mus_force and sigma (best = 2 k_mus_force, mu kept) so that Table 1 from the
+    given grasps comes closest to the paper's (least squares over the 30 cells, Nelder-Mead on
+    the logarithms). Returns the fitted section and its :func:`table1_fit`. The torques do not
+    depend on these parameters, so the grasps are graded again, not redrawn."""
+    from scipy.optimize import minimize
+
+    def rows_for(x: np.ndarray) -> dict[str, tuple[float, ...]]:
+        k, sigma = float(np.exp(x[0])), float(np.exp(x[1]))
+        m = replace(config.mechanics, k_mus_force=k, best=2 * k, sigma=sigma)
+        out = {}
+        for name, s in sets.items():
+            torque = np.nan_to_num(s.torque, nan=np.inf)
+            g = mechanics.grade(s.features[:, 0], s.features[:, 1], torque, m)
+            if config.apply_safety:
+                g = np.where(s.safety == safety.OK, g, 0.0)
+            out[name] = summarize(np.where(s.safety >= 0, g, 0.0))
+        return out
+
+    x0 = np.log([config.mechanics.k_mus_force, config.mechanics.sigma])
+    res = minimize(lambda x: table1_fit(rows_for(x)), x0, method="Nelder-Mead",
+                   options={"xatol": 1e-4, "fatol": 1e-4, "maxiter": 400})
+    k, sigma = float(np.exp(res.x[0])), float(np.exp(res.x[1]))
+    fitted = replace(config.mechanics, k_mus_force=k, best=2 * k, sigma=sigma)
+    return fitted, table1_fit(rows_for(res.x))
 
 
 # ---- Table 4: forward selection maximising R^2 (SAS REG MAXR-like) ------------------------------
@@ -293,7 +334,7 @@ def table5(features: np.ndarray, grades: np.ndarray, pair_bins: int = 8, triplet
     return Table5(pairs, mean, trip, quantile_only)
 
 
-# ---- writers --------------------------------------------------------------------------------------
+# ---- writers -----------------------------------------------------------------------------
 
 
 def _fmt(v: float, nd: int = 3) -> str:
@@ -359,7 +400,8 @@ def write_table4(out: Path, rows: list[tuple[str, float]], full: float, rank: in
         f"{n} s5 grasps; regressors x, x^2, x^3 of the 20 features (60, rank {rank}); forward "
         "selection with switching to maximise R^2 (like SAS REG MAXR).",
         "",
-        "| variables | parameter | accumulated R^2 | percent of full | paper parameter | paper R^2 |",
+        "| variables | parameter | accumulated R^2 | percent of full | paper parameter "
+        "| paper R^2 |",
         "|---|---|---|---|---|---|",
     ]
     for k, (name, r2) in enumerate(rows, 1):
@@ -437,7 +479,8 @@ def located(s: GraspSet) -> int:
 
 __all__ = [
     "StudyObject", "GraspSet", "prepare_objects", "run_strategy", "summarize", "table1",
-    "table4", "table5", "maxr", "r_squared", "prediction_quality", "quantile_bins",
+    "table4", "table5", "table1_fit", "calibrate_mechanics", "maxr", "r_squared",
+    "prediction_quality", "quantile_bins",
     "write_table1", "write_table4", "write_table5", "run_features", "located", "Table5",
     "feature_bins",
 ]

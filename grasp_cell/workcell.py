@@ -272,13 +272,24 @@ class Workcell:
         if n.object_qpos is not None:
             jitter = rng.uniform(-self.config.place_jitter, self.config.place_jitter, size=2)
             yaw = rng.uniform(0.0, 2.0 * math.pi)
-            a = n.object_qpos
-            d.qpos[a : a + 2] = self.geometry.work_area_center + jitter
-            d.qpos[a + 2] = self.geometry.table_z + self.config.drop_gap
-            d.qpos[a + 3 : a + 7] = [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
-            self._settle_object()
+            x, y = self.geometry.work_area_center + jitter
+            self.place_object(float(x), float(y), yaw)
         d.time = 0.0
         mujoco.mj_forward(m, d)
+
+    def place_object(self, x: float, y: float, yaw: float, settle: bool = True) -> None:
+        """Put the object (in its resting pose) with its frame origin at (x, y) [m] and ``yaw``
+        [rad] about the vertical, just above the table; optionally step until it rests."""
+        a = self.names.object_qpos
+        if a is None:
+            raise SceneError("this cell has no object")
+        d = self.data
+        d.qpos[a : a + 3] = [x, y, self.geometry.table_z + self.config.drop_gap]
+        d.qpos[a + 3 : a + 7] = [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
+        d.qvel[self.names.object_dof : self.names.object_dof + 6] = 0.0
+        if settle:
+            self._settle_object()
+        mujoco.mj_forward(self.model, d)
 
     def _settle_object(self) -> None:
         m, d, cfg = self.model, self.data, self.config
@@ -303,10 +314,11 @@ class Workcell:
         return self.data.qpos[a : a + 3].copy(), self.data.qpos[a + 3 : a + 7].copy()
 
     def object_lowest_z(self) -> float:
-        """Height [m] of the object's lowest point (needs current kinematics: call mj_forward)."""
+        """Height [m] of the object's lowest vertex in the current state."""
         if not self.names.object_geoms:
             raise SceneError("this cell has no object")
         m, d = self.model, self.data
+        mujoco.mj_kinematics(m, d)  # geom poses of the current qpos (mj_step leaves pre-step ones)
         lows = []
         for g in self.names.object_geoms:
             mesh = m.mesh(int(m.geom_dataid[g]))

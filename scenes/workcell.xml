@@ -13,7 +13,7 @@
 <mujoco model="workcell">
   <compiler angle="radian" autolimits="true"/>
 
-  <!-- 2 ms: the largest step at which the pads (solref 0.01 >= 2 dt) and servos stay stable.
+  <!-- 2 ms: a large step for speed; the pads' solref 0.004 is the stiffest it allows (2 dt).
        implicitfast + elliptic cone + impratio 10: the bundled "Model tuning" recipe for
        grasping (elliptic friction cones with impratio 10 stop a held object's creep). -->
   <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10"/>
@@ -47,8 +47,10 @@
          clear the table by 4 mm and grip objects from ~20 mm tall up (paper: "a fixed grasping
          height"). -->
     <numeric name="grasp_height" data="0.016"/>
-    <!-- approach height [m]: the open fingers' tips at 0.108 m clear every object of the cell. -->
-    <numeric name="approach_height" data="0.12"/>
+    <!-- approach height [m]: the open fingers' tips (12 mm below the tool point) at 0.158 m
+         clear every object of the cell with >= 35 mm to spare: the tallest is the standing soda
+         can, 122 mm (docs/objects.md). -->
+    <numeric name="approach_height" data="0.17"/>
   </custom>
 
   <worldbody>

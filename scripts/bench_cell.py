@@ -15,6 +15,7 @@ import time
 import grasp_cell  # noqa: F401  (selects the OpenGL backend before mujoco is imported)
 import mujoco
 import numpy as np
+from mujoco import rollout
 
 from grasp_cell.action import Arm
 from grasp_cell.workcell import Workcell
@@ -23,7 +24,7 @@ from grasp_cell.workcell import Workcell
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--object", default="box", help="object name or mesh path (default box)")
-    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--repeats", type=int, default=9)
     args = parser.parse_args()
 
     from grasp_cell.objects import get_object
@@ -48,28 +49,49 @@ def main() -> None:
                 render()
             print(f"render {camera}: {(time.perf_counter() - t) / 20 * 1e3:.1f} ms per frame")
 
-        # move vs bare mj_step from the same state for the same number of steps.
+        # move vs bare mj_step for the same number of steps from the same state. Two baselines:
+        # (a) the same controls replayed in C (mujoco.rollout): the same physics, no Python;
+        # (b) plain mj_step with the arm at rest (fewer solver iterations than a moving arm).
         g = cell.geometry
         x, y = g.work_area_center
-        ratios = []
+        spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+        scratch = mujoco.MjData(m)
+        ratios_same, ratios_rest = [], []
         for _ in range(args.repeats):
             cell.reset(rng)
             start = mujoco.MjData(m)
             mujoco.mj_copyData(start, m, d)
-            arm = Arm(cell)
-            result = arm.approach(x + 0.05, y - 0.05, 0.7)
-            nstep = round(result.sim_s / m.opt.timestep)
+            state = np.zeros(mujoco.mj_stateSize(m, spec))
+            mujoco.mj_getState(m, d, state, spec)
+            log: list[np.ndarray] = []
+            mujoco.set_mjcb_control(lambda _m, _d: log.append(_d.ctrl.copy()))
+            try:
+                Arm(cell).approach(x + 0.05, y - 0.05, 0.7)  # records the controls of each step
+            finally:
+                mujoco.set_mjcb_control(None)
+            controls = np.array(log)[None]
+            mujoco.mj_copyData(d, m, start)
+            result = Arm(cell).approach(x + 0.05, y - 0.05, 0.7)  # the timed move
+            nstep = controls.shape[1]
+            t = time.perf_counter()
+            rollout.rollout(m, scratch, state, controls)
+            same = time.perf_counter() - t
             mujoco.mj_copyData(d, m, start)
             t = time.perf_counter()
             for _ in range(nstep):
                 mujoco.mj_step(m, d)
-            bare = time.perf_counter() - t
-            ratios.append(result.wall_s / bare)
+            rest = time.perf_counter() - t
+            ratios_same.append(result.wall_s / same)
+            ratios_rest.append(result.wall_s / rest)
             print(
-                f"move: {result.sim_s:.3f} s sim, {nstep} steps, wall {result.wall_s * 1e3:.2f} ms, "
-                f"bare mj_step {bare * 1e3:.2f} ms, ratio {result.wall_s / bare:.3f}"
+                f"move: {result.sim_s:.3f} s sim, {nstep} steps, wall {result.wall_s * 1e3:.2f} ms; "
+                f"same controls in C {same * 1e3:.2f} ms (ratio {ratios_same[-1]:.3f}); "
+                f"arm at rest {rest * 1e3:.2f} ms (ratio {ratios_rest[-1]:.3f})"
             )
-        print(f"move/mj_step wall ratio: median {float(np.median(ratios)):.3f} (target <= 1.2)")
+        print(
+            f"move/mj_step wall ratio: median {float(np.median(ratios_same)):.3f} against the same "
+            f"controls, {float(np.median(ratios_rest)):.3f} against the arm at rest (target <= 1.2)"
+        )
 
         # a whole trial's motions, for scale (wall time, no vision).
         cell.reset(rng)

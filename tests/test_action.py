@@ -43,6 +43,14 @@ def test_ik_round_trip_200_random_poses_in_the_model(cell: Workcell) -> None:
     assert worst_deg < 0.01
 
 
+def test_wrist_takes_the_nearest_equivalent_angle(cell: Workcell) -> None:
+    kin = ScaraKinematics.from_geometry(cell.geometry)
+    q = kin.ik(0.55, 0.0, 0.1, math.pi - 0.05)
+    near = kin.ik(0.55, 0.0, 0.1, -math.pi + 0.05, wrist_near=q[3])
+    assert abs(near[3] - q[3]) == pytest.approx(0.1, abs=1e-9)  # not a 354 deg spin
+    assert np.allclose(kin.fk(near), kin.fk(kin.ik(0.55, 0.0, 0.1, -math.pi + 0.05)), atol=1e-12)
+
+
 @pytest.mark.parametrize(
     ("pose", "message"),
     [
@@ -106,3 +114,23 @@ def test_motion_composition_uses_fixed_heights() -> None:
         lifted = arm.lift()
         assert lifted.pose[2] == pytest.approx(g.approach_height, abs=1e-3)
         assert lifted.pose[:2] == pytest.approx((x, y), abs=1e-3)
+
+
+def test_cli_move_json(capsys) -> None:
+    import json
+
+    from grasp_cell.cli import main
+
+    assert main(["move", "0.55", "0.05", "0.08", "0.4", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out) == {"reached", "pose", "error_mm", "error_deg", "sim_s", "wall_s"}
+    assert out["reached"] is True and out["error_mm"] <= 1.0 and out["error_deg"] <= 0.5
+    assert out["pose"] == pytest.approx([0.55, 0.05, 0.08, 0.4], abs=1e-3)
+
+
+def test_cli_move_unreachable_is_one_line_exit_2(capsys) -> None:
+    from grasp_cell.cli import main
+
+    assert main(["move", "1.2", "0", "0.05", "0"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "reaches" in err and "Traceback" not in err

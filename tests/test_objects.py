@@ -24,7 +24,7 @@ needs_meshes = pytest.mark.skipif(not MESHES.is_dir(), reason=f"shared meshes no
 # The masses documented in docs/objects.md [kg].
 DOCUMENTED_MASS = {
     "box": 0.30, "cylinder": 0.20, "o1": 0.45, "o2": 0.30, "o3": 0.55, "o4": 0.35, "o5": 0.20,
-    "stone1": 0.83, "stone2": 0.45, "stone3": 0.22, "cup": 0.25, "soda_can": 0.030,
+    "stone1": 0.83, "stone2": 0.45, "stone3": 0.22, "cup": 0.23, "soda_can": 0.030,
     "tennis_ball": 0.057, "plug": 0.045, "doll": 0.12, "hammer": 0.15, "dinosaur": 0.10,
 }
 
@@ -186,6 +186,9 @@ def test_too_large_for_gripper_or_work_area(tmp_path: Path, cfg: ObjectsConfig) 
         objects.load_mesh(long_bar, config=cfg)
     with pytest.raises(MeshError, match="box: too wide for the gripper"):
         objects.get_object("box", scale=3.0)
+    # a metre-sized file read as millimetres, or a bad --scale
+    with pytest.raises(MeshError, match=r"plate.stl: too small: 8.0 mm across < 10 mm \(wrong units\?"):
+        objects.load_mesh(path, scale=0.04, config=cfg)
     # a bar is graspable across its middle even though it is long
     spec = objects.load_mesh(long_bar, scale=0.5, mass=0.5, config=cfg)
     assert objects.grasp_width(spec, cfg.finger_width_m)[0] == pytest.approx(0.015, abs=1e-4)

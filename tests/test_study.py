@@ -27,7 +27,8 @@ def test_run_strategy_shapes_and_range(objects):
 
 def test_summarize_known_answer():
     row = study.summarize(np.array([0, 80, 85, 90, 95, 100.0]))
-    assert row[0] == pytest.approx(75) and row[1] == pytest.approx(np.std([0, 80, 85, 90, 95, 100], ddof=1))
+    assert row[0] == pytest.approx(75)
+    assert row[1] == pytest.approx(np.std([0, 80, 85, 90, 95, 100], ddof=1))
     assert row[2:] == pytest.approx((5 / 6 * 100, 4 / 6 * 100, 3 / 6 * 100, 2 / 6 * 100))
 
 
@@ -80,3 +81,28 @@ def test_cli_rejects_bad_out(tmp_path, capsys):
     f.write_text("x")
     assert main(["study", "cones", "--out", str(f)]) == 2
     assert "--out" in capsys.readouterr().err
+
+
+def test_default_study_meets_the_targets():
+    """The calibrated defaults: s1 < ... < s5, each mean within 10 of the paper's, s5 > s4
+    at p < 0.01, and the triplet a1, a2, d9 predicting at >= 0.9."""
+    cfg = StudyConfig()
+    objects = study.prepare_objects(cfg)
+    rows, test, sets = study.table1(cfg, objects)
+    means = [rows[f"s{k}"][0] for k in range(1, 6)]
+    assert means == sorted(means)
+    for k, m in enumerate(means, 1):
+        assert abs(m - study.PAPER_TABLE1[f"s{k}"][0]) <= 10
+    assert test["welch_p"] < 0.01
+    t5 = study.table5(sets["s5"].features, sets["s5"].grade, cfg.pair_bins, cfg.triplet_bins,
+                      cfg.angle_bin)
+    assert dict(t5.triplets)[("a1", "a2", "d9")] >= 0.9
+    assert study.table1_fit(rows) < 5.0
+
+
+def test_calibration_recovers_a_fit(objects):
+    sets = {n: study.run_strategy(objects, n, SMALL) for n in ("s1", "s2", "s3", "s4", "s5")}
+    fitted, rms = study.calibrate_mechanics(sets, SMALL)
+    assert fitted.best == pytest.approx(2 * fitted.k_mus_force)
+    start = {n: study.summarize(s.grade) for n, s in sets.items()}
+    assert rms <= study.table1_fit(start) + 1e-9

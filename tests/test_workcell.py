@@ -128,6 +128,32 @@ def test_top_image_format_and_content() -> None:
         assert side.shape == (480, 640, 3) and side.dtype == np.uint8
 
 
+def test_home_arm_is_out_of_the_top_view() -> None:
+    with Workcell() as cell:  # empty cell at home: the top image is the black table only
+        cell.reset(np.random.default_rng(0))
+        assert int(cell.render_top().max()) < 40
+
+
+def test_side_view_shows_the_held_object_and_the_gripper() -> None:
+    with Workcell(box_spec(0.04, 0.10, 0.04, 0.2)) as cell:
+        cell.reset(np.random.default_rng(2))
+        arm = Arm(cell)
+        _grasp_centre(cell, arm)
+        arm.close()
+        arm.lift()
+        assert arm.present().reached
+        assert arm.gripper_state() is GripperState.CLOSED_ON_OBJECT
+        rgb = cell.render_side().astype(int)
+        r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
+        light = (r > 120) & (g > 120) & (b > 120)  # the object
+        orange = (r > 120) & (b < 60)  # the gripper
+        dark = rgb.max(axis=2) < 40  # table and backdrop
+        assert light.sum() > 2000 and orange.sum() > 2000 and dark.mean() > 0.6
+        # the object hangs below the palm, around the image's vertical centre line
+        rows, cols = np.nonzero(light)
+        assert abs(cols.mean() - rgb.shape[1] / 2) < 60
+
+
 def test_same_seed_same_images_and_qpos() -> None:
     spec = box_spec(0.08, 0.03, 0.03, 0.2)
     with Workcell(spec) as a, Workcell(spec) as b:
@@ -152,6 +178,15 @@ def test_object_rests_near_the_centre_after_reset() -> None:
             assert cell.object_lowest_z() == pytest.approx(0.0, abs=5e-4)
             dof = cell.names.object_dof
             assert np.linalg.norm(cell.data.qvel[dof : dof + 3]) < 2e-3
+
+
+def test_place_object_puts_it_where_asked() -> None:
+    with Workcell(box_spec(0.03, 0.03, 0.02, 0.1)) as cell:
+        cell.reset(np.random.default_rng(0))
+        cell.place_object(0.45, 0.1, 0.3)
+        pos, quat = cell.object_pose()
+        assert pos[:2] == pytest.approx([0.45, 0.1], abs=5e-4)
+        assert 2 * math.atan2(quat[3], quat[0]) == pytest.approx(0.3, abs=1e-2)
 
 
 def test_bad_mass_is_refused() -> None:
@@ -197,9 +232,9 @@ def test_lift_carries_a_centred_03kg_box() -> None:
         assert slip < 1e-3
 
 
-def _bar_tilt_after_lift(offset: float) -> float:
-    """Grip a 0.5 kg, 200 mm bar ``offset`` from its centre, lift and hold 1 s; tilt [rad]."""
-    with Workcell(box_spec(0.20, 0.03, 0.03, 0.5)) as cell:
+def _bar_tilt_after_lift(offset: float, mass: float = 0.5) -> float:
+    """Grip a 200 mm bar ``offset`` from its centre, lift and hold 1 s; its tilt [rad]."""
+    with Workcell(box_spec(0.20, 0.03, 0.03, mass)) as cell:
         cell.reset(np.random.default_rng(5))
         arm = Arm(cell)
         pos, quat = cell.object_pose()
@@ -220,6 +255,26 @@ def _bar_tilt_after_lift(offset: float) -> float:
 
 
 def test_soft_pads_resist_rotation_only_up_to_a_torque() -> None:
-    # centred: held level; 80 mm off the centre of mass (0.39 N m > 0.2 N m): the bar turns.
+    # heavy (0.5 kg): centred it is held level; 80 mm off its centre of mass (0.39 N m) it turns.
     assert _bar_tilt_after_lift(0.0) < math.radians(2)
     assert _bar_tilt_after_lift(0.08) > math.radians(20)
+    # light (0.1 kg): held level even 80 mm off its centre (0.08 N m).
+    assert _bar_tilt_after_lift(0.08, mass=0.1) < math.radians(2)
+
+
+def test_cli_render_top_png(tmp_path, capsys) -> None:
+    import cv2
+
+    from grasp_cell.cli import main
+
+    out = tmp_path / "top.png"
+    assert main(["render", "--camera", "top", "--seed", "1", "--out", str(out)]) == 0
+    image = cv2.imread(str(out), cv2.IMREAD_UNCHANGED)
+    assert image.shape == (576, 768) and image.dtype == np.uint8
+
+
+def test_cli_render_bad_mass_is_exit_2(tmp_path, capsys) -> None:
+    from grasp_cell.cli import main
+
+    assert main(["render", "--object", "box", "--mass", "-1", "--out", str(tmp_path / "x.png")]) == 2
+    assert "mass" in capsys.readouterr().err

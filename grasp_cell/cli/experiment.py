@@ -1,0 +1,115 @@
+"""``grasp-cell experiment 1|2``: the paper's Experiments 1 and 2 (section 4) with learning.
+
+Runs (or resumes, from ``trials.csv`` in the same ``--out``) the sessions and the heuristic
+baseline, writes the run's files (:mod:`grasp_cell.experiments`) and prints each session's last
+five iterations against the baseline. ``scripts/experiment1.py`` and ``scripts/experiment2.py``
+build the same parser with :func:`add_arguments` and run :func:`run_from_args`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from grasp_cell.config import EXPERIMENT1, EXPERIMENT2
+from grasp_cell.errors import GraspCellError
+
+_DEFAULTS = {"1": EXPERIMENT1, "2": EXPERIMENT2}
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def _non_negative(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    return value
+
+
+def add_arguments(parser: argparse.ArgumentParser, number: str) -> None:
+    """The options of Experiment ``number`` ("1" or "2"), with the paper's sizes as defaults."""
+    from grasp_cell.reproduce import BACKENDS
+
+    cfg = _DEFAULTS[number]
+    its = ",".join(map(str, cfg.iterations))
+    parser.add_argument("--sessions", type=_positive, default=None,
+                        help=f"sessions, each from an empty memory (default {len(cfg.iterations)})")
+    parser.add_argument("--iterations", default=None, metavar="N[,N...]",
+                        help=f"iterations per session, comma-separated; one value is used for "
+                        f"every session (default {its})")
+    parser.add_argument("--baseline-iterations", type=_non_negative, default=None,
+                        help=f"heuristic-only baseline iterations, 0 for none "
+                        f"(default {cfg.baseline_iterations})")
+    parser.add_argument("--seeds", type=_positive, default=1,
+                        help="independent repetitions; curves show mean and 95%% band (default 1)")
+    parser.add_argument("--seed", type=int, default=0, help="the run's seed (default 0)")
+    parser.add_argument("--out", default=None,
+                        help=f"output folder; rerun with the same one to resume "
+                        f"(default out/experiment{number}[-mechanical])")
+    parser.add_argument("--workers", type=_positive, default=1,
+                        help="worker processes over sessions and seeds (default 1)")
+    parser.add_argument("--backend", choices=BACKENDS, default="cell",
+                        help="cell: the MuJoCo workcell (default); mechanical: the Appendix A "
+                        "model on the section 2 cones")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def run_from_args(args: argparse.Namespace) -> int:
+    """Run the experiment the parsed ``args`` describe (``args.number`` is "1" or "2")."""
+    from grasp_cell.reproduce import parse_iterations, run_experiment_command
+
+    run_experiment_command(
+        args.number, sessions=args.sessions,
+        iterations=None if args.iterations is None else parse_iterations(args.iterations),
+        baseline_iterations=args.baseline_iterations, seeds=args.seeds, seed=args.seed,
+        out=args.out, workers=args.workers, backend=args.backend,
+        progress=not args.no_progress)
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``experiment 1`` and ``experiment 2`` to the top-level parser."""
+    parser = subparsers.add_parser(
+        "experiment", help="Experiments 1 and 2 (section 4): learning against the heuristic")
+    sub = parser.add_subparsers(dest="number", metavar="{1,2}")
+    sub.required = True
+    helps = {"1": "five generalized cones o5, o3, o4, o1, o2; 3 sessions (Figures 13, 14)",
+             "2": "15 objects in random order; 1 session (Figures 17, 18, Table 2)"}
+    for number in ("1", "2"):
+        p = sub.add_parser(number, help=helps[number], description=f"Experiment {number}: "
+                           f"{helps[number]}.")
+        add_arguments(p, number)
+        p.set_defaults(func=run_from_args)
+
+
+def script_main(number: str, argv: Sequence[str] | None = None, prog: str | None = None) -> int:
+    """``scripts/experiment<N>.py``: the same options and run as ``grasp-cell experiment N``;
+    a user error prints one line and returns 2."""
+    parser = argparse.ArgumentParser(
+        prog=prog or f"experiment{number}.py",
+        description=f"Experiment {number} (paper, section 4.{number}), headless; the same as "
+        f"`grasp-cell experiment {number}`.")
+    add_arguments(parser, number)
+    args = parser.parse_args(argv)
+    args.number = number
+    try:
+        return run_from_args(args)
+    except GraspCellError as exc:
+        print(f"{parser.prog}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{parser.prog}: interrupted (rerun with the same --out to resume)",
+              file=sys.stderr)
+        return 130

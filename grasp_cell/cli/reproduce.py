@@ -1,0 +1,53 @@
+"""``grasp-cell reproduce``: every table and figure of the paper into one folder with report.md.
+
+See :mod:`grasp_cell.reproduce` for the parts, the files and how a rerun resumes.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    """Run (or resume) the whole reproduction and print where the report is."""
+    from grasp_cell.reproduce import reproduce
+
+    res = reproduce(args.out, quick=args.quick, workers=args.workers, seed=args.seed,
+                    seeds=args.seeds, backend=args.backend, progress=not args.no_progress)
+    ran = [name for name, p in res.parts.items() if p.get("ran")]
+    kept = [name for name, p in res.parts.items() if not p.get("ran")]
+    print(f"wrote {res.report} in {res.seconds:.1f} s (computed: {', '.join(ran) or 'nothing'}"
+          + (f"; reused: {', '.join(kept)})" if kept else ")"))
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``reproduce`` to the top-level parser."""
+    from grasp_cell.reproduce import BACKENDS
+
+    p = subparsers.add_parser(
+        "reproduce", help="Tables 1-5, Experiments 1 and 2 with figures, and report.md",
+        description="Reproduce the paper's tables and figures into one folder with a report.md "
+        "beside the paper's values. Rerun with the same --out to resume.")
+    p.add_argument("--out", default="report", help="output folder (default report/)")
+    p.add_argument("--quick", action="store_true",
+                   help="a small version (5 cones, short experiments, one seed) for CI")
+    p.add_argument("--workers", type=_positive, default=1,
+                   help="worker processes for the experiments (default 1)")
+    p.add_argument("--seed", type=int, default=0, help="the run's seed (default 0)")
+    p.add_argument("--seeds", type=_positive, default=1,
+                   help="independent repetitions of each experiment (default 1)")
+    p.add_argument("--backend", choices=BACKENDS, default="cell",
+                   help="trial backend of the experiments (default cell: the MuJoCo workcell)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.set_defaults(func=cmd_reproduce)

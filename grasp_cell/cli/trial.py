@@ -1,0 +1,78 @@
+"""``grasp-cell trial``: one grasping trial end to end in the cell (issue 5)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+from grasp_cell.errors import ConfigError
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``trial`` command."""
+    p = subparsers.add_parser(
+        "trial", help="one grasping trial: top image, grasp choice, safety, grasp, grade, put back",
+        description="Place an object by hand (seeded), choose two grasp points on its top image "
+                    "(strategy s5 by default), grasp it, grade it at the side camera and put it back.")
+    p.add_argument("--object", default="o1", metavar="NAME|PATH",
+                   help="registry object (grasp-cell objects) or mesh file .stl/.obj/.ply (default o1)")
+    p.add_argument("--mass", type=float, metavar="KG", help="override the object's mass [kg]")
+    p.add_argument("--scale", type=float, metavar="S", help="scale the object's size")
+    p.add_argument("--seed", type=int, default=0, metavar="N", help="trial seed (default 0)")
+    p.add_argument("--strategy", metavar="s1..s5", help="heuristic strategy (default s5)")
+    p.add_argument("--f1", type=float, metavar="MM",
+                   help="explicit f1 [mm] along the main axis from the centre of mass (with --f2)")
+    p.add_argument("--f2", type=float, metavar="DEG",
+                   help="explicit f2 [deg] from the internal normal at p1 (with --f1)")
+    p.add_argument("--points", metavar="X1,Y1,X2,Y2",
+                   help="explicit grasp points in top-image pixels (snapped to the boundary)")
+    p.add_argument("--video", type=Path, metavar="OUT.mp4", help="write an MP4 of the trial")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
+
+
+def _selection(args: argparse.Namespace):
+    from grasp_cell.control import GraspParams, GraspPoints  # noqa: PLC0415
+
+    given = [n for n, v in (("--strategy", args.strategy), ("--f1/--f2", args.f1 is not None or args.f2 is not None),
+                            ("--points", args.points)) if v]
+    if len(given) > 1:
+        raise ConfigError(f"choose one of {', '.join(given)}")
+    if args.f1 is not None or args.f2 is not None:
+        if args.f1 is None or args.f2 is None:
+            raise ConfigError("--f1 and --f2 go together")
+        return GraspParams(args.f1 / 1e3, math.radians(args.f2))
+    if args.points:
+        try:
+            v = [float(s) for s in args.points.split(",")]
+        except ValueError:
+            v = []
+        if len(v) != 4:
+            raise ConfigError(f"--points {args.points!r}: expected X1,Y1,X2,Y2 in pixels")
+        return GraspPoints((v[0], v[1]), (v[2], v[3]))
+    return args.strategy  # None: the default strategy
+
+
+def run(args: argparse.Namespace) -> int:
+    """Handler of ``grasp-cell trial``; exit 0 when the trial ran (any grade), 1 when a step failed."""
+    from grasp_cell import control  # noqa: PLC0415 (keep --help fast)
+
+    selection = _selection(args)
+    control.check_selection(selection)
+    with control.Trial(args.object, mass=args.mass, scale=args.scale) as trial:
+        rec = trial.run(args.seed, selection, video=args.video)
+    out = rec.to_json()
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"trial {out['object']} seed {out['seed']}: grade {out['grade']:.1f}"
+              + (f"  ({out['reason']})" if out["reason"] else f"  ({out['grading_reason']})"))
+        for key in ("path", "p1_px", "p2_px", "f1_mm", "f2_deg", "a1_deg", "a2_deg", "d9", "safe",
+                    "x_m", "y_m", "theta_deg", "gripper", "min_height_mm", "optimal_height_mm",
+                    "sag_true_mm", "put_back", "wall_s"):
+            print(f"  {key:18s} {out[key]}")
+        if args.video:
+            print(f"  video              {args.video}")
+    return 0 if rec.reason is None else 1

@@ -1,0 +1,287 @@
+"""Automatic grading from the side camera (paper section 3.2.2, Figure 6).
+
+The arm holds the object at the presentation pose in front of the side camera. Each side image is
+segmented by colour and geometry (never MuJoCo's segmentation buffer): background = dark (black
+backdrop and table), gripper = saturated orange, object = the remaining bright pixels below the
+gripper's palm (the arm above the palm is cut off by geometry). The object's lowest pixel is
+turned into a height through the side camera's pinhole model (pose, fovy and image size read
+from the MJCF camera).
+
+Depth of the lowest point: at the presentation pose the camera looks along the grasping line,
+so the object lies between the pads and a pixel row fixes the height only once the depth of the
+lowest point is known. Below the camera's axis the nearest points of a horizontal edge appear
+lowest, so the lowest pixel of a flat-bottomed object is the near end of its bottom. The top image
+gives that near side: the silhouette mapped to the table, in the grasp frame, is a profile of the
+object's near extent (toward the side camera once presented) against the lateral position (across
+the grasping line = the side image's columns). At the lowest pixel's column the profile's near
+extent (max over ``GradingConfig.profile_window``) times ``GradingConfig.depth_fraction`` is the
+depth of the plane in which the height is measured (see GradingConfig for the measured errors).
+
+A held object touches the gripper in the side image; bright pixels that do not (the object on
+the table after a fall) are not the held object.
+
+The optimal height is where the lowest point would be had the object not moved in the gripper:
+at closing it rests on the table, ``tcp_z_close - table_z`` below the tool point, so it is that
+far below the presentation tool point. The grade is a monotone function of the sag
+(:class:`~grasp_cell.config.GradingConfig` documents the formula and its constants), applied to
+the minimal height over several frames (the object may swing).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from grasp_cell import _gl  # noqa: F401  (must run before mujoco is imported)
+from grasp_cell.calibration import PinholeCamera, image_size
+from grasp_cell.config import GradingConfig
+from grasp_cell.errors import ConfigError, SceneError
+
+import mujoco  # noqa: E402
+
+__all__ = [
+    "SideView",
+    "SideMeasurement",
+    "GradeResult",
+    "segment_side",
+    "measure_height",
+    "near_profile",
+    "NearProfile",
+    "grade_from_sag",
+    "optimal_height",
+    "grade_presentation",
+    "capture_frames",
+    "BACKGROUND",
+    "GRIPPER",
+    "OBJECT",
+    "IGNORED",
+]
+
+BACKGROUND, GRIPPER, OBJECT, IGNORED = 0, 1, 2, 3  #: labels of :func:`segment_side`
+
+_PALM = "gripper_palm"
+_TCP = "gripper_tcp"
+
+
+@dataclass(frozen=True)
+class SideView:
+    """What grading needs to know about the side camera and the presentation pose."""
+
+    camera: PinholeCamera
+    tcp: np.ndarray  #: (3,) presentation tool point [m] (commanded pose)
+    palm_above_tcp: float  #: m, height of the palm's underside above the tool point
+
+    @classmethod
+    def from_model(cls, model: mujoco.MjModel, present_xyz, config: GradingConfig = GradingConfig()
+                   ) -> "SideView":
+        """Side camera and gripper geometry from a compiled cell (scratch kinematics)."""
+        data = mujoco.MjData(model)
+        mujoco.mj_forward(model, data)  # camera poses come from mj_camlight, part of mj_forward
+        try:
+            palm = model.geom(_PALM)
+            tcp = data.site(_TCP).xpos
+        except KeyError as exc:
+            raise SceneError(f"the cell has no {_PALM!r} geom or {_TCP!r} site") from exc
+        palm_bottom = data.geom_xpos[palm.id][2] - model.geom_size[palm.id][2]
+        width, height = image_size(model, config.camera)
+        cam = PinholeCamera.from_model(model, data, config.camera, width, height)
+        return cls(camera=cam, tcp=np.asarray(present_xyz, dtype=float)[:3].copy(),
+                   palm_above_tcp=float(palm_bottom - tcp[2]))
+
+    def palm_row(self) -> float:
+        """Image row [px] of the palm's underside at the tool point's depth."""
+        return float(self.camera.project(self.tcp + [0.0, 0.0, self.palm_above_tcp])[0, 1])
+
+
+@dataclass(frozen=True)
+class SideMeasurement:
+    """One side frame: the object's lowest point and its height."""
+
+    height: float | None  #: m, the object's lowest point; None: no object seen
+    lowest_px: tuple[float, float] | None  #: (x, y) of the lowest object pixel row's mean column
+    object_px: int  #: object pixels found
+    labels: np.ndarray  #: (H, W) uint8: BACKGROUND, GRIPPER, OBJECT, IGNORED
+
+
+@dataclass(frozen=True)
+class GradeResult:
+    """The grade of one presentation (several frames)."""
+
+    grade: float  #: [0, 100]
+    held: bool  #: an object was seen below the gripper and had not fallen
+    min_height: float | None  #: m, minimal height over the frames
+    optimal_height: float  #: m
+    sag: float | None  #: m, optimal - minimal height (None when not held)
+    heights: tuple[float | None, ...]  #: per frame [m]
+    reason: str  #: one line: why this grade
+
+    def as_dict(self) -> dict:
+        """JSON-friendly (mm for the heights)."""
+        mm = lambda v: None if v is None else round(1e3 * v, 3)  # noqa: E731
+        return {"grade": round(self.grade, 2), "held": self.held,
+                "min_height_mm": mm(self.min_height), "optimal_height_mm": mm(self.optimal_height),
+                "sag_mm": mm(self.sag), "heights_mm": [mm(h) for h in self.heights],
+                "reason": self.reason}
+
+
+def segment_side(image: np.ndarray, view: SideView, config: GradingConfig = GradingConfig()
+                 ) -> np.ndarray:
+    """Label each pixel of an RGB side image: BACKGROUND, GRIPPER, OBJECT or IGNORED (the arm).
+
+    Colour: dark pixels (HSV value <= ``dark_value``) are background; strongly saturated orange
+    ones are the gripper. Geometry: bright pixels above the palm's underside are the arm (quill,
+    flange) and ignored; the other bright pixels are the object.
+    """
+    if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
+        raise ConfigError(f"side image: expected (H, W, 3) uint8 RGB, got {image.shape} {image.dtype}")
+    hsv = cv2.cvtColor(image, cv2.COLOR_RGB2HSV)
+    v_min = config.dark_value + 1
+    gripper = cv2.inRange(hsv, (0, config.gripper_saturation_min, v_min),
+                          (config.gripper_hue_max, 255, 255))
+    gripper |= cv2.inRange(hsv, (config.gripper_hue_min_wrap, config.gripper_saturation_min, v_min),
+                           (180, 255, 255))
+    bright = hsv[:, :, 2] >= v_min
+    labels = np.where(bright, OBJECT, BACKGROUND).astype(np.uint8)
+    cut = int(math.floor(view.palm_row())) + 1
+    if cut > 0:
+        labels[: min(cut, labels.shape[0])][bright[: min(cut, labels.shape[0])]] = IGNORED
+    labels[gripper > 0] = GRIPPER
+    return labels
+
+
+@dataclass(frozen=True)
+class NearProfile:
+    """The object's near extent along the grasping line against its lateral position [m].
+
+    Grasp frame at presentation: +u = the grasping line pointing away from the side camera
+    (world +x), lateral = world +y (image left). ``near[i]`` is how far boundary point i lies
+    in front of the grasp midpoint (toward the camera), ``lateral[i]`` its lateral offset.
+    """
+
+    lateral: np.ndarray  #: (N,) m
+    near: np.ndarray  #: (N,) m
+
+    @classmethod
+    def flat(cls, near: float) -> "NearProfile":
+        """The same near extent at every lateral position (e.g. half the grasp width)."""
+        return cls(np.zeros(1), np.array([float(near)]))
+
+    def at(self, lateral: float, window: float) -> float:
+        """Largest near extent within ``window`` of ``lateral`` (the overall largest if none)."""
+        if len(self.near) == 1:
+            return float(self.near[0])
+        sel = np.abs(self.lateral - lateral) <= window
+        return float(np.max(self.near[sel] if sel.any() else self.near))
+
+
+def near_profile(calib, sil, p1_px, p2_px, z: float = 0.0) -> NearProfile:
+    """The :class:`NearProfile` of a grasp, from the top image.
+
+    ``calib`` is a :class:`~grasp_cell.calibration.TopCalibration`, ``sil`` the top
+    :class:`~grasp_cell.vision.Silhouette`, p1/p2 the grasp points [px], ``z`` the height used to
+    map them. The tool turns so that the grasping line direction theta (as in
+    :func:`~grasp_cell.calibration.grasp_to_action`) points along world +x, away from the side
+    camera, at the presentation pose (yaw 0); so the near side is along -theta.
+    """
+    from grasp_cell.calibration import grasp_to_action  # noqa: PLC0415
+
+    x, y, theta = grasp_to_action(calib, p1_px, p2_px, z)
+    rel = calib.image_to_robot(sil.boundary, z) - [x, y]
+    u = np.array([math.cos(theta), math.sin(theta)])
+    return NearProfile(lateral=rel @ np.array([-u[1], u[0]]), near=-(rel @ u))
+
+
+def measure_height(image: np.ndarray, view: SideView, near: NearProfile | None = None,
+                   config: GradingConfig = GradingConfig()) -> SideMeasurement:
+    """Height [m] of the held object's lowest point in one RGB side image (None if none is held).
+
+    ``near``: the object's near-side profile from the top image (:func:`near_profile`); None
+    measures in the tool point's own vertical plane (module docstring).
+    """
+    labels = segment_side(image, view, config)
+    obj = (labels == OBJECT).astype(np.uint8)
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(obj, connectivity=8)
+    # Only parts touching the gripper are held (a fallen object lies apart, on the table);
+    # specks where a dark face grazes the threshold are not the object either.
+    touch = cv2.dilate((labels == GRIPPER).astype(np.uint8), np.ones((5, 5), np.uint8))
+    touching = np.zeros(n, bool)
+    touching[np.unique(lab[(touch > 0) & (obj > 0)])] = True
+    touching[0] = False
+    keep = np.flatnonzero(touching & (stats[:, cv2.CC_STAT_AREA] >= 3))
+    total = int(stats[keep, cv2.CC_STAT_AREA].sum()) if len(keep) else 0
+    if total < config.min_object_px:
+        return SideMeasurement(None, None, total, labels)
+    bottoms = stats[keep, cv2.CC_STAT_TOP] + stats[keep, cv2.CC_STAT_HEIGHT] - 1
+    row = int(bottoms.max())
+    cols = np.flatnonzero(np.isin(lab[row], keep[bottoms == row]))
+    col = float(cols.mean())
+    # The object's edge lies between the last object row and the next: take the middle.
+    px = np.array([[col, row + 0.5]])
+    depth = float(view.camera.depth_of(view.tcp)[0])
+    if near is not None:
+        # image right = world -y = -lateral; lateral offset measured at the tool point's depth
+        lateral = -(col - float(view.camera.project(view.tcp)[0, 0])) * depth / view.camera.focal_px
+        depth -= config.depth_fraction * near.at(lateral, config.profile_window)
+    point = view.camera.position + depth * view.camera.rays(px)[0]
+    return SideMeasurement(float(point[2]), (col, float(row)), total, labels)
+
+
+def optimal_height(tcp_z_close: float, tcp_z_present: float, table_z: float = 0.0) -> float:
+    """Where the lowest point would be at presentation had the object not moved in the gripper [m].
+
+    At closing the object rests on the table: its lowest point is ``tcp_z_close - table_z`` below
+    the tool point (both from the arm's own pose); the same distance below ``tcp_z_present``.
+    """
+    return tcp_z_present - (tcp_z_close - table_z)
+
+
+def grade_from_sag(sag: float, config: GradingConfig = GradingConfig()) -> float:
+    """The grade [0, 100] of a sag [m] (GradingConfig: 100 within tolerance, exponential after)."""
+    if sag <= config.tolerance:
+        return 100.0
+    return 100.0 * math.exp(-(sag - config.tolerance) / config.scale)
+
+
+def grade_presentation(frames, view: SideView, optimal: float, near: NearProfile | None = None,
+                       config: GradingConfig = GradingConfig()) -> GradeResult:
+    """Grade a presentation from its side frames: minimal height over frames vs ``optimal`` [m].
+
+    ``near``: see :func:`measure_height`. A frame without a held object means the object fell
+    (or was never held): grade 0.
+    """
+    heights = tuple(measure_height(f, view, near, config).height for f in frames)
+    seen = [h for h in heights if h is not None]
+    if not frames:
+        raise ConfigError("grade_presentation: no side frames given")
+    if not seen:
+        return GradeResult(0.0, False, None, optimal, None, heights,
+                           "no object below the gripper: not held")
+    low = min(seen)
+    if len(seen) < len(heights):
+        return GradeResult(0.0, False, low, optimal, optimal - low, heights,
+                           f"object missing in {len(heights) - len(seen)} of {len(heights)} frames: fell")
+    if low < config.fall_height:
+        return GradeResult(0.0, False, low, optimal, optimal - low, heights,
+                           f"lowest point {1e3 * low:.1f} mm above the table: fell")
+    sag = optimal - low
+    g = grade_from_sag(sag, config)
+    return GradeResult(g, True, low, optimal, sag, heights, f"sag {1e3 * sag:.2f} mm")
+
+
+def capture_frames(cell, n_frames: int = 5, interval_s: float = 0.1) -> list[np.ndarray]:
+    """Side frames of the presentation: one now, then one every ``interval_s`` of simulated time.
+
+    ``cell`` is a :class:`grasp_cell.workcell.Workcell`; the arm's servos keep their targets.
+    """
+    if n_frames < 1 or interval_s < 0:
+        raise ConfigError(f"capture_frames: n_frames {n_frames} must be >= 1, interval_s >= 0")
+    steps = max(0, round(interval_s / cell.model.opt.timestep))
+    frames = []
+    for i in range(n_frames):
+        if i and steps:
+            cell.step(steps)
+        frames.append(cell.render_side())
+    return frames

@@ -1,0 +1,233 @@
+"""Tests of grasp_cell.grading: the grade formula, side-image segmentation, and the side-camera
+height against MuJoCo's true lowest point (truth used in tests only)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import cv2
+import numpy as np
+import pytest
+
+from grasp_cell import _gl  # noqa: F401
+from grasp_cell import calibration as cal
+from grasp_cell import grading as gr
+from grasp_cell import vision
+from grasp_cell.config import GradingConfig
+
+import mujoco  # noqa: E402
+
+CFG = GradingConfig()
+
+
+# ---- grade formula ------------------------------------------------------------------------------
+
+def test_grade_formula_values():
+    assert gr.grade_from_sag(-0.005) == 100.0
+    assert gr.grade_from_sag(0.0) == 100.0
+    assert gr.grade_from_sag(CFG.tolerance) == 100.0
+    assert gr.grade_from_sag(0.0025) == pytest.approx(100 * math.exp(-0.05))  # ~95.1
+    assert gr.grade_from_sag(CFG.tolerance + CFG.scale) == pytest.approx(100 / math.e)
+    assert gr.grade_from_sag(0.2) < 1e-6
+    sags = np.linspace(-0.01, 0.1, 500)
+    grades = np.array([gr.grade_from_sag(s) for s in sags])
+    assert np.all(np.diff(grades) <= 0) and grades.min() >= 0 and grades.max() <= 100
+    stricter = replace(CFG, tolerance=0.001, scale=0.005)
+    assert gr.grade_from_sag(0.004, stricter) < gr.grade_from_sag(0.004)
+
+
+def test_optimal_height():
+    assert gr.optimal_height(0.016, 0.14) == pytest.approx(0.124)
+    assert gr.optimal_height(0.020, 0.14, table_z=0.002) == pytest.approx(0.122)
+
+
+# ---- segmentation and presentation on synthetic side images --------------------------------
+
+@pytest.fixture(scope="module")
+def view() -> gr.SideView:
+    model = mujoco.MjModel.from_xml_path(str(cal.DEFAULT_SCENE))
+    present = model.site("present").pos
+    return gr.SideView.from_model(model, present)
+
+
+ORANGE = (240, 100, 12)
+GREY = (160, 160, 158)
+
+
+def _synthetic(view: gr.SideView, drop_px: int = 0, fallen: bool = False, held: bool = True):
+    """Black frame, the arm (blue-grey) above an orange palm and finger, a grey object held."""
+    h, w = view.camera.height, view.camera.width
+    img = np.full((h, w, 3), 6, np.uint8)
+    tcp = view.camera.project(view.tcp)[0]
+    palm = int(view.palm_row())
+    cx, cy = int(round(tcp[0])), int(round(tcp[1]))
+    img[: palm - 40, cx - 20: cx + 20] = (60, 70, 95)  # quill
+    img[palm - 40: palm, cx - 35: cx + 35] = ORANGE  # palm
+    img[palm: cy + 18, cx - 18: cx + 18] = ORANGE  # near finger down to its bottom
+    if held:
+        img[cy - 20 + drop_px: cy + 24 + drop_px, cx - 60: cx - 18] = GREY
+    if fallen:
+        img[h - 30: h - 10, cx + 100: cx + 160] = GREY
+    return img, cy + 23 + drop_px
+
+
+def test_segmentation_labels(view):
+    img, _ = _synthetic(view, fallen=True)
+    labels = gr.segment_side(img, view)
+    tcp = view.camera.project(view.tcp)[0]
+    cx, cy = int(tcp[0]), int(tcp[1])
+    assert labels[cy, cx] == gr.GRIPPER
+    assert labels[cy, cx - 40] == gr.OBJECT
+    assert labels[5, cx] == gr.IGNORED  # the arm above the palm
+    assert labels[5, 5] == gr.BACKGROUND
+    assert labels[-20, cx + 130] == gr.OBJECT  # bright, but ...
+    m = gr.measure_height(img, view)
+    assert m.lowest_px[1] < view.camera.height - 40  # ... not touching the gripper: not the held object
+
+
+def test_measured_height_follows_the_lowest_row(view):
+    f = view.camera.focal_px
+    depth = float(view.camera.depth_of(view.tcp)[0])
+    base = gr.measure_height(_synthetic(view)[0], view)
+    lower = gr.measure_height(_synthetic(view, drop_px=10)[0], view)
+    assert base.height is not None and lower.height is not None
+    assert base.height - lower.height == pytest.approx(10 * depth / f, rel=1e-6)
+    # a nearer plane: the same pixel is less far below the camera axis
+    flat = gr.NearProfile.flat(0.04)
+    near = gr.measure_height(_synthetic(view, drop_px=10)[0], view, flat)
+    cam_z = view.camera.position[2]
+    d_near = depth - CFG.depth_fraction * 0.04
+    assert (cam_z - near.height) == pytest.approx((cam_z - lower.height) * d_near / depth)
+    # the profile is read at the lowest pixel's lateral position (image left = +lateral)
+    lat = 39.5 * depth / f  # the object's lowest row: columns cx-60 .. cx-19
+    profile = gr.NearProfile(lateral=np.array([-0.05, lat, lat + 0.03]), near=np.array([0.0, 0.04, 0.0]))
+    img, _ = _synthetic(view, drop_px=10)  # the object lies left of the finger: lateral = +lat
+    assert gr.measure_height(img, view, profile).height == pytest.approx(near.height)
+    assert profile.at(0.2, 0.008) == 0.04 and profile.at(-0.05, 0.008) == 0.0
+
+
+def test_grade_presentation_cases(view):
+    good, _ = _synthetic(view)
+    row = gr.measure_height(good, view)
+    opt = row.height
+    r = gr.grade_presentation([good, good], view, opt)
+    assert r.held and r.grade == 100.0 and r.sag == pytest.approx(0.0)
+    # swinging: the minimal height over the frames counts
+    swing = [good, _synthetic(view, drop_px=12)[0], good]
+    r = gr.grade_presentation(swing, view, opt)
+    assert r.held and r.min_height < opt and 0 < r.grade < 100
+    assert r.grade == pytest.approx(gr.grade_from_sag(opt - r.min_height))
+    # not held: nothing below the gripper (a fallen object elsewhere does not count)
+    empty, _ = _synthetic(view, held=False, fallen=True)
+    r = gr.grade_presentation([empty, empty], view, opt)
+    assert not r.held and r.grade == 0.0
+    # fell during the presentation
+    r = gr.grade_presentation([good, empty], view, opt)
+    assert not r.held and r.grade == 0.0 and "fell" in r.reason
+    with pytest.raises(Exception):
+        gr.grade_presentation([], view, opt)
+
+
+# ---- rendered presentations: side height vs MuJoCo truth ---------------------------------------
+
+@pytest.fixture(scope="module")
+def calib() -> cal.TopCalibration:
+    return cal.calibrate()
+
+
+def _present(name: str, offset: float, calib: cal.TopCalibration, rng_seed: int = 1):
+    """Grasp ``name`` across its main axis at ``offset`` [m] along it, present it; yield the cell."""
+    from grasp_cell.action import Arm
+    from grasp_cell.objects import get_object
+    from grasp_cell.workcell import Workcell
+
+    obj = get_object(name)
+    cell = Workcell(obj)
+    cell.reset(np.random.default_rng(rng_seed))
+    sil = vision.analyse(cell.render_top())
+    t1 = sil.center + sil.axis * offset / 0.0005
+    i1 = vision.ray_to_boundary(sil, t1, sil.minor_axis)
+    i2 = vision.ray_to_boundary(sil, t1, -sil.minor_axis)
+    assert i1 is not None and i2 is not None
+    p1, p2 = sil.boundary[i1], sil.boundary[i2]
+    height = max(float(v[:, 2].max()) for v, _ in obj.pieces)  # silhouette edge height (prisms)
+    x, y, th = cal.grasp_to_action(calib, p1, p2, z=height)
+    near = gr.near_profile(calib, sil, p1, p2, z=height)
+    arm = Arm(cell)
+    arm.approach(x, y, th)
+    arm.descend()
+    arm.close()
+    z_close = float(arm.pose()[2])
+    arm.lift()
+    arm.present()
+    view = gr.SideView.from_model(cell.model, cell.geometry.present_pose[:3])
+    opt = gr.optimal_height(z_close, float(arm.pose()[2]), cell.geometry.table_z)
+    return cell, view, near, opt
+
+
+def _rotate_about_grasping_line(cell, angle: float) -> None:
+    """Turn the object about the world x axis through the tool point (the grasping line at
+    presentation) by ``angle`` [rad]: the sag of an off-centre grasp, set kinematically."""
+    d, a = cell.data, cell.names.object_qpos
+    tcp = d.site("gripper_tcp").xpos.copy()
+    q = np.array([math.cos(angle / 2), math.sin(angle / 2), 0.0, 0.0])
+    r = np.zeros(9)
+    mujoco.mju_quat2Mat(r, q)
+    d.qpos[a: a + 3] = tcp + r.reshape(3, 3) @ (d.qpos[a: a + 3] - tcp)
+    out = np.zeros(4)
+    mujoco.mju_mulQuat(out, q, d.qpos[a + 3: a + 7].copy())
+    d.qpos[a + 3: a + 7] = out
+    mujoco.mj_forward(cell.model, d)
+
+
+CASES = [("box", 0.0), ("box", 0.02), ("cylinder", 0.0), ("o1", 0.0), ("o4", 0.0),
+         ("tennis_ball", 0.0), ("cup", 0.0), ("dinosaur", 0.04), ("hammer", 0.05), ("plug", 0.0)]
+
+
+def test_side_height_accuracy_across_objects_and_poses(calib):
+    checked, errors = 0, []
+    for name, offset in CASES:
+        cell, view, near, opt = _present(name, offset, calib)
+        with cell:
+            mujoco.mj_forward(cell.model, cell.data)
+            if not cell.gripper_touches_object() or cell.object_lowest_z() < 0.05:
+                continue  # dropped: the physics of the cell decides; nothing to measure here
+            for angle in (0.0, math.radians(8), math.radians(-20), math.radians(35)):
+                if angle:
+                    _rotate_about_grasping_line(cell, angle)
+                m = gr.measure_height(cell.render_side(), view, near)
+                truth = cell.object_lowest_z()
+                assert m.height is not None, f"{name}: held object not found"
+                below_axis = view.camera.position[2] - truth
+                errors.append((name, offset, angle, 1e3 * (m.height - truth), below_axis))
+                checked += 1
+    assert checked >= 24
+    err = np.array([abs(e[3]) for e in errors])
+    below = np.array([e[4] for e in errors])
+    # The depth of the lowest point is the residual unknown: its effect grows with the distance
+    # below the camera axis. Within 30 mm of it (sag up to ~14 mm, grades down to ~30) the
+    # error stays within 1.5 mm; beyond, within 2 mm (grades there are below 30 whatever).
+    near_axis = below <= 0.030
+    assert near_axis.sum() >= 15
+    worst = errors[int(np.argmax(np.where(near_axis, err, -1)))]
+    assert err[near_axis].max() <= 1.5, f"side height error {worst}"
+    assert err.max() <= 2.0, f"side height error {errors[int(np.argmax(err))]}"
+    assert err.mean() <= 0.8
+
+
+def test_presentation_grades_good_and_dropped(calib):
+    cell, view, near, opt = _present("box", 0.0, calib)
+    with cell:
+        frames = gr.capture_frames(cell, 3, 0.05)
+        result = gr.grade_presentation(frames, view, opt, near)
+        mujoco.mj_forward(cell.model, cell.data)
+        truth_sag = opt - cell.object_lowest_z()
+        assert result.held and result.grade >= 95.0
+        assert abs(result.sag - truth_sag) <= 1.5e-3
+        # open the gripper: the object falls, the grade is 0
+        from grasp_cell.action import Arm
+        Arm(cell).open()
+        cell.step(300)
+        fell = gr.grade_presentation(gr.capture_frames(cell, 2, 0.05), view, opt, near)
+        assert not fell.held and fell.grade == 0.0
