@@ -170,6 +170,42 @@ class TopCalibration:
             px = px - np.linalg.solve(jac, err[..., None])[..., 0]
         return px
 
+    def camera_centre(self) -> np.ndarray:
+        """(3,) the top camera's centre [m]: where the rays of all pixels meet (least squares)."""
+        w, h = self.image_size
+        px = np.array([[0, 0], [w - 1, 0], [0, h - 1], [w - 1, h - 1], [(w - 1) / 2, (h - 1) / 2]],
+                      dtype=float)
+        a = np.c_[self.image_to_robot(px, self.z_low), np.full(len(px), self.z_low)]
+        b = np.c_[self.image_to_robot(px, self.z_high), np.full(len(px), self.z_high)]
+        d = (b - a) / np.linalg.norm(b - a, axis=1, keepdims=True)
+        # minimise the summed squared distance to the lines: sum (I - d d^T) (c - a) = 0
+        proj = np.eye(3)[None] - d[:, :, None] * d[:, None, :]
+        return np.linalg.solve(proj.sum(axis=0), np.einsum("nij,nj->i", proj, a))
+
+    def silhouette_height(self, vertices: np.ndarray, xy=None) -> float:
+        """Height [m] of the object's silhouette edge seen from the top camera.
+
+        ``vertices`` (N, 3) in the object frame (z = 0 at its lowest point), placed at ``xy``
+        (default: the point under the image centre). The silhouette is the convex hull of the
+        vertices projected from the camera centre; its height is the mean height of the hull's
+        vertices weighted by their hull edges. Vertical walls (boxes, standing cylinders) give
+        the top (the top rim bounds the outline), a sphere its equator. Map the grasp points at
+        this height (:meth:`image_to_robot`) to remove the parallax for the grasp's (x, y).
+        """
+        c = self.camera_centre()
+        if xy is None:
+            w, h = self.image_size
+            xy = self.image_to_robot([[(w - 1) / 2, (h - 1) / 2]], self.z_low)[0]
+        v = np.asarray(vertices, dtype=float).reshape(-1, 3)
+        v = v + [xy[0], xy[1], 0.0]
+        scale = (c[2] - self.z_low) / (c[2] - v[:, 2])
+        flat = c[:2] + (v[:, :2] - c[:2]) * scale[:, None]
+        hull = cv2.convexHull(flat.astype(np.float32), returnPoints=False)[:, 0]
+        pts, z = flat[hull], v[hull, 2]
+        edge = np.linalg.norm(pts - np.roll(pts, -1, axis=0), axis=1)
+        weight = 0.5 * (edge + np.roll(edge, 1))
+        return float(np.sum(weight * z) / np.sum(weight))
+
     def to_json(self) -> dict:
         """A JSON-serialisable dict (see :func:`save`)."""
         return {

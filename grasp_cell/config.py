@@ -116,12 +116,14 @@ class ObjectsConfig:
     grasp_clearance_m: float = 0.010
     #: finger (pad) width [m]: the 24 mm pads; the strip of the object the jaws close on
     finger_width_m: float = 0.024
-    #: work area (x, y) [m]: site work_area, 2 x (0.144, 0.192); the footprint must fit at any yaw
-    work_area_m: tuple[float, float] = (0.288, 0.384)
+    #: work area (x, y) [m]: site work_area, 2 x (0.1729, 0.2306); the footprint must fit at any yaw
+    work_area_m: tuple[float, float] = (0.3458, 0.4612)
     #: smallest largest-dimension [m]: below this a mesh is almost surely in the wrong units
     min_size_m: float = 0.010
-    #: tallest object [m] that passes under the raised gripper
-    max_height_m: float = 0.20
+    #: tallest object [m] that passes under the raised gripper: the open fingertips at the
+    #: approach height are at 0.158 m (scenes/workcell.xml numeric approach_height 0.17 less
+    #: 12 mm), less ~20 mm of margin
+    max_height_m: float = 0.14
     #: density [kg/m^3] used for a mesh given without a mass: hollow plastic / light wood
     default_density_kg_m3: float = 600.0
     #: a resting face must resist tipping by at least this angle [rad] (10 deg)
@@ -164,7 +166,7 @@ class CalibrationConfig:
     #: ~/.cache/grasp_cell/calibration_top.json (the objects section's cache rule)
     file: Path | None = None
     camera: str = "top"  #: MJCF camera name; its image size is the camera's MJCF resolution
-    marker_radius: float = 0.006  #: m; 12 px across at 0.5 mm/px: centroid error << 0.1 px
+    marker_radius: float = 0.006  #: m; 20 px across at 0.6 mm/px: centroid error << 0.1 px
     marker_half_thickness: float = 0.00025  #: m; the seen face is 2x this above its plane
     #: robot (x, y) [m] of the four calibration points: near the corners of the work area
     marker_xy: tuple[tuple[float, float], ...] = (
@@ -172,7 +174,7 @@ class CalibrationConfig:
     #: held-out points measured after the fit (reported, never fitted)
     check_xy: tuple[tuple[float, float], ...] = (
         (0.55, 0.0), (0.48, 0.09), (0.62, -0.11), (0.50, -0.05), (0.64, 0.06))
-    upper_z: float = 0.05  #: m, height of the second calibration plane (above the grasp height)
+    upper_z: float = 0.10  #: m, height of the second calibration plane (above the grasp height; 10 cm apart keeps the rays well conditioned)
     marker_threshold: int = 128  #: grey level of the white marker on the black table
     home_key: str = "home"  #: keyframe of the calibration renders: the arm out of the top view
 
@@ -183,11 +185,12 @@ class GradingConfig:
 
     grade = 100                                   if sag <= tolerance
           = 100 * exp(-(sag - tolerance) / scale)  otherwise,
-    sag = optimal height - minimal height [m]; grade = 0 when no object is held (no object pixels
-    below the gripper, or the minimal height below ``fall_height``). Constants: ``tolerance``
-    covers the side measurement error (<= 1.5 mm) plus the quill servo's sag under a 0.5 kg object
-    (0.55 mm, assets/scara.xml); ``scale`` = 10 mm gives 95 at 2.5 mm, 80 at 4.2 mm, 50 at 8.9 mm
-    and ~0 beyond 50 mm of sag.
+    sag = optimal height - minimal height over the frames [m]; grade = 0 when a frame shows no held
+    object (no object pixels touching the gripper below the palm: not held, or fell) or the minimal
+    height is below ``fall_height``. Constants: ``tolerance`` covers the side measurement error
+    (mean 0.5 mm, <= 1.5 mm near the camera axis, measured) plus the quill servo's sag under a
+    0.5 kg object (0.55 mm, assets/scara.xml); ``scale`` = 10 mm gives 95 at 2.5 mm, 80 at 4.2 mm,
+    50 at 8.9 mm and ~0 beyond 50 mm of sag.
     """
 
     camera: str = "side"  #: MJCF camera name
@@ -337,6 +340,9 @@ class TrialConfig:
     #: s5's grasps on o1-o5 and stone1 passed, with 4 mm 59-89 % (measured, 80 grasps each). A
     #: finger landing on the object is still refused.
     safety_margin_m: float = 0.004
+    #: False: an unsafe grasp is still performed (recorded as unsafe), e.g. to measure what the
+    #: physics does with grasps Appendix B would refuse (scripts/quality_table.py)
+    apply_safety: bool = True
     #: video (only with --video): camera, size (width, height) [px] and frame rate [1/s]
     video_camera: str = "overview"
     video_size: tuple[int, int] = (480, 360)
@@ -428,14 +434,15 @@ class ReproduceConfig:
 
 REPRODUCE_FULL = ReproduceConfig()
 
-#: ``--quick``: a few minutes under OSMesa in CI. Experiment 2 keeps a cone, a heavy stone, the
-#: cup, the light soda can, the ball and the hammer, so its mix of easy and hard objects stays.
+#: ``--quick``: about a minute under OSMesa in CI (~100 cell trials). Experiment 2 keeps a cone,
+#: the heavy stone, the cup, the light soda can, the ball and the hammer, so its mix of easy and
+#: hard objects stays; 6 iterations are the fewest that show the examples levelling off.
 REPRODUCE_QUICK = ReproduceConfig(
-    study_objects=5,
-    study_grasps_per_object=40,
-    experiment1_iterations=(3,),
-    experiment1_baseline=2,
+    study_objects=10,
+    study_grasps_per_object=50,
+    experiment1_iterations=(6,),
+    experiment1_baseline=3,
     experiment2_objects=(0, 5, 8, 9, 10, 13),
-    experiment2_iterations=(2,),
-    experiment2_baseline=1,
+    experiment2_iterations=(6,),
+    experiment2_baseline=2,
 )

@@ -409,7 +409,7 @@ class Trial:
         s = self.safety_check(sil, c.i1, c.i2)
         f.update(safe=s.ok, safety_reason=s.reason)
         log.lap("safety")
-        if not s.ok:
+        if not s.ok and self.config.apply_safety:
             raise _TrialEnd(f"unsafe grasp: {s.reason}")
         # 5. calibration
         try:

@@ -15,7 +15,7 @@ report         everything beside the paper          ``report.md``, ``reproduce.j
 
 Rerunning into the same folder resumes: the study tables are recomputed only where missing,
 the experiments resume from their ``trials.csv`` (finished trials are replayed, not rerun),
-Table 3 is recomputed when missing or older than Experiment 2's ``memory.json``, and the report
+Table 3 is recomputed when missing or when Experiment 2's ``memory.json`` changed, and the report
 is always rewritten. ``reproduce.json`` holds the run's parameters (a rerun with others is
 refused) and each part's wall time.
 
@@ -26,6 +26,7 @@ The experiments run on a trial *backend*: ``"cell"`` is the MuJoCo workcell
 
 from __future__ import annotations
 
+import hashlib
 import importlib
 import importlib.metadata
 import json
@@ -107,8 +108,8 @@ def experiment_config(
 ) -> ExperimentConfig:
     """Experiment ``number`` ("1" or "2") for ``backend``, with the paper's sizes overridden.
 
-    ``iterations`` gives each session's iterations; a single value is repeated for
-    ``sessions`` sessions. ``sessions`` alone keeps the paper's first sessions (repeating the
+    ``iterations`` gives each session's iterations; a single value is used for every session
+    (``sessions`` of them, else the paper's number). ``sessions`` alone keeps the paper's first sessions (repeating the
     last one's size when more are asked). ``object_indices`` selects objects by index into the
     experiment's list (the mechanical backend has cone i in place of object i).
     """
@@ -123,8 +124,8 @@ def experiment_config(
         its = tuple(int(v) for v in iterations)
         if not its or min(its) < 1:
             raise ConfigError(f"--iterations {its}: every session needs >= 1 iteration")
-        if sessions is not None and len(its) == 1:
-            its = its * sessions
+        if len(its) == 1:
+            its = its * (len(cfg.iterations) if sessions is None else sessions)
         elif sessions is not None and len(its) != sessions:
             raise ConfigError(f"--iterations {','.join(map(str, its))}: {len(its)} values for "
                               f"--sessions {sessions}")
@@ -284,10 +285,15 @@ def study_config(sizes: ReproduceConfig, seed: int) -> StudyConfig:
 
 def experiment_configs(sizes: ReproduceConfig, backend: str) -> dict[str, ExperimentConfig]:
     """Experiments 1 and 2 at the run's sizes."""
+    def n(its: tuple[int, ...] | None) -> int | None:
+        return None if its is None else len(its)
+
     return {
-        "1": experiment_config("1", backend, iterations=sizes.experiment1_iterations,
+        "1": experiment_config("1", backend, sessions=n(sizes.experiment1_iterations),
+                               iterations=sizes.experiment1_iterations,
                                baseline_iterations=sizes.experiment1_baseline),
-        "2": experiment_config("2", backend, iterations=sizes.experiment2_iterations,
+        "2": experiment_config("2", backend, sessions=n(sizes.experiment2_iterations),
+                               iterations=sizes.experiment2_iterations,
                                baseline_iterations=sizes.experiment2_baseline,
                                object_indices=sizes.experiment2_objects),
     }
@@ -418,11 +424,13 @@ def reproduce(
         # -- Table 3 from Experiment 2's memory
         bar.set_postfix_str("Table 3")
         memory_path = out / "experiment2" / "memory.json"
-        t3 = out / "table3" / "table3.md"
-        if not t3.exists() or t3.stat().st_mtime < memory_path.stat().st_mtime:
+        # The experiment rewrites memory.json on every call, so staleness is by content.
+        digest = hashlib.sha256(memory_path.read_bytes()).hexdigest()
+        t3 = [out / "table3" / f"table3.{x}" for x in ("csv", "md")]
+        if not all(p.exists() for p in t3) or parts.get("table3", {}).get("memory") != digest:
             t = time.perf_counter()
             compare.compare(memory_path, out / "table3", study_cfg)
-            done("table3", time.perf_counter() - t)
+            done("table3", time.perf_counter() - t, memory=digest)
         else:
             reused("table3")
         bar.update(1)

@@ -59,9 +59,9 @@
     <!-- the work surface: black (paper, figure 7), top face at z = 0. -->
     <geom name="table" type="box" size="0.6 0.9 0.025" pos="0.3 0 -0.025" material="black"
           contype="1" conaffinity="3" friction="0.6 0.005 0.0001"/>
-    <!-- the work area: the top camera's view at table level (768 x 576 px at 0.5 mm/px),
+    <!-- the work area: the top camera's view at table level (768 x 576 px at 0.60 mm/px),
          site size = half extents (x along the image rows, y along the columns). -->
-    <site name="work_area" type="box" pos="0.55 0 0" size="0.144 0.192 0.0005" group="5"
+    <site name="work_area" type="box" pos="0.55 0 0" size="0.1729 0.2306 0.0005" group="5"
           rgba="0 1 0 0"/>
     <!-- presentation pose: the tool centre point in front of the side camera; its yaw (0) puts
          the grasping line along the camera's view axis, so an object turning about the
@@ -71,13 +71,19 @@
     <geom name="backdrop" type="box" size="0.01 0.3 0.3" pos="0.4 0.6 0.3" material="black"
           contype="0" conaffinity="0"/>
 
-    <!-- top camera: straight down from 0.65 m over the work-area centre, fovy 25 deg:
-         576 px span 2 * 0.65 * tan(12.5 deg) = 0.288 m (0.50 mm/px). Image right = -y,
+    <!-- top camera: straight down from 0.78 m over the work-area centre, fovy 25 deg:
+         576 px span 2 * 0.78 * tan(12.5 deg) = 0.346 m (0.60 mm/px), so that the longest
+         objects (227 mm) stay inside the view at any yaw with the placement jitter; the
+         height also keeps the parallax of tall objects small. Image right = -y,
          image up = +x (away from the robot). -->
-    <camera name="top" pos="0.55 0 0.65" xyaxes="0 -1 0 1 0 0" fovy="25" resolution="768 576"/>
+    <camera name="top" pos="0.55 0 0.78" xyaxes="0 -1 0 1 0 0" fovy="25" resolution="768 576"/>
     <!-- camera resolutions are the image sizes grasp_cell renders (cam_resolution). -->
-    <!-- side camera: horizontal, 0.45 m before the presentation pose, looking along +x. -->
-    <camera name="side" pos="-0.45 0.6 0.14" xyaxes="0 -1 0 0 0 1" fovy="40" resolution="640 480"/>
+    <!-- side camera: horizontal, 0.45 m before the presentation pose, looking along +x, at the
+         height where a held object's lowest point sits when it has not moved (present z 0.14
+         less grasp height 0.016 = 0.124 m): the unknown depth of the lowest point along the
+         view axis then barely shifts its image row (measured: worst height error 1.67 -> 1.03
+         mm over 56 held poses). -->
+    <camera name="side" pos="-0.45 0.6 0.124" xyaxes="0 -1 0 0 0 1" fovy="40" resolution="640 480"/>
     <camera name="overview" pos="1.5 -1.1 1.0" xyaxes="0.707 0.707 0 -0.35 0.35 0.87" fovy="45"
             resolution="640 480"/>
   </worldbody>

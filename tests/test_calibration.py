@@ -103,7 +103,7 @@ def test_scene_hash_changes_with_the_scene(tmp_path):
     (tmp_path / "scenes").mkdir()
     (tmp_path / "assets").symlink_to(REPO / "assets")
     text = (REPO / "scenes" / "workcell.xml").read_text()
-    moved = text.replace('name="top" pos="0.55 0 0.65"', 'name="top" pos="0.55 0.001 0.65"')
+    moved = text.replace('name="top" pos="0.55 0 0.78"', 'name="top" pos="0.55 0.001 0.78"')
     assert moved != text
     (tmp_path / "scenes" / "a.xml").write_text(text)
     (tmp_path / "scenes" / "b.xml").write_text(moved)
@@ -145,8 +145,6 @@ def test_cli_calibrate(tmp_path, capsys):
 
 def _true_silhouette_moments(cell, cam: cal.PinholeCamera) -> tuple[np.ndarray, float]:
     """Centre (x, y) [px] and axis angle [rad] of the projected true silhouette (4x supersampled)."""
-    import mujoco
-
     m, d = cell.model, cell.data
     s = 4
     canvas = np.zeros((576 * s, 768 * s), np.uint8)
@@ -160,7 +158,6 @@ def _true_silhouette_moments(cell, cam: cal.PinholeCamera) -> tuple[np.ndarray, 
     mo = cv2.moments(canvas, binaryImage=True)
     centre = (np.array([mo["m10"], mo["m01"]]) / mo["m00"] + 0.5) / s - 0.5
     theta = 0.5 * math.atan2(2 * mo["mu11"], mo["mu20"] - mo["mu02"]) % math.pi
-    del mujoco
     return centre, theta
 
 
@@ -181,3 +178,37 @@ def test_rendered_top_image_centre_and_axis(name, elongated):
     if elongated:
         err = (math.degrees(sil.axis_angle - theta) + 90) % 180 - 90
         assert abs(err) < 1.0
+
+
+def test_camera_centre_and_silhouette_height(calib):
+    # MJCF camera "top"; extrapolated from two planes 10 cm apart, 0.78 m below it: ~1 mm in z
+    assert np.allclose(calib.camera_centre(), [0.55, 0.0, 0.78], atol=2e-3)
+    box = np.array([[x, y, z] for x in (-0.03, 0.03) for y in (-0.02, 0.02) for z in (0.0, 0.04)])
+    assert calib.silhouette_height(box) == pytest.approx(0.04, abs=1e-6)
+    rng = np.random.default_rng(0)
+    sphere = rng.normal(size=(2000, 3))
+    sphere = 0.03 * sphere / np.linalg.norm(sphere, axis=1, keepdims=True) + [0, 0, 0.03]
+    assert calib.silhouette_height(sphere) == pytest.approx(0.03, abs=0.002)
+
+
+def test_parallax_of_a_tall_object_off_the_optical_axis(calib):
+    """A soda can (122 mm) 0.1 m off the camera axis: its silhouette centre maps ~20 mm off at the
+    table plane and at the grasp height, and onto its axis at the silhouette height."""
+    import mujoco
+
+    from grasp_cell.objects import get_object
+    from grasp_cell.workcell import Workcell
+
+    obj = get_object("soda_can")
+    z_sil = calib.silhouette_height(np.vstack([v for v, _ in obj.pieces]))
+    assert z_sil == pytest.approx(0.122, abs=1e-3)
+    with Workcell(obj) as cell:
+        cell.reset(np.random.default_rng(4))
+        a = cell.names.object_qpos
+        cell.data.qpos[a: a + 2] = [0.62, -0.09]
+        mujoco.mj_forward(cell.model, cell.data)
+        sil = vision.analyse(cell.render_top())
+        err = {z: 1e3 * np.hypot(*(calib.image_to_robot(sil.center, z)[0] - [0.62, -0.09]))
+               for z in (0.0, 0.016, z_sil)}
+    assert err[0.0] > 15 and err[0.016] > 12
+    assert err[z_sil] < 0.5

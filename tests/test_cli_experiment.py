@@ -48,6 +48,7 @@ def test_sessions_and_iterations():
     assert cfg.iterations == (20, 20) and cfg.objects[0] == "cone04"
     assert R.experiment_config("1", "cell", sessions=4).iterations == (20, 20, 25, 25)
     assert R.experiment_config("1", "cell", sessions=3, iterations=[7]).iterations == (7, 7, 7)
+    assert R.experiment_config("1", "cell", iterations=[7]).iterations == (7, 7, 7)
     assert R.experiment_config("2", "cell", iterations=[4, 5]).iterations == (4, 5)
     assert R.experiment_config("2", "cell", baseline_iterations=0).baseline_iterations == 0
     sub = R.experiment_config("2", "mechanical", object_indices=[0, 9])

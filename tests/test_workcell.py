@@ -98,13 +98,13 @@ def test_geometry_matches_the_cameras_and_home() -> None:
         g, m = cell.geometry, cell.model
         assert g.table_z == pytest.approx(0.0, abs=1e-9)
         assert 0.08 <= g.gripper_opening <= 0.11
-        # the top camera sees the work area at 0.5 mm/px: 576 rows span 2 * half-extent x.
+        # the top camera sees the work area at 0.6 mm/px: 576 rows span 2 * half-extent x.
         cam = m.camera("top")
         height = cam.pos[2] - g.table_z
         span = 2 * height * math.tan(math.radians(m.cam_fovy[cam.id]) / 2)
         assert span == pytest.approx(2 * g.work_area_half_extents[0], rel=0.01)
         assert tuple(m.cam_resolution[cam.id]) == (768, 576)
-        assert span / 576 == pytest.approx(0.0005, rel=0.01)
+        assert span / 576 == pytest.approx(0.0006, rel=0.01)
         # home is out of the top view: no arm or gripper geom projects into the image.
         mujoco.mj_forward(m, cell.data)
         for gid in range(m.ngeom):
@@ -120,10 +120,10 @@ def test_top_image_format_and_content() -> None:
         cell.reset(np.random.default_rng(0))
         image = cell.render_top()
         assert image.shape == (576, 768) and image.dtype == np.uint8 and image.ndim == 2
-        # a bright object on a dark table; its area matches 60 x 40 mm at 0.5 mm/px (+- 10%).
+        # a bright object on a dark table; its area matches 60 x 40 mm at 0.6 mm/px (+- 10%).
         assert np.median(image) < 30
         bright = int(np.count_nonzero(image > 128))
-        assert bright == pytest.approx((60 / 0.5) * (40 / 0.5), rel=0.1)
+        assert bright == pytest.approx((60 / 0.6) * (40 / 0.6), rel=0.1)
         side = cell.render_side()
         assert side.shape == (480, 640, 3) and side.dtype == np.uint8
 

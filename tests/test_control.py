@@ -1,0 +1,267 @@
+"""One grasping trial end to end (issue 5): steps, failure paths, determinism, CLI, backend."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import math
+from pathlib import Path
+from dataclasses import replace
+
+import grasp_cell  # noqa: F401  (selects the OpenGL backend before mujoco is imported)
+import numpy as np
+import pytest
+
+from grasp_cell import calibration, control, objects
+from grasp_cell.cli import main
+from grasp_cell.config import TrialConfig
+from grasp_cell.errors import ConfigError
+
+ISSUE_KEYS = {"object", "seed", "p1_px", "p2_px", "f1_mm", "f2_deg", "a1_deg", "a2_deg", "d9", "safe",
+              "grade", "min_height_mm", "optimal_height_mm", "sag_true_mm", "reason", "wall_s"}
+FAILURES = ("no object seen", "no grasp located", "unsafe grasp", "unreachable", "descend blocked",
+            "nothing in the gripper", "approach did not reach")
+
+
+def _load_script(name: str):
+    """The physics-demonstration helpers live in scripts/ (the report script) and are tested here."""
+    path = Path(__file__).resolve().parent.parent / "scripts" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)  # type: ignore[union-attr]
+    return module
+
+
+quality_table = _load_script("quality_table")
+
+
+@pytest.fixture(scope="module")
+def box_trial():
+    with control.Trial("box") as t:
+        yield t
+
+
+def shifted(calib: calibration.TopCalibration, dx: float, dy: float) -> calibration.TopCalibration:
+    """A wrong calibration: every mapped point moved by (dx, dy) [m]."""
+    t = np.array([[1.0, 0.0, dx], [0.0, 1.0, dy], [0.0, 0.0, 1.0]])
+    return replace(calib, homography_low=t @ calib.homography_low, homography_high=t @ calib.homography_high)
+
+
+# ---- the trial runs -----------------------------------------------------------------------------
+
+
+def test_centred_grasp_on_the_box_runs_every_step(box_trial: control.Trial) -> None:
+    rec = box_trial.run(1, control.GraspParams(0.0, 0.0))
+    assert rec.reason is None, rec.reason
+    assert rec.path == "f1f2" and rec.safe is True and rec.gripper == "closed_on_object"
+    assert rec.held and rec.grade >= 90.0
+    assert rec.put_back is True
+    assert abs(rec.a1) < math.radians(8) and abs(rec.a2) < math.radians(8) and abs(rec.d9) < 0.1
+    # the side-image height agrees with MuJoCo's truth to the grading's accuracy
+    assert abs(rec.sag_true - (rec.optimal_height - rec.min_height)) < 1.5e-3
+    # step 8: the object is back on the table inside the top view, the arm out of it
+    pos, _ = box_trial.cell.object_pose()
+    assert abs(pos[2]) < 2e-3
+    assert np.hypot(*(pos[:2] - box_trial.cell.geometry.work_area_center)) < 0.05
+    assert list(rec.timings)[:3] == ["place", "render_top", "vision"] and "retreat" in rec.timings
+    assert box_trial.run(1, control.GraspParams(0.0, 0.0)).renders == 1 + TrialConfig().side_frames
+
+
+@pytest.mark.parametrize("name", ["o2", "stone2", "tennis_ball"])
+def test_s5_trials_on_representative_objects(name: str) -> None:
+    with control.Trial(name) as t:
+        ran = 0
+        for seed in range(3):
+            rec = t.run(seed)
+            assert 0.0 <= rec.grade <= 100.0
+            assert rec.path == "s5"
+            if rec.reason is None:
+                ran += 1
+                assert rec.min_height is not None or not rec.held
+                if rec.held:
+                    assert abs(rec.sag_true - (rec.optimal_height - rec.min_height)) < 2e-3
+            else:
+                assert rec.grade == 0.0 and rec.reason.startswith(FAILURES), rec.reason
+        assert ran >= 1
+
+
+def test_explicit_points_are_snapped_to_the_boundary(box_trial: control.Trial) -> None:
+    first = box_trial.run(2, control.GraspParams(0.0, 0.0))
+    p1, p2 = first.p1_px, first.p2_px
+    rec = box_trial.run(2, control.GraspPoints((p1[0] + 0.4, p1[1] - 0.4), p2))
+    assert rec.path == "points" and rec.p1_px == p1 and rec.p2_px == p2
+    assert rec.grade == pytest.approx(first.grade)
+
+
+# ---- failure paths: grade 0 and a reason, never an exception ------------------------------------
+
+
+def test_no_object_seen() -> None:
+    dark = replace(objects.get_object("box"), rgba=(0.05, 0.05, 0.05, 1.0))
+    with control.Trial(dark) as t:
+        rec = t.run(0)
+    assert rec.grade == 0.0 and rec.reason.startswith("no object seen")
+    assert rec.safe is None and rec.p1_px is None
+
+
+def test_unsafe_grasp_is_not_performed() -> None:
+    with control.Trial("o1") as t:
+        top = t.run(0)  # any trial: learn where the object's ends are
+        rec = t.run(0, control.GraspPoints(*_ends(t)))
+    assert top.object == "o1"
+    assert rec.grade == 0.0 and rec.safe is False
+    assert rec.reason.startswith("unsafe grasp: grasp width exceeds the gripper opening")
+    assert rec.x is None  # never mapped, never moved
+
+
+def _ends(t: control.Trial) -> tuple[tuple[float, float], tuple[float, float]]:
+    from grasp_cell import vision
+
+    t.cell.reset(np.random.default_rng(0))
+    sil = vision.analyse(t.cell.render_top())
+    ends = [sil.center + s * h * sil.axis for s, h in ((-1, sil.h1 - 3), (1, sil.h2 - 3))]
+    return tuple(map(float, ends[0])), tuple(map(float, ends[1]))  # type: ignore[return-value]
+
+
+def test_unreachable_and_empty_gripper(box_trial: control.Trial) -> None:
+    good = box_trial.calib
+    try:
+        box_trial.calib = shifted(good, 0.5, 0.0)  # 1.05 m from the base: out of reach
+        rec = box_trial.run(0, control.GraspParams(0.0, 0.0))
+        assert rec.grade == 0.0 and rec.reason.startswith("unreachable"), rec.reason
+        box_trial.calib = shifted(good, 0.0, 0.12)  # beside the object: the jaws close on nothing
+        rec = box_trial.run(0, control.GraspParams(0.0, 0.0))
+        assert rec.grade == 0.0 and rec.reason == "nothing in the gripper after closing", rec.reason
+        assert rec.gripper == "closed_empty"
+    finally:
+        box_trial.calib = good
+
+
+def test_chooser_that_locates_nothing(box_trial: control.Trial) -> None:
+    from grasp_cell.learning import GraspChoice
+
+    rec = box_trial.run(0, lambda sil: GraspChoice(path="none"))
+    assert rec.grade == 0.0 and rec.reason == "no grasp located (none)"
+
+
+def test_bad_selections_are_user_errors(box_trial: control.Trial) -> None:
+    with pytest.raises(ConfigError, match="strategy 's7'"):
+        box_trial.run(0, "s7")
+    with pytest.raises(ConfigError, match="finite"):
+        box_trial.run(0, control.GraspParams(math.nan, 0.0))
+    with pytest.raises(ConfigError, match="s1"):
+        control.Trial("box", config=TrialConfig(strategy="nope"))
+
+
+# ---- determinism --------------------------------------------------------------------------------
+
+
+def test_same_seed_same_record_and_images(box_trial: control.Trial) -> None:
+    a = box_trial.run(5, keep_images=True)
+    box_trial.run(6)  # another trial in between must not leak state
+    b = box_trial.run(5, keep_images=True)
+    with control.Trial("box") as fresh:
+        c = fresh.run(5, keep_images=True)
+    assert a.to_json(wall=False) == b.to_json(wall=False) == c.to_json(wall=False)
+    for other in (b, c):
+        assert np.array_equal(a.images["top"], other.images["top"])
+        assert len(a.images.get("side", [])) == len(other.images.get("side", []))
+        for x, y in zip(a.images.get("side", []), other.images.get("side", []), strict=True):
+            assert np.array_equal(x, y)
+    assert box_trial.run(7).to_json(wall=False) != a.to_json(wall=False)
+
+
+# ---- command line -------------------------------------------------------------------------------
+
+
+def test_cli_json_has_the_issue_keys(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["trial", "--object", "box", "--seed", "1", "--f1", "0", "--f2", "0", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert ISSUE_KEYS <= set(out)
+    assert out["object"] == "box" and out["seed"] == 1 and out["reason"] is None
+    assert out["f1_mm"] == 0.0 and out["f2_deg"] == 0.0 and out["grade"] >= 90
+
+
+def test_cli_refuses_bad_arguments(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["trial", "--f1", "3"]) == 2
+    assert "--f1 and --f2 go together" in capsys.readouterr().err
+    assert main(["trial", "--strategy", "s2", "--points", "1,2,3,4"]) == 2
+    assert main(["trial", "--points", "1,2"]) == 2
+    assert main(["trial", "--object", "no_such_thing"]) == 2
+
+
+def test_video_is_written(box_trial: control.Trial, tmp_path) -> None:
+    import imageio.v2 as imageio
+
+    out = tmp_path / "trial.mp4"
+    rec = box_trial.run(1, control.GraspParams(0.0, 0.0), video=out)
+    reader = imageio.get_reader(str(out))
+    frames = [f for f in reader]
+    reader.close()
+    w, h = TrialConfig().video_size
+    assert frames[0].shape == (h, w, 3)
+    # one frame per 1/25 s of simulated time, from the top image to the retreat
+    assert abs(len(frames) - rec.sim_s * TrialConfig().video_fps) <= 3
+    assert rec.to_json(wall=False) == box_trial.run(1, control.GraspParams(0.0, 0.0)).to_json(wall=False)
+
+
+# ---- the learning subsystem's backend -----------------------------------------------------------
+
+
+def test_cell_backend_serves_the_selection_loop() -> None:
+    from grasp_cell.experiments import TrialRecord as ExperimentRecord
+    from grasp_cell.learning import heuristic_grasp
+
+    backend = control.CellBackend()
+    try:
+        rng = np.random.default_rng(3)
+
+        def choose(sil):
+            return heuristic_grasp(sil, backend.locate, backend.quality, backend.propose, rng,
+                                   feasible=backend.feasible)
+
+        rec = backend.run_trial("stone3", choose, np.random.default_rng(0))
+        assert isinstance(rec, ExperimentRecord)
+        assert rec.reason is None, rec.reason  # the heuristic only offers feasible (safe) grasps
+        assert rec.grade >= 80 and None not in (rec.a1, rec.a2, rec.d9, rec.f1, rec.f2)
+        assert rec.extra["path"] == "heuristic" and rec.extra["safe"] is True
+        assert backend.trial("stone3") is backend.trial("stone3")  # compiled once per object
+    finally:
+        backend.close()
+
+
+# ---- physics in which the quality parameters matter (slow) --------------------------------------
+
+
+def test_heavy_bar_grade_falls_along_the_axis_light_bar_does_not() -> None:
+    def mean_grade(t: control.Trial, f1: float) -> float:
+        return float(np.mean([t.run(s, control.GraspParams(f1, 0.0)).grade for s in (0, 1, 2)]))
+
+    with control.Trial(quality_table.bar(0.6)) as heavy:
+        centred, mid, far = (mean_grade(heavy, f1) for f1 in (0.0, 0.05, 0.08))
+    assert centred >= 90 and centred > mid > far and far <= 20
+    with control.Trial(quality_table.bar(0.04)) as light:
+        assert mean_grade(light, 0.08) >= 90
+
+
+def test_wedge_beyond_the_friction_angle_is_squeezed_out() -> None:
+    # pads: mu = 1.0 (assets/gripper.xml), friction angle 45 deg
+    for beta, held in ((30, True), (50, False)):
+        spec, x_grasp = quality_table.wedge(beta)
+        with control.Trial(spec, config=TrialConfig(apply_safety=False)) as t:
+            rec = quality_table.wedge_trial(t, spec, x_grasp, 0)
+        assert abs(abs(math.degrees(rec.a1)) - beta) < 4 and abs(abs(math.degrees(rec.a2)) - beta) < 4
+        if held:
+            assert rec.reason is None and rec.grade >= 80
+        else:
+            assert rec.grade == 0.0 and rec.reason == "nothing in the gripper after closing"
+
+
+@pytest.mark.slow
+@pytest.mark.smoke
+def test_cli_end_to_end_with_video(tmp_path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "o2.mp4"
+    code = main(["trial", "--object", "o2", "--seed", "3", "--json", "--video", str(out)])
+    rec = json.loads(capsys.readouterr().out)
+    assert code == (0 if rec["reason"] is None else 1)
+    assert ISSUE_KEYS <= set(rec) and out.stat().st_size > 10_000

@@ -1,0 +1,185 @@
+"""Tests of grasp_cell.reproduce and ``grasp-cell reproduce``: every part is written, the report
+puts ours beside the paper's and links only files that exist, and a rerun resumes (reuses what
+is finished, recomputes what is missing, finishes an interrupted experiment exactly)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+from grasp_cell import reproduce as R
+from grasp_cell.cli import main
+from grasp_cell.config import REPRODUCE_QUICK, ReproduceConfig
+from grasp_cell.errors import ConfigError
+
+#: Smaller than --quick so the default test run stays fast (mechanical backend: no rendering).
+TINY = ReproduceConfig(study_objects=4, study_grasps_per_object=20,
+                       experiment1_iterations=(3, 2), experiment1_baseline=2,
+                       experiment2_objects=(0, 5, 9), experiment2_iterations=(3,),
+                       experiment2_baseline=1)
+
+
+def run(out: Path, **kw) -> R.ReproduceResult:
+    kw.setdefault("backend", "mechanical")
+    kw.setdefault("progress", False)
+    kw.setdefault("sizes", TINY)
+    return R.reproduce(out, **kw)
+
+
+def trials(path: Path) -> list[list[str]]:
+    with open(path, newline="") as f:
+        return list(csv.reader(f))
+
+
+@pytest.fixture(scope="module")
+def done(tmp_path_factory) -> tuple[Path, R.ReproduceResult]:
+    out = tmp_path_factory.mktemp("report")
+    return out, run(out, seed=1)
+
+
+def test_every_part_is_written(done):
+    out, res = done
+    assert res.report == out / "report.md"
+    for f in ("study/table1.csv", "study/table1.md", "study/table4.md", "study/table5.md",
+              "experiment1/trials.csv", "experiment1/grades.png",
+              "experiment1/success_examples.png", "experiment2/table2.md",
+              "experiment2/memory.json", "table3/table3.csv", "table3/table3.md",
+              "reproduce.json"):
+        assert (out / f).stat().st_size > 0, f
+    assert all(res.parts[p]["ran"] for p in R.PARTS[:-1])
+    # Sizes reached the parts: Experiment 1 = (3 + 2 + 2 baseline) iterations x 5 cones.
+    assert len(trials(out / "experiment1" / "trials.csv")) - 1 == 7 * 5
+    e2 = trials(out / "experiment2" / "trials.csv")
+    assert len(e2) - 1 == 4 * 3 and {r[5] for r in e2[1:]} == {"cone00", "cone05", "cone09"}
+    assert "4 random cones x 20 grasps" in (out / "study" / "table1.md").read_text()
+
+
+def test_report_beside_the_paper(done):
+    out, res = done
+    text = res.report.read_text()
+    for heading in ("Table 1", "Table 2", "Table 3", "Table 4", "Table 5", "Experiment 1",
+                    "Experiment 2", "Claims and targets"):
+        assert heading in text, heading
+    # The paper's numbers appear beside ours: Table 1's s5 mean (70), Table 2's a1 range,
+    # Table 3's first row, Table 4's first parameter, the 52 examples of Experiment 2.
+    assert re.search(r"\| s5 \| [\d.]+ \(70\)", text)
+    assert "| a1 | deg |" in text and "| -20 | 17 |" in text
+    assert "(100)" in text and "0.633" in text and "52 stored examples" in text
+    # Run facts: seed, versions, wall time.
+    assert "| seed / seeds | 1 / 1 |" in text and "| mujoco | " in text
+    assert "| wall time (last invocation) |" in text
+    # Every figure is embedded with a relative link to a file that exists.
+    links = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", text)
+    assert len(links) == 4
+    for link in links:
+        assert not Path(link).is_absolute() and (out / link).is_file(), link
+    # The experiment tables give the last iterations against the heuristic baseline.
+    summary = json.loads((out / "experiment1" / "summary.json").read_text())
+    assert f"{summary['baseline']['average']['mean']:.1f}" in text
+    assert "gain over baseline" in text
+
+
+def test_rerun_reuses_finished_parts(done, tmp_path):
+    out, first = done
+    before = {p: (out / p).read_bytes() for p in ("experiment1/trials.csv",
+                                                   "study/table1.md", "table3/table3.md")}
+    again = run(out, seed=1)
+    assert not any(again.parts[p]["ran"] for p in R.PARTS[:-1])
+    assert {p: (out / p).read_bytes() for p in before} == before
+    # A missing table is recomputed alone, and comes out the same.
+    (out / "study" / "table4.md").unlink()
+    third = run(out, seed=1)
+    assert third.parts["tables45"]["ran"] and not third.parts["table1"]["ran"]
+    assert (out / "study" / "table4.md").is_file()
+    assert not third.parts["experiment1"]["ran"]
+    # Other parameters into the same folder are refused, naming the file and the field.
+    with pytest.raises(ConfigError, match=r"reproduce.json.*seed.*use another --out"):
+        run(out, seed=2)
+
+
+def test_interrupted_experiment_resumes_exactly(tmp_path):
+    whole = run(tmp_path / "whole")
+    cut = tmp_path / "cut"
+    run(cut)
+    csv_path = cut / "experiment2" / "trials.csv"
+    lines = csv_path.read_text().splitlines(keepends=True)
+    # Keep the header and five rows, the last one half written: as if killed mid-run.
+    csv_path.write_text("".join(lines[:6]) + lines[6][:20])
+    (cut / "table3" / "table3.md").unlink()
+    res = run(cut)
+    assert res.parts["experiment2"]["ran"] and res.parts["table3"]["ran"]
+    assert not res.parts["experiment1"]["ran"]
+    assert sorted(trials(csv_path)) == sorted(trials(whole.out / "experiment2" / "trials.csv"))
+    assert (cut / "table3" / "table3.csv").read_text() == (
+        whole.out / "table3" / "table3.csv").read_text()
+
+
+def test_quick_preset_is_small():
+    q = REPRODUCE_QUICK
+    assert q.study_objects < 20 and q.study_grasps_per_object < 100
+    cfgs = R.experiment_configs(q, "cell")
+    assert cfgs["1"].objects == ("o5", "o3", "o4", "o1", "o2")  # the paper's order, kept
+    assert len(cfgs["1"].iterations) == 1 and cfgs["1"].iterations[0] < 20
+    assert cfgs["2"].objects == ("o1", "stone1", "cup", "soda_can", "tennis_ball", "hammer")
+    full = R.experiment_configs(ReproduceConfig(), "cell")
+    assert full["1"].iterations == (20, 20, 25) and len(full["2"].objects) == 15
+
+
+def test_targets_and_growth():
+    def summary(examples, gain_avg, gain_succ):
+        return {"experiment": "x", "seeds": 1, "sessions": [
+            {"session": 0, "iterations": len(examples), "last5": {},
+             "curves": {"examples": {"mean": examples, "ci95": [0.0] * len(examples)}}}],
+            "gain_last5": {"average": {"mean": gain_avg}, "success": {"mean": gain_succ}}}
+
+    levels = summary([2, 4, 6, 8, 9, 9, 9, 10], 12.0, 25.0)
+    assert R.examples_growth(levels) == [(8.0, 2.0)]
+    assert R.targets_met(levels) == {"grade gain ≥ 10": True, "success gain ≥ 20": True,
+                                     "examples level off": True}
+    grows = summary([1, 1, 2, 2, 4, 6, 8, 10], 9.0, 30.0)
+    met = R.targets_met(grows)
+    assert met == {"grade gain ≥ 10": False, "success gain ≥ 20": True,
+                   "examples level off": False}
+    assert "examples level off" not in R.targets_met(summary([1, 2, 3], 20.0, 30.0))
+
+
+def test_cli_reproduce(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(R, "REPRODUCE_QUICK", TINY)  # --quick, at the tiny sizes
+    out = tmp_path / "r"
+    argv = ["reproduce", "--out", str(out), "--quick", "--backend", "mechanical",
+            "--no-progress", "--seed", "5"]
+    assert main(argv) == 0
+    assert "wrote" in capsys.readouterr().out and (out / "report.md").is_file()
+    assert "| mode | quick (CI) |" in (out / "report.md").read_text()
+    assert main(argv) == 0
+    assert "computed: nothing; reused:" in capsys.readouterr().out
+    assert main([*argv[:-1], "6"]) == 2  # another seed into the same folder
+    assert "use another --out" in capsys.readouterr().err
+    (tmp_path / "file").write_text("")
+    assert main(["reproduce", "--out", str(tmp_path / "file"), "--backend", "mechanical"]) == 2
+    assert "is not a directory" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+@pytest.mark.smoke
+def test_reproduce_quick_on_the_cell(tmp_path):
+    """End to end: ``grasp-cell reproduce --quick`` on the MuJoCo cell (the CI smoke run)."""
+    if not R.cell_backend_available():
+        pytest.skip("grasp_cell.control has no cell backend yet")
+    out = tmp_path / "quick"
+    assert main(["reproduce", "--out", str(out), "--quick", "--no-progress"]) == 0
+    text = (out / "report.md").read_text()
+    assert "| trial backend | cell" in text
+    cfgs = R.experiment_configs(REPRODUCE_QUICK, "cell")
+    for number, cfg in cfgs.items():
+        rows = trials(out / f"experiment{number}" / "trials.csv")[1:]
+        n_its = sum(cfg.iterations) + cfg.baseline_iterations
+        assert len(rows) == n_its * len(cfg.objects)
+        assert any(float(r[6]) > 0 for r in rows)  # some grasps held the object
+    assert (out / "table3" / "table3.md").is_file()
+    for link in re.findall(r"!\[[^\]]*\]\(([^)]+)\)", text):
+        assert (out / link).is_file()
