@@ -120,10 +120,11 @@ class ObjectsConfig:
     work_area_m: tuple[float, float] = (0.3458, 0.4612)
     #: smallest largest-dimension [m]: below this a mesh is almost surely in the wrong units
     min_size_m: float = 0.010
-    #: tallest object [m] that passes under the raised gripper: the open fingertips at the
-    #: approach height are at 0.158 m (scenes/workcell.xml numeric approach_height 0.17 less
-    #: 12 mm), less ~20 mm of margin
-    max_height_m: float = 0.14
+    #: tallest object [m] the gripper can take: at the grasping height (0.016 m) the palm's
+    #: underside is 0.080 m above the tool point (assets/gripper.xml), i.e. at 0.096 m; an
+    #: object taller than that less 6 mm of margin would stop the descent on the palm. The open
+    #: fingertips at the approach height (0.158 m) clear it by far.
+    max_height_m: float = 0.090
     #: density [kg/m^3] used for a mesh given without a mass: hollow plastic / light wood
     default_density_kg_m3: float = 600.0
     #: a resting face must resist tipping by at least this angle [rad] (10 deg)
@@ -319,25 +320,20 @@ class TrialConfig:
 
     #: heuristic strategy used when a trial is given no other grasp choice (s1..s5)
     strategy: str = "s5"
-    #: moves with the object in the gripper (lift, carry to the side camera, put back) run at this
-    #: fraction of ActionConfig.max_speed. At full speed the 0.8 m swing to the side camera
-    #: flings a centre-grasped 0.45 kg cone (o1) out of the pads (measured: inertial torque beyond
-    #: the pads' torsional friction); at 0.5 it sags 1.2 mm, at 0.25 the longer hold lets it creep
-    #: (3.9 mm). Moves without an object keep the full speed.
-    carry_speed_scale: float = 0.5
     #: after the carry the servos settle this long [s] before the first side frame
     present_settle_s: float = 0.1
     #: side frames taken for the minimal height (the object may still swing), this far apart [s]
     side_frames: int = 3
     side_interval_s: float = 0.1
     #: height [m] of the plane the grasp points are mapped through (calibration parallax);
-    #: None: the cell's grasping height, where the pads meet the object
+    #: None: the height of the object's silhouette edge seen from the top camera
+    #: (TopCalibration.silhouette_height of its vertices: a box's top, a sphere's equator)
     map_height: float | None = None
     #: Appendix B uses the cell's gripper (opening, 24 mm pad width, pad + finger thickness) with
     #: its footprint starting this far [m] outside each contact point. A 24 mm flat pad on a
     #: tapered outline, or a few degrees off the normal, first touches ~12 mm x tan(angle) beyond
-    #: the contact (harmless: the jaws still close on it); with the study's 1.5 mm only 3-33 % of
-    #: s5's grasps on o1-o5 and stone1 passed, with 4 mm 59-89 % (measured, 80 grasps each). A
+    #: the contact (harmless: the jaws still close on it); with the study's 1.5 mm only 4-33 % of
+    #: s5's grasps on o1-o5 and stone1 passed, with 4 mm 57-89 % (measured, 80 grasps each). A
     #: finger landing on the object is still refused.
     safety_margin_m: float = 0.004
     #: False: an unsafe grasp is still performed (recorded as unsafe), e.g. to measure what the

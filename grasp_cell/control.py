@@ -23,8 +23,8 @@ is built or the selection is checked.
 :class:`CellBackend` adapts trials to :class:`grasp_cell.experiments.TrialBackend`, so the
 learning subsystem drives the cell exactly like the mechanical model.
 
-Moves that carry the object run slower than empty moves (``TrialConfig.carry_speed_scale``):
-the fast servos would fling a heavy object out of the pads on the swing to the side camera.
+Moves that carry the object run slower than empty moves (the arm's own
+``ActionConfig.carry_speed_scale``).
 """
 
 from __future__ import annotations
@@ -149,6 +149,7 @@ class TrialRecord:
     sag_true: float | None = None  # m, MuJoCo truth
     grading_reason: str = ""
     put_back: bool | None = None  # the object was put down again (None: not attempted)
+    moves: dict[str, tuple[bool, float]] = field(default_factory=dict)  # step: (reached, error [m])
     sim_s: float = 0.0  # simulated time of the trial after placing [s]
     renders: int = 0
     timings: dict[str, float] = field(default_factory=dict)  # wall [s] per step, in order
@@ -176,6 +177,7 @@ class TrialRecord:
             "x_m": r(self.x, 1.0, 6), "y_m": r(self.y, 1.0, 6), "theta_deg": r(self.theta, 180 / math.pi, 3),
             "gripper": self.gripper, "held": self.held, "grading_reason": self.grading_reason,
             "put_back": self.put_back, "sim_s": round(self.sim_s, 4), "renders": self.renders,
+            "moves": {k: {"reached": ok, "error_mm": round(err * 1e3, 3)} for k, (ok, err) in self.moves.items()},
         }
         if wall:
             out["wall_s"] = round(self.wall_s, 4)
@@ -239,23 +241,24 @@ class Trial:
         if not isinstance(obj, objects.ObjectSpec):
             obj = objects.get_object(obj, mass=mass, scale=scale)
         check_selection(config.strategy)
-        if config.side_frames < 1 or config.carry_speed_scale <= 0:
-            raise ConfigError("TrialConfig: side_frames must be >= 1 and carry_speed_scale > 0")
+        if config.side_frames < 1:
+            raise ConfigError(f"TrialConfig.side_frames: {config.side_frames} must be >= 1")
         self.obj = obj
         self.config = config
         self.vision_config = vision_config
         self.strategy_config = strategy_config
         self.grading_config = grading_config
         self.cell = Workcell(obj, cell_config)
+        # the arm slows down by itself while it holds the object (ActionConfig.carry_speed_scale)
         self.arm = Arm(self.cell, action_config)
-        slow = tuple(s * config.carry_speed_scale for s in action_config.max_speed)
-        self.carry = Arm(self.cell, replace(action_config, max_speed=slow))  # type: ignore[arg-type]
         self.calib = calib if calib is not None else calibration.load_or_calibrate(cell_config.scene)
         g = self.cell.geometry
-        self.map_height = g.grasp_height if config.map_height is None else float(config.map_height)
+        # the grasp points are silhouette-edge pixels: map them at the edge's height (parallax)
+        self.map_height = (self.calib.silhouette_height(obj.vertices) if config.map_height is None
+                           else float(config.map_height))
         centre = np.array([[(self.calib.image_size[0] - 1) / 2, (self.calib.image_size[1] - 1) / 2]])
         step = self.calib.image_to_robot(np.vstack([centre, centre + [1.0, 0.0]]), self.map_height)
-        #: image scale at the grasping plane [m/px]
+        #: image scale at the mapping plane [m/px]
         self.m_per_px = float(np.linalg.norm(step[1] - step[0]))
         # Appendix B with the cell's own gripper: the opening, the fingers' width across the
         # grasping line, and their thickness along it (pad + finger plate).
@@ -354,6 +357,8 @@ class Trial:
         gen = np.random.default_rng(seed) if seed is not None else rng
         selection = self.config.strategy if selection is None else selection
         check_selection(selection)
+        if video is not None and Path(video).suffix.lower() not in (".mp4", ".mkv", ".mov", ".avi"):
+            raise ConfigError(f"--video {video}: give a video file name ending in .mp4 (or .mkv/.mov/.avi)")
         log = _Log()
         t0 = log.t
         recorder = _VideoRecorder(self.cell, self.config) if video is not None else None
@@ -368,7 +373,7 @@ class Trial:
         finally:
             if recorder is not None:
                 recorder.stop()
-        wall = time.perf_counter() - t0
+        wall = time.perf_counter() - t0  # the trial itself; the video is encoded afterwards
         if recorder is not None:
             recorder.write(Path(video))  # type: ignore[arg-type]
         images = log.fields.pop("images", {})
@@ -377,7 +382,7 @@ class Trial:
 
     def _steps(self, rng: np.random.Generator, selection: Selection, log: _Log, keep_images: bool,
                recorder: _VideoRecorder | None) -> None:
-        cell, arm, carry, g, f = self.cell, self.arm, self.carry, self.cell.geometry, log.fields
+        cell, arm, g, f = self.cell, self.arm, self.cell.geometry, log.fields
         # 1. place by hand
         cell.reset(rng)
         log.lap("place")
@@ -417,6 +422,8 @@ class Trial:
         except CalibrationError as exc:
             raise _TrialEnd(f"no grasping line: {exc}") from None
         f.update(x=x, y=y, theta=theta)
+        moves: dict[str, tuple[bool, float]] = {}
+        f["moves"] = moves
         log.lap("calibrate")
         # 6. approach, descend, close, lift
         try:
@@ -425,10 +432,12 @@ class Trial:
             log.lap("approach")
             raise _TrialEnd(f"unreachable: {exc}") from None
         log.lap("approach")
+        moves["approach"] = (r.reached, r.error_mm / 1e3)
         if not r.reached:
             raise _TrialEnd(f"approach did not reach ({r.error_mm:.1f} mm off)")
         r = arm.descend()
         log.lap("descend")
+        moves["descend"] = (r.reached, r.error_mm / 1e3)
         if not r.reached:
             self._abort_up(x, y, theta)
             raise _TrialEnd(f"descend blocked {r.error_mm:.1f} mm above the grasping height")
@@ -439,10 +448,12 @@ class Trial:
         if state is not GripperState.CLOSED_ON_OBJECT:
             self._abort_up(x, y, theta)
             raise _TrialEnd("nothing in the gripper after closing")
-        carry.move(x, y, g.approach_height, theta)
+        r = arm.move(x, y, g.approach_height, theta)
         log.lap("lift")
+        moves["lift"] = (r.reached, r.error_mm / 1e3)
         # 7. carry to the side camera and grade
-        carry.present()
+        r = arm.present()
+        moves["present"] = (r.reached, r.error_mm / 1e3)
         cell.step(max(0, round(self.config.present_settle_s / cell.model.opt.timestep)))
         tcp_z_present = float(arm.pose()[2])
         log.lap("present")
@@ -466,15 +477,17 @@ class Trial:
         # 8. put back and retreat
         if arm.gripper_state() is GripperState.CLOSED_ON_OBJECT:
             try:
-                moves = carry.put_back(x, y, theta)
-                f["put_back"] = all(m.reached for m in moves)
+                back = arm.put_back(x, y, theta)
+                f["put_back"] = all(m.reached for m in back)
+                moves["put_back"] = (f["put_back"], max(m.error_mm for m in back) / 1e3)
             except UnreachableError:
                 f["put_back"] = False
             log.lap("put_back")
         else:
             arm.open()
             log.lap("put_back")
-        arm.retreat()
+        r = arm.retreat()
+        moves["retreat"] = (r.reached, r.error_mm / 1e3)
         log.lap("retreat")
 
     def _abort_up(self, x: float, y: float, theta: float) -> None:

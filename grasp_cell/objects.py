@@ -281,6 +281,13 @@ def _cylinder(p0: Sequence[float], p1: Sequence[float], radius: float, n: int = 
     return _hull(_cylinder_points(p0, p1, radius, n))
 
 
+def _flat_bottom(points: np.ndarray, zmin: float) -> Piece:
+    """The hull of ``points`` cut flat at height ``zmin``: a resting face for a round solid."""
+    pts = np.array(points, float)
+    pts[:, 2] = np.maximum(pts[:, 2], zmin)
+    return _hull(pts)
+
+
 def _sphere_points(radius: Sequence[float] | float, subdivisions: int = 2) -> np.ndarray:
     return trimesh.creation.icosphere(subdivisions=subdivisions).vertices * np.asarray(radius, float)
 
@@ -371,7 +378,7 @@ class _Entry:
 
 
 def _cup() -> list[Piece]:
-    r_out, wall, height, base = 0.037, 0.004, 0.095, 0.006
+    r_out, wall, height, base = 0.037, 0.004, 0.085, 0.006  # 85 mm: passes under the palm
     pieces = [_cylinder((0, 0, 0), (0, 0, base), r_out, 32)]
     sectors = 8  # an octagonal cavity: few pieces, still a cup to the top camera
     for k in range(sectors):
@@ -424,8 +431,9 @@ def _dinosaur() -> list[Piece]:
     leg_h = 0.028
     pieces = [
         _ellipsoid((0.0, 0, leg_h + 0.020), (0.050, 0.025, 0.024)),  # body
-        _capsule((0.040, 0, leg_h + 0.028), (0.065, 0, leg_h + 0.055), 0.011),  # neck
-        _ellipsoid((0.080, 0, leg_h + 0.060), (0.020, 0.012, 0.012)),  # head
+        # head held low enough (top at 88 mm) to pass under the palm (ObjectsConfig.max_height_m)
+        _capsule((0.040, 0, leg_h + 0.028), (0.065, 0, leg_h + 0.043), 0.011),  # neck
+        _ellipsoid((0.080, 0, leg_h + 0.048), (0.020, 0.012, 0.012)),  # head
         _capsule((-0.045, 0, leg_h + 0.022), (-0.085, 0, leg_h + 0.012), 0.013),  # tail
         _capsule((-0.085, 0, leg_h + 0.012), (-0.120, 0, leg_h + 0.004), 0.007),
     ]
@@ -463,15 +471,17 @@ _REGISTRY: dict[str, _Entry] = {
                      lambda: _stone((0.068, 0.036, 0.035), seed=101)),
     "stone2": _Entry(0.45, _STONE_GREY, "stone, 107 x 70 x 46 mm, resting on its flattest side", lambda: _stone((0.052, 0.036, 0.028), seed=102)),
     "stone3": _Entry(0.22, _STONE_GREY, "stone, 89 x 59 x 38 mm, resting on its flattest side", lambda: _stone((0.040, 0.030, 0.022), seed=103)),
-    "cup": _Entry(0.23, _WHITE, "mug 74 mm across (98 mm with the handle on +y), 95 mm tall, standing upright", _cup),
-    "soda_can": _Entry(0.030, _SILVER, "empty soda can (30 g, the lightest), 66 mm across, 122 mm tall, standing",
-                       lambda: [_cylinder((0, 0, 0), (0, 0, 0.122), 0.033, 32)]),
+    "cup": _Entry(0.23, _WHITE, "mug 74 mm across (98 mm with the handle on +y), 85 mm tall, standing upright", _cup),
+    # lying on its side: standing, its 122 mm would meet the palm (max_height_m); a dent along the
+    # underside (a 35 mm flat, as on an empty can that was set down hard) stops it rolling
+    "soda_can": _Entry(0.030, _SILVER, "empty soda can (30 g, the lightest), 122 mm long, 66 mm across, lying on a dented side (35 mm flat)",
+                       lambda: [_flat_bottom(_cylinder_points((-0.061, 0, 0), (0.061, 0, 0), 0.033, 32), -0.85 * 0.033)]),
     "tennis_ball": _Entry(0.057, _TENNIS, "tennis ball 67 mm across, flattened underneath (35 mm flat) so it cannot roll",
                           lambda: [_ellipsoid((0, 0, 0), 0.0335, zmin=-0.85 * 0.0335)]),
     "plug": _Entry(0.045, _WHITE, "mains plug lying flat: 50 x 36 x 24 mm body, two pins, cable relief; 99 mm long", _plug),
     "doll": _Entry(0.12, _PALE_PINK, "plastic doll lying on its back, 185 x 68 x 40 mm", _doll),
     "hammer": _Entry(0.15, _PALE_YELLOW, "plastic toy mallet lying flat, 205 mm long, head 90 mm across", _hammer),
-    "dinosaur": _Entry(0.10, _PALE_GREEN, "plastic toy dinosaur standing on four legs, 227 x 50 x 100 mm", _dinosaur),
+    "dinosaur": _Entry(0.10, _PALE_GREEN, "plastic toy dinosaur standing on four legs, 227 x 50 x 88 mm", _dinosaur),
 }
 
 #: named object sets: the first cell objects and the paper's two experiments

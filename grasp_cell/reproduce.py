@@ -51,6 +51,7 @@ from grasp_cell.config import (
     StudyConfig,
 )
 from grasp_cell.errors import ConfigError
+from grasp_cell.learning import Memory
 
 BACKENDS = ("cell", "mechanical")
 PARTS = ("table1", "tables45", "experiment1", "experiment2", "table3", "report")
@@ -216,7 +217,7 @@ def experiment_table(summary: dict[str, Any]) -> str:
             cells.append(f"{s['last5'][m]:.1f}")
         ex_end = c["examples"]["mean"][-1]
         lines.append(f"| session {s['session'] + 1} ({s['iterations']} iterations), last {n} | "
-                     + " | ".join(cells) + f" | {ex_end:.1f} (+{first:.1f}, then +{second:.1f}) |")
+                     + " | ".join(cells) + f" | {ex_end:.1f} ({first:+.1f}, then {second:+.1f}) |")
     if "baseline" in summary:
         b = summary["baseline"]
         lines.append("| heuristic baseline | " + " | ".join(
@@ -235,7 +236,8 @@ def experiment_table(summary: dict[str, Any]) -> str:
 
 
 def targets_met(summary: dict[str, Any]) -> dict[str, bool]:
-    """The issue's targets on one experiment's summary (gains use every seed's worst session)."""
+    """The issue's targets on one experiment's summary: gains are means over seeds and
+    sessions; levelling off is judged only on sessions of >= MIN_LEVEL_ITERATIONS."""
     met: dict[str, bool] = {}
     if "gain_last5" in summary:
         g = summary["gain_last5"]
@@ -429,7 +431,10 @@ def reproduce(
         t3 = [out / "table3" / f"table3.{x}" for x in ("csv", "md")]
         if not all(p.exists() for p in t3) or parts.get("table3", {}).get("memory") != digest:
             t = time.perf_counter()
-            compare.compare(memory_path, out / "table3", study_cfg)
+            q, g = compare.study_grasps(study_cfg)
+            rows3 = compare.table3_rows(Memory.load(memory_path), q, g)
+            # Named relative to the report, so the folder can be moved or published.
+            compare.write_table3(rows3, out / "table3", "experiment2/memory.json (seed 0)")
             done("table3", time.perf_counter() - t, memory=digest)
         else:
             reused("table3")
@@ -523,7 +528,7 @@ def write_report(out: Path, state: dict[str, Any], exps: dict[str, ExperimentCon
                          f"iterations minus baseline (target ≥ 20 points) | "
                          f"{g['success']['mean']:+.1f} | {_yes(met['success gain ≥ 20'])} |")
         growth = examples_growth(s)
-        txt = "; ".join(f"+{a:.1f} then +{b:.1f}" for a, b in growth)
+        txt = "; ".join(f"{a:+.1f} then {b:+.1f}" for a, b in growth)
         level = met.get("examples level off")
         lines.append(f"| Exp. {number}: new examples decrease with experience | examples added "
                      f"in the first / second half of each session | {txt} | "

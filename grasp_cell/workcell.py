@@ -130,6 +130,7 @@ class CellGeometry:
     grip_force: float  # squeeze per pad when closed (grip actuator force range x tendon coef)
     tcp_to_pad_bottom: float  # vertical distance from the tool point down to the pads' bottom
     tcp_to_finger_bottom: float
+    tcp_to_palm_bottom: float  # from the tool point up to the palm's underside: the tallest graspable object
 
     @classmethod
     def read(cls, model: mujoco.MjModel, names: CellNames) -> CellGeometry:
@@ -157,6 +158,7 @@ class CellGeometry:
         tendon = model.tendon(int(grip.trnid[0]))
         coef = float(model.wrap_prm[model.tendon_adr[tendon.id]])  # both fingers share the same coefficient
         finger_geom = model.geom(FINGER_GEOMS[0]).id
+        palm = model.geom(GRIPPER_GEOMS[0]).id
         present = model.site("present")
         present_yaw = _yaw(data.site_xmat[present.id].reshape(3, 3))
         work = model.site("work_area")
@@ -182,6 +184,7 @@ class CellGeometry:
             grip_force=float(grip.forcerange[1]) * abs(coef),
             tcp_to_pad_bottom=float(tcp[2] - (data.geom_xpos[pad_l][2] - pad_half[2])),
             tcp_to_finger_bottom=float(tcp[2] - (data.geom_xpos[finger_geom][2] - finger_half[2])),
+            tcp_to_palm_bottom=float(data.geom_xpos[palm][2] - model.geom_size[palm][2] - tcp[2]),
         )
 
 

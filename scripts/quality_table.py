@@ -5,7 +5,8 @@ location parameters on
 
 * a heavy bar: 200 x 30 x 30 mm, 0.6 kg (>= 0.5 kg, about 20 cm);
 * a light bar: the same shape, 40 g (<= 50 g);
-* flat isosceles wedges (triangles in the top view, 30 mm thick, 0.3 kg) grasped across their
+* flat isosceles wedges (triangles in the top view, 30 mm thick, 0.1 kg: light, so that the
+  torque of the off-centre grasp and the carry do not hide the effect) grasped across their
   two slanted sides: the sides' normals are the half-angle beta off the grasping line, so
   a1 = -a2 = beta; beyond the pads' friction angle (atan 1.0 = 45 deg) the squeeze pushes the
   wedge out of the jaws.
@@ -16,7 +17,11 @@ through) and with the safety checks off (what the physics alone does). Each cell
 the mean over ``--seeds`` placements (random yaw and position). Writes ``quality.csv`` and
 ``quality.md`` into ``--out``.
 
-    python scripts/quality_table.py [--seeds 5] [--out out/quality]
+    python scripts/quality_table.py [--seeds 5] [--out out/quality] [--pad-friction MU]
+
+``--pad-friction`` composes a copy of the cell (scenes/ and assets/ copied to a temporary folder,
+the pad's sliding friction replaced; the files in the repository are untouched) to show that the
+wedge's threshold follows the friction angle atan(MU).
 """
 
 from __future__ import annotations
@@ -24,15 +29,20 @@ from __future__ import annotations
 import argparse
 import csv
 import math
+import shutil
 import statistics
+import tempfile
 from pathlib import Path
 
 import grasp_cell  # noqa: F401  (selects the OpenGL backend before mujoco is imported)
 import numpy as np
 import trimesh
 
-from grasp_cell import control, objects
-from grasp_cell.config import TrialConfig
+from grasp_cell import calibration, control, objects
+from grasp_cell.config import ROOT_DIR, TrialConfig, WorkcellConfig
+
+#: the pad's friction as written in assets/gripper.xml (slide, torsion, roll)
+PAD_FRICTION = 'friction="1.0 0.01 0.0001"'
 
 FIELDS = ("object", "mass_kg", "sweep", "value", "safety", "n", "mean_grade", "min_grade", "max_grade",
           "mean_sag_true_mm", "dropped", "not_performed", "mean_a1_deg", "mean_a2_deg", "reasons")
@@ -47,7 +57,7 @@ def bar(mass: float, length: float = 0.20, width: float = 0.03, height: float = 
                               f"bar {length * 1e3:g} x {width * 1e3:g} x {height * 1e3:g} mm")
 
 
-def wedge(beta_deg: float, base: float = 0.08, thick: float = 0.03, mass: float = 0.3
+def wedge(beta_deg: float, base: float = 0.08, thick: float = 0.03, mass: float = 0.1
           ) -> tuple[objects.ObjectSpec, float]:
     """A flat isosceles triangle (apex on +x, sides beta off the axis) and the x [m] to grasp at.
 
@@ -124,13 +134,28 @@ def wedge_trial(t: control.Trial, spec: objects.ObjectSpec, x_grasp: float, seed
     return t.run(seed, control.GraspPoints(tuple(px[0]), tuple(px[1])))
 
 
-def wedge_rows(seeds: int) -> list[dict]:
+def composed_cell(folder: Path, pad_friction: float) -> WorkcellConfig:
+    """A copy of the cell in ``folder`` whose pads slide with ``pad_friction``."""
+    shutil.copytree(ROOT_DIR / "scenes", folder / "scenes")
+    shutil.copytree(ROOT_DIR / "assets", folder / "assets")
+    gripper = folder / "assets" / "gripper.xml"
+    text = gripper.read_text()
+    if PAD_FRICTION not in text:
+        raise SystemExit(f"{gripper}: no {PAD_FRICTION} to replace (the pad constants changed)")
+    gripper.write_text(text.replace(PAD_FRICTION, f'friction="{pad_friction:g} 0.01 0.0001"'))
+    return WorkcellConfig(scene=folder / "scenes" / "workcell.xml")
+
+
+def wedge_rows(seeds: int, cell: WorkcellConfig = WorkcellConfig(), betas=(20, 30, 40, 45, 50, 55, 60),
+               label: str = "") -> list[dict]:
     rows = []
-    for beta in (20, 30, 40, 45, 50, 55, 60):
+    # the cameras are the same in a composed cell: keep the stored calibration
+    calib = calibration.load_or_calibrate()
+    for beta in betas:
         spec, x_grasp = wedge(beta)
-        with control.Trial(spec, config=TrialConfig(apply_safety=False)) as t:
+        with control.Trial(spec, config=TrialConfig(apply_safety=False), cell_config=cell, calib=calib) as t:
             recs = [wedge_trial(t, spec, x_grasp, s) for s in range(seeds)]
-        rows.append(_row(spec.name, spec.mass, "wedge_half_angle_deg", beta, False, recs))
+        rows.append(_row(spec.name + label, spec.mass, "wedge_half_angle_deg", beta, False, recs))
     return rows
 
 
@@ -152,8 +177,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--out", type=Path, default=Path("out/quality"))
+    parser.add_argument("--pad-friction", type=float, metavar="MU",
+                        help="also run the wedges in a composed cell with this pad friction")
     args = parser.parse_args()
     rows = bar_rows(0.6, args.seeds) + bar_rows(0.04, args.seeds) + wedge_rows(args.seeds)
+    if args.pad_friction is not None:
+        with tempfile.TemporaryDirectory() as tmp:
+            cell = composed_cell(Path(tmp), args.pad_friction)
+            rows += wedge_rows(args.seeds, cell, betas=(15, 20, 25, 30, 35, 40),
+                               label=f" (pad mu {args.pad_friction:g})")
     args.out.mkdir(parents=True, exist_ok=True)
     with open(args.out / "quality.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=FIELDS)

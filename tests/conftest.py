@@ -1,4 +1,14 @@
-"""Shared test set-up: import grasp_cell first so that its OpenGL backend choice (MUJOCO_GL) is
-made before any test module imports mujoco or dm_control."""
+"""Shared test set-up.
 
-import grasp_cell  # noqa: F401
+- Import grasp_cell first so that its OpenGL backend choice (MUJOCO_GL) is made before any test
+  module imports mujoco or dm_control.
+- Keep the tests' caches (calibration, convex decompositions) out of the user's cache: a run of
+  the tests never rewrites ~/.cache/grasp_cell. CI sets GRASP_CELL_CACHE itself.
+"""
+
+import os
+from pathlib import Path
+
+os.environ.setdefault("GRASP_CELL_CACHE", str(Path(__file__).resolve().parents[1] / ".cache" / "grasp_cell-tests"))
+
+import grasp_cell  # noqa: E402,F401

@@ -25,3 +25,17 @@ def test_objects_limits_mirror_the_cell(geometry) -> None:
 def test_tallest_object_clears_the_open_fingers_at_approach(geometry) -> None:
     tips = geometry.approach_height - geometry.tcp_to_finger_bottom
     assert ObjectsConfig().max_height_m < tips
+
+
+def test_tallest_object_fits_under_the_palm_at_the_grasping_height(geometry) -> None:
+    palm = geometry.grasp_height + geometry.tcp_to_palm_bottom
+    assert geometry.tcp_to_palm_bottom == pytest.approx(0.080, abs=1e-6)
+    assert ObjectsConfig().max_height_m < palm
+
+
+def test_every_named_object_fits_under_the_palm() -> None:
+    from grasp_cell import objects
+
+    for name in objects.object_names():
+        spec = objects.get_object(name)
+        assert spec.extents[2] <= ObjectsConfig().max_height_m, name

@@ -151,6 +151,8 @@ def test_bad_selections_are_user_errors(box_trial: control.Trial) -> None:
         box_trial.run(0, control.GraspParams(math.nan, 0.0))
     with pytest.raises(ConfigError, match="s1"):
         control.Trial("box", config=TrialConfig(strategy="nope"))
+    with pytest.raises(ConfigError, match="--video"):
+        box_trial.run(0, video="trial.gif")
 
 
 # ---- determinism --------------------------------------------------------------------------------
@@ -160,7 +162,8 @@ def test_same_seed_same_record_and_images(box_trial: control.Trial) -> None:
     a = box_trial.run(5, keep_images=True)
     box_trial.run(6)  # another trial in between must not leak state
     b = box_trial.run(5, keep_images=True)
-    with control.Trial("box") as fresh:
+    # the same stored calibration (other tests in the suite may rewrite the shared cache file)
+    with control.Trial("box", calib=box_trial.calib) as fresh:
         c = fresh.run(5, keep_images=True)
     assert a.to_json(wall=False) == b.to_json(wall=False) == c.to_json(wall=False)
     for other in (b, c):
@@ -254,7 +257,19 @@ def test_wedge_beyond_the_friction_angle_is_squeezed_out() -> None:
         if held:
             assert rec.reason is None and rec.grade >= 80
         else:
-            assert rec.grade == 0.0 and rec.reason == "nothing in the gripper after closing"
+            # squeezed out while closing, or on the way up
+            assert rec.grade == 0.0 and not rec.held
+            assert rec.reason in (None, "nothing in the gripper after closing"), rec.reason
+
+
+@pytest.mark.slow
+def test_a_researchers_mesh() -> None:
+    mesh = Path(__file__).resolve().parent.parent.parent / "shared" / "meshes" / "angle_block.STL"
+    if not mesh.exists():
+        pytest.skip(f"{mesh} not here")
+    with control.Trial(mesh, scale=0.0254) as t:  # stored in inches (shared/meshes/README.md)
+        recs = [t.run(s, control.GraspParams(0.0, 0.0)) for s in range(2)]
+    assert all(r.reason is None and r.grade >= 90 for r in recs), [r.reason for r in recs]
 
 
 @pytest.mark.slow
