@@ -320,6 +320,9 @@ class TrialConfig:
 
     #: heuristic strategy used when a trial is given no other grasp choice (s1..s5)
     strategy: str = "s5"
+    #: a strategy draws up to this many grasps until one passes the safety checks (Appendix B);
+    #: explicit f1/f2, points and learning choosers are tried once
+    strategy_draws: int = 20
     #: after the carry the servos settle this long [s] before the first side frame
     present_settle_s: float = 0.1
     #: side frames taken for the minimal height (the object may still swing), this far apart [s]

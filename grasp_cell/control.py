@@ -311,12 +311,24 @@ class Trial:
 
     def _choose(self, sil: vision.Silhouette, selection: Selection, rng: np.random.Generator) -> _Choice:
         if isinstance(selection, str):
-            g = self.strategy(selection).choose(sil, rng)
-            if isinstance(g, strategies.Failure):
-                raise _TrialEnd(f"no grasp located ({selection}): {g.reason}")
-            f1 = None if math.isnan(g.f1) else g.f1
-            f2 = None if math.isnan(g.f2) else g.f2
-            return _Choice(g.i1, g.i2, f1, f2, selection)
+            # The heuristic draws again while its grasp fails Appendix B, as the paper's control
+            # subsystem only performs grasps the open gripper can reach without collision.
+            strategy, last = self.strategy(selection), ""
+            for _ in range(self.config.strategy_draws):
+                g = strategy.choose(sil, rng)
+                if isinstance(g, strategies.Failure):
+                    last = f"no grasp located ({selection}): {g.reason}"
+                    continue
+                f1 = None if math.isnan(g.f1) else g.f1
+                f2 = None if math.isnan(g.f2) else g.f2
+                choice = _Choice(g.i1, g.i2, f1, f2, selection)
+                if not self.config.apply_safety:
+                    return choice
+                s = self.safety_check(sil, g.i1, g.i2)
+                if s.ok:
+                    return choice
+                last = f"unsafe grasp: {s.reason}"
+            raise _TrialEnd(f"no safe grasp in {self.config.strategy_draws} {selection} draws; last: {last}")
         if isinstance(selection, GraspParams):
             f1_px = selection.f1 / self.m_per_px
             g = strategies.locate(sil, f1_px, selection.f2, self._side)

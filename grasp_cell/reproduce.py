@@ -26,6 +26,7 @@ The experiments run on a trial *backend*: ``"cell"`` is the MuJoCo workcell
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import importlib
 import importlib.metadata
@@ -33,7 +34,7 @@ import json
 import os
 import platform
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from datetime import datetime, timezone
 from pathlib import Path
@@ -81,6 +82,34 @@ TARGET_GAIN_SUCCESS = 20.0  # points of success rate [%]
 TARGET_WALL_S = 15 * 60.0  # a full reproduce on the 2-core machine
 #: Sessions shorter than this say nothing about the examples levelling off (quick runs).
 MIN_LEVEL_ITERATIONS = 6
+
+
+#: Thread pools each worker process should keep to one thread: Mesa's llvmpipe renders with a
+#: thread per CPU (EGL/OSMesa here), and BLAS likewise, so N workers would oversubscribe the
+#: cores. Measured on the 2-core machine: --workers 2 took 39.5 s with llvmpipe's default
+#: threads against 31.9 s with one (Experiment 1, one seed; --workers 1: 52 s either way).
+WORKER_THREAD_VARS = ("LP_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
+                      "MKL_NUM_THREADS")
+
+
+@contextlib.contextmanager
+def single_threaded_workers(workers: int) -> Iterator[None]:
+    """While spawning more than one worker, give them one render/BLAS thread each (a value
+    the user set wins); the environment is restored afterwards."""
+    if workers <= 1:
+        yield
+        return
+    saved = {k: os.environ.get(k) for k in WORKER_THREAD_VARS}
+    for k in WORKER_THREAD_VARS:
+        os.environ.setdefault(k, "1")
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
 # ---- experiments: configuration and backends ----------------------------------------------------
@@ -412,9 +441,10 @@ def reproduce(
             name = f"experiment{number}"
             bar.set_postfix_str(f"Experiment {number}")
             t = time.perf_counter()
-            res = E.run_experiment(exps[number], factory, out / name, seeds=seeds, run_seed=seed,
-                                   workers=workers, learning=learning, backend_name=backend,
-                                   progress=progress)
+            with single_threaded_workers(workers):
+                res = E.run_experiment(exps[number], factory, out / name, seeds=seeds,
+                                       run_seed=seed, workers=workers, learning=learning,
+                                       backend_name=backend, progress=progress)
             if res.trials or "seconds" not in parts.get(name, {}):
                 # A resumed experiment's time is the sum over the invocations that ran trials.
                 prev = parts.get(name, {}).get("seconds", 0.0) if res.trials else 0.0
@@ -621,8 +651,9 @@ def run_experiment_command(
         out = Path("out") / (f"experiment{number}" + ("-mechanical" if backend == "mechanical"
                                                         else ""))
     t = time.perf_counter()
-    res = E.run_experiment(cfg, factory, out, seeds=seeds, run_seed=seed, workers=workers,
-                           backend_name=backend, progress=progress)
+    with single_threaded_workers(workers):
+        res = E.run_experiment(cfg, factory, out, seeds=seeds, run_seed=seed, workers=workers,
+                               backend_name=backend, progress=progress)
     wall = time.perf_counter() - t
     echo(experiment_table(res.summary))
     met = targets_met(res.summary)

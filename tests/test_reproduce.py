@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import re
 from pathlib import Path
 
@@ -183,3 +184,14 @@ def test_reproduce_quick_on_the_cell(tmp_path):
     assert (out / "table3" / "table3.md").is_file()
     for link in re.findall(r"!\[[^\]]*\]\(([^)]+)\)", text):
         assert (out / link).is_file()
+
+
+def test_workers_get_single_threaded_renderers(monkeypatch):
+    for k in R.WORKER_THREAD_VARS:
+        monkeypatch.delenv(k, raising=False)
+    monkeypatch.setenv("OMP_NUM_THREADS", "3")  # the user's value wins
+    with R.single_threaded_workers(1):
+        assert "LP_NUM_THREADS" not in os.environ
+    with R.single_threaded_workers(2):
+        assert os.environ["LP_NUM_THREADS"] == "1" and os.environ["OMP_NUM_THREADS"] == "3"
+    assert "LP_NUM_THREADS" not in os.environ and os.environ["OMP_NUM_THREADS"] == "3"
