@@ -96,6 +96,8 @@ class ScaraKinematics:
         or the joint limits. The wrist angle is taken in (-pi, pi] (always inside its +-277 deg),
         or, given ``wrist_near``, as the equivalent angle within the limits nearest to it (so a
         move never spins the wrist more than half a turn)."""
+        if not all(math.isfinite(v) for v in (x, y, z, theta)):
+            raise UnreachableError(f"pose (x, y, z, theta) = ({x}, {y}, {z}, {theta}) must be finite numbers")
         l1, l2 = self.inner_link, self.outer_link
         r2 = x * x + y * y
         c2 = (r2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)

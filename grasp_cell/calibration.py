@@ -270,7 +270,7 @@ def scene_hash(scene: Path | str = DEFAULT_SCENE) -> str:
         spec = mujoco.MjSpec.from_file(str(scene))
         spec.compile()
     except (ValueError, mujoco.FatalError) as exc:
-        raise SceneError(f"{scene}: cannot compile ({exc})") from exc
+        raise SceneError(f"{scene}: cannot compile ({_one_line(exc)})") from exc
     return hashlib.sha256(spec.to_xml().encode()).hexdigest()[:16]
 
 
@@ -289,7 +289,7 @@ def _marker_model(scene: Path | str, config: CalibrationConfig) -> mujoco.MjMode
     try:
         spec = mujoco.MjSpec.from_file(str(scene))
     except ValueError as exc:
-        raise SceneError(f"{scene}: cannot load ({exc})") from exc
+        raise SceneError(f"{scene}: cannot load ({_one_line(exc)})") from exc
     spec.add_material(name=MARKER, rgba=[1.0, 1.0, 1.0, 1.0], emission=1.0, specular=0.0)
     body = spec.worldbody.add_body(name=MARKER, mocap=True, pos=[0.0, 0.0, -1.0])
     # Emission 1: a uniformly white disc whatever the lights, so its whole face crosses the
@@ -297,7 +297,15 @@ def _marker_model(scene: Path | str, config: CalibrationConfig) -> mujoco.MjMode
     body.add_geom(name=MARKER, type=mujoco.mjtGeom.mjGEOM_CYLINDER,
                   size=[config.marker_radius, config.marker_half_thickness, 0.0],
                   material=MARKER, contype=0, conaffinity=0)
-    return spec.compile()
+    try:
+        return spec.compile()
+    except (ValueError, mujoco.FatalError) as exc:
+        raise SceneError(f"{scene}: cannot compile ({_one_line(exc)})") from exc
+
+
+def _one_line(exc: BaseException) -> str:
+    """MuJoCo's compiler messages span lines (error, then element): the CLI prints one."""
+    return " ".join(str(exc).split())
 
 
 def find_marker(image: np.ndarray, threshold: int = 128) -> np.ndarray:
@@ -431,8 +439,13 @@ def calibration_file(config: CalibrationConfig = CalibrationConfig()) -> Path:
 def save(calib: TopCalibration, path: Path | str) -> None:
     """Write the mapping as JSON atomically (temporary file + ``os.replace``)."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name, suffix=".tmp", dir=path.parent)
+    if path.is_dir():
+        raise CalibrationError(f"{path}: is a directory, not a calibration file name")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=path.name, suffix=".tmp", dir=path.parent)
+    except OSError as exc:
+        raise CalibrationError(f"{path}: cannot write the calibration ({exc.strerror or exc})") from None
     try:
         with os.fdopen(fd, "w") as f:
             json.dump(calib.to_json(), f, indent=1)

@@ -104,7 +104,8 @@ def check_selection(selection: Selection | None) -> None:
             raise ConfigError(f"--f1/--f2 must be finite numbers, got {selection.f1!r}, {selection.f2!r}")
     elif isinstance(selection, GraspPoints):
         if not all(math.isfinite(float(v)) for v in (*selection.p1, *selection.p2)):
-            raise ConfigError(f"--points must be four finite pixel coordinates, got {selection!r}")
+            values = ",".join(f"{float(v):g}" for v in (*selection.p1, *selection.p2))
+            raise ConfigError(f"--points {values}: must be four finite pixel coordinates")
     else:
         raise ConfigError(f"grasp selection {selection!r}: expected a strategy name, GraspParams, "
                           "GraspPoints or a chooser callable")
@@ -546,8 +547,8 @@ class _VideoRecorder:
         m = self.cell.model
         w, h = self.config.video_size
         data = mujoco.MjData(m)
-        path.parent.mkdir(parents=True, exist_ok=True)
         try:
+            path.parent.mkdir(parents=True, exist_ok=True)
             writer = imageio.get_writer(str(path), fps=self.config.video_fps, macro_block_size=8)
         except Exception as exc:  # imageio reports a bad path or a missing ffmpeg as many types
             raise ConfigError(f"--video {path}: cannot write ({exc})") from None

@@ -193,7 +193,10 @@ def check_fits(spec: ObjectSpec, config: ObjectsConfig, source: str) -> None:
         raise MeshError(
             f"{source}: too wide for the gripper: the narrowest grasp through the centre of mass spans "
             f"{width * 1e3:.0f} mm > {fits * 1e3:.0f} mm ({config.max_grasp_width_m * 1e3:.0f} mm opening less "
-            f"{config.grasp_clearance_m * 1e3:.0f} mm clearance; try a smaller --scale)"
+            f"{config.grasp_clearance_m * 1e3:.0f} mm clearance; try a smaller --scale"
+            # ten times too wide is a unit mistake rather than a big object
+            + ("; wrong units? the file is read as metres: --scale 0.001 for mm, 0.0254 for inches)"
+               if width > 10 * fits else ")")
         )
     diameter = _footprint_diameter(spec)
     if diameter > min(config.work_area_m):

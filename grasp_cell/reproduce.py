@@ -80,6 +80,8 @@ PAPER_EXPERIMENTS = {
 TARGET_GAIN_GRADE = 10.0  # points of average grade
 TARGET_GAIN_SUCCESS = 20.0  # points of success rate [%]
 TARGET_WALL_S = 15 * 60.0  # a full reproduce on the 2-core machine
+#: Seeds of a full reproduce: the targets are measured over >= 5 (about 5 min on 2 cores).
+FULL_SEEDS = 5
 #: Sessions shorter than this say nothing about the examples levelling off (quick runs).
 MIN_LEVEL_ITERATIONS = 6
 
@@ -139,9 +141,10 @@ def experiment_config(
     """Experiment ``number`` ("1" or "2") for ``backend``, with the paper's sizes overridden.
 
     ``iterations`` gives each session's iterations; a single value is used for every session
-    (``sessions`` of them, else the paper's number). ``sessions`` alone keeps the paper's first sessions (repeating the
-    last one's size when more are asked). ``object_indices`` selects objects by index into the
-    experiment's list (the mechanical backend has cone i in place of object i).
+    (``sessions`` of them, else the paper's number). ``sessions`` alone keeps the paper's first
+    sessions (repeating the last one's size when more are asked). ``object_indices`` selects
+    objects by index into the experiment's list (the mechanical backend has cone i in place of
+    object i).
     """
     check_backend(backend)
     if number not in E.EXPERIMENTS:
@@ -249,8 +252,8 @@ def experiment_table(summary: dict[str, Any]) -> str:
                      + " | ".join(cells) + f" | {ex_end:.1f} ({first:+.1f}, then {second:+.1f}) |")
     if "baseline" in summary:
         b = summary["baseline"]
-        lines.append("| heuristic baseline | " + " | ".join(
-            _pm(b[m]["mean"], b[m]["ci95"]) for m in ("average", "minimum", "success")) + " | – |")
+        cells = [_pm(b[m]["mean"], b[m]["ci95"]) for m in ("average", "minimum", "success")]
+        lines.append("| heuristic baseline | " + " | ".join(cells) + " | – |")
     if "gain_last5" in summary:
         g = summary["gain_last5"]
         lines.append(
@@ -358,7 +361,7 @@ def reproduce(
     quick: bool = False,
     workers: int = 1,
     seed: int = 0,
-    seeds: int = 1,
+    seeds: int | None = None,
     backend: str = "cell",
     progress: bool = True,
     sizes: ReproduceConfig | None = None,
@@ -367,13 +370,17 @@ def reproduce(
     """Run (or resume) every part into ``out`` and write ``report.md``; see the module doc.
 
     ``quick`` uses :data:`grasp_cell.config.REPRODUCE_QUICK` (``sizes`` overrides both presets).
-    The cell backend is checked before anything runs, so a missing one fails at once.
+    ``seeds`` defaults to :data:`FULL_SEEDS` (the issue's targets are over >= 5 seeds), or 1
+    with ``quick``. The cell backend is checked before anything runs, so a missing one fails
+    at once.
     """
     from tqdm import tqdm
 
     from grasp_cell import compare, study
 
     t_start = time.perf_counter()
+    if seeds is None:
+        seeds = 1 if quick else FULL_SEEDS
     if workers < 1 or seeds < 1:
         raise ConfigError(f"--workers {workers} / --seeds {seeds}: must be >= 1")
     sizes = sizes if sizes is not None else (REPRODUCE_QUICK if quick else REPRODUCE_FULL)

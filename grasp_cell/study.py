@@ -25,6 +25,7 @@ from grasp_cell import cones as cones_mod
 from grasp_cell import features as feat
 from grasp_cell import mechanics, safety, strategies
 from grasp_cell.config import MechanicsConfig, StudyConfig
+from grasp_cell.errors import ConfigError
 from grasp_cell.strategies import Failure
 
 if TYPE_CHECKING:
@@ -467,6 +468,12 @@ def run_features(config: StudyConfig = StudyConfig(), objects: list[StudyObject]
     """s5 grasps -> (GraspSet, table4 results, table5 results)."""
     objects = prepare_objects(config) if objects is None else objects
     s5 = run_strategy(objects, "s5", config)
+    keep = ~np.isnan(s5.features).any(axis=1)
+    need = config.regression_max_vars + 2  # a 9-variable fit of fewer points is exact: R^2 = 1
+    if keep.sum() < need or np.ptp(s5.grade[keep]) == 0:
+        raise ConfigError(
+            f"{int(keep.sum())} located s5 grasps ({'all of one grade' if keep.sum() >= need else 'too few'}): "
+            f"Tables 4 and 5 need at least {need} with differing grades (raise --objects/--grasps-per-object)")
     t4 = table4(s5.features, s5.grade, config.regression_max_vars)
     t5 = table5(s5.features, s5.grade, config.pair_bins, config.triplet_bins, config.angle_bin)
     return s5, t4, t5

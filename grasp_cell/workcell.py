@@ -24,7 +24,7 @@ import mujoco
 import numpy as np
 
 from grasp_cell.config import WorkcellConfig
-from grasp_cell.errors import MeshError, SceneError
+from grasp_cell.errors import GraspCellError, MeshError, SceneError
 
 if TYPE_CHECKING:  # objects.py is owned by the objects engineer; only its interface is used.
     from grasp_cell.objects import ObjectSpec
@@ -361,7 +361,15 @@ class Workcell:
         renderer = self._renderers.get(camera)
         if renderer is None:
             width, height = self.model.cam_resolution[self.names.cameras[camera]]
-            renderer = mujoco.Renderer(self.model, int(height), int(width))
+            try:
+                renderer = mujoco.Renderer(self.model, int(height), int(width))
+            except mujoco.FatalError as exc:
+                # mujoco picks its GL backend when first imported: imported before grasp_cell
+                # with MUJOCO_GL unset it has none here (no display).
+                raise GraspCellError(
+                    "cannot create an off-screen renderer: mujoco found no OpenGL backend (it reads "
+                    "MUJOCO_GL when first imported: import grasp_cell before mujoco, or set MUJOCO_GL=egl or osmesa)"
+                ) from exc
             self._renderers[camera] = renderer
         # kinematics of the current state (cheap), so the image shows exactly qpos.
         mujoco.mj_kinematics(self.model, self.data)

@@ -48,8 +48,8 @@
          height"). -->
     <numeric name="grasp_height" data="0.016"/>
     <!-- approach height [m]: the open fingers' tips (12 mm below the tool point) at 0.158 m
-         clear every object of the cell with >= 35 mm to spare: the tallest is the standing soda
-         can, 122 mm (docs/objects.md). -->
+         clear every object of the cell with >= 65 mm to spare: objects are at most 90 mm tall
+         (ObjectsConfig.max_height_m; the tallest, the dinosaur, is 88 mm: docs/objects.md). -->
     <numeric name="approach_height" data="0.17"/>
   </custom>
 

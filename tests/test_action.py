@@ -59,6 +59,8 @@ def test_wrist_takes_the_nearest_equivalent_angle(cell: Workcell) -> None:
         ((0.55, 0.0, 0.25, 0.0), "quill"),  # above the quill's stroke
         ((0.55, 0.0, -0.01, 0.0), "quill"),  # below the stroke
         ((-0.60, -0.30, 0.05, 0.0), "shoulder"),  # behind the robot: shoulder past 150 deg
+        ((0.55, 0.0, 0.05, float("nan")), "finite"),  # a NaN angle once crashed the wrist choice
+        ((float("inf"), 0.0, 0.05, 0.0), "finite"),
     ],
 )
 def test_unreachable_targets_are_refused(cell: Workcell, pose, message: str) -> None:
@@ -134,3 +136,11 @@ def test_cli_move_unreachable_is_one_line_exit_2(capsys) -> None:
     assert main(["move", "1.2", "0", "0.05", "0"]) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "reaches" in err and "Traceback" not in err
+
+
+def test_cli_move_nan_is_one_line_exit_2(capsys) -> None:
+    from grasp_cell.cli import main
+
+    assert main(["move", "0.55", "0", "0.05", "nan"]) == 2  # was a traceback from the wrist choice
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "finite" in err

@@ -192,16 +192,17 @@ def test_camera_centre_and_silhouette_height(calib):
 
 
 def test_parallax_of_a_tall_object_off_the_optical_axis(calib):
-    """A soda can (122 mm) 0.1 m off the camera axis: its silhouette centre maps ~20 mm off at the
-    table plane and at the grasp height, and onto its axis at the silhouette height."""
+    """A standing cylinder 88 mm tall (the tallest that fits under the palm) 0.1 m off the camera
+    axis: its silhouette centre maps ~12-14 mm off at the table plane and at the grasp height, and
+    onto its axis at the silhouette height. (The soda can used here before now lies on its side.)"""
     import mujoco
 
     from grasp_cell.objects import get_object
     from grasp_cell.workcell import Workcell
 
-    obj = get_object("soda_can")
+    obj = get_object("cylinder", scale=1.1)
     z_sil = calib.silhouette_height(np.vstack([v for v, _ in obj.pieces]))
-    assert z_sil == pytest.approx(0.122, abs=1e-3)
+    assert z_sil == pytest.approx(0.088, abs=1e-3)
     with Workcell(obj) as cell:
         cell.reset(np.random.default_rng(4))
         a = cell.names.object_qpos
@@ -210,5 +211,22 @@ def test_parallax_of_a_tall_object_off_the_optical_axis(calib):
         sil = vision.analyse(cell.render_top())
         err = {z: 1e3 * np.hypot(*(calib.image_to_robot(sil.center, z)[0] - [0.62, -0.09]))
                for z in (0.0, 0.016, z_sil)}
-    assert err[0.0] > 15 and err[0.016] > 12
+    assert err[0.0] > 12 and err[0.016] > 10
     assert err[z_sil] < 0.5
+
+
+def test_cli_calibrate_bad_scenes_are_one_line_exit_2(tmp_path, capsys):
+    not_xml = tmp_path / "part.obj"  # MjSpec.from_file reads a mesh as a spec; it fails to compile
+    not_xml.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    broken = tmp_path / "broken.xml"
+    broken.write_text("<mujoco><worldbody>")
+    no_home = tmp_path / "bare.xml"
+    no_home.write_text('<mujoco><worldbody><camera name="top" pos="0 0 1"/></worldbody></mujoco>')
+    for scene, message in ((not_xml, "cannot compile"), (broken, "cannot load"), (no_home, "home")):
+        assert cli_main(["calibrate", "--file", str(tmp_path / "c.json"), "--scene", str(scene)]) == 2
+        err = capsys.readouterr().err.strip()
+        assert "\n" not in err and str(scene) in err and message in err, err
+    for target in (tmp_path, Path("/proc/no/such/c.json")):  # were tracebacks from save()
+        assert cli_main(["calibrate", "--file", str(target)]) == 2
+        err = capsys.readouterr().err.strip()
+        assert "\n" not in err and str(target) in err, err

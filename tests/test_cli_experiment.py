@@ -32,7 +32,8 @@ def rows(path: Path) -> list[dict[str, str]]:
 
 def test_parser_defaults_are_the_papers():
     args = build_parser().parse_args(["experiment", "1"])
-    assert (args.number, args.backend, args.seeds, args.seed, args.workers) == ("1", "cell", 1, 0, 1)
+    got = (args.number, args.backend, args.seeds, args.seed, args.workers)
+    assert got == ("1", "cell", 1, 0, 1)
     assert args.sessions is None and args.iterations is None and args.out is None
     cfg = R.experiment_config("1", "cell")
     assert cfg == EXPERIMENT1
@@ -107,7 +108,9 @@ def test_experiment2_workers_give_the_same_rows(tmp_path, capsys):
         assert main(["experiment", "2", "--backend", "mechanical", "--out", str(out),
                      "--no-progress", "--workers", w, *base]) == 0
     capsys.readouterr()
-    key = lambda r: (r["seed_index"], r["kind"], r["session"], r["iteration"], r["position"])  # noqa: E731
+    def key(r):
+        return (r["seed_index"], r["kind"], r["session"], r["iteration"], r["position"])
+
     a, b = sorted(rows(one / "trials.csv"), key=key), sorted(rows(two / "trials.csv"), key=key)
     assert len(a) == (2 + 1) * 15 * 2 and a == b
 

@@ -280,3 +280,19 @@ def test_cli_end_to_end_with_video(tmp_path, capsys: pytest.CaptureFixture[str])
     rec = json.loads(capsys.readouterr().out)
     assert code == (0 if rec["reason"] is None else 1)
     assert ISSUE_KEYS <= set(rec) and out.stat().st_size > 10_000
+
+
+def test_cli_help_documents_the_exit_status_and_refuses_negative_seeds(capsys) -> None:
+    with pytest.raises(SystemExit):
+        main(["trial", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "Exit status: 0" in text and "1 when a step failed" in text and "2 on a user error" in text
+    with pytest.raises(SystemExit) as info:
+        main(["trial", "--seed", "-1"])
+    assert info.value.code == 2 and "--seed" in capsys.readouterr().err
+
+
+def test_cli_unwritable_video_is_one_line_exit_2(capsys) -> None:
+    assert main(["trial", "--object", "box", "--video", "/proc/no/such/v.mp4"]) == 2  # was a traceback
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "--video" in err

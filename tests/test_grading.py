@@ -145,7 +145,8 @@ def _present(name: str, offset: float, calib: cal.TopCalibration, rng_seed: int 
     cell = Workcell(obj)
     cell.reset(np.random.default_rng(rng_seed))
     sil = vision.analyse(cell.render_top())
-    t1 = sil.center + sil.axis * offset / 0.0005
+    m_per_px = float(np.linalg.norm(np.diff(calib.image_to_robot(np.array([[0.0, 0.0], [1.0, 0.0]])), axis=0)))
+    t1 = sil.center + sil.axis * offset / m_per_px
     i1 = vision.ray_to_boundary(sil, t1, sil.minor_axis)
     i2 = vision.ray_to_boundary(sil, t1, -sil.minor_axis)
     assert i1 is not None and i2 is not None
@@ -205,16 +206,16 @@ def test_side_height_accuracy_across_objects_and_poses(calib):
     err = np.array([abs(e[3]) for e in errors])
     below = np.array([e[4] for e in errors])
     # The depth of the lowest point is the residual unknown: its effect grows with the distance
-    # below the camera axis (0.14 m, the tool point's height). Within 25 mm of it (sag up to
-    # ~9 mm, grades down to ~50) the error stays within 1.5 mm; beyond, within 2.5 mm (grades
-    # there are < 50 and move by < 10 for 1 mm). A side camera at the optimal height (0.124 m)
-    # measured 1.03 mm worst over the same poses (report of issue 3).
+    # below the camera axis (0.124 m, the unmoved lowest point's height). Measured here: 0.96 mm
+    # worst, 0.27 mm mean. A wider sweep (17 objects x offsets 0/20/40 mm x 2 seeds x 4 turns,
+    # 352 poses) gave 1.41 mm worst within 25 mm of the axis (sag up to ~25 mm, grades >= ~10)
+    # and 1.82 mm worst beyond it (stone1, 26 mm below): hence the two bounds.
     near_axis = below <= 0.025
-    assert near_axis.sum() >= 15
+    assert near_axis.sum() >= 15 and below.max() >= 0.025
     worst = errors[int(np.argmax(np.where(near_axis, err, -1)))]
     assert err[near_axis].max() <= 1.5, f"side height error {worst}"
-    assert err.max() <= 2.5, f"side height error {errors[int(np.argmax(err))]}"
-    assert err.mean() <= 0.8
+    assert err.max() <= 2.0, f"side height error {errors[int(np.argmax(err))]}"
+    assert err.mean() <= 0.5
 
 
 def test_presentation_grades_good_and_dropped(calib):

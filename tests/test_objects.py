@@ -184,8 +184,12 @@ def test_too_large_for_gripper_or_work_area(tmp_path: Path, cfg: ObjectsConfig) 
     trimesh.creation.box((0.5, 0.03, 0.03)).export(long_bar)
     with pytest.raises(MeshError, match="bar.stl: too large for the work area"):
         objects.load_mesh(long_bar, config=cfg)
-    with pytest.raises(MeshError, match="box: too wide for the gripper"):
+    with pytest.raises(MeshError, match="box: too wide for the gripper") as info:
         objects.get_object("box", scale=3.0)
+    assert "wrong units" not in str(info.value)
+    # a file in millimetres read as metres: ten times too wide hints at the units
+    with pytest.raises(MeshError, match=r"plate.stl: too wide.*wrong units\? .*--scale 0.001 for mm"):
+        objects.load_mesh(path, scale=1000.0 / 25.4, config=cfg)
     # a metre-sized file read as millimetres, or a bad --scale
     with pytest.raises(MeshError, match=r"plate.stl: too small: 8.0 mm across < 10 mm \(wrong units\?"):
         objects.load_mesh(path, scale=0.04, config=cfg)
@@ -236,8 +240,10 @@ def test_decomposition_cache_hit_is_fast_and_identical(tmp_path: Path, cfg: Obje
 
 @needs_meshes
 @pytest.mark.parametrize(("filename", "scale", "extents_mm", "error"), MESH_CASES)
-def test_shared_meshes(filename: str, scale: float, extents_mm: tuple | None, error: str | None,
-                       cfg: ObjectsConfig) -> None:
+def test_shared_meshes(filename: str, scale: float, extents_mm: tuple | None, error: str | None) -> None:
+    # The tests' shared cache ($GRASP_CELL_CACHE, set by conftest), not a fresh one: CoACD on these
+    # files takes ~20 s cold; the cold path and cache identity are tested on the ring above.
+    cfg = ObjectsConfig()
     path = MESHES / filename
     if error is not None:
         with pytest.raises(MeshError, match=error) as info:

@@ -28,6 +28,7 @@ def run(out: Path, **kw) -> R.ReproduceResult:
     kw.setdefault("backend", "mechanical")
     kw.setdefault("progress", False)
     kw.setdefault("sizes", TINY)
+    kw.setdefault("seeds", 1)
     return R.reproduce(out, **kw)
 
 
@@ -155,7 +156,8 @@ def test_cli_reproduce(tmp_path, capsys, monkeypatch):
             "--no-progress", "--seed", "5"]
     assert main(argv) == 0
     assert "wrote" in capsys.readouterr().out and (out / "report.md").is_file()
-    assert "| mode | quick (CI) |" in (out / "report.md").read_text()
+    text = (out / "report.md").read_text()
+    assert "| mode | quick (CI) |" in text and "| seed / seeds | 5 / 1 |" in text
     assert main(argv) == 0
     assert "computed: nothing; reused:" in capsys.readouterr().out
     assert main([*argv[:-1], "6"]) == 2  # another seed into the same folder
@@ -195,3 +197,14 @@ def test_workers_get_single_threaded_renderers(monkeypatch):
     with R.single_threaded_workers(2):
         assert os.environ["LP_NUM_THREADS"] == "1" and os.environ["OMP_NUM_THREADS"] == "3"
     assert "LP_NUM_THREADS" not in os.environ and os.environ["OMP_NUM_THREADS"] == "3"
+
+
+def test_full_run_defaults_to_five_seeds(tmp_path):
+    res = R.reproduce(tmp_path, backend="mechanical", progress=False, seeds=None,
+                      sizes=ReproduceConfig(study_objects=3, study_grasps_per_object=20,
+                                            experiment1_iterations=(2,), experiment1_baseline=1,
+                                            experiment2_objects=(1,), experiment2_iterations=(2,),
+                                            experiment2_baseline=1))
+    assert json.loads((tmp_path / "reproduce.json").read_text())["params"]["seeds"] == R.FULL_SEEDS
+    summary = json.loads((tmp_path / "experiment1" / "summary.json").read_text())
+    assert summary["seeds"] == 5 and "mean ± 95% CI over seeds" in res.report.read_text()

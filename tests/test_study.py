@@ -106,3 +106,12 @@ def test_calibration_recovers_a_fit(objects):
     assert fitted.best == pytest.approx(2 * fitted.k_mus_force)
     start = {n: study.summarize(s.grade) for n, s in sets.items()}
     assert rms <= study.table1_fit(start) + 1e-9
+
+
+def test_cli_too_few_grasps_for_tables_4_5_is_exit_2(tmp_path, capsys):
+    # 1 grasp once ended in a ZeroDivisionError inside the regression
+    assert main(["study", "features", "--objects", "1", "--grasps-per-object", "1", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "--grasps-per-object" in err
+    assert main(["study", "cones", "--out", "/proc/no/such"]) == 2
+    assert "cannot create" in capsys.readouterr().err

@@ -326,3 +326,14 @@ def test_cli_no_object_exit_status(tmp_path, capsys):
     assert cli_main(["vision", str(path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "error" in err[0]
+
+
+def test_cli_bad_overlay_name_is_one_line_exit_2(tmp_path, capsys):
+    path = tmp_path / "disc.png"
+    image = np.zeros((80, 80), np.uint8)
+    cv2.circle(image, (40, 40), 15, 200, -1)
+    cv2.imwrite(str(path), image)
+    for overlay in (tmp_path / "o.jpgx", tmp_path):  # cv2.imwrite raised on both once
+        assert cli_main(["vision", str(path), "--overlay", str(overlay)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "--overlay" in err[0]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 
 import grasp_cell  # noqa: F401  (selects the OpenGL backend before mujoco is imported)
@@ -278,3 +279,39 @@ def test_cli_render_bad_mass_is_exit_2(tmp_path, capsys) -> None:
 
     assert main(["render", "--object", "box", "--mass", "-1", "--out", str(tmp_path / "x.png")]) == 2
     assert "mass" in capsys.readouterr().err
+
+
+def _exit_code(argv: list[str]) -> int:
+    """The CLI's exit status, whether a handler returns it or argparse exits."""
+    from grasp_cell.cli import main
+
+    try:
+        return main(argv)
+    except SystemExit as exc:
+        return int(exc.code)
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--out", "{tmp}/x.jpgx"], "OpenCV can write"),  # cv2.imwrite raised on it once
+    (["--out", "{tmp}"], "OpenCV can write"),  # a directory
+    (["--out", "/proc/no/such/x.png"], "cannot write"),  # imwrite returned False, exit 0
+    (["--seed", "-1", "--out", "{tmp}/x.png"], "--seed"),  # numpy refuses negative seeds
+])
+def test_cli_render_bad_output_or_seed_is_exit_2(tmp_path, capsys, args, message) -> None:
+    code = _exit_code(["render", *(a.replace("{tmp}", str(tmp_path)) for a in args)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and message in err[-1] and "Traceback" not in "\n".join(err)
+    assert not (tmp_path / "x.png").exists()
+
+
+@pytest.mark.skipif(bool(os.environ.get("DISPLAY")), reason="with a display mujoco's default GLFW works")
+def test_mujoco_imported_first_without_gl_is_a_clear_error() -> None:
+    import subprocess
+    import sys
+
+    code = ("import mujoco\nfrom grasp_cell.workcell import Workcell\nfrom grasp_cell.errors import GraspCellError\n"
+            "with Workcell() as c:\n    try:\n        c.render_top()\n    except GraspCellError as e:\n"
+            "        print('CAUGHT', e)\n")
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
+    assert "CAUGHT" in out.stdout and "import grasp_cell before mujoco" in out.stdout, out.stderr[-500:]

@@ -7,6 +7,7 @@ import json
 from dataclasses import replace
 from pathlib import Path
 
+from grasp_cell.cli.cell import seed_arg
 from grasp_cell.errors import ConfigError
 
 
@@ -22,7 +23,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="where to store the mapping (default: the cache directory)")
     p.add_argument("--check", type=int, default=0, metavar="N",
                    help="also measure the error on N random points (table and grasp heights)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the random check points")
+    p.add_argument("--seed", type=seed_arg, default=0, help="seed of the random check points")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from grasp_cell.errors import ConfigError, GraspCellError
+from grasp_cell.errors import ConfigError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -20,10 +20,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Render a camera of the cell. top: the 768x576 8-bit grey image vision sees; "
         "side: the side camera's RGB view with the arm holding the object at the presentation pose.",
     )
-    p.add_argument("--camera", choices=("top", "side", "overview"), default="top")
+    p.add_argument("--camera", choices=("top", "side", "overview"), default="top",
+                   help="top (default): grey 768x576; side: RGB 640x480 at the presentation pose; "
+                   "overview: RGB view of the whole cell")
     _object_args(p)
-    p.add_argument("--seed", type=int, default=0, help="seed of the object's placement (default 0)")
-    p.add_argument("--out", type=Path, required=True, help="output PNG file")
+    p.add_argument("--seed", type=seed_arg, default=0, help="seed of the object's placement (default 0)")
+    p.add_argument("--out", type=Path, required=True, help="output PNG file (its folder is created)")
     p.set_defaults(func=_render)
 
     p = sub.add_parser(
@@ -36,9 +38,17 @@ def register(sub: argparse._SubParsersAction) -> None:
         p.add_argument(name, type=float, metavar=name.upper(), help=f"{name} [m]")
     p.add_argument("theta", type=float, metavar="THETA", help="wrist angle of the grasping line [rad]")
     _object_args(p)
-    p.add_argument("--seed", type=int, default=0, help="seed of the object's placement (default 0)")
+    p.add_argument("--seed", type=seed_arg, default=0, help="seed of the object's placement (default 0)")
     p.add_argument("--json", action="store_true", help="print a JSON object instead of text")
     p.set_defaults(func=_move)
+
+
+def seed_arg(text: str) -> int:
+    """argparse type of a ``--seed``: an int >= 0 (what numpy's Generator accepts)."""
+    value = int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0 (numpy seeds are non-negative), got {value}")
+    return value
 
 
 def _object_args(p: argparse.ArgumentParser) -> None:
@@ -67,6 +77,10 @@ def _render(args: argparse.Namespace) -> int:
     from grasp_cell.action import Arm
     from grasp_cell.workcell import Workcell
 
+    # check the output before spending a simulation on it (cv2.imwrite raises on an unknown
+    # extension and silently returns False on an unwritable path).
+    if args.out.is_dir() or not cv2.haveImageWriter(str(args.out)):
+        raise ConfigError(f"--out {args.out}: not an image file name OpenCV can write (use .png)")
     obj = _load_object(args)
     with Workcell(obj) as cell:
         cell.reset(np.random.default_rng(args.seed))
@@ -87,9 +101,13 @@ def _render(args: argparse.Namespace) -> int:
             image = cell.render_top()
         else:
             image = cv2.cvtColor(cell.render(args.camera), cv2.COLOR_RGB2BGR)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    if not cv2.imwrite(str(args.out), image):
-        raise GraspCellError(f"cannot write image {args.out}")
+    try:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        written = cv2.imwrite(str(args.out), image)
+    except OSError as exc:
+        raise ConfigError(f"--out {args.out}: cannot write ({exc.strerror or exc})") from None
+    if not written:
+        raise ConfigError(f"--out {args.out}: cannot write the image")
     print(f"{args.out}: {args.camera} {image.shape[1]}x{image.shape[0]}")
     return 0
 

@@ -44,21 +44,22 @@ def add_arguments(parser: argparse.ArgumentParser, number: str) -> None:
 
     cfg = _DEFAULTS[number]
     its = ",".join(map(str, cfg.iterations))
-    parser.add_argument("--sessions", type=_positive, default=None,
+    parser.add_argument("--sessions", metavar="N", type=_positive, default=None,
                         help=f"sessions, each from an empty memory (default {len(cfg.iterations)})")
     parser.add_argument("--iterations", default=None, metavar="N[,N...]",
                         help=f"iterations per session, comma-separated; one value is used for "
                         f"every session (default {its})")
-    parser.add_argument("--baseline-iterations", type=_non_negative, default=None,
+    parser.add_argument("--baseline-iterations", metavar="N", type=_non_negative, default=None,
                         help=f"heuristic-only baseline iterations, 0 for none "
                         f"(default {cfg.baseline_iterations})")
-    parser.add_argument("--seeds", type=_positive, default=1,
+    parser.add_argument("--seeds", metavar="N", type=_positive, default=1,
                         help="independent repetitions; curves show mean and 95%% band (default 1)")
-    parser.add_argument("--seed", type=int, default=0, help="the run's seed (default 0)")
-    parser.add_argument("--out", default=None,
+    parser.add_argument("--seed", metavar="S", type=int, default=0,
+                        help="the run's seed (default 0)")
+    parser.add_argument("--out", metavar="DIR", default=None,
                         help=f"output folder; rerun with the same one to resume "
                         f"(default out/experiment{number}[-mechanical])")
-    parser.add_argument("--workers", type=_positive, default=1,
+    parser.add_argument("--workers", metavar="N", type=_positive, default=1,
                         help="worker processes over sessions and seeds (default 1)")
     parser.add_argument("--backend", choices=BACKENDS, default="cell",
                         help="cell: the MuJoCo workcell (default); mechanical: the Appendix A "

@@ -39,14 +39,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "reproduce", help="Tables 1-5, Experiments 1 and 2 with figures, and report.md",
         description="Reproduce the paper's tables and figures into one folder with a report.md "
         "beside the paper's values. Rerun with the same --out to resume.")
-    p.add_argument("--out", default="report", help="output folder (default report/)")
+    p.add_argument("--out", metavar="DIR", default="report", help="output folder (default report/)")
     p.add_argument("--quick", action="store_true",
-                   help="a small version (5 cones, short experiments, one seed) for CI")
-    p.add_argument("--workers", type=_positive, default=1,
+                   help="a small version (10 cones, short experiments, one seed) for CI")
+    p.add_argument("--workers", metavar="N", type=_positive, default=1,
                    help="worker processes for the experiments (default 1)")
-    p.add_argument("--seed", type=int, default=0, help="the run's seed (default 0)")
-    p.add_argument("--seeds", type=_positive, default=1,
-                   help="independent repetitions of each experiment (default 1)")
+    p.add_argument("--seed", metavar="S", type=int, default=0, help="the run's seed (default 0)")
+    p.add_argument("--seeds", metavar="N", type=_positive, default=None,
+                   help="independent repetitions of each experiment (default 5; 1 with --quick)")
     p.add_argument("--backend", choices=BACKENDS, default="cell",
                    help="trial backend of the experiments (default cell: the MuJoCo workcell)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from grasp_cell.cli.cell import seed_arg
 from grasp_cell.config import StudyConfig
 from grasp_cell.errors import ConfigError
 
@@ -43,7 +44,10 @@ def _out(args: argparse.Namespace) -> Path:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out {out}: exists and is not a directory")
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"--out {out}: cannot create the directory ({exc.strerror or exc})") from None
     return out
 
 
@@ -93,7 +97,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     sub.required = True
 
     def common(p: argparse.ArgumentParser, out: str) -> None:
-        p.add_argument("--seed", type=int, default=0, help="seed of cones and grasps (default 0)")
+        p.add_argument("--seed", type=seed_arg, default=0, help="seed of cones and grasps (default 0)")
         p.add_argument("--out", default=out, help=f"output directory (default {out})")
         p.add_argument("--objects", type=_positive, default=None, help="number of cones (20)")
 

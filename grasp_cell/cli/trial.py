@@ -7,6 +7,7 @@ import json
 import math
 from pathlib import Path
 
+from grasp_cell.cli.cell import seed_arg
 from grasp_cell.errors import ConfigError
 
 
@@ -15,12 +16,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "trial", help="one grasping trial: top image, grasp choice, safety, grasp, grade, put back",
         description="Place an object by hand (seeded), choose two grasp points on its top image "
-                    "(strategy s5 by default), grasp it, grade it at the side camera and put it back.")
+                    "(strategy s5 by default), grasp it, grade it at the side camera and put it back.",
+        epilog="Exit status: 0 when every step ran (whatever the grade; a drop during the carry "
+               "grades 0 and still exits 0), 1 when a step failed (no object seen, no grasp "
+               "located, unsafe grasp, unreachable, descend blocked, nothing in the gripper: grade 0 "
+               "and 'reason' says which), 2 on a user error (bad object, mass, scale, option). "
+               "The same --seed gives the same JSON apart from the wall times (wall_s, timings_s).")
     p.add_argument("--object", default="o1", metavar="NAME|PATH",
                    help="registry object (grasp-cell objects) or mesh file .stl/.obj/.ply (default o1)")
     p.add_argument("--mass", type=float, metavar="KG", help="override the object's mass [kg]")
     p.add_argument("--scale", type=float, metavar="S", help="scale the object's size")
-    p.add_argument("--seed", type=int, default=0, metavar="N", help="trial seed (default 0)")
+    p.add_argument("--seed", type=seed_arg, default=0, metavar="N", help="trial seed (default 0)")
     p.add_argument("--strategy", metavar="s1..s5", help="heuristic strategy (default s5)")
     p.add_argument("--f1", type=float, metavar="MM",
                    help="explicit f1 [mm] along the main axis from the centre of mass (with --f2)")

@@ -39,6 +39,9 @@ def run(args: argparse.Namespace) -> int:
     """Handler of ``grasp-cell vision``."""
     from grasp_cell import vision  # noqa: PLC0415 (keep --help fast)
 
+    if args.overlay is not None and (Path(args.overlay).is_dir() or not cv2.haveImageWriter(str(args.overlay))):
+        # cv2.imwrite raises (not returns False) on an extension it cannot write
+        raise VisionError(f"--overlay {args.overlay}: not an image file name OpenCV can write (use .png)")
     grey = _read_grey(args.image)
     sil = vision.analyse(grey)
     defined = int(np.count_nonzero(~np.isnan(sil.normals[:, 0])))
