@@ -47,7 +47,7 @@
              pose: 13 mm at solref 0.01, 3.5 mm at 0.004 (1.5 mm at the carry speed).
              solimp 0.95 0.99 0.001: the pad compresses ~0.1 mm at 10 N. -->
         <geom type="box" size="0.002 0.012 0.012" mass="0.002" priority="1" condim="4"
-              friction="1.0 0.01 0.0001" solref="0.004 1" solimp="0.95 0.99 0.001"
+              friction="1.0 0.002 0.0001" solref="0.004 1" solimp="0.95 0.99 0.001"
               rgba="0.80 0.25 0.02 1"/>
       </default>
     </default>

@@ -16,6 +16,7 @@ Outputs in the run folder: ``run.json`` (the parameters, checked on resume), ``t
 
 from __future__ import annotations
 
+import atexit
 import csv
 import io
 import json
@@ -339,8 +340,17 @@ def run_unit(job: UnitJob, backend: TrialBackend, sink: Callable[[dict[str, Any]
 _WORKER: dict[str, Any] = {}
 
 
+def _close(backend: Any) -> None:
+    """Close a backend that holds resources (the cell's renderers); others have no close()."""
+    close = getattr(backend, "close", None)
+    if callable(close):
+        close()
+
+
 def _worker_init(factory: BackendFactory, rows: Any) -> None:
     _WORKER["factory"], _WORKER["queue"], _WORKER["backend"] = factory, rows, None
+    # the worker's backend lives as long as the process: close its renderers when it exits
+    atexit.register(lambda: _close(_WORKER["backend"]))
 
 
 def _worker_run(job: UnitJob) -> tuple[tuple[int, str, int], dict[str, Any]]:
@@ -423,8 +433,11 @@ def run_experiment(
     try:
         if workers == 1:
             backend = backend_factory()
-            for job in jobs:
-                memories[job.unit.key] = run_unit(job, backend, take)
+            try:
+                for job in jobs:
+                    memories[job.unit.key] = run_unit(job, backend, take)
+            finally:
+                _close(backend)
         else:
             ctx = multiprocessing.get_context("spawn")
             rows_q = ctx.Queue()
@@ -630,7 +643,10 @@ def plot_figures(summary: dict[str, Any], experiment: ExperimentConfig, out: Pat
                 ci = np.array(s["curves"][m]["ci95"])
                 line, = ax.plot(x, mean, marker="o", ms=3, label=f"session {s['session'] + 1}")
                 if np.any(ci > 0):
-                    ax.fill_between(x, mean - ci, mean + ci, color=line.get_color(), alpha=0.2)
+                    # grades and rates live in [0, 100]; a normal band would spill past them
+                    lo, hi = (0.0, 100.0) if m != "examples" else (0.0, np.inf)
+                    ax.fill_between(x, np.clip(mean - ci, lo, hi), np.clip(mean + ci, lo, hi),
+                                    color=line.get_color(), alpha=0.2)
             if m in summary.get("baseline", {}):
                 b = summary["baseline"][m]
                 ax.axhline(b["mean"], color="k", ls="--", label="heuristic baseline")

@@ -40,6 +40,8 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from grasp_cell import __version__
 from grasp_cell import experiments as E
 from grasp_cell.config import (
@@ -426,6 +428,14 @@ def reproduce(
             done("table1", time.perf_counter() - t)
         else:
             reused("table1")
+        if not (study_dir / "figure3.png").exists():
+            # Figure 3: the same cones as Table 1 (same seed and generator stream)
+            from grasp_cell import cones as cones_mod
+
+            study_dir.mkdir(parents=True, exist_ok=True)
+            drawn = (cones_mod.random_cones(study_cfg.objects, np.random.default_rng([study_cfg.seed, 0]), study_cfg.cones)
+                     if objects is None else [o.cone for o in objects])
+            cones_mod.figure3(drawn, study_dir / "figure3.png")
         bar.update(1)
 
         # -- Tables 4 and 5
@@ -579,6 +589,8 @@ def write_report(out: Path, state: dict[str, Any], exps: dict[str, ExperimentCon
               f"{study_cfg.objects} random generalized cones, {study_cfg.grasps_per_object} grasps "
               f"per cone and strategy, seed {study_cfg.seed}, graded by the Appendix A "
               "mechanical model. The paper: 20 cones x 100 grasps.", ""]
+    if (out / "study" / "figure3.png").exists():
+        lines += ["![Figure 3: the random generalized cones](study/figure3.png)", ""]
     lines.append(_include(out / "study" / "table1.md"))
     lines.append(_include(out / "study" / "table4.md"))
     lines.append(_include(out / "study" / "table5.md"))

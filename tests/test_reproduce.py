@@ -76,7 +76,8 @@ def test_report_beside_the_paper(done):
     assert "| wall time (last invocation) |" in text
     # Every figure is embedded with a relative link to a file that exists.
     links = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", text)
-    assert len(links) == 4
+    assert len(links) == 5  # Figure 3, Figures 13/14 and 17/18
+    assert any(link.endswith('figure3.png') for link in links)
     for link in links:
         assert not Path(link).is_absolute() and (out / link).is_file(), link
     # The experiment tables give the last iterations against the heuristic baseline.
