@@ -7,7 +7,7 @@ import json
 from dataclasses import replace
 from pathlib import Path
 
-from grasp_cell.cli.cell import seed_arg
+from grasp_cell.cli._args import seed_arg
 from grasp_cell.errors import ConfigError
 
 

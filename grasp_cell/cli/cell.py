@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from grasp_cell.cli._args import seed_arg
 from grasp_cell.errors import ConfigError
 
 
@@ -41,14 +42,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=seed_arg, default=0, help="seed of the object's placement (default 0)")
     p.add_argument("--json", action="store_true", help="print a JSON object instead of text")
     p.set_defaults(func=_move)
-
-
-def seed_arg(text: str) -> int:
-    """argparse type of a ``--seed``: an int >= 0 (what numpy's Generator accepts)."""
-    value = int(text)
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0 (numpy seeds are non-negative), got {value}")
-    return value
 
 
 def _object_args(p: argparse.ArgumentParser) -> None:

@@ -12,30 +12,11 @@ import argparse
 import sys
 from collections.abc import Sequence
 
+from grasp_cell.cli._args import non_negative, positive
 from grasp_cell.config import EXPERIMENT1, EXPERIMENT2
 from grasp_cell.errors import GraspCellError
 
 _DEFAULTS = {"1": EXPERIMENT1, "2": EXPERIMENT2}
-
-
-def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
-
-
-def _non_negative(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
-    return value
 
 
 def add_arguments(parser: argparse.ArgumentParser, number: str) -> None:
@@ -44,22 +25,22 @@ def add_arguments(parser: argparse.ArgumentParser, number: str) -> None:
 
     cfg = _DEFAULTS[number]
     its = ",".join(map(str, cfg.iterations))
-    parser.add_argument("--sessions", metavar="N", type=_positive, default=None,
+    parser.add_argument("--sessions", metavar="N", type=positive, default=None,
                         help=f"sessions, each from an empty memory (default {len(cfg.iterations)})")
     parser.add_argument("--iterations", default=None, metavar="N[,N...]",
                         help=f"iterations per session, comma-separated; one value is used for "
                         f"every session (default {its})")
-    parser.add_argument("--baseline-iterations", metavar="N", type=_non_negative, default=None,
+    parser.add_argument("--baseline-iterations", metavar="N", type=non_negative, default=None,
                         help=f"heuristic-only baseline iterations, 0 for none "
                         f"(default {cfg.baseline_iterations})")
-    parser.add_argument("--seeds", metavar="N", type=_positive, default=1,
+    parser.add_argument("--seeds", metavar="N", type=positive, default=1,
                         help="independent repetitions; curves show mean and 95%% band (default 1)")
     parser.add_argument("--seed", metavar="S", type=int, default=0,
                         help="the run's seed (default 0)")
     parser.add_argument("--out", metavar="DIR", default=None,
                         help=f"output folder; rerun with the same one to resume "
                         f"(default out/experiment{number}[-mechanical])")
-    parser.add_argument("--workers", metavar="N", type=_positive, default=1,
+    parser.add_argument("--workers", metavar="N", type=positive, default=1,
                         help="worker processes over sessions and seeds (default 1)")
     parser.add_argument("--backend", choices=BACKENDS, default="cell",
                         help="cell: the MuJoCo workcell (default); mechanical: the Appendix A "

@@ -7,15 +7,7 @@ from __future__ import annotations
 
 import argparse
 
-
-def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
+from grasp_cell.cli._args import positive
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
@@ -42,10 +34,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--out", metavar="DIR", default="report", help="output folder (default report/)")
     p.add_argument("--quick", action="store_true",
                    help="a small version (10 cones, short experiments, one seed) for CI")
-    p.add_argument("--workers", metavar="N", type=_positive, default=1,
+    p.add_argument("--workers", metavar="N", type=positive, default=1,
                    help="worker processes for the experiments (default 1)")
     p.add_argument("--seed", metavar="S", type=int, default=0, help="the run's seed (default 0)")
-    p.add_argument("--seeds", metavar="N", type=_positive, default=None,
+    p.add_argument("--seeds", metavar="N", type=positive, default=None,
                    help="independent repetitions of each experiment (default 5; 1 with --quick)")
     p.add_argument("--backend", choices=BACKENDS, default="cell",
                    help="trial backend of the experiments (default cell: the MuJoCo workcell)")

@@ -14,19 +14,12 @@ from pathlib import Path
 
 import numpy as np
 
-from grasp_cell.cli.cell import seed_arg
+from grasp_cell.cli._args import positive, seed_arg
 from grasp_cell.config import StudyConfig
 from grasp_cell.errors import ConfigError
 
 #: Optional modules adding sub-commands to ``grasp-cell study``; skipped while absent.
 EXTENSIONS = ("grasp_cell.cli.study_compare",)
-
-
-def _positive(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
 
 
 def _config(args: argparse.Namespace) -> StudyConfig:
@@ -99,11 +92,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     def common(p: argparse.ArgumentParser, out: str) -> None:
         p.add_argument("--seed", type=seed_arg, default=0, help="seed of cones and grasps (default 0)")
         p.add_argument("--out", default=out, help=f"output directory (default {out})")
-        p.add_argument("--objects", type=_positive, default=None, help="number of cones (20)")
+        p.add_argument("--objects", type=positive, default=None, help="number of cones (20)")
 
     p = sub.add_parser("strategies", help="Table 1: compare s1..s5 (table1.csv, table1.md)")
     common(p, "out/study")
-    p.add_argument("--grasps-per-object", type=_positive, default=None,
+    p.add_argument("--grasps-per-object", type=positive, default=None,
                    help="grasps per cone and strategy (100)")
     p.add_argument("--apply-safety", action="store_true",
                    help="grade grasps failing the Appendix B checks 0")
@@ -111,7 +104,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser("features", help="Tables 4 and 5 from 2000 s5 grasps")
     common(p, "out/study")
-    p.add_argument("--grasps-per-object", type=_positive, default=None,
+    p.add_argument("--grasps-per-object", type=positive, default=None,
                    help="s5 grasps per cone (100)")
     p.set_defaults(func=cmd_features)
 

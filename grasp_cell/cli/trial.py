@@ -7,7 +7,7 @@ import json
 import math
 from pathlib import Path
 
-from grasp_cell.cli.cell import seed_arg
+from grasp_cell.cli._args import seed_arg
 from grasp_cell.errors import ConfigError
 
 
