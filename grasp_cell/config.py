@@ -342,6 +342,14 @@ class TrialConfig:
     #: False: an unsafe grasp is still performed (recorded as unsafe), e.g. to measure what the
     #: physics does with grasps Appendix B would refuse (scripts/quality_table.py)
     apply_safety: bool = True
+    #: the cell's s5 draws f1 ~ N(0, s5_f1_sigma_length * (h1 + h2)) (control.CellS5), as a person
+    #: spreads grasps over the whole length; None: the study's s5 (s5_f1_sigma_h1 = 0.25 of h1, the
+    #: shorter side, calibrated for Table 1 and unchanged). With h1's scale a lopsided object
+    #: (hammer: head at one end) was only ever grasped in the middle of its short side. Measured
+    #: (Experiment 2, 5 seeds, pad torsion 0.006 m; hammer 150 g with None, 300 g else): None / 0.2 / 0.25 -> baseline
+    #: success 75.2 / 67.5 / 67.5 %, grade 83.6 / 77.2 / 74.4; 0.25 = a quarter of the length
+    #: (half of h1 on a symmetric object, between the study's s4 0.35 and s3 0.7 of h1).
+    s5_f1_sigma_length: float | None = 0.25
     #: video (only with --video): camera, size (width, height) [px] and frame rate [1/s]
     video_camera: str = "overview"
     video_size: tuple[int, int] = (480, 360)

@@ -62,6 +62,8 @@ __all__ = [
     "TrialRecord",
     "Trial",
     "CellBackend",
+    "CellS5",
+    "cell_strategy",
     "check_selection",
 ]
 
@@ -214,6 +216,37 @@ class _Choice:
     path: str
 
 
+# ---- the cell's heuristic ----------------------------------------------------------------------
+
+
+class CellS5(strategies.S5):
+    """s5 as a person places grasps on a real object: f1 ~ N(0, sigma_length * (h1 + h2)).
+
+    The study's s5 (StrategyConfig.s5_f1_sigma_h1, calibrated on the section 2 cones for Table 1)
+    scales f1's spread by h1, the shorter side; on the cell's elongated, lopsided objects (hammer,
+    dinosaur, doll: h2 up to ~2.5 h1) that keeps every grasp in the middle third of the short side.
+    Here the spread is a fraction of the whole length; f2 is the study's s5 unchanged.
+    """
+
+    def __init__(self, config: StrategyConfig, sigma_length: float) -> None:
+        super().__init__(config)
+        self.sigma_length = float(sigma_length)
+
+    def draw(self, sil: vision.Silhouette, rng: np.random.Generator) -> strategies.Grasp | strategies.Failure:
+        """One s5 draw with f1's sigma = sigma_length * (h1 + h2) [px]."""
+        # the base class draws f1 ~ N(0, f1_sigma_h1 * h1): express the length-relative sigma so
+        self.f1_sigma_h1 = self.sigma_length * (sil.h1 + sil.h2) / sil.h1
+        return super().draw(sil, rng)
+
+
+def cell_strategy(name: str, config: TrialConfig, strategy_config: StrategyConfig) -> strategies.Strategy:
+    """The heuristic the cell uses for ``name``: :class:`CellS5` for "s5" when
+    ``config.s5_f1_sigma_length`` is set, otherwise the study's strategy."""
+    if name == "s5" and config.s5_f1_sigma_length is not None:
+        return CellS5(strategy_config, config.s5_f1_sigma_length)
+    return strategies.get_strategy(name, strategy_config)
+
+
 # ---- the trial runner ---------------------------------------------------------------------------
 
 
@@ -288,7 +321,7 @@ class Trial:
     def strategy(self, name: str) -> strategies.Strategy:
         """The named heuristic strategy (cached)."""
         if name not in self._strategies:
-            self._strategies[name] = strategies.get_strategy(name, self.strategy_config)
+            self._strategies[name] = cell_strategy(name, self.config, self.strategy_config)
         return self._strategies[name]
 
     def locate(self, sil: vision.Silhouette, f1: float, f2: float) -> tuple[int, int] | None:
@@ -579,7 +612,7 @@ class CellBackend:
         self.strategy_config = strategy_config
         self._trials: dict[str, Trial] = {}
         self._calib: calibration.TopCalibration | None = None
-        self._s5 = strategies.get_strategy("s5", strategy_config)
+        self._s5 = cell_strategy("s5", config, strategy_config)
         self._current: Trial | None = None
 
     def trial(self, object_name: str) -> Trial:

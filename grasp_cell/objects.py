@@ -483,7 +483,7 @@ _REGISTRY: dict[str, _Entry] = {
                           lambda: [_ellipsoid((0, 0, 0), 0.0335, zmin=-0.85 * 0.0335)]),
     "plug": _Entry(0.045, _WHITE, "mains plug lying flat: 50 x 36 x 24 mm body, two pins, cable relief; 99 mm long", _plug),
     "doll": _Entry(0.12, _PALE_PINK, "plastic doll lying on its back, 185 x 68 x 40 mm", _doll),
-    "hammer": _Entry(0.15, _PALE_YELLOW, "plastic toy mallet lying flat, 205 mm long, head 90 mm across", _hammer),
+    "hammer": _Entry(0.30, _PALE_YELLOW, "wooden mallet lying flat, 205 mm long, head 90 mm across (300 g: a real one; 150 g as a toy held anywhere)", _hammer),
     "dinosaur": _Entry(0.10, _PALE_GREEN, "plastic toy dinosaur standing on four legs, 227 x 50 x 88 mm", _dinosaur),
 }
 

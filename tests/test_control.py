@@ -296,3 +296,44 @@ def test_cli_unwritable_video_is_one_line_exit_2(capsys) -> None:
     assert main(["trial", "--object", "box", "--video", "/proc/no/such/v.mp4"]) == 2  # was a traceback
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "--video" in err
+
+
+# ---- the cell's heuristic (issue 6) ---------------------------------------------------------------
+
+
+def _lopsided_silhouette():
+    import cv2  # noqa: PLC0415
+
+    from grasp_cell import vision  # noqa: PLC0415
+
+    img = np.zeros((400, 600), np.uint8)
+    cv2.rectangle(img, (100, 180), (460, 220), 200, -1)  # a handle ...
+    cv2.circle(img, (470, 200), 60, 200, -1)  # ... with a heavy head at one end
+    return vision.analyse(img)
+
+
+def test_cell_s5_spreads_f1_over_the_whole_length() -> None:
+    sil = _lopsided_silhouette()
+    assert sil.h2 > 1.3 * sil.h1  # lopsided: h1 (toward the head) is the short side
+    cfg = TrialConfig()
+    assert cfg.s5_f1_sigma_length is not None
+    cell = control.cell_strategy("s5", cfg, control.StrategyConfig())
+    study = control.cell_strategy("s5", replace(cfg, s5_f1_sigma_length=None), control.StrategyConfig())
+    assert isinstance(cell, control.CellS5) and not isinstance(study, control.CellS5)
+    rng = np.random.default_rng(3)
+    f_cell = [g.f1 for g in (cell.draw(sil, rng) for _ in range(400)) if hasattr(g, "f1")]
+    f_study = [g.f1 for g in (study.draw(sil, rng) for _ in range(400)) if hasattr(g, "f1")]
+    assert cell.f1_sigma_h1 == pytest.approx(cfg.s5_f1_sigma_length * (sil.h1 + sil.h2) / sil.h1)
+    # the study's s5 keeps its Table 1 calibration (sigma = 0.25 h1) ...
+    assert np.std(f_study) == pytest.approx(control.StrategyConfig().s5_f1_sigma_h1 * sil.h1, rel=0.2)
+    # ... the cell's reaches along the whole object, toward both ends
+    assert np.std(f_cell) > 1.5 * np.std(f_study)
+    assert max(f_cell) > 0.5 * sil.h2 and min(f_cell) < -0.5 * sil.h1
+
+
+def test_cell_backend_proposes_with_the_cell_heuristic() -> None:
+    backend = control.CellBackend()
+    assert isinstance(backend._s5, control.CellS5)
+    sil = _lopsided_silhouette()
+    f = backend.propose(sil, np.random.default_rng(0))
+    assert f is None or all(math.isfinite(v) for v in f)

@@ -25,7 +25,7 @@ needs_meshes = pytest.mark.skipif(not MESHES.is_dir(), reason=f"shared meshes no
 DOCUMENTED_MASS = {
     "box": 0.30, "cylinder": 0.20, "o1": 0.45, "o2": 0.30, "o3": 0.55, "o4": 0.35, "o5": 0.20,
     "stone1": 0.83, "stone2": 0.45, "stone3": 0.22, "cup": 0.23, "soda_can": 0.030,
-    "tennis_ball": 0.057, "plug": 0.045, "doll": 0.12, "hammer": 0.15, "dinosaur": 0.10,
+    "tennis_ball": 0.057, "plug": 0.045, "doll": 0.12, "hammer": 0.30, "dinosaur": 0.10,
 }
 
 # Shared meshes: (file, scale to metres, extents [mm] sorted when it rests square to its axes
