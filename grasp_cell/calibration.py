@@ -25,14 +25,15 @@ import hashlib
 import json
 import math
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
 import numpy as np
+from numpy.typing import ArrayLike
 
 from grasp_cell import _gl  # noqa: F401  (must run before mujoco is imported)
+from grasp_cell._io import write_atomic
 from grasp_cell.config import CalibrationConfig, WorkcellConfig
 from grasp_cell.errors import CalibrationError, SceneError
 
@@ -245,7 +246,7 @@ class TopCalibration:
             raise CalibrationError(f"{source}: bad or missing field ({exc})") from exc
 
 
-def grasp_to_action(calib: TopCalibration, p1_px, p2_px, z: float = 0.0
+def grasp_to_action(calib: TopCalibration, p1_px: ArrayLike, p2_px: ArrayLike, z: float = 0.0
                     ) -> tuple[float, float, float]:
     """Two grasp points (pixels) -> the action triple (x [m], y [m], theta [rad]) (Appendix C).
 
@@ -442,17 +443,9 @@ def save(calib: TopCalibration, path: Path | str) -> None:
     if path.is_dir():
         raise CalibrationError(f"{path}: is a directory, not a calibration file name")
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=path.name, suffix=".tmp", dir=path.parent)
+        write_atomic(path, json.dumps(calib.to_json(), indent=1))
     except OSError as exc:
         raise CalibrationError(f"{path}: cannot write the calibration ({exc.strerror or exc})") from None
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(calib.to_json(), f, indent=1)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def load(path: Path | str) -> TopCalibration:

@@ -9,13 +9,13 @@ row's grasps that matched with |learned - model| in [0, 5], (5, 10] and (10, 15]
 
 from __future__ import annotations
 
-import csv
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from grasp_cell._io import csv_text, write_atomic
 from grasp_cell.config import StudyConfig
 from grasp_cell.learning import Memory
 
@@ -95,12 +95,11 @@ def write_table3(rows: Sequence[dict[str, float | str | int]], out: str | Path,
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     csv_path, md_path = out / "table3.csv", out / "table3.md"
-    with csv_path.open("w", newline="", encoding="utf-8") as f:
-        w = csv.writer(f)
-        w.writerow([*COLUMNS, *(f"paper_{c}" for c in COLUMNS[2:])])
-        for r in rows:
-            w.writerow([r["range"], r["grasps"], *(f"{r[c]:.1f}" for c in COLUMNS[2:]),
-                        *PAPER_TABLE3[str(r["range"])]])
+    write_atomic(csv_path, csv_text([
+        [*COLUMNS, *(f"paper_{c}" for c in COLUMNS[2:])],
+        *([r["range"], r["grasps"], *(f"{r[c]:.1f}" for c in COLUMNS[2:]), *PAPER_TABLE3[str(r["range"])]]
+          for r in rows),
+    ]))
     lines = [
         "| range of grades | grasps | not acceptable | acceptable | diff 5 | diff 10 | diff 15 |",
         "|---|---|---|---|---|---|---|",
@@ -112,7 +111,7 @@ def write_table3(rows: Sequence[dict[str, float | str | int]], out: str | Path,
         lines.append(f"| {r['range']} | {r['grasps']} | " + " | ".join(cells) + " |")
     lines += ["", "Percent of each row's grasps; ours first, the paper's Table 3 in brackets."
               + (f" Memory: {memory_name}." if memory_name else "")]
-    md_path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    write_atomic(md_path, "\n".join(lines) + "\n")
     return csv_path, md_path
 
 

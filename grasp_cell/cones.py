@@ -20,6 +20,7 @@ import cv2
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
+from grasp_cell._io import figure_png
 from grasp_cell.config import ConeConfig
 
 #: Samples of the radius profile along the axis (also the polygon's resolution per side).
@@ -110,9 +111,7 @@ def figure3(cones: list[Cone], path: str | Path, columns: int = 5) -> Path:
         ax.set_title(f"cone {cone.index}", fontsize=8)
     fig.suptitle("Figure 3: random generalized cones used for simulations", fontsize=10)
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    # A fixed date keeps the PNG byte-identical between runs.
-    fig.savefig(path, dpi=100, metadata={"Software": None})
+    # No software tag keeps the PNG byte-identical between runs.
+    path = figure_png(fig, path, dpi=100, metadata={"Software": None})
     plt.close(fig)
     return path

@@ -485,16 +485,16 @@ class Trial:
         log.lap("descend")
         moves["descend"] = (r.reached, r.error_mm / 1e3)
         if not r.reached:
-            self._abort_up(x, y, theta)
+            self._abort_up()
             raise _TrialEnd(f"descend blocked {r.error_mm:.1f} mm above the grasping height")
         state = arm.close()
         tcp_z_close = float(arm.pose()[2])
         f["gripper"] = state.value
         log.lap("close")
         if state is not GripperState.CLOSED_ON_OBJECT:
-            self._abort_up(x, y, theta)
+            self._abort_up()
             raise _TrialEnd("nothing in the gripper after closing")
-        r = arm.move(x, y, g.approach_height, theta)
+        r = arm.lift()
         log.lap("lift")
         moves["lift"] = (r.reached, r.error_mm / 1e3)
         # 7. carry to the side camera and grade
@@ -536,10 +536,10 @@ class Trial:
         moves["retreat"] = (r.reached, r.error_mm / 1e3)
         log.lap("retreat")
 
-    def _abort_up(self, x: float, y: float, theta: float) -> None:
+    def _abort_up(self) -> None:
         """After a failed grasp: open, rise to the approach height and retreat (tidy for videos)."""
         self.arm.open()
-        self.arm.move(x, y, self.cell.geometry.approach_height, theta)
+        self.arm.lift()
         self.arm.retreat()
 
 

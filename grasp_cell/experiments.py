@@ -33,6 +33,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from grasp_cell._io import csv_text, figure_png, write_atomic
 from grasp_cell.config import EXPERIMENT1, EXPERIMENT2, ExperimentConfig, LearningConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.learning import (
@@ -495,9 +496,7 @@ def _drain(q: Any, take: Callable[[dict[str, Any]], None], timeout: float) -> bo
 
 
 def _write_json(path: Path, data: Any) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
-    os.replace(tmp, path)
+    write_atomic(path, json.dumps(data, indent=1) + "\n")
 
 
 # ---- summary, Table 2, figures ------------------------------------------------------------------
@@ -602,10 +601,7 @@ def table2_rows(finals: Sequence[Memory]) -> list[dict[str, Any]]:
 def write_table2(finals: Sequence[Memory], out: Path) -> list[dict[str, Any]]:
     """table2.csv and table2.md in ``out``."""
     rows = table2_rows(finals)
-    with (out / "table2.csv").open("w", newline="", encoding="utf-8") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+    write_atomic(out / "table2.csv", csv_text([list(rows[0]), *([r[k] for k in rows[0]] for r in rows)]))
     lines = ["| feature | unit | ours min | ours max | paper min | paper max |",
              "|---|---|---|---|---|---|"]
     sd = len(finals) > 1
@@ -617,7 +613,7 @@ def write_table2(finals: Sequence[Memory], out: Path) -> list[dict[str, Any]]:
     lines += ["", f"Ours: {rows[0]['examples']:.1f} stored examples after "
               f"{rows[0]['good_trials']:.1f} good trials (mean over {len(finals)} seed(s)); "
               "paper: 52 examples after 199 good trials (Experiment 2)."]
-    (out / "table2.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    write_atomic(out / "table2.md", "\n".join(lines) + "\n")
     return rows
 
 
@@ -663,7 +659,7 @@ def plot_figures(summary: dict[str, Any], experiment: ExperimentConfig, out: Pat
         fig.suptitle(f"{experiment.name}{band}")
         fig.tight_layout()
         p = out / fname
-        fig.savefig(p, dpi=110)
+        figure_png(fig, p, dpi=110)
         plt.close(fig)
         paths.append(p)
     return paths

@@ -30,17 +30,25 @@ the minimal height over several frames (the object may swing).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
+from numpy.typing import ArrayLike
 
 from grasp_cell import _gl  # noqa: F401  (must run before mujoco is imported)
-from grasp_cell.calibration import PinholeCamera, image_size
+from grasp_cell.calibration import PinholeCamera, TopCalibration, grasp_to_action, image_size
 from grasp_cell.config import GradingConfig
 from grasp_cell.errors import ConfigError, SceneError
+from grasp_cell.workcell import PALM_GEOM, TCP_SITE
 
 import mujoco  # noqa: E402
+
+if TYPE_CHECKING:
+    from grasp_cell.vision import Silhouette
+    from grasp_cell.workcell import Workcell
 
 __all__ = [
     "SideView",
@@ -62,8 +70,7 @@ __all__ = [
 
 BACKGROUND, GRIPPER, OBJECT, IGNORED = 0, 1, 2, 3  #: labels of :func:`segment_side`
 
-_PALM = "gripper_palm"
-_TCP = "gripper_tcp"
+_PALM, _TCP = PALM_GEOM, TCP_SITE
 
 
 @dataclass(frozen=True)
@@ -75,7 +82,7 @@ class SideView:
     palm_above_tcp: float  #: m, height of the palm's underside above the tool point
 
     @classmethod
-    def from_model(cls, model: mujoco.MjModel, present_xyz, config: GradingConfig = GradingConfig()
+    def from_model(cls, model: mujoco.MjModel, present_xyz: ArrayLike, config: GradingConfig = GradingConfig()
                    ) -> "SideView":
         """Side camera and gripper geometry from a compiled cell (scratch kinematics)."""
         data = mujoco.MjData(model)
@@ -177,7 +184,8 @@ class NearProfile:
         return float(np.max(self.near[sel] if sel.any() else self.near))
 
 
-def near_profile(calib, sil, p1_px, p2_px, z: float = 0.0) -> NearProfile:
+def near_profile(calib: TopCalibration, sil: Silhouette, p1_px: ArrayLike, p2_px: ArrayLike, z: float = 0.0
+                 ) -> NearProfile:
     """The :class:`NearProfile` of a grasp, from the top image.
 
     ``calib`` is a :class:`~grasp_cell.calibration.TopCalibration`, ``sil`` the top
@@ -186,8 +194,6 @@ def near_profile(calib, sil, p1_px, p2_px, z: float = 0.0) -> NearProfile:
     :func:`~grasp_cell.calibration.grasp_to_action`) points along world +x, away from the side
     camera, at the presentation pose (yaw 0); so the near side is along -theta.
     """
-    from grasp_cell.calibration import grasp_to_action  # noqa: PLC0415
-
     x, y, theta = grasp_to_action(calib, p1_px, p2_px, z)
     rel = calib.image_to_robot(sil.boundary, z) - [x, y]
     u = np.array([math.cos(theta), math.sin(theta)])
@@ -245,7 +251,7 @@ def grade_from_sag(sag: float, config: GradingConfig = GradingConfig()) -> float
     return 100.0 * math.exp(-(sag - config.tolerance) / config.scale)
 
 
-def grade_presentation(frames, view: SideView, optimal: float, near: NearProfile | None = None,
+def grade_presentation(frames: Sequence[np.ndarray], view: SideView, optimal: float, near: NearProfile | None = None,
                        config: GradingConfig = GradingConfig()) -> GradeResult:
     """Grade a presentation from its side frames: minimal height over frames vs ``optimal`` [m].
 
@@ -271,7 +277,7 @@ def grade_presentation(frames, view: SideView, optimal: float, near: NearProfile
     return GradeResult(g, True, low, optimal, sag, heights, f"sag {1e3 * sag:.2f} mm")
 
 
-def capture_frames(cell, n_frames: int = 5, interval_s: float = 0.1) -> list[np.ndarray]:
+def capture_frames(cell: Workcell, n_frames: int = 5, interval_s: float = 0.1) -> list[np.ndarray]:
     """Side frames of the presentation: one now, then one every ``interval_s`` of simulated time.
 
     ``cell`` is a :class:`grasp_cell.workcell.Workcell`; the arm's servos keep their targets.

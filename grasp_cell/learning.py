@@ -29,10 +29,10 @@ Rules, each a function below:
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import os
-import tempfile
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -40,6 +40,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from grasp_cell._io import write_atomic
 from grasp_cell.config import LearningConfig
 from grasp_cell.errors import MemoryFileError
 
@@ -367,20 +368,10 @@ class Memory:
 
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write the memory as JSON atomically (temp file in the same folder + os.replace)."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w", encoding="utf-8") as f:
-                json.dump(self.to_dict(), f, indent=1)
-                f.write("\n")
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        return path
+        buf = io.StringIO()
+        json.dump(self.to_dict(), buf, indent=1)
+        buf.write("\n")
+        return write_atomic(path, buf.getvalue())
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> Memory:

@@ -18,7 +18,6 @@ import io
 import json
 import math
 import os
-import tempfile
 import zipfile
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, replace
@@ -30,6 +29,7 @@ import numpy as np
 import trimesh
 from scipy.spatial.transform import Rotation
 
+from grasp_cell._io import write_atomic
 from grasp_cell.config import ObjectsConfig
 from grasp_cell.errors import ConfigError, MeshError
 
@@ -582,19 +582,13 @@ def _read_cache(path: Path) -> list[Piece] | None:
 
 
 def _write_cache(path: Path, pieces: Sequence[Piece]) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
     arrays = {"n": np.array(len(pieces))}
     for i, (v, f) in enumerate(pieces):
         arrays[f"v{i}"], arrays[f"f{i}"] = v, f
-    # write then rename: readers never see a half-written file, concurrent writers race harmlessly
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.stem, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, **arrays)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    # readers never see a half-written file, concurrent writers race harmlessly
+    write_atomic(path, buf.getvalue())
 
 
 def _decompose(mesh: trimesh.Trimesh, config: ObjectsConfig) -> list[Piece]:

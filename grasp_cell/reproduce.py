@@ -40,12 +40,10 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from grasp_cell import __version__
 from grasp_cell import experiments as E
+from grasp_cell._io import write_atomic
 from grasp_cell.config import (
-    EXPERIMENT2,
     REPRODUCE_FULL,
     REPRODUCE_QUICK,
     ExperimentConfig,
@@ -352,9 +350,7 @@ def _load_state(path: Path, params: dict[str, Any]) -> dict[str, Any]:
 
 
 def _save_state(path: Path, state: dict[str, Any]) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(state, indent=1) + "\n", encoding="utf-8")
-    os.replace(tmp, path)
+    write_atomic(path, json.dumps(state, indent=1) + "\n")
 
 
 def reproduce(
@@ -433,8 +429,7 @@ def reproduce(
             from grasp_cell import cones as cones_mod
 
             study_dir.mkdir(parents=True, exist_ok=True)
-            drawn = (cones_mod.random_cones(study_cfg.objects, np.random.default_rng([study_cfg.seed, 0]), study_cfg.cones)
-                     if objects is None else [o.cone for o in objects])
+            drawn = study.study_cones(study_cfg) if objects is None else [o.cone for o in objects]
             cones_mod.figure3(drawn, study_dir / "figure3.png")
         bar.update(1)
 
@@ -638,9 +633,7 @@ def write_report(out: Path, state: dict[str, Any], exps: dict[str, ExperimentCon
               + f" --seed {params['seed']} --seeds {params['seeds']} --backend "
               f"{params['backend']}`.", ""]
     path = out / "report.md"
-    tmp = path.with_name(".report.md.tmp")
-    tmp.write_text("\n".join(lines), encoding="utf-8")
-    os.replace(tmp, path)
+    write_atomic(path, "\n".join(lines))
     return path
 
 

@@ -11,7 +11,6 @@ Random streams: the cones come from ``default_rng([seed, 0])``, strategy s_k's d
 
 from __future__ import annotations
 
-import csv
 import itertools
 import math
 from dataclasses import dataclass, replace
@@ -24,6 +23,7 @@ from scipy import stats
 from grasp_cell import cones as cones_mod
 from grasp_cell import features as feat
 from grasp_cell import mechanics, safety, strategies
+from grasp_cell._io import csv_text, write_atomic
 from grasp_cell.config import MechanicsConfig, StudyConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.strategies import Failure
@@ -77,13 +77,17 @@ class GraspSet:
     failures: int  # objects x grasps for which no grasp could be located (graded 0)
 
 
+def study_cones(config: StudyConfig = StudyConfig()) -> list[cones_mod.Cone]:
+    """The study's random cones (Table 1 and Figure 3 draw the same ones: one seeded stream)."""
+    return cones_mod.random_cones(config.objects, np.random.default_rng([config.seed, 0]), config.cones)
+
+
 def prepare_objects(config: StudyConfig = StudyConfig()) -> list[StudyObject]:
     """The study's cones, analysed by vision, with their mass properties."""
     from grasp_cell import vision
 
-    rng = np.random.default_rng([config.seed, 0])
     out = []
-    for cone in cones_mod.random_cones(config.objects, rng, config.cones):
+    for cone in study_cones(config):
         sil = vision.analyse(cone.image)
         props = mechanics.mass_properties(sil.mask, sil.center, sil.axis, config.cones.m_per_px,
                                           config.mechanics)
@@ -347,11 +351,8 @@ def write_table1(out: Path, rows: dict[str, tuple[float, ...]], test: dict[str, 
     """table1.csv (ours) and table1.md (ours beside the paper's, the s5-vs-s4 test)."""
     out.mkdir(parents=True, exist_ok=True)
     csv_path, md_path = out / "table1.csv", out / "table1.md"
-    with open(csv_path, "w", newline="") as fh:
-        w = csv.writer(fh, lineterminator="\n")
-        w.writerow(TABLE1_COLUMNS)
-        for name, vals in rows.items():
-            w.writerow([name, *(_fmt(v, 2) for v in vals)])
+    write_atomic(csv_path, csv_text([TABLE1_COLUMNS, *([name, *(_fmt(v, 2) for v in vals)]
+                                                     for name, vals in rows.items())], "\n"))
     n = config.objects * config.grasps_per_object
     lines = [
         "# Table 1: comparing heuristic strategies",
@@ -380,7 +381,7 @@ def write_table1(out: Path, rows: dict[str, tuple[float, ...]], test: dict[str, 
         + (" (graded 0)." if config.apply_safety else " (not applied)."),
         "",
     ]
-    md_path.write_text("\n".join(lines))
+    write_atomic(md_path, "\n".join(lines))
     return csv_path, md_path
 
 
@@ -389,12 +390,11 @@ def write_table4(out: Path, rows: list[tuple[str, float]], full: float, rank: in
     """table4.csv / table4.md: accumulated R^2 of the best 1..9-variable models."""
     out.mkdir(parents=True, exist_ok=True)
     csv_path, md_path = out / "table4.csv", out / "table4.md"
-    with open(csv_path, "w", newline="") as fh:
-        w = csv.writer(fh, lineterminator="\n")
-        w.writerow(("variables", "parameter", "accumulated_r2", "percent_of_full"))
-        for k, (name, r2) in enumerate(rows, 1):
-            w.writerow((k, name, _fmt(r2), _fmt(100 * r2 / full, 1)))
-        w.writerow(("full", f"all {rank}", _fmt(full), "100.0"))
+    write_atomic(csv_path, csv_text([
+        ("variables", "parameter", "accumulated_r2", "percent_of_full"),
+        *((k, name, _fmt(r2), _fmt(100 * r2 / full, 1)) for k, (name, r2) in enumerate(rows, 1)),
+        ("full", f"all {rank}", _fmt(full), "100.0"),
+    ], "\n"))
     lines = [
         "# Table 4: importance of features, multivariate regression",
         "",
@@ -409,7 +409,7 @@ def write_table4(out: Path, rows: list[tuple[str, float]], full: float, rank: in
         pp, pr = PAPER_TABLE4[k - 1] if k <= len(PAPER_TABLE4) else ("", "")
         lines.append(f"| {k} | {name} | {r2:.3f} | {100 * r2 / full:.0f} | {pp} | {pr} |")
     lines += [f"| full | all {rank} | {full:.3f} | 100 | 57 params | {PAPER_FULL_R2} |", ""]
-    md_path.write_text("\n".join(lines))
+    write_atomic(md_path, "\n".join(lines))
     return csv_path, md_path
 
 
@@ -418,14 +418,12 @@ def write_table5(out: Path, t5: Table5, n: int, pair_bins: int, triplet_bins: in
     """table5.csv (every pair and triplet) / table5.md (best ones beside the paper's)."""
     out.mkdir(parents=True, exist_ok=True)
     csv_path, md_path = out / "table5.csv", out / "table5.md"
-    with open(csv_path, "w", newline="") as fh:
-        w = csv.writer(fh, lineterminator="\n")
-        w.writerow(("features", "distance_bins", "prediction"))
-        for names, q in t5.pairs:
-            w.writerow((" ".join(names), pair_bins, _fmt(q)))
-        w.writerow(("average over pairs", pair_bins, _fmt(t5.pair_mean)))
-        for names, q in t5.triplets:
-            w.writerow((" ".join(names), triplet_bins, _fmt(q)))
+    write_atomic(csv_path, csv_text([
+        ("features", "distance_bins", "prediction"),
+        *((" ".join(names), pair_bins, _fmt(q)) for names, q in t5.pairs),
+        ("average over pairs", pair_bins, _fmt(t5.pair_mean)),
+        *((" ".join(names), triplet_bins, _fmt(q)) for names, q in t5.triplets),
+    ], "\n"))
     paper = dict(PAPER_TABLE5)
     angle_text = ("angles (a*) in fixed bins of "
                   f"{math.degrees(angle_bin):g} deg with edges on its multiples (so on +-mu)"
@@ -460,11 +458,12 @@ def write_table5(out: Path, t5: Table5, n: int, pair_bins: int, triplet_bins: in
               "bins the bin edges no longer fall on +-mu, where the grade drops to 0:", ""]
     lines += [f"- {k}: {q:.3f}" for k, q in t5.quantile_only.items()]
     lines.append("")
-    md_path.write_text("\n".join(lines))
+    write_atomic(md_path, "\n".join(lines))
     return csv_path, md_path
 
 
-def run_features(config: StudyConfig = StudyConfig(), objects: list[StudyObject] | None = None):
+def run_features(config: StudyConfig = StudyConfig(), objects: list[StudyObject] | None = None
+                 ) -> tuple[GraspSet, tuple[list[tuple[str, float]], float, int], Table5]:
     """s5 grasps -> (GraspSet, table4 results, table5 results)."""
     objects = prepare_objects(config) if objects is None else objects
     s5 = run_strategy(objects, "s5", config)

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
+from numpy.typing import ArrayLike
 
 from grasp_cell.config import VisionConfig
 from grasp_cell.errors import BorderError, NoObjectError, VisionError
@@ -342,7 +343,7 @@ def _ray_pixels(start: np.ndarray, direction: np.ndarray, shape: tuple[int, int]
     return tm, rows, cols
 
 
-def ray_to_boundary(sil: Silhouette, start_xy, direction_xy) -> int | None:
+def ray_to_boundary(sil: Silhouette, start_xy: ArrayLike, direction_xy: ArrayLike) -> int | None:
     """Index into ``sil.boundary`` of the first boundary point reached from ``start_xy``.
 
     ``start_xy`` must lie in the object (interior or on the boundary); starting on the boundary,

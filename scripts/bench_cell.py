@@ -22,6 +22,7 @@ from grasp_cell.workcell import Workcell
 
 
 def main() -> None:
+    """Run the benchmark and print its measurements."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--object", default="box", help="object name or mesh path (default box)")
     parser.add_argument("--repeats", type=int, default=9)

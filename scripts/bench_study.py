@@ -24,6 +24,7 @@ from grasp_cell.config import StudyConfig  # noqa: E402
 
 
 def main() -> int:
+    """Run the benchmark and print its measurements; the exit status."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--seed", type=int, default=0)

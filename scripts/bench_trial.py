@@ -70,6 +70,7 @@ class _Timers:
 
 
 def main() -> None:
+    """Run the benchmark and print its measurements."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--object", default="o2", help="object name or mesh path (default o2)")
     parser.add_argument("--trials", type=int, default=20)

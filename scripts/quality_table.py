@@ -100,6 +100,7 @@ def _r1(v: float) -> float | None:
 
 
 def bar_rows(mass: float, seeds: int) -> list[dict]:
+    """The bar of ``mass`` [kg]: grade against f1 and f2 (with and without the safety checks)."""
     rows = []
     spec = bar(mass)
     with control.Trial(spec) as t:
@@ -146,8 +147,9 @@ def composed_cell(folder: Path, pad_friction: float) -> WorkcellConfig:
     return WorkcellConfig(scene=folder / "scenes" / "workcell.xml")
 
 
-def wedge_rows(seeds: int, cell: WorkcellConfig = WorkcellConfig(), betas=(20, 30, 40, 45, 50, 55, 60),
-               label: str = "") -> list[dict]:
+def wedge_rows(seeds: int, cell: WorkcellConfig = WorkcellConfig(),
+               betas: tuple[float, ...] = (20, 30, 40, 45, 50, 55, 60), label: str = "") -> list[dict]:
+    """Wedges of half angle ``betas`` [deg]: grade against the angle between the jaw and the sides."""
     rows = []
     # the cameras are the same in a composed cell: keep the stored calibration
     calib = calibration.load_or_calibrate()
@@ -160,6 +162,7 @@ def wedge_rows(seeds: int, cell: WorkcellConfig = WorkcellConfig(), betas=(20, 3
 
 
 def markdown(rows: list[dict]) -> str:
+    """The rows as a markdown table with a legend."""
     lines = ["# Grade against the quality parameters (cell trials, mean over seeds)", ""]
     cols = ("object", "sweep", "value", "safety", "mean_grade", "min_grade", "max_grade", "mean_sag_true_mm",
             "dropped", "not_performed", "mean_a1_deg", "mean_a2_deg")
@@ -174,6 +177,7 @@ def markdown(rows: list[dict]) -> str:
 
 
 def main() -> None:
+    """Run the sweeps and write quality.csv / quality.md."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--out", type=Path, default=Path("out/quality"))

@@ -12,7 +12,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from grasp_cell.cli._args import non_negative, positive
+from grasp_cell.cli._args import non_negative, positive, seed_arg
 from grasp_cell.config import EXPERIMENT1, EXPERIMENT2
 from grasp_cell.errors import GraspCellError
 
@@ -35,7 +35,7 @@ def add_arguments(parser: argparse.ArgumentParser, number: str) -> None:
                         f"(default {cfg.baseline_iterations})")
     parser.add_argument("--seeds", metavar="N", type=positive, default=1,
                         help="independent repetitions; curves show mean and 95%% band (default 1)")
-    parser.add_argument("--seed", metavar="S", type=int, default=0,
+    parser.add_argument("--seed", metavar="S", type=seed_arg, default=0,
                         help="the run's seed (default 0)")
     parser.add_argument("--out", metavar="DIR", default=None,
                         help=f"output folder; rerun with the same one to resume "

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import argparse
 
-from grasp_cell.cli._args import positive
+from grasp_cell.cli._args import positive, seed_arg
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
@@ -36,7 +36,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="a small version (10 cones, short experiments, one seed) for CI")
     p.add_argument("--workers", metavar="N", type=positive, default=1,
                    help="worker processes for the experiments (default 1)")
-    p.add_argument("--seed", metavar="S", type=int, default=0, help="the run's seed (default 0)")
+    p.add_argument("--seed", metavar="S", type=seed_arg, default=0, help="the run's seed (default 0)")
     p.add_argument("--seeds", metavar="N", type=positive, default=None,
                    help="independent repetitions of each experiment (default 5; 1 with --quick)")
     p.add_argument("--backend", choices=BACKENDS, default="cell",

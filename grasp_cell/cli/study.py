@@ -12,8 +12,6 @@ import importlib
 from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
-
 from grasp_cell.cli._args import positive, seed_arg
 from grasp_cell.config import StudyConfig
 from grasp_cell.errors import ConfigError
@@ -74,11 +72,10 @@ def cmd_features(args: argparse.Namespace) -> int:
 
 def cmd_cones(args: argparse.Namespace) -> int:
     """Figure 3: the study's cones as one PNG."""
-    from grasp_cell import cones
+    from grasp_cell import cones, study
 
     cfg = _config(args)
-    objs = cones.random_cones(cfg.objects, np.random.default_rng([cfg.seed, 0]), cfg.cones)
-    path = cones.figure3(objs, _out(args) / "figure3.png")
+    path = cones.figure3(study.study_cones(cfg), _out(args) / "figure3.png")
     print(f"wrote {path}")
     return 0
 

@@ -6,6 +6,7 @@ import argparse
 from dataclasses import replace
 from pathlib import Path
 
+from grasp_cell.cli._args import seed_arg
 from grasp_cell.config import StudyConfig
 from grasp_cell.errors import ConfigError
 
@@ -37,6 +38,6 @@ def register(study_sub: argparse._SubParsersAction) -> None:
         "synthetic cones; writes table3.csv and table3.md beside the paper's Table 3.",
     )
     p.add_argument("--memory", required=True, help="memory.json written by an experiment")
-    p.add_argument("--seed", type=int, default=StudyConfig().seed, help="study seed (default %(default)s)")
+    p.add_argument("--seed", type=seed_arg, default=StudyConfig().seed, help="study seed (default %(default)s)")
     p.add_argument("--out", default="out/study", help="output folder (default %(default)s)")
     p.set_defaults(func=cmd_compare)
