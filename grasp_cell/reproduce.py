@@ -58,11 +58,6 @@ BACKENDS = ("cell", "mechanical")
 PARTS = ("table1", "tables45", "experiment1", "experiment2", "table3", "report")
 STATE_FILE = "reproduce.json"
 
-#: Where :func:`backend_factory` finds the MuJoCo cell's trial backend: a zero-argument,
-#: picklable callable (a class) in :mod:`grasp_cell.control` satisfying
-#: :class:`grasp_cell.experiments.TrialBackend`. The first name present is used.
-CELL_BACKEND_NAMES = ("CellBackend", "CellTrialBackend")
-
 #: The paper's statements on the experiments (section 4), quoted beside our numbers; its
 #: Figures 13, 14, 17, 18 are plots without tabulated values.
 PAPER_EXPERIMENTS = {
@@ -186,8 +181,9 @@ def check_backend(name: str) -> None:
 def backend_factory(name: str) -> E.BackendFactory:
     """The picklable zero-argument factory of trial backend ``name`` ("cell" | "mechanical").
 
-    The cell's backend lives in :mod:`grasp_cell.control`; while that module (or its backend
-    class) is missing this raises a ConfigError that points to ``--backend mechanical``.
+    The cell's backend is :class:`grasp_cell.control.CellBackend`, imported only when asked for
+    (it brings in MuJoCo and OpenGL); if it cannot be imported this raises a ConfigError that
+    points to ``--backend mechanical``.
     """
     check_backend(name)
     if name == "mechanical":
@@ -199,12 +195,7 @@ def backend_factory(name: str) -> E.BackendFactory:
             raise
         raise ConfigError("--backend cell: the MuJoCo trial backend (grasp_cell.control) is not "
                           "available in this installation; use --backend mechanical") from None
-    for attr in CELL_BACKEND_NAMES:
-        factory = getattr(control, attr, None)
-        if factory is not None:
-            return factory
-    raise ConfigError(f"--backend cell: grasp_cell.control has no {' or '.join(CELL_BACKEND_NAMES)}"
-                      "; use --backend mechanical")
+    return control.CellBackend
 
 
 def cell_backend_available() -> bool:
