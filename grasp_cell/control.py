@@ -232,11 +232,9 @@ class CellS5(strategies.S5):
         super().__init__(config)
         self.sigma_length = float(sigma_length)
 
-    def draw(self, sil: vision.Silhouette, rng: np.random.Generator) -> strategies.Grasp | strategies.Failure:
-        """One s5 draw with f1's sigma = sigma_length * (h1 + h2) [px]."""
-        # the base class draws f1 ~ N(0, f1_sigma_h1 * h1): express the length-relative sigma so
-        self.f1_sigma_h1 = self.sigma_length * (sil.h1 + sil.h2) / sil.h1
-        return super().draw(sil, rng)
+    def f1_sigma(self, sil: vision.Silhouette) -> float:
+        """f1's standard deviation [px]: sigma_length * (h1 + h2), the whole length."""
+        return self.sigma_length * (sil.h1 + sil.h2)
 
 
 def cell_strategy(name: str, config: TrialConfig, strategy_config: StrategyConfig) -> strategies.Strategy:
@@ -504,13 +502,10 @@ class Trial:
         tcp_z_present = float(arm.pose()[2])
         log.lap("present")
         optimal = grading.optimal_height(tcp_z_close, tcp_z_present, g.table_z)
-        frames, true_low = [], math.inf
-        steps = max(0, round(self.config.side_interval_s / cell.model.opt.timestep))
-        for i in range(self.config.side_frames):
-            if i and steps:
-                cell.step(steps)
-            frames.append(cell.render_side())  # runs the kinematics of the current state
-            true_low = min(true_low, cell.object_lowest_z())
+        lows: list[float] = []  # MuJoCo's truth at each frame, for checking only (sag_true)
+        frames = grading.capture_frames(cell, self.config.side_frames, self.config.side_interval_s,
+                                        observe=lambda: lows.append(cell.object_lowest_z()))
+        true_low = min(lows)
         log.renders += len(frames)
         log.lap("render_side")
         if keep_images:

@@ -30,7 +30,7 @@ the minimal height over several frames (the object may swing).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -277,10 +277,13 @@ def grade_presentation(frames: Sequence[np.ndarray], view: SideView, optimal: fl
     return GradeResult(g, True, low, optimal, sag, heights, f"sag {1e3 * sag:.2f} mm")
 
 
-def capture_frames(cell: Workcell, n_frames: int = 5, interval_s: float = 0.1) -> list[np.ndarray]:
+def capture_frames(cell: Workcell, n_frames: int = 5, interval_s: float = 0.1,
+                   observe: Callable[[], object] | None = None) -> list[np.ndarray]:
     """Side frames of the presentation: one now, then one every ``interval_s`` of simulated time.
 
     ``cell`` is a :class:`grasp_cell.workcell.Workcell`; the arm's servos keep their targets.
+    ``observe`` (optional) is called right after each frame, on the state that frame shows (e.g.
+    to read MuJoCo's true lowest point for checking).
     """
     if n_frames < 1 or interval_s < 0:
         raise ConfigError(f"capture_frames: n_frames {n_frames} must be >= 1, interval_s >= 0")
@@ -290,4 +293,6 @@ def capture_frames(cell: Workcell, n_frames: int = 5, interval_s: float = 0.1) -
         if i and steps:
             cell.step(steps)
         frames.append(cell.render_side())
+        if observe is not None:
+            observe()
     return frames

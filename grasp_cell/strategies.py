@@ -179,13 +179,17 @@ class _AxisStrategy(Strategy):
     f1_sigma_h1: float
     f2_sigma: float
 
+    def f1_sigma(self, sil: Silhouette) -> float:
+        """Standard deviation of f1 [px] on this silhouette: a fraction of h1."""
+        return self.f1_sigma_h1 * sil.h1
+
     def f2_mean(self, sil: Silhouette, i1: int) -> float:
         """Mean of f2 [rad] for the point p1 (zero: centred on the internal normal)."""
         return 0.0
 
     def draw(self, sil: Silhouette, rng: np.random.Generator) -> Grasp | Failure:
         side = self.side(rng)
-        f1 = float(rng.normal(0.0, self.f1_sigma_h1 * sil.h1))
+        f1 = float(rng.normal(0.0, self.f1_sigma(sil)))
         z = float(rng.normal())  # drawn before p1 is known so that every attempt uses 3 draws
         i1 = find_p1(sil, f1, side)
         if isinstance(i1, Failure):

@@ -323,7 +323,7 @@ def test_cell_s5_spreads_f1_over_the_whole_length() -> None:
     rng = np.random.default_rng(3)
     f_cell = [g.f1 for g in (cell.draw(sil, rng) for _ in range(400)) if hasattr(g, "f1")]
     f_study = [g.f1 for g in (study.draw(sil, rng) for _ in range(400)) if hasattr(g, "f1")]
-    assert cell.f1_sigma_h1 == pytest.approx(cfg.s5_f1_sigma_length * (sil.h1 + sil.h2) / sil.h1)
+    assert cell.f1_sigma(sil) == pytest.approx(cfg.s5_f1_sigma_length * (sil.h1 + sil.h2))
     # the study's s5 keeps its Table 1 calibration (sigma = 0.25 h1) ...
     assert np.std(f_study) == pytest.approx(control.StrategyConfig().s5_f1_sigma_h1 * sil.h1, rel=0.2)
     # ... the cell's reaches along the whole object, toward both ends
