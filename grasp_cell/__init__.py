@@ -1,10 +1,10 @@
 """grasp_cell: a MuJoCo workcell for 'Learning to Grasp Using Visual Information'.
 
-Subsystems (paper, section 3): :mod:`grasp_cell.vision`, :mod:`grasp_cell.action`,
-:mod:`grasp_cell.control`, :mod:`grasp_cell.grading`, :mod:`grasp_cell.learning`; the cell itself
-in :mod:`grasp_cell.workcell`; the section 2 study in :mod:`grasp_cell.study`.
+Subpackages by subsystem: :mod:`grasp_cell.cell` (the physical cell: scene, action, objects,
+calibration, grading, control), :mod:`grasp_cell.vision`, :mod:`grasp_cell.grasping` (features,
+safety, strategies, policies), :mod:`grasp_cell.learning`, :mod:`grasp_cell.study` (the section 2
+model), :mod:`grasp_cell.experiments` and :mod:`grasp_cell.report`. Importing the package sets
+no environment variable; :mod:`grasp_cell.cell` picks the OpenGL backend before MuJoCo loads.
 """
-
-from grasp_cell import _gl  # noqa: F401  (must run before any mujoco import)
 
 __version__ = "0.1.0"

@@ -24,7 +24,7 @@ ASSETS_DIR = PACKAGE_DIR / "data" / "assets" if (PACKAGE_DIR / "data").exists() 
 # ---- section: workcell / action (issue 2) -------------------------------------------------------
 # Physical constants (link lengths, camera poses, grasp/approach heights, presentation pose, home,
 # gripper opening, pad sizes, grip force) are read from the compiled MJCF by name: see
-# grasp_cell.workcell.CellGeometry. The values below are the software's own parameters.
+# grasp_cell.cell.workcell.CellGeometry. The values below are the software's own parameters.
 
 
 @dataclass(frozen=True)
@@ -101,7 +101,7 @@ class DecompositionConfig:
 
 @dataclass(frozen=True)
 class ObjectsConfig:
-    """Limits and defaults for objects (section "objects", :mod:`grasp_cell.objects`).
+    """Limits and defaults for objects (section "objects", :mod:`grasp_cell.cell.objects`).
 
     ``max_grasp_width_m``, ``finger_width_m`` and ``work_area_m`` mirror the MJCF (the cell owns
     them: ``assets/gripper.xml`` pads, ``scenes/workcell.xml`` site ``work_area``); the workcell
@@ -316,7 +316,7 @@ class StudyConfig:
 
 @dataclass(frozen=True)
 class TrialConfig:
-    """One grasping trial end to end (:mod:`grasp_cell.control`, paper section 3)."""
+    """One grasping trial end to end (:mod:`grasp_cell.cell.control`, paper section 3)."""
 
     #: heuristic strategy used when a trial is given no other grasp choice (s1..s5)
     strategy: str = "s5"
@@ -423,7 +423,7 @@ EXPERIMENT2 = ExperimentConfig(
 
 @dataclass(frozen=True)
 class ReproduceConfig:
-    """Sizes of one ``grasp-cell reproduce`` run (:mod:`grasp_cell.reproduce`).
+    """Sizes of one ``grasp-cell reproduce`` run (:mod:`grasp_cell.report.reproduce`).
 
     ``None`` keeps the paper's value (the study's 20 cones x 100 grasps, the experiments'
     sessions and iterations). ``experiment2_objects`` picks a subset of Experiment 2's objects

@@ -12,13 +12,13 @@ import argparse
 import math
 import time
 
-import grasp_cell  # noqa: F401  (selects the OpenGL backend before mujoco is imported)
+import grasp_cell.cell  # noqa: F401  (selects the OpenGL backend before mujoco is imported)
 import mujoco
 import numpy as np
 from mujoco import rollout
 
-from grasp_cell.action import Arm
-from grasp_cell.workcell import Workcell
+from grasp_cell.cell.action import Arm
+from grasp_cell.cell.workcell import Workcell
 
 
 def main() -> None:
@@ -28,7 +28,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=9)
     args = parser.parse_args()
 
-    from grasp_cell.objects import get_object
+    from grasp_cell.cell.objects import get_object
 
     obj = get_object(args.object)
     with Workcell(obj) as cell:

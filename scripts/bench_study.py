@@ -19,7 +19,7 @@ import argparse  # noqa: E402
 import time  # noqa: E402
 from dataclasses import replace  # noqa: E402
 
-from grasp_cell import study  # noqa: E402
+from grasp_cell.study import tables as study  # noqa: E402
 from grasp_cell.config import StudyConfig  # noqa: E402
 
 

@@ -21,10 +21,10 @@ import argparse
 import statistics
 import time
 
-import grasp_cell  # noqa: F401  (selects the OpenGL backend before mujoco is imported)
+import grasp_cell.cell  # noqa: F401  (selects the OpenGL backend before mujoco is imported)
 import mujoco
 
-from grasp_cell import control
+from grasp_cell.cell import control
 
 
 class _Timers:

@@ -15,8 +15,9 @@ import time
 
 import numpy as np
 
-from grasp_cell import _gl  # noqa: F401  (before mujoco)
-from grasp_cell import calibration, grading, vision
+import grasp_cell.cell  # noqa: F401  (picks MUJOCO_GL before mujoco is imported)
+from grasp_cell.cell import calibration, grading
+from grasp_cell import vision
 
 
 def _time_ms(fn, repeat: int) -> tuple[float, float]:
@@ -32,9 +33,9 @@ def _time_ms(fn, repeat: int) -> tuple[float, float]:
 
 def _present(name: str, calib: calibration.TopCalibration):
     """A real presentation of ``name``: top image, grasp across the axis, side frame."""
-    from grasp_cell.action import Arm
-    from grasp_cell.objects import get_object
-    from grasp_cell.workcell import Workcell
+    from grasp_cell.cell.action import Arm
+    from grasp_cell.cell.objects import get_object
+    from grasp_cell.cell.workcell import Workcell
 
     obj = get_object(name)
     with Workcell(obj) as cell:

@@ -34,11 +34,11 @@ import statistics
 import tempfile
 from pathlib import Path
 
-import grasp_cell  # noqa: F401  (selects the OpenGL backend before mujoco is imported)
+import grasp_cell.cell  # noqa: F401  (selects the OpenGL backend before mujoco is imported)
 import numpy as np
 import trimesh
 
-from grasp_cell import calibration, control, objects
+from grasp_cell.cell import calibration, control, objects
 from grasp_cell.config import ROOT_DIR, TrialConfig, WorkcellConfig
 
 #: the pad's friction as written in assets/gripper.xml (slide, torsion, roll)

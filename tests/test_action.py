@@ -9,9 +9,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from grasp_cell.action import Arm, GripperState, ScaraKinematics, wrap_angle
+from grasp_cell.cell.action import Arm, GripperState, ScaraKinematics, wrap_angle
 from grasp_cell.errors import UnreachableError
-from grasp_cell.workcell import Workcell
+from grasp_cell.cell.workcell import Workcell
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""Tests of grasp_cell.calibration: four-point mapping, parallax, storage, and vision on rendered
+"""Tests of grasp_cell.cell.calibration: four-point mapping, parallax, storage, and vision on rendered
 top images (MuJoCo's true geometry is used here only, as the reference)."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import cv2
 import numpy as np
 import pytest
 
-from grasp_cell import calibration as cal
+from grasp_cell.cell import calibration as cal
 from grasp_cell import vision
 from grasp_cell.cli import main as cli_main
 from grasp_cell.config import CalibrationConfig
@@ -47,7 +47,7 @@ def test_accuracy_on_25_random_table_points_and_parallax(calib):
 
 
 def test_two_planes_agree_with_the_camera_model(calib):
-    from grasp_cell import _gl  # noqa: F401
+    import grasp_cell.cell  # noqa: F401
     import mujoco
 
     model = mujoco.MjModel.from_xml_path(str(cal.DEFAULT_SCENE))
@@ -166,8 +166,8 @@ def _true_silhouette_moments(cell, cam: cal.PinholeCamera) -> tuple[np.ndarray, 
     ("tennis_ball", False),
 ])
 def test_rendered_top_image_centre_and_axis(name, elongated):
-    from grasp_cell.objects import get_object
-    from grasp_cell.workcell import Workcell
+    from grasp_cell.cell.objects import get_object
+    from grasp_cell.cell.workcell import Workcell
 
     with Workcell(get_object(name)) as cell:
         cell.reset(np.random.default_rng(11))
@@ -197,8 +197,8 @@ def test_parallax_of_a_tall_object_off_the_optical_axis(calib):
     onto its axis at the silhouette height. (The soda can used here before now lies on its side.)"""
     import mujoco
 
-    from grasp_cell.objects import get_object
-    from grasp_cell.workcell import Workcell
+    from grasp_cell.cell.objects import get_object
+    from grasp_cell.cell.workcell import Workcell
 
     obj = get_object("cylinder", scale=1.1)
     z_sil = calib.silhouette_height(np.vstack([v for v, _ in obj.pieces]))

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from grasp_cell import reproduce as R
+from grasp_cell.report import reproduce as R
 from grasp_cell.cli import build_parser, main
 from grasp_cell.config import EXPERIMENT1, EXPERIMENT2
 from grasp_cell.errors import ConfigError
@@ -116,7 +116,7 @@ def test_experiment2_workers_give_the_same_rows(tmp_path, capsys):
 
 
 def test_missing_cell_backend_is_a_clear_error(tmp_path, monkeypatch, capsys):
-    monkeypatch.setitem(sys.modules, "grasp_cell.control", None)  # import now fails
+    monkeypatch.setitem(sys.modules, "grasp_cell.cell.control", None)  # import now fails
     assert not R.cell_backend_available()
     assert main(["experiment", "1", "--out", str(tmp_path / "x"), "--no-progress"]) == 2
     err = capsys.readouterr().err

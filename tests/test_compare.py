@@ -1,4 +1,4 @@
-"""Tests of grasp_cell.compare (Table 3, section 5.3)."""
+"""Tests of grasp_cell.study.compare (Table 3, section 5.3)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from grasp_cell.compare import compare, judge, table3_rows
+from grasp_cell.study.compare import compare, judge, table3_rows
 from grasp_cell.errors import MemoryFileError
 from grasp_cell.learning import Memory
 

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from grasp_cell import cones, mechanics, vision
+from grasp_cell.study import cones, mechanics
+from grasp_cell import vision
 from grasp_cell.config import ConeConfig, MechanicsConfig
 
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from grasp_cell.config import ObjectsConfig
-from grasp_cell.workcell import Workcell
+from grasp_cell.cell.workcell import Workcell
 
 
 @pytest.fixture(scope="module")
@@ -34,7 +34,7 @@ def test_tallest_object_fits_under_the_palm_at_the_grasping_height(geometry) -> 
 
 
 def test_every_named_object_fits_under_the_palm() -> None:
-    from grasp_cell import objects
+    from grasp_cell.cell import objects
 
     for name in objects.object_names():
         spec = objects.get_object(name)

@@ -12,7 +12,7 @@ import grasp_cell  # noqa: F401  (selects the OpenGL backend before mujoco is im
 import numpy as np
 import pytest
 
-from grasp_cell import calibration, control, objects
+from grasp_cell.cell import calibration, control, objects
 from grasp_cell.cli import main
 from grasp_cell.config import TrialConfig
 from grasp_cell.errors import ConfigError
@@ -212,7 +212,7 @@ def test_video_is_written(box_trial: control.Trial, tmp_path) -> None:
 
 
 def test_cell_backend_serves_the_selection_loop() -> None:
-    from grasp_cell.experiments import TrialRecord as ExperimentRecord
+    from grasp_cell.experiments.runner import TrialRecord as ExperimentRecord
     from grasp_cell.learning import heuristic_grasp
 
     backend = control.CellBackend()

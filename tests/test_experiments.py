@@ -1,4 +1,4 @@
-"""Tests of grasp_cell.experiments with the mechanical-model backend (section 2's simulation):
+"""Tests of grasp_cell.experiments.runner with the mechanical-model backend (section 2's simulation):
 seeds, resume equals an uninterrupted run, workers do not change results, learning beats the
 heuristic baseline, and the outputs are written."""
 
@@ -12,7 +12,7 @@ from functools import partial
 import numpy as np
 import pytest
 
-from grasp_cell import experiments as E
+from grasp_cell.experiments import runner as E
 from grasp_cell.config import EXPERIMENT2, ExperimentConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.learning import Memory

@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
-from grasp_cell import features as F
+from grasp_cell.grasping import features as F
 from grasp_cell import vision
 
 

@@ -1,4 +1,4 @@
-"""Tests of grasp_cell.grading: the grade formula, side-image segmentation, and the side-camera
+"""Tests of grasp_cell.cell.grading: the grade formula, side-image segmentation, and the side-camera
 height against MuJoCo's true lowest point (truth used in tests only)."""
 
 from __future__ import annotations
@@ -9,9 +9,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from grasp_cell import _gl  # noqa: F401
-from grasp_cell import calibration as cal
-from grasp_cell import grading as gr
+import grasp_cell.cell  # noqa: F401  (picks MUJOCO_GL)
+from grasp_cell.cell import calibration as cal
+from grasp_cell.cell import grading as gr
 from grasp_cell import vision
 from grasp_cell.config import GradingConfig
 
@@ -137,9 +137,9 @@ def calib() -> cal.TopCalibration:
 
 def _present(name: str, offset: float, calib: cal.TopCalibration, rng_seed: int = 1):
     """Grasp ``name`` across its main axis at ``offset`` [m] along it, present it; yield the cell."""
-    from grasp_cell.action import Arm
-    from grasp_cell.objects import get_object
-    from grasp_cell.workcell import Workcell
+    from grasp_cell.cell.action import Arm
+    from grasp_cell.cell.objects import get_object
+    from grasp_cell.cell.workcell import Workcell
 
     obj = get_object(name)
     cell = Workcell(obj)
@@ -228,7 +228,7 @@ def test_presentation_grades_good_and_dropped(calib):
         assert result.held and result.grade >= 95.0
         assert abs(result.sag - truth_sag) <= 1.5e-3
         # open the gripper: the object falls, the grade is 0
-        from grasp_cell.action import Arm
+        from grasp_cell.cell.action import Arm
         Arm(cell).open()
         cell.step(300)
         fell = gr.grade_presentation(gr.capture_frames(cell, 2, 0.05), view, opt, near)

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from grasp_cell import mechanics
+from grasp_cell.study import mechanics
 from grasp_cell.config import MechanicsConfig
 
 M_PER_PX = 0.0005

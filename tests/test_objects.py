@@ -1,4 +1,4 @@
-"""Tests of grasp_cell.objects: registry objects, convex pieces, resting poses, mesh loading, cache."""
+"""Tests of grasp_cell.cell.objects: registry objects, convex pieces, resting poses, mesh loading, cache."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from grasp_cell import objects
+from grasp_cell.cell import objects
 from grasp_cell.cli import main as cli_main
 from grasp_cell.config import ObjectsConfig
 from grasp_cell.errors import ConfigError, GraspCellError, MeshError

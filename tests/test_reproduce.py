@@ -1,4 +1,4 @@
-"""Tests of grasp_cell.reproduce and ``grasp-cell reproduce``: every part is written, the report
+"""Tests of grasp_cell.report.reproduce and ``grasp-cell reproduce``: every part is written, the report
 puts ours beside the paper's and links only files that exist, and a rerun resumes (reuses what
 is finished, recomputes what is missing, finishes an interrupted experiment exactly)."""
 
@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from grasp_cell import reproduce as R
+from grasp_cell.report import reproduce as R
 from grasp_cell.cli import main
 from grasp_cell.config import REPRODUCE_QUICK, ReproduceConfig
 from grasp_cell.errors import ConfigError
@@ -173,7 +173,7 @@ def test_cli_reproduce(tmp_path, capsys, monkeypatch):
 def test_reproduce_quick_on_the_cell(tmp_path):
     """End to end: ``grasp-cell reproduce --quick`` on the MuJoCo cell (the CI smoke run)."""
     if not R.cell_backend_available():
-        pytest.skip("grasp_cell.control has no cell backend yet")
+        pytest.skip("grasp_cell.cell.control has no cell backend yet")
     out = tmp_path / "quick"
     assert main(["reproduce", "--out", str(out), "--quick", "--no-progress"]) == 0
     text = (out / "report.md").read_text()

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from grasp_cell import safety
+from grasp_cell.grasping import safety
 from grasp_cell.config import SafetyConfig
 
 M_PER_PX = 0.0005  # 2 px per mm

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from grasp_cell import features as F
-from grasp_cell import strategies as S
+from grasp_cell.grasping import features as F
+from grasp_cell.grasping import strategies as S
 from grasp_cell import vision
 from grasp_cell.config import StrategyConfig
 from grasp_cell.errors import ConfigError

@@ -5,7 +5,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from grasp_cell import study
+from grasp_cell.study import tables as study
 from grasp_cell.cli import main
 from grasp_cell.config import StudyConfig
 

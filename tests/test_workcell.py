@@ -12,15 +12,15 @@ import numpy as np
 import pytest
 import trimesh
 
-from grasp_cell.action import Arm, GripperState
+from grasp_cell.cell.action import Arm, GripperState
 from grasp_cell.config import WorkcellConfig
 from grasp_cell.errors import MeshError, SceneError
-from grasp_cell.workcell import Workcell
+from grasp_cell.cell.workcell import Workcell
 
 
 @dataclass(frozen=True)
 class _Spec:
-    """Test double of grasp_cell.objects.ObjectSpec (same interface), from trimesh primitives."""
+    """Test double of grasp_cell.cell.objects.ObjectSpec (same interface), from trimesh primitives."""
 
     name: str
     mass: float
@@ -309,9 +309,9 @@ def test_mujoco_imported_first_without_gl_is_a_clear_error() -> None:
     import subprocess
     import sys
 
-    code = ("import mujoco\nfrom grasp_cell.workcell import Workcell\nfrom grasp_cell.errors import GraspCellError\n"
+    code = ("import mujoco\nfrom grasp_cell.cell.workcell import Workcell\nfrom grasp_cell.errors import GraspCellError\n"
             "with Workcell() as c:\n    try:\n        c.render_top()\n    except GraspCellError as e:\n"
             "        print('CAUGHT', e)\n")
     env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
-    assert "CAUGHT" in out.stdout and "import grasp_cell before mujoco" in out.stdout, out.stderr[-500:]
+    assert "CAUGHT" in out.stdout and "import grasp_cell.cell before mujoco" in out.stdout, out.stderr[-500:]

@@ -59,7 +59,7 @@ def _load_object(args: argparse.Namespace):  # -> ObjectSpec | None
         if args.mass is not None or args.scale is not None:
             raise ConfigError("--mass/--scale need --object")
         return None
-    from grasp_cell.objects import get_object  # owned by the objects subsystem
+    from grasp_cell.cell.objects import get_object  # owned by the objects subsystem
 
     return get_object(args.object, mass=args.mass, scale=args.scale)
 
@@ -67,8 +67,8 @@ def _load_object(args: argparse.Namespace):  # -> ObjectSpec | None
 def _render(args: argparse.Namespace) -> int:
     import cv2
 
-    from grasp_cell.action import Arm
-    from grasp_cell.workcell import Workcell
+    from grasp_cell.cell.action import Arm
+    from grasp_cell.cell.workcell import Workcell
 
     # check the output before spending a simulation on it (cv2.imwrite raises on an unknown
     # extension and silently returns False on an unwritable path).
@@ -106,8 +106,8 @@ def _render(args: argparse.Namespace) -> int:
 
 
 def _move(args: argparse.Namespace) -> int:
-    from grasp_cell.action import Arm
-    from grasp_cell.workcell import Workcell
+    from grasp_cell.cell.action import Arm
+    from grasp_cell.cell.workcell import Workcell
 
     obj = _load_object(args)
     with Workcell(obj) as cell:

@@ -1,7 +1,7 @@
 """``grasp-cell experiment 1|2``: the paper's Experiments 1 and 2 (section 4) with learning.
 
 Runs (or resumes, from ``trials.csv`` in the same ``--out``) the sessions and the heuristic
-baseline, writes the run's files (:mod:`grasp_cell.experiments`) and prints each session's last
+baseline, writes the run's files (:mod:`grasp_cell.experiments.runner`) and prints each session's last
 five iterations against the baseline. ``scripts/experiment1.py`` and ``scripts/experiment2.py``
 build the same parser with :func:`add_arguments` and run :func:`run_from_args`.
 """
@@ -21,7 +21,7 @@ _DEFAULTS = {"1": EXPERIMENT1, "2": EXPERIMENT2}
 
 def add_arguments(parser: argparse.ArgumentParser, number: str) -> None:
     """The options of Experiment ``number`` ("1" or "2"), with the paper's sizes as defaults."""
-    from grasp_cell.reproduce import BACKENDS
+    from grasp_cell.report.reproduce import BACKENDS
 
     cfg = _DEFAULTS[number]
     its = ",".join(map(str, cfg.iterations))
@@ -50,7 +50,7 @@ def add_arguments(parser: argparse.ArgumentParser, number: str) -> None:
 
 def run_from_args(args: argparse.Namespace) -> int:
     """Run the experiment the parsed ``args`` describe (``args.number`` is "1" or "2")."""
-    from grasp_cell.reproduce import parse_iterations, run_experiment_command
+    from grasp_cell.report.reproduce import parse_iterations, run_experiment_command
 
     run_experiment_command(
         args.number, sessions=args.sessions,

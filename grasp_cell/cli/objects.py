@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from grasp_cell import objects
+from grasp_cell.cell import objects
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

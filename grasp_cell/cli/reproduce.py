@@ -1,6 +1,6 @@
 """``grasp-cell reproduce``: every table and figure of the paper into one folder with report.md.
 
-See :mod:`grasp_cell.reproduce` for the parts, the files and how a rerun resumes.
+See :mod:`grasp_cell.report.reproduce` for the parts, the files and how a rerun resumes.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from grasp_cell.cli._args import positive, seed_arg
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """Run (or resume) the whole reproduction and print where the report is."""
-    from grasp_cell.reproduce import reproduce
+    from grasp_cell.report.reproduce import reproduce
 
     res = reproduce(args.out, quick=args.quick, workers=args.workers, seed=args.seed,
                     seeds=args.seeds, backend=args.backend, progress=not args.no_progress)
@@ -25,7 +25,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``reproduce`` to the top-level parser."""
-    from grasp_cell.reproduce import BACKENDS
+    from grasp_cell.report.reproduce import BACKENDS
 
     p = subparsers.add_parser(
         "reproduce", help="Tables 1-5, Experiments 1 and 2 with figures, and report.md",

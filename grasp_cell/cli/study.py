@@ -44,7 +44,7 @@ def _out(args: argparse.Namespace) -> Path:
 
 def cmd_strategies(args: argparse.Namespace) -> int:
     """Table 1: s1..s5 graded by the mechanical model, the paper's values beside ours."""
-    from grasp_cell import study
+    from grasp_cell.study import tables as study
 
     cfg = _config(args)
     rows, test, sets = study.table1(cfg)
@@ -56,7 +56,7 @@ def cmd_strategies(args: argparse.Namespace) -> int:
 
 def cmd_features(args: argparse.Namespace) -> int:
     """Tables 4 and 5 from the s5 grasps."""
-    from grasp_cell import study
+    from grasp_cell.study import tables as study
 
     cfg = _config(args)
     s5, (rows, full, rank), t5 = study.run_features(cfg)
@@ -72,7 +72,7 @@ def cmd_features(args: argparse.Namespace) -> int:
 
 def cmd_cones(args: argparse.Namespace) -> int:
     """Figure 3: the study's cones as one PNG."""
-    from grasp_cell import cones, study
+    from grasp_cell.study import cones, tables as study
 
     cfg = _config(args)
     path = cones.figure3(study.study_cones(cfg), _out(args) / "figure3.png")

@@ -40,7 +40,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _selection(args: argparse.Namespace):
-    from grasp_cell.control import GraspParams, GraspPoints  # noqa: PLC0415
+    from grasp_cell.cell.control import GraspParams, GraspPoints  # noqa: PLC0415
 
     given = [n for n, v in (("--strategy", args.strategy), ("--f1/--f2", args.f1 is not None or args.f2 is not None),
                             ("--points", args.points)) if v]
@@ -63,7 +63,7 @@ def _selection(args: argparse.Namespace):
 
 def run(args: argparse.Namespace) -> int:
     """Handler of ``grasp-cell trial``; exit 0 when the trial ran (any grade), 1 when a step failed."""
-    from grasp_cell import control  # noqa: PLC0415 (keep --help fast)
+    from grasp_cell.cell import control  # noqa: PLC0415 (keep --help fast)
 
     selection = _selection(args)
     control.check_selection(selection)

@@ -79,7 +79,8 @@ def table3_rows(memory: Memory, quality: np.ndarray, model_grade: np.ndarray
 
 def study_grasps(config: StudyConfig = StudyConfig()) -> tuple[np.ndarray, np.ndarray]:
     """The study's located s5 grasps: quality parameters (n, 3) and mechanical grades (n,)."""
-    from grasp_cell import features, study
+    from grasp_cell.grasping import features
+    from grasp_cell.study import tables as study
 
     objects = study.prepare_objects(config)
     s5 = study.run_strategy(objects, "s5", config)

@@ -20,13 +20,14 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy import stats
 
-from grasp_cell import cones as cones_mod
-from grasp_cell import features as feat
-from grasp_cell import mechanics, safety, strategies
+from grasp_cell.study import cones as cones_mod
+from grasp_cell.grasping import features as feat
+from grasp_cell.study import mechanics
+from grasp_cell.grasping import safety, strategies
 from grasp_cell._io import csv_text, write_atomic
 from grasp_cell.config import MechanicsConfig, StudyConfig
 from grasp_cell.errors import ConfigError
-from grasp_cell.strategies import Failure
+from grasp_cell.grasping.strategies import Failure
 
 if TYPE_CHECKING:
     from grasp_cell.vision import Silhouette

@@ -20,8 +20,8 @@ is always rewritten. ``reproduce.json`` holds the run's parameters (a rerun with
 refused) and each part's wall time.
 
 The experiments run on a trial *backend*: ``"cell"`` is the MuJoCo workcell
-(:mod:`grasp_cell.control`), ``"mechanical"`` the Appendix A model on the section 2 cones
-(:class:`grasp_cell.experiments.MechanicalBackend`), fast and without rendering.
+(:mod:`grasp_cell.cell.control`), ``"mechanical"`` the Appendix A model on the section 2 cones
+(:class:`grasp_cell.experiments.runner.MechanicalBackend`), fast and without rendering.
 """
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ from pathlib import Path
 from typing import Any
 
 from grasp_cell import __version__
-from grasp_cell import experiments as E
+from grasp_cell.experiments import runner as E
 from grasp_cell._io import write_atomic
 from grasp_cell.config import (
     REPRODUCE_FULL,
@@ -181,7 +181,7 @@ def check_backend(name: str) -> None:
 def backend_factory(name: str) -> E.BackendFactory:
     """The picklable zero-argument factory of trial backend ``name`` ("cell" | "mechanical").
 
-    The cell's backend is :class:`grasp_cell.control.CellBackend`, imported only when asked for
+    The cell's backend is :class:`grasp_cell.cell.control.CellBackend`, imported only when asked for
     (it brings in MuJoCo and OpenGL); if it cannot be imported this raises a ConfigError that
     points to ``--backend mechanical``.
     """
@@ -189,11 +189,11 @@ def backend_factory(name: str) -> E.BackendFactory:
     if name == "mechanical":
         return E.MechanicalBackend
     try:
-        control = importlib.import_module("grasp_cell.control")
+        control = importlib.import_module("grasp_cell.cell.control")
     except ModuleNotFoundError as exc:
-        if exc.name != "grasp_cell.control":
+        if exc.name != "grasp_cell.cell.control":
             raise
-        raise ConfigError("--backend cell: the MuJoCo trial backend (grasp_cell.control) is not "
+        raise ConfigError("--backend cell: the MuJoCo trial backend (grasp_cell.cell.control) is not "
                           "available in this installation; use --backend mechanical") from None
     return control.CellBackend
 
@@ -365,7 +365,7 @@ def reproduce(
     """
     from tqdm import tqdm
 
-    from grasp_cell import compare, study
+    from grasp_cell.study import compare, tables as study
 
     t_start = time.perf_counter()
     if seeds is None:
@@ -417,7 +417,7 @@ def reproduce(
             reused("table1")
         if not (study_dir / "figure3.png").exists():
             # Figure 3: the same cones as Table 1 (same seed and generator stream)
-            from grasp_cell import cones as cones_mod
+            from grasp_cell.study import cones as cones_mod
 
             study_dir.mkdir(parents=True, exist_ok=True)
             drawn = study.study_cones(study_cfg) if objects is None else [o.cone for o in objects]

@@ -671,20 +671,21 @@ def plot_figures(summary: dict[str, Any], experiment: ExperimentConfig, out: Pat
 class MechanicalBackend:
     """Trials graded by the Appendix A mechanical model on the section 2 synthetic cones.
 
-    Objects are named ``cone00`` .. ``cone19`` (the study's cones, :func:`grasp_cell.study.
+    Objects are named ``cone00`` .. ``cone19`` (the study's cones, :func:`grasp_cell.study.tables.
     prepare_objects`). Each trial places the cone "by hand": its image is turned about the
     cone's centre of mass by a random angle and shifted to near the image centre (the trial
     generator draws both; ``random_pose=False`` keeps the study's fixed image). It then analyses
     the image, asks the chooser for a grasp, runs the Appendix B safety checks (an unsafe grasp
     grades 0, as in the study) and grades the grasp. Grasp points are boundary indices; f1 [px]
-    and f2 [rad] as in :mod:`grasp_cell.strategies`.
+    and f2 [rad] as in :mod:`grasp_cell.grasping.strategies`.
     """
 
     #: Standard deviation of the hand placement's offset from the image centre [px].
     placement_sigma_px = 6.0
 
     def __init__(self, study: Any = None, random_pose: bool = True) -> None:
-        from grasp_cell import strategies, study as study_mod
+        from grasp_cell.grasping import strategies
+        from grasp_cell.study import tables as study_mod
         from grasp_cell.config import StudyConfig
 
         self.config = study if study is not None else StudyConfig()
@@ -699,7 +700,8 @@ class MechanicalBackend:
         fixed image where no drawn pose fits the image (after 20 draws)."""
         import cv2
 
-        from grasp_cell import mechanics, vision
+        from grasp_cell.study import mechanics
+        from grasp_cell import vision
         from grasp_cell.errors import VisionError
 
         h, w = obj.cone.image.shape
@@ -735,7 +737,7 @@ class MechanicalBackend:
 
     def locate(self, sil: Any, f1: float, f2: float) -> tuple[int, int] | None:
         """Boundary indices of the grasp located by (f1 [px], f2 [rad]), or None."""
-        from grasp_cell import strategies
+        from grasp_cell.grasping import strategies
 
         if not (math.isfinite(f1) and math.isfinite(f2)):
             return None
@@ -744,7 +746,7 @@ class MechanicalBackend:
 
     def quality(self, sil: Any, i1: int, i2: int) -> tuple[float, float, float] | None:
         """(a1, a2, d9) of the grasp on boundary indices i1, i2 (features a1, a2, d9)."""
-        from grasp_cell import features
+        from grasp_cell.grasping import features
 
         f = features.features(sil, i1, i2)
         q = (f["a1"], f["a2"], f["d9"])
@@ -752,14 +754,14 @@ class MechanicalBackend:
 
     def propose(self, sil: Any, rng: np.random.Generator) -> tuple[float, float] | None:
         """One s5 draw's (f1, f2), or None when the draw could not locate a grasp."""
-        from grasp_cell import strategies
+        from grasp_cell.grasping import strategies
 
         g = self._s5.draw(sil, rng)
         return None if isinstance(g, strategies.Failure) else (g.f1, g.f2)
 
     def feasible(self, sil: Any, i1: int, i2: int) -> bool:
         """The Appendix B safety checks (always True when the study does not apply them)."""
-        from grasp_cell import safety
+        from grasp_cell.grasping import safety
 
         if not self.config.apply_safety:
             return True
@@ -770,7 +772,8 @@ class MechanicalBackend:
     def run_trial(self, object_name: str, choose: Chooser, rng: np.random.Generator
                   ) -> TrialRecord:
         """Grade the chosen grasp on the named cone with the mechanical model."""
-        from grasp_cell import mechanics, safety
+        from grasp_cell.study import mechanics
+        from grasp_cell.grasping import safety
 
         obj = self._objects.get(object_name)
         if obj is None:

@@ -38,17 +38,16 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike
 
-from grasp_cell import _gl  # noqa: F401  (must run before mujoco is imported)
-from grasp_cell.calibration import PinholeCamera, TopCalibration, grasp_to_action, image_size
+from grasp_cell.cell.calibration import PinholeCamera, TopCalibration, grasp_to_action, image_size
 from grasp_cell.config import GradingConfig
 from grasp_cell.errors import ConfigError, SceneError
-from grasp_cell.workcell import PALM_GEOM, TCP_SITE
+from grasp_cell.cell.workcell import PALM_GEOM, TCP_SITE
 
 import mujoco  # noqa: E402
 
 if TYPE_CHECKING:
     from grasp_cell.vision import Silhouette
-    from grasp_cell.workcell import Workcell
+    from grasp_cell.cell.workcell import Workcell
 
 __all__ = [
     "SideView",
@@ -188,10 +187,10 @@ def near_profile(calib: TopCalibration, sil: Silhouette, p1_px: ArrayLike, p2_px
                  ) -> NearProfile:
     """The :class:`NearProfile` of a grasp, from the top image.
 
-    ``calib`` is a :class:`~grasp_cell.calibration.TopCalibration`, ``sil`` the top
+    ``calib`` is a :class:`~grasp_cell.cell.calibration.TopCalibration`, ``sil`` the top
     :class:`~grasp_cell.vision.Silhouette`, p1/p2 the grasp points [px], ``z`` the height used to
     map them. The tool turns so that the grasping line direction theta (as in
-    :func:`~grasp_cell.calibration.grasp_to_action`) points along world +x, away from the side
+    :func:`~grasp_cell.cell.calibration.grasp_to_action`) points along world +x, away from the side
     camera, at the presentation pose (yaw 0); so the near side is along -theta.
     """
     x, y, theta = grasp_to_action(calib, p1_px, p2_px, z)
@@ -281,7 +280,7 @@ def capture_frames(cell: Workcell, n_frames: int = 5, interval_s: float = 0.1,
                    observe: Callable[[], object] | None = None) -> list[np.ndarray]:
     """Side frames of the presentation: one now, then one every ``interval_s`` of simulated time.
 
-    ``cell`` is a :class:`grasp_cell.workcell.Workcell`; the arm's servos keep their targets.
+    ``cell`` is a :class:`grasp_cell.cell.workcell.Workcell`; the arm's servos keep their targets.
     ``observe`` (optional) is called right after each frame, on the state that frame shows (e.g.
     to read MuJoCo's true lowest point for checking).
     """

@@ -27,7 +27,7 @@ from grasp_cell.config import WorkcellConfig
 from grasp_cell.errors import GraspCellError, MeshError, SceneError
 
 if TYPE_CHECKING:  # objects.py is owned by the objects engineer; only its interface is used.
-    from grasp_cell.objects import ObjectSpec
+    from grasp_cell.cell.objects import ObjectSpec
 
 #: Names of the cell, looked up in the compiled model (never indices).
 ARM_JOINTS = ("shoulder", "elbow", "quill", "wrist")
@@ -369,7 +369,7 @@ class Workcell:
                 # with MUJOCO_GL unset it has none here (no display).
                 raise GraspCellError(
                     "cannot create an off-screen renderer: mujoco found no OpenGL backend (it reads "
-                    "MUJOCO_GL when first imported: import grasp_cell before mujoco, or set MUJOCO_GL=egl or osmesa)"
+                    "MUJOCO_GL when first imported: import grasp_cell.cell before mujoco, or set MUJOCO_GL=egl or osmesa)"
                 ) from exc
             self._renderers[camera] = renderer
         # kinematics of the current state (cheap), so the image shows exactly qpos.

@@ -32,7 +32,6 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike
 
-from grasp_cell import _gl  # noqa: F401  (must run before mujoco is imported)
 from grasp_cell._io import write_atomic
 from grasp_cell.config import CalibrationConfig, WorkcellConfig
 from grasp_cell.errors import CalibrationError, SceneError

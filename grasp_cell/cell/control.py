@@ -1,6 +1,6 @@
 """The control subsystem: one grasping trial end to end (paper, section 3; issue 5).
 
-A :class:`Trial` owns one :class:`~grasp_cell.workcell.Workcell` for one object (compiled once,
+A :class:`Trial` owns one :class:`~grasp_cell.cell.workcell.Workcell` for one object (compiled once,
 reset before every trial) and runs the paper's eight steps:
 
 1. place the object by hand near the centre (a seeded pose, :meth:`Workcell.reset`);
@@ -11,7 +11,7 @@ reset before every trial) and runs the paper's eight steps:
 5. map the points through the calibration to (x, y, theta);
 6. approach above, descend to the fixed grasping height, close, lift;
 7. carry the object to the side camera and grade it by its minimal height
-   (:mod:`grasp_cell.grading`);
+   (:mod:`grasp_cell.cell.grading`);
 8. put the object back where it was taken and retreat out of the top camera's view.
 
 Every step's outcome goes into a frozen :class:`TrialRecord`. A failed step (no object seen, no
@@ -20,7 +20,7 @@ grasp located, unsafe grasp, unreachable pose, nothing in the gripper) ends the 
 can cause (a bad object path, a bad strategy name) are raised earlier, when the :class:`Trial`
 is built or the selection is checked.
 
-:class:`CellBackend` adapts trials to :class:`grasp_cell.experiments.TrialBackend`, so the
+:class:`CellBackend` adapts trials to :class:`grasp_cell.experiments.runner.TrialBackend`, so the
 learning subsystem drives the cell exactly like the mechanical model.
 
 Moves that carry the object run slower than empty moves (the arm's own
@@ -38,9 +38,10 @@ from typing import Any, Union
 
 import numpy as np
 
-from grasp_cell import _gl  # noqa: F401  (must run before mujoco is imported)
-from grasp_cell import calibration, features, grading, objects, safety, strategies, vision
-from grasp_cell.action import Arm, GripperState
+from grasp_cell.cell import calibration, grading, objects
+from grasp_cell.grasping import features, safety, strategies
+from grasp_cell import vision
+from grasp_cell.cell.action import Arm, GripperState
 from grasp_cell.config import (
     ActionConfig,
     GradingConfig,
@@ -51,7 +52,7 @@ from grasp_cell.config import (
     WorkcellConfig,
 )
 from grasp_cell.errors import CalibrationError, ConfigError, GraspCellError, UnreachableError, VisionError
-from grasp_cell.workcell import Workcell
+from grasp_cell.cell.workcell import Workcell
 
 import mujoco  # noqa: E402
 
@@ -74,7 +75,7 @@ __all__ = [
 @dataclass(frozen=True)
 class GraspParams:
     """Explicit location parameters: f1 [m] along the main axis from the centre of mass, f2 [rad]
-    from the internal normal at p1 (Figure 8; :func:`grasp_cell.strategies.locate`)."""
+    from the internal normal at p1 (Figure 8; :func:`grasp_cell.grasping.strategies.locate`)."""
 
     f1: float
     f2: float
@@ -251,8 +252,8 @@ def cell_strategy(name: str, config: TrialConfig, strategy_config: StrategyConfi
 class Trial:
     """Grasping trials on one object in the cell; compiled once, reset before each trial.
 
-    ``obj`` is an :class:`~grasp_cell.objects.ObjectSpec` or a registry name / mesh path (then
-    ``mass`` [kg] and ``scale`` apply, as in :func:`grasp_cell.objects.get_object`). Use as a
+    ``obj`` is an :class:`~grasp_cell.cell.objects.ObjectSpec` or a registry name / mesh path (then
+    ``mass`` [kg] and ``scale`` apply, as in :func:`grasp_cell.cell.objects.get_object`). Use as a
     context manager (or :meth:`close`) to free the renderers.
     """
 
@@ -593,11 +594,11 @@ class _VideoRecorder:
 
 
 class CellBackend:
-    """:class:`grasp_cell.experiments.TrialBackend` on the MuJoCo cell.
+    """:class:`grasp_cell.experiments.runner.TrialBackend` on the MuJoCo cell.
 
     One :class:`Trial` (one compiled cell) per object name, built on first use and kept. Grasp
     points are boundary indices of the top silhouette; f1 [px], f2 [rad] as in
-    :mod:`grasp_cell.strategies`. A zero-argument call builds it, so the class itself is a
+    :mod:`grasp_cell.grasping.strategies`. A zero-argument call builds it, so the class itself is a
     picklable backend factory.
     """
 
@@ -643,8 +644,8 @@ class CellBackend:
 
     def run_trial(self, object_name: str, choose: Callable[[vision.Silhouette], Any],
                   rng: np.random.Generator) -> Any:
-        """One cell trial with the learner's chooser -> :class:`grasp_cell.experiments.TrialRecord`."""
-        from grasp_cell.experiments import TrialRecord as ExperimentRecord  # noqa: PLC0415
+        """One cell trial with the learner's chooser -> :class:`grasp_cell.experiments.runner.TrialRecord`."""
+        from grasp_cell.experiments.runner import TrialRecord as ExperimentRecord  # noqa: PLC0415
 
         t = self.trial(object_name)
         self._current = t

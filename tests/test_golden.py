@@ -1,0 +1,75 @@
+"""Byte-identity with the fixtures the pre-refactor code wrote (tests/fixtures/make_golden.py).
+
+A refactor changes no result: the same commands with the same seeds must write the same
+trials.csv, memory.json, summaries and tables, and the same trial JSON (wall times aside).
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+from grasp_cell.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+GOLDEN = ROOT / "tests" / "fixtures" / "golden"
+
+RUNS = [
+    ("mech_exp1", ["experiment", "1", "--backend", "mechanical", "--sessions", "2", "--iterations", "4",
+                   "--baseline-iterations", "2", "--seeds", "2", "--seed", "3", "--no-progress"]),
+    ("mech_exp2", ["experiment", "2", "--backend", "mechanical", "--iterations", "3",
+                   "--baseline-iterations", "2", "--seeds", "1", "--seed", "1", "--no-progress"]),
+    ("study_strategies", ["study", "strategies", "--seed", "2"]),
+    ("study_features", ["study", "features", "--seed", "2"]),
+]
+TRIALS = [
+    ("trial_o2_s5_seed0.json", ["--object", "o2", "--seed", "0"]),
+    ("trial_o1_s1_seed4.json", ["--object", "o1", "--seed", "4", "--strategy", "s1"]),
+    ("trial_cup_s3_seed1.json", ["--object", "cup", "--seed", "1", "--strategy", "s3"]),
+    ("trial_o3_f1f2_seed2.json", ["--object", "o3", "--seed", "2", "--f1", "5", "--f2", "-8"]),
+    ("trial_hammer_points_seed5.json", ["--object", "hammer", "--seed", "5", "--points", "380,250,380,330"]),
+]
+
+
+def assert_same_files(expected: Path, got: Path) -> None:
+    names = sorted(p.name for p in expected.iterdir())
+    assert names, expected
+    for name in names:
+        assert (got / name).read_bytes() == (expected / name).read_bytes(), f"{got / name} differs"
+
+
+@pytest.mark.parametrize(("name", "args"), RUNS, ids=[r[0] for r in RUNS])
+def test_runs_are_byte_identical(tmp_path, capsys, name, args):
+    assert main([*args, "--out", str(tmp_path)]) == 0
+    assert_same_files(GOLDEN / name, tmp_path)
+
+
+@pytest.mark.parametrize(("fname", "args"), TRIALS, ids=[t[0] for t in TRIALS])
+def test_cell_trials_are_identical(capsys, fname, args):
+    status = main(["trial", *args, "--json"])
+    assert status in (0, 1)
+    out = json.loads(capsys.readouterr().out)
+    out.pop("wall_s")
+    out.pop("timings_s")
+    assert json.dumps(out, indent=1, sort_keys=True) + "\n" == (GOLDEN / fname).read_text()
+
+
+def test_cell_experiment_is_byte_identical(tmp_path):
+    from grasp_cell.experiments import runner as E
+    from grasp_cell.report import reproduce as R
+
+    cfg = R.experiment_config("1", "cell", sessions=1, iterations=(2,), baseline_iterations=1,
+                              object_indices=(0, 3))
+    E.run_experiment(cfg, R.backend_factory("cell"), tmp_path, seeds=1, run_seed=7, progress=False,
+                     figures=False)
+    assert_same_files(GOLDEN / "cell_exp1", tmp_path)
+
+
+def test_table3_is_byte_identical(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(ROOT)  # table3.md names the memory file by the path given
+    memory = "tests/fixtures/golden/mech_exp2/memory.json"
+    assert main(["study", "compare", "--memory", memory, "--out", str(tmp_path)]) == 0
+    assert_same_files(GOLDEN / "study_compare", tmp_path)
