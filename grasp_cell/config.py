@@ -390,33 +390,29 @@ class LearningConfig:
 
 @dataclass(frozen=True)
 class ExperimentConfig:
-    """One of the paper's experiments (section 4): objects, sessions and baseline."""
+    """One experiment (paper, section 4): objects, sessions, baseline and the policies.
+
+    The registry of named experiments is :data:`grasp_cell.experiments.registry.EXPERIMENTS`.
+    """
 
     name: str
     objects: tuple[str, ...]
     iterations: tuple[int, ...]  # iterations per session; each session starts with no memory
     baseline_iterations: int  # iterations of the heuristic-only baseline
     random_order: bool  # True: a fresh random object order each iteration (Experiment 2)
+    policy: str = "learner"  # the learning sessions' policy (grasp_cell.grasping.policies)
+    baseline_policy: str = "heuristic"  # the baseline's policy
 
 
-EXPERIMENT1 = ExperimentConfig(
-    name="experiment1",
-    objects=("o5", "o3", "o4", "o1", "o2"),  # the paper's order, section 4.1
-    iterations=(20, 20, 25),
-    baseline_iterations=10,
-    random_order=False,
-)
+@dataclass(frozen=True)
+class ExperimentSizes:
+    """Sizes that override an experiment's own: each session's iterations, the baseline's
+    iterations, and a subset of its objects by index (None keeps the experiment's value)."""
 
-EXPERIMENT2 = ExperimentConfig(
-    name="experiment2",
-    objects=(
-        "o1", "o2", "o3", "o4", "o5", "stone1", "stone2", "stone3", "cup", "soda_can",
-        "tennis_ball", "plug", "doll", "hammer", "dinosaur",
-    ),
-    iterations=(15,),
-    baseline_iterations=5,
-    random_order=True,
-)
+    iterations: tuple[int, ...] | None = None
+    baseline: int | None = None
+    objects: tuple[int, ...] | None = None
+
 
 # ---- section: reproduce (issue 6, `grasp-cell reproduce`) ---------------------------------------
 
@@ -425,31 +421,26 @@ EXPERIMENT2 = ExperimentConfig(
 class ReproduceConfig:
     """Sizes of one ``grasp-cell reproduce`` run (:mod:`grasp_cell.report.reproduce`).
 
-    ``None`` keeps the paper's value (the study's 20 cones x 100 grasps, the experiments'
-    sessions and iterations). ``experiment2_objects`` picks a subset of Experiment 2's objects
-    by index into ``EXPERIMENT2.objects`` (the mechanical backend maps index i to cone i).
+    ``None`` keeps the paper's value (the study's 20 cones x 100 grasps). ``experiments`` gives
+    sizes by registry key (``"1"``, ``"2"``); an experiment not named keeps its registry sizes,
+    or with ``quick`` its registry entry's quick sizes.
     """
 
     study_objects: int | None = None
     study_grasps_per_object: int | None = None
-    experiment1_iterations: tuple[int, ...] | None = None
-    experiment1_baseline: int | None = None
-    experiment2_objects: tuple[int, ...] | None = None
-    experiment2_iterations: tuple[int, ...] | None = None
-    experiment2_baseline: int | None = None
+    quick: bool = False  # the experiments run at their registry entries' quick sizes
+    experiments: tuple[tuple[str, ExperimentSizes], ...] = ()
+
+    def sizes(self, key: str, quick_sizes: ExperimentSizes) -> ExperimentSizes:
+        """The sizes of experiment ``key`` in this run."""
+        given = dict(self.experiments)
+        if key in given:
+            return given[key]
+        return quick_sizes if self.quick else ExperimentSizes()
 
 
 REPRODUCE_FULL = ReproduceConfig()
 
-#: ``--quick``: about a minute under OSMesa in CI (~100 cell trials). Experiment 2 keeps a cone,
-#: the heavy stone, the cup, the light soda can, the ball and the hammer, so its mix of easy and
-#: hard objects stays; 6 iterations are the fewest that show the examples levelling off.
-REPRODUCE_QUICK = ReproduceConfig(
-    study_objects=10,
-    study_grasps_per_object=50,
-    experiment1_iterations=(6,),
-    experiment1_baseline=3,
-    experiment2_objects=(0, 5, 8, 9, 10, 13),
-    experiment2_iterations=(6,),
-    experiment2_baseline=2,
-)
+#: ``--quick``: about a minute under OSMesa in CI (~100 cell trials); each experiment's quick
+#: sizes are in its registry entry (grasp_cell.experiments.registry).
+REPRODUCE_QUICK = ReproduceConfig(study_objects=10, study_grasps_per_object=50, quick=True)

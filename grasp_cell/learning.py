@@ -43,6 +43,7 @@ import numpy as np
 from grasp_cell._io import write_atomic
 from grasp_cell.config import LearningConfig
 from grasp_cell.errors import MemoryFileError
+from grasp_cell.trial import GraspProposal
 
 MEMORY_FORMAT = "grasp_cell.memory"
 MEMORY_VERSION = 1
@@ -392,23 +393,6 @@ class Memory:
 # ---- the selection loop -------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
-class GraspChoice:
-    """The grasp the selection loop chose, and why."""
-
-    path: str  # one of PATHS
-    f1: float | None = None
-    f2: float | None = None
-    p1: Any = None  # the locator's points (None when nothing was located)
-    p2: Any = None
-    quality: Quality | None = None
-    matched_id: int | None = None  # the example matched in quality space
-    match_box: float | None = None  # the box size it matched with (paper units)
-    expected_grade: float | None = None
-    source_id: int | None = None  # the stored grasp whose (f1, f2) were used (path "stored")
-    candidates: int = 0  # heuristic candidates drawn
-
-
 def _heuristic_candidate(
     silhouette: Any, locate: GraspLocator, quality: QualityFunction,
     propose: HeuristicProposer, rng: np.random.Generator, feasible: FeasibilityCheck | None,
@@ -435,23 +419,23 @@ def heuristic_grasp(
     silhouette: Any, locate: GraspLocator, quality: QualityFunction,
     propose: HeuristicProposer, rng: np.random.Generator, *, path: str = PATH_HEURISTIC,
     max_tries: int = 20, drawn: int = 0, feasible: FeasibilityCheck | None = None,
-) -> GraspChoice:
+) -> GraspProposal:
     """The plain heuristic: the first of up to ``max_tries`` s5 candidates that can be located
     (and, given ``feasible``, performed)."""
     for i in range(max_tries):
         f1, f2, pts, q = _heuristic_candidate(silhouette, locate, quality, propose, rng,
                                               feasible)
         if pts is not None:
-            return GraspChoice(path=path, f1=f1, f2=f2, p1=pts[0], p2=pts[1], quality=q,
+            return GraspProposal(path=path, f1=f1, f2=f2, p1=pts[0], p2=pts[1], quality=q,
                                candidates=drawn + i + 1)
-    return GraspChoice(path=PATH_NONE, candidates=drawn + max_tries)
+    return GraspProposal(path=PATH_NONE, candidates=drawn + max_tries)
 
 
 def select_grasp(
     memory: Memory, silhouette: Any, locate: GraspLocator, quality: QualityFunction,
     propose: HeuristicProposer, rng: np.random.Generator,
     feasible: FeasibilityCheck | None = None,
-) -> GraspChoice:
+) -> GraspProposal:
     """The selection loop of section 3.7.
 
     1. Each stored grasp in list order: locate its (f1, f2) on this object, compute (a1, a2, d9),
@@ -478,11 +462,11 @@ def select_grasp(
             continue
         m = memory.match(q)
         if m is not None:
-            return GraspChoice(path=PATH_STORED, f1=e.f1, f2=e.f2, p1=pts[0], p2=pts[1],
+            return GraspProposal(path=PATH_STORED, f1=e.f1, f2=e.f2, p1=pts[0], p2=pts[1],
                                quality=q, matched_id=m.example_id, match_box=m.box,
                                expected_grade=m.expected_grade, source_id=e.id)
     ranges = memory.ranges()
-    last: GraspChoice | None = None
+    last: GraspProposal | None = None
     for i in range(cfg.max_heuristic_tries):
         f1, f2, pts, q = _heuristic_candidate(silhouette, locate, quality, propose, rng,
                                               feasible)
@@ -491,11 +475,11 @@ def select_grasp(
         if q is not None and ranges.contains(q):
             m = memory.match(q)
             if m is not None:
-                return GraspChoice(path=PATH_MATCHED_HEURISTIC, f1=f1, f2=f2, p1=pts[0],
+                return GraspProposal(path=PATH_MATCHED_HEURISTIC, f1=f1, f2=f2, p1=pts[0],
                                    p2=pts[1], quality=q, matched_id=m.example_id,
                                    match_box=m.box, expected_grade=m.expected_grade,
                                    candidates=i + 1)
-        last = GraspChoice(path=PATH_FALLBACK, f1=f1, f2=f2, p1=pts[0], p2=pts[1], quality=q,
+        last = GraspProposal(path=PATH_FALLBACK, f1=f1, f2=f2, p1=pts[0], p2=pts[1], quality=q,
                            candidates=i + 1)
     if last is not None:
         # The most recent located candidate: one more draw would only add another s5 sample.
@@ -504,6 +488,3 @@ def select_grasp(
                            max_tries=cfg.max_heuristic_tries, drawn=cfg.max_heuristic_tries,
                            feasible=feasible)
 
-
-#: A chooser is what a trial backend calls once it has seen the object: silhouette -> choice.
-Chooser = Callable[[Any], GraspChoice]

@@ -13,6 +13,9 @@ from pathlib import Path
 import pytest
 
 from grasp_cell.cli import main
+from grasp_cell.experiments.registry import experiment_config
+from grasp_cell.experiments.runner import run_experiment
+from grasp_cell.experiments.worlds import world_factory
 
 ROOT = Path(__file__).resolve().parents[1]
 GOLDEN = ROOT / "tests" / "fixtures" / "golden"
@@ -58,13 +61,9 @@ def test_cell_trials_are_identical(capsys, fname, args):
 
 
 def test_cell_experiment_is_byte_identical(tmp_path):
-    from grasp_cell.experiments import runner as E
-    from grasp_cell.report import reproduce as R
-
-    cfg = R.experiment_config("1", "cell", sessions=1, iterations=(2,), baseline_iterations=1,
-                              object_indices=(0, 3))
-    E.run_experiment(cfg, R.backend_factory("cell"), tmp_path, seeds=1, run_seed=7, progress=False,
-                     figures=False)
+    cfg = experiment_config("1", "cell", sessions=1, iterations=(2,), baseline_iterations=1,
+                            object_indices=(0, 3))
+    run_experiment(cfg, world_factory("cell"), tmp_path, seeds=1, run_seed=7, progress=False, figures=False)
     assert_same_files(GOLDEN / "cell_exp1", tmp_path)
 
 

@@ -1,12 +1,12 @@
-"""The control subsystem: one grasping trial end to end (paper, section 3; issue 5).
+"""The control subsystem: one grasping trial in the cell, as observe / act (paper, section 3).
 
-A :class:`Trial` owns one :class:`~grasp_cell.cell.workcell.Workcell` for one object (compiled once,
-reset before every trial) and runs the paper's eight steps:
+A :class:`Trial` owns one :class:`~grasp_cell.cell.workcell.Workcell` for one object (compiled
+once, reset before every trial). :meth:`Trial.observe` runs the paper's steps 1-2, and
+:meth:`Trial.act` steps 4-8 on the grasp a policy proposed (step 3):
 
 1. place the object by hand near the centre (a seeded pose, :meth:`Workcell.reset`);
 2. take the top image and run vision (:func:`grasp_cell.vision.analyse`);
-3. choose the two grasp points (a strategy s1..s5, explicit (f1, f2), explicit image points, or a
-   chooser callable given by the learning subsystem);
+3. (the policy) choose the two grasp points;
 4. run the Appendix B safety checks with the cell's own gripper dimensions;
 5. map the points through the calibration to (x, y, theta);
 6. approach above, descend to the fixed grasping height, close, lift;
@@ -14,34 +14,30 @@ reset before every trial) and runs the paper's eight steps:
    (:mod:`grasp_cell.cell.grading`);
 8. put the object back where it was taken and retreat out of the top camera's view.
 
-Every step's outcome goes into a frozen :class:`TrialRecord`. A failed step (no object seen, no
-grasp located, unsafe grasp, unreachable pose, nothing in the gripper) ends the trial with grade
-0 and a one-line ``reason``; :meth:`Trial.run` never raises for a failed trial. Errors the user
-can cause (a bad object path, a bad strategy name) are raised earlier, when the :class:`Trial`
-is built or the selection is checked.
-
-:class:`CellBackend` adapts trials to :class:`grasp_cell.experiments.runner.TrialBackend`, so the
-learning subsystem drives the cell exactly like the mechanical model.
-
-Moves that carry the object run slower than empty moves (the arm's own
-``ActionConfig.carry_speed_scale``).
+Every step's outcome goes into a frozen :class:`~grasp_cell.trial.TrialRecord`. A failed step
+ends the trial with grade 0 and a one-line ``reason``; :meth:`Trial.act` never raises for a
+failed trial. Errors the user can cause (a bad object path, a bad policy name) are raised
+earlier, when the :class:`Trial` or the policy is built. :class:`CellWorld` is the cell with
+many objects, the :class:`~grasp_cell.trial.World` that experiments run on.
 """
 
 from __future__ import annotations
 
-import math
 import time
-from collections.abc import Callable
+from collections import OrderedDict
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Union
+from typing import Any
 
 import numpy as np
 
-from grasp_cell.cell import calibration, grading, objects
-from grasp_cell.grasping import features, safety, strategies
 from grasp_cell import vision
+from grasp_cell.cell import calibration, grading, objects
 from grasp_cell.cell.action import Arm, GripperState
+from grasp_cell.cell.object_sets import ObjectRef
+from grasp_cell.cell.video import VideoRecorder, check_video_path
+from grasp_cell.cell.workcell import Workcell
 from grasp_cell.config import (
     ActionConfig,
     GradingConfig,
@@ -52,145 +48,14 @@ from grasp_cell.config import (
     WorkcellConfig,
 )
 from grasp_cell.errors import CalibrationError, ConfigError, GraspCellError, UnreachableError, VisionError
-from grasp_cell.cell.workcell import Workcell
+from grasp_cell.grasping.policies import GraspPolicy, make_policy
+from grasp_cell.trial import GraspKit, GraspProposal, Observation, TrialRecord, ask_policy
 
-import mujoco  # noqa: E402
-
-__all__ = [
-    "GraspParams",
-    "GraspPoints",
-    "Selection",
-    "TrialRecord",
-    "Trial",
-    "CellBackend",
-    "CellS5",
-    "cell_strategy",
-    "check_selection",
-]
-
-
-# ---- grasp selections ---------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class GraspParams:
-    """Explicit location parameters: f1 [m] along the main axis from the centre of mass, f2 [rad]
-    from the internal normal at p1 (Figure 8; :func:`grasp_cell.grasping.strategies.locate`)."""
-
-    f1: float
-    f2: float
-
-
-@dataclass(frozen=True)
-class GraspPoints:
-    """Two explicit top-image points (x, y) [px]; each is snapped to the nearest boundary pixel."""
-
-    p1: tuple[float, float]
-    p2: tuple[float, float]
-
-
-#: How a trial chooses its grasp: a strategy name ("s1".."s5"), explicit parameters, explicit
-#: points, or a chooser ``choose(silhouette) -> choice`` whose result has attributes ``p1``,
-#: ``p2`` (boundary indices, or None when nothing was located), ``f1`` [px], ``f2`` [rad] and
-#: ``path`` (e.g. :class:`grasp_cell.learning.GraspChoice`).
-Selection = Union[str, GraspParams, GraspPoints, Callable[[vision.Silhouette], Any]]
-
-
-def check_selection(selection: Selection | None) -> None:
-    """Raise ConfigError for a selection no trial could use (bad strategy name, bad numbers)."""
-    if selection is None or callable(selection):
-        return
-    if isinstance(selection, str):
-        strategies.get_strategy(selection)  # raises ConfigError naming the valid ones
-    elif isinstance(selection, GraspParams):
-        if not (math.isfinite(selection.f1) and math.isfinite(selection.f2)):
-            raise ConfigError(f"--f1/--f2 must be finite numbers, got {selection.f1!r}, {selection.f2!r}")
-    elif isinstance(selection, GraspPoints):
-        if not all(math.isfinite(float(v)) for v in (*selection.p1, *selection.p2)):
-            values = ",".join(f"{float(v):g}" for v in (*selection.p1, *selection.p2))
-            raise ConfigError(f"--points {values}: must be four finite pixel coordinates")
-    else:
-        raise ConfigError(f"grasp selection {selection!r}: expected a strategy name, GraspParams, "
-                          "GraspPoints or a chooser callable")
-
-
-# ---- the record ---------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class TrialRecord:
-    """Everything one trial did. SI units (m, rad); ``to_json`` gives the CLI's mm / deg keys.
-
-    ``f1`` is in the strategies' unit, pixels of the top image along the main axis; ``f1_m`` the
-    same on the table plane through the calibration's scale. ``sag_true`` is MuJoCo's truth
-    (optimal minus the true lowest point over the side frames), for checking the grading only.
-    ``reason`` is None when the trial ran to the end (even if the object then fell: grade 0,
-    ``grading_reason`` says why); otherwise it names the step that failed.
-    """
-
-    object: str
-    seed: int | None
-    grade: float = 0.0
-    reason: str | None = None
-    path: str = ""  # how the grasp was chosen: strategy name, "f1f2", "points", or the chooser's path
-    p1_px: tuple[float, float] | None = None
-    p2_px: tuple[float, float] | None = None
-    f1: float | None = None  # px
-    f2: float | None = None  # rad
-    f1_m: float | None = None
-    a1: float | None = None  # rad
-    a2: float | None = None  # rad
-    d9: float | None = None  # fraction of h1
-    safe: bool | None = None
-    safety_reason: str = ""
-    x: float | None = None  # m
-    y: float | None = None  # m
-    theta: float | None = None  # rad
-    gripper: str | None = None  # gripper state after closing
-    held: bool = False  # the grading saw the object held at the side camera
-    min_height: float | None = None  # m, from the side images
-    optimal_height: float | None = None  # m
-    sag_true: float | None = None  # m, MuJoCo truth
-    grading_reason: str = ""
-    put_back: bool | None = None  # the object was put down again (None: not attempted)
-    moves: dict[str, tuple[bool, float]] = field(default_factory=dict)  # step: (reached, error [m])
-    sim_s: float = 0.0  # simulated time of the trial after placing [s]
-    renders: int = 0
-    timings: dict[str, float] = field(default_factory=dict)  # wall [s] per step, in order
-    wall_s: float = 0.0
-    images: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
-
-    def to_json(self, wall: bool = True) -> dict[str, Any]:
-        """The CLI's JSON object (issue 5 keys first); ``wall=False`` drops the wall times."""
-        def r(v: float | None, k: float = 1.0, nd: int = 4) -> float | None:
-            return None if v is None or not math.isfinite(v) else round(float(v) * k, nd)
-
-        def pt(p: tuple[float, float] | None) -> list[float] | None:
-            return None if p is None else [round(float(p[0]), 2), round(float(p[1]), 2)]
-
-        out: dict[str, Any] = {
-            "object": self.object, "seed": self.seed,
-            "p1_px": pt(self.p1_px), "p2_px": pt(self.p2_px),
-            "f1_mm": r(self.f1_m, 1e3, 3), "f2_deg": r(self.f2, 180 / math.pi, 3),
-            "a1_deg": r(self.a1, 180 / math.pi, 3), "a2_deg": r(self.a2, 180 / math.pi, 3),
-            "d9": r(self.d9, 1.0, 5), "safe": self.safe, "grade": round(float(self.grade), 3),
-            "min_height_mm": r(self.min_height, 1e3, 3),
-            "optimal_height_mm": r(self.optimal_height, 1e3, 3),
-            "sag_true_mm": r(self.sag_true, 1e3, 3), "reason": self.reason,
-            "path": self.path, "f1_px": r(self.f1, 1.0, 3), "safety_reason": self.safety_reason,
-            "x_m": r(self.x, 1.0, 6), "y_m": r(self.y, 1.0, 6), "theta_deg": r(self.theta, 180 / math.pi, 3),
-            "gripper": self.gripper, "held": self.held, "grading_reason": self.grading_reason,
-            "put_back": self.put_back, "sim_s": round(self.sim_s, 4), "renders": self.renders,
-            "moves": {k: {"reached": ok, "error_mm": round(err * 1e3, 3)} for k, (ok, err) in self.moves.items()},
-        }
-        if wall:
-            out["wall_s"] = round(self.wall_s, 4)
-            out["timings_s"] = {k: round(v, 5) for k, v in self.timings.items()}
-        return out
+__all__ = ["CellWorld", "Trial"]
 
 
 class _TrialEnd(Exception):
-    """A step failed: the trial ends with grade 0 and this reason (never leaves :meth:`Trial.run`)."""
+    """A step failed: the trial ends with grade 0 and this reason (never leaves :meth:`Trial.act`)."""
 
 
 @dataclass
@@ -208,53 +73,24 @@ class _Log:
         self.t = now
 
 
-@dataclass(frozen=True)
-class _Choice:
-    i1: int
-    i2: int
-    f1: float | None
-    f2: float | None
-    path: str
+@dataclass
+class _Pending:
+    """The trial between observe() and act(): its observation, log and video recorder."""
 
-
-# ---- the cell's heuristic ----------------------------------------------------------------------
-
-
-class CellS5(strategies.S5):
-    """s5 as a person places grasps on a real object: f1 ~ N(0, sigma_length * (h1 + h2)).
-
-    The study's s5 (StrategyConfig.s5_f1_sigma_h1, calibrated on the section 2 cones for Table 1)
-    scales f1's spread by h1, the shorter side; on the cell's elongated, lopsided objects (hammer,
-    dinosaur, doll: h2 up to ~2.5 h1) that keeps every grasp in the middle third of the short side.
-    Here the spread is a fraction of the whole length; f2 is the study's s5 unchanged.
-    """
-
-    def __init__(self, config: StrategyConfig, sigma_length: float) -> None:
-        super().__init__(config)
-        self.sigma_length = float(sigma_length)
-
-    def f1_sigma(self, sil: vision.Silhouette) -> float:
-        """f1's standard deviation [px]: sigma_length * (h1 + h2), the whole length."""
-        return self.sigma_length * (sil.h1 + sil.h2)
-
-
-def cell_strategy(name: str, config: TrialConfig, strategy_config: StrategyConfig) -> strategies.Strategy:
-    """The heuristic the cell uses for ``name``: :class:`CellS5` for "s5" when
-    ``config.s5_f1_sigma_length`` is set, otherwise the study's strategy."""
-    if name == "s5" and config.s5_f1_sigma_length is not None:
-        return CellS5(strategy_config, config.s5_f1_sigma_length)
-    return strategies.get_strategy(name, strategy_config)
-
-
-# ---- the trial runner ---------------------------------------------------------------------------
+    obs: Observation
+    log: _Log
+    t0: float
+    seed: int | None
+    keep_images: bool
+    recorder: VideoRecorder | None
 
 
 class Trial:
     """Grasping trials on one object in the cell; compiled once, reset before each trial.
 
-    ``obj`` is an :class:`~grasp_cell.cell.objects.ObjectSpec` or a registry name / mesh path (then
-    ``mass`` [kg] and ``scale`` apply, as in :func:`grasp_cell.cell.objects.get_object`). Use as a
-    context manager (or :meth:`close`) to free the renderers.
+    ``obj`` is an :class:`~grasp_cell.cell.objects.ObjectSpec` or a registry name / mesh path
+    (then ``mass`` [kg] and ``scale`` apply, as in :func:`grasp_cell.cell.objects.get_object`).
+    Use as a context manager (or :meth:`close`) to free the renderers.
     """
 
     def __init__(
@@ -273,13 +109,11 @@ class Trial:
     ) -> None:
         if not isinstance(obj, objects.ObjectSpec):
             obj = objects.get_object(obj, mass=mass, scale=scale)
-        check_selection(config.strategy)
         if config.side_frames < 1:
             raise ConfigError(f"TrialConfig.side_frames: {config.side_frames} must be >= 1")
         self.obj = obj
         self.config = config
         self.vision_config = vision_config
-        self.strategy_config = strategy_config
         self.grading_config = grading_config
         self.cell = Workcell(obj, cell_config)
         # the arm slows down by itself while it holds the object (ActionConfig.carry_speed_scale)
@@ -302,9 +136,13 @@ class Trial:
             finger_thickness_m=float(2 * (g.pad_half_size[0] + g.finger_half_size[0])),
             contact_margin_m=config.safety_margin_m,
         )
+        #: the grasp primitives a policy may use on this cell's observations
+        self.kit = GraspKit(m_per_px=self.m_per_px, safety=self.safety_config, strategies=strategy_config,
+                            apply_safety=config.apply_safety, strategy_draws=config.strategy_draws,
+                            s5_sigma_length=config.s5_f1_sigma_length)
         self.side_view = grading.SideView.from_model(self.cell.model, g.present_pose[:3], grading_config)
-        self._strategies: dict[str, strategies.Strategy] = {}
-        self._side = -1 if strategy_config.p1_side == "-Y" else 1
+        self._pending: _Pending | None = None
+        self._video: Path | None = None
 
     def close(self) -> None:
         """Free the cell's renderers."""
@@ -316,99 +154,52 @@ class Trial:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    # ---- grasp primitives (shared with CellBackend) ---------------------------------------------
-    def strategy(self, name: str) -> strategies.Strategy:
-        """The named heuristic strategy (cached)."""
-        if name not in self._strategies:
-            self._strategies[name] = cell_strategy(name, self.config, self.strategy_config)
-        return self._strategies[name]
+    # ---- the two halves -------------------------------------------------------------------------
+    def observe(self, rng: np.random.Generator | int, *, keep_images: bool = False,
+                seed: int | None = None) -> Observation:
+        """Steps 1-2: place the object (seeded by ``rng``), render the top camera, run vision.
 
-    def locate(self, sil: vision.Silhouette, f1: float, f2: float) -> tuple[int, int] | None:
-        """Boundary indices located by (f1 [px], f2 [rad]), or None."""
-        if not (math.isfinite(f1) and math.isfinite(f2)):
-            return None
-        g = strategies.locate(sil, f1, f2, self._side)
-        return None if isinstance(g, strategies.Failure) else (g.i1, g.i2)
-
-    @staticmethod
-    def quality(sil: vision.Silhouette, i1: int, i2: int) -> tuple[float, float, float] | None:
-        """(a1 [rad], a2 [rad], d9) of the grasp on boundary indices i1, i2; None if undefined."""
-        f = features.features(sil, i1, i2)
-        q = (f["a1"], f["a2"], f["d9"])
-        return q if all(math.isfinite(v) for v in q) else None
-
-    def safety_check(self, sil: vision.Silhouette, i1: int, i2: int) -> safety.SafetyResult:
-        """Appendix B checks with the cell's gripper dimensions."""
-        pts = sil.boundary.astype(float)
-        return safety.check(sil.mask, pts[i1], pts[i2], self.m_per_px, self.safety_config)
-
-    def _choose(self, sil: vision.Silhouette, selection: Selection, rng: np.random.Generator) -> _Choice:
-        if isinstance(selection, str):
-            # The heuristic draws again while its grasp fails Appendix B, as the paper's control
-            # subsystem only performs grasps the open gripper can reach without collision.
-            strategy, last = self.strategy(selection), ""
-            for _ in range(self.config.strategy_draws):
-                g = strategy.choose(sil, rng)
-                if isinstance(g, strategies.Failure):
-                    last = f"no grasp located ({selection}): {g.reason}"
-                    continue
-                f1 = None if math.isnan(g.f1) else g.f1
-                f2 = None if math.isnan(g.f2) else g.f2
-                choice = _Choice(g.i1, g.i2, f1, f2, selection)
-                if not self.config.apply_safety:
-                    return choice
-                s = self.safety_check(sil, g.i1, g.i2)
-                if s.ok:
-                    return choice
-                last = f"unsafe grasp: {s.reason}"
-            raise _TrialEnd(f"no safe grasp in {self.config.strategy_draws} {selection} draws; last: {last}")
-        if isinstance(selection, GraspParams):
-            f1_px = selection.f1 / self.m_per_px
-            g = strategies.locate(sil, f1_px, selection.f2, self._side)
-            if isinstance(g, strategies.Failure):
-                raise _TrialEnd(f"no grasp located (f1f2): {g.reason}")
-            return _Choice(g.i1, g.i2, f1_px, selection.f2, "f1f2")
-        if isinstance(selection, GraspPoints):
-            pts = sil.boundary.astype(float)
-            i1, i2 = (int(np.argmin(np.hypot(*(pts - np.asarray(p, float)).T)))
-                      for p in (selection.p1, selection.p2))
-            if i1 == i2:
-                raise _TrialEnd("no grasp located (points): both points snap to the same boundary pixel")
-            f = features.features(sil, i1, i2)
-            f1 = float((pts[i1] - sil.center) @ sil.axis)  # t1: p1 projected on the main axis
-            return _Choice(i1, i2, f1, f["a1"] if math.isfinite(f["a1"]) else None, "points")
-        c = selection(sil)
-        path = str(getattr(c, "path", "chooser"))
-        if getattr(c, "p1", None) is None or getattr(c, "p2", None) is None:
-            raise _TrialEnd(f"no grasp located ({path})")
-        return _Choice(int(c.p1), int(c.p2), getattr(c, "f1", None), getattr(c, "f2", None), path)
-
-    # ---- one trial ------------------------------------------------------------------------------
-    def run(
-        self,
-        rng: np.random.Generator | int,
-        selection: Selection | None = None,
-        *,
-        keep_images: bool = False,
-        video: str | Path | None = None,
-    ) -> TrialRecord:
-        """One trial: steps 1-8 (module docstring). ``rng`` is the trial's generator, or a seed.
-
-        ``selection`` defaults to ``config.strategy``. ``keep_images`` puts the top and side
-        images into ``record.images``; ``video`` writes an MP4 of the trial from
-        ``config.video_camera``. Never raises for a failed trial: grade 0 and ``reason``.
-        """
-        seed = int(rng) if isinstance(rng, (int, np.integer)) else None
-        gen = np.random.default_rng(seed) if seed is not None else rng
-        selection = self.config.strategy if selection is None else selection
-        check_selection(selection)
-        if video is not None and Path(video).suffix.lower() not in (".mp4", ".mkv", ".mov", ".avi"):
-            raise ConfigError(f"--video {video}: give a video file name ending in .mp4 (or .mkv/.mov/.avi)")
+        ``seed`` labels the record when ``rng`` is a generator made from it."""
+        if isinstance(rng, (int, np.integer)):
+            seed = int(rng)
+        gen = np.random.default_rng(seed) if isinstance(rng, (int, np.integer)) else rng
+        if self._pending is not None and self._pending.recorder is not None:
+            self._pending.recorder.stop()
         log = _Log()
         t0 = log.t
-        recorder = _VideoRecorder(self.cell, self.config) if video is not None else None
+        self.cell.reset(gen)
+        log.lap("place")
+        recorder = VideoRecorder(self.cell, self.config) if self._video is not None else None
+        if recorder is not None:
+            recorder.start()
+        top = self.cell.render_top()
+        log.renders += 1
+        log.lap("render_top")
+        if keep_images:
+            log.fields["images"] = {"top": top}
+        sil, failure = None, None
         try:
-            self._steps(gen, selection, log, keep_images, recorder)
+            sil = vision.analyse(top, self.vision_config)
+        except VisionError as exc:
+            failure = f"no object seen: {exc}"
+        log.lap("vision")
+        obs = Observation(object=self.obj.name, image=top, silhouette=sil, kit=self.kit,
+                          calibration=self.calib, failure=failure)
+        self._pending = _Pending(obs, log, t0, seed, keep_images, recorder)
+        return obs
+
+    def act(self, obs: Observation, proposal: GraspProposal) -> TrialRecord:
+        """Steps 4-8 on ``proposal`` (a grasp on ``obs``, the latest observation). Never raises
+        for a failed trial: grade 0 and ``reason``."""
+        p = self._pending
+        if p is None or p.obs is not obs:
+            raise ConfigError("Trial.act: give it the observation of this trial's latest observe()")
+        self._pending = None
+        log = p.log
+        try:
+            if obs.silhouette is None:
+                raise _TrialEnd(obs.failure)
+            self._steps(obs.silhouette, proposal, log, p.keep_images)
         except _TrialEnd as end:
             log.fields["reason"] = str(end)
             log.fields["grade"] = 0.0
@@ -416,47 +207,59 @@ class Trial:
             log.fields["reason"] = f"{type(exc).__name__}: {exc}"
             log.fields["grade"] = 0.0
         finally:
-            if recorder is not None:
-                recorder.stop()
-        wall = time.perf_counter() - t0  # the trial itself; the video is encoded afterwards
-        if recorder is not None:
-            recorder.write(Path(video))  # type: ignore[arg-type]
+            if p.recorder is not None:
+                p.recorder.stop()
+        wall = time.perf_counter() - p.t0  # the trial itself; the video is encoded afterwards
+        if p.recorder is not None and self._video is not None:
+            p.recorder.write(self._video)
         images = log.fields.pop("images", {})
-        return TrialRecord(object=self.obj.name, seed=seed, renders=log.renders, timings=log.timings,
+        return TrialRecord(object=self.obj.name, seed=p.seed, renders=log.renders, timings=log.timings,
                            wall_s=wall, images=images, sim_s=float(self.cell.data.time), **log.fields)
 
-    def _steps(self, rng: np.random.Generator, selection: Selection, log: _Log, keep_images: bool,
-               recorder: _VideoRecorder | None) -> None:
-        cell, arm, g, f = self.cell, self.arm, self.cell.geometry, log.fields
-        # 1. place by hand
-        cell.reset(rng)
-        log.lap("place")
-        if recorder is not None:
-            recorder.start()
-        # 2. top image and vision
-        top = cell.render_top()
-        log.renders += 1
-        log.lap("render_top")
-        if keep_images:
-            f["images"] = {"top": top}
+    def run(
+        self,
+        rng: np.random.Generator | int,
+        policy: GraspPolicy | str | None = None,
+        *,
+        policy_rng: np.random.Generator | None = None,
+        keep_images: bool = False,
+        video: str | Path | None = None,
+    ) -> TrialRecord:
+        """One trial: observe, ask ``policy`` (default ``config.strategy``), act, tell the policy.
+
+        ``rng`` is the trial's generator or a seed; the policy draws from the same stream unless
+        ``policy_rng`` is given. ``keep_images`` puts the top and side images into
+        ``record.images``; ``video`` writes an MP4 of the trial from ``config.video_camera``.
+        """
+        if policy is None or isinstance(policy, str):
+            policy = make_policy(policy or self.config.strategy)
+        seed = int(rng) if isinstance(rng, (int, np.integer)) else None
+        gen = np.random.default_rng(seed) if seed is not None else rng
+        self._video = None if video is None else check_video_path(video)
         try:
-            sil = vision.analyse(top, self.vision_config)
-        except VisionError as exc:
-            log.lap("vision")
-            raise _TrialEnd(f"no object seen: {exc}") from None
-        log.lap("vision")
-        # 3. the two grasp points
-        c = self._choose(sil, selection, rng)
+            obs = self.observe(gen, keep_images=keep_images, seed=seed)
+            proposal = ask_policy(policy, obs, gen if policy_rng is None else policy_rng)
+            record = self.act(obs, proposal)
+        finally:
+            self._video = None
+        policy.update(obs, proposal, record)
+        return record
+
+    # ---- steps 4-8 ------------------------------------------------------------------------------
+    def _steps(self, sil: vision.Silhouette, c: GraspProposal, log: _Log, keep_images: bool) -> None:
+        f = log.fields
+        if not c.located:
+            raise _TrialEnd(c.failure())
         pts = sil.boundary.astype(float)
-        p1, p2 = pts[c.i1], pts[c.i2]
-        q = self.quality(sil, c.i1, c.i2)
+        p1, p2 = pts[c.p1], pts[c.p2]
+        q = self.kit.quality(sil, c.p1, c.p2)
         f.update(path=c.path, p1_px=(float(p1[0]), float(p1[1])), p2_px=(float(p2[0]), float(p2[1])),
                  f1=c.f1, f2=c.f2, f1_m=None if c.f1 is None else c.f1 * self.m_per_px)
         if q is not None:
             f.update(a1=q[0], a2=q[1], d9=q[2])
         log.lap("choose")
         # 4. safety
-        s = self.safety_check(sil, c.i1, c.i2)
+        s = self.kit.safety_check(sil, c.p1, c.p2)
         f.update(safe=s.ok, safety_reason=s.reason)
         log.lap("safety")
         if not s.ok and self.config.apply_safety:
@@ -467,10 +270,15 @@ class Trial:
         except CalibrationError as exc:
             raise _TrialEnd(f"no grasping line: {exc}") from None
         f.update(x=x, y=y, theta=theta)
-        moves: dict[str, tuple[bool, float]] = {}
-        f["moves"] = moves
+        f["moves"] = {}
         log.lap("calibrate")
-        # 6. approach, descend, close, lift
+        tcp_z_close = self._grasp(x, y, theta, log)
+        self._present_and_grade(sil, p1, p2, tcp_z_close, log, keep_images)
+        self._put_back(x, y, theta, log)
+
+    def _grasp(self, x: float, y: float, theta: float, log: _Log) -> float:
+        """Step 6: approach, descend, close, lift; returns the tool height at closing [m]."""
+        arm, f, moves = self.arm, log.fields, log.fields["moves"]
         try:
             r = arm.approach(x, y, theta)
         except UnreachableError as exc:
@@ -496,17 +304,21 @@ class Trial:
         r = arm.lift()
         log.lap("lift")
         moves["lift"] = (r.reached, r.error_mm / 1e3)
-        # 7. carry to the side camera and grade
+        return tcp_z_close
+
+    def _present_and_grade(self, sil: vision.Silhouette, p1: np.ndarray, p2: np.ndarray,
+                           tcp_z_close: float, log: _Log, keep_images: bool) -> None:
+        """Step 7: carry to the side camera, take the side frames, grade the minimal height."""
+        cell, arm, f = self.cell, self.arm, log.fields
         r = arm.present()
-        moves["present"] = (r.reached, r.error_mm / 1e3)
+        f["moves"]["present"] = (r.reached, r.error_mm / 1e3)
         cell.step(max(0, round(self.config.present_settle_s / cell.model.opt.timestep)))
         tcp_z_present = float(arm.pose()[2])
         log.lap("present")
-        optimal = grading.optimal_height(tcp_z_close, tcp_z_present, g.table_z)
+        optimal = grading.optimal_height(tcp_z_close, tcp_z_present, cell.geometry.table_z)
         lows: list[float] = []  # MuJoCo's truth at each frame, for checking only (sag_true)
         frames = grading.capture_frames(cell, self.config.side_frames, self.config.side_interval_s,
                                         observe=lambda: lows.append(cell.object_lowest_z()))
-        true_low = min(lows)
         log.renders += len(frames)
         log.lap("render_side")
         if keep_images:
@@ -514,9 +326,12 @@ class Trial:
         near = grading.near_profile(self.calib, sil, p1, p2, self.map_height)
         res = grading.grade_presentation(frames, self.side_view, optimal, near, self.grading_config)
         f.update(grade=float(res.grade), held=res.held, min_height=res.min_height, optimal_height=optimal,
-                 sag_true=optimal - true_low, grading_reason=res.reason)
+                 sag_true=optimal - min(lows), grading_reason=res.reason)
         log.lap("grade")
-        # 8. put back and retreat
+
+    def _put_back(self, x: float, y: float, theta: float, log: _Log) -> None:
+        """Step 8: put the object down where it was taken, open, retreat."""
+        arm, f, moves = self.arm, log.fields, log.fields["moves"]
         if arm.gripper_state() is GripperState.CLOSED_ON_OBJECT:
             try:
                 back = arm.put_back(x, y, theta)
@@ -524,10 +339,9 @@ class Trial:
                 moves["put_back"] = (f["put_back"], max(m.error_mm for m in back) / 1e3)
             except UnreachableError:
                 f["put_back"] = False
-            log.lap("put_back")
         else:
             arm.open()
-            log.lap("put_back")
+        log.lap("put_back")
         r = arm.retreat()
         moves["retreat"] = (r.reached, r.error_mm / 1e3)
         log.lap("retreat")
@@ -539,119 +353,56 @@ class Trial:
         self.arm.retreat()
 
 
-# ---- video --------------------------------------------------------------------------------------
+class CellWorld:
+    """The MuJoCo cell as a :class:`~grasp_cell.trial.World` over many objects.
 
-
-class _VideoRecorder:
-    """Records the state every 1/fps of simulated time through MuJoCo's control callback (only
-    while a video is asked for), and renders the frames afterwards on a scratch MjData."""
-
-    def __init__(self, cell: Workcell, config: TrialConfig) -> None:
-        self.cell, self.config = cell, config
-        self.period = 1.0 / config.video_fps
-        self.states: list[np.ndarray] = []
-        self._next = 0.0
-        self._active = False
-
-    def _callback(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
-        if d.time + 1e-9 >= self._next:
-            self.states.append(d.qpos.copy())
-            self._next = d.time + self.period
-
-    def start(self) -> None:
-        self._next = self.cell.data.time
-        self.states.append(self.cell.data.qpos.copy())
-        mujoco.set_mjcb_control(self._callback)
-        self._active = True
-
-    def stop(self) -> None:
-        if self._active:
-            mujoco.set_mjcb_control(None)
-            self._active = False
-            self.states.append(self.cell.data.qpos.copy())
-
-    def write(self, path: Path) -> None:
-        import imageio.v2 as imageio  # noqa: PLC0415 (only for videos)
-
-        m = self.cell.model
-        w, h = self.config.video_size
-        data = mujoco.MjData(m)
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            writer = imageio.get_writer(str(path), fps=self.config.video_fps, macro_block_size=8)
-        except Exception as exc:  # imageio reports a bad path or a missing ffmpeg as many types
-            raise ConfigError(f"--video {path}: cannot write ({exc})") from None
-        with writer, mujoco.Renderer(m, h, w) as renderer:
-            for qpos in self.states:
-                data.qpos[:] = qpos
-                mujoco.mj_kinematics(m, data)
-                mujoco.mj_camlight(m, data)
-                renderer.update_scene(data, camera=self.config.video_camera)
-                writer.append_data(renderer.render())
-
-
-# ---- the experiments' backend -------------------------------------------------------------------
-
-
-class CellBackend:
-    """:class:`grasp_cell.experiments.runner.TrialBackend` on the MuJoCo cell.
-
-    One :class:`Trial` (one compiled cell) per object name, built on first use and kept. Grasp
-    points are boundary indices of the top silhouette; f1 [px], f2 [rad] as in
-    :mod:`grasp_cell.grasping.strategies`. A zero-argument call builds it, so the class itself is a
-    picklable backend factory.
+    One :class:`Trial` (one compiled cell, with its renderers) per object, built on first use and
+    kept; at most ``max_cells`` are kept (least recently used first out), so a worker's memory
+    stays bounded on large object sets. ``objects`` maps names to mesh files with their mass and
+    scale (:mod:`grasp_cell.cell.object_sets`); other names are registry objects or mesh paths.
+    A zero-argument call builds it, so the class itself is a picklable world factory.
     """
 
-    def __init__(self, config: TrialConfig = TrialConfig(), strategy_config: StrategyConfig = StrategyConfig()
-                 ) -> None:
+    def __init__(self, config: TrialConfig = TrialConfig(), strategy_config: StrategyConfig = StrategyConfig(),
+                 objects: Sequence[ObjectRef] = (), max_cells: int | None = None) -> None:
+        if max_cells is not None and max_cells < 1:
+            raise ConfigError(f"CellWorld max_cells: {max_cells} must be >= 1")
         self.config = config
         self.strategy_config = strategy_config
-        self._trials: dict[str, Trial] = {}
+        self.refs = {r.name: r for r in objects}
+        self.max_cells = max_cells
+        self._trials: OrderedDict[str, Trial] = OrderedDict()
         self._calib: calibration.TopCalibration | None = None
-        self._s5 = cell_strategy("s5", config, strategy_config)
-        self._current: Trial | None = None
 
     def trial(self, object_name: str) -> Trial:
-        """The (cached) trial runner of a registry object or mesh path."""
+        """The (cached) trial runner of an object."""
         t = self._trials.get(object_name)
-        if t is None:
-            t = Trial(object_name, config=self.config, strategy_config=self.strategy_config, calib=self._calib)
-            self._calib = t.calib
-            self._trials[object_name] = t
+        if t is not None:
+            self._trials.move_to_end(object_name)
+            return t
+        ref = self.refs.get(object_name)
+        source, mass, scale = (object_name, None, None) if ref is None else (ref.source, ref.mass, ref.scale)
+        obj = objects.get_object(source, mass=mass, scale=scale)
+        if ref is not None:
+            obj = replace(obj, name=ref.name)
+        t = Trial(obj, config=self.config, strategy_config=self.strategy_config, calib=self._calib)
+        self._calib = t.calib
+        self._trials[object_name] = t
+        while self.max_cells is not None and len(self._trials) > self.max_cells:
+            _, old = self._trials.popitem(last=False)
+            old.close()
         return t
 
-    def _any(self) -> Trial:
-        if self._current is None:
-            raise ConfigError("CellBackend: no trial has been started (locate/quality need its silhouette)")
-        return self._current
+    def observe(self, object_name: str, rng: np.random.Generator) -> Observation:
+        """Steps 1-2 on the named object (:meth:`Trial.observe`)."""
+        return self.trial(object_name).observe(rng)
 
-    def locate(self, sil: vision.Silhouette, f1: float, f2: float) -> tuple[int, int] | None:
-        """Boundary indices located by (f1 [px], f2 [rad]), or None."""
-        return self._any().locate(sil, f1, f2)
-
-    def quality(self, sil: vision.Silhouette, i1: int, i2: int) -> tuple[float, float, float] | None:
-        """(a1, a2, d9) of the grasp on boundary indices i1, i2."""
-        return Trial.quality(sil, i1, i2)
-
-    def propose(self, sil: vision.Silhouette, rng: np.random.Generator) -> tuple[float, float] | None:
-        """One s5 draw's (f1, f2), or None when it could not be located."""
-        g = self._s5.draw(sil, rng)
-        return None if isinstance(g, strategies.Failure) else (g.f1, g.f2)
-
-    def feasible(self, sil: vision.Silhouette, i1: int, i2: int) -> bool:
-        """The Appendix B safety checks with the cell's gripper."""
-        return self._any().safety_check(sil, i1, i2).ok
-
-    def run_trial(self, object_name: str, choose: Callable[[vision.Silhouette], Any],
-                  rng: np.random.Generator) -> Any:
-        """One cell trial with the learner's chooser -> :class:`grasp_cell.experiments.runner.TrialRecord`."""
-        from grasp_cell.experiments.runner import TrialRecord as ExperimentRecord  # noqa: PLC0415
-
-        t = self.trial(object_name)
-        self._current = t
-        rec = t.run(rng, choose)
-        return ExperimentRecord(grade=rec.grade, a1=rec.a1, a2=rec.a2, d9=rec.d9, f1=rec.f1, f2=rec.f2,
-                                reason=rec.reason, extra=rec.to_json(wall=False))
+    def act(self, obs: Observation, proposal: GraspProposal) -> TrialRecord:
+        """Steps 4-8 (:meth:`Trial.act`)."""
+        t = self._trials.get(obs.object)
+        if t is None:
+            raise ConfigError(f"CellWorld.act: {obs.object!r} was not observed in this world")
+        return t.act(obs, proposal)
 
     def close(self) -> None:
         """Free every cell's renderers."""

@@ -13,17 +13,13 @@ import sys
 from collections.abc import Sequence
 
 from grasp_cell.cli._args import non_negative, positive, seed_arg
-from grasp_cell.config import EXPERIMENT1, EXPERIMENT2
 from grasp_cell.errors import GraspCellError
-
-_DEFAULTS = {"1": EXPERIMENT1, "2": EXPERIMENT2}
+from grasp_cell.experiments.registry import EXPERIMENTS, WORLDS
 
 
 def add_arguments(parser: argparse.ArgumentParser, number: str) -> None:
-    """The options of Experiment ``number`` ("1" or "2"), with the paper's sizes as defaults."""
-    from grasp_cell.report.reproduce import BACKENDS
-
-    cfg = _DEFAULTS[number]
+    """The options of Experiment ``number`` (a registry key), with its sizes as defaults."""
+    cfg = EXPERIMENTS[number].config
     its = ",".join(map(str, cfg.iterations))
     parser.add_argument("--sessions", metavar="N", type=positive, default=None,
                         help=f"sessions, each from an empty memory (default {len(cfg.iterations)})")
@@ -42,36 +38,44 @@ def add_arguments(parser: argparse.ArgumentParser, number: str) -> None:
                         f"(default out/experiment{number}[-mechanical])")
     parser.add_argument("--workers", metavar="N", type=positive, default=1,
                         help="worker processes over sessions and seeds (default 1)")
-    parser.add_argument("--backend", choices=BACKENDS, default="cell",
+    parser.add_argument("--objects", metavar="SET|FILE.toml", default=None,
+                        help="run on an object set instead: a registry set (experiment1, experiment2, "
+                        "basic) or a TOML file of registry names and meshes with mass and scale (cell only)")
+    parser.add_argument("--policy", metavar="NAME|module:Class", default=None,
+                        help=f"the learning sessions' policy (default {cfg.policy}; see grasp-cell "
+                        "trial --help for the names)")
+    parser.add_argument("--baseline-policy", metavar="NAME|module:Class", default=None,
+                        help=f"the baseline's policy (default {cfg.baseline_policy})")
+    parser.add_argument("--backend", choices=WORLDS, default="cell",
                         help="cell: the MuJoCo workcell (default); mechanical: the Appendix A "
                         "model on the section 2 cones")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def run_from_args(args: argparse.Namespace) -> int:
-    """Run the experiment the parsed ``args`` describe (``args.number`` is "1" or "2")."""
-    from grasp_cell.report.reproduce import parse_iterations, run_experiment_command
+    """Run the experiment the parsed ``args`` describe (``args.number`` is a registry key)."""
+    from grasp_cell.cell.object_sets import load_object_set  # noqa: PLC0415 (keep --help fast)
+    from grasp_cell.report.reproduce import parse_iterations, run_experiment_command  # noqa: PLC0415
 
+    objects = None if args.objects is None else load_object_set(args.objects)
     run_experiment_command(
         args.number, sessions=args.sessions,
         iterations=None if args.iterations is None else parse_iterations(args.iterations),
         baseline_iterations=args.baseline_iterations, seeds=args.seeds, seed=args.seed,
         out=args.out, workers=args.workers, backend=args.backend,
-        progress=not args.no_progress)
+        progress=not args.no_progress, objects=objects, policy=args.policy,
+        baseline_policy=args.baseline_policy)
     return 0
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add ``experiment 1`` and ``experiment 2`` to the top-level parser."""
+    """Add ``experiment KEY`` for every experiment of the registry to the top-level parser."""
     parser = subparsers.add_parser(
-        "experiment", help="Experiments 1 and 2 (section 4): learning against the heuristic")
-    sub = parser.add_subparsers(dest="number", metavar="{1,2}")
+        "experiment", help="the experiments (section 4 and the registry): learning against the heuristic")
+    sub = parser.add_subparsers(dest="number", metavar="{" + ",".join(EXPERIMENTS) + "}")
     sub.required = True
-    helps = {"1": "five generalized cones o5, o3, o4, o1, o2; 3 sessions (Figures 13, 14)",
-             "2": "15 objects in random order; 1 session (Figures 17, 18, Table 2)"}
-    for number in ("1", "2"):
-        p = sub.add_parser(number, help=helps[number], description=f"Experiment {number}: "
-                           f"{helps[number]}.")
+    for number, entry in EXPERIMENTS.items():
+        p = sub.add_parser(number, help=entry.help, description=f"Experiment {number}: {entry.help}.")
         add_arguments(p, number)
         p.set_defaults(func=run_from_args)
 

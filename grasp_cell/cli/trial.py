@@ -16,7 +16,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "trial", help="one grasping trial: top image, grasp choice, safety, grasp, grade, put back",
         description="Place an object by hand (seeded), choose two grasp points on its top image "
-                    "(strategy s5 by default), grasp it, grade it at the side camera and put it back.",
+                    "(policy s5 by default), grasp it, grade it at the side camera and put it back.",
         epilog="Exit status: 0 when every step ran (whatever the grade; a drop during the carry "
                "grades 0 and still exits 0), 1 when a step failed (no object seen, no grasp "
                "located, unsafe grasp, unreachable, descend blocked, nothing in the gripper: grade 0 "
@@ -27,7 +27,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--mass", type=float, metavar="KG", help="override the object's mass [kg]")
     p.add_argument("--scale", type=float, metavar="S", help="scale the object's size")
     p.add_argument("--seed", type=seed_arg, default=0, metavar="N", help="trial seed (default 0)")
-    p.add_argument("--strategy", metavar="s1..s5", help="heuristic strategy (default s5)")
+    p.add_argument("--policy", metavar="NAME|module:Class",
+                   help="grasp policy: s1..s5 (heuristics), learner (section 3.7, with --memory), "
+                   "heuristic (the learner's s5 path), or your own class by import path (default s5)")
+    p.add_argument("--strategy", metavar="s1..s5", help="heuristic strategy (the same as --policy s1..s5)")
+    p.add_argument("--memory", type=Path, metavar="MEMORY.json",
+                   help="load the learner's stored grasps from this file (with --policy learner)")
     p.add_argument("--f1", type=float, metavar="MM",
                    help="explicit f1 [mm] along the main axis from the centre of mass (with --f2)")
     p.add_argument("--f2", type=float, metavar="DEG",
@@ -39,17 +44,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def _selection(args: argparse.Namespace):
-    from grasp_cell.cell.control import GraspParams, GraspPoints  # noqa: PLC0415
+def _policy(args: argparse.Namespace):
+    from grasp_cell.grasping.policies import ExplicitParams, ExplicitPoints, make_policy  # noqa: PLC0415
 
-    given = [n for n, v in (("--strategy", args.strategy), ("--f1/--f2", args.f1 is not None or args.f2 is not None),
+    given = [n for n, v in (("--policy", args.policy), ("--strategy", args.strategy),
+                            ("--f1/--f2", args.f1 is not None or args.f2 is not None),
                             ("--points", args.points)) if v]
     if len(given) > 1:
         raise ConfigError(f"choose one of {', '.join(given)}")
     if args.f1 is not None or args.f2 is not None:
         if args.f1 is None or args.f2 is None:
             raise ConfigError("--f1 and --f2 go together")
-        return GraspParams(args.f1 / 1e3, math.radians(args.f2))
+        return ExplicitParams(args.f1 / 1e3, math.radians(args.f2))
     if args.points:
         try:
             v = [float(s) for s in args.points.split(",")]
@@ -57,18 +63,20 @@ def _selection(args: argparse.Namespace):
             v = []
         if len(v) != 4:
             raise ConfigError(f"--points {args.points!r}: expected X1,Y1,X2,Y2 in pixels")
-        return GraspPoints((v[0], v[1]), (v[2], v[3]))
-    return args.strategy  # None: the default strategy
+        return ExplicitPoints((v[0], v[1]), (v[2], v[3]))
+    policy = make_policy(args.policy or args.strategy or "s5")
+    if args.memory is not None:
+        policy.load(args.memory)
+    return policy
 
 
 def run(args: argparse.Namespace) -> int:
     """Handler of ``grasp-cell trial``; exit 0 when the trial ran (any grade), 1 when a step failed."""
     from grasp_cell.cell import control  # noqa: PLC0415 (keep --help fast)
 
-    selection = _selection(args)
-    control.check_selection(selection)
+    policy = _policy(args)
     with control.Trial(args.object, mass=args.mass, scale=args.scale) as trial:
-        rec = trial.run(args.seed, selection, video=args.video)
+        rec = trial.run(args.seed, policy, video=args.video)
     out = rec.to_json()
     if args.json:
         print(json.dumps(out))

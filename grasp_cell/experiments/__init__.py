@@ -1,0 +1,8 @@
+"""Experiments (paper, section 4) as data, run on a world with grasp policies.
+
+- :mod:`.registry`: the named experiments (``EXPERIMENTS``) and :func:`experiment_config`;
+- :mod:`.runner`: units, seeds, workers, resume (:func:`run_experiment`);
+- :mod:`.results`: the trial log ``trials.csv``;
+- :mod:`.summary`: curves, targets, Table 2 and the figures;
+- :mod:`.worlds`: the worlds by name (``cell``, ``mechanical``).
+"""

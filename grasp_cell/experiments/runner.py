@@ -1,107 +1,53 @@
-"""Experiments 1 and 2 (paper, section 4): sessions x iterations x objects, with learning.
+"""Running an experiment: sessions x iterations x objects, each trial observe / propose / act.
 
-The engine is generic over a trial backend (:class:`TrialBackend`): the MuJoCo cell of issue 5,
-or the mechanical model on synthetic cones of section 2 (:class:`MechanicalBackend`). A run is
-split into independent *units* (one seed's session, or one seed's heuristic-only baseline); each
-unit starts with an empty memory, and every trial draws from its own generator, derived from
-(run seed, seed index, unit, iteration, object) with :class:`numpy.random.SeedSequence`. So the
-results depend neither on the number of workers nor on the order units run in, and a run
-resumes from ``trials.csv`` by replaying its rows into the memory
-(:meth:`grasp_cell.learning.Memory.record` is a pure function of a row).
+The engine is generic over a :class:`~grasp_cell.trial.World` (the MuJoCo cell, or the section 2
+mechanical model) and over grasp policies (:mod:`grasp_cell.grasping.policies`, by name). A run
+is split into independent *units* (one seed's session, or one seed's baseline); each unit starts
+from a fresh policy, and every trial draws from its own generators, derived from (run seed, seed
+index, unit, iteration, object) with :class:`numpy.random.SeedSequence`. So the results depend
+neither on the number of workers nor on the order units run in, and a run resumes from
+``trials.csv`` by replaying its rows into the policy (:meth:`GraspPolicy.update` with no
+observation).
 
-Outputs in the run folder: ``run.json`` (the parameters, checked on resume), ``trials.csv``,
-``summary.json``, ``memory.json`` (seed 0, last session) and ``memories/``, ``table2.csv``/``.md``,
-``grades.png`` (Figures 13/17) and ``success_examples.png`` (Figures 14/18).
+Outputs in the run folder: ``run.json`` (the parameters, checked on resume), ``trials.csv``
+(:mod:`.results`), ``summary.json``, ``memory.json`` (seed 0, last session) and ``memories/``,
+``table2.csv``/``.md``, ``grades.png`` and ``success_examples.png`` (:mod:`.summary`).
 """
 
 from __future__ import annotations
 
 import atexit
-import csv
-import io
 import json
-import math
 import multiprocessing
 import os
 import queue as queue_mod
 from collections import defaultdict
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
-from grasp_cell._io import csv_text, figure_png, write_atomic
-from grasp_cell.config import EXPERIMENT1, EXPERIMENT2, ExperimentConfig, LearningConfig
+from grasp_cell._io import write_atomic
+from grasp_cell.config import ExperimentConfig, LearningConfig
 from grasp_cell.errors import ConfigError
-from grasp_cell.learning import (
-    PATH_NONE,
-    Chooser,
-    GraspChoice,
-    GraspLocator,
-    HeuristicProposer,
-    Memory,
-    QualityFunction,
-    heuristic_grasp,
-    select_grasp,
-)
+from grasp_cell.experiments.results import CsvSink, read_trials
+from grasp_cell.experiments.summary import KIND_BASELINE, KIND_LEARN, plot_figures, summarize, write_table2
+from grasp_cell.grasping.policies import GraspPolicy, PaperLearner, make_policy, outcome_values
+from grasp_cell.learning import MEMORY_FORMAT, Memory
+from grasp_cell.trial import GraspProposal, TrialRecord, World, run_trial
 
-EXPERIMENTS: dict[str, ExperimentConfig] = {"1": EXPERIMENT1, "2": EXPERIMENT2}
+__all__ = ["RunResult", "Unit", "UnitJob", "WorldFactory", "object_order", "plan_units", "replay",
+           "replay_policy", "run_experiment", "run_unit", "trial_seed"]
 
-#: The paper's Table 2 (learned in Experiment 2): (min, max) in degrees / percent.
-PAPER_TABLE2 = {"a1": (-20.0, 17.0), "a2": (-12.0, 24.0), "d9": (-20.0, 14.0)}
-
-KIND_LEARN = "learn"
-KIND_BASELINE = "baseline"
 _KIND_CODE = {KIND_LEARN: 0, KIND_BASELINE: 1}
 _ORDER_KEY = 1_000_000  # spawn-key slot of the per-iteration object order (never an object index)
 
-CSV_FIELDS = (
-    "seed_index", "kind", "session", "iteration", "position", "object", "grade", "path",
-    "matched_example", "match_box", "source_example", "stored_example", "removed_example",
-    "a1_rad", "a2_rad", "d9", "f1", "f2_rad", "n_examples", "trial_seed", "reason",
-)
-
-
-# ---- the trial backend --------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class TrialRecord:
-    """What a backend reports of one trial. Angles [rad], d9 [fraction of h1]."""
-
-    grade: float
-    a1: float | None = None
-    a2: float | None = None
-    d9: float | None = None
-    f1: float | None = None
-    f2: float | None = None
-    reason: str | None = None  # None when the trial ran; else why it ended with grade 0
-    extra: dict[str, Any] = field(default_factory=dict)
-
-
-class TrialBackend(Protocol):
-    """Runs grasping trials. ``locate``, ``quality`` and ``propose`` code grasps on the
-    backend's silhouettes; ``run_trial`` sees the object, calls ``choose(silhouette)`` once and
-    performs and grades the chosen grasp. It never raises for a failed trial (grade 0, reason).
-    An optional attribute ``feasible(silhouette, p1, p2) -> bool`` (the safety checks) lets the
-    selection loop skip grasps that would not be performed."""
-
-    locate: GraspLocator
-    quality: QualityFunction
-    propose: HeuristicProposer
-
-    def run_trial(self, object_name: str, choose: Chooser, rng: np.random.Generator
-                  ) -> TrialRecord: ...
-
-
-#: A picklable zero-argument callable that builds a backend in a worker process.
-BackendFactory = Callable[[], TrialBackend]
-
-
-# ---- seeds and units ----------------------------------------------------------------------------
+#: A picklable zero-argument callable that builds a world in a worker process.
+WorldFactory = Callable[[], World]
 
 
 def trial_seed(run_seed: int, seed_index: int, kind: str, session: int, iteration: int,
@@ -146,98 +92,6 @@ def plan_units(config: ExperimentConfig, seeds: int, baseline: bool = True) -> l
     return units
 
 
-# ---- trials.csv ---------------------------------------------------------------------------------
-
-
-def _fmt(v: Any) -> str:
-    if v is None:
-        return ""
-    if isinstance(v, float):
-        return repr(v)  # round-trips exactly, which the resume replay relies on
-    return str(v)
-
-
-def _opt_float(s: str) -> float | None:
-    return None if s == "" else float(s)
-
-
-def _opt_int(s: str) -> int | None:
-    return None if s == "" else int(s)
-
-
-def read_trials(path: Path) -> list[dict[str, Any]]:
-    """Rows of a trials.csv, typed; a truncated last line (interrupted write) is dropped."""
-    if not path.exists():
-        return []
-    text = path.read_text(encoding="utf-8")
-    if text and not text.endswith("\n"):
-        text = text[: text.rfind("\n") + 1]  # an unterminated last line is an interrupted write
-    rows = []
-    with io.StringIO(text, newline="") as f:
-        reader = csv.DictReader(f)
-        if reader.fieldnames is not None and tuple(reader.fieldnames) != CSV_FIELDS:
-            raise ConfigError(f"{path}: unexpected columns; was it written by another version?")
-        for line, raw in enumerate(reader, start=2):
-            if None in raw or any(raw.get(k) is None for k in CSV_FIELDS):
-                raise ConfigError(f"{path}: line {line} has {len(raw)} fields, expected "
-                                  f"{len(CSV_FIELDS)}")
-            try:
-                rows.append({
-                    "seed_index": int(raw["seed_index"]), "kind": raw["kind"],
-                    "session": int(raw["session"]), "iteration": int(raw["iteration"]),
-                    "position": int(raw["position"]), "object": raw["object"],
-                    "grade": float(raw["grade"]), "path": raw["path"],
-                    "matched_example": _opt_int(raw["matched_example"]),
-                    "match_box": _opt_float(raw["match_box"]),
-                    "source_example": _opt_int(raw["source_example"]),
-                    "stored_example": _opt_int(raw["stored_example"]),
-                    "removed_example": _opt_int(raw["removed_example"]),
-                    "a1_rad": _opt_float(raw["a1_rad"]), "a2_rad": _opt_float(raw["a2_rad"]),
-                    "d9": _opt_float(raw["d9"]), "f1": _opt_float(raw["f1"]),
-                    "f2_rad": _opt_float(raw["f2_rad"]), "n_examples": int(raw["n_examples"]),
-                    "trial_seed": int(raw["trial_seed"]), "reason": raw["reason"] or None,
-                })
-            except ValueError as exc:
-                raise ConfigError(f"{path}: line {line}: invalid value ({exc})") from exc
-    return rows
-
-
-class _CsvSink:
-    """Appends rows to trials.csv, each flushed and fsynced so a crash loses at most one row."""
-
-    def __init__(self, path: Path) -> None:
-        new = not path.exists() or path.stat().st_size == 0
-        if not new:
-            _truncate_partial_line(path)
-        self._f = path.open("a", newline="", encoding="utf-8")
-        self._w = csv.writer(self._f)
-        if new:
-            self._w.writerow(CSV_FIELDS)
-            self._sync()
-
-    def _sync(self) -> None:
-        self._f.flush()
-        os.fsync(self._f.fileno())
-
-    def write(self, row: dict[str, Any]) -> None:
-        self._w.writerow([_fmt(row[k]) for k in CSV_FIELDS])
-        self._sync()
-
-    def close(self) -> None:
-        self._f.close()
-
-
-def _truncate_partial_line(path: Path) -> None:
-    """Drop an unterminated last line so that appended rows start on a fresh line."""
-    data = path.read_bytes()
-    if data and not data.endswith(b"\n"):
-        with path.open("r+b") as f:
-            f.truncate(data.rfind(b"\n") + 1)
-
-
-# ---- running one unit ---------------------------------------------------------------------------
-
-
 @dataclass(frozen=True)
 class UnitJob:
     """Everything a worker needs to run (or finish) one unit."""
@@ -248,20 +102,40 @@ class UnitJob:
     learning: LearningConfig
     done: tuple[dict[str, Any], ...]  # this unit's rows already in trials.csv
 
+    @property
+    def policy_name(self) -> str:
+        """The policy this unit runs: the experiment's learner or its baseline."""
+        return self.experiment.policy if self.unit.kind == KIND_LEARN else self.experiment.baseline_policy
 
-def replay(rows: Sequence[dict[str, Any]], learning: LearningConfig) -> Memory:
-    """Rebuild a unit's memory from its trials.csv rows (in trial order), checking each row."""
-    memory = Memory(config=learning)
+
+def _row_trial(row: dict[str, Any]) -> tuple[GraspProposal, TrialRecord]:
+    """A logged trial as the proposal and record its policy was told about."""
+    proposal = GraspProposal(path=row["path"], f1=row["f1"], f2=row["f2_rad"],
+                             matched_id=row["matched_example"], match_box=row["match_box"],
+                             source_id=row["source_example"])
+    record = TrialRecord(object=row["object"], seed=row["trial_seed"], grade=row["grade"],
+                         reason=row["reason"], path=row["path"], f1=row["f1"], f2=row["f2_rad"],
+                         a1=row["a1_rad"], a2=row["a2_rad"], d9=row["d9"])
+    return proposal, record
+
+
+def replay_policy(policy: GraspPolicy, rows: Sequence[dict[str, Any]]) -> GraspPolicy:
+    """Tell ``policy`` the logged trials (in trial order), checking each row replays."""
     for r in rows:
-        q = (r["a1_rad"], r["a2_rad"], r["d9"])
-        memory.record(grade=r["grade"], quality=None if None in q else q, f1=r["f1"],
-                      f2=r["f2_rad"], matched_id=r["matched_example"], match_box=r["match_box"])
-        if len(memory.examples) != r["n_examples"]:
+        learned = policy.update(None, *_row_trial(r))
+        if learned.get("n_examples", 0) != r["n_examples"]:
             raise ConfigError(
                 f"trials.csv: row (seed {r['seed_index']}, session {r['session']}, iteration "
                 f"{r['iteration']}, {r['object']}) does not replay: n_examples "
-                f"{r['n_examples']} != {len(memory.examples)} (different learning config?)")
-    return memory
+                f"{r['n_examples']} != {learned.get('n_examples', 0)} (different learning config?)")
+    return policy
+
+
+def replay(rows: Sequence[dict[str, Any]], learning: LearningConfig) -> Memory:
+    """The paper's learner's memory rebuilt from a unit's trials.csv rows."""
+    learner = replay_policy(PaperLearner(learning), rows)
+    assert isinstance(learner, PaperLearner)
+    return learner.memory
 
 
 def _trial_rows(job: UnitJob) -> Iterator[tuple[int, int, int, int]]:
@@ -273,10 +147,25 @@ def _trial_rows(job: UnitJob) -> Iterator[tuple[int, int, int, int]]:
             yield it, pos, oi, trial_seed(job.run_seed, u.seed_index, u.kind, u.session, it, oi)
 
 
-def run_unit(job: UnitJob, backend: TrialBackend, sink: Callable[[dict[str, Any]], None]
-             ) -> dict[str, Any]:
-    """Replay the unit's finished rows, run the rest (each row goes to ``sink`` as it ends) and
-    return the final memory as a dict."""
+def _row(job: UnitJob, it: int, pos: int, oi: int, seed: int, proposal: GraspProposal,
+         record: TrialRecord, learned: dict[str, Any]) -> dict[str, Any]:
+    u = job.unit
+    a1, a2, d9, f1, f2 = outcome_values(proposal, record)
+    return {
+        "seed_index": u.seed_index, "kind": u.kind, "session": u.session, "iteration": it,
+        "position": pos, "object": job.experiment.objects[oi], "grade": float(record.grade),
+        "path": proposal.path, "matched_example": proposal.matched_id,
+        "match_box": None if proposal.match_box is None else float(proposal.match_box),
+        "source_example": proposal.source_id, "stored_example": learned.get("stored_example"),
+        "removed_example": learned.get("removed_example"), "a1_rad": a1, "a2_rad": a2, "d9": d9,
+        "f1": f1, "f2_rad": f2, "n_examples": learned.get("n_examples", 0), "trial_seed": seed,
+        "reason": record.reason,
+    }
+
+
+def run_unit(job: UnitJob, world: World, sink: Callable[[dict[str, Any]], None]) -> dict[str, Any] | None:
+    """Replay the unit's finished rows into a fresh policy, run the rest (each row goes to
+    ``sink`` as it ends) and return the policy's final state."""
     u = job.unit
     done = sorted(job.done, key=lambda r: (r["iteration"], r["position"]))
     schedule = list(_trial_rows(job))
@@ -284,56 +173,13 @@ def run_unit(job: UnitJob, backend: TrialBackend, sink: Callable[[dict[str, Any]
         # Rows are written in trial order, so a gap means the file was edited or mixed up.
         raise ConfigError(f"trials.csv: seed {u.seed_index} {u.kind} session {u.session}: the "
                           "finished trials are not the first ones of the unit; cannot resume")
-    memory = replay(done, job.learning) if u.kind == KIND_LEARN else Memory(config=job.learning)
-    finished = {(r["iteration"], r["position"]) for r in done}
-    feasible = getattr(backend, "feasible", None)
-    for it, pos, oi, seed in schedule:
-        if (it, pos) in finished:
-            continue
-        sel_rng = np.random.default_rng((seed, 1))
-        if u.kind == KIND_LEARN:
-            def choose(sil: Any, _m: Memory = memory) -> GraspChoice:
-                return select_grasp(_m, sil, backend.locate, backend.quality, backend.propose,
-                                    sel_rng, feasible)
-        else:
-            def choose(sil: Any) -> GraspChoice:
-                return heuristic_grasp(sil, backend.locate, backend.quality, backend.propose,
-                                       sel_rng, max_tries=job.learning.max_heuristic_tries,
-                                       feasible=feasible)
-        chosen: list[GraspChoice] = []
-
-        def recording_choose(sil: Any) -> GraspChoice:
-            c = choose(sil)
-            chosen.append(c)
-            return c
-
-        rec = backend.run_trial(job.experiment.objects[oi], recording_choose,
-                                np.random.default_rng(seed))
-        c = chosen[-1] if chosen else GraspChoice(path=PATH_NONE)
-        cq = c.quality or (None, None, None)
-        a1 = rec.a1 if rec.a1 is not None else cq[0]
-        a2 = rec.a2 if rec.a2 is not None else cq[1]
-        d9 = rec.d9 if rec.d9 is not None else cq[2]
-        f1 = rec.f1 if rec.f1 is not None else c.f1
-        f2 = rec.f2 if rec.f2 is not None else c.f2
-        fl = lambda v: None if v is None else float(v)  # noqa: E731
-        row: dict[str, Any] = {
-            "seed_index": u.seed_index, "kind": u.kind, "session": u.session, "iteration": it,
-            "position": pos, "object": job.experiment.objects[oi], "grade": float(rec.grade),
-            "path": c.path, "matched_example": c.matched_id, "match_box": fl(c.match_box),
-            "source_example": c.source_id, "stored_example": None, "removed_example": None,
-            "a1_rad": fl(a1), "a2_rad": fl(a2), "d9": fl(d9), "f1": fl(f1), "f2_rad": fl(f2),
-            "n_examples": 0, "trial_seed": seed, "reason": rec.reason,
-        }
-        if u.kind == KIND_LEARN:
-            q = (row["a1_rad"], row["a2_rad"], row["d9"])
-            upd = memory.record(grade=row["grade"], quality=None if None in q else q,
-                                f1=row["f1"], f2=row["f2_rad"], matched_id=c.matched_id,
-                                match_box=row["match_box"])
-            row["stored_example"], row["removed_example"] = upd.stored, upd.removed
-            row["n_examples"] = len(memory.examples)
-        sink(row)
-    return memory.to_dict()
+    policy = replay_policy(make_policy(job.policy_name, learning_config=job.learning), done)
+    for it, pos, oi, seed in schedule[len(done):]:
+        # placement and the policy's draws come from two streams of the trial's seed
+        result = run_trial(world, job.experiment.objects[oi], policy, np.random.default_rng(seed),
+                           policy_rng=np.random.default_rng((seed, 1)))
+        sink(_row(job, it, pos, oi, seed, result.proposal, result.record, result.learned))
+    return policy.state()
 
 
 # ---- worker processes ---------------------------------------------------------------------------
@@ -341,145 +187,24 @@ def run_unit(job: UnitJob, backend: TrialBackend, sink: Callable[[dict[str, Any]
 _WORKER: dict[str, Any] = {}
 
 
-def _close(backend: Any) -> None:
-    """Close a backend that holds resources (the cell's renderers); others have no close()."""
-    close = getattr(backend, "close", None)
+def _close(world: Any) -> None:
+    """Close a world that holds resources (the cell's renderers); others have no close()."""
+    close = getattr(world, "close", None)
     if callable(close):
         close()
 
 
-def _worker_init(factory: BackendFactory, rows: Any) -> None:
-    _WORKER["factory"], _WORKER["queue"], _WORKER["backend"] = factory, rows, None
-    # the worker's backend lives as long as the process: close its renderers when it exits
-    atexit.register(lambda: _close(_WORKER["backend"]))
+def _worker_init(factory: WorldFactory, rows: Any) -> None:
+    _WORKER["factory"], _WORKER["queue"], _WORKER["world"] = factory, rows, None
+    # the worker's world lives as long as the process: close its renderers when it exits
+    atexit.register(lambda: _close(_WORKER["world"]))
 
 
-def _worker_run(job: UnitJob) -> tuple[tuple[int, str, int], dict[str, Any]]:
-    if _WORKER["backend"] is None:  # one backend (one renderer) per worker process
-        _WORKER["backend"] = _WORKER["factory"]()
-    memory = run_unit(job, _WORKER["backend"], _WORKER["queue"].put)
-    return job.unit.key, memory
-
-
-# ---- the run ------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class RunResult:
-    """Where a run wrote its outputs, and its summary."""
-
-    out: Path
-    summary: dict[str, Any]
-    trials: int  # trials run now (not replayed)
-
-
-def run_experiment(
-    experiment: ExperimentConfig,
-    backend_factory: BackendFactory,
-    out: str | os.PathLike[str],
-    *,
-    seeds: int = 1,
-    run_seed: int = 0,
-    workers: int = 1,
-    learning: LearningConfig | None = None,
-    baseline: bool = True,
-    backend_name: str = "",
-    progress: bool = True,
-    figures: bool = True,
-) -> RunResult:
-    """Run (or resume) an experiment into ``out``; see the module docstring for the outputs."""
-    from tqdm import tqdm
-
-    if seeds < 1 or workers < 1:
-        raise ConfigError(f"seeds ({seeds}) and workers ({workers}) must be >= 1")
-    learning = learning or LearningConfig()
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    params = {
-        "experiment": asdict(experiment), "seeds": seeds, "run_seed": run_seed,
-        "baseline": baseline, "backend": backend_name, "learning": asdict(learning),
-    }
-    params = json.loads(json.dumps(params))  # tuples -> lists, as read back
-    run_file = out / "run.json"
-    if run_file.exists():
-        old = json.loads(run_file.read_text(encoding="utf-8"))
-        if old != params:
-            diff = sorted(k for k in params if old.get(k) != params[k])
-            raise ConfigError(f"{run_file}: {out} holds a run with other parameters "
-                              f"({', '.join(diff)}); use another --out")
-    else:
-        _write_json(run_file, params)
-
-    csv_path = out / "trials.csv"
-    done_rows = read_trials(csv_path)
-    units = plan_units(experiment, seeds, baseline)
-    by_unit: dict[tuple[int, str, int], list[dict[str, Any]]] = defaultdict(list)
-    for r in done_rows:
-        by_unit[(r["seed_index"], r["kind"], r["session"])].append(r)
-    jobs = [UnitJob(u, experiment, run_seed, learning, tuple(by_unit.get(u.key, ())))
-            for u in units]
-    total = sum(u.iterations for u in units) * len(experiment.objects)
-    sink = _CsvSink(csv_path)
-    bar = tqdm(total=total, initial=len(done_rows), disable=not progress, unit="trial",
-               desc=experiment.name, dynamic_ncols=True)
-    memories: dict[tuple[int, str, int], dict[str, Any]] = {}
-    ran = 0
-
-    def take(row: dict[str, Any]) -> None:
-        nonlocal ran
-        sink.write(row)
-        ran += 1
-        bar.update(1)
-
-    try:
-        if workers == 1:
-            backend = backend_factory()
-            try:
-                for job in jobs:
-                    memories[job.unit.key] = run_unit(job, backend, take)
-            finally:
-                _close(backend)
-        else:
-            ctx = multiprocessing.get_context("spawn")
-            rows_q = ctx.Queue()
-            # Longest units first so the last worker is not left with a long tail.
-            ordered = sorted(jobs, key=lambda j: -(j.unit.iterations - len(j.done)))
-            pool = ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx,
-                                       initializer=_worker_init,
-                                       initargs=(backend_factory, rows_q))
-            try:
-                pending = {pool.submit(_worker_run, j) for j in ordered}
-                while pending:
-                    _drain(rows_q, take, timeout=0.2)
-                    finished, pending = wait(pending, timeout=0, return_when=FIRST_COMPLETED)
-                    for fut in finished:
-                        key, mem = fut.result()
-                        memories[key] = mem
-                # Rows put just before a worker returned may still be in the pipe.
-                while ran < total - len(done_rows):
-                    if not _drain(rows_q, take, timeout=5.0):
-                        break
-            finally:
-                # On an error or Ctrl-C do not wait for the queued units: resume redoes them.
-                pool.shutdown(wait=True, cancel_futures=True)
-    finally:
-        bar.close()
-        sink.close()
-
-    rows = read_trials(csv_path)
-    mem_dir = out / "memories"
-    for (k, kind, s), mem in memories.items():
-        if kind == KIND_LEARN:
-            Memory.from_dict(mem).save(mem_dir / f"seed{k}-session{s}.json")
-    last = len(experiment.iterations) - 1
-    Memory.from_dict(memories[(0, KIND_LEARN, last)]).save(out / "memory.json")
-    finals = [Memory.from_dict(memories[(k, KIND_LEARN, last)]) for k in range(seeds)]
-    summary = summarize(rows, experiment, seeds, finals, learning)
-    _write_json(out / "summary.json", summary)
-    write_table2(finals, out)
-    if figures:
-        plot_figures(summary, experiment, out)
-    return RunResult(out=out, summary=summary, trials=ran)
+def _worker_run(job: UnitJob) -> tuple[tuple[int, str, int], dict[str, Any] | None]:
+    if _WORKER["world"] is None:  # one world (one set of renderers) per worker process
+        _WORKER["world"] = _WORKER["factory"]()
+    state = run_unit(job, _WORKER["world"], _WORKER["queue"].put)
+    return job.unit.key, state
 
 
 def _drain(q: Any, take: Callable[[dict[str, Any]], None], timeout: float) -> bool:
@@ -495,317 +220,145 @@ def _drain(q: Any, take: Callable[[dict[str, Any]], None], timeout: float) -> bo
         return got
 
 
+# ---- the run ------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """Where a run wrote its outputs, and its summary."""
+
+    out: Path
+    summary: dict[str, Any]
+    trials: int  # trials run now (not replayed)
+
+
 def _write_json(path: Path, data: Any) -> None:
     write_atomic(path, json.dumps(data, indent=1) + "\n")
 
 
-# ---- summary, Table 2, figures ------------------------------------------------------------------
+def _check_params(out: Path, params: dict[str, Any]) -> None:
+    """Write run.json, or check that the run in ``out`` has the same parameters."""
+    params = json.loads(json.dumps(params))  # tuples -> lists, as read back
+    run_file = out / "run.json"
+    if run_file.exists():
+        old = json.loads(run_file.read_text(encoding="utf-8"))
+        if old != params:
+            diff = sorted(k for k in params if old.get(k) != params[k])
+            raise ConfigError(f"{run_file}: {out} holds a run with other parameters "
+                              f"({', '.join(diff)}); use another --out")
+    else:
+        _write_json(run_file, params)
 
 
-def _ci95(values: Sequence[float]) -> tuple[float, float]:
-    """Mean and the half-width of its 95% confidence interval (Student t; 0 for one value)."""
-    from scipy import stats
-
-    v = np.asarray(values, float)
-    if len(v) < 2:
-        return float(v.mean()), 0.0
-    return float(v.mean()), float(stats.t.ppf(0.975, len(v) - 1) * v.std(ddof=1)
-                                  / math.sqrt(len(v)))
-
-
-def iteration_stats(rows: Sequence[dict[str, Any]], success_grade: float
-                    ) -> dict[tuple[int, str, int], list[dict[str, float]]]:
-    """Per unit, per iteration: average and minimal grade, success rate [%], examples."""
-    groups: dict[tuple[int, str, int], dict[int, list[dict[str, Any]]]] = defaultdict(
-        lambda: defaultdict(list))
-    for r in rows:
-        groups[(r["seed_index"], r["kind"], r["session"])][r["iteration"]].append(r)
-    result = {}
-    for key, its in groups.items():
-        stats_ = []
-        for it in sorted(its):
-            rs = sorted(its[it], key=lambda r: r["position"])
-            g = np.array([r["grade"] for r in rs])
-            stats_.append({"average": float(g.mean()), "minimum": float(g.min()),
-                           "success": float(100.0 * np.mean(g >= success_grade)),
-                           "examples": float(rs[-1]["n_examples"])})
-        result[key] = stats_
-    return result
-
-
-def summarize(rows: Sequence[dict[str, Any]], experiment: ExperimentConfig, seeds: int,
-              finals: Sequence[Memory], learning: LearningConfig) -> dict[str, Any]:
-    """summary.json: curves (mean and 95% band over seeds), baseline, last-five targets."""
-    st = iteration_stats(rows, learning.success_grade)
-    measures = ("average", "minimum", "success", "examples")
-    sessions = []
-    for s, n in enumerate(experiment.iterations):
-        curves = {}
-        for m in measures:
-            per_it = [[st[(k, KIND_LEARN, s)][i][m] for k in range(seeds)] for i in range(n)]
-            ci = [_ci95(v) for v in per_it]
-            curves[m] = {"mean": [c[0] for c in ci], "ci95": [c[1] for c in ci]}
-        last5 = {m: _ci95([np.mean([x[m] for x in st[(k, KIND_LEARN, s)][-5:]])
-                           for k in range(seeds)])[0] for m in ("average", "minimum", "success")}
-        sessions.append({"session": s, "iterations": n, "curves": curves, "last5": last5})
-    result: dict[str, Any] = {"experiment": experiment.name, "objects": list(experiment.objects),
-                              "seeds": seeds, "trials": len(rows), "sessions": sessions}
-    base_keys = [(k, KIND_BASELINE, 0) for k in range(seeds) if (k, KIND_BASELINE, 0) in st]
-    if base_keys:
-        base = {m: _ci95([np.mean([x[m] for x in st[key]]) for key in base_keys])
-                for m in ("average", "minimum", "success")}
-        result["baseline"] = {m: {"mean": v[0], "ci95": v[1]} for m, v in base.items()}
-        # The issue's targets, per seed: last five iterations of each session minus baseline.
-        gains: dict[str, list[float]] = {"average": [], "success": []}
-        for k in range(seeds):
-            b = {m: np.mean([x[m] for x in st[(k, KIND_BASELINE, 0)]]) for m in gains}
-            for s in range(len(experiment.iterations)):
-                for m in gains:
-                    gains[m].append(float(np.mean([x[m] for x in st[(k, KIND_LEARN, s)][-5:]])
-                                          - b[m]))
-        result["gain_last5"] = {m: {"mean": _ci95(v)[0], "ci95": _ci95(v)[1], "min": min(v)}
-                                for m, v in gains.items()}
-    paths: dict[str, int] = defaultdict(int)
-    for r in rows:
-        if r["kind"] == KIND_LEARN:
-            paths[r["path"]] += 1
-    result["paths"] = dict(sorted(paths.items()))
-    result["final_examples"] = [len(m.examples) for m in finals]
-    result["final_ranges"] = [_ranges_paper_units(m) for m in finals]
-    return result
+def _run_jobs(jobs: list[UnitJob], factory: WorldFactory, workers: int, take: Callable[[dict[str, Any]], None],
+              expected: Callable[[], bool]) -> dict[tuple[int, str, int], dict[str, Any] | None]:
+    """Every job's final policy state; rows go to ``take`` as trials end, in any order."""
+    states: dict[tuple[int, str, int], dict[str, Any] | None] = {}
+    if workers == 1:
+        world = factory()
+        try:
+            for job in jobs:
+                states[job.unit.key] = run_unit(job, world, take)
+        finally:
+            _close(world)
+        return states
+    ctx = multiprocessing.get_context("spawn")  # a forked renderer hangs (shared notes)
+    rows_q = ctx.Queue()
+    # Longest units first so the last worker is not left with a long tail.
+    ordered = sorted(jobs, key=lambda j: -(j.unit.iterations - len(j.done)))
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx,
+                               initializer=_worker_init, initargs=(factory, rows_q))
+    try:
+        pending = {pool.submit(_worker_run, j) for j in ordered}
+        while pending:
+            _drain(rows_q, take, timeout=0.2)
+            finished, pending = wait(pending, timeout=0, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                key, state = fut.result()
+                states[key] = state
+        # Rows put just before a worker returned may still be in the pipe.
+        while expected():
+            if not _drain(rows_q, take, timeout=5.0):
+                break
+    finally:
+        # On an error or Ctrl-C do not wait for the queued units: resume redoes them.
+        pool.shutdown(wait=True, cancel_futures=True)
+    return states
 
 
-def _ranges_paper_units(memory: Memory) -> dict[str, list[float]]:
-    r = memory.ranges()
-    scale = (180.0 / math.pi, 180.0 / math.pi, 100.0)  # deg, deg, percent
-    return {name: [r.low[i] * scale[i], r.high[i] * scale[i]]
-            for i, name in enumerate(("a1", "a2", "d9"))}
+def _memories(states: dict[tuple[int, str, int], dict[str, Any] | None]) -> dict[tuple[int, int], Memory]:
+    """The learning units' memories (for policies whose state is the paper's memory)."""
+    return {(k, s): Memory.from_dict(st) for (k, kind, s), st in states.items()
+            if kind == KIND_LEARN and isinstance(st, dict) and st.get("format") == MEMORY_FORMAT}
 
 
-def table2_rows(finals: Sequence[Memory]) -> list[dict[str, Any]]:
-    """Learned ranges (mean over the seeds' final memories) beside the paper's Table 2."""
-    ranges = [_ranges_paper_units(m) for m in finals]
-    rows = []
-    for name, (pmin, pmax) in PAPER_TABLE2.items():
-        lo = [r[name][0] for r in ranges]
-        hi = [r[name][1] for r in ranges]
-        rows.append({"feature": name, "unit": "deg" if name != "d9" else "%",
-                     "min": float(np.mean(lo)), "min_sd": float(np.std(lo)),
-                     "max": float(np.mean(hi)), "max_sd": float(np.std(hi)),
-                     "paper_min": pmin, "paper_max": pmax,
-                     "examples": float(np.mean([len(m.examples) for m in finals])),
-                     "good_trials": float(np.mean([m.n_good for m in finals]))})
-    return rows
+def run_experiment(
+    experiment: ExperimentConfig,
+    world_factory: WorldFactory,
+    out: str | os.PathLike[str],
+    *,
+    seeds: int = 1,
+    run_seed: int = 0,
+    workers: int = 1,
+    learning: LearningConfig | None = None,
+    baseline: bool = True,
+    backend_name: str = "",
+    progress: bool = True,
+    figures: bool = True,
+) -> RunResult:
+    """Run (or resume) an experiment into ``out``; see the module docstring for the outputs."""
+    if seeds < 1 or workers < 1:
+        raise ConfigError(f"seeds ({seeds}) and workers ({workers}) must be >= 1")
+    for name in (experiment.policy, experiment.baseline_policy):
+        make_policy(name)  # an unknown or broken policy fails before any trial runs
+    learning = learning or LearningConfig()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    _check_params(out, {"experiment": asdict(experiment), "seeds": seeds, "run_seed": run_seed,
+                        "baseline": baseline, "backend": backend_name, "learning": asdict(learning)})
+    csv_path = out / "trials.csv"
+    done_rows = read_trials(csv_path)
+    units = plan_units(experiment, seeds, baseline)
+    by_unit: dict[tuple[int, str, int], list[dict[str, Any]]] = defaultdict(list)
+    for r in done_rows:
+        by_unit[(r["seed_index"], r["kind"], r["session"])].append(r)
+    jobs = [UnitJob(u, experiment, run_seed, learning, tuple(by_unit.get(u.key, ()))) for u in units]
+    total = sum(u.iterations for u in units) * len(experiment.objects)
+    sink = CsvSink(csv_path)
+    bar = tqdm(total=total, initial=len(done_rows), disable=not progress, unit="trial",
+               desc=experiment.name, dynamic_ncols=True)
+    ran = 0
+
+    def take(row: dict[str, Any]) -> None:
+        nonlocal ran
+        sink.write(row)
+        ran += 1
+        bar.update(1)
+
+    try:
+        states = _run_jobs(jobs, world_factory, workers, take, lambda: ran < total - len(done_rows))
+    finally:
+        bar.close()
+        sink.close()
+    summary = _finish(out, experiment, seeds, learning, states, figures)
+    return RunResult(out=out, summary=summary, trials=ran)
 
 
-def write_table2(finals: Sequence[Memory], out: Path) -> list[dict[str, Any]]:
-    """table2.csv and table2.md in ``out``."""
-    rows = table2_rows(finals)
-    write_atomic(out / "table2.csv", csv_text([list(rows[0]), *([r[k] for k in rows[0]] for r in rows)]))
-    lines = ["| feature | unit | ours min | ours max | paper min | paper max |",
-             "|---|---|---|---|---|---|"]
-    sd = len(finals) > 1
-    for r in rows:
-        lo = f"{r['min']:.1f}" + (f" ± {r['min_sd']:.1f}" if sd else "")
-        hi = f"{r['max']:.1f}" + (f" ± {r['max_sd']:.1f}" if sd else "")
-        lines.append(f"| {r['feature']} | {r['unit']} | {lo} | {hi} | {r['paper_min']:g} | "
-                     f"{r['paper_max']:g} |")
-    lines += ["", f"Ours: {rows[0]['examples']:.1f} stored examples after "
-              f"{rows[0]['good_trials']:.1f} good trials (mean over {len(finals)} seed(s)); "
-              "paper: 52 examples after 199 good trials (Experiment 2)."]
-    write_atomic(out / "table2.md", "\n".join(lines) + "\n")
-    return rows
-
-
-def plot_figures(summary: dict[str, Any], experiment: ExperimentConfig, out: Path
-                 ) -> list[Path]:
-    """grades.png (Figures 13/17) and success_examples.png (Figures 14/18)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    n_obj = len(experiment.objects)
-    titles = {"average": "average grade", "minimum": "minimal grade",
-              "success": "success rate (grade ≥ 80) [%]", "examples": "stored examples"}
-    paths = []
-    for fname, pair in (("grades.png", ("average", "minimum")),
-                        ("success_examples.png", ("success", "examples"))):
-        fig, axes = plt.subplots(1, 2, figsize=(11, 4))
-        for ax, m in zip(axes, pair):
-            for s in summary["sessions"]:
-                x = n_obj * (np.arange(s["iterations"]) + 1)
-                mean = np.array(s["curves"][m]["mean"])
-                ci = np.array(s["curves"][m]["ci95"])
-                line, = ax.plot(x, mean, marker="o", ms=3, label=f"session {s['session'] + 1}")
-                if np.any(ci > 0):
-                    # grades and rates live in [0, 100]; a normal band would spill past them
-                    lo, hi = (0.0, 100.0) if m != "examples" else (0.0, np.inf)
-                    ax.fill_between(x, np.clip(mean - ci, lo, hi), np.clip(mean + ci, lo, hi),
-                                    color=line.get_color(), alpha=0.2)
-            if m in summary.get("baseline", {}):
-                b = summary["baseline"][m]
-                ax.axhline(b["mean"], color="k", ls="--", label="heuristic baseline")
-                if b["ci95"] > 0:
-                    ax.axhspan(b["mean"] - b["ci95"], b["mean"] + b["ci95"], color="k",
-                               alpha=0.08)
-            ax.set_xlabel("trials")
-            ax.set_ylabel(titles[m])
-            if m != "examples":
-                ax.set_ylim(0, 105)
-            ax.grid(alpha=0.3)
-            ax.legend(fontsize=8)
-        band = " (mean and 95% band over seeds)" if summary["seeds"] > 1 else ""
-        fig.suptitle(f"{experiment.name}{band}")
-        fig.tight_layout()
-        p = out / fname
-        figure_png(fig, p, dpi=110)
-        plt.close(fig)
-        paths.append(p)
-    return paths
-
-
-# ---- the mechanical-model backend (section 2's simulation) --------------------------------------
-
-
-class MechanicalBackend:
-    """Trials graded by the Appendix A mechanical model on the section 2 synthetic cones.
-
-    Objects are named ``cone00`` .. ``cone19`` (the study's cones, :func:`grasp_cell.study.tables.
-    prepare_objects`). Each trial places the cone "by hand": its image is turned about the
-    cone's centre of mass by a random angle and shifted to near the image centre (the trial
-    generator draws both; ``random_pose=False`` keeps the study's fixed image). It then analyses
-    the image, asks the chooser for a grasp, runs the Appendix B safety checks (an unsafe grasp
-    grades 0, as in the study) and grades the grasp. Grasp points are boundary indices; f1 [px]
-    and f2 [rad] as in :mod:`grasp_cell.grasping.strategies`.
-    """
-
-    #: Standard deviation of the hand placement's offset from the image centre [px].
-    placement_sigma_px = 6.0
-
-    def __init__(self, study: Any = None, random_pose: bool = True) -> None:
-        from grasp_cell.grasping import strategies
-        from grasp_cell.study import tables as study_mod
-        from grasp_cell.config import StudyConfig
-
-        self.config = study if study is not None else StudyConfig()
-        self._objects = {f"cone{i:02d}": o
-                         for i, o in enumerate(study_mod.prepare_objects(self.config))}
-        self._s5 = strategies.get_strategy("s5", self.config.strategies)
-        self._side = 1 if self.config.strategies.p1_side != "-Y" else -1
-        self.random_pose = random_pose
-
-    def _placed(self, obj: Any, rng: np.random.Generator) -> tuple[Any, Any]:
-        """(silhouette, mass properties) of the cone placed at a random pose; the study's
-        fixed image where no drawn pose fits the image (after 20 draws)."""
-        import cv2
-
-        from grasp_cell.study import mechanics
-        from grasp_cell import vision
-        from grasp_cell.errors import VisionError
-
-        h, w = obj.cone.image.shape
-        com = obj.cone.com_xy()
-        outline = obj.cone.outline()
-        bg = self.config.cones.background_grey
-        for _ in range(20):
-            theta = float(rng.uniform(-180.0, 180.0))
-            offset = rng.normal(0.0, self.placement_sigma_px, 2)
-            m = cv2.getRotationMatrix2D((float(com[0]), float(com[1])), theta, 1.0)
-            moved = outline @ m[:, :2].T + m[:, 2]
-            lo, hi = moved.min(axis=0), moved.max(axis=0)
-            m[:, 2] += np.array([w - 1, h - 1]) / 2.0 - (lo + hi) / 2.0 + offset
-            moved = outline @ m[:, :2].T + m[:, 2]
-            margin = self.config.cones.margin_px
-            if moved.min() < margin or np.any(moved.max(axis=0) > np.array([w, h]) - 1 - margin):
-                continue
-            image = cv2.warpAffine(obj.cone.image, m, (w, h), flags=cv2.INTER_LINEAR,
-                                   borderValue=bg)
-            try:
-                sil = vision.analyse(image)
-            except VisionError:
-                continue
-            props = mechanics.mass_properties(sil.mask, sil.center, sil.axis,
-                                              self.config.cones.m_per_px, self.config.mechanics)
-            return sil, props
-        return obj.sil, obj.props
-
-    @property
-    def object_names(self) -> tuple[str, ...]:
-        """The objects this backend can run trials on."""
-        return tuple(self._objects)
-
-    def locate(self, sil: Any, f1: float, f2: float) -> tuple[int, int] | None:
-        """Boundary indices of the grasp located by (f1 [px], f2 [rad]), or None."""
-        from grasp_cell.grasping import strategies
-
-        if not (math.isfinite(f1) and math.isfinite(f2)):
-            return None
-        g = strategies.locate(sil, f1, f2, self._side)
-        return None if isinstance(g, strategies.Failure) else (g.i1, g.i2)
-
-    def quality(self, sil: Any, i1: int, i2: int) -> tuple[float, float, float] | None:
-        """(a1, a2, d9) of the grasp on boundary indices i1, i2 (features a1, a2, d9)."""
-        from grasp_cell.grasping import features
-
-        f = features.features(sil, i1, i2)
-        q = (f["a1"], f["a2"], f["d9"])
-        return q if all(math.isfinite(v) for v in q) else None
-
-    def propose(self, sil: Any, rng: np.random.Generator) -> tuple[float, float] | None:
-        """One s5 draw's (f1, f2), or None when the draw could not locate a grasp."""
-        from grasp_cell.grasping import strategies
-
-        g = self._s5.draw(sil, rng)
-        return None if isinstance(g, strategies.Failure) else (g.f1, g.f2)
-
-    def feasible(self, sil: Any, i1: int, i2: int) -> bool:
-        """The Appendix B safety checks (always True when the study does not apply them)."""
-        from grasp_cell.grasping import safety
-
-        if not self.config.apply_safety:
-            return True
-        pts = sil.boundary.astype(float)
-        return int(safety.check_batch(sil.mask, pts[i1], pts[i2], self.config.cones.m_per_px,
-                                      self.config.safety)[0]) == safety.OK
-
-    def run_trial(self, object_name: str, choose: Chooser, rng: np.random.Generator
-                  ) -> TrialRecord:
-        """Grade the chosen grasp on the named cone with the mechanical model."""
-        from grasp_cell.study import mechanics
-        from grasp_cell.grasping import safety
-
-        obj = self._objects.get(object_name)
-        if obj is None:
-            raise ConfigError(f"object {object_name!r}: the mechanical backend has "
-                              f"{', '.join(self._objects)}")
-        sil, props = self._placed(obj, rng) if self.random_pose else (obj.sil, obj.props)
-        c = choose(sil)
-        if c.p1 is None or c.quality is None:
-            return TrialRecord(0.0, f1=c.f1, f2=c.f2, reason="no grasp located")
-        a1, a2, d9 = c.quality
-        pts = sil.boundary.astype(float)
-        p1, p2 = pts[c.p1], pts[c.p2]
-        m_per_px = self.config.cones.m_per_px
-        if self.config.apply_safety:
-            code = int(safety.check_batch(sil.mask, p1, p2, m_per_px, self.config.safety)[0])
-            if code != safety.OK:
-                return TrialRecord(0.0, a1, a2, d9, c.f1, c.f2, reason=safety.REASONS[code])
-        g = float(mechanics.grade_grasps(props, p1, p2, np.array([a1]), np.array([a2]),
-                                         m_per_px, self.config.mechanics)[0])
-        return TrialRecord(g, a1, a2, d9, c.f1, c.f2)
-
-
-def mechanical_experiment(number: str) -> ExperimentConfig:
-    """Experiment 1 or 2 with the study's cones in place of the cell's objects: Experiment 1
-    on cones 0-4 in the paper's order (o5, o3, o4, o1, o2 -> cone04, cone02, cone03, cone00,
-    cone01), Experiment 2 on cones 0-14 in random order."""
-    from dataclasses import replace
-
-    if number == "1":
-        return replace(EXPERIMENT1, name="experiment1-mechanics",
-                       objects=tuple(f"cone{int(o[1:]) - 1:02d}" for o in EXPERIMENT1.objects))
-    if number == "2":
-        return replace(EXPERIMENT2, name="experiment2-mechanics",
-                       objects=tuple(f"cone{i:02d}" for i in range(len(EXPERIMENT2.objects))))
-    raise ConfigError(f"experiment {number!r}: choose 1 or 2")
+def _finish(out: Path, experiment: ExperimentConfig, seeds: int, learning: LearningConfig,
+            states: dict[tuple[int, str, int], dict[str, Any] | None], figures: bool) -> dict[str, Any]:
+    """Write the memories, summary.json, Table 2 and the figures of a finished run."""
+    rows = read_trials(out / "trials.csv")
+    memories = _memories(states)
+    for (k, s), mem in memories.items():
+        mem.save(out / "memories" / f"seed{k}-session{s}.json")
+    last = len(experiment.iterations) - 1
+    finals = [memories[(k, last)] for k in range(seeds) if (k, last) in memories]
+    if (0, last) in memories:
+        memories[(0, last)].save(out / "memory.json")
+    summary = summarize(rows, experiment, seeds, finals, learning)
+    _write_json(out / "summary.json", summary)
+    if finals:
+        write_table2(finals, out)
+    if figures:
+        plot_figures(summary, experiment, out)
+    return summary

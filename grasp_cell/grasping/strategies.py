@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from grasp_cell import vision
 from grasp_cell.config import StrategyConfig
 from grasp_cell.errors import ConfigError
 
@@ -66,8 +67,6 @@ def perpendicular(axis: np.ndarray) -> np.ndarray:
 
 def find_p1(sil: Silhouette, f1: float, side: int = 1) -> int | Failure:
     """Boundary index of p1: from the centre along +X by ``f1`` [px] to t1, then along side*Y."""
-    from grasp_cell import vision
-
     t1 = np.asarray(sil.center, float) + f1 * np.asarray(sil.axis, float)
     col, row = int(round(t1[0])), int(round(t1[1]))
     h, w = sil.mask.shape
@@ -83,8 +82,6 @@ def find_p1(sil: Silhouette, f1: float, side: int = 1) -> int | Failure:
 
 def find_p2(sil: Silhouette, i1: int, f2: float) -> int | Failure:
     """Boundary index of p2: from p1 at angle ``f2`` [rad] from its internal normal."""
-    from grasp_cell import vision
-
     n1 = vision.internal_normal(sil, i1)
     if n1 is None:
         return Failure("no internal normal at p1 (curvature too high)")
@@ -110,8 +107,6 @@ def locate(sil: Silhouette, f1: float, f2: float, side: int = 1) -> Grasp | Fail
 
 def angle_to_center(sil: Silhouette, i1: int) -> float:
     """Signed angle [rad] from the internal normal at p1 to the direction p1 -> centre."""
-    from grasp_cell import vision
-
     n1 = vision.internal_normal(sil, i1)
     v = np.asarray(sil.center, float) - sil.boundary[i1]
     return math.atan2(n1[0] * v[1] - n1[1] * v[0], float(n1 @ v))
@@ -153,8 +148,6 @@ class S1(Strategy):
     name = "s1"
 
     def draw(self, sil: Silhouette, rng: np.random.Generator) -> Grasp | Failure:
-        from grasp_cell import vision
-
         i1, i2 = (int(i) for i in rng.choice(len(sil.boundary), size=2, replace=False))
         if vision.internal_normal(sil, i1) is None or vision.internal_normal(sil, i2) is None:
             return Failure("no internal normal at p1 or p2 (curvature too high)")
@@ -238,12 +231,34 @@ class S5(_AxisStrategy):
         return float(np.clip(shift, -self.config.s5_bias_max, self.config.s5_bias_max))
 
 
+class CellS5(S5):
+    """s5 as a person places grasps on a real object: f1 ~ N(0, sigma_length * (h1 + h2)).
+
+    The study's s5 (StrategyConfig.s5_f1_sigma_h1, calibrated on the section 2 cones for Table 1)
+    scales f1's spread by h1, the shorter side; on the cell's elongated, lopsided objects (hammer,
+    dinosaur, doll: h2 up to ~2.5 h1) that keeps every grasp in the middle third of the short side.
+    Here the spread is a fraction of the whole length; f2 is the study's s5 unchanged.
+    """
+
+    def __init__(self, config: StrategyConfig = StrategyConfig(), sigma_length: float = 0.25) -> None:
+        super().__init__(config)
+        self.sigma_length = float(sigma_length)
+
+    def f1_sigma(self, sil: Silhouette) -> float:
+        """f1's standard deviation [px]: sigma_length * (h1 + h2), the whole length."""
+        return self.sigma_length * (sil.h1 + sil.h2)
+
+
 #: The registry of heuristic strategies by name.
 STRATEGIES: dict[str, type[Strategy]] = {cls.name: cls for cls in (S1, S2, S3, S4, S5)}
 
 
-def get_strategy(name: str, config: StrategyConfig = StrategyConfig()) -> Strategy:
-    """The strategy called ``name`` (s1..s5) with ``config``."""
+def get_strategy(name: str, config: StrategyConfig = StrategyConfig(), *,
+                 sigma_length: float | None = None) -> Strategy:
+    """The strategy called ``name`` (s1..s5) with ``config``; for "s5", ``sigma_length`` gives
+    the cell's spread of f1 over the whole length (:class:`CellS5`)."""
+    if name == "s5" and sigma_length is not None:
+        return CellS5(config, sigma_length)
     try:
         return STRATEGIES[name](config)
     except KeyError:
