@@ -43,6 +43,9 @@ class WorkcellConfig:
     #: ... for this long [s]; the settling is cut off after settle_max_s.
     settle_hold_s: float = 0.02
     settle_max_s: float = 1.0
+    #: the pads' friction (sliding, torsional [m], rolling [m]) set on the compiled model through
+    #: MjSpec; None keeps assets/gripper.xml's (what the cell was calibrated with)
+    pad_friction: tuple[float, float, float] | None = None
 
 
 @dataclass(frozen=True)

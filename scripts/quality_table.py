@@ -19,9 +19,9 @@ the mean over ``--seeds`` placements (random yaw and position). Writes ``quality
 
     python scripts/quality_table.py [--seeds 5] [--out out/quality] [--pad-friction MU]
 
-``--pad-friction`` composes a copy of the cell (scenes/ and assets/ copied to a temporary folder,
-the pad's sliding friction replaced; the files in the repository are untouched) to show that the
-wedge's threshold follows the friction angle atan(MU).
+``--pad-friction`` sets the pads' sliding friction on the compiled model through MjSpec
+(``WorkcellConfig.pad_friction``; the torsion and rolling friction and the files stay as they are)
+to show that the wedge's threshold follows the friction angle atan(MU).
 """
 
 from __future__ import annotations
@@ -29,20 +29,20 @@ from __future__ import annotations
 import argparse
 import csv
 import math
-import shutil
 import statistics
-import tempfile
 from pathlib import Path
 
 import grasp_cell.cell  # noqa: F401  (selects the OpenGL backend before mujoco is imported)
 import numpy as np
 import trimesh
 
+import mujoco
 from grasp_cell.cell import calibration, control, objects
-from grasp_cell.config import ROOT_DIR, TrialConfig, WorkcellConfig
+from grasp_cell.cell.workcell import PAD_GEOMS
+from grasp_cell.config import TrialConfig, WorkcellConfig
+from grasp_cell.grasping.policies import ExplicitParams, ExplicitPoints
+from grasp_cell.trial import TrialRecord
 
-#: the pad's friction as written in assets/gripper.xml (slide, torsion, roll)
-PAD_FRICTION = 'friction="1.0 0.01 0.0001"'
 
 FIELDS = ("object", "mass_kg", "sweep", "value", "safety", "n", "mean_grade", "min_grade", "max_grade",
           "mean_sag_true_mm", "dropped", "not_performed", "mean_a1_deg", "mean_a2_deg", "reasons")
@@ -105,19 +105,19 @@ def bar_rows(mass: float, seeds: int) -> list[dict]:
     spec = bar(mass)
     with control.Trial(spec) as t:
         for f1_mm in (0, 10, 20, 30, 40, 50, 60, 70, 80):
-            recs = [t.run(s, control.GraspParams(f1_mm / 1e3, 0.0)) for s in range(seeds)]
+            recs = [t.run(s, ExplicitParams(f1_mm / 1e3, 0.0)) for s in range(seeds)]
             rows.append(_row(spec.name, mass, "f1_mm", f1_mm, True, recs))
         for f2_deg in (0, 10, 20, 30, 40, 50):
-            recs = [t.run(s, control.GraspParams(0.0, math.radians(f2_deg))) for s in range(seeds)]
+            recs = [t.run(s, ExplicitParams(0.0, math.radians(f2_deg))) for s in range(seeds)]
             rows.append(_row(spec.name, mass, "f2_deg", f2_deg, True, recs))
     with control.Trial(spec, config=TrialConfig(apply_safety=False), calib=t.calib) as t:
         for f2_deg in (10, 20, 30, 40, 50):
-            recs = [t.run(s, control.GraspParams(0.0, math.radians(f2_deg))) for s in range(seeds)]
+            recs = [t.run(s, ExplicitParams(0.0, math.radians(f2_deg))) for s in range(seeds)]
             rows.append(_row(spec.name, mass, "f2_deg", f2_deg, False, recs))
     return rows
 
 
-def wedge_trial(t: control.Trial, spec: objects.ObjectSpec, x_grasp: float, seed: int) -> control.TrialRecord:
+def wedge_trial(t: control.Trial, spec: objects.ObjectSpec, x_grasp: float, seed: int) -> TrialRecord:
     """One trial across the wedge's two slanted sides at ``x_grasp`` [m] (object frame).
 
     The placement is read from MuJoCo to aim the grasp: this measures the physics of the grasp,
@@ -132,19 +132,15 @@ def wedge_trial(t: control.Trial, spec: objects.ObjectSpec, x_grasp: float, seed
     half = float(spec.vertices[:, 1].max()) * (1 - (x_grasp + third) / (3 * third)) - 0.002
     pts = [pos[:2] + x_grasp * ax + side * half * ay for side in (1, -1)]
     px = t.calib.robot_to_image(np.array(pts), t.map_height)
-    return t.run(seed, control.GraspPoints(tuple(px[0]), tuple(px[1])))
+    return t.run(seed, ExplicitPoints(tuple(px[0]), tuple(px[1])))
 
 
-def composed_cell(folder: Path, pad_friction: float) -> WorkcellConfig:
-    """A copy of the cell in ``folder`` whose pads slide with ``pad_friction``."""
-    shutil.copytree(ROOT_DIR / "scenes", folder / "scenes")
-    shutil.copytree(ROOT_DIR / "assets", folder / "assets")
-    gripper = folder / "assets" / "gripper.xml"
-    text = gripper.read_text()
-    if PAD_FRICTION not in text:
-        raise SystemExit(f"{gripper}: no {PAD_FRICTION} to replace (the pad constants changed)")
-    gripper.write_text(text.replace(PAD_FRICTION, f'friction="{pad_friction:g} 0.01 0.0001"'))
-    return WorkcellConfig(scene=folder / "scenes" / "workcell.xml")
+def composed_cell(pad_friction: float) -> WorkcellConfig:
+    """The cell with the pads' sliding friction set to ``pad_friction`` through MjSpec (the
+    torsional and rolling friction stay those of assets/gripper.xml)."""
+    spec = mujoco.MjSpec.from_file(str(WorkcellConfig().scene))
+    _, torsion, roll = spec.geom(PAD_GEOMS[0]).friction
+    return WorkcellConfig(pad_friction=(float(pad_friction), float(torsion), float(roll)))
 
 
 def wedge_rows(seeds: int, cell: WorkcellConfig = WorkcellConfig(),
@@ -186,10 +182,9 @@ def main() -> None:
     args = parser.parse_args()
     rows = bar_rows(0.6, args.seeds) + bar_rows(0.04, args.seeds) + wedge_rows(args.seeds)
     if args.pad_friction is not None:
-        with tempfile.TemporaryDirectory() as tmp:
-            cell = composed_cell(Path(tmp), args.pad_friction)
-            rows += wedge_rows(args.seeds, cell, betas=(15, 20, 25, 30, 35, 40),
-                               label=f" (pad mu {args.pad_friction:g})")
+        cell = composed_cell(args.pad_friction)
+        rows += wedge_rows(args.seeds, cell, betas=(15, 20, 25, 30, 35, 40),
+                           label=f" (pad mu {args.pad_friction:g})")
     args.out.mkdir(parents=True, exist_ok=True)
     with open(args.out / "quality.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=FIELDS)

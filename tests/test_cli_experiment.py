@@ -14,7 +14,11 @@ import pytest
 
 from grasp_cell.report import reproduce as R
 from grasp_cell.cli import build_parser, main
-from grasp_cell.config import EXPERIMENT1, EXPERIMENT2
+from grasp_cell.experiments import registry
+from grasp_cell.experiments.registry import EXPERIMENTS
+from grasp_cell.experiments.worlds import world_factory
+
+EXPERIMENT1, EXPERIMENT2 = EXPERIMENTS["1"].config, EXPERIMENTS["2"].config
 from grasp_cell.errors import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -35,9 +39,9 @@ def test_parser_defaults_are_the_papers():
     got = (args.number, args.backend, args.seeds, args.seed, args.workers)
     assert got == ("1", "cell", 1, 0, 1)
     assert args.sessions is None and args.iterations is None and args.out is None
-    cfg = R.experiment_config("1", "cell")
+    cfg = registry.experiment_config("1", "cell")
     assert cfg == EXPERIMENT1
-    assert R.experiment_config("2", "cell") == EXPERIMENT2
+    assert registry.experiment_config("2", "cell") == EXPERIMENT2
     with pytest.raises(SystemExit):
         build_parser().parse_args(["experiment", "3"])
     with pytest.raises(SystemExit):
@@ -45,27 +49,28 @@ def test_parser_defaults_are_the_papers():
 
 
 def test_sessions_and_iterations():
-    cfg = R.experiment_config("1", "mechanical", sessions=2)
+    cfg = registry.experiment_config("1", "mechanical", sessions=2)
     assert cfg.iterations == (20, 20) and cfg.objects[0] == "cone04"
-    assert R.experiment_config("1", "cell", sessions=4).iterations == (20, 20, 25, 25)
-    assert R.experiment_config("1", "cell", sessions=3, iterations=[7]).iterations == (7, 7, 7)
-    assert R.experiment_config("1", "cell", iterations=[7]).iterations == (7, 7, 7)
-    assert R.experiment_config("2", "cell", iterations=[4, 5]).iterations == (4, 5)
-    assert R.experiment_config("2", "cell", baseline_iterations=0).baseline_iterations == 0
-    sub = R.experiment_config("2", "mechanical", object_indices=[0, 9])
+    assert registry.experiment_config("1", "cell", sessions=4).iterations == (20, 20, 25, 25)
+    assert registry.experiment_config("1", "cell", sessions=3, iterations=[7]).iterations == (7, 7, 7)
+    assert registry.experiment_config("1", "cell", iterations=[7]).iterations == (7, 7, 7)
+    assert registry.experiment_config("2", "cell", sessions=2, iterations=[4, 5]).iterations == (4, 5)
+    assert registry.experiment_config("2", "cell", baseline_iterations=0).baseline_iterations == 0
+    sub = registry.experiment_config("2", "mechanical", object_indices=[0, 9])
     assert sub.objects == ("cone00", "cone09") and sub.random_order
-    assert R.experiment_config("2", "cell", object_indices=[9]).objects == ("soda_can",)
+    assert registry.experiment_config("2", "cell", object_indices=[9]).objects == ("soda_can",)
     assert R.parse_iterations("20,20,25") == (20, 20, 25)
 
 
 @pytest.mark.parametrize("call, message", [
-    (lambda: R.experiment_config("1", "cell", sessions=3, iterations=[20, 20]),
+    (lambda: registry.experiment_config("1", "cell", sessions=3, iterations=[20, 20]),
      "2 values for --sessions 3"),
-    (lambda: R.experiment_config("1", "cell", sessions=0), "--sessions 0"),
-    (lambda: R.experiment_config("1", "cell", baseline_iterations=-1), "--baseline-iterations"),
-    (lambda: R.experiment_config("2", "cell", object_indices=[15]), "0..14"),
-    (lambda: R.experiment_config("1", "gpu"), "choose one of cell, mechanical"),
-    (lambda: R.experiment_config("4", "cell"), "choose 1 or 2"),
+    (lambda: registry.experiment_config("1", "cell", sessions=0), "--sessions 0"),
+    (lambda: registry.experiment_config("1", "cell", baseline_iterations=-1), "--baseline-iterations"),
+    (lambda: registry.experiment_config("2", "cell", object_indices=[15]), "0..14"),
+    (lambda: registry.experiment_config("1", "gpu"), "choose one of cell, mechanical"),
+    (lambda: registry.experiment_config("4", "cell"), "choose one of 1, 2"),
+    (lambda: registry.experiment_config("2", "cell", iterations=[4, 5]), "give --sessions 2"),
     (lambda: R.parse_iterations("20,x"), "comma-separated integers"),
     (lambda: R.parse_iterations("20,0"), ">= 1 iteration"),
 ])
@@ -83,7 +88,7 @@ def test_experiment_runs_and_resumes(tmp_path, capsys):
     assert "40 trial(s) run now, 40 in all" in text  # (3 + 3 + 2) iterations x 5 cones
     got = rows(out / "trials.csv")
     assert len(got) == 40
-    assert {r["object"] for r in got} == set(R.experiment_config("1", "mechanical").objects)
+    assert {r["object"] for r in got} == set(registry.experiment_config("1", "mechanical").objects)
     assert {r["session"] for r in got if r["kind"] == "learn"} == {"0", "1"}
     assert {r["kind"] for r in got} == {"learn", "baseline"}
     for name in ("summary.json", "memory.json", "table2.md", "grades.png",
@@ -115,23 +120,12 @@ def test_experiment2_workers_give_the_same_rows(tmp_path, capsys):
     assert len(a) == (2 + 1) * 15 * 2 and a == b
 
 
-def test_missing_cell_backend_is_a_clear_error(tmp_path, monkeypatch, capsys):
-    monkeypatch.setitem(sys.modules, "grasp_cell.cell.control", None)  # import now fails
-    assert not R.cell_backend_available()
-    assert main(["experiment", "1", "--out", str(tmp_path / "x"), "--no-progress"]) == 2
-    err = capsys.readouterr().err
-    assert "--backend cell" in err and "use --backend mechanical" in err
-    assert not (tmp_path / "x").exists()  # refused before anything was written
-
-
-def test_backend_factories_pickle():
+def test_world_factories_pickle():
     # Worker processes are spawned: the factory travels by pickle.
-    assert pickle.loads(pickle.dumps(R.backend_factory("mechanical"))) is R.backend_factory(
-        "mechanical")
-    if R.cell_backend_available():
-        f = R.backend_factory("cell")
-        assert pickle.loads(pickle.dumps(f)) is f
-        assert callable(getattr(f, "run_trial", None))
+    assert pickle.loads(pickle.dumps(world_factory("mechanical"))) is world_factory("mechanical")
+    f = world_factory("cell")
+    assert pickle.loads(pickle.dumps(f)) is f
+    assert callable(getattr(f, "observe", None)) and callable(getattr(f, "act", None))
 
 
 @pytest.mark.parametrize("number", ["1", "2"])

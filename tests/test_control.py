@@ -1,4 +1,4 @@
-"""One grasping trial end to end (issue 5): steps, failure paths, determinism, CLI, backend."""
+"""One grasping trial end to end: observe/act, steps, failure paths, determinism, CLI, the world."""
 
 from __future__ import annotations
 
@@ -8,14 +8,17 @@ import math
 from pathlib import Path
 from dataclasses import replace
 
-import grasp_cell  # noqa: F401  (selects the OpenGL backend before mujoco is imported)
+import mujoco
 import numpy as np
 import pytest
 
 from grasp_cell.cell import calibration, control, objects
 from grasp_cell.cli import main
-from grasp_cell.config import TrialConfig
+from grasp_cell.config import StrategyConfig, TrialConfig
 from grasp_cell.errors import ConfigError
+from grasp_cell.grasping.policies import ExplicitParams, ExplicitPoints, GraspPolicy, make_policy
+from grasp_cell.grasping.strategies import CellS5, get_strategy
+from grasp_cell.trial import GraspProposal, run_trial
 
 ISSUE_KEYS = {"object", "seed", "p1_px", "p2_px", "f1_mm", "f2_deg", "a1_deg", "a2_deg", "d9", "safe",
               "grade", "min_height_mm", "optimal_height_mm", "sag_true_mm", "reason", "wall_s"}
@@ -51,7 +54,7 @@ def shifted(calib: calibration.TopCalibration, dx: float, dy: float) -> calibrat
 
 
 def test_centred_grasp_on_the_box_runs_every_step(box_trial: control.Trial) -> None:
-    rec = box_trial.run(1, control.GraspParams(0.0, 0.0))
+    rec = box_trial.run(1, ExplicitParams(0.0, 0.0))
     assert rec.reason is None, rec.reason
     assert rec.path == "f1f2" and rec.safe is True and rec.gripper == "closed_on_object"
     assert rec.held and rec.grade >= 90.0
@@ -64,7 +67,7 @@ def test_centred_grasp_on_the_box_runs_every_step(box_trial: control.Trial) -> N
     assert abs(pos[2]) < 2e-3
     assert np.hypot(*(pos[:2] - box_trial.cell.geometry.work_area_center)) < 0.05
     assert list(rec.timings)[:3] == ["place", "render_top", "vision"] and "retreat" in rec.timings
-    assert box_trial.run(1, control.GraspParams(0.0, 0.0)).renders == 1 + TrialConfig().side_frames
+    assert box_trial.run(1, ExplicitParams(0.0, 0.0)).renders == 1 + TrialConfig().side_frames
 
 
 @pytest.mark.parametrize("name", ["o2", "stone2", "tennis_ball"])
@@ -86,9 +89,9 @@ def test_s5_trials_on_representative_objects(name: str) -> None:
 
 
 def test_explicit_points_are_snapped_to_the_boundary(box_trial: control.Trial) -> None:
-    first = box_trial.run(2, control.GraspParams(0.0, 0.0))
+    first = box_trial.run(2, ExplicitParams(0.0, 0.0))
     p1, p2 = first.p1_px, first.p2_px
-    rec = box_trial.run(2, control.GraspPoints((p1[0] + 0.4, p1[1] - 0.4), p2))
+    rec = box_trial.run(2, ExplicitPoints((p1[0] + 0.4, p1[1] - 0.4), p2))
     assert rec.path == "points" and rec.p1_px == p1 and rec.p2_px == p2
     assert rec.grade == pytest.approx(first.grade)
 
@@ -107,7 +110,7 @@ def test_no_object_seen() -> None:
 def test_unsafe_grasp_is_not_performed() -> None:
     with control.Trial("o1") as t:
         top = t.run(0)  # any trial: learn where the object's ends are
-        rec = t.run(0, control.GraspPoints(*_ends(t)))
+        rec = t.run(0, ExplicitPoints(*_ends(t)))
     assert top.object == "o1"
     assert rec.grade == 0.0 and rec.safe is False
     assert rec.reason.startswith("unsafe grasp: grasp width exceeds the gripper opening")
@@ -127,10 +130,10 @@ def test_unreachable_and_empty_gripper(box_trial: control.Trial) -> None:
     good = box_trial.calib
     try:
         box_trial.calib = shifted(good, 0.5, 0.0)  # 1.05 m from the base: out of reach
-        rec = box_trial.run(0, control.GraspParams(0.0, 0.0))
+        rec = box_trial.run(0, ExplicitParams(0.0, 0.0))
         assert rec.grade == 0.0 and rec.reason.startswith("unreachable"), rec.reason
         box_trial.calib = shifted(good, 0.0, 0.12)  # beside the object: the jaws close on nothing
-        rec = box_trial.run(0, control.GraspParams(0.0, 0.0))
+        rec = box_trial.run(0, ExplicitParams(0.0, 0.0))
         assert rec.grade == 0.0 and rec.reason == "nothing in the gripper after closing", rec.reason
         assert rec.gripper == "closed_empty"
     finally:
@@ -138,17 +141,19 @@ def test_unreachable_and_empty_gripper(box_trial: control.Trial) -> None:
 
 
 def test_chooser_that_locates_nothing(box_trial: control.Trial) -> None:
-    from grasp_cell.learning import GraspChoice
+    class Nothing(GraspPolicy):
+        def propose(self, obs, rng):
+            return GraspProposal(path="none")
 
-    rec = box_trial.run(0, lambda sil: GraspChoice(path="none"))
+    rec = box_trial.run(0, Nothing())
     assert rec.grade == 0.0 and rec.reason == "no grasp located (none)"
 
 
 def test_bad_selections_are_user_errors(box_trial: control.Trial) -> None:
-    with pytest.raises(ConfigError, match="strategy 's7'"):
+    with pytest.raises(ConfigError, match="policy 's7'"):
         box_trial.run(0, "s7")
     with pytest.raises(ConfigError, match="finite"):
-        box_trial.run(0, control.GraspParams(math.nan, 0.0))
+        box_trial.run(0, ExplicitParams(math.nan, 0.0))
     with pytest.raises(ConfigError, match="s1"):
         control.Trial("box", config=TrialConfig(strategy="nope"))
     with pytest.raises(ConfigError, match="--video"):
@@ -197,7 +202,7 @@ def test_video_is_written(box_trial: control.Trial, tmp_path) -> None:
     import imageio.v2 as imageio
 
     out = tmp_path / "trial.mp4"
-    rec = box_trial.run(1, control.GraspParams(0.0, 0.0), video=out)
+    rec = box_trial.run(1, ExplicitParams(0.0, 0.0), video=out)
     reader = imageio.get_reader(str(out))
     frames = [f for f in reader]
     reader.close()
@@ -205,32 +210,39 @@ def test_video_is_written(box_trial: control.Trial, tmp_path) -> None:
     assert frames[0].shape == (h, w, 3)
     # one frame per 1/25 s of simulated time, from the top image to the retreat
     assert abs(len(frames) - rec.sim_s * TrialConfig().video_fps) <= 3
-    assert rec.to_json(wall=False) == box_trial.run(1, control.GraspParams(0.0, 0.0)).to_json(wall=False)
+    assert rec.to_json(wall=False) == box_trial.run(1, ExplicitParams(0.0, 0.0)).to_json(wall=False)
 
 
 # ---- the learning subsystem's backend -----------------------------------------------------------
 
 
-def test_cell_backend_serves_the_selection_loop() -> None:
-    from grasp_cell.experiments.runner import TrialRecord as ExperimentRecord
-    from grasp_cell.learning import heuristic_grasp
-
-    backend = control.CellBackend()
+def test_cell_world_serves_the_paper_learner() -> None:
+    world = control.CellWorld()
     try:
-        rng = np.random.default_rng(3)
-
-        def choose(sil):
-            return heuristic_grasp(sil, backend.locate, backend.quality, backend.propose, rng,
-                                   feasible=backend.feasible)
-
-        rec = backend.run_trial("stone3", choose, np.random.default_rng(0))
-        assert isinstance(rec, ExperimentRecord)
+        res = run_trial(world, "stone3", make_policy("heuristic"), np.random.default_rng(0),
+                        policy_rng=np.random.default_rng(3))
+        rec = res.record
         assert rec.reason is None, rec.reason  # the heuristic only offers feasible (safe) grasps
         assert rec.grade >= 80 and None not in (rec.a1, rec.a2, rec.d9, rec.f1, rec.f2)
-        assert rec.extra["path"] == "heuristic" and rec.extra["safe"] is True
-        assert backend.trial("stone3") is backend.trial("stone3")  # compiled once per object
+        assert rec.path == "heuristic" and rec.safe is True
+        assert world.trial("stone3") is world.trial("stone3")  # compiled once per object
     finally:
-        backend.close()
+        world.close()
+
+
+def test_act_needs_the_latest_observation(box_trial: control.Trial) -> None:
+    first = box_trial.observe(np.random.default_rng(0))
+    box_trial.observe(np.random.default_rng(1))
+    with pytest.raises(ConfigError, match="latest observe"):
+        box_trial.act(first, GraspProposal(path="none"))
+
+
+def test_observation_holds_no_simulator_state(box_trial: control.Trial) -> None:
+    obs = box_trial.observe(np.random.default_rng(0))
+    assert obs.image.shape == (576, 768) and obs.image.dtype == np.uint8
+    assert obs.silhouette is not None and obs.object == "box" and obs.calibration is box_trial.calib
+    assert not any(isinstance(v, (mujoco.MjData, mujoco.MjModel)) for v in vars(obs).values())
+    box_trial.act(obs, GraspProposal(path="none"))
 
 
 # ---- physics in which the quality parameters matter (slow) --------------------------------------
@@ -238,7 +250,7 @@ def test_cell_backend_serves_the_selection_loop() -> None:
 
 def test_heavy_bar_grade_falls_along_the_axis_light_bar_does_not() -> None:
     def mean_grade(t: control.Trial, f1: float) -> float:
-        return float(np.mean([t.run(s, control.GraspParams(f1, 0.0)).grade for s in (0, 1, 2)]))
+        return float(np.mean([t.run(s, ExplicitParams(f1, 0.0)).grade for s in (0, 1, 2)]))
 
     with control.Trial(quality_table.bar(0.6)) as heavy:
         centred, mid, far = (mean_grade(heavy, f1) for f1 in (0.0, 0.05, 0.08))
@@ -268,7 +280,7 @@ def test_a_researchers_mesh() -> None:
     if not mesh.exists():
         pytest.skip(f"{mesh} not here")
     with control.Trial(mesh, scale=0.0254) as t:  # stored in inches (shared/meshes/README.md)
-        recs = [t.run(s, control.GraspParams(0.0, 0.0)) for s in range(2)]
+        recs = [t.run(s, ExplicitParams(0.0, 0.0)) for s in range(2)]
     assert all(r.reason is None and r.grade >= 90 for r in recs), [r.reason for r in recs]
 
 
@@ -317,23 +329,22 @@ def test_cell_s5_spreads_f1_over_the_whole_length() -> None:
     assert sil.h2 > 1.3 * sil.h1  # lopsided: h1 (toward the head) is the short side
     cfg = TrialConfig()
     assert cfg.s5_f1_sigma_length is not None
-    cell = control.cell_strategy("s5", cfg, control.StrategyConfig())
-    study = control.cell_strategy("s5", replace(cfg, s5_f1_sigma_length=None), control.StrategyConfig())
-    assert isinstance(cell, control.CellS5) and not isinstance(study, control.CellS5)
+    cell = get_strategy("s5", StrategyConfig(), sigma_length=cfg.s5_f1_sigma_length)
+    study = get_strategy("s5", StrategyConfig())
+    assert isinstance(cell, CellS5) and not isinstance(study, CellS5)
     rng = np.random.default_rng(3)
     f_cell = [g.f1 for g in (cell.draw(sil, rng) for _ in range(400)) if hasattr(g, "f1")]
     f_study = [g.f1 for g in (study.draw(sil, rng) for _ in range(400)) if hasattr(g, "f1")]
     assert cell.f1_sigma(sil) == pytest.approx(cfg.s5_f1_sigma_length * (sil.h1 + sil.h2))
     # the study's s5 keeps its Table 1 calibration (sigma = 0.25 h1) ...
-    assert np.std(f_study) == pytest.approx(control.StrategyConfig().s5_f1_sigma_h1 * sil.h1, rel=0.2)
+    assert np.std(f_study) == pytest.approx(StrategyConfig().s5_f1_sigma_h1 * sil.h1, rel=0.2)
     # ... the cell's reaches along the whole object, toward both ends
     assert np.std(f_cell) > 1.5 * np.std(f_study)
     assert max(f_cell) > 0.5 * sil.h2 and min(f_cell) < -0.5 * sil.h1
 
 
-def test_cell_backend_proposes_with_the_cell_heuristic() -> None:
-    backend = control.CellBackend()
-    assert isinstance(backend._s5, control.CellS5)
+def test_cell_kit_proposes_with_the_cell_heuristic(box_trial: control.Trial) -> None:
+    assert isinstance(box_trial.kit.strategy("s5"), CellS5)
     sil = _lopsided_silhouette()
-    f = backend.propose(sil, np.random.default_rng(0))
+    f = box_trial.kit.propose_s5(sil, np.random.default_rng(0))
     assert f is None or all(math.isfinite(v) for v in f)

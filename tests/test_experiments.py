@@ -12,8 +12,15 @@ from functools import partial
 import numpy as np
 import pytest
 
+from grasp_cell.config import ExperimentConfig
 from grasp_cell.experiments import runner as E
-from grasp_cell.config import EXPERIMENT2, ExperimentConfig
+from grasp_cell.experiments.registry import EXPERIMENTS, experiment_config
+from grasp_cell.experiments.results import read_trials
+from grasp_cell.grasping.policies import make_policy
+from grasp_cell.study.world import MechanicalWorld
+from grasp_cell.trial import run_trial
+
+EXPERIMENT2 = EXPERIMENTS["2"].config
 from grasp_cell.errors import ConfigError
 from grasp_cell.learning import Memory
 
@@ -24,7 +31,7 @@ SMALL = ExperimentConfig(name="small", objects=("cone04", "cone02", "cone03", "c
 def run(out, **kw):
     kw.setdefault("progress", False)
     kw.setdefault("figures", False)
-    return E.run_experiment(SMALL, E.MechanicalBackend, out, **kw)
+    return E.run_experiment(SMALL, MechanicalWorld, out, **kw)
 
 
 def sorted_rows(path):
@@ -48,16 +55,16 @@ def test_trial_seeds_depend_on_coordinates_only():
 
 
 def test_paper_orders():
-    assert E.EXPERIMENTS["1"].objects == ("o5", "o3", "o4", "o1", "o2")
-    assert E.mechanical_experiment("1").objects == ("cone04", "cone02", "cone03", "cone00",
+    assert EXPERIMENTS["1"].config.objects == ("o5", "o3", "o4", "o1", "o2")
+    assert experiment_config("1", "mechanical").objects == ("cone04", "cone02", "cone03", "cone00",
                                                     "cone01")
-    with pytest.raises(ConfigError, match="choose 1 or 2"):
-        E.mechanical_experiment("3")
+    with pytest.raises(ConfigError, match="choose one of 1, 2"):
+        experiment_config("3", "mechanical")
 
 
 def test_replay_rebuilds_the_memory(tmp_path):
     run(tmp_path / "a")
-    rows = [x for x in E.read_trials(tmp_path / "a" / "trials.csv")
+    rows = [x for x in read_trials(tmp_path / "a" / "trials.csv")
             if x["kind"] == "learn" and x["session"] == 1]
     mem = E.replay(sorted(rows, key=lambda x: (x["iteration"], x["position"])), Memory().config)
     assert mem.to_dict() == Memory.load(tmp_path / "a" / "memory.json").to_dict()
@@ -73,16 +80,16 @@ class _Interrupting:
         self.n = n
 
     def __call__(self):
-        backend = E.MechanicalBackend()
-        inner, left = backend.run_trial, [self.n]
+        backend = MechanicalWorld()
+        inner, left = backend.act, [self.n]
 
-        def run_trial(*a, **k):
+        def act(*a, **k):
             if left[0] == 0:
                 raise KeyboardInterrupt
             left[0] -= 1
             return inner(*a, **k)
 
-        backend.run_trial = run_trial
+        backend.act = act
         return backend
 
 
@@ -94,7 +101,7 @@ def test_resume_equals_uninterrupted(tmp_path):
     # A torn last line, as a kill during a write would leave.
     with open(tmp_path / "cut" / "trials.csv", "a") as f:
         f.write("0,learn,0,4,1,cone0")
-    assert len(E.read_trials(tmp_path / "cut" / "trials.csv")) == 17
+    assert len(read_trials(tmp_path / "cut" / "trials.csv")) == 17
     resumed = run(tmp_path / "cut")
     assert resumed.trials == full.trials - 17
     assert sorted_rows(tmp_path / "cut" / "trials.csv") == sorted_rows(
@@ -123,8 +130,8 @@ def test_workers_do_not_change_results(tmp_path):
 
 
 def test_learning_beats_the_heuristic_and_writes_outputs(tmp_path):
-    exp = replace(E.mechanical_experiment("1"), iterations=(12,), baseline_iterations=4)
-    r = E.run_experiment(exp, E.MechanicalBackend, tmp_path, progress=False, seeds=2)
+    exp = replace(experiment_config("1", "mechanical"), iterations=(12,), baseline_iterations=4)
+    r = E.run_experiment(exp, MechanicalWorld, tmp_path, progress=False, seeds=2)
     s = r.summary
     assert s["gain_last5"]["average"]["mean"] >= 10
     assert s["gain_last5"]["success"]["mean"] >= 20
@@ -146,19 +153,17 @@ def test_learning_beats_the_heuristic_and_writes_outputs(tmp_path):
     assert len(mem.examples) == s["final_examples"][0]
 
 
-def test_mechanical_backend_trial_is_deterministic():
-    b = E.MechanicalBackend()
-    from grasp_cell.learning import heuristic_grasp
+def test_mechanical_world_trial_is_deterministic():
+    w = MechanicalWorld()
 
-    def choose(sil, seed):
-        return heuristic_grasp(sil, b.locate, b.quality, b.propose, np.random.default_rng(seed),
-                               feasible=b.feasible)
+    def trial():
+        return run_trial(w, "cone03", make_policy("heuristic"), np.random.default_rng(9),
+                         policy_rng=np.random.default_rng(5)).record
 
-    a = b.run_trial("cone03", partial(choose, seed=5), np.random.default_rng(9))
-    c = b.run_trial("cone03", partial(choose, seed=5), np.random.default_rng(9))
+    a, c = trial(), trial()
     assert a == c and 0 <= a.grade <= 100
-    with pytest.raises(ConfigError, match="'nope': the mechanical backend has cone00"):
-        b.run_trial("nope", partial(choose, seed=5), np.random.default_rng(9))
+    with pytest.raises(ConfigError, match="'nope': the mechanical model has cone00"):
+        w.observe("nope", np.random.default_rng(9))
 
 
 def test_resume_refuses_a_gap_in_a_unit(tmp_path):

@@ -14,14 +14,15 @@ import pytest
 
 from grasp_cell.report import reproduce as R
 from grasp_cell.cli import main
-from grasp_cell.config import REPRODUCE_QUICK, ReproduceConfig
+from grasp_cell.config import REPRODUCE_QUICK, ExperimentSizes, ReproduceConfig
+from grasp_cell.report.markdown import examples_growth, part_names, targets_met
 from grasp_cell.errors import ConfigError
 
 #: Smaller than --quick so the default test run stays fast (mechanical backend: no rendering).
-TINY = ReproduceConfig(study_objects=4, study_grasps_per_object=20,
-                       experiment1_iterations=(3, 2), experiment1_baseline=2,
-                       experiment2_objects=(0, 5, 9), experiment2_iterations=(3,),
-                       experiment2_baseline=1)
+TINY = ReproduceConfig(study_objects=4, study_grasps_per_object=20, experiments=(
+    ("1", ExperimentSizes(iterations=(3, 2), baseline=2)),
+    ("2", ExperimentSizes(iterations=(3,), baseline=1, objects=(0, 5, 9)))))
+PARTS = part_names(R.experiment_configs(TINY, "mechanical"))
 
 
 def run(out: Path, **kw) -> R.ReproduceResult:
@@ -52,7 +53,7 @@ def test_every_part_is_written(done):
               "experiment2/memory.json", "table3/table3.csv", "table3/table3.md",
               "reproduce.json"):
         assert (out / f).stat().st_size > 0, f
-    assert all(res.parts[p]["ran"] for p in R.PARTS[:-1])
+    assert all(res.parts[p]["ran"] for p in PARTS[:-1])
     # Sizes reached the parts: Experiment 1 = (3 + 2 + 2 baseline) iterations x 5 cones.
     assert len(trials(out / "experiment1" / "trials.csv")) - 1 == 7 * 5
     e2 = trials(out / "experiment2" / "trials.csv")
@@ -91,7 +92,7 @@ def test_rerun_reuses_finished_parts(done, tmp_path):
     before = {p: (out / p).read_bytes() for p in ("experiment1/trials.csv",
                                                    "study/table1.md", "table3/table3.md")}
     again = run(out, seed=1)
-    assert not any(again.parts[p]["ran"] for p in R.PARTS[:-1])
+    assert not any(again.parts[p]["ran"] for p in PARTS[:-1])
     assert {p: (out / p).read_bytes() for p in before} == before
     # A missing table is recomputed alone, and comes out the same.
     (out / "study" / "table4.md").unlink()
@@ -140,14 +141,14 @@ def test_targets_and_growth():
             "gain_last5": {"average": {"mean": gain_avg}, "success": {"mean": gain_succ}}}
 
     levels = summary([2, 4, 6, 8, 9, 9, 9, 10], 12.0, 25.0)
-    assert R.examples_growth(levels) == [(8.0, 2.0)]
-    assert R.targets_met(levels) == {"grade gain ≥ 10": True, "success gain ≥ 20": True,
+    assert examples_growth(levels) == [(8.0, 2.0)]
+    assert targets_met(levels) == {"grade gain ≥ 10": True, "success gain ≥ 20": True,
                                      "examples level off": True}
     grows = summary([1, 1, 2, 2, 4, 6, 8, 10], 9.0, 30.0)
-    met = R.targets_met(grows)
+    met = targets_met(grows)
     assert met == {"grade gain ≥ 10": False, "success gain ≥ 20": True,
                    "examples level off": False}
-    assert "examples level off" not in R.targets_met(summary([1, 2, 3], 20.0, 30.0))
+    assert "examples level off" not in targets_met(summary([1, 2, 3], 20.0, 30.0))
 
 
 def test_cli_reproduce(tmp_path, capsys, monkeypatch):
@@ -172,8 +173,6 @@ def test_cli_reproduce(tmp_path, capsys, monkeypatch):
 @pytest.mark.smoke
 def test_reproduce_quick_on_the_cell(tmp_path):
     """End to end: ``grasp-cell reproduce --quick`` on the MuJoCo cell (the CI smoke run)."""
-    if not R.cell_backend_available():
-        pytest.skip("grasp_cell.cell.control has no cell backend yet")
     out = tmp_path / "quick"
     assert main(["reproduce", "--out", str(out), "--quick", "--no-progress"]) == 0
     text = (out / "report.md").read_text()
@@ -202,10 +201,9 @@ def test_workers_get_single_threaded_renderers(monkeypatch):
 
 def test_full_run_defaults_to_five_seeds(tmp_path):
     res = R.reproduce(tmp_path, backend="mechanical", progress=False, seeds=None,
-                      sizes=ReproduceConfig(study_objects=3, study_grasps_per_object=20,
-                                            experiment1_iterations=(2,), experiment1_baseline=1,
-                                            experiment2_objects=(1,), experiment2_iterations=(2,),
-                                            experiment2_baseline=1))
+                      sizes=ReproduceConfig(study_objects=3, study_grasps_per_object=20, experiments=(
+                          ("1", ExperimentSizes(iterations=(2,), baseline=1)),
+                          ("2", ExperimentSizes(iterations=(2,), baseline=1, objects=(1,))))))
     assert json.loads((tmp_path / "reproduce.json").read_text())["params"]["seeds"] == R.FULL_SEEDS
     summary = json.loads((tmp_path / "experiment1" / "summary.json").read_text())
     assert summary["seeds"] == 5 and "mean ± 95% CI over seeds" in res.report.read_text()

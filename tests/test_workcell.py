@@ -315,3 +315,15 @@ def test_mujoco_imported_first_without_gl_is_a_clear_error() -> None:
     env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
     assert "CAUGHT" in out.stdout and "import grasp_cell.cell before mujoco" in out.stdout, out.stderr[-500:]
+
+
+def test_pad_friction_is_set_through_mjspec() -> None:
+    from grasp_cell.config import WorkcellConfig
+
+    before = SCENE.parent.parent.joinpath("assets", "gripper.xml").read_bytes()
+    with Workcell(config=WorkcellConfig(pad_friction=(0.5, 0.007, 1e-4))) as cell:
+        for name in ("gripper_pad_left", "gripper_pad_right"):
+            assert cell.model.geom(name).friction.tolist() == pytest.approx([0.5, 0.007, 1e-4])
+    with Workcell() as cell:
+        assert cell.model.geom("gripper_pad_left").friction[0] == pytest.approx(1.0)
+    assert SCENE.parent.parent.joinpath("assets", "gripper.xml").read_bytes() == before

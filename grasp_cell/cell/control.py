@@ -111,6 +111,7 @@ class Trial:
             obj = objects.get_object(obj, mass=mass, scale=scale)
         if config.side_frames < 1:
             raise ConfigError(f"TrialConfig.side_frames: {config.side_frames} must be >= 1")
+        make_policy(config.strategy)  # the default policy must exist
         self.obj = obj
         self.config = config
         self.vision_config = vision_config

@@ -198,16 +198,23 @@ def _yaw(xmat: np.ndarray) -> float:
     return math.atan2(float(xmat[1, 0]), float(xmat[0, 0]))
 
 
-def compose(obj: ObjectSpec | None, scene: Path) -> mujoco.MjModel:
+def compose(obj: ObjectSpec | None, scene: Path,
+            pad_friction: tuple[float, float, float] | None = None) -> mujoco.MjModel:
     """Compile the scene with ``obj`` added as body/joint ``object`` (class ``object``).
 
     The object's mass is spread over its convex pieces in proportion to their volumes, so MuJoCo
-    computes the inertia of the whole from the pieces' (convex) shapes.
+    computes the inertia of the whole from the pieces' (convex) shapes. ``pad_friction`` replaces
+    the pads' (sliding, torsional, rolling) friction in the spec; the files stay untouched.
     """
     try:
         spec = mujoco.MjSpec.from_file(str(scene))
     except (ValueError, OSError) as exc:
         raise SceneError(f"{scene}: {exc}") from None
+    if pad_friction is not None:
+        if len(pad_friction) != 3 or not all(math.isfinite(v) and v >= 0 for v in pad_friction):
+            raise SceneError(f"pad_friction {pad_friction}: expected three finite values >= 0")
+        for name in PAD_GEOMS:
+            spec.geom(name).friction = [float(v) for v in pad_friction]
     if obj is not None:
         _add_object(spec, obj)
     try:
@@ -255,7 +262,7 @@ class Workcell:
     def __init__(self, obj: ObjectSpec | None = None, config: WorkcellConfig = WorkcellConfig()) -> None:
         self.config = config
         self.object = obj
-        self.model = compose(obj, config.scene)
+        self.model = compose(obj, config.scene, config.pad_friction)
         self.data = mujoco.MjData(self.model)
         self.names = CellNames.resolve(self.model)
         self.geometry = CellGeometry.read(self.model, self.names)

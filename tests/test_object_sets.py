@@ -1,0 +1,86 @@
+"""Object sets as data: a TOML file of registry names and meshes runs the paper's learning with no
+Python; a bad entry is a one-line error naming it, before any trial runs."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import pytest
+
+from grasp_cell.cell.object_sets import ObjectRef, load_object_set
+from grasp_cell.cli import main
+from grasp_cell.errors import ConfigError
+
+MESHES = Path(__file__).resolve().parents[2] / "shared" / "meshes"
+needs_meshes = pytest.mark.skipif(not (MESHES / "angle_block.STL").exists(), reason="shared/meshes not beside the repo")
+
+
+def write_set(folder: Path, body: str) -> Path:
+    path = folder / "my_set.toml"
+    path.write_text(body)
+    return path
+
+
+def test_registry_sets_are_object_sets():
+    refs = load_object_set("experiment1")
+    assert [r.name for r in refs] == ["o1", "o2", "o3", "o4", "o5"]
+    assert refs[0] == ObjectRef("o1", "o1")
+
+
+@needs_meshes
+def test_a_set_file_runs_a_tiny_experiment_2(tmp_path, capsys):
+    path = write_set(tmp_path, f'''
+[[objects]]
+name = "cup"
+
+[[objects]]
+mesh = "{MESHES / 'angle_block.STL'}"
+scale = 0.0254
+mass = 0.12
+
+[[objects]]
+mesh = "{MESHES / 'idler_riser.STL'}"
+scale = 0.0254
+mass = 0.08
+name = "riser"
+''')
+    refs = load_object_set(path)
+    assert [r.name for r in refs] == ["cup", "angle_block", "riser"] and refs[2].mass == 0.08
+    out = tmp_path / "run"
+    assert main(["experiment", "2", "--objects", str(path), "--iterations", "1", "--baseline-iterations", "1",
+                 "--out", str(out), "--no-progress"]) == 0
+    with open(out / "trials.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 2 * 3 and {r["object"] for r in rows} == {"cup", "angle_block", "riser"}
+    assert (out / "memory.json").exists() and (out / "summary.json").exists()
+
+
+@pytest.mark.parametrize(("body", "message"), [
+    ('[[objects]]\nname = "nope"\n', "objects[0]: unknown object 'nope'"),
+    ('[[objects]]\nname = "cup"\n[[objects]]\nmesh = "missing.stl"\nmass = 0.1\n', "objects[1]: mesh file"),
+    ('[[objects]]\nname = "cup"\nmass = -1\n', "objects[0]: mass = -1 must be a positive"),
+    ('[[objects]]\nname = "cup"\nmass = "heavy"\n', "objects[0]: mass = 'heavy'"),
+    ('[[objects]]\nname = "cup"\ncolour = "red"\n', "objects[0]: unknown key(s) colour"),
+    ('[[objects]]\nname = "cup"\n[[objects]]\nname = "cup"\n', "appear twice"),
+    ('objects = 3\n', "expected one or more [[objects]]"),
+    ('[[objects]\nname = "cup"\n', "not valid TOML"),
+    ('[[objects]]\nname = "cup"\nmass = 1e9\n', "objects[0] (cup)"),
+])
+def test_bad_entries_are_one_line_errors_before_any_trial(tmp_path, capsys, body, message):
+    path = write_set(tmp_path, body)
+    with pytest.raises(ConfigError) as err:
+        load_object_set(path)
+    assert message in str(err.value) and str(path) in str(err.value) and "\n" not in str(err.value)
+    out = tmp_path / "run"
+    assert main(["experiment", "2", "--objects", str(path), "--iterations", "1", "--out", str(out),
+                 "--no-progress"]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0]
+    assert not out.exists()
+
+
+def test_object_sets_are_for_the_cell(tmp_path, capsys):
+    assert main(["experiment", "2", "--backend", "mechanical", "--objects", "experiment1", "--out",
+                 str(tmp_path / "x"), "--no-progress"]) == 2
+    assert "the mechanical model grades its own cones" in capsys.readouterr().err

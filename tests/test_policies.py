@@ -1,0 +1,175 @@
+"""The grasp-policy interface: every registered policy runs in both worlds; policies by import
+path; a learner's state saved and loaded through the policy; clear errors for bad names."""
+
+from __future__ import annotations
+
+import json
+import sys
+import textwrap
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from grasp_cell.cell import control
+from grasp_cell.cli import main
+from grasp_cell.errors import ConfigError
+from grasp_cell.experiments import registry
+from grasp_cell.experiments.runner import run_experiment
+from grasp_cell.experiments.worlds import world_factory
+from grasp_cell.grasping.policies import POLICIES, GraspPolicy, PaperLearner, make_policy
+from grasp_cell.study.world import MechanicalWorld
+from grasp_cell.trial import GraspProposal, Observation, TrialRecord, run_trial
+
+EXPLICIT = {"f1f2": {"f1": 0.0, "f2": 0.0}, "points": {"p1": (300.0, 250.0), "p2": (420.0, 330.0)}}
+
+
+def policy(name: str) -> GraspPolicy:
+    return make_policy(name, **EXPLICIT.get(name, {}))
+
+
+@pytest.fixture(scope="module")
+def cell_world():
+    world = control.CellWorld()
+    yield world
+    world.close()
+
+
+@pytest.mark.parametrize("name", list(POLICIES))
+def test_every_policy_runs_on_the_mechanical_model(name):
+    world = MechanicalWorld()
+    pol = policy(name)
+    for seed in range(3):
+        res = run_trial(world, "cone03", pol, np.random.default_rng(seed), np.random.default_rng((seed, 1)))
+        assert isinstance(res.proposal, GraspProposal) and isinstance(res.record, TrialRecord)
+        assert 0.0 <= res.record.grade <= 100.0
+        assert res.record.reason is None or res.record.grade == 0.0
+
+
+@pytest.mark.parametrize("name", list(POLICIES))
+def test_every_policy_runs_one_cell_trial(cell_world, name):
+    res = run_trial(cell_world, "o2", policy(name), np.random.default_rng(4), np.random.default_rng(5))
+    rec = res.record
+    assert 0.0 <= rec.grade <= 100.0 and rec.object == "o2"
+    assert rec.reason is not None or rec.path == res.proposal.path
+
+
+def test_same_policies_same_seed_same_trial(cell_world):
+    a = run_trial(cell_world, "o2", policy("s5"), np.random.default_rng(1)).record
+    b = run_trial(cell_world, "o2", policy("s5"), np.random.default_rng(1)).record
+    assert a.to_json(wall=False) == b.to_json(wall=False)
+
+
+def test_learner_state_goes_through_the_policy(tmp_path):
+    world = MechanicalWorld()
+    learner = PaperLearner()
+    for seed in range(30):
+        run_trial(world, f"cone{seed % 5:02d}", learner, np.random.default_rng(seed))
+    assert learner.memory.examples, "30 s5 trials store some grasps"
+    learner.save(tmp_path / "memory.json")
+    again = make_policy("learner")
+    again.load(tmp_path / "memory.json")
+    assert again.state() == learner.state()
+    assert make_policy("s3").state() is None
+    with pytest.raises(ConfigError, match="no state to save"):
+        make_policy("s3").save(tmp_path / "x.json")
+
+
+def test_unknown_policy_lists_the_valid_ones():
+    with pytest.raises(ConfigError, match=r"policy 'nope': choose one of s1, s2, s3, s4, s5, .*learner"):
+        make_policy("nope")
+    with pytest.raises(ConfigError, match="cannot import"):
+        make_policy("no_such_module_xyz:P")
+    with pytest.raises(ConfigError, match="finite"):
+        make_policy("f1f2", f1=float("nan"), f2=0.0)
+
+
+# ---- a researcher's own policy, given by import path ---------------------------------------------
+
+MY_POLICY = '''
+from grasp_cell.grasping.policies import GraspPolicy
+from grasp_cell.trial import GraspProposal
+
+
+class Widest(GraspPolicy):
+    """Grasps across the main axis through the centre of mass, and counts what it was told."""
+
+    name = "widest"
+
+    def __init__(self):
+        self.told = 0
+
+    def propose(self, obs, rng):
+        ij = obs.kit.locate(obs.silhouette, 0.0, 0.0)
+        if ij is None:
+            return GraspProposal(path=self.name, reason="nothing across the centre")
+        return GraspProposal(path=self.name, f1=0.0, f2=0.0, p1=ij[0], p2=ij[1])
+
+    def update(self, obs, proposal, record):
+        self.told += 1
+        return {}
+'''
+
+
+@pytest.fixture()
+def my_policy_module(tmp_path, monkeypatch):
+    (tmp_path / "my_grasping.py").write_text(textwrap.dedent(MY_POLICY))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    yield "my_grasping:Widest"
+    sys.modules.pop("my_grasping", None)
+
+
+def test_import_path_policy_runs_in_trial(my_policy_module, capsys):
+    assert main(["trial", "--object", "o2", "--seed", "3", "--policy", my_policy_module, "--json"]) in (0, 1)
+    out = json.loads(capsys.readouterr().out)
+    assert out["path"] == "widest" or out["reason"]
+
+
+def test_import_path_policy_runs_in_experiment(my_policy_module, tmp_path, capsys):
+    args = ["experiment", "1", "--backend", "mechanical", "--iterations", "2", "--baseline-iterations", "1",
+            "--policy", my_policy_module, "--out", str(tmp_path / "x"), "--no-progress"]
+    assert main(args) == 0
+    rows = (tmp_path / "x" / "trials.csv").read_text().splitlines()
+    learn = [r for r in rows[1:] if ",learn," in r]
+    assert learn and all(",widest," in r for r in learn)
+    assert not (tmp_path / "x" / "memory.json").exists()  # no memory: nothing to save
+    assert main(["experiment", "1", "--backend", "mechanical", "--policy", "nope", "--out",
+                 str(tmp_path / "y"), "--no-progress"]) == 2
+    assert "policy 'nope'" in capsys.readouterr().err and not (tmp_path / "y").exists()
+
+
+# ---- experiments as data -------------------------------------------------------------------------
+
+
+def test_adding_an_experiment_is_one_registry_entry(monkeypatch, tmp_path, capsys):
+    entry = registry.ExperimentEntry(
+        key="3", config=registry.ExperimentConfig(name="experiment3", objects=("o1", "o2"), iterations=(2,),
+                                                  baseline_iterations=1, random_order=False,
+                                                  baseline_policy="s4"),
+        model_objects=("cone00", "cone01"), help="two cones, s4 as the baseline",
+        quick=registry.ExperimentSizes(iterations=(1,), baseline=1))
+    monkeypatch.setitem(registry.EXPERIMENTS, "3", entry)
+    assert main(["experiment", "3", "--backend", "mechanical", "--out", str(tmp_path / "e3"),
+                 "--no-progress"]) == 0
+    rows = (tmp_path / "e3" / "trials.csv").read_text().splitlines()[1:]
+    assert len(rows) == (2 + 1) * 2 and any(",baseline,0,0,0,cone00,0" in r or ",s4," in r for r in rows)
+    from grasp_cell.config import ReproduceConfig
+    from grasp_cell.report.reproduce import experiment_configs
+    assert "3" in experiment_configs(ReproduceConfig(quick=True), "mechanical")
+    assert experiment_configs(ReproduceConfig(quick=True), "mechanical")["3"].iterations == (1,)
+
+
+def test_experiment_policies_are_recorded_and_checked_on_resume(tmp_path):
+    cfg = registry.experiment_config("1", "mechanical", iterations=(2,), baseline_iterations=1)
+    run_experiment(cfg, world_factory("mechanical"), tmp_path, progress=False, figures=False)
+    run_json = json.loads((tmp_path / "run.json").read_text())
+    assert run_json["experiment"]["policy"] == "learner"
+    other = replace(cfg, baseline_policy="s3")
+    with pytest.raises(ConfigError, match="other parameters"):
+        run_experiment(other, world_factory("mechanical"), tmp_path, progress=False, figures=False)
+
+
+def test_observation_type_is_what_policies_get():
+    world = MechanicalWorld()
+    obs = world.observe("cone00", np.random.default_rng(0))
+    assert isinstance(obs, Observation) and obs.silhouette is not None and obs.calibration is None
