@@ -65,7 +65,7 @@ name = "riser"
     ('[[objects]]\nname = "cup"\n[[objects]]\nname = "cup"\n', "appear twice"),
     ('objects = 3\n', "expected one or more [[objects]]"),
     ('[[objects]\nname = "cup"\n', "not valid TOML"),
-    ('[[objects]]\nname = "cup"\nmass = 1e9\n', "objects[0] (cup)"),
+    ('[[objects]]\nname = "cup"\nscale = 5\n', "objects[0] (cup)"),
 ])
 def test_bad_entries_are_one_line_errors_before_any_trial(tmp_path, capsys, body, message):
     path = write_set(tmp_path, body)

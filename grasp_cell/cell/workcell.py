@@ -22,11 +22,12 @@ from typing import TYPE_CHECKING
 import cv2
 import mujoco
 import numpy as np
+import trimesh
 
 from grasp_cell.config import WorkcellConfig
 from grasp_cell.errors import GraspCellError, MeshError, SceneError
 
-if TYPE_CHECKING:  # objects.py is owned by the objects engineer; only its interface is used.
+if TYPE_CHECKING:  # objects imports workcell's names; only the ObjectSpec type is needed here
     from grasp_cell.cell.objects import ObjectSpec
 
 #: Names of the cell, looked up in the compiled model (never indices).
@@ -224,7 +225,6 @@ def compose(obj: ObjectSpec | None, scene: Path,
 
 
 def _add_object(spec: mujoco.MjSpec, obj: ObjectSpec) -> None:
-    import trimesh  # only needed when composing an object
 
     if not obj.pieces:
         raise MeshError(f"object {obj.name!r}: no convex pieces")

@@ -40,12 +40,10 @@ use it NaN.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
-if TYPE_CHECKING:  # vision is imported where used, so the maths here runs without it
-    from grasp_cell.vision import Silhouette
+from grasp_cell import vision
+from grasp_cell.vision import Silhouette
 
 FEATURE_NAMES: tuple[str, ...] = (
     "a1", "a2", "a3", "a4", "a5", "a6", "a7", "a8",
@@ -114,7 +112,6 @@ def compute(
 
 def boundary_normals(sil: Silhouette) -> np.ndarray:
     """(N, 2) internal normals of every boundary point (vision's), NaN where undefined."""
-    from grasp_cell import vision
 
     normals = np.full((len(sil.boundary), 2), np.nan)
     for i in range(len(sil.boundary)):
@@ -126,7 +123,6 @@ def boundary_normals(sil: Silhouette) -> np.ndarray:
 
 def features(sil: Silhouette, i1: int, i2: int) -> dict[str, float]:
     """The 20 features of the grasp on boundary points ``i1``, ``i2`` of ``sil``, by name."""
-    from grasp_cell import vision
 
     pts = sil.boundary.astype(float)
     normals = []

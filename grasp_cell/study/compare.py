@@ -17,7 +17,9 @@ import numpy as np
 
 from grasp_cell._io import csv_text, write_atomic
 from grasp_cell.config import StudyConfig
+from grasp_cell.grasping import features
 from grasp_cell.learning import Memory
+from grasp_cell.study import tables as study
 
 #: Rows: model-grade bins (inclusive low, inclusive high) as the paper labels them; a grade g
 #: falls in the first row whose rounded bounds hold round(g).
@@ -79,8 +81,6 @@ def table3_rows(memory: Memory, quality: np.ndarray, model_grade: np.ndarray
 
 def study_grasps(config: StudyConfig = StudyConfig()) -> tuple[np.ndarray, np.ndarray]:
     """The study's located s5 grasps: quality parameters (n, 3) and mechanical grades (n,)."""
-    from grasp_cell.grasping import features
-    from grasp_cell.study import tables as study
 
     objects = study.prepare_objects(config)
     s5 = study.run_strategy(objects, "s5", config)

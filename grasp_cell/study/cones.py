@@ -18,6 +18,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from matplotlib.figure import Figure  # the object API: no pyplot state, no display backend
 from scipy.interpolate import PchipInterpolator
 
 from grasp_cell._io import figure_png
@@ -97,13 +98,9 @@ def random_cones(n: int, rng: np.random.Generator, config: ConeConfig = ConeConf
 
 def figure3(cones: list[Cone], path: str | Path, columns: int = 5) -> Path:
     """Write Figure 3 (the cones' silhouettes in a grid) as a PNG; returns its path."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     rows = -(-len(cones) // columns)
-    fig, axes = plt.subplots(rows, columns, figsize=(2.2 * columns, 1.8 * rows))
+    fig = Figure(figsize=(2.2 * columns, 1.8 * rows))
+    axes = fig.subplots(rows, columns)
     for ax in np.atleast_1d(axes).ravel():
         ax.axis("off")
     for cone, ax in zip(cones, np.atleast_1d(axes).ravel()):
@@ -113,5 +110,4 @@ def figure3(cones: list[Cone], path: str | Path, columns: int = 5) -> Path:
     fig.tight_layout()
     # No software tag keeps the PNG byte-identical between runs.
     path = figure_png(fig, path, dpi=100, metadata={"Software": None})
-    plt.close(fig)
     return path

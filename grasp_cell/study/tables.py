@@ -15,22 +15,22 @@ import itertools
 import math
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy import stats
 
-from grasp_cell.study import cones as cones_mod
-from grasp_cell.grasping import features as feat
-from grasp_cell.study import mechanics
-from grasp_cell.grasping import safety, strategies
+from scipy.optimize import minimize
+
+from grasp_cell import vision
 from grasp_cell._io import csv_text, write_atomic
 from grasp_cell.config import MechanicsConfig, StudyConfig
 from grasp_cell.errors import ConfigError
+from grasp_cell.grasping import features as feat
+from grasp_cell.grasping import safety, strategies
 from grasp_cell.grasping.strategies import Failure
-
-if TYPE_CHECKING:
-    from grasp_cell.vision import Silhouette
+from grasp_cell.study import cones as cones_mod
+from grasp_cell.study import mechanics
+from grasp_cell.vision import Silhouette
 
 #: Table 1 of the paper: mean, stdv, prob80, prob85, prob90, prob95 per strategy.
 PAPER_TABLE1 = {
@@ -85,7 +85,6 @@ def study_cones(config: StudyConfig = StudyConfig()) -> list[cones_mod.Cone]:
 
 def prepare_objects(config: StudyConfig = StudyConfig()) -> list[StudyObject]:
     """The study's cones, analysed by vision, with their mass properties."""
-    from grasp_cell import vision
 
     out = []
     for cone in study_cones(config):
@@ -173,7 +172,6 @@ def calibrate_mechanics(
     given grasps comes closest to the paper's (least squares over the 30 cells, Nelder-Mead on
     the logarithms). Returns the fitted section and its :func:`table1_fit`. The torques do not
     depend on these parameters, so the grasps are graded again, not redrawn."""
-    from scipy.optimize import minimize
 
     def rows_for(x: np.ndarray) -> dict[str, tuple[float, ...]]:
         k, sigma = float(np.exp(x[0])), float(np.exp(x[1]))
