@@ -6,8 +6,8 @@ trials.csv, memory.json, summaries and tables, and the same trial JSON (wall tim
 
 from __future__ import annotations
 
+import importlib.util
 import json
-import shutil
 from pathlib import Path
 
 import pytest
@@ -20,21 +20,15 @@ from grasp_cell.experiments.worlds import world_factory
 ROOT = Path(__file__).resolve().parents[1]
 GOLDEN = ROOT / "tests" / "fixtures" / "golden"
 
-RUNS = [
-    ("mech_exp1", ["experiment", "1", "--backend", "mechanical", "--sessions", "2", "--iterations", "4",
-                   "--baseline-iterations", "2", "--seeds", "2", "--seed", "3", "--no-progress"]),
-    ("mech_exp2", ["experiment", "2", "--backend", "mechanical", "--iterations", "3",
-                   "--baseline-iterations", "2", "--seeds", "1", "--seed", "1", "--no-progress"]),
-    ("study_strategies", ["study", "strategies", "--seed", "2"]),
-    ("study_features", ["study", "features", "--seed", "2"]),
-]
-TRIALS = [
-    ("trial_o2_s5_seed0.json", ["--object", "o2", "--seed", "0"]),
-    ("trial_o1_s1_seed4.json", ["--object", "o1", "--seed", "4", "--strategy", "s1"]),
-    ("trial_cup_s3_seed1.json", ["--object", "cup", "--seed", "1", "--strategy", "s3"]),
-    ("trial_o3_f1f2_seed2.json", ["--object", "o3", "--seed", "2", "--f1", "5", "--f2", "-8"]),
-    ("trial_hammer_points_seed5.json", ["--object", "hammer", "--seed", "5", "--points", "380,250,380,330"]),
-]
+def _golden_commands():
+    """The commands that wrote the fixtures, from the script that wrote them (one list, not two)."""
+    spec = importlib.util.spec_from_file_location("make_golden", ROOT / "tests" / "fixtures" / "make_golden.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.RUNS, module.TRIALS
+
+
+RUNS, TRIALS = _golden_commands()
 
 
 def assert_same_files(expected: Path, got: Path) -> None:
