@@ -337,3 +337,28 @@ def test_cli_bad_overlay_name_is_one_line_exit_2(tmp_path, capsys):
         assert cli_main(["vision", str(path), "--overlay", str(overlay)]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and "--overlay" in err[0]
+
+
+def test_cli_vision_empty_image_names_the_file(tmp_path, capsys) -> None:
+    import cv2
+
+    from grasp_cell.cli import main
+
+    path = tmp_path / "empty_table.png"
+    cv2.imwrite(str(path), np.full((576, 768), 10, np.uint8))
+    assert main(["vision", str(path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and f"{path}: no pixel brighter than threshold" in err
+
+
+def test_cli_vision_overlay_creates_missing_folders(tmp_path, capsys) -> None:
+    import cv2
+
+    from grasp_cell.cli import main
+
+    image = np.zeros((120, 160), np.uint8)
+    cv2.rectangle(image, (50, 40), (110, 80), 255, -1)
+    cv2.imwrite(str(tmp_path / "in.png"), image)
+    out = tmp_path / "new" / "deeper" / "overlay.png"
+    assert main(["vision", str(tmp_path / "in.png"), "--overlay", str(out)]) == 0
+    assert cv2.imread(str(out)) is not None

@@ -14,7 +14,8 @@ import os
 import sys
 from collections.abc import Sequence
 
-from grasp_cell import __version__
+from grasp_cell import __version__, _gl
+from grasp_cell.cli._args import OneLineParser
 from grasp_cell.errors import GraspCellError
 
 # Command-group modules, in the order their commands appear in --help. A module that is missing
@@ -24,7 +25,7 @@ _GROUPS = ("cell", "objects", "vision", "calibrate", "trial", "study", "experime
 
 def build_parser() -> argparse.ArgumentParser:
     """The top-level parser with every available command group registered."""
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="grasp-cell",
         description="MuJoCo workcell for 'Learning to Grasp Using Visual Information'.",
     )
@@ -39,20 +40,45 @@ def build_parser() -> argparse.ArgumentParser:
                 continue
             raise
         module.register(sub)
+    _name_commands(parser)
     return parser
+
+
+def _name_commands(parser: argparse.ArgumentParser) -> None:
+    """Give every (sub-)command's namespace its full name (``grasp-cell study compare``) as
+    ``args.prog``: the innermost sub-parser's default wins, so errors name the leaf command."""
+    parser.set_defaults(prog=parser.prog)
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for child in action.choices.values():
+                _name_commands(child)
+
+
+def _command_words(argv: Sequence[str] | None) -> str:
+    """``grasp-cell`` and the command typed, before the parser exists (for its own errors)."""
+    words = list(sys.argv[1:] if argv is None else argv)
+    return " ".join(["grasp-cell", *words[:1]]) if words and not words[0].startswith("-") else "grasp-cell"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the process exit status."""
-    parser = build_parser()
+    try:
+        # building the parser imports grasp_cell.cell, which picks MUJOCO_GL: a bad value is
+        # the user's error, reported before argparse or any command runs
+        _gl.select_backend()
+        parser = build_parser()
+    except GraspCellError as exc:
+        print(f"{_command_words(argv)}: error: {exc}", file=sys.stderr)
+        return 2
     args = parser.parse_args(argv)
+    name = args.prog
     try:
         return int(args.func(args) or 0)
     except GraspCellError as exc:
-        print(f"grasp-cell {args.command}: error: {exc}", file=sys.stderr)
+        print(f"{name}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print(f"grasp-cell {args.command}: interrupted", file=sys.stderr)
+        print(f"{name}: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:
         # the reader of our output went away (``grasp-cell trial --json | head``): not an error
@@ -62,7 +88,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as exc:
         # a file we were told to read or write (a path the user gave) cannot be used
         where = f" {exc.filename}" if getattr(exc, "filename", None) else ""
-        print(f"grasp-cell {args.command}: error:{where} {exc.strerror or exc}", file=sys.stderr)
+        print(f"{name}: error:{where} {exc.strerror or exc}", file=sys.stderr)
         return 2
 
 

@@ -7,7 +7,7 @@ import json
 from dataclasses import replace
 from pathlib import Path
 
-from grasp_cell.cli._args import seed_arg
+from grasp_cell.cli._args import check_output_file, seed_arg
 from grasp_cell.errors import ConfigError
 
 
@@ -37,6 +37,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.check < 0:
         raise ConfigError(f"--check {args.check}: must be >= 0")
+    if args.file is not None:
+        check_output_file(args.file, "--file")  # before calibrating; save() creates its folder
     config = CalibrationConfig() if args.file is None else replace(CalibrationConfig(), file=args.file)
     scene = args.scene if args.scene is not None else calibration.DEFAULT_SCENE
     if not Path(scene).is_file():

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from grasp_cell.cli._args import seed_arg
+from grasp_cell.cli._args import check_output_file, make_parent, seed_arg
 from grasp_cell.errors import ConfigError
 
 
@@ -24,7 +24,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--camera", choices=("top", "side", "overview"), default="top",
                    help="top (default): grey 768x576; side: RGB 640x480 at the presentation pose; "
                    "overview: RGB view of the whole cell")
-    _object_args(p)
+    _object_args(p, default=DEFAULT_OBJECT)
     p.add_argument("--seed", type=seed_arg, default=0, help="seed of the object's placement (default 0)")
     p.add_argument("--out", type=Path, required=True, help="output PNG file (its folder is created)")
     p.set_defaults(func=_render)
@@ -44,8 +44,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_move)
 
 
-def _object_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--object", help="object name (box, cylinder, ...) or STL/OBJ path; default: none")
+#: the object ``render`` shows when none is named: the same as ``grasp-cell trial``'s default
+DEFAULT_OBJECT = "o1"
+#: ``--object none``: the empty cell
+NO_OBJECT = "none"
+
+
+def _object_args(p: argparse.ArgumentParser, default: str | None = None) -> None:
+    shown = f"default {default}; {NO_OBJECT}: the empty cell" if default else "default: none"
+    p.add_argument("--object", default=default,
+                   help=f"object name (box, cylinder, o1, ...) or STL/OBJ/PLY path ({shown})")
     p.add_argument("--mass", type=float, help="object mass [kg]")
     p.add_argument("--scale", type=float, help="mesh scale factor")
 
@@ -55,7 +63,7 @@ def _load_object(args: argparse.Namespace):  # -> ObjectSpec | None
         value = getattr(args, field)
         if value is not None and not (math.isfinite(value) and value > 0):
             raise ConfigError(f"--{field} must be a positive number, got {value}")
-    if args.object is None:
+    if args.object is None or args.object == NO_OBJECT:
         if args.mass is not None or args.scale is not None:
             raise ConfigError("--mass/--scale need --object")
         return None
@@ -72,7 +80,8 @@ def _render(args: argparse.Namespace) -> int:
 
     # check the output before spending a simulation on it (cv2.imwrite raises on an unknown
     # extension and silently returns False on an unwritable path).
-    if args.out.is_dir() or not cv2.haveImageWriter(str(args.out)):
+    check_output_file(args.out, "--out")
+    if not cv2.haveImageWriter(str(args.out)):
         raise ConfigError(f"--out {args.out}: not an image file name OpenCV can write (use .png)")
     obj = _load_object(args)
     with Workcell(obj) as cell:
@@ -95,7 +104,7 @@ def _render(args: argparse.Namespace) -> int:
         else:
             image = cv2.cvtColor(cell.render(args.camera), cv2.COLOR_RGB2BGR)
     try:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
+        make_parent(args.out, "--out")
         written = cv2.imwrite(str(args.out), image)
     except OSError as exc:
         raise ConfigError(f"--out {args.out}: cannot write ({exc.strerror or exc})") from None

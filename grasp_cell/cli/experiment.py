@@ -12,7 +12,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from grasp_cell.cli._args import non_negative, positive, seed_arg
+from grasp_cell.cli._args import check_output_dir, non_negative, positive, seed_arg
 from grasp_cell.config import EXPERIMENT1, EXPERIMENT2
 from grasp_cell.errors import GraspCellError
 
@@ -52,6 +52,8 @@ def run_from_args(args: argparse.Namespace) -> int:
     """Run the experiment the parsed ``args`` describe (``args.number`` is "1" or "2")."""
     from grasp_cell.report.reproduce import parse_iterations, run_experiment_command
 
+    if args.out is not None:
+        check_output_dir(args.out)
     run_experiment_command(
         args.number, sessions=args.sessions,
         iterations=None if args.iterations is None else parse_iterations(args.iterations),

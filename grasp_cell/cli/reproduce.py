@@ -7,13 +7,14 @@ from __future__ import annotations
 
 import argparse
 
-from grasp_cell.cli._args import positive, seed_arg
+from grasp_cell.cli._args import check_output_dir, positive, seed_arg
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """Run (or resume) the whole reproduction and print where the report is."""
     from grasp_cell.report.reproduce import reproduce
 
+    check_output_dir(args.out)
     res = reproduce(args.out, quick=args.quick, workers=args.workers, seed=args.seed,
                     seeds=args.seeds, backend=args.backend, progress=not args.no_progress)
     ran = [name for name, p in res.parts.items() if p.get("ran")]

@@ -12,7 +12,7 @@ import importlib
 from dataclasses import replace
 from pathlib import Path
 
-from grasp_cell.cli._args import positive, seed_arg
+from grasp_cell.cli._args import check_output_dir, positive, seed_arg
 from grasp_cell.config import StudyConfig
 from grasp_cell.errors import ConfigError
 
@@ -21,6 +21,7 @@ EXTENSIONS = ("grasp_cell.cli.study_compare",)
 
 
 def _config(args: argparse.Namespace) -> StudyConfig:
+    check_output_dir(args.out)  # every command calls this first: --out is checked before the work
     cfg = StudyConfig()
     changes = {"seed": args.seed}
     for name in ("objects", "grasps_per_object"):
@@ -32,9 +33,7 @@ def _config(args: argparse.Namespace) -> StudyConfig:
 
 
 def _out(args: argparse.Namespace) -> Path:
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"--out {out}: exists and is not a directory")
+    out = check_output_dir(args.out)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -82,7 +81,11 @@ def cmd_cones(args: argparse.Namespace) -> int:
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``study`` and its sub-commands to the top-level parser."""
-    parser = subparsers.add_parser("study", help="section 2 study: Tables 1, 4, 5 and Figure 3")
+    parser = subparsers.add_parser(
+        "study", help="section 2 study: Tables 1, 4, 5 and Figure 3",
+        description="The study of section 2 on 20 random generalized cones graded by the Appendix A "
+        "mechanical model: Table 1 (strategies), Tables 4 and 5 (features), Figure 3 (the cones) "
+        "and Table 3 (a memory file against the model).")
     sub = parser.add_subparsers(dest="study_command", metavar="STUDY_COMMAND")
     sub.required = True
 
@@ -91,7 +94,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         p.add_argument("--out", default=out, help=f"output directory (default {out})")
         p.add_argument("--objects", type=positive, default=None, help="number of cones (20)")
 
-    p = sub.add_parser("strategies", help="Table 1: compare s1..s5 (table1.csv, table1.md)")
+    p = sub.add_parser(
+        "strategies", help="Table 1: compare s1..s5 (table1.csv, table1.md)",
+        description="Table 1: grade the grasps of strategies s1..s5 on the study's cones with the "
+        "mechanical model, test s5 against s4, and write table1.csv and table1.md beside the "
+        "paper's values.")
     common(p, "out/study")
     p.add_argument("--grasps-per-object", type=positive, default=None,
                    help="grasps per cone and strategy (100)")
@@ -99,13 +106,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="grade grasps failing the Appendix B checks 0")
     p.set_defaults(func=cmd_strategies)
 
-    p = sub.add_parser("features", help="Tables 4 and 5 from 2000 s5 grasps")
+    p = sub.add_parser(
+        "features", help="Tables 4 and 5 from 2000 s5 grasps",
+        description="Tables 4 and 5: the 20 features of the s5 grasps, MAXR feature selection "
+        "(table4.csv/.md) and the conditional average prediction of pairs and triplets "
+        "(table5.csv/.md).")
     common(p, "out/study")
     p.add_argument("--grasps-per-object", type=positive, default=None,
                    help="s5 grasps per cone (100)")
     p.set_defaults(func=cmd_features)
 
-    p = sub.add_parser("cones", help="Figure 3: the random cones (figure3.png)")
+    p = sub.add_parser(
+        "cones", help="Figure 3: the random cones (figure3.png)",
+        description="Figure 3: draw the study's random generalized cones into figure3.png.")
     common(p, "out/study")
     p.set_defaults(func=cmd_cones)
 

@@ -6,21 +6,21 @@ import argparse
 from dataclasses import replace
 from pathlib import Path
 
-from grasp_cell.cli._args import seed_arg
+from grasp_cell.cli._args import check_output_dir, seed_arg
 from grasp_cell.config import StudyConfig
 from grasp_cell.errors import ConfigError
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
     """Judge the study's s5 grasps by a memory file and write table3.csv/.md."""
+    from grasp_cell.learning import Memory
     from grasp_cell.study import compare
 
     memory = Path(args.memory)
     if not memory.is_file():
         raise ConfigError(f"--memory {memory}: no such file")
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"--out {out}: exists and is not a directory")
+    out = check_output_dir(args.out)
+    Memory.load(memory)  # a bad file fails here, before --out is created
     out.mkdir(parents=True, exist_ok=True)
     compare.compare(memory, out, replace(StudyConfig(), seed=args.seed))
     print((out / "table3.md").read_text(encoding="utf-8"), end="")

@@ -7,7 +7,7 @@ import json
 import math
 from pathlib import Path
 
-from grasp_cell.cli._args import seed_arg
+from grasp_cell.cli._args import VIDEO_SUFFIXES, check_output_file, make_parent, seed_arg
 from grasp_cell.errors import ConfigError
 
 
@@ -67,7 +67,11 @@ def run(args: argparse.Namespace) -> int:
 
     selection = _selection(args)
     control.check_selection(selection)
+    if args.video is not None:
+        check_output_file(args.video, "--video", VIDEO_SUFFIXES)  # before the trial, not after it
     with control.Trial(args.object, mass=args.mass, scale=args.scale) as trial:
+        if args.video is not None:
+            make_parent(args.video, "--video")
         rec = trial.run(args.seed, selection, video=args.video)
     out = rec.to_json()
     if args.json:

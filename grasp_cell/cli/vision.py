@@ -10,6 +10,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from grasp_cell.cli._args import check_output_file, make_parent
 from grasp_cell.errors import VisionError
 
 
@@ -39,11 +40,16 @@ def run(args: argparse.Namespace) -> int:
     """Handler of ``grasp-cell vision``."""
     from grasp_cell import vision  # noqa: PLC0415 (keep --help fast)
 
-    if args.overlay is not None and (Path(args.overlay).is_dir() or not cv2.haveImageWriter(str(args.overlay))):
-        # cv2.imwrite raises (not returns False) on an extension it cannot write
-        raise VisionError(f"--overlay {args.overlay}: not an image file name OpenCV can write (use .png)")
+    if args.overlay is not None:
+        check_output_file(args.overlay, "--overlay")
+        if not cv2.haveImageWriter(str(args.overlay)):
+            # cv2.imwrite raises (not returns False) on an extension it cannot write
+            raise VisionError(f"--overlay {args.overlay}: not an image file name OpenCV can write (use .png)")
     grey = _read_grey(args.image)
-    sil = vision.analyse(grey)
+    try:
+        sil = vision.analyse(grey)
+    except VisionError as exc:  # vision's functions see arrays; the user needs the file's name
+        raise type(exc)(f"{args.image}: {exc}") from None
     defined = int(np.count_nonzero(~np.isnan(sil.normals[:, 0])))
     result = {
         "image": str(args.image),
@@ -61,6 +67,7 @@ def run(args: argparse.Namespace) -> int:
     }
     if args.overlay is not None:
         out = vision.draw_overlay(grey, sil)
+        make_parent(args.overlay, "--overlay")  # as render --out does
         if not cv2.imwrite(str(args.overlay), out):
             raise VisionError(f"{args.overlay}: cannot write the overlay image")
         result["overlay"] = str(args.overlay)
