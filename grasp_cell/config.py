@@ -116,6 +116,10 @@ class ObjectsConfig:
     grasp_clearance_m: float = 0.010
     #: finger (pad) width [m]: the 24 mm pads; the strip of the object the jaws close on
     finger_width_m: float = 0.024
+    #: steepest side [rad] a pad may close on, from square to the closing direction: the pads'
+    #: friction angle is 45 deg (mu = 1, assets/gripper.xml); 30 deg leaves a margin for the pose
+    #: error, so a box is not "graspable" across its corner
+    max_contact_slope_rad: float = 0.5235987755982988
     #: work area (x, y) [m]: site work_area, 2 x (0.1729, 0.2306); the footprint must fit at any yaw
     work_area_m: tuple[float, float] = (0.3458, 0.4612)
     #: smallest largest-dimension [m]: below this a mesh is almost surely in the wrong units

@@ -158,9 +158,9 @@ def test_bad_paths_are_one_line_errors(tmp_path: Path) -> None:
     cases = {
         tmp_path / "missing.stl": "cannot read file",
         tmp_path / "mesh.dae": "unsupported mesh extension",
-        tmp_path / "garbage.obj": "contains no triangles",
+        tmp_path / "garbage.obj": "not an OBJ statement",
         tmp_path / "flat.stl": "degenerate mesh",
-        tmp_path / "empty.ply": "not a readable PLY mesh",
+        tmp_path / "empty.ply": "empty file",
     }
     (tmp_path / "mesh.dae").write_text("<xml/>")
     (tmp_path / "garbage.obj").write_text("this is not a mesh\n")
@@ -278,3 +278,114 @@ def test_cli_lists_objects(capsys: pytest.CaptureFixture[str]) -> None:
     assert cli_main(["objects", "box", "--mass", "-2"]) == 2
     err = capsys.readouterr().err.strip()
     assert err == "grasp-cell objects: error: --mass must be a finite number > 0 kg, got -2.0"
+
+
+# ---- malformed mesh files (issue 14): one line naming the file and what is wrong ------------------
+
+_BOX = trimesh.creation.box((0.04, 0.03, 0.02))
+
+
+def _with_bad_vertex(text: str, prefix: str, value: str = "nan") -> str:
+    lines = text.splitlines()
+    i = next(k for k, line in enumerate(lines) if line.strip().startswith(prefix))
+    words = lines[i].split()
+    words[1] = value
+    lines[i] = " ".join(words)
+    return "\n".join(lines) + "\n"
+
+
+def _bad_vertex_files(tmp_path: Path) -> dict[Path, str]:
+    """One file per format with one vertex that is not a finite number."""
+    ascii_stl = trimesh.exchange.stl.export_stl_ascii(_BOX)
+    binary = bytearray(trimesh.exchange.stl.export_stl(_BOX))
+    np.frombuffer(binary, dtype=np.float32, count=1, offset=84 + 12)[:]  # first vertex of triangle 0
+    binary[84 + 12: 84 + 16] = np.float32(np.inf).tobytes()
+    ply = trimesh.exchange.ply.export_ply(_BOX, encoding="ascii").decode()
+    header, body = ply.split("end_header\n")
+    rows = body.splitlines()
+    rows[0] = "nan " + " ".join(rows[0].split()[1:])
+    files = {
+        tmp_path / "nan_ascii.stl": _with_bad_vertex(ascii_stl, "vertex"),
+        tmp_path / "inf.obj": _with_bad_vertex(trimesh.exchange.obj.export_obj(_BOX), "v ", "inf"),
+        tmp_path / "nan.ply": header + "end_header\n" + "\n".join(rows) + "\n",
+    }
+    for path, text in files.items():
+        path.write_text(text)
+    (tmp_path / "inf_binary.stl").write_bytes(bytes(binary))
+    binary_ply = bytearray(trimesh.exchange.ply.export_ply(_BOX, encoding="binary"))
+    at = binary_ply.index(b"end_header\n") + len(b"end_header\n")
+    binary_ply[at: at + 4] = np.float32(np.nan).tobytes()
+    (tmp_path / "nan_binary.ply").write_bytes(bytes(binary_ply))
+    return {p: "not finite" for p in [*files, tmp_path / "inf_binary.stl", tmp_path / "nan_binary.ply"]}
+
+
+def test_non_finite_vertices_are_refused_in_every_format(tmp_path: Path) -> None:
+    for path, text in _bad_vertex_files(tmp_path).items():
+        with pytest.raises(MeshError, match=text) as info:
+            objects.load_mesh(path)
+        msg = str(info.value)
+        assert "\n" not in msg and path.name in msg, msg
+
+
+def test_a_truncated_stl_says_truncated(tmp_path: Path) -> None:
+    binary = trimesh.exchange.stl.export_stl(_BOX)
+    (tmp_path / "cut.stl").write_bytes(binary[: 84 + 50 * 6 + 20])  # 6 whole triangles of 12
+    with pytest.raises(MeshError, match="cut.stl: truncated binary STL: the header announces 12 "
+                                        "triangles, the file holds 6 complete ones"):
+        objects.load_mesh(tmp_path / "cut.stl")
+    text = trimesh.exchange.stl.export_stl_ascii(_BOX).splitlines()
+    (tmp_path / "cut_ascii.stl").write_text("\n".join(text[: 1 + 7 * 6 + 3]) + "\n")
+    with pytest.raises(MeshError, match="cut_ascii.stl: truncated ASCII STL: the file ends inside facet 7"):
+        objects.load_mesh(tmp_path / "cut_ascii.stl")
+
+
+def test_well_formed_files_still_load_in_every_format(tmp_path: Path) -> None:
+    for name, data in {
+        "b.stl": trimesh.exchange.stl.export_stl(_BOX),
+        "a.stl": trimesh.exchange.stl.export_stl_ascii(_BOX).encode(),
+        "m.obj": trimesh.exchange.obj.export_obj(_BOX).encode(),
+        "a.ply": trimesh.exchange.ply.export_ply(_BOX, encoding="ascii"),
+        "b.ply": trimesh.exchange.ply.export_ply(_BOX, encoding="binary"),
+    }.items():
+        (tmp_path / name).write_bytes(data)
+        spec = objects.load_mesh(tmp_path / name)
+        assert sorted(np.round(spec.extents * 1e3, 3)) == [20.0, 30.0, 40.0]
+
+
+# ---- grasp-width refusal (issue 14): only when no grasping line across the object fits -----------
+
+
+def _l_bracket_boxes() -> trimesh.Trimesh:
+    """A 140 x 130 mm L-bracket with 30 mm arms, 10 mm thick, as two boxes put together (as a
+    user without a boolean engine builds it): the mesh is then its convex hull (an open mesh),
+    whose grasps through the centre of mass span 108 mm."""
+    a = trimesh.creation.box((0.140, 0.030, 0.010))
+    a.apply_translation((0.070, 0.015, 0.005))
+    b = trimesh.creation.box((0.030, 0.100, 0.010))
+    b.apply_translation((0.015, 0.080, 0.005))
+    return trimesh.util.concatenate([a, b])
+
+
+def _l_bracket_extruded() -> trimesh.Trimesh:
+    outline = np.array([[0, 0], [140, 0], [140, 30], [30, 30], [30, 130], [0, 130]], float) / 1e3
+    return trimesh.creation.extrude_triangulation(outline, np.array([[0, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 5]]), 0.010)
+
+
+def test_an_l_bracket_is_accepted(tmp_path: Path, cfg: ObjectsConfig) -> None:
+    for name, mesh in (("l_boxes.stl", _l_bracket_boxes()), ("l_solid.stl", _l_bracket_extruded())):
+        mesh.export(tmp_path / name)
+        spec = objects.load_mesh(tmp_path / name, config=cfg)
+        width, _ = objects.narrowest_grasp(spec, cfg.finger_width_m, cfg.max_contact_slope_rad)
+        assert width <= cfg.max_grasp_width_m - cfg.grasp_clearance_m
+    # the solid one: the narrowest grasp is across an arm
+    assert width == pytest.approx(0.030, abs=1e-3)
+
+
+def test_objects_no_grasping_line_fits_are_still_refused(tmp_path: Path, cfg: ObjectsConfig) -> None:
+    trimesh.creation.cylinder(radius=0.060, height=0.010, sections=64).export(tmp_path / "disc.stl")
+    with pytest.raises(MeshError, match=r"disc.stl: too wide for the gripper: no grasping line across it fits; "
+                                        r"the narrowest spans 1\d\d mm > 80 mm"):
+        objects.load_mesh(tmp_path / "disc.stl", config=cfg)
+    # a box is not graspable across its corner
+    with pytest.raises(MeshError, match="box: too wide for the gripper"):
+        objects.get_object("box", scale=3.0)

@@ -293,8 +293,8 @@ def _exit_code(argv: list[str]) -> int:
 
 @pytest.mark.parametrize(("args", "message"), [
     (["--out", "{tmp}/x.jpgx"], "OpenCV can write"),  # cv2.imwrite raised on it once
-    (["--out", "{tmp}"], "OpenCV can write"),  # a directory
-    (["--out", "/proc/no/such/x.png"], "cannot write"),  # imwrite returned False, exit 0
+    (["--out", "{tmp}"], "is a folder"),  # a directory
+    (["--out", "/proc/no/such/x.png"], "cannot create files in /proc"),  # imwrite returned False, exit 0
     (["--seed", "-1", "--out", "{tmp}/x.png"], "--seed"),  # numpy refuses negative seeds
 ])
 def test_cli_render_bad_output_or_seed_is_exit_2(tmp_path, capsys, args, message) -> None:
@@ -315,3 +315,55 @@ def test_mujoco_imported_first_without_gl_is_a_clear_error() -> None:
     env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
     assert "CAUGHT" in out.stdout and "import grasp_cell.cell before mujoco" in out.stdout, out.stderr[-500:]
+
+
+def test_liftable_mass_comes_from_the_compiled_pads() -> None:
+    with Workcell() as cell:
+        m = cell.model
+        mu = min(m.geom_friction[m.geom(name).id][0] for name in ("gripper_pad_left", "gripper_pad_right"))
+        force = cell.geometry.grip_force
+        g = float(np.linalg.norm(m.opt.gravity))
+        assert cell.geometry.pad_friction == mu
+        assert cell.geometry.liftable_mass == pytest.approx(2 * mu * force / g)
+
+
+def test_a_mass_no_gripper_can_lift_is_refused_before_any_motion() -> None:
+    from grasp_cell.errors import ConfigError
+
+    with Workcell() as empty:
+        limit = empty.geometry.liftable_mass
+    with pytest.raises(ConfigError, match=rf"mass 1e\+09 kg is more than the gripper can lift: {limit:.2f} kg") as info:
+        Workcell(box_spec(0.06, 0.04, 0.04, 1e9))
+    assert "\n" not in str(info.value)
+    Workcell(box_spec(0.06, 0.04, 0.04, 0.99 * limit)).close()  # at the limit it is a valid object
+
+
+def test_cli_trial_heavy_mass_is_one_line(capsys) -> None:
+    assert _exit_code(["trial", "--mass", "1e9"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "more than the gripper can lift" in err and "kg" in err
+
+
+def test_cli_render_without_object_shows_the_trial_default(tmp_path, capsys) -> None:
+    import cv2
+
+    from grasp_cell.cell.objects import get_object
+
+    out = tmp_path / "top.png"
+    assert _exit_code(["render", "--camera", "top", "--out", str(out)]) == 0
+    image = cv2.imread(str(out), cv2.IMREAD_GRAYSCALE)
+    with Workcell(get_object("o1")) as cell:
+        cell.reset(np.random.default_rng(0))
+        assert np.array_equal(image, cell.render_top())
+    assert (image > 60).sum() > 1000  # the object, not an empty table
+    # --object none still gives the empty cell
+    assert _exit_code(["render", "--object", "none", "--out", str(tmp_path / "empty.png")]) == 0
+    assert (cv2.imread(str(tmp_path / "empty.png"), cv2.IMREAD_GRAYSCALE) > 60).sum() == 0
+
+
+def test_cli_render_into_a_file_says_it_is_a_file(tmp_path, capsys) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert _exit_code(["render", "--out", str(blocker / "x.png")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.endswith("is a file, not a folder") and "File exists" not in err

@@ -30,6 +30,7 @@ import trimesh
 from scipy.spatial.transform import Rotation
 
 from grasp_cell._io import write_atomic
+from grasp_cell.cell.meshfile import check_arrays, check_mesh_file
 from grasp_cell.config import ObjectsConfig
 from grasp_cell.errors import ConfigError, MeshError
 
@@ -175,6 +176,58 @@ def grasp_width(spec: ObjectSpec, finger_width_m: float, n_directions: int = 90)
     return best
 
 
+def narrowest_grasp(spec: ObjectSpec, finger_width_m: float, max_slope_rad: float = math.pi / 6,
+                    n_directions: int = 90, resolution_m: float = 0.0005) -> tuple[float, float]:
+    """Narrowest jaw span [m] over every grasping line across the object, and its direction [rad].
+
+    Unlike :func:`grasp_width` the line may pass anywhere (the paper's grasps are off the centre
+    of mass; that is what d9 measures), but both pads must bear on the object over their whole
+    width: every line of the finger-wide strip crosses the footprint, so a disc cannot "fit" by
+    its rim; and the sides they close on must be within ``max_slope_rad`` of square to the
+    closing direction, so a box cannot "fit" across its corner. Computed on the footprint rasterised at ``resolution_m`` for each direction: per
+    row (a line along the closing direction) the extent of the object, then the span of
+    ``finger_width_m`` consecutive, all-occupied rows.
+    """
+    from scipy.ndimage import maximum_filter1d, minimum_filter1d  # noqa: PLC0415
+
+    reach = float(np.abs(spec.vertices[:, :2]).max()) * 2.0
+    # at most ~800 pixels across: a file in the wrong units can be metres wide
+    resolution_m = max(resolution_m, reach / 800.0)
+    outlines = [o.astype(np.float64) * 1e-3 / resolution_m for o in _footprints(spec.pieces)]  # px
+    rows = max(1, round(finger_width_m / resolution_m))
+    size = int(math.ceil(reach / resolution_m)) + 4
+    best = (math.inf, 0.0)
+    for angle in np.linspace(0.0, math.pi, n_directions, endpoint=False):
+        # rotate so that the closing direction u becomes the image's x axis (columns)
+        c, s = math.cos(angle), math.sin(angle)
+        rot = np.array([[c, s], [-s, c]])
+        mask = np.zeros((size, size), np.uint8)
+        for outline in outlines:
+            pts = np.round(outline @ rot.T + size / 2.0).astype(np.int32)
+            cv2.fillConvexPoly(mask, pts, 1)
+        filled = mask.any(axis=1)
+        if filled.sum() < rows:
+            continue
+        cols = np.arange(size)
+        left = np.where(filled, np.where(mask, cols, size).min(axis=1), size)
+        right = np.where(filled, np.where(mask, cols, -1).max(axis=1), -1)
+        # windows of `rows` consecutive rows, all occupied: span = max(right) - min(left) + 1
+        full = minimum_filter1d(filled.astype(np.uint8), rows, mode="constant", cval=0).astype(bool)
+        # the sides' slope over the strip: how far the leftmost / rightmost column moves
+        steep = max(1.0, math.tan(max_slope_rad) * rows)
+        for edge in (left, right):
+            e = np.where(filled, edge, 0)
+            full &= (maximum_filter1d(e, rows, mode="nearest")
+                     - minimum_filter1d(e, rows, mode="nearest")) <= steep
+        span = (maximum_filter1d(right, rows, mode="constant", cval=-1)
+                - minimum_filter1d(left, rows, mode="constant", cval=size))
+        if full.any():
+            width = float(span[full].min()) * resolution_m
+            if width < best[0]:
+                best = (width, float(angle))
+    return best
+
+
 def _footprint_diameter(spec: ObjectSpec) -> float:
     pts = cv2.convexHull((spec.vertices[:, :2] * 1e3).astype(np.float32)).reshape(-1, 2).astype(np.float64)
     d = pts[:, None, :] - pts[None, :, :]
@@ -187,11 +240,13 @@ def check_fits(spec: ObjectSpec, config: ObjectsConfig, source: str) -> None:
     if largest < config.min_size_m:
         raise MeshError(f"{source}: too small: {largest * 1e3:.1f} mm across < {config.min_size_m * 1e3:.0f} mm "
                         "(wrong units? --scale converts the file's units to metres)")
-    width, _ = grasp_width(spec, config.finger_width_m)
     fits = config.max_grasp_width_m - config.grasp_clearance_m
+    # only an object no grasping line fits is refused; one that fits somewhere is a valid object
+    # on which some grasps fail (the paper grasps off the centre of mass)
+    width, _ = narrowest_grasp(spec, config.finger_width_m, config.max_contact_slope_rad)
     if width > fits:
         raise MeshError(
-            f"{source}: too wide for the gripper: the narrowest grasp through the centre of mass spans "
+            f"{source}: too wide for the gripper: no grasping line across it fits; the narrowest spans "
             f"{width * 1e3:.0f} mm > {fits * 1e3:.0f} mm ({config.max_grasp_width_m * 1e3:.0f} mm opening less "
             f"{config.grasp_clearance_m * 1e3:.0f} mm clearance; try a smaller --scale"
             # ten times too wide is a unit mistake rather than a big object
@@ -650,12 +705,18 @@ def load_mesh(path: str | os.PathLike[str], *, mass: float | None = None, scale:
         data = p.read_bytes()
     except OSError as exc:
         raise MeshError(f"{p}: cannot read file ({exc.strerror or exc})") from None
+    # trimesh skips or repairs what it cannot parse (a nan vertex is merged away): check the file
+    # itself, then what trimesh parsed before any repair
+    check_mesh_file(data, ext, str(p))
     try:
-        mesh = trimesh.load(io.BytesIO(data), file_type=ext[1:], force="mesh", process=True)
+        raw = trimesh.load(io.BytesIO(data), file_type=ext[1:], force="mesh", process=False)
     except Exception as exc:  # trimesh raises many types for malformed files
         raise MeshError(f"{p}: not a readable {ext[1:].upper()} mesh ({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})") from None
-    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+    if not isinstance(raw, trimesh.Trimesh) or len(raw.faces) == 0:
         raise MeshError(f"{p}: contains no triangles")
+    check_arrays(raw.vertices, raw.faces, str(p))
+    # parsed again as before the checks existed, so that the same files give the same pieces
+    mesh = trimesh.load(io.BytesIO(data), file_type=ext[1:], force="mesh", process=True)
     mesh.apply_scale(scale)
     mesh.update_faces(mesh.nondegenerate_faces())
     mesh.remove_unreferenced_vertices()

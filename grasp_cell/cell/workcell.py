@@ -24,7 +24,7 @@ import mujoco
 import numpy as np
 
 from grasp_cell.config import WorkcellConfig
-from grasp_cell.errors import GraspCellError, MeshError, SceneError
+from grasp_cell.errors import ConfigError, GraspCellError, MeshError, SceneError
 
 if TYPE_CHECKING:  # objects.py is owned by the objects engineer; only its interface is used.
     from grasp_cell.cell.objects import ObjectSpec
@@ -129,9 +129,18 @@ class CellGeometry:
     pad_half_size: np.ndarray  # (3,) pad box half sizes: across (closing axis), width, height
     finger_half_size: np.ndarray  # (3,) finger plate half sizes, same axes
     grip_force: float  # squeeze per pad when closed (grip actuator force range x tendon coef)
+    pad_friction: float  # sliding friction coefficient of the pads (they rule every pad contact: priority)
+    gravity: float  # |g| [m/s^2] of the model's options
     tcp_to_pad_bottom: float  # vertical distance from the tool point down to the pads' bottom
     tcp_to_finger_bottom: float
     tcp_to_palm_bottom: float  # from the tool point up to the palm's underside: the tallest graspable object
+
+    @property
+    def liftable_mass(self) -> float:
+        """The heaviest object [kg] the pads can hold against gravity, however it is grasped:
+        two pads, each squeezing ``grip_force`` with friction ``pad_friction`` (Coulomb):
+        2 mu F / g. An off-centre grasp holds less (torque); none holds more."""
+        return 2.0 * self.pad_friction * self.grip_force / self.gravity
 
     @classmethod
     def read(cls, model: mujoco.MjModel, names: CellNames) -> CellGeometry:
@@ -183,10 +192,23 @@ class CellGeometry:
             pad_half_size=pad_half,
             finger_half_size=finger_half,
             grip_force=float(grip.forcerange[1]) * abs(coef),
+            pad_friction=float(min(model.geom_friction[g][0] for g in names.pad_geoms)),
+            gravity=float(np.linalg.norm(model.opt.gravity)),
             tcp_to_pad_bottom=float(tcp[2] - (data.geom_xpos[pad_l][2] - pad_half[2])),
             tcp_to_finger_bottom=float(tcp[2] - (data.geom_xpos[finger_geom][2] - finger_half[2])),
             tcp_to_palm_bottom=float(data.geom_xpos[palm][2] - model.geom_size[palm][2] - tcp[2]),
         )
+
+
+def check_liftable(obj: ObjectSpec | None, geometry: CellGeometry) -> None:
+    """Raise ConfigError when ``obj`` is heavier than the gripper can lift at all
+    (:attr:`CellGeometry.liftable_mass`), before any motion is spent on it."""
+    if obj is None or obj.mass <= geometry.liftable_mass:
+        return
+    raise ConfigError(
+        f"object {obj.name!r}: mass {obj.mass:g} kg is more than the gripper can lift: "
+        f"{geometry.liftable_mass:.2f} kg (2 pads x {geometry.grip_force:g} N x friction "
+        f"{geometry.pad_friction:g} / g); give a --mass up to that")
 
 
 def _joint_ids(model: mujoco.MjModel, joint_names: tuple[str, ...]) -> list[int]:
@@ -259,6 +281,7 @@ class Workcell:
         self.data = mujoco.MjData(self.model)
         self.names = CellNames.resolve(self.model)
         self.geometry = CellGeometry.read(self.model, self.names)
+        check_liftable(obj, self.geometry)  # every path to a trial builds a Workcell
         self._renderers: dict[str, mujoco.Renderer] = {}
         mujoco.mj_resetDataKeyframe(self.model, self.data, self.names.home_key)
         mujoco.mj_forward(self.model, self.data)
