@@ -221,6 +221,90 @@ def acceptable_ranges(
     return Ranges(tuple(low.tolist()), tuple(high.tolist()))
 
 
+# ---- the memory file's fields -------------------------------------------------------------------
+
+
+class _FieldCheck:
+    """Reads one field of a memory file's JSON, or raises MemoryFileError naming it."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+
+    def fail(self, name: str, why: str) -> MemoryFileError:
+        return MemoryFileError(f"{self.source}: {name}: {why}")
+
+    def get(self, obj: dict, key: str, kind: type, where: str = "") -> Any:
+        name = f"{where}.{key}" if where else key
+        if key not in obj:
+            raise self.fail(name, "missing")
+        value = obj[key]
+        if not isinstance(value, kind):
+            raise self.fail(name, f"expected {'an object' if kind is dict else 'a list'}, "
+                                  f"got {type(value).__name__}")
+        return value
+
+    def number(self, obj: dict, key: str | int, low: float | None = None, high: float | None = None,
+               *, where: str = "", open_low: bool = False) -> float:
+        """A finite JSON number (bools refused) in [low, high] (``open_low``: > low); an int
+        ``key`` is a list index (``where[key]``)."""
+        name = f"{where}[{key}]" if isinstance(key, int) else f"{where}.{key}" if where else key
+        if key not in obj:
+            raise self.fail(name, "missing")
+        value = obj[key]
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.fail(name, f"expected a number, got {json.dumps(value)[:30]}")
+        value = float(value)
+        if not math.isfinite(value):
+            raise self.fail(name, f"must be a finite number, got {value}")
+        if (low is not None and (value <= low if open_low else value < low)) or (
+                high is not None and value > high):
+            lo = "-inf" if low is None else f"{low:g}"
+            hi = "inf" if high is None else f"{high:g}"
+            raise self.fail(name, f"{value:g} is out of range {'(' if open_low else '['}{lo}, {hi}]")
+        return value
+
+    def count(self, obj: dict, key: str, *, least: int = 0, most: int | None = None,
+              most_name: str = "", where: str = "") -> int:
+        """A JSON integer >= ``least`` (and <= ``most``)."""
+        name = f"{where}.{key}" if where else key
+        if key not in obj:
+            raise self.fail(name, "missing")
+        value = obj[key]
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.fail(name, f"expected an integer, got {json.dumps(value)[:30]}")
+        if value < least:
+            raise self.fail(name, f"must be >= {least}, got {value}")
+        if most is not None and value > most:
+            raise self.fail(name, f"{value} is more than {most_name} ({most})")
+        return value
+
+
+def _config_from(check: _FieldCheck, raw: dict) -> LearningConfig:
+    """The memory's LearningConfig: every field present is checked; absent ones keep defaults."""
+    known = LearningConfig.__dataclass_fields__
+    unknown = sorted(set(raw) - set(known))
+    if unknown:
+        raise check.fail(f"config.{unknown[0]}", "unknown field")
+    values: dict[str, Any] = {}
+    for key in raw:
+        if key == "box_sizes":
+            sizes = check.get(raw, key, list, "config")
+            if not sizes:
+                raise check.fail("config.box_sizes", "must not be empty")
+            values[key] = tuple(check.number(dict(enumerate(sizes)), i, 0.0, None,
+                                             where="config.box_sizes", open_low=True)
+                                for i in range(len(sizes)))
+        elif key == "max_heuristic_tries":
+            values[key] = check.count(raw, key, least=1, where="config")
+        elif key == "angle_limit":
+            values[key] = check.number(raw, key, 0.0, math.pi, where="config", open_low=True)
+        elif key in ("portion_trials", "d9_limit", "duplicate_box"):
+            values[key] = check.number(raw, key, 0.0, None, where="config", open_low=True)
+        else:  # grades and grade differences
+            values[key] = check.number(raw, key, 0.0, 100.0, where="config")
+    return LearningConfig(**values)
+
+
 # ---- the memory ---------------------------------------------------------------------------------
 
 
@@ -328,7 +412,8 @@ class Memory:
 
     @classmethod
     def from_dict(cls, data: Any, source: str = "memory") -> Memory:
-        """Rebuild a memory from :meth:`to_dict`'s output; MemoryFileError names what is wrong."""
+        """Rebuild a memory from :meth:`to_dict`'s output, validated field by field;
+        MemoryFileError names the first field that is wrong (``examples[3].a1``, ...)."""
         if not isinstance(data, dict) or data.get("format") != MEMORY_FORMAT:
             raise MemoryFileError(f"{source}: not a grasp_cell memory file (format field)")
         if data.get("version") != MEMORY_VERSION:
@@ -336,35 +421,36 @@ class Memory:
                 f"{source}: memory version {data.get('version')!r} is not supported "
                 f"(expected {MEMORY_VERSION})"
             )
-        try:
-            raw_cfg = dict(data["config"])
-            known = LearningConfig.__dataclass_fields__
-            unknown = sorted(set(raw_cfg) - set(known))
-            if unknown:
-                raise MemoryFileError(f"{source}: unknown config field {unknown[0]!r}")
-            if "box_sizes" in raw_cfg:
-                raw_cfg["box_sizes"] = tuple(float(b) for b in raw_cfg["box_sizes"])
-            config = LearningConfig(**raw_cfg)
-            examples = [
-                StoredGrasp(
-                    id=int(e["id"]), f1=float(e["f1"]), f2=float(e["f2"]), a1=float(e["a1"]),
-                    a2=float(e["a2"]), d9=float(e["d9"]), average=float(e["average"]),
-                    matched=int(e["matched"]), neighbourhood=float(e["neighbourhood"]),
-                )
-                for e in data["examples"]
-            ]
-            mem = cls(config=config, examples=sort_examples(examples),
-                      n_trials=int(data["n_trials"]), n_good=int(data["n_good"]),
-                      next_id=int(data["next_id"]))
-        except MemoryFileError:
-            raise
-        except (KeyError, TypeError, ValueError) as exc:
-            raise MemoryFileError(f"{source}: missing or invalid field ({exc!s})") from exc
-        if len({e.id for e in examples}) != len(examples) or any(
-            e.id >= mem.next_id for e in examples
-        ):
-            raise MemoryFileError(f"{source}: example ids are duplicated or >= next_id")
-        return mem
+        check = _FieldCheck(source)
+        config = _config_from(check, check.get(data, "config", dict))
+        n_trials = check.count(data, "n_trials")
+        n_good = check.count(data, "n_good", most=n_trials, most_name="n_trials")
+        next_id = check.count(data, "next_id")
+        raw = check.get(data, "examples", list)
+        examples, seen = [], set()
+        for i, e in enumerate(raw):
+            where = f"examples[{i}]"
+            if not isinstance(e, dict):
+                raise MemoryFileError(f"{source}: {where}: expected an object, got {type(e).__name__}")
+            ex = StoredGrasp(
+                id=check.count(e, "id", where=where),
+                f1=check.number(e, "f1", where=where),
+                f2=check.number(e, "f2", -math.pi, math.pi, where=where),
+                a1=check.number(e, "a1", -config.angle_limit, config.angle_limit, where=where),
+                a2=check.number(e, "a2", -config.angle_limit, config.angle_limit, where=where),
+                d9=check.number(e, "d9", where=where),
+                average=check.number(e, "average", 0.0, 100.0, where=where),
+                matched=check.count(e, "matched", least=1, where=where),
+                neighbourhood=check.number(e, "neighbourhood", 0.0, None, where=where, open_low=True),
+            )
+            if ex.id in seen:
+                raise MemoryFileError(f"{source}: {where}.id: {ex.id} is used by an earlier example")
+            if ex.id >= next_id:
+                raise MemoryFileError(f"{source}: {where}.id: {ex.id} is not below next_id ({next_id})")
+            seen.add(ex.id)
+            examples.append(ex)
+        return cls(config=config, examples=sort_examples(examples), n_trials=n_trials,
+                   n_good=n_good, next_id=next_id)
 
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write the memory as JSON atomically (temp file in the same folder + os.replace)."""
@@ -381,8 +467,13 @@ class Memory:
             text = path.read_text(encoding="utf-8")
         except OSError as exc:
             raise MemoryFileError(f"{path}: cannot read memory file ({exc.strerror})") from exc
+        except UnicodeDecodeError as exc:
+            raise MemoryFileError(f"{path}: not a memory file: byte {exc.start} is not UTF-8 text "
+                                  "(a binary file?)") from None
         try:
             data = json.loads(text)
+        except RecursionError:
+            raise MemoryFileError(f"{path}: corrupt memory file (nested too deeply)") from None
         except json.JSONDecodeError as exc:
             raise MemoryFileError(f"{path}: corrupt memory file (line {exc.lineno}: {exc.msg})") \
                 from exc

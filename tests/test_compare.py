@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -18,7 +19,7 @@ def memory() -> Memory:
     m = Memory()
     m.record(grade=98, quality=(0.0, 0.0, 0.0), f1=0, f2=0)
     m.record(grade=96, quality=(D(10), D(-10), 0.1), f1=0, f2=0)
-    m.n_good = 1000  # no margins: the ranges are the examples' hull
+    m.n_trials = m.n_good = 1000  # no margins: the ranges are the examples' hull
     return m
 
 
@@ -62,3 +63,21 @@ def test_compare_writes_tables(tmp_path):
     assert (tmp_path / "table3.csv").read_text().startswith("range,grasps,not_acceptable")
     with pytest.raises(MemoryFileError):
         compare(tmp_path / "none.json", tmp_path)
+
+
+def test_cli_bad_memory_leaves_no_out_folder(tmp_path, capsys) -> None:
+    from grasp_cell.cli import main
+
+    for name, data in (("bin.json", bytes(range(256))), ("nan.json", None)):
+        path = tmp_path / name
+        if data is None:
+            d = memory().to_dict()
+            d["examples"][0]["a1"] = float("nan")
+            path.write_text(json.dumps(d))
+        else:
+            path.write_bytes(data)
+        out = tmp_path / f"out_{name}"
+        assert main(["study", "compare", "--memory", str(path), "--out", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and err.startswith("grasp-cell study compare: error: ") and name in err
+        assert not out.exists()

@@ -182,7 +182,7 @@ def test_memory_file_round_trip_and_errors(tmp_path):
     data = m.to_dict()
     del data["examples"][0]["average"]
     p.write_text(json.dumps(data))
-    with pytest.raises(MemoryFileError, match="missing or invalid field"):
+    with pytest.raises(MemoryFileError, match=r"examples\[0\]\.average: missing"):
         Memory.load(p)
     p.write_text(json.dumps({"format": "other"}))
     with pytest.raises(MemoryFileError, match="not a grasp_cell memory file"):
@@ -301,3 +301,69 @@ def test_infeasible_grasps_are_skipped_and_redrawn():
     c = select_grasp(Memory(), SIL, locate, quality, Proposer(), np.random.default_rng(4),
                      unsafe_centre)
     assert c.path == PATH_HEURISTIC and abs(c.f1) > 0.05
+
+
+# ---- the memory file, field by field (issue 14) --------------------------------------------------
+
+
+def _memory_dict() -> dict:
+    m = Memory()
+    for i in range(3):
+        m.record(grade=97.0, quality=(0.02 * i, -0.03 * i, 0.1 * i), f1=0.01 * i, f2=0.1 * i)
+    return json.loads(json.dumps(m.to_dict()))
+
+
+def _set(data: dict, path: str, value) -> dict:
+    *head, last = path.split(".")
+    node = data
+    for key in head:
+        node = node[int(key)] if key.isdigit() else node[key]
+    node[int(last) if last.isdigit() else last] = value
+    return data
+
+
+@pytest.mark.parametrize(("path", "value", "message"), [
+    ("examples.0.a1", float("nan"), r"examples\[0\]\.a1: must be a finite number, got nan"),
+    ("examples.1.d9", float("inf"), r"examples\[1\]\.d9: must be a finite number, got inf"),
+    ("examples.0.a2", 2.0, r"examples\[0\]\.a2: 2 is out of range \[-1.5708, 1.5708\]"),
+    ("examples.0.average", 120.0, r"examples\[0\]\.average: 120 is out of range \[0, 100\]"),
+    ("examples.0.f1", "0.1", r"examples\[0\]\.f1: expected a number, got \"0.1\""),
+    ("examples.0.id", 1.5, r"examples\[0\]\.id: expected an integer, got 1.5"),
+    ("examples.0.id", True, r"examples\[0\]\.id: expected an integer, got true"),
+    ("examples.2.id", 0, r"examples\[2\]\.id: 0 is used by an earlier example"),
+    ("examples.0.matched", 0, r"examples\[0\]\.matched: must be >= 1, got 0"),
+    ("examples.0.neighbourhood", 0.0, r"examples\[0\]\.neighbourhood: 0 is out of range \(0, inf\]"),
+    ("examples.0", [1, 2], r"examples\[0\]: expected an object, got list"),
+    ("examples", {}, r"examples: expected a list, got dict"),
+    ("n_trials", -1, r"n_trials: must be >= 0, got -1"),
+    ("n_good", 99, r"n_good: 99 is more than n_trials \(3\)"),
+    ("next_id", 1, r"examples\[\d\]\.id: \d is not below next_id \(1\)"),
+    ("config.store_grade", float("nan"), r"config\.store_grade: must be a finite number"),
+    ("config.box_sizes", [3, -6, 9], r"config\.box_sizes\[1\]: -6 is out of range \(0, inf\]"),
+    ("config.box_sizes", [], r"config\.box_sizes: must not be empty"),
+    ("config.max_heuristic_tries", 0, r"config\.max_heuristic_tries: must be >= 1"),
+    ("config.colour", 1, r"config\.colour: unknown field"),
+])
+def test_memory_fields_are_validated_one_by_one(tmp_path, path, value, message) -> None:
+    p = tmp_path / "memory.json"
+    p.write_text(json.dumps(_set(_memory_dict(), path, value)))
+    with pytest.raises(MemoryFileError, match=message) as info:
+        Memory.load(p)
+    assert "\n" not in str(info.value) and str(p) in str(info.value)
+
+
+def test_a_binary_memory_file_is_one_line(tmp_path) -> None:
+    p = tmp_path / "memory.bin"
+    p.write_bytes(bytes(range(256)) * 4)
+    with pytest.raises(MemoryFileError, match=r"memory.bin: not a memory file: byte 128 is not UTF-8"):
+        Memory.load(p)
+    p.write_text("[" * 100_000)
+    with pytest.raises(MemoryFileError, match="corrupt memory file"):
+        Memory.load(p)
+
+
+def test_a_valid_memory_still_round_trips(tmp_path) -> None:
+    data = _memory_dict()
+    p = tmp_path / "memory.json"
+    p.write_text(json.dumps(data))
+    assert json.loads(json.dumps(Memory.load(p).to_dict())) == data
