@@ -388,7 +388,7 @@ def run_experiment(
     figures: bool = True,
 ) -> RunResult:
     """Run (or resume) an experiment into ``out``; see the module docstring for the outputs."""
-    from tqdm import tqdm
+    from grasp_cell.progress import progress_bar
 
     if seeds < 1 or workers < 1:
         raise ConfigError(f"seeds ({seeds}) and workers ({workers}) must be >= 1")
@@ -420,8 +420,7 @@ def run_experiment(
             for u in units]
     total = sum(u.iterations for u in units) * len(experiment.objects)
     sink = _CsvSink(csv_path)
-    bar = tqdm(total=total, initial=len(done_rows), disable=not progress, unit="trial",
-               desc=experiment.name, dynamic_ncols=True)
+    bar = progress_bar(total, experiment.name, initial=len(done_rows), enabled=progress)
     memories: dict[tuple[int, str, int], dict[str, Any]] = {}
     ran = 0
 

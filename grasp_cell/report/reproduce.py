@@ -363,8 +363,7 @@ def reproduce(
     with ``quick``. The cell backend is checked before anything runs, so a missing one fails
     at once.
     """
-    from tqdm import tqdm
-
+    from grasp_cell.progress import PartsProgress, reproduce_weights
     from grasp_cell.study import compare, tables as study
 
     t_start = time.perf_counter()
@@ -401,8 +400,7 @@ def reproduce(
         _save_state(state_path, state)
 
     study_dir = out / "study"
-    bar = tqdm(total=len(PARTS), disable=not progress, unit="part", desc="reproduce",
-               dynamic_ncols=True, position=0)
+    bar = PartsProgress(reproduce_weights(PARTS, exps, seeds, study_cfg, backend), enabled=progress)
     objects: list[Any] | None = None
     try:
         # -- Table 1
