@@ -10,6 +10,8 @@ package :mod:`grasp_cell.cell`) call :func:`select_backend` before they import m
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import os
 
 from grasp_cell.errors import ConfigError
@@ -32,3 +34,30 @@ def select_backend() -> str:
     if backend != "glfw":
         os.environ.setdefault("PYOPENGL_PLATFORM", backend)
     return backend
+
+
+def osmesa_available() -> bool:
+    """Whether libOSMesa can be loaded with the entry point MuJoCo needs (Debian: libosmesa6).
+
+    Without it ``MUJOCO_GL=osmesa`` fails at the first render ("OSMesaCreateContextExt ... not
+    found"). Loading the library (global, as PyOpenGL loads it) imports no OpenGL module.
+    """
+    name = ctypes.util.find_library("OSMesa")
+    if name is None:
+        return False
+    try:
+        lib = ctypes.CDLL(name, mode=ctypes.RTLD_GLOBAL)
+    except OSError:
+        return False
+    return hasattr(lib, "OSMesaCreateContextExt")
+
+
+def fall_back_without_osmesa() -> str | None:
+    """If ``MUJOCO_GL=osmesa`` asks for an OSMesa that cannot be loaded, switch MUJOCO_GL and
+    PYOPENGL_PLATFORM to EGL (Mesa's EGL renders on the CPU too) and return a one-line note;
+    None when nothing changed. Call it before mujoco is imported (the test suite's conftest)."""
+    if os.environ.get("MUJOCO_GL", "").strip().lower() != "osmesa" or osmesa_available():
+        return None
+    os.environ["MUJOCO_GL"] = os.environ["PYOPENGL_PLATFORM"] = "egl"
+    return ("MUJOCO_GL=osmesa, but libOSMesa cannot be loaded (Debian/Ubuntu: apt-get install "
+            "libosmesa6); rendering with EGL instead")

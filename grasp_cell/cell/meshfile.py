@@ -93,6 +93,8 @@ def _check_binary_stl(data: bytes, source: str) -> None:
 
 
 _STL_NUMBER = r"\s+(\S+)\s+(\S+)\s+(\S+)\s*$"
+#: the ASCII STL lines that are fixed words
+_STL_LINES = {"outer": "outer loop", "endloop": "endloop", "endfacet": "endfacet"}
 
 
 def _numbers(line: str, lineno: int, what: str, source: str) -> None:
@@ -124,6 +126,8 @@ def _check_ascii_stl(text: str, source: str) -> None:
         if word == "facet":
             if not re.match(r"facet\s+normal" + _STL_NUMBER, line, re.IGNORECASE):
                 raise MeshError(f"{source}: line {lineno}: expected 'facet normal NX NY NZ', found {line[:40]!r}")
+        elif word in ("outer", "endloop", "endfacet") and " ".join(line.lower().split()) != _STL_LINES[word]:
+            raise MeshError(f"{source}: line {lineno}: expected '{_STL_LINES[word]}', found {line[:40]!r}")
         elif word == "vertex":
             if len(line.split()) != 4:
                 raise MeshError(f"{source}: line {lineno}: expected 'vertex X Y Z', found {line[:40]!r}")
@@ -143,7 +147,8 @@ _OBJ_OTHER = {"vt", "vn", "vp", "g", "o", "s", "l", "p", "usemtl", "mtllib", "cs
 
 
 def _check_obj(text: str, source: str) -> None:
-    n_vertices = n_faces = 0
+    n_faces = 0
+    defined = {"v": 0, "vt": 0, "vn": 0}  # how many of each were read so far
     for lineno, raw in enumerate(text.splitlines(), start=1):
         line = raw.split("#", 1)[0].strip()
         if not line:
@@ -159,24 +164,33 @@ def _check_obj(text: str, source: str) -> None:
                 raise MeshError(f"{source}: line {lineno}: vertex {line[2:42]!r} is not numbers") from None
             if not all(np.isfinite(values)):
                 raise MeshError(f"{source}: line {lineno}: vertex {' '.join(rest[:3])} is not finite")
-            n_vertices += 1
+            defined["v"] += 1
         elif word == "f":
             if len(rest) < 3:
                 raise MeshError(f"{source}: line {lineno}: a face needs 3 vertices, found {line[:40]!r}")
             for ref in rest:
-                try:
-                    index = int(ref.split("/")[0])
-                except ValueError:
-                    raise MeshError(f"{source}: line {lineno}: face vertex {ref!r} is not an index") from None
-                # 1-based; negative counts back from the last vertex read
-                if index == 0 or index > n_vertices or -index > n_vertices:
-                    raise MeshError(f"{source}: line {lineno}: face refers to vertex {index}, "
-                                    f"but only {n_vertices} are defined before it")
+                parts = ref.split("/")  # v, v/vt, v//vn or v/vt/vn
+                if len(parts) > 3 or not parts[0]:
+                    raise MeshError(f"{source}: line {lineno}: face vertex {ref!r} is not v[/vt[/vn]]")
+                for kind, part in zip(("v", "vt", "vn"), parts):
+                    if not part and kind == "vt":
+                        continue
+                    try:
+                        index = int(part)
+                    except ValueError:
+                        raise MeshError(f"{source}: line {lineno}: face vertex {ref!r} is not v[/vt[/vn]] "
+                                        "indices") from None
+                    # 1-based; negative counts back from the last one read
+                    if index == 0 or abs(index) > defined[kind]:
+                        raise MeshError(f"{source}: line {lineno}: face refers to {kind} {index}, "
+                                        f"but only {defined[kind]} are defined before it")
             n_faces += 1
+        elif word in ("vt", "vn"):
+            defined[word] += 1
         elif word not in _OBJ_OTHER:
             raise MeshError(f"{source}: line {lineno}: not an OBJ statement: {line[:40]!r}")
     if n_faces == 0:
-        raise MeshError(f"{source}: OBJ file with no faces ({n_vertices} vertices)")
+        raise MeshError(f"{source}: OBJ file with no faces ({defined['v']} vertices)")
 
 
 # ---- PLY --------------------------------------------------------------------------------------

@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
+import os
+import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import cv2
@@ -27,10 +31,47 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+@contextlib.contextmanager
+def _quiet_stderr() -> Iterator[None]:
+    """Silence file descriptor 2: OpenCV, libpng and libjpeg print their complaints there
+    ("libpng error: Read Error"), and the one-line error that follows says it all."""
+    sys.stderr.flush()
+    saved, null = os.dup(2), os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 2)
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(null)
+
+
+def _check_decodes(path: Path) -> None:
+    """Raise VisionError if Pillow knows the format but cannot decode the whole image.
+
+    OpenCV reads a truncated JPEG as a half-grey image and prints libjpeg's warning on stderr;
+    Pillow raises. A format Pillow does not know is left to OpenCV.
+    """
+    from PIL import Image, UnidentifiedImageError  # noqa: PLC0415
+
+    try:
+        with Image.open(path) as image:
+            image.verify()  # the file's structure: chunks, checksums, its end (libpng wants it)
+        with Image.open(path) as image:
+            image.load()  # the pixels
+    except UnidentifiedImageError:
+        return
+    except (OSError, SyntaxError, ValueError, Image.DecompressionBombError) as exc:
+        why = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise VisionError(f"{path}: corrupt or truncated image ({why})") from None
+
+
 def _read_grey(path: Path) -> np.ndarray:
     if not path.is_file():
         raise VisionError(f"{path}: no such image file")
-    grey = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+    _check_decodes(path)
+    with _quiet_stderr():
+        grey = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
     if grey is None:
         raise VisionError(f"{path}: not a readable image")
     return grey
