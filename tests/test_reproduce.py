@@ -207,3 +207,12 @@ def test_full_run_defaults_to_five_seeds(tmp_path):
     assert json.loads((tmp_path / "reproduce.json").read_text())["params"]["seeds"] == R.FULL_SEEDS
     summary = json.loads((tmp_path / "experiment1" / "summary.json").read_text())
     assert summary["seeds"] == 5 and "mean ± 95% CI over seeds" in res.report.read_text()
+
+
+def test_reproduce_weights_follow_the_trial_counts() -> None:
+    exps = R.experiment_configs(REPRODUCE_QUICK, "cell")
+    parts = part_names(exps)
+    w = R.reproduce_weights(parts, exps, 1, R.study_config(REPRODUCE_QUICK, 0), "cell")
+    assert list(w) == list(parts)
+    assert w["experiment1"] == 45 and w["experiment2"] == 48  # the trials of --quick
+    assert w["table1"] < 0.1 * w["experiment1"]

@@ -9,11 +9,8 @@ import mujoco
 import numpy as np
 
 from grasp_cell.cell.workcell import Workcell
-from grasp_cell.config import TrialConfig
+from grasp_cell.config import VIDEO_SUFFIXES, TrialConfig
 from grasp_cell.errors import ConfigError
-
-VIDEO_SUFFIXES = (".mp4", ".mkv", ".mov", ".avi")
-
 
 def check_video_path(path: str | Path) -> Path:
     """The video file name, or ConfigError for one no writer would take."""

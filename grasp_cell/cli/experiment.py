@@ -12,7 +12,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from grasp_cell.cli._args import non_negative, positive, seed_arg
+from grasp_cell.cli._args import check_output_dir, non_negative, positive, seed_arg
 from grasp_cell.errors import GraspCellError
 from grasp_cell.experiments.registry import EXPERIMENTS, WORLDS
 
@@ -57,6 +57,8 @@ def run_from_args(args: argparse.Namespace) -> int:
     from grasp_cell.cell.object_sets import load_object_set  # noqa: PLC0415 (keep --help fast)
     from grasp_cell.report.reproduce import parse_iterations, run_experiment_command  # noqa: PLC0415
 
+    if args.out is not None:
+        check_output_dir(args.out)
     objects = None if args.objects is None else load_object_set(args.objects)
     run_experiment_command(
         args.number, sessions=args.sessions,

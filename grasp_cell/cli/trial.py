@@ -7,7 +7,8 @@ import json
 import math
 from pathlib import Path
 
-from grasp_cell.cli._args import seed_arg
+from grasp_cell.cli._args import check_output_file, make_parent, seed_arg
+from grasp_cell.config import VIDEO_SUFFIXES
 from grasp_cell.errors import ConfigError
 
 
@@ -75,7 +76,11 @@ def run(args: argparse.Namespace) -> int:
     from grasp_cell.cell import control  # noqa: PLC0415 (keep --help fast)
 
     policy = _policy(args)
+    if args.video is not None:
+        check_output_file(args.video, "--video", VIDEO_SUFFIXES)  # before the trial, not after it
     with control.Trial(args.object, mass=args.mass, scale=args.scale) as trial:
+        if args.video is not None:
+            make_parent(args.video, "--video")
         rec = trial.run(args.seed, policy, video=args.video)
     out = rec.to_json()
     if args.json:

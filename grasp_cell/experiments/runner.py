@@ -29,7 +29,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from tqdm import tqdm
 
 from grasp_cell._io import write_atomic
 from grasp_cell.config import ExperimentConfig, LearningConfig
@@ -38,6 +37,7 @@ from grasp_cell.experiments.results import CsvSink, read_trials
 from grasp_cell.experiments.summary import KIND_BASELINE, KIND_LEARN, plot_figures, summarize, write_table2
 from grasp_cell.grasping.policies import GraspPolicy, PaperLearner, make_policy, outcome_values
 from grasp_cell.learning import MEMORY_FORMAT, Memory
+from grasp_cell.progress import progress_bar
 from grasp_cell.trial import GraspProposal, TrialRecord, World, run_trial
 
 __all__ = ["RunResult", "Unit", "UnitJob", "WorldFactory", "object_order", "plan_units", "replay",
@@ -325,8 +325,7 @@ def run_experiment(
     jobs = [UnitJob(u, experiment, run_seed, learning, tuple(by_unit.get(u.key, ()))) for u in units]
     total = sum(u.iterations for u in units) * len(experiment.objects)
     sink = CsvSink(csv_path)
-    bar = tqdm(total=total, initial=len(done_rows), disable=not progress, unit="trial",
-               desc=experiment.name, dynamic_ncols=True)
+    bar = progress_bar(total, experiment.name, initial=len(done_rows), enabled=progress)
     ran = 0
 
     def take(row: dict[str, Any]) -> None:

@@ -40,8 +40,6 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
-from tqdm import tqdm
-
 from grasp_cell import __version__
 from grasp_cell._io import write_atomic
 from grasp_cell.cell.object_sets import ObjectRef
@@ -55,9 +53,10 @@ from grasp_cell.config import (
 )
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments import registry
-from grasp_cell.experiments.runner import RunResult, WorldFactory, run_experiment
+from grasp_cell.experiments.runner import RunResult, WorldFactory, plan_units, run_experiment
 from grasp_cell.experiments.worlds import WORLDS, world_factory
 from grasp_cell.learning import Memory
+from grasp_cell.progress import PartsProgress
 from grasp_cell.report.markdown import experiment_table, part_names, targets_met, write_report
 from grasp_cell.study import compare, cones, tables as study
 
@@ -238,6 +237,41 @@ def _table3_part(out: Path, source: str, study_cfg: StudyConfig, parts: _Parts) 
     parts.done("table3", time.perf_counter() - t, memory=digest)
 
 
+# What a study grasp costs in cell trials, measured with `grasp-cell reproduce --quick` on a
+# 2-core CPU machine (2026-12-16): Experiment 1, 45 cell trials in 6.95 s (0.15 s each);
+# Table 1, 2500 graded grasps in 0.30 s; Tables 4 and 5, 500 grasps with features and the
+# regressions in 0.39 s; Table 3, 500 grasps judged in 0.21 s. Rounded: only ratios matter.
+#: a Table 1 grasp (Appendix A grade only) [cell trials]
+TABLE1_GRASP_IN_TRIALS = 1.0 / 1000
+#: a grasp of Tables 3-5 (with its 20 features) [cell trials]
+FEATURE_GRASP_IN_TRIALS = 1.0 / 200
+
+
+def reproduce_weights(parts: Sequence[str], experiments: dict[str, ExperimentConfig], seeds: int,
+                      study: Any, backend: str) -> dict[str, float]:
+    """Weights of ``grasp-cell reproduce``'s parts in cell trials.
+
+    An experiment weighs its trials; a study table its mechanically graded grasps times
+    :data:`TABLE1_GRASP_IN_TRIALS` or :data:`FEATURE_GRASP_IN_TRIALS` (on the mechanical backend an experiment's trial is such a
+    grasp too, so the experiments weigh that much less); the report nothing but a token.
+    """
+    trial = 1.0 if backend == "cell" else TABLE1_GRASP_IN_TRIALS
+    grasps = study.objects * study.grasps_per_object
+    weights: dict[str, float] = {}
+    for name in parts:
+        if name.startswith("experiment"):
+            exp = experiments[name.removeprefix("experiment")]
+            units = plan_units(exp, seeds, baseline=True)
+            weights[name] = trial * sum(u.iterations for u in units) * len(exp.objects)
+        elif name == "table1":
+            weights[name] = TABLE1_GRASP_IN_TRIALS * grasps * 5  # s1..s5
+        elif name in ("tables45", "table3"):
+            weights[name] = FEATURE_GRASP_IN_TRIALS * grasps  # the s5 grasps, with features
+        else:
+            weights[name] = TABLE1_GRASP_IN_TRIALS
+    return weights
+
+
 def reproduce(
     out: str | os.PathLike[str] = "report",
     *,
@@ -274,8 +308,8 @@ def reproduce(
     parts = _Parts(state_path, state)
     study_cfg = study_config(sizes, seed)
     exps = experiment_configs(sizes, backend)
-    bar = tqdm(total=len(part_names(exps)), disable=not progress, unit="part", desc="reproduce",
-               dynamic_ncols=True, position=0)
+    bar = PartsProgress(reproduce_weights(part_names(exps), exps, seeds, study_cfg, backend),
+                        enabled=progress)
     try:
         bar.set_postfix_str("Tables 1, 4, 5")
         _study_parts(out, study_cfg, parts)
