@@ -110,32 +110,23 @@ class DecompositionConfig:
 class ObjectsConfig:
     """Limits and defaults for objects (section "objects", :mod:`grasp_cell.cell.objects`).
 
-    ``max_grasp_width_m``, ``finger_width_m`` and ``work_area_m`` mirror the MJCF (the cell owns
-    them: ``assets/gripper.xml`` pads, ``scenes/workcell.xml`` site ``work_area``); the workcell
-    should pass its compiled values (``replace(ObjectsConfig(), max_grasp_width_m=...)``) so the
-    two cannot drift apart.
+    The gripper's opening, pad width, palm height and the work area are the cell's own: read from
+    the compiled model (:class:`grasp_cell.cell.fit.GripperLimits`); only the margins kept from
+    them live here.
     """
 
-    #: gripper opening [m]: pad inner faces at +-45 mm when open (assets/gripper.xml)
-    max_grasp_width_m: float = 0.090
     #: clearance [m] kept between object and open jaws (both sides together), for the
     #: vision/calibration error of a few mm per side
     grasp_clearance_m: float = 0.010
-    #: finger (pad) width [m]: the 24 mm pads; the strip of the object the jaws close on
-    finger_width_m: float = 0.024
     #: steepest side [rad] a pad may close on, from square to the closing direction: the pads'
     #: friction angle is 45 deg (mu = 1, assets/gripper.xml); 30 deg leaves a margin for the pose
     #: error, so a box is not "graspable" across its corner
     max_contact_slope_rad: float = 0.5235987755982988
-    #: work area (x, y) [m]: site work_area, 2 x (0.1729, 0.2306); the footprint must fit at any yaw
-    work_area_m: tuple[float, float] = (0.3458, 0.4612)
+    #: kept [m] between an object's top and the palm's underside at the grasping height, so the
+    #: descent never stops on the palm (with 0.016 m + 0.080 m of assets/gripper.xml: 0.090 m)
+    palm_margin_m: float = 0.006
     #: smallest largest-dimension [m]: below this a mesh is almost surely in the wrong units
     min_size_m: float = 0.010
-    #: tallest object [m] the gripper can take: at the grasping height (0.016 m) the palm's
-    #: underside is 0.080 m above the tool point (assets/gripper.xml), i.e. at 0.096 m; an
-    #: object taller than that less 6 mm of margin would stop the descent on the palm. The open
-    #: fingertips at the approach height (0.158 m) clear it by far.
-    max_height_m: float = 0.090
     #: density [kg/m^3] used for a mesh given without a mass: hollow plastic / light wood
     default_density_kg_m3: float = 600.0
     #: a resting face must resist tipping by at least this angle [rad] (10 deg)
@@ -210,8 +201,8 @@ class GradingConfig:
     scale: float = 0.010  #: m, e-folding sag of the grade
     fall_height: float = 0.02  #: m above the table: lower than this the object fell (grade 0)
     dark_value: int = 40  #: HSV value <= this is background (black backdrop, table, void)
-    gripper_hue_max: int = 14  #: OpenCV hue (0..180) range of the orange gripper: [0, max] ...
-    gripper_hue_min_wrap: int = 175  #: ... or [min_wrap, 180)
+    #: OpenCV hue units (0..180) allowed around the gripper geoms' own hues (read from the model)
+    gripper_hue_margin: int = 2
     gripper_saturation_min: int = 170  #: orange gripper pixels are strongly saturated
     min_object_px: int = 30  #: fewer object pixels than this below the gripper: not held
     #: depth of the lowest point = tool point's depth - depth_fraction x the near extent of the

@@ -7,7 +7,6 @@ from __future__ import annotations
 import csv
 import json
 from dataclasses import replace
-from functools import partial
 
 import numpy as np
 import pytest

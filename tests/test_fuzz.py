@@ -1,5 +1,5 @@
 """Malformed inputs of every kind a user hands the CLI (issue 14): mesh files (STL ascii and
-binary, OBJ, PLY), memory files and images, at least 30 of each, generated here.
+binary, OBJ, PLY), memory files, images and object-set files, at least 30 of each, generated here.
 
 Each must give exit status 2, exactly one line on stderr, no traceback, and leave nothing in
 the output folder. The cases run in-process (one CLI call each, a few ms); a few also run as a
@@ -243,6 +243,33 @@ def _images() -> dict[str, bytes]:
     return cases
 
 
+# ---- object sets --------------------------------------------------------------------------------
+
+
+def _object_sets() -> dict[str, bytes]:
+    entries = [
+        'name = "nope"', 'name = ""', "name = 3", 'name = ["cup"]', 'mesh = "missing.stl"',
+        'mesh = ""', "mesh = 1", 'mesh = "box.stl"\nmass = 0.1', 'name = "cup"\nmass = -1',
+        'name = "cup"\nmass = 0', 'name = "cup"\nmass = nan', 'name = "cup"\nmass = inf',
+        'name = "cup"\nmass = "heavy"', 'name = "cup"\nmass = 1e9', 'name = "cup"\nmass = true',
+        'name = "cup"\nscale = 0', 'name = "cup"\nscale = -2', 'name = "cup"\nscale = 5',
+        'name = "cup"\nscale = 0.01', 'name = "cup"\nscale = nan', 'name = "cup"\ncolour = "red"',
+        'name = "cup"\nmas = 0.2', "mass = 0.2",
+    ]
+    cases = {f"entry{k}.toml": f"[[objects]]\n{e}\n".encode() for k, e in enumerate(entries)}
+    cases["twice.toml"] = b'[[objects]]\nname = "cup"\n[[objects]]\nname = "cup"\n'
+    cases["not_a_list.toml"] = b"objects = 3\n"
+    cases["empty_list.toml"] = b"objects = []\n"
+    cases["empty.toml"] = b""
+    cases["no_objects.toml"] = b'title = "my set"\n'
+    cases["bad_toml.toml"] = b'[[objects]\nname = "cup"\n'
+    cases["binary.toml"] = _garbage(600, 300)
+    cases["utf16.toml"] = '[[objects]]\nname = "cup"\n'.encode("utf-16")
+    cases["entry_str.toml"] = b'objects = ["cup"]\n'
+    cases["cut.toml"] = b'[[objects]]\nname = "cu'
+    return cases
+
+
 # ---- the checks ---------------------------------------------------------------------------------
 
 
@@ -314,3 +341,14 @@ def test_a_few_in_a_fresh_interpreter(tmp_path: Path) -> None:
                              timeout=120, env=env)
         assert run.returncode == 2 and run.stderr.count("\n") == 1 and "Traceback" not in run.stderr, run.stderr
         assert list(out.iterdir()) == []
+
+
+def test_malformed_object_sets(tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
+    paths = _write(tmp_path / "in", _object_sets())
+    assert len(paths) >= MIN_CASES
+    out = tmp_path / "out"
+    out.mkdir()
+    for path in paths:
+        argv = ["experiment", "2", "--objects", str(path), "--out", str(out / "exp")]
+        line = _check_one_line_exit_2(argv, out, capfd)
+        assert line.startswith("grasp-cell experiment 2: error: ") and path.name in line, line

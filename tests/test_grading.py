@@ -71,6 +71,20 @@ def _synthetic(view: gr.SideView, drop_px: int = 0, fallen: bool = False, held: 
     return img, cy + 23 + drop_px
 
 
+def test_gripper_colour_comes_from_the_model(view):
+    assert view.gripper_hues == (9, 12)  # the MJCF's orange palm / fingers and pads
+    spec = mujoco.MjSpec.from_file(str(cal.DEFAULT_SCENE))
+    for name in ("gripper_palm", "gripper_finger_left", "gripper_finger_right",
+                 "gripper_pad_left", "gripper_pad_right"):
+        spec.geom(name).rgba = [0.1, 0.3, 0.9, 1.0]  # a blue gripper
+    model = spec.compile()
+    blue = gr.SideView.from_model(model, model.site("present").pos)
+    assert blue.gripper_hues[0] == blue.gripper_hues[1] and 105 <= blue.gripper_hues[0] <= 120
+    img, _ = _synthetic(view)
+    assert (gr.segment_side(img, view) == gr.GRIPPER).sum() > 1000
+    assert (gr.segment_side(img, blue) == gr.GRIPPER).sum() == 0  # orange is not this gripper
+
+
 def test_segmentation_labels(view):
     img, _ = _synthetic(view, fallen=True)
     labels = gr.segment_side(img, view)

@@ -61,6 +61,7 @@ name = "riser"
     ('[[objects]]\nname = "cup"\n[[objects]]\nmesh = "missing.stl"\nmass = 0.1\n', "objects[1]: mesh file"),
     ('[[objects]]\nname = "cup"\nmass = -1\n', "objects[0]: mass = -1 must be a positive"),
     ('[[objects]]\nname = "cup"\nmass = "heavy"\n', "objects[0]: mass = 'heavy'"),
+    ('[[objects]]\nname = "cup"\nmass = 1e9\n', "objects[0] (cup): object 'cup': mass 1e+09 kg is more than the gripper can lift"),
     ('[[objects]]\nname = "cup"\ncolour = "red"\n', "objects[0]: unknown key(s) colour"),
     ('[[objects]]\nname = "cup"\n[[objects]]\nname = "cup"\n', "appear twice"),
     ('objects = 3\n', "expected one or more [[objects]]"),

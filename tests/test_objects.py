@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from grasp_cell.cell import objects
+from grasp_cell.cell import catalogue, objects
 from grasp_cell.cli import main as cli_main
 from grasp_cell.config import ObjectsConfig
 from grasp_cell.errors import ConfigError, GraspCellError, MeshError
@@ -125,11 +125,11 @@ def test_sets_match_the_paper() -> None:
 
 
 def test_deterministic_and_fast() -> None:
-    objects._registry_object.cache_clear()
+    catalogue.registry_object.cache_clear()
     t0 = time.perf_counter()
     first = [objects.get_object(n) for n in objects.object_names()]
     cold = time.perf_counter() - t0
-    objects._registry_object.cache_clear()
+    catalogue.registry_object.cache_clear()
     second = [objects.get_object(n) for n in objects.object_names()]
     for a, b in zip(first, second, strict=True):
         for (va, fa), (vb, fb) in zip(a.pieces, b.pieces, strict=True):
@@ -195,7 +195,7 @@ def test_too_large_for_gripper_or_work_area(tmp_path: Path, cfg: ObjectsConfig) 
         objects.load_mesh(path, scale=0.04, config=cfg)
     # a bar is graspable across its middle even though it is long
     spec = objects.load_mesh(long_bar, scale=0.5, mass=0.5, config=cfg)
-    assert objects.grasp_width(spec, cfg.finger_width_m)[0] == pytest.approx(0.015, abs=1e-4)
+    assert objects.grasp_width(spec, objects.cell_limits(cfg).finger_width_m)[0] == pytest.approx(0.015, abs=1e-4)
     assert spec.extents[2] == pytest.approx(0.015)
 
 
@@ -375,8 +375,9 @@ def test_an_l_bracket_is_accepted(tmp_path: Path, cfg: ObjectsConfig) -> None:
     for name, mesh in (("l_boxes.stl", _l_bracket_boxes()), ("l_solid.stl", _l_bracket_extruded())):
         mesh.export(tmp_path / name)
         spec = objects.load_mesh(tmp_path / name, config=cfg)
-        width, _ = objects.narrowest_grasp(spec, cfg.finger_width_m, cfg.max_contact_slope_rad)
-        assert width <= cfg.max_grasp_width_m - cfg.grasp_clearance_m
+        limits = objects.cell_limits(cfg)
+        width, _ = objects.narrowest_grasp(spec, limits.finger_width_m, cfg.max_contact_slope_rad)
+        assert width <= limits.span_m
     # the solid one: the narrowest grasp is across an arm
     assert width == pytest.approx(0.030, abs=1e-3)
 

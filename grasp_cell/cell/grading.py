@@ -41,7 +41,7 @@ from numpy.typing import ArrayLike
 from grasp_cell.cell.calibration import PinholeCamera, TopCalibration, grasp_to_action, image_size
 from grasp_cell.config import GradingConfig
 from grasp_cell.errors import ConfigError, SceneError
-from grasp_cell.cell.workcell import PALM_GEOM, TCP_SITE
+from grasp_cell.cell.workcell import FINGER_GEOMS, PAD_GEOMS, PALM_GEOM, TCP_SITE
 
 import mujoco  # noqa: E402
 
@@ -79,6 +79,9 @@ class SideView:
     camera: PinholeCamera
     tcp: np.ndarray  #: (3,) presentation tool point [m] (commanded pose)
     palm_above_tcp: float  #: m, height of the palm's underside above the tool point
+    #: OpenCV hues (0..180) of the gripper's geoms (palm, fingers, pads) in the compiled model,
+    #: lowest and highest; lit, they render within these (measured: 9..12 against 9 and 12)
+    gripper_hues: tuple[int, int]
 
     @classmethod
     def from_model(cls, model: mujoco.MjModel, present_xyz: ArrayLike, config: GradingConfig = GradingConfig()
@@ -92,10 +95,17 @@ class SideView:
         except KeyError as exc:
             raise SceneError(f"the cell has no {_PALM!r} geom or {_TCP!r} site") from exc
         palm_bottom = data.geom_xpos[palm.id][2] - model.geom_size[palm.id][2]
+        try:
+            rgb = np.array([model.geom(n).rgba[:3] for n in (PALM_GEOM, *FINGER_GEOMS, *PAD_GEOMS)])
+        except KeyError as exc:
+            raise SceneError(f"the cell has no gripper geom {exc}") from None
+        pixels = np.round(rgb * 255).astype(np.uint8).reshape(1, -1, 3)
+        hues = cv2.cvtColor(pixels, cv2.COLOR_RGB2HSV)[0, :, 0].astype(int)
         width, height = image_size(model, config.camera)
         cam = PinholeCamera.from_model(model, data, config.camera, width, height)
         return cls(camera=cam, tcp=np.asarray(present_xyz, dtype=float)[:3].copy(),
-                   palm_above_tcp=float(palm_bottom - tcp[2]))
+                   palm_above_tcp=float(palm_bottom - tcp[2]),
+                   gripper_hues=(int(hues.min()), int(hues.max())))
 
     def palm_row(self) -> float:
         """Image row [px] of the palm's underside at the tool point's depth."""
@@ -137,18 +147,22 @@ def segment_side(image: np.ndarray, view: SideView, config: GradingConfig = Grad
                  ) -> np.ndarray:
     """Label each pixel of an RGB side image: BACKGROUND, GRIPPER, OBJECT or IGNORED (the arm).
 
-    Colour: dark pixels (HSV value <= ``dark_value``) are background; strongly saturated orange
-    ones are the gripper. Geometry: bright pixels above the palm's underside are the arm (quill,
-    flange) and ignored; the other bright pixels are the object.
+    Colour: dark pixels (HSV value <= ``dark_value``) are background; strongly saturated ones of
+    the gripper geoms' own hues (:attr:`SideView.gripper_hues`, from the model) are the gripper.
+    Geometry: bright pixels above the palm's underside are the arm (quill, flange) and ignored;
+    the other bright pixels are the object.
     """
     if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
         raise ConfigError(f"side image: expected (H, W, 3) uint8 RGB, got {image.shape} {image.dtype}")
     hsv = cv2.cvtColor(image, cv2.COLOR_RGB2HSV)
     v_min = config.dark_value + 1
-    gripper = cv2.inRange(hsv, (0, config.gripper_saturation_min, v_min),
-                          (config.gripper_hue_max, 255, 255))
-    gripper |= cv2.inRange(hsv, (config.gripper_hue_min_wrap, config.gripper_saturation_min, v_min),
-                           (180, 255, 255))
+    # the gripper's hues widened by the margin, wrapping around red (OpenCV hue is 0..179)
+    lo, hi = view.gripper_hues[0] - config.gripper_hue_margin, view.gripper_hues[1] + config.gripper_hue_margin
+    gripper = np.zeros(hsv.shape[:2], np.uint8)
+    for a, b in ((lo, hi), (lo + 180, hi + 180), (lo - 180, hi - 180)):
+        a, b = max(a, 0), min(b, 179)
+        if a <= b:
+            gripper |= cv2.inRange(hsv, (a, config.gripper_saturation_min, v_min), (b, 255, 255))
     bright = hsv[:, :, 2] >= v_min
     labels = np.where(bright, OBJECT, BACKGROUND).astype(np.uint8)
     cut = int(math.floor(view.palm_row())) + 1

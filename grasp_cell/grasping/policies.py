@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from grasp_cell import learning
+from grasp_cell.grasping import selection
 from grasp_cell.config import LearningConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.grasping import features, strategies
@@ -160,7 +161,7 @@ class ExplicitPoints(GraspPolicy):
 
 class PaperLearner(GraspPolicy):
     """Section 3.7: stored grasps tried first, then s5 candidates that match an example and lie in
-    the learned ranges, then the plain s5 (:func:`grasp_cell.learning.select_grasp`).
+    the learned ranges, then the plain s5 (:func:`grasp_cell.grasping.selection.select_grasp`).
 
     ``learn=False`` is the heuristic path alone (the experiments' baseline): it never stores a
     grasp. The memory is the policy's state, saved and loaded atomically (``memory.json``).
@@ -175,9 +176,9 @@ class PaperLearner(GraspPolicy):
     def propose(self, obs: Observation, rng: np.random.Generator) -> GraspProposal:
         kit, sil = obs.kit, obs.silhouette
         if self.learn:
-            return learning.select_grasp(self.memory, sil, kit.locate, kit.quality, kit.propose_s5,
+            return selection.select_grasp(self.memory, sil, kit.locate, kit.quality, kit.propose_s5,
                                          rng, kit.feasible)
-        return learning.heuristic_grasp(sil, kit.locate, kit.quality, kit.propose_s5, rng,
+        return selection.heuristic_grasp(sil, kit.locate, kit.quality, kit.propose_s5, rng,
                                         max_tries=self.config.max_heuristic_tries,
                                         feasible=kit.feasible)
 

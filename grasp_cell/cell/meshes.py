@@ -1,0 +1,187 @@
+"""Objects from mesh files (STL / OBJ / PLY): read and checked, decomposed into convex pieces
+with CoACD (cached on disk) when not convex, put on their resting face."""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import os
+import zipfile
+from collections.abc import Sequence
+from dataclasses import asdict
+from pathlib import Path
+
+import coacd
+import numpy as np
+import trimesh
+
+from grasp_cell._io import write_atomic
+from grasp_cell.cell.catalogue import WHITE
+from grasp_cell.cell.fit import check_fits
+from grasp_cell.cell.meshfile import check_arrays, check_mesh_file
+from grasp_cell.cell.solids import ObjectSpec, Piece, centre_of_mass, check_mass_scale, freeze, hull, piece_volume, resting_rotation, to_object_frame
+from grasp_cell.config import ObjectsConfig
+from grasp_cell.errors import MeshError
+
+MESH_EXTENSIONS = (".stl", ".obj", ".ply")
+#: bump when the decomposition output format or pipeline changes (part of the cache key)
+_CACHE_VERSION = 1
+#: a mesh with fewer edges shared by exactly two faces than this fraction is a triangle soup
+_MIN_SHARED_EDGE_FRACTION = 0.5
+
+
+# ------------------------------------------------------------------------------------------------
+# meshes from files
+
+
+def cache_dir(config: ObjectsConfig | None = None) -> Path:
+    """The decomposition cache: config.cache_dir, else $GRASP_CELL_CACHE, else ~/.cache/grasp_cell."""
+    config = config or ObjectsConfig()
+    if config.cache_dir is not None:
+        return Path(config.cache_dir)
+    env = os.environ.get("GRASP_CELL_CACHE")
+    return Path(env) if env else Path.home() / ".cache" / "grasp_cell"
+
+
+def _cache_key(data: bytes, scale: float, params: dict) -> str:
+    h = hashlib.sha256()
+    h.update(data)
+    h.update(json.dumps({"scale": repr(float(scale)), "params": params, "version": _CACHE_VERSION},
+                        sort_keys=True).encode())
+    return h.hexdigest()
+
+
+def _read_cache(path: Path) -> list[Piece] | None:
+    try:
+        with np.load(path) as z:
+            n = int(z["n"])
+            return [(z[f"v{i}"].astype(np.float64), z[f"f{i}"].astype(np.int32)) for i in range(n)]
+    except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile):
+        return None  # missing or corrupt: recompute (and overwrite)
+
+
+def _write_cache(path: Path, pieces: Sequence[Piece]) -> None:
+    arrays = {"n": np.array(len(pieces))}
+    for i, (v, f) in enumerate(pieces):
+        arrays[f"v{i}"], arrays[f"f{i}"] = v, f
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    # readers never see a half-written file, concurrent writers race harmlessly
+    write_atomic(path, buf.getvalue())
+
+
+def _decompose(mesh: trimesh.Trimesh, config: ObjectsConfig) -> list[Piece]:
+    coacd.set_log_level("error")
+    d = asdict(config.decomposition)
+    d.pop("convex_volume_ratio")
+    parts = coacd.run_coacd(coacd.Mesh(np.asarray(mesh.vertices), np.asarray(mesh.faces)),
+                            preprocess_mode="off", **d)
+    pieces = []
+    for v, _ in parts:
+        try:
+            piece = hull(v)
+        except Exception:  # qhull refuses a flat sliver; it carries no volume anyway
+            continue
+        if piece_volume(*piece) > 0.0:
+            pieces.append(piece)
+    if not pieces:
+        raise ValueError("CoACD returned no solid piece")
+    return pieces
+
+
+def _decomposed(mesh: trimesh.Trimesh, data: bytes, scale: float, config: ObjectsConfig) -> tuple[list[Piece], bool]:
+    """Convex pieces of a watertight, non-convex mesh, from the cache when possible; (pieces, hit)."""
+    params = asdict(config.decomposition)
+    path = cache_dir(config) / "pieces" / f"{_cache_key(data, scale, params)}.npz"
+    cached = _read_cache(path)
+    if cached is not None:
+        return cached, True
+    pieces = _decompose(mesh, config)
+    _write_cache(path, pieces)
+    return pieces, False
+
+
+def _shared_edge_fraction(mesh: trimesh.Trimesh) -> float:
+    _, counts = np.unique(mesh.edges_sorted, axis=0, return_counts=True)
+    return float((counts == 2).mean()) if len(counts) else 0.0
+
+
+def load_mesh(path: str | os.PathLike[str], *, mass: float | None = None, scale: float | None = None,
+              config: ObjectsConfig | None = None) -> ObjectSpec:
+    """An object from an STL, OBJ or PLY file.
+
+    ``scale`` converts the file's units to metres (default 1). Without ``mass`` the mass is
+    ``config.default_density_kg_m3`` times the volume. Watertight non-convex meshes are
+    decomposed with CoACD (cached); open meshes become their convex hull (said in the
+    description); triangle soups and degenerate meshes are refused. The
+    resting pose is the stable face of lowest centre of mass (see ``resting_rotation``).
+    """
+    config = config or ObjectsConfig()
+    check_mass_scale(mass, scale)
+    scale = 1.0 if scale is None else float(scale)
+    p = Path(path)
+    ext = p.suffix.lower()
+    if ext not in MESH_EXTENSIONS:
+        raise MeshError(f"{p}: unsupported mesh extension {p.suffix!r} (expected one of {', '.join(MESH_EXTENSIONS)})")
+    try:
+        data = p.read_bytes()
+    except OSError as exc:
+        raise MeshError(f"{p}: cannot read file ({exc.strerror or exc})") from None
+    # trimesh skips or repairs what it cannot parse (a nan vertex is merged away): check the file
+    # itself, then what trimesh parsed before any repair
+    check_mesh_file(data, ext, str(p))
+    try:
+        raw = trimesh.load(io.BytesIO(data), file_type=ext[1:], force="mesh", process=False)
+    except Exception as exc:  # trimesh raises many types for malformed files
+        raise MeshError(f"{p}: not a readable {ext[1:].upper()} mesh ({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})") from None
+    if not isinstance(raw, trimesh.Trimesh) or len(raw.faces) == 0:
+        raise MeshError(f"{p}: contains no triangles")
+    check_arrays(raw.vertices, raw.faces, str(p))
+    # parsed again as before the checks existed, so that the same files give the same pieces
+    mesh = trimesh.load(io.BytesIO(data), file_type=ext[1:], force="mesh", process=True)
+    mesh.apply_scale(scale)
+    mesh.update_faces(mesh.nondegenerate_faces())
+    mesh.remove_unreferenced_vertices()
+    extents = mesh.extents if len(mesh.vertices) else np.zeros(3)
+    if len(mesh.faces) < 4 or float(np.min(extents)) < 1e-4:
+        raise MeshError(f"{p}: degenerate mesh (flat or fewer than 4 faces), not a solid")
+    shared = _shared_edge_fraction(mesh)
+    if shared < _MIN_SHARED_EDGE_FRACTION:
+        raise MeshError(f"{p}: triangle soup ({shared:.0%} of edges shared by two faces), not a solid; "
+                        "export it as a closed mesh")
+    notes = []
+    if mesh.is_watertight:
+        if mesh.volume < 0:
+            mesh.invert()
+        convex = mesh.convex_hull
+        if mesh.volume >= config.decomposition.convex_volume_ratio * convex.volume:
+            pieces, how = [hull(mesh.vertices)], "convex: 1 piece"
+        else:
+            try:
+                pieces, hit = _decomposed(mesh, data, scale, config)
+            except ValueError as exc:
+                raise MeshError(f"{p}: convex decomposition failed ({exc})") from None
+            how = f"CoACD: {len(pieces)} pieces{' (cached)' if hit else ''}"
+    else:
+        open_edges = int(len(mesh.edges_sorted) - 2 * np.count_nonzero(
+            np.unique(mesh.edges_sorted, axis=0, return_counts=True)[1] == 2))
+        # an open surface has no inside, so no volume, centre of mass or decomposition: its
+        # convex hull is the one solid it defines unambiguously
+        pieces = [hull(mesh.vertices)]
+        how = f"open mesh ({open_edges} unpaired edges): replaced by its convex hull, 1 piece"
+    com, volume = centre_of_mass(pieces)
+    try:
+        rot = resting_rotation(np.concatenate([v for v, _ in pieces]), com, config.min_tip_angle_rad)
+    except ValueError as exc:
+        raise MeshError(f"{p}: {exc}") from None
+    pieces = to_object_frame(pieces, rot)
+    if mass is None:
+        mass = config.default_density_kg_m3 * volume
+        notes.append(f"mass from {config.default_density_kg_m3:g} kg/m^3")
+    desc = f"mesh {p.name} x{scale:g} ({how}{'; ' + '; '.join(notes) if notes else ''})"
+    spec = ObjectSpec(p.stem, float(mass), freeze(pieces), WHITE, desc)
+    check_fits(spec, config, str(p))
+    return spec
+
+
