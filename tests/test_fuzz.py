@@ -295,35 +295,28 @@ def _write(folder: Path, cases: dict[str, bytes]) -> list[Path]:
     return paths
 
 
-@pytest.mark.parametrize("kind", sorted(MESHES))
-def test_malformed_meshes(kind: str, tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
-    paths = _write(tmp_path / "in", MESHES[kind]())
+# what each kind of file is handed to: (cases, argv for one file and an output folder, command)
+FEEDS: dict[str, tuple[Callable[[], dict[str, bytes]], Callable[[Path, Path], list[str]], str]] = {
+    **{f"mesh-{kind}": (make, lambda f, o: ["render", "--object", str(f), "--out", str(o / "x.png")], "render")
+       for kind, make in MESHES.items()},
+    "memory": (_memories, lambda f, o: ["study", "compare", "--memory", str(f), "--out", str(o / "t3")],
+               "study compare"),
+    "image": (_images, lambda f, o: ["vision", str(f), "--overlay", str(o / "x.png")], "vision"),
+    "object-set": (_object_sets, lambda f, o: ["experiment", "2", "--objects", str(f), "--out", str(o / "exp")],
+                   "experiment 2"),
+}
+
+
+@pytest.mark.parametrize("feed", sorted(FEEDS))
+def test_malformed_files(feed: str, tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
+    make, argv, command = FEEDS[feed]
+    paths = _write(tmp_path / "in", make())
     assert len(paths) >= MIN_CASES
     out = tmp_path / "out"
     out.mkdir()
     for path in paths:
-        line = _check_one_line_exit_2(["render", "--object", str(path), "--out", str(out / "x.png")], out, capfd)
-        assert line.startswith("grasp-cell render: error: ") and path.name in line, line
-
-
-def test_malformed_memory_files(tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
-    paths = _write(tmp_path / "in", _memories())
-    assert len(paths) >= MIN_CASES
-    out = tmp_path / "out"
-    out.mkdir()
-    for path in paths:
-        line = _check_one_line_exit_2(["study", "compare", "--memory", str(path), "--out", str(out / "t3")], out, capfd)
-        assert line.startswith("grasp-cell study compare: error: ") and path.name in line, line
-
-
-def test_malformed_images(tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
-    paths = _write(tmp_path / "in", _images())
-    assert len(paths) >= MIN_CASES
-    out = tmp_path / "out"
-    out.mkdir()
-    for path in paths:
-        line = _check_one_line_exit_2(["vision", str(path), "--overlay", str(out / "x.png")], out, capfd)
-        assert line.startswith("grasp-cell vision: error: ") and path.name in line, line
+        line = _check_one_line_exit_2(argv(path, out), out, capfd)
+        assert line.startswith(f"grasp-cell {command}: error: ") and path.name in line, line
 
 
 def test_a_few_in_a_fresh_interpreter(tmp_path: Path) -> None:
@@ -341,14 +334,3 @@ def test_a_few_in_a_fresh_interpreter(tmp_path: Path) -> None:
                              timeout=120, env=env)
         assert run.returncode == 2 and run.stderr.count("\n") == 1 and "Traceback" not in run.stderr, run.stderr
         assert list(out.iterdir()) == []
-
-
-def test_malformed_object_sets(tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
-    paths = _write(tmp_path / "in", _object_sets())
-    assert len(paths) >= MIN_CASES
-    out = tmp_path / "out"
-    out.mkdir()
-    for path in paths:
-        argv = ["experiment", "2", "--objects", str(path), "--out", str(out / "exp")]
-        line = _check_one_line_exit_2(argv, out, capfd)
-        assert line.startswith("grasp-cell experiment 2: error: ") and path.name in line, line
