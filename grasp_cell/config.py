@@ -447,3 +447,24 @@ REPRODUCE_FULL = ReproduceConfig()
 #: ``--quick``: about a minute under OSMesa in CI (~100 cell trials); each experiment's quick
 #: sizes are in its registry entry (grasp_cell.experiments.registry).
 REPRODUCE_QUICK = ReproduceConfig(study_objects=10, study_grasps_per_object=50, quick=True)
+
+
+# ---- section: environment / generic learner (issue 10, grasp_cell.env) --------------------------
+
+
+@dataclass(frozen=True)
+class BanditConfig:
+    """The generic contextual-bandit learner (:class:`grasp_cell.env.bandit.KnnBandit`).
+
+    It knows nothing of the paper: a k-nearest-neighbour regressor from (observation vector,
+    action), each standardised by what it has seen, to reward; each step it scores
+    ``candidates`` uniform actions by the predicted reward plus ``bonus`` x the mean distance to
+    their neighbours (optimism where it has no data), and acts at random for its first ``warmup``
+    steps and with probability ``epsilon`` after.
+    """
+
+    neighbours: int = 5
+    candidates: int = 64
+    bonus: float = 0.3
+    warmup: int = 10
+    epsilon: float = 0.1

@@ -44,3 +44,7 @@ class CalibrationError(GraspCellError):
 
 class MemoryFileError(GraspCellError):
     """A stored-grasp memory file is corrupt or of an incompatible version."""
+
+
+class MissingExtraError(GraspCellError, ImportError):
+    """An optional extra (``pip install -e ".[env]"``) is needed for this part of the package."""

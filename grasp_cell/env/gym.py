@@ -1,0 +1,247 @@
+"""The cell as a Gymnasium environment: one episode is one grasping trial (a contextual bandit).
+
+``reset`` places an object (drawn from the object set, or ``options={"object": name}``), renders
+the top camera and runs vision; ``step(action)`` grasps, lifts, grades at the side camera and
+puts the object back: ``reward = grade / 100``. With ``attempts=N`` a failed attempt (grade below
+``success_grade``) is followed by another on the same object, placed again exactly where it lay.
+
+Everything a trial does is :class:`grasp_cell.cell.control.Trial`'s ``observe`` / ``act`` through a
+:class:`~grasp_cell.cell.control.CellWorld`; actions become grasps through the explicit policies
+(:class:`~grasp_cell.grasping.policies.ExplicitParams`, :class:`~grasp_cell.grasping.policies.ExplicitPoints`),
+so an unlocatable or unsafe grasp is an ordinary outcome (reward 0, ``info["reason"]``).
+
+The cell (MuJoCo model, renderers, calibration) is built on the first ``reset``, never in
+``__init__``: Gymnasium's ``AsyncVectorEnv`` builds one env in the parent to read its spaces, and
+a renderer must not be inherited by forked workers (use ``vector_kwargs={"context": "spawn"}``).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import os
+from collections.abc import Sequence
+from typing import Any, SupportsFloat
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+
+from grasp_cell.cell.control import CellWorld
+from grasp_cell.cell.object_sets import ObjectRef, load_object_set
+from grasp_cell.cell.objects import get_object
+from grasp_cell.cell.workcell import compose
+from grasp_cell.config import LearningConfig, StrategyConfig, TrialConfig, WorkcellConfig
+from grasp_cell.errors import ConfigError
+from grasp_cell.grasping.policies import ExplicitParams, ExplicitPoints, GraspPolicy
+from grasp_cell.trial import GraspProposal, Observation, TrialRecord, ask_policy
+
+__all__ = ["ACTION_FIELDS", "ACTION_MODES", "OBSERVATION_MODES", "VECTOR_FIELDS", "GraspCellEnv"]
+
+#: the action's components, by action mode
+ACTION_FIELDS = {"params": ("f1", "f2"), "points": ("x1", "y1", "x2", "y2")}
+ACTION_MODES = tuple(ACTION_FIELDS)
+OBSERVATION_MODES = ("dict", "vector")
+#: the silhouette summary, in pixels of the top image (angle in rad, area in px^2)
+VECTOR_FIELDS = ("center_x", "center_y", "axis_angle", "h1", "h2", "area")
+_OPTIONS = ("object",)
+
+# The process that built a cell (and so may hold a renderer). A forked child inherits this value
+# and refuses to render: an inherited OpenGL context hangs or corrupts frames.
+_RENDER_PID: int | None = None
+
+
+def _claim_renderer() -> None:
+    global _RENDER_PID  # noqa: PLW0603 (one value per process, by design)
+    if _RENDER_PID is not None and _RENDER_PID != os.getpid():
+        raise ConfigError("GraspCellEnv: this process was forked from one that renders the cell; "
+                          "start vector workers with spawn: make_vec(..., vectorization_mode=\"async\", "
+                          "vector_kwargs={\"context\": \"spawn\"})")
+    _RENDER_PID = os.getpid()
+
+
+def _object_refs(objects: str | os.PathLike[str] | Sequence[str | ObjectRef]) -> tuple[ObjectRef, ...]:
+    """An object set by name or TOML file, or a sequence of registry names / ObjectRefs."""
+    if isinstance(objects, (str, os.PathLike)):
+        return load_object_set(objects)
+    refs = tuple(o if isinstance(o, ObjectRef) else ObjectRef(str(o), str(o)) for o in objects)
+    if not refs:
+        raise ConfigError("GraspCellEnv objects: give at least one object")
+    for r in refs:
+        get_object(r.source, mass=r.mass, scale=r.scale)  # a bad name fails here, not mid-run
+    return refs
+
+
+def _top_resolution(config: WorkcellConfig) -> tuple[int, int]:
+    """(width, height) of the top camera, read from the scene (no renderer is made)."""
+    model = compose(None, config.scene, config.pad_friction)
+    w, h = model.cam_resolution[model.camera("top").id]
+    return int(w), int(h)
+
+
+class GraspCellEnv(gymnasium.Env):
+    """The MuJoCo cell, one grasp per step (see the module docstring).
+
+    ``action="params"``: (f1, f2), f1 in [-1, 1] along the main axis from the centre of mass,
+    normalised by the silhouette's extent on that side (-1: the h1 end, +1: the h2 end), f2 [rad]
+    in [-pi/2, pi/2] from the internal normal at p1 (Figure 8). ``action="points"``: (x1, y1, x2,
+    y2) top-image pixels, each snapped to the nearest boundary pixel. ``observation="dict"``:
+    {"image": the grey top image, "vector": :data:`VECTOR_FIELDS`}; ``"vector"``: only the vector.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": TrialConfig().video_fps}
+
+    def __init__(self, objects: str | os.PathLike[str] | Sequence[str | ObjectRef] = "experiment2",
+                 action: str = "params", observation: str = "dict", attempts: int = 1,
+                 render_mode: str | None = None, success_grade: float = LearningConfig().success_grade,
+                 config: TrialConfig = TrialConfig(), strategy_config: StrategyConfig = StrategyConfig(),
+                 max_cells: int | None = None) -> None:
+        for field, value, valid in (("action", action, ACTION_MODES),
+                                    ("observation", observation, OBSERVATION_MODES),
+                                    ("render_mode", render_mode, (None, *self.metadata["render_modes"]))):
+            if value not in valid:
+                raise ConfigError(f"GraspCellEnv {field}={value!r}: choose one of {', '.join(map(str, valid))}")
+        if isinstance(attempts, bool) or not isinstance(attempts, (int, np.integer)) or attempts < 1:
+            raise ConfigError(f"GraspCellEnv attempts={attempts!r}: must be an integer >= 1")
+        self.refs = _object_refs(objects)
+        self.object_names = tuple(r.name for r in self.refs)
+        self.action_mode, self.observation_mode = action, observation
+        self.attempts, self.success_grade = int(attempts), float(success_grade)
+        self.render_mode = render_mode
+        self._world_args = (config, strategy_config, max_cells)
+        w, h = _top_resolution(WorkcellConfig())
+        vec = spaces.Box(low=np.zeros(6, np.float32),
+                         high=np.array([w - 1, h - 1, math.pi, math.hypot(w, h), math.hypot(w, h), w * h],
+                                       np.float32), dtype=np.float32)
+        self._vector_space = vec
+        self.observation_space = vec if observation == "vector" else spaces.Dict(
+            {"image": spaces.Box(0, 255, (h, w), np.uint8), "vector": vec})
+        if action == "params":
+            self.action_space = spaces.Box(np.array([-1.0, -math.pi / 2], np.float32),
+                                           np.array([1.0, math.pi / 2], np.float32), dtype=np.float32)
+        else:
+            self.action_space = spaces.Box(np.zeros(4, np.float32),
+                                           np.array([w - 1, h - 1, w - 1, h - 1], np.float32), dtype=np.float32)
+        self._world: CellWorld | None = None
+        self._obs: Observation | None = None
+        self._object: str | None = None
+        self._place_state: dict[str, Any] | None = None
+        self._attempt = 0
+
+    # ---- Gymnasium API --------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[Any, dict[str, Any]]:
+        """Place an object and observe it. ``seed`` fixes the object drawn, its placement and
+        every draw of the episode; ``options={"object": name}`` fixes the object (then the
+        placement is the one a trial seeded with ``seed`` gets, as in the experiments)."""
+        super().reset(seed=seed)
+        options = dict(options or {})
+        unknown = sorted(set(options) - set(_OPTIONS))
+        if unknown:
+            raise ValueError(f"GraspCellEnv.reset options: unknown key(s) {', '.join(unknown)} "
+                             f"(use {', '.join(_OPTIONS)})")
+        name = options.get("object")
+        if name is None:
+            name = self.object_names[int(self.np_random.integers(len(self.object_names)))]
+        elif name not in self.object_names:
+            raise ValueError(f"GraspCellEnv.reset options['object']={name!r}: not in this env's objects "
+                             f"({', '.join(self.object_names)})")
+        self._object, self._attempt = str(name), 0
+        # the placement's generator state, so that a further attempt puts the object back exactly
+        self._place_state = copy.deepcopy(self.np_random.bit_generator.state)
+        self._obs = self._world_now().observe(self._object, self.np_random)
+        return self._observation(self._obs), {"object": self._object, "attempt": 0}
+
+    def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
+        """One grasp: reward = grade / 100. Terminated when the grasp succeeded (grade >=
+        ``success_grade``) or the episode's last attempt is used."""
+        if self._obs is None:
+            raise gymnasium.error.ResetNeeded("GraspCellEnv.step: call reset() first (the episode ended)")
+        values = self._check_action(action)
+        proposal = ask_policy(self._policy(values, self._obs), self._obs, self.np_random)
+        record = self._world_now().act(self._obs, proposal)
+        self._attempt += 1
+        info = self._info(record, proposal)
+        done = info["success"] or self._attempt >= self.attempts
+        if done:  # the final observation is the last one seen: nothing new is rendered
+            obs_out = self._observation(self._obs)
+            self._obs = None
+        else:
+            gen = np.random.Generator(np.random.PCG64())
+            gen.bit_generator.state = copy.deepcopy(self._place_state)
+            self._obs = self._world_now().observe(self._object, gen)
+            obs_out = self._observation(self._obs)
+        return obs_out, float(record.grade) / 100.0, bool(done), False, info
+
+    def render(self) -> np.ndarray | None:
+        """The overview camera's RGB frame of the cell as it is now (``render_mode="rgb_array"``)."""
+        if self.render_mode is None:
+            return None
+        if self._object is None:
+            raise gymnasium.error.ResetNeeded("GraspCellEnv.render: call reset() first")
+        return self._world_now().trial(self._object).cell.render("overview")
+
+    def close(self) -> None:
+        """Free the cells' renderers."""
+        if self._world is not None:
+            self._world.close()
+            self._world = None
+        self._obs = None
+        super().close()
+
+    # ---- helpers --------------------------------------------------------------------------------
+    def _world_now(self) -> CellWorld:
+        if self._world is None:
+            _claim_renderer()
+            config, strategy_config, max_cells = self._world_args
+            self._world = CellWorld(config, strategy_config, objects=self.refs, max_cells=max_cells)
+        return self._world
+
+    def _check_action(self, action: Any) -> np.ndarray:
+        """The action as float64, or a ValueError naming the field that is out of the space."""
+        names = ACTION_FIELDS[self.action_mode]
+        try:
+            a = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"GraspCellEnv action {action!r}: expected {len(names)} numbers "
+                             f"({', '.join(names)})") from None
+        if a.shape != (len(names),):
+            raise ValueError(f"GraspCellEnv action: shape {a.shape}, expected ({len(names)},) "
+                             f"({', '.join(names)})")
+        low, high = self.action_space.low.astype(np.float64), self.action_space.high.astype(np.float64)
+        for name, v, lo, hi in zip(names, a, low, high):
+            if not (math.isfinite(v) and lo <= v <= hi):
+                raise ValueError(f"GraspCellEnv action {name} = {v!r}: must be a finite number in "
+                                 f"[{lo:g}, {hi:g}]")
+        return a
+
+    def _policy(self, a: np.ndarray, obs: Observation) -> GraspPolicy:
+        """The explicit policy that proposes the grasp the action names."""
+        if self.action_mode == "points":
+            return ExplicitPoints((a[0], a[1]), (a[2], a[3]))
+        sil = obs.silhouette
+        if sil is None:  # ask_policy will not ask: vision saw nothing
+            return ExplicitParams(0.0, float(a[1]))
+        f1_px = a[0] * (sil.h1 if a[0] < 0 else sil.h2)
+        return ExplicitParams(f1_px * obs.kit.m_per_px, float(a[1]))
+
+    def _observation(self, obs: Observation) -> Any:
+        s = obs.silhouette
+        vec = (np.zeros(6, np.float32) if s is None else
+               np.array([s.center[0], s.center[1], s.axis_angle, s.h1, s.h2, s.area_px], np.float32))
+        # float32 rounding may nudge a value just past the space's bound
+        vec = np.clip(vec, self._vector_space.low, self._vector_space.high)
+        # a fresh image every call: callers keep observations (the final one repeats the last seen)
+        return vec if self.observation_mode == "vector" else {"image": obs.image.copy(), "vector": vec}
+
+    def _info(self, record: TrialRecord, proposal: GraspProposal) -> dict[str, Any]:
+        return {
+            "object": record.object, "attempt": self._attempt, "grade": float(record.grade),
+            "success": bool(record.grade >= self.success_grade),
+            "a1": record.a1, "a2": record.a2, "d9": record.d9, "safe": record.safe,
+            "reason": record.reason if record.reason is not None else proposal.reason,
+            "grading_reason": record.grading_reason, "min_height": record.min_height,
+            "f1_px": record.f1, "f1_m": record.f1_m, "f2": record.f2, "p1_px": record.p1_px, "p2_px": record.p2_px,
+            "path": record.path or proposal.path,
+        }
+

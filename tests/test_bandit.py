@@ -1,0 +1,103 @@
+"""The generic bandit (grasp_cell.env.bandit) and its comparison with the paper's learner
+(grasp_cell.env.baseline, ``grasp-cell bandit``, scripts/bandit_baseline.py)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("gymnasium")
+
+from grasp_cell.config import BanditConfig  # noqa: E402
+from grasp_cell.env.bandit import KnnBandit, train_bandit  # noqa: E402
+from grasp_cell.env.baseline import ARMS, compare_learners, comparison_config  # noqa: E402
+from grasp_cell.errors import ConfigError  # noqa: E402
+from grasp_cell.experiments.results import read_trials  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+LOW, HIGH = np.array([-1.0, -np.pi / 2]), np.array([1.0, np.pi / 2])
+
+
+def test_knn_bandit_finds_the_rewarding_region():
+    """On a synthetic bandit (reward 1 near f1 = 0.5 for context 0, near -0.5 for context 1) it
+    learns both regions; a random policy gets ~0.15."""
+    cfg = BanditConfig(warmup=20, epsilon=0.05)
+    bandit, rng = KnnBandit(LOW, HIGH, cfg), np.random.default_rng(0)
+    late = []
+    for t in range(400):
+        ctx = np.array([t % 2, 3.0 * (t % 2)], float)
+        a = bandit.act(ctx, rng)
+        assert a.dtype == np.float32 and np.all(a >= LOW.astype(np.float32)) and np.all(a <= HIGH.astype(np.float32))
+        target = 0.5 if t % 2 == 0 else -0.5
+        r = float(abs(a[0] - target) < 0.15)
+        bandit.update(ctx, a, r)
+        if t >= 300:
+            late.append(r)
+    assert bandit.n == 400 and np.mean(late) > 0.6
+
+
+def test_knn_bandit_is_deterministic_and_checks_its_config():
+    def run():
+        b, rng = KnnBandit(LOW, HIGH), np.random.default_rng(1)
+        out = []
+        for t in range(30):
+            a = b.act(np.array([t % 3, 1.0]), rng)
+            b.update(np.array([t % 3, 1.0]), a, float(a[0] > 0))
+            out.append(a)
+        return np.array(out)
+    assert np.array_equal(run(), run())
+    with pytest.raises(ConfigError, match="epsilon"):
+        KnnBandit(LOW, HIGH, BanditConfig(epsilon=2.0))
+
+
+def test_tiny_comparison_runs_resumes_and_uses_the_same_trials(tmp_path):
+    cfg = comparison_config("2", iterations=2, object_indices=[0, 9])
+    res = compare_learners(cfg, tmp_path, seeds=2, progress=False)
+    summary = json.loads((tmp_path / "comparison.json").read_text())
+    assert summary == json.loads(json.dumps(res.summary))
+    assert set(summary["arms"]) == set(ARMS) and summary["trials_per_seed"] == 4
+    table = (tmp_path / "comparison.md").read_text()
+    assert all(label in table for label in ARMS.values())
+    assert (tmp_path / "comparison.png").stat().st_size > 10_000
+    rows = {arm: read_trials(tmp_path / arm / "trials.csv") for arm in ARMS}
+    key = [(r["seed_index"], r["iteration"], r["position"], r["object"], r["trial_seed"]) for r in rows["learner"]]
+    for arm in ("s5", "knn"):  # same budget, object order and trial seeds in every arm
+        assert sorted(key) == sorted((r["seed_index"], r["iteration"], r["position"], r["object"],
+                                      r["trial_seed"]) for r in rows[arm])
+    assert {r["path"] for r in rows["knn"]} == {"knn"}
+    # resume: drop the bandit's last rows; the rerun recomputes and checks the kept ones
+    csv = tmp_path / "knn" / "trials.csv"
+    lines = csv.read_text().splitlines(keepends=True)
+    csv.write_text("".join(lines[:-3]))
+    train_bandit(cfg, tmp_path / "knn", seeds=2, progress=False)
+    assert csv.read_text() == "".join(lines)
+    # a tampered log does not replay
+    kept = lines[:-3]
+    cells = kept[-1].split(",", 7)  # the unfinished unit (seed 1): seed_index, kind, session, iteration, position, object, grade, rest
+    cells[6] = repr(float(cells[6]) + 1.0)
+    kept[-1] = ",".join(cells)
+    csv.write_text("".join(kept))
+    with pytest.raises(ConfigError, match="does not replay"):
+        train_bandit(cfg, tmp_path / "knn", seeds=2, progress=False)
+
+
+def test_cli_bandit_errors_are_one_line(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "grasp_cell", "bandit", "--object-indices", "0,x",
+                          "--out", str(tmp_path)], capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert out.returncode == 2 and out.stderr.count("\n") == 1 and "--object-indices" in out.stderr
+
+
+@pytest.mark.slow
+def test_bandit_baseline_script_full_size(tmp_path):
+    """The full comparison: Experiment 2's 15 objects x 15 iterations, 5 seeds (minutes)."""
+    out = subprocess.run([sys.executable, str(ROOT / "scripts" / "bandit_baseline.py"), "--seeds", "5",
+                          "--workers", "2", "--out", str(tmp_path), "--no-progress"],
+                         capture_output=True, text=True, cwd=ROOT, timeout=3600)
+    assert out.returncode == 0, out.stderr
+    summary = json.loads((tmp_path / "comparison.json").read_text())
+    assert summary["trials_per_seed"] == 225 and summary["seeds"] == 5

@@ -1,0 +1,258 @@
+"""The Gymnasium environment (grasp_cell.env.gym): spaces, seeding, actions, attempts, vectorising."""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import os
+import subprocess
+import sys
+import warnings
+
+import numpy as np
+import pytest
+
+gymnasium = pytest.importorskip("gymnasium")
+
+from gymnasium.utils.env_checker import check_env  # noqa: E402
+
+import grasp_cell.env  # noqa: E402
+from grasp_cell.cell.control import CellWorld  # noqa: E402
+from grasp_cell.env import ENV_ID, GraspCellEnv  # noqa: E402
+from grasp_cell.errors import ConfigError  # noqa: E402
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+@pytest.fixture(scope="module")
+def env():
+    e = GraspCellEnv(objects=["o2", "cup"])
+    yield e
+    e.close()
+
+
+def _same_info(a: dict, b: dict) -> None:
+    assert a.keys() == b.keys()
+    for k in a:
+        assert a[k] == b[k] or (isinstance(a[k], float) and math.isnan(a[k]) and math.isnan(b[k])), k
+
+
+@pytest.mark.parametrize("kwargs", [{}, {"action": "points"}, {"observation": "vector"},
+                                    {"render_mode": "rgb_array", "attempts": 2}],
+                         ids=["params", "points", "vector-only", "render-attempts"])
+def test_check_env_passes(kwargs):
+    e = GraspCellEnv(objects=["o2"], **kwargs)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # e.g. "use a [-1, 1] Box": f2 is the paper's +-90 deg
+            check_env(e, skip_render_check=False)
+    finally:
+        e.close()
+
+
+def test_registration_and_make():
+    gymnasium.register_envs(grasp_cell.env)
+    assert ENV_ID in gymnasium.registry
+    e = gymnasium.make(ENV_ID, objects=["o2"], observation="vector")
+    try:
+        obs, info = e.reset(seed=0)
+        assert info == {"object": "o2", "attempt": 0}
+        assert e.observation_space.contains(obs)
+    finally:
+        e.close()
+
+
+def test_make_by_module_path_without_import_and_missing_extra_message():
+    """``make("grasp_cell.env:...")`` imports the package itself; without gymnasium the import is
+    one line saying what to install."""
+    env_vars = {**os.environ, "PYTHONPATH": ROOT}
+    ok = subprocess.run(
+        [sys.executable, "-c", "import gymnasium; e = gymnasium.make('grasp_cell.env:grasp_cell/GraspCell-v0', "
+         "objects=['o2']); print(type(e.unwrapped).__name__); e.close()"],
+        capture_output=True, text=True, env=env_vars, timeout=120)
+    assert ok.returncode == 0, ok.stderr
+    assert ok.stdout.strip() == "GraspCellEnv"
+    missing = subprocess.run(
+        [sys.executable, "-c", "import sys; sys.modules['gymnasium'] = None\n"
+         "try:\n import grasp_cell.env\nexcept ImportError as e:\n print(e)"],
+        capture_output=True, text=True, env=env_vars, timeout=60)
+    assert missing.stdout.strip() == 'grasp_cell.env needs gymnasium: pip install -e ".[env]"'
+
+
+def test_observation_and_reward(env):
+    obs, info = env.reset(seed=0, options={"object": "o2"})
+    assert obs["image"].shape == (576, 768) and obs["image"].dtype == np.uint8
+    vec = obs["vector"]
+    assert vec.dtype == np.float32 and vec.shape == (6,)
+    assert 0 < vec[0] < 767 and 0 < vec[1] < 575 and 0 <= vec[2] < math.pi
+    assert 0 < vec[3] <= vec[4] and vec[5] > 1000  # h1 is the shorter side; area in px
+    _, reward, terminated, truncated, info = env.step(np.array([0.0, 0.0], np.float32))
+    assert terminated and not truncated
+    assert reward == pytest.approx(info["grade"] / 100) and 0 < reward <= 1
+    assert info["object"] == "o2" and info["safe"] is True and info["reason"] is None
+    for k in ("a1", "a2", "d9", "min_height"):
+        assert isinstance(info[k], float) and math.isfinite(info[k]), k
+
+
+def test_placement_is_the_experiments_placement(env):
+    """reset(seed=s) with the object fixed places it as a runner trial seeded s does."""
+    obs, _ = env.reset(seed=1234, options={"object": "cup"})
+    world = CellWorld()
+    try:
+        direct = world.observe("cup", np.random.default_rng(1234))
+    finally:
+        world.close()
+    assert np.array_equal(obs["image"], direct.image)
+
+
+def test_same_seed_and_action_give_identical_results(env):
+    other = GraspCellEnv(objects=["o2", "cup"])
+    try:
+        runs = []
+        for e in (env, other, env):
+            obs, info0 = e.reset(seed=7)
+            step = e.step([0.3, 0.1])
+            runs.append((obs, info0, step))
+            e.reset(seed=99)  # another trial in between must not leak into the next
+            e.step([-0.2, 0.0])
+    finally:
+        other.close()
+    (o1, i1, s1) = runs[0]
+    for o2, i2, s2 in runs[1:]:
+        assert np.array_equal(o1["image"], o2["image"]) and np.array_equal(o1["vector"], o2["vector"])
+        assert i1 == i2
+        assert s1[1] == s2[1] and s1[2:4] == s2[2:4]
+        assert np.array_equal(s1[0]["image"], s2[0]["image"])
+        _same_info(s1[4], s2[4])
+
+
+@pytest.mark.parametrize("action, field", [([math.nan, 0.0], "f1"), ([0.0, 2.0], "f2"),
+                                           ([1.5, 0.0], "f1"), ([0.0, -math.inf], "f2")])
+def test_bad_action_is_a_value_error_naming_the_field(env, action, field):
+    env.reset(seed=0, options={"object": "o2"})
+    with pytest.raises(ValueError, match=rf"action {field} = "):
+        env.step(action)
+    # still usable: the same trial as a fresh episode gives
+    _, reward, terminated, _, info = env.step([0.0, 0.0])
+    env.reset(seed=0, options={"object": "o2"})
+    _, reward2, _, _, info2 = env.step([0.0, 0.0])
+    assert terminated and reward == reward2
+    _same_info(info, info2)
+
+
+def test_bad_action_shape_and_points_field():
+    e = GraspCellEnv(objects=["o2"], action="points")
+    try:
+        e.reset(seed=0)
+        with pytest.raises(ValueError, match=r"shape \(2,\), expected \(4,\)"):
+            e.step([1.0, 2.0])
+        with pytest.raises(ValueError, match="action y2 = "):
+            e.step([100.0, 100.0, 200.0, 576.0])
+        with pytest.raises(ValueError, match="expected 4 numbers"):
+            e.step(["a", "b", "c", "d"])
+        _, reward, terminated, _, info = e.step([0.0, 0.0, 0.0, 0.0])  # both snap to one pixel
+        assert terminated and reward == 0.0 and "same boundary pixel" in info["reason"]
+    finally:
+        e.close()
+
+
+def test_points_action_grasps_between_two_image_points(env):
+    e = GraspCellEnv(objects=["o2"], action="points")
+    try:
+        obs, _ = e.reset(seed=0)
+        cx, cy, angle = (float(v) for v in obs["vector"][:3])
+        # across the main axis through the centre of mass: the points snap to the two sides
+        nx, ny = -math.sin(angle), math.cos(angle)
+        a = [cx + 200 * nx, cy + 200 * ny, cx - 200 * nx, cy - 200 * ny]
+        _, reward, _, _, info = e.step(np.clip(a, 0, [767, 575, 767, 575]))
+        assert info["path"] == "points" and info["p1_px"] is not None
+        assert reward > 0.5, info
+    finally:
+        e.close()
+
+
+def test_unlocatable_and_unsafe_are_outcomes_not_exceptions(env):
+    env.reset(seed=0, options={"object": "o2"})
+    _, reward, terminated, _, info = env.step([0.5, -0.2])
+    assert terminated and reward == 0.0 and info["reason"].startswith("unsafe grasp") and info["safe"] is False
+
+
+def test_attempts_put_the_object_back_where_it_lay():
+    e = GraspCellEnv(objects=["o2"], attempts=3)
+    try:
+        obs0, _ = e.reset(seed=5)
+        obs1, r, terminated, truncated, info = e.step([0.5, -0.2])  # unsafe: another attempt
+        assert (r, terminated, truncated, info["attempt"]) == (0.0, False, False, 1)
+        assert np.array_equal(obs0["image"], obs1["image"])
+        obs2, r, terminated, _, info = e.step([0.0, 0.0])
+        assert terminated and info["success"] and info["attempt"] == 2 and r > 0.8
+        with pytest.raises(gymnasium.error.ResetNeeded):
+            e.step([0.0, 0.0])
+        e.reset(seed=5)
+        for i in range(3):
+            _, r, terminated, _, info = e.step([0.5, -0.2])
+        assert terminated and info["attempt"] == 3 and not info["success"]
+    finally:
+        e.close()
+
+
+def test_options_and_constructor_errors(env):
+    with pytest.raises(ValueError, match="unknown key"):
+        env.reset(options={"obj": "o2"})
+    with pytest.raises(ValueError, match=r"options\['object'\]='o9'"):
+        env.reset(options={"object": "o9"})
+    with pytest.raises(ConfigError, match="action='xy'"):
+        GraspCellEnv(objects=["o2"], action="xy")
+    with pytest.raises(ConfigError, match="attempts=0"):
+        GraspCellEnv(objects=["o2"], attempts=0)
+    with pytest.raises(ConfigError, match="nosuch"):
+        GraspCellEnv(objects="nosuch")
+
+
+def test_render_is_the_overview_frame():
+    e = GraspCellEnv(objects=["o2"], render_mode="rgb_array")
+    try:
+        e.reset(seed=0)
+        frame = e.render()
+        assert frame.ndim == 3 and frame.shape[2] == 3 and frame.dtype == np.uint8 and frame.std() > 0
+    finally:
+        e.close()
+
+
+def test_make_vec_async_spawn_runs_and_leaves_no_process():
+    gymnasium.register_envs(grasp_cell.env)
+    # same-step autoreset: every step is a grasp (one-step episodes)
+    venv = gymnasium.make_vec(ENV_ID, num_envs=2, vectorization_mode="async",
+                              vector_kwargs={"context": "spawn",
+                                             "autoreset_mode": gymnasium.vector.AutoresetMode.SAME_STEP},
+                              objects=["o2", "cup"], observation="vector")
+    pids = [p.pid for p in venv.processes]
+    try:
+        obs, _ = venv.reset(seed=[0, 1])
+        assert obs.shape == (2, 6)
+        for _ in range(4):
+            obs, reward, terminated, truncated, info = venv.step(np.zeros((2, 2), np.float32))
+            assert reward.shape == (2,) and terminated.all() and obs.shape == (2, 6)
+            assert (reward > 0).all(), info["reason"]  # (0, 0): mid-axis, straight: these grasp
+        assert set(info["object"]) <= {"o2", "cup"}
+    finally:
+        venv.close()
+    assert not multiprocessing.active_children()
+    for pid in pids:
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
+
+
+@pytest.mark.filterwarnings("ignore::UserWarning")  # gymnasium logs the worker's error as it raises it
+def test_forked_workers_refuse_to_render(env):
+    """This process has built cells (the module's fixture): a forked worker must not render."""
+    env.reset(seed=0)
+    if "fork" not in multiprocessing.get_all_start_methods():
+        pytest.skip("no fork on this platform")
+    venv = gymnasium.vector.AsyncVectorEnv([lambda: GraspCellEnv(objects=["o2"], observation="vector")],
+                                           context="fork")
+    try:
+        with pytest.raises(Exception, match="spawn"):
+            venv.reset(seed=0)
+    finally:
+        venv.close(terminate=True)
