@@ -10,6 +10,11 @@ Everything a trial does is :class:`grasp_cell.cell.control.Trial`'s ``observe`` 
 (:class:`~grasp_cell.grasping.policies.ExplicitParams`, :class:`~grasp_cell.grasping.policies.ExplicitPoints`),
 so an unlocatable or unsafe grasp is an ordinary outcome (reward 0, ``info["reason"]``).
 
+``info`` after a step: ``object``, ``grade``, ``success``, ``attempt``, the grasp's quality
+``a1``/``a2`` [rad] and ``d9``, ``safe``, ``reason`` (None when the trial ran to the end),
+``grading_reason``, ``min_height`` [m], ``f1_px``/``f1_m``/``f2``, ``p1_px``/``p2_px`` and the
+policy ``path``; None where the trial did not get that far.
+
 The cell (MuJoCo model, renderers, calibration) is built on the first ``reset``, never in
 ``__init__``: Gymnasium's ``AsyncVectorEnv`` builds one env in the parent to read its spaces, and
 a renderer must not be inherited by forked workers (use ``vector_kwargs={"context": "spawn"}``).
