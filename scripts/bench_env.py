@@ -24,6 +24,7 @@ import grasp_cell.env
 from grasp_cell.cell.control import Trial
 from grasp_cell.env import ENV_ID, GraspCellEnv
 from grasp_cell.grasping.policies import ExplicitParams
+from grasp_cell.report.reproduce import single_threaded_workers
 from grasp_cell.trial import ask_policy
 
 ACTION = np.array([0.0, 0.0], np.float32)  # mid-way along the main axis, along the normal: a grasp
@@ -71,10 +72,12 @@ def bench_single(obj: str, steps: int, observation: str) -> tuple[list[float], l
 def bench_async(obj: str, steps: int, observation: str) -> float:
     """Steps/s over two spawned async envs (each step of each env is one grasp)."""
     gymnasium.register_envs(grasp_cell.env)
-    venv = gymnasium.make_vec(ENV_ID, num_envs=2, vectorization_mode="async",
-                              vector_kwargs={"context": "spawn",
-                                             "autoreset_mode": gymnasium.vector.AutoresetMode.SAME_STEP},
-                              objects=[obj], observation=observation)
+    # one render thread per worker (Mesa's llvmpipe would otherwise give each worker all cores)
+    with single_threaded_workers(2):
+        venv = gymnasium.make_vec(ENV_ID, num_envs=2, vectorization_mode="async",
+                                  vector_kwargs={"context": "spawn",
+                                                 "autoreset_mode": gymnasium.vector.AutoresetMode.SAME_STEP},
+                                  objects=[obj], observation=observation)
     actions = np.repeat(ACTION[None], 2, axis=0)
     try:
         venv.reset(seed=[20_000, 20_001])
@@ -99,10 +102,12 @@ def main() -> None:
     env_t, direct_t = bench_single(args.object, args.steps, args.observation)
     one = len(env_t) / sum(env_t)
     ratio = statistics.median(env_t) / statistics.median(direct_t)
+    paired = statistics.median(e / d for e, d in zip(env_t, direct_t))
     print(f"object {args.object}, {args.steps} episodes, observation {args.observation}")
     print(f"one env:        {one:6.2f} steps/s, median episode {1e3 * statistics.median(env_t):.1f} ms")
     print(f"direct trial:   {len(direct_t) / sum(direct_t):6.2f} trials/s, median {1e3 * statistics.median(direct_t):.1f} ms")
-    print(f"env / direct:   {ratio:.3f} (median episode / median trial; target <= 1.05)")
+    print(f"env / direct:   {ratio:.3f} (median episode / median trial; target <= 1.05); "
+          f"median of the per-seed ratios {paired:.3f}")
     two = bench_async(args.object, args.steps, args.observation)
     print(f"2 async envs:   {two:6.2f} steps/s; / one env: {two / one:.2f}x (target >= 1.7x)")
 

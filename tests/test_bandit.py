@@ -55,10 +55,15 @@ def test_knn_bandit_is_deterministic_and_checks_its_config():
         KnnBandit(LOW, HIGH, BanditConfig(epsilon=2.0))
 
 
-def test_tiny_comparison_runs_resumes_and_uses_the_same_trials(tmp_path):
+def test_tiny_comparison_by_the_script_resumes_and_uses_the_same_trials(tmp_path):
+    out = subprocess.run([sys.executable, str(ROOT / "scripts" / "bandit_baseline.py"), "--iterations", "2",
+                          "--object-indices", "0,9", "--seeds", "2", "--out", str(tmp_path), "--no-progress"],
+                         capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert out.returncode == 0, out.stderr
+    assert "| generic k-NN bandit |" in out.stdout
     cfg = comparison_config("2", iterations=2, object_indices=[0, 9])
-    res = compare_learners(cfg, tmp_path, seeds=2, progress=False)
     summary = json.loads((tmp_path / "comparison.json").read_text())
+    res = compare_learners(cfg, tmp_path, seeds=2, progress=False)  # all done: only the summary again
     assert summary == json.loads(json.dumps(res.summary))
     assert set(summary["arms"]) == set(ARMS) and summary["trials_per_seed"] == 4
     table = (tmp_path / "comparison.md").read_text()
