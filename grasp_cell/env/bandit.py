@@ -23,14 +23,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from tqdm import tqdm
 
 from grasp_cell.config import BanditConfig, ExperimentConfig
 from grasp_cell.env.gym import GraspCellEnv
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.results import CsvSink, read_trials
-from grasp_cell.experiments.runner import Unit, _check_params, object_order, plan_units, trial_seed
+from grasp_cell.experiments.runner import Unit, check_params, object_order, plan_units, trial_seed
 from grasp_cell.experiments.summary import KIND_LEARN
+from grasp_cell.progress import progress_bar
 
 __all__ = ["BANDIT_PATH", "KnnBandit", "train_bandit"]
 
@@ -155,7 +155,7 @@ def train_bandit(experiment: ExperimentConfig, out: str | Path, *, seeds: int = 
         raise ConfigError(f"seeds ({seeds}) must be >= 1")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    _check_params(out, {"experiment": asdict(experiment), "seeds": seeds, "run_seed": run_seed,
+    check_params(out, {"experiment": asdict(experiment), "seeds": seeds, "run_seed": run_seed,
                         "learner": "KnnBandit", "bandit": asdict(config)})
     csv_path = out / "trials.csv"
     by_unit: dict[tuple[int, str, int], list[dict[str, Any]]] = defaultdict(list)
@@ -166,8 +166,8 @@ def train_bandit(experiment: ExperimentConfig, out: str | Path, *, seeds: int = 
     env = GraspCellEnv(**{"objects": experiment.objects, "observation": "vector", **(env_kwargs or {})})
     sink = CsvSink(csv_path)
     total = sum(u.iterations for u in units) * per_unit
-    bar = tqdm(total=total, initial=sum(map(len, by_unit.values())), disable=not progress,
-               unit="trial", desc=f"{experiment.name} knn", dynamic_ncols=True)
+    bar = progress_bar(total, f"{experiment.name} knn", initial=sum(map(len, by_unit.values())),
+                       enabled=progress)
 
     def take(row: dict[str, Any]) -> None:
         sink.write(row)

@@ -236,7 +236,7 @@ def _write_json(path: Path, data: Any) -> None:
     write_atomic(path, json.dumps(data, indent=1) + "\n")
 
 
-def _check_params(out: Path, params: dict[str, Any]) -> None:
+def check_params(out: Path, params: dict[str, Any]) -> None:
     """Write run.json, or check that the run in ``out`` has the same parameters."""
     params = json.loads(json.dumps(params))  # tuples -> lists, as read back
     run_file = out / "run.json"
@@ -314,7 +314,7 @@ def run_experiment(
     learning = learning or LearningConfig()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    _check_params(out, {"experiment": asdict(experiment), "seeds": seeds, "run_seed": run_seed,
+    check_params(out, {"experiment": asdict(experiment), "seeds": seeds, "run_seed": run_seed,
                         "baseline": baseline, "backend": backend_name, "learning": asdict(learning)})
     csv_path = out / "trials.csv"
     done_rows = read_trials(csv_path)
