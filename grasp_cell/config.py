@@ -314,6 +314,48 @@ class StudyConfig:
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     mechanics: MechanicsConfig = field(default_factory=MechanicsConfig)
 
+# ---- section: physics-graded study and grasp-quality predictors (issue 12) ---------------------
+
+
+@dataclass(frozen=True)
+class PhysicsStudyConfig:
+    """``grasp-cell study physics``: the section 2 study graded by the cell (Tables 1, 4, 5).
+
+    ``grasps`` s5 grasps per object and seed (Tables 4, 5 and Table 1's s5 row); every other
+    strategy of ``strategies`` gets ``table1_grasps`` per object and seed (Table 1 only).
+    """
+
+    grasps: int = 134  # x 15 objects = 2010 s5 grasps, the size of the paper's Table 5 study
+    table1_grasps: int = 10
+    strategies: tuple[str, ...] = ("s1", "s2", "s3", "s4", "s5")
+    seeds: int = 1
+    seed: int = 0
+    chunk: int = 20  # grasps per unit of work (one object, strategy and seed)
+    #: "light" objects (paper, section 5.1: relative to the gripper's force and friction): the
+    #: cell's 10 N pads hold them wherever the centre of mass is; [kg]
+    light_mass_kg: float = 0.15
+    success_grade: float = 80.0  # grade that counts as a success (Table 1's prob80)
+
+
+@dataclass(frozen=True)
+class QualityConfig:
+    """Analytic grasp quality (force closure, Ferrari-Canny epsilon) with soft-finger contacts.
+
+    The pads' friction (sliding mu, torsional [m]) and squeeze force are read from the compiled
+    cell (``gripper_pad_left``, the grip actuator); these are the software's parameters.
+    """
+
+    friction_edges: int = 8  # edges of the linearised friction cone per contact
+    #: torques are divided by this length [m] to compare them with forces (None: the object's
+    #: largest vertex distance from its centre of mass, as GraspIt! and Dex-Net do)
+    torque_scale_m: float | None = None
+    ray_margin_m: float = 0.2  # the contact rays start this far outside the grasp points
+    knn_neighbours: int = 15  # the cross-validated regressor on (a1, a2, d9)
+    cv_folds: int = 10
+    bootstrap: int = 1000  # resamples for the 95% confidence intervals
+    top_fraction: float = 0.10  # precision of each predictor's top 10 % grasps
+
+
 # ---- section: control / trial (issue 5) ---------------------------------------------------------
 
 

@@ -78,16 +78,18 @@ def read_trials(path: Path) -> list[dict[str, Any]]:
 
 
 class CsvSink:
-    """Appends rows to trials.csv, each flushed and fsynced so a crash loses at most one row."""
+    """Appends rows to trials.csv (or another log with its own ``fields``), each flushed and
+    fsynced so a crash loses at most one row."""
 
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, fields: tuple[str, ...] = CSV_FIELDS) -> None:
+        self.fields = fields
         new = not path.exists() or path.stat().st_size == 0
         if not new:
             _truncate_partial_line(path)
         self._f = path.open("a", newline="", encoding="utf-8")
         self._w = csv.writer(self._f)
         if new:
-            self._w.writerow(CSV_FIELDS)
+            self._w.writerow(fields)
             self._sync()
 
     def _sync(self) -> None:
@@ -95,7 +97,7 @@ class CsvSink:
         os.fsync(self._f.fileno())
 
     def write(self, row: dict[str, Any]) -> None:
-        self._w.writerow([_fmt(row[k]) for k in CSV_FIELDS])
+        self._w.writerow([_fmt(row[k]) for k in self.fields])
         self._sync()
 
     def close(self) -> None:
