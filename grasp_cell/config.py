@@ -350,6 +350,8 @@ class QualityConfig:
     #: largest vertex distance from its centre of mass, as GraspIt! and Dex-Net do)
     torque_scale_m: float | None = None
     ray_margin_m: float = 0.2  # the contact rays start this far outside the grasp points
+    pad_rays: int = 9  # rays over the height of each pad's face
+    patch_m: float = 0.0005  # hits this close behind the first touch are the contact patch
     knn_neighbours: int = 15  # the cross-validated regressor on (a1, a2, d9)
     cv_folds: int = 10
     bootstrap: int = 1000  # resamples for the 95% confidence intervals

@@ -19,6 +19,7 @@ the grasps already there.
 
 from __future__ import annotations
 
+import atexit
 import csv
 import io
 import json
@@ -181,7 +182,9 @@ def _parse(key: str, s: str) -> Any:
 
 
 def read_grasps(path: str | Path) -> list[dict[str, Any]]:
-    """Rows of a grasps.csv, typed (None where empty); a truncated last line is dropped."""
+    """Rows of a grasps.csv, typed (None where empty), sorted by (seed index, strategy, object,
+    grasp) so that what is computed from them does not depend on the order workers finished;
+    a truncated last line is dropped."""
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"{path}: no such grasps.csv")
@@ -199,7 +202,7 @@ def read_grasps(path: str | Path) -> list[dict[str, Any]]:
             rows.append({k: _parse(k, raw[k]) for k in GRASP_FIELDS})
         except ValueError as exc:
             raise ConfigError(f"{path}: line {line}: invalid value ({exc})") from None
-    return rows
+    return sorted(rows, key=lambda r: (r["seed_index"], r["strategy"], r["object"], r["grasp"]))
 
 
 class _Sink(CsvSink):
@@ -230,8 +233,9 @@ def plan_chunks(objects: Sequence[ObjectRef], config: PhysicsStudyConfig,
     return out
 
 
-def _pool_run(c: Chunk) -> list[dict[str, Any]]:
-    return grade_chunk(c)
+def _worker_init() -> None:
+    # a worker's cells live as long as the process: free their renderers before it exits
+    atexit.register(close_worlds)
 
 
 def _execute(chunks: list[Chunk], workers: int, take: Callable[[dict[str, Any]], None]) -> None:
@@ -245,8 +249,8 @@ def _execute(chunks: list[Chunk], workers: int, take: Callable[[dict[str, Any]],
             close_worlds()
         return
     ctx = multiprocessing.get_context("spawn")  # a forked renderer hangs (shared notes)
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-        futures = [pool.submit(_pool_run, c) for c in chunks]
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init) as pool:
+        futures = [pool.submit(grade_chunk, c) for c in chunks]
         try:
             for fut in as_completed(futures):
                 for row in fut.result():

@@ -66,6 +66,26 @@ def triplet_rank(features: np.ndarray, grades: np.ndarray, triplet: tuple[str, .
     return order.index(triplet) + 1, len(order), scores[triplet], (order[0], scores[order[0]])
 
 
+def within_objects(features: np.ndarray, grades: np.ndarray, objects: Sequence[str],
+                   bins: int = 6, angle_bin: float | None = StudyConfig().angle_bin
+                   ) -> dict[str, float]:
+    """Conditional average prediction with the object as one more binning key: the object alone,
+    and the object with a2 d9, with a1 a2 d9, and with each feature triplet's best. Pooled over
+    objects, features that tell the objects apart (sizes in pixels, widths) predict the grade
+    without saying anything about where to grasp; within objects they cannot."""
+    codes = np.unique(np.asarray(objects), return_inverse=True)[1].reshape(-1, 1)
+    b = tables.feature_bins(features, bins, angle_bin)
+    ia = feat.INDEX
+    out = {"object": tables.prediction_quality(codes, grades)}
+    for t in (("a2", "d9"), PAPER_TRIPLET):
+        out[" ".join(t)] = tables.prediction_quality(np.hstack([codes, b[:, [ia[n] for n in t]]]), grades)
+    best = max(itertools.combinations(range(len(feat.FEATURE_NAMES)), 3),
+               key=lambda idx: tables.prediction_quality(np.hstack([codes, b[:, list(idx)]]), grades))
+    name = " ".join(feat.FEATURE_NAMES[i] for i in best)
+    out[f"best: {name}"] = tables.prediction_quality(np.hstack([codes, b[:, list(best)]]), grades)
+    return out
+
+
 @dataclass(frozen=True)
 class PhysicsTables:
     """One column of the comparison: Table 1 rows, Table 4 results, Table 5, triplet rank."""
@@ -76,11 +96,12 @@ class PhysicsTables:
     table4: tuple[list[tuple[str, float]], float, int]
     table5: tables.Table5
     triplet: tuple[int, int, float, tuple[tuple[str, ...], float]]
+    within: dict[str, float] | None = None  # within_objects (physics only; cones differ by draw)
 
 
 def compute_tables(rows: Sequence[dict[str, Any]], study: StudyConfig = StudyConfig()) -> PhysicsTables:
     """Tables 1, 4, 5 and the triplet rank on the cell grades of ``rows``."""
-    f, g, _ = grasp_matrix(rows, "s5")
+    f, g, kept = grasp_matrix(rows, "s5")
     need = study.regression_max_vars + 2
     if len(g) < need or np.ptp(g) == 0:
         raise ConfigError(f"grasps.csv: {len(g)} located s5 grasps"
@@ -89,7 +110,8 @@ def compute_tables(rows: Sequence[dict[str, Any]], study: StudyConfig = StudyCon
     t4 = tables.table4(f, g, study.regression_max_vars)
     t5 = tables.table5(f, g, study.pair_bins, study.triplet_bins, study.angle_bin)
     rank = triplet_rank(f, g, bins=study.triplet_bins, angle_bin=study.angle_bin)
-    return PhysicsTables("physics", len(g), table1_by_strategy(rows), t4, t5, rank)
+    within = within_objects(f, g, [r["object"] for r in kept], study.triplet_bins, study.angle_bin)
+    return PhysicsTables("physics", len(g), table1_by_strategy(rows), t4, t5, rank, within)
 
 
 def model_tables(study: StudyConfig = StudyConfig()) -> PhysicsTables:
@@ -162,6 +184,16 @@ def _table5_md(ph: PhysicsTables, mo: PhysicsTables) -> list[str]:
         lines.append(f"- {t.label}: a1 a2 d9 predicts {q:.3f}, rank {rank} of {n} triplets "
                      f"(best {' '.join(best)}: {bq:.3f}).")
     lines += [f"- paper: a1 a2 d9 predicts {tables.PAPER_TRIPLET}.", ""]
+    if ph.within:
+        base = ph.within["object"]
+        lines += ["Within objects (physics; the object is one more binning key, triplet bins): "
+                  "prediction, and in brackets the share of the variance left after the object "
+                  "that the features explain. In-sample like Table 5: with the object as a key the triplet "
+                  "cells hold few grasps each, so triplets are optimistic next to pairs.", ""]
+        lines += [f"- object alone: {base:.3f}"]
+        lines += [f"- object + {k}: {v:.3f} ({(v - base) / (1 - base):.3f})"
+                  for k, v in ph.within.items() if k != "object"]
+        lines.append("")
     return lines
 
 

@@ -95,18 +95,21 @@ def analytic_scores(rows: Sequence[dict[str, Any]], refs: Sequence[ObjectRef],
     """Force closure, epsilon and gravity margin of every row, from the object's mesh at its pose
     and the pads of the compiled cell."""
     with Workcell(None) as cell:
-        pads = quality.ContactModel.from_cell(cell.model, cell.geometry.grip_force)
+        pads = quality.ContactModel.from_cell(cell.model, cell.geometry)
     geoms = _geometries(refs)
     fc, eps, margin = (np.zeros(len(rows)) for _ in range(3))
     for i, r in enumerate(rows):
         geom = geoms.get(r["object"])
         if geom is None:
             raise ConfigError(f"grasps.csv: object {r['object']!r} is not in the study's run.json")
+        if r["contact_z"] is None:  # the pads pass above or below the object: no contact
+            fc[i], eps[i], margin[i] = 0.0, 0.0, -math.inf
+            continue
         qual = quality.grasp_quality(
             geom, np.array([r["obj_x"], r["obj_y"], r["obj_z"]]),
             np.array([r["obj_qw"], r["obj_qx"], r["obj_qy"], r["obj_qz"]]),
             np.array([r["line1_x"], r["line1_y"]]), np.array([r["line2_x"], r["line2_y"]]),
-            math.nan if r["contact_z"] is None else r["contact_z"], pads, g, config)
+            pads, g, config)
         fc[i], eps[i], margin[i] = float(qual.force_closure), qual.epsilon, qual.margin_n
     # a line that misses the object resists nothing: below every real margin, still finite
     margin[~np.isfinite(margin)] = np.min(margin[np.isfinite(margin)], initial=0.0) - 1.0

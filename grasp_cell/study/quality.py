@@ -17,9 +17,11 @@ not in force closure). With the pads' squeeze F on each of the two contacts (tot
 the wrench the grasp must supply, (0, 0, m g, 0, 0, 0), to the boundary of 2F times the hull:
 how much extra disturbance the grasp still resists once it holds the object.
 
-Contacts on an object (:func:`mesh_contacts`) are where the grasping line, at the pads' height,
-enters the object's mesh from either side: the convex pieces are intersected exactly as
-half-space sets, so the contact normal is the entered face's.
+Contacts on an object (:func:`pad_contact`) are where each pad, closing along the grasping line,
+first touches the object's mesh: rays through the grasp point at heights over the pad's face
+are intersected exactly with the convex pieces as half-space sets; the hits within
+``QualityConfig.patch_m`` of the first form the contact patch, whose mean point and mean face
+normal are the contact.
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ from scipy.spatial.transform import Rotation
 from grasp_cell.config import QualityConfig
 
 __all__ = ["ContactModel", "GraspQuality", "ObjectGeometry", "epsilon", "force_closure",
-           "grasp_quality", "mesh_contacts", "resistance_margin", "soft_finger_wrenches",
+           "grasp_quality", "pad_contact", "resistance_margin", "soft_finger_wrenches",
            "tangent_basis"]
 
 _TOL = 1e-9
@@ -101,17 +103,24 @@ def resistance_margin(wrenches: np.ndarray, needed: np.ndarray, total_force: flo
 
 @dataclass(frozen=True)
 class ContactModel:
-    """The pads: sliding friction, torsional friction [m] and the squeeze of each pad [N]."""
+    """The pads: sliding friction, torsional friction [m], the squeeze of each pad [N] and the
+    heights [m] of the pad face's bottom and top edges when closed at the grasping height."""
 
     mu: float
     torsion_m: float
     pad_force: float
+    pad_bottom_z: float = 0.0
+    pad_top_z: float = 0.024
 
     @classmethod
-    def from_cell(cls, model: object, grip_force: float) -> ContactModel:
-        """Read the left pad's friction from a compiled cell ``model`` (geom gripper_pad_left)."""
+    def from_cell(cls, model: object, geometry: object) -> ContactModel:
+        """From a compiled cell: the left pad's friction (geom gripper_pad_left) and the
+        :class:`~grasp_cell.cell.workcell.CellGeometry`'s grip force and pad size."""
         f = model.geom("gripper_pad_left").friction  # type: ignore[attr-defined]
-        return cls(float(f[0]), float(f[1]), float(grip_force))
+        g = geometry
+        bottom = g.grasp_height - g.tcp_to_pad_bottom  # type: ignore[attr-defined]
+        return cls(float(f[0]), float(f[1]), float(g.grip_force),  # type: ignore[attr-defined]
+                   float(bottom), float(bottom + 2 * g.pad_half_size[2]))  # type: ignore[attr-defined]
 
 
 @dataclass(frozen=True)
@@ -166,21 +175,24 @@ def _ray_entry(planes: tuple[np.ndarray, np.ndarray], origin: np.ndarray, u: np.
     return t_in, normals[face]
 
 
-def mesh_contacts(geom: ObjectGeometry, p1: np.ndarray, p2: np.ndarray, margin: float
-                  ) -> tuple[np.ndarray, np.ndarray] | None:
-    """Contact points (2, 3) and inward normals (2, 3) where the line p1 -> p2 (object frame)
-    enters the object from beyond p1 and from beyond p2; None if it misses it."""
-    p1, p2 = np.asarray(p1, float), np.asarray(p2, float)
-    u = (p2 - p1) / np.linalg.norm(p2 - p1)
-    pts, nrm = [], []
-    for start, d in ((p1 - margin * u, u), (p2 + margin * u, -u)):
-        hits = [h for pl in geom.planes if (h := _ray_entry(pl, start, d)) is not None]
-        if not hits:
-            return None
-        t, n_out = min(hits, key=lambda h: h[0])
-        pts.append(start + t * d)
-        nrm.append(-n_out)
-    return np.array(pts), np.array(nrm)
+def pad_contact(geom: ObjectGeometry, starts: np.ndarray, direction: np.ndarray, patch_m: float
+                ) -> tuple[np.ndarray, np.ndarray] | None:
+    """Where a pad closing along ``direction`` first touches the object (object frame): of the
+    rays from ``starts`` (k, 3) the hits within ``patch_m`` of the first one form the contact
+    patch; its mean point and mean inward normal. None when every ray misses."""
+    d = np.asarray(direction, float) / np.linalg.norm(direction)
+    hits = []
+    for start in np.atleast_2d(starts):
+        ray = [h for pl in geom.planes if (h := _ray_entry(pl, start, d)) is not None]
+        if ray:
+            t, n_out = min(ray, key=lambda h: h[0])
+            hits.append((t, start + t * d, -n_out))
+    if not hits:
+        return None
+    first = min(h[0] for h in hits)
+    patch = [h for h in hits if h[0] <= first + patch_m]
+    n = np.mean([h[2] for h in patch], axis=0)
+    return np.mean([h[1] for h in patch], axis=0), n / np.linalg.norm(n)
 
 
 @dataclass(frozen=True)
@@ -193,22 +205,32 @@ class GraspQuality:
     margin_n: float  # gravity resisted with the pads' force: signed distance [N]
 
 
+def _pad_rays(start_xy: np.ndarray, pads: ContactModel, n: int) -> np.ndarray:
+    """(n, 3) ray origins [world] above one grasp point, over the pad face's height. The rays
+    stay on the grasping line (the grasp points are where the paper's fingers touch); across
+    the line a rigid model of the soft pad would move the touch to its corners."""
+    zs = np.linspace(pads.pad_bottom_z, pads.pad_top_z, n)
+    return np.array([[start_xy[0], start_xy[1], z] for z in zs])
+
+
 def grasp_quality(geom: ObjectGeometry, pos: np.ndarray, quat: np.ndarray, line1_xy: np.ndarray,
-                  line2_xy: np.ndarray, contact_z: float, pads: ContactModel, g: float = 9.81,
+                  line2_xy: np.ndarray, pads: ContactModel, g: float = 9.81,
                   config: QualityConfig = QualityConfig()) -> GraspQuality:
-    """Force closure, epsilon and the gravity margin of the grasp along robot (x, y) points
-    ``line1_xy`` -> ``line2_xy`` at height ``contact_z`` on the object at ``pos``/``quat``
-    (MuJoCo's body pose, w x y z). Wrenches are taken in the world frame, gravity along -z."""
-    none = GraspQuality(None, False, 0.0, -math.inf)
-    if not math.isfinite(contact_z):
-        return none
+    """Force closure, epsilon and the gravity margin of the grasp whose pads close along the
+    robot (x, y) line ``line1_xy`` -> ``line2_xy`` on the object at ``pos``/``quat`` (MuJoCo's
+    body pose, w x y z). Wrenches are taken in the world frame, gravity along -z."""
     w_, x_, y_, z_ = np.asarray(quat, float)
     rot = Rotation.from_quat([x_, y_, z_, w_]).as_matrix()  # MuJoCo's quaternions are w first
-    to_obj = lambda xy: rot.T @ (np.array([xy[0], xy[1], contact_z]) - pos)  # noqa: E731
-    c = mesh_contacts(geom, to_obj(line1_xy), to_obj(line2_xy), config.ray_margin_m)
-    if c is None:
-        return none
-    pts, nrm = c[0] @ rot.T + pos, c[1] @ rot.T
+    l1, l2 = np.asarray(line1_xy, float), np.asarray(line2_xy, float)
+    u = np.r_[(l2 - l1) / np.linalg.norm(l2 - l1), 0.0]
+    contacts = []
+    for start, d in ((l1 - config.ray_margin_m * u[:2], u), (l2 + config.ray_margin_m * u[:2], -u)):
+        rays = _pad_rays(start, pads, config.pad_rays)
+        c = pad_contact(geom, (rays - pos) @ rot, rot.T @ d, config.patch_m)
+        if c is None:
+            return GraspQuality(None, False, 0.0, -math.inf)
+        contacts.append((rot @ c[0] + pos, rot @ c[1]))
+    pts, nrm = np.array([c[0] for c in contacts]), np.array([c[1] for c in contacts])
     com = rot @ geom.com + pos
     rho = config.torque_scale_m or geom.radius
     w = soft_finger_wrenches(pts, nrm, com, pads.mu, pads.torsion_m, rho, config.friction_edges)
