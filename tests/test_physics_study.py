@@ -134,3 +134,15 @@ def test_cli_study_physics_errors(tmp_path, capsys):
     assert "s5 is needed" in capsys.readouterr().err
     assert main(["study", "predictors", "--grasps", str(tmp_path / "none.csv")]) == 2
     assert "no such file" in capsys.readouterr().err
+
+
+def test_within_objects_separates_object_from_features():
+    rows = physics.read_grasps(FIXTURE)
+    f, g, kept = pt.grasp_matrix(rows, "s5")
+    names = [r["object"] for r in kept]
+    by_object = {o: 10.0 * k for k, o in enumerate(sorted(set(names)))}
+    w = pt.within_objects(f, np.array([by_object[o] for o in names]), names)
+    assert w.object_only == pytest.approx(1.0)  # the grade is the object's: nothing left to explain
+    w = pt.within_objects(f, g, names)
+    assert w.object_only <= min(q for _, q in w.pairs) and w.best_triplet[1] >= w.triplet
+    assert len(w.pairs) == 190

@@ -10,19 +10,9 @@ from dataclasses import replace
 from pathlib import Path
 
 from grasp_cell.cli._args import non_negative, positive, seed_arg
+from grasp_cell.cli.study import _out
 from grasp_cell.config import PhysicsStudyConfig, QualityConfig
 from grasp_cell.errors import ConfigError
-
-
-def _dir(path: str, flag: str) -> Path:
-    out = Path(path)
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"{flag} {out}: exists and is not a directory")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ConfigError(f"{flag} {out}: cannot create the directory ({exc.strerror or exc})") from None
-    return out
 
 
 def _strategies(text: str) -> tuple[str, ...]:
@@ -41,7 +31,7 @@ def cmd_physics(args: argparse.Namespace) -> int:
                   strategies=args.strategies, seeds=args.seeds, seed=args.seed)
     if "s5" not in cfg.strategies:
         raise ConfigError("--strategies: s5 is needed (Tables 4 and 5 use its grasps)")
-    out = _dir(args.out, "--out")
+    out = _out(args)
     t0 = time.perf_counter()
     run = physics.run_physics(load_object_set(args.objects), out, cfg, workers=args.workers,
                               progress=not args.no_progress and sys.stderr.isatty())
@@ -64,7 +54,8 @@ def cmd_predictors(args: argparse.Namespace) -> int:
         raise ConfigError(f"--grasps {grasps}: no such file")
     if args.memory is not None and not Path(args.memory).is_file():
         raise ConfigError(f"--memory {args.memory}: no such file")
-    out = _dir(args.out or str(grasps.parent / "predictors"), "--out")
+    args.out = args.out or str(grasps.parent / "predictors")
+    out = _out(args)
     cfg = replace(QualityConfig(), bootstrap=args.bootstrap)
     predictors.run_predictors(grasps, out, args.memory, cfg)
     print((out / "predictors.md").read_text(encoding="utf-8"), end="")

@@ -206,9 +206,17 @@ def read_grasps(path: str | Path) -> list[dict[str, Any]]:
 
 
 class _Sink(CsvSink):
+    """grasps.csv rows (NaN written empty), counted, each ticking the progress bar."""
+
+    def __init__(self, path: Path, bar: Any) -> None:
+        super().__init__(path, GRASP_FIELDS)
+        self.bar, self.written = bar, 0
+
     def write(self, row: dict[str, Any]) -> None:
         self._w.writerow([_fmt(row[k]) for k in self.fields])
         self._sync()
+        self.written += 1
+        self.bar.update(1)
 
 
 # ---- the run ------------------------------------------------------------------------------------
@@ -301,20 +309,12 @@ def run_physics(objects: Sequence[ObjectRef], out: str | Path,
     done = {(r["seed_index"], r["strategy"], r["object"], r["grasp"]) for r in done_rows}
     total = sum(len(c.grasps) for c in plan_chunks(objects, config, frozenset(), trial))
     chunks = plan_chunks(objects, config, done, trial)
-    sink = _Sink(csv_path, GRASP_FIELDS)
     bar = tqdm(total=total, initial=len(done), disable=not progress, unit="grasp",
                desc="physics study", dynamic_ncols=True)
-    ran = 0
-
-    def take(row: dict[str, Any]) -> None:
-        nonlocal ran
-        sink.write(row)
-        ran += 1
-        bar.update(1)
-
+    sink = _Sink(csv_path, bar)
     try:
-        _execute(chunks, workers, take)
+        _execute(chunks, workers, sink.write)
     finally:
         bar.close()
         sink.close()
-    return PhysicsRun(out, csv_path, ran, total)
+    return PhysicsRun(out, csv_path, sink.written, total)

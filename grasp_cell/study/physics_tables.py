@@ -25,8 +25,8 @@ from grasp_cell.errors import ConfigError
 from grasp_cell.grasping import features as feat
 from grasp_cell.study import tables
 
-__all__ = ["PhysicsTables", "compute_tables", "grasp_matrix", "model_tables", "table1_by_strategy",
-           "triplet_rank", "write_physics_tables"]
+__all__ = ["PhysicsTables", "WithinObjects", "compute_tables", "grasp_matrix", "model_tables",
+           "table1_by_strategy", "triplet_rank", "within_objects", "write_physics_tables"]
 
 PAPER_TRIPLET = ("a1", "a2", "d9")
 
@@ -66,24 +66,37 @@ def triplet_rank(features: np.ndarray, grades: np.ndarray, triplet: tuple[str, .
     return order.index(triplet) + 1, len(order), scores[triplet], (order[0], scores[order[0]])
 
 
+@dataclass(frozen=True)
+class WithinObjects:
+    """Conditional average prediction with the object as one more binning key."""
+
+    object_only: float
+    pairs: list[tuple[tuple[str, str], float]]  # every pair with the object, best first
+    triplet: float  # object + a1 a2 d9
+    best_triplet: tuple[tuple[str, ...], float]
+
+
 def within_objects(features: np.ndarray, grades: np.ndarray, objects: Sequence[str],
-                   bins: int = 6, angle_bin: float | None = StudyConfig().angle_bin
-                   ) -> dict[str, float]:
-    """Conditional average prediction with the object as one more binning key: the object alone,
-    and the object with a2 d9, with a1 a2 d9, and with each feature triplet's best. Pooled over
-    objects, features that tell the objects apart (sizes in pixels, widths) predict the grade
-    without saying anything about where to grasp; within objects they cannot."""
+                   pair_bins: int = 8, triplet_bins: int = 6,
+                   angle_bin: float | None = StudyConfig().angle_bin) -> WithinObjects:
+    """Table 5 within objects: pooled over objects, features that tell the objects apart (sizes
+    in pixels, widths) predict the grade without saying where to grasp; with the object as a
+    key they cannot. Every pair and triplet is binned as in :func:`tables.table5`."""
     codes = np.unique(np.asarray(objects), return_inverse=True)[1].reshape(-1, 1)
-    b = tables.feature_bins(features, bins, angle_bin)
-    ia = feat.INDEX
-    out = {"object": tables.prediction_quality(codes, grades)}
-    for t in (("a2", "d9"), PAPER_TRIPLET):
-        out[" ".join(t)] = tables.prediction_quality(np.hstack([codes, b[:, [ia[n] for n in t]]]), grades)
-    best = max(itertools.combinations(range(len(feat.FEATURE_NAMES)), 3),
-               key=lambda idx: tables.prediction_quality(np.hstack([codes, b[:, list(idx)]]), grades))
-    name = " ".join(feat.FEATURE_NAMES[i] for i in best)
-    out[f"best: {name}"] = tables.prediction_quality(np.hstack([codes, b[:, list(best)]]), grades)
-    return out
+    pb = tables.feature_bins(features, pair_bins, angle_bin)
+    tb = tables.feature_bins(features, triplet_bins, angle_bin)
+    names = feat.FEATURE_NAMES
+
+    def pq(b: np.ndarray, idx: Sequence[int]) -> float:
+        return tables.prediction_quality(np.hstack([codes, b[:, list(idx)]]), grades)
+
+    pairs = [((names[a], names[b]), pq(pb, (a, b))) for a, b in itertools.combinations(range(len(names)), 2)]
+    pairs.sort(key=lambda r: (-r[1], r[0]))
+    trip = {idx: pq(tb, idx) for idx in itertools.combinations(range(len(names)), 3)}
+    best = max(trip, key=lambda idx: (trip[idx], tuple(-i for i in idx)))
+    paper = tuple(feat.INDEX[n] for n in PAPER_TRIPLET)
+    return WithinObjects(tables.prediction_quality(codes, grades), pairs, trip[paper],
+                         (tuple(names[i] for i in best), trip[best]))
 
 
 @dataclass(frozen=True)
@@ -96,7 +109,7 @@ class PhysicsTables:
     table4: tuple[list[tuple[str, float]], float, int]
     table5: tables.Table5
     triplet: tuple[int, int, float, tuple[tuple[str, ...], float]]
-    within: dict[str, float] | None = None  # within_objects (physics only; cones differ by draw)
+    within: WithinObjects | None = None  # physics only (every cone is its own object anyway)
 
 
 def compute_tables(rows: Sequence[dict[str, Any]], study: StudyConfig = StudyConfig()) -> PhysicsTables:
@@ -110,7 +123,8 @@ def compute_tables(rows: Sequence[dict[str, Any]], study: StudyConfig = StudyCon
     t4 = tables.table4(f, g, study.regression_max_vars)
     t5 = tables.table5(f, g, study.pair_bins, study.triplet_bins, study.angle_bin)
     rank = triplet_rank(f, g, bins=study.triplet_bins, angle_bin=study.angle_bin)
-    within = within_objects(f, g, [r["object"] for r in kept], study.triplet_bins, study.angle_bin)
+    within = within_objects(f, g, [r["object"] for r in kept], study.pair_bins, study.triplet_bins,
+                            study.angle_bin)
     return PhysicsTables("physics", len(g), table1_by_strategy(rows), t4, t5, rank, within)
 
 
@@ -185,15 +199,20 @@ def _table5_md(ph: PhysicsTables, mo: PhysicsTables) -> list[str]:
                      f"(best {' '.join(best)}: {bq:.3f}).")
     lines += [f"- paper: a1 a2 d9 predicts {tables.PAPER_TRIPLET}.", ""]
     if ph.within:
-        base = ph.within["object"]
-        lines += ["Within objects (physics; the object is one more binning key, triplet bins): "
-                  "prediction, and in brackets the share of the variance left after the object "
-                  "that the features explain. In-sample like Table 5: with the object as a key the triplet "
-                  "cells hold few grasps each, so triplets are optimistic next to pairs.", ""]
-        lines += [f"- object alone: {base:.3f}"]
-        lines += [f"- object + {k}: {v:.3f} ({(v - base) / (1 - base):.3f})"
-                  for k, v in ph.within.items() if k != "object"]
-        lines.append("")
+        w = ph.within
+        rank = [p for p, _ in w.pairs].index(("a2", "d9")) + 1
+        share = lambda v: (v - w.object_only) / (1 - w.object_only)  # noqa: E731
+        top = ", ".join(f"{' '.join(p)} {q:.3f}" for p, q in w.pairs[:3])
+        lines += ["Within objects (physics): the object is one more binning key; in brackets the "
+                  "share of the variance left after the object that the features explain. "
+                  "In-sample like Table 5, with fewer grasps per cell.", "",
+                  f"- object alone: {w.object_only:.3f}",
+                  f"- object + a pair, average over pairs: {np.mean([q for _, q in w.pairs]):.3f}; "
+                  f"best pairs: {top}",
+                  f"- object + a2 d9: {dict(w.pairs)[('a2', 'd9')]:.3f} "
+                  f"({share(dict(w.pairs)[('a2', 'd9')]):.3f}), rank {rank} of {len(w.pairs)} pairs",
+                  f"- object + a1 a2 d9: {w.triplet:.3f} ({share(w.triplet):.3f}); best triplet "
+                  f"{' '.join(w.best_triplet[0])}: {w.best_triplet[1]:.3f}", ""]
     return lines
 
 

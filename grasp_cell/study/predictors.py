@@ -197,7 +197,7 @@ def _figure(scores: dict[str, np.ndarray], grade: np.ndarray, classes: dict[str,
         if k == 0:
             ax.legend(fontsize=7, loc="lower right")
     fig.suptitle(f"success = grade >= {success_grade:g}, physics-graded grasps")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.94))  # room for the suptitle
     return figure_png(fig, path, dpi=110)
 
 
