@@ -108,6 +108,7 @@ def test_tables_4_5_on_fixture_use_the_located_s5_grasps():
     rank, n, q, (best, bq) = ph.triplet
     assert n == 1140 and q == pytest.approx(t5[("a1", "a2", "d9")]) and bq >= q
     assert (rank == 1) == (best == ("a1", "a2", "d9"))
+    assert ph.s5_vs_s4 is not None and 0.0 <= ph.s5_vs_s4["welch_p"] <= 1.0
 
 
 def test_tables_need_enough_s5_grasps():

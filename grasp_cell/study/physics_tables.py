@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy import stats
 
 from grasp_cell._io import csv_text, write_atomic
 from grasp_cell.config import StudyConfig
@@ -110,6 +111,7 @@ class PhysicsTables:
     table5: tables.Table5
     triplet: tuple[int, int, float, tuple[tuple[str, ...], float]]
     within: WithinObjects | None = None  # physics only (every cone is its own object anyway)
+    s5_vs_s4: dict[str, float] | None = None  # one-sided tests, physics only
 
 
 def compute_tables(rows: Sequence[dict[str, Any]], study: StudyConfig = StudyConfig()) -> PhysicsTables:
@@ -125,7 +127,14 @@ def compute_tables(rows: Sequence[dict[str, Any]], study: StudyConfig = StudyCon
     rank = triplet_rank(f, g, bins=study.triplet_bins, angle_bin=study.angle_bin)
     within = within_objects(f, g, [r["object"] for r in kept], study.pair_bins, study.triplet_bins,
                             study.angle_bin)
-    return PhysicsTables("physics", len(g), table1_by_strategy(rows), t4, t5, rank, within)
+    grades = {s: np.array([r["grade"] for r in rows if r["strategy"] == s]) for s in ("s4", "s5")}
+    test = None
+    if len(grades["s4"]) >= 2 and len(grades["s5"]) >= 2:
+        welch = stats.ttest_ind(grades["s5"], grades["s4"], equal_var=False, alternative="greater")
+        mwu = stats.mannwhitneyu(grades["s5"], grades["s4"], alternative="greater")
+        test = {"welch_t": float(welch.statistic), "welch_p": float(welch.pvalue),
+                "mannwhitney_p": float(mwu.pvalue)}
+    return PhysicsTables("physics", len(g), table1_by_strategy(rows), t4, t5, rank, within, test)
 
 
 def model_tables(study: StudyConfig = StudyConfig()) -> PhysicsTables:
@@ -160,6 +169,11 @@ def _table1_md(ph: PhysicsTables, same: dict[str, tuple[float, ...]], mo: Physic
     paper = {k: v for k, v in tables.PAPER_TABLE1.items() if k in ph.table1}
     lines += ["", f"Order by mean grade: physics {_order(ph.table1)}; model {_order(mo.table1)}; "
               f"paper {_order(paper)}.", ""]
+    if ph.s5_vs_s4 is not None:
+        t = ph.s5_vs_s4
+        lines += [f"Physics s5 against s4, one-sided (s5 > s4): Welch t = {t['welch_t']:.2f}, "
+                  f"p = {t['welch_p']:.3g}; Mann-Whitney p = {t['mannwhitney_p']:.3g}. Paper: "
+                  "p < 0.01.", ""]
     return lines
 
 
