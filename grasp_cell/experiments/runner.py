@@ -119,10 +119,14 @@ def _row_trial(row: dict[str, Any]) -> tuple[GraspProposal, TrialRecord]:
     return proposal, record
 
 
-def replay_policy(policy: GraspPolicy, rows: Sequence[dict[str, Any]]) -> GraspPolicy:
-    """Tell ``policy`` the logged trials (in trial order), checking each row replays."""
+def replay_policy(policy: GraspPolicy, rows: Sequence[dict[str, Any]],
+                  observe: Callable[[dict[str, Any]], Any] | None = None) -> GraspPolicy:
+    """Tell ``policy`` the logged trials (in trial order), checking each row replays.
+
+    ``observe(row)`` gives the trial's observation again (from its seed) for policies that learn
+    from what they saw (``replay_needs_observation``, e.g. recognition); others get None."""
     for r in rows:
-        learned = policy.update(None, *_row_trial(r))
+        learned = policy.update(None if observe is None else observe(r), *_row_trial(r))
         if learned.get("n_examples", 0) != r["n_examples"]:
             raise ConfigError(
                 f"trials.csv: row (seed {r['seed_index']}, session {r['session']}, iteration "
@@ -173,7 +177,10 @@ def run_unit(job: UnitJob, world: World, sink: Callable[[dict[str, Any]], None])
         # Rows are written in trial order, so a gap means the file was edited or mixed up.
         raise ConfigError(f"trials.csv: seed {u.seed_index} {u.kind} session {u.session}: the "
                           "finished trials are not the first ones of the unit; cannot resume")
-    policy = replay_policy(make_policy(job.policy_name, learning_config=job.learning), done)
+    policy = make_policy(job.policy_name, learning_config=job.learning)
+    observe = ((lambda r: world.observe(r["object"], np.random.default_rng(r["trial_seed"])))
+               if getattr(policy, "replay_needs_observation", False) else None)
+    policy = replay_policy(policy, done, observe)
     for it, pos, oi, seed in schedule[len(done):]:
         # placement and the policy's draws come from two streams of the trial's seed
         result = run_trial(world, job.experiment.objects[oi], policy, np.random.default_rng(seed),

@@ -15,6 +15,7 @@ import path, ``"mypkg.module:MyPolicy"``.
 
 from __future__ import annotations
 
+import functools
 import importlib
 import math
 from abc import ABC, abstractmethod
@@ -31,7 +32,7 @@ from grasp_cell.grasping import features, strategies
 from grasp_cell.trial import GraspProposal, Observation, TrialRecord
 
 __all__ = [
-    "POLICIES", "ExplicitParams", "ExplicitPoints", "GraspPolicy", "PaperLearner",
+    "DESIGNED", "POLICIES", "ExplicitParams", "ExplicitPoints", "GraspPolicy", "PaperLearner",
     "StrategyPolicy", "make_policy", "outcome_values", "policy_names",
 ]
 
@@ -211,6 +212,15 @@ def _strategy_factory(name: str) -> Callable[..., GraspPolicy]:
     return make
 
 
+#: Section 5.4's designed system and its ablations (:mod:`grasp_cell.grasping.designed`, which
+#: subclasses GraspPolicy from here, so it is reached by import path, not imported).
+DESIGNED = ("designed", *(f"designed-no-{p}" for p in ("knowledge", "search", "memory", "recognition")))
+
+
+def _designed(variant: str, config: LearningConfig = LearningConfig()) -> GraspPolicy:
+    return _import_policy("grasp_cell.grasping.designed:designed_policy")(variant, config)
+
+
 #: Policies by name; each value builds a fresh policy (``learning`` goes to the learners).
 POLICIES: dict[str, Callable[..., GraspPolicy]] = {
     **{name: _strategy_factory(name) for name in strategies.STRATEGIES},
@@ -218,9 +228,10 @@ POLICIES: dict[str, Callable[..., GraspPolicy]] = {
     "points": ExplicitPoints,
     "learner": PaperLearner,
     "heuristic": lambda config=LearningConfig(): PaperLearner(config, learn=False),
+    **{name: functools.partial(_designed, name) for name in DESIGNED},
 }
 #: Policies that take a LearningConfig.
-_LEARNERS = ("learner", "heuristic")
+_LEARNERS = ("learner", "heuristic", *DESIGNED)
 
 
 def policy_names() -> tuple[str, ...]:

@@ -1,0 +1,411 @@
+"""Section 5.4's designed grasping system as a policy, with its four parts switchable.
+
+The paper ends with a design it never built:
+
+* **embedded knowledge** - acceptable ranges of (a1, a2, d9) known before the first trial,
+  derived here from the section 2 study (:func:`embedded_ranges`): the central
+  ``coverage`` of the quality parameters of the study's "very good" grasps (Appendix A grade
+  >= ``LearningConfig.store_grade``) over every strategy s1..s5 on the study's cones;
+* **structured search** - the canonical grasp first (the grasping line through the centre of
+  mass perpendicular to the main axis), then lines through the centre of mass at increasing
+  angles from it, then lines parallel to it at increasing distance (:func:`search_lines`); each
+  candidate must be located, safe (Appendix B) and inside the ranges;
+* **stored grasps** - section 3.7's memory (:class:`grasp_cell.learning.Memory`): grasps graded
+  >= 95 are stored and tried first; their quality parameters extend the embedded ranges; a
+  grasp that failed (grade < ``success_grade``) on an object is not tried on it again;
+* **object recognition** - a rotation-invariant boundary signature (:func:`descriptor`, the
+  Fourier magnitudes of the centroid distance r(angle) in metres) matched against the objects
+  seen before; each recognised object has its own memory, so a grasp that failed on one object
+  does not remove a good one of another.
+
+``DesignedPolicy(knowledge=False, ...)`` switches a part off for the ablation; the registry names
+``designed-no-knowledge``, ``designed-no-search``, ``designed-no-memory`` and
+``designed-no-recognition`` (:func:`designed_policy`) do the same from the CLI. Without search the
+candidates are s5 draws; without knowledge the ranges are section 3.7.3's; without memory nothing
+is stored or remembered as failed; without recognition all objects share one memory.
+
+The policy's :meth:`~DesignedPolicy.propose` changes nothing; :meth:`~DesignedPolicy.update`
+recognises the observed object again (the same state gives the same answer) and learns. It needs
+the observation to learn (``replay_needs_observation``): a resumed experiment observes the logged
+trials again from their seeds (:func:`grasp_cell.experiments.runner.replay_policy`).
+"""
+
+from __future__ import annotations
+
+import functools
+import io
+import json
+import math
+from collections.abc import Iterator
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from grasp_cell import learning, vision
+from grasp_cell._io import write_atomic
+from grasp_cell.config import LearningConfig, StudyConfig
+from grasp_cell.errors import ConfigError, MemoryFileError
+from grasp_cell.grasping import features, strategies
+from grasp_cell.grasping.policies import GraspPolicy, outcome_values
+from grasp_cell.learning import Ranges
+from grasp_cell.study import tables as study
+from grasp_cell.trial import GraspProposal, Observation, TrialRecord
+
+__all__ = ["DESIGNED_FORMAT", "PARTS", "DesignedConfig", "DesignedPolicy", "ObjectModel",
+           "descriptor", "descriptor_distance", "designed_policy", "embedded_ranges", "search_lines"]
+
+DESIGNED_FORMAT = "grasp_cell.designed"
+#: The four parts of section 5.4, in the paper's order.
+PARTS = ("knowledge", "search", "memory", "recognition")
+
+#: Paths of the proposals (the trial log's ``path`` column).
+PATH_CANONICAL, PATH_ANGLE, PATH_OFFSET = "canonical", "search-angle", "search-offset"
+PATH_STORED, PATH_S5, PATH_FALLBACK = "stored", "s5-search", "fallback"
+
+
+@dataclass(frozen=True)
+class DesignedConfig:
+    """The designed system's search and recognition settings (not physical constants).
+
+    ``angle_step``/``max_angle`` [rad]: lines through the centre of mass are tried at 0, +step,
+    -step, +2 step, ... up to ``max_angle`` from the canonical line. ``offset_step`` [fraction of
+    the object's length h1 + h2]: the parallel lines then move along the main axis by +step,
+    -step, ... while their origin stays on the object. ``coverage``: the embedded ranges hold this
+    central fraction of the study's very good grasps per parameter. ``signature_bins`` angular
+    bins of r(angle); ``signature_harmonics`` Fourier magnitudes kept; ``match_distance`` the
+    largest relative signature distance still recognised as the same object (measured:
+    ``scripts/recognition_distances.py`` prints same-object and different-object distances).
+    ``failure_box`` (paper units, like ``LearningConfig.box_sizes``): a candidate this close in
+    (a1, a2, d9) to a grasp that failed on the same object is predicted poor.
+    """
+
+    angle_step: float = math.radians(10.0)
+    max_angle: float = math.radians(60.0)
+    offset_step: float = 0.05
+    coverage: float = 0.9
+    signature_bins: int = 72
+    signature_harmonics: int = 8
+    match_distance: float = 0.02
+    failure_box: float = 3.0
+
+
+# ---- embedded knowledge ---------------------------------------------------------------------------
+
+
+@functools.lru_cache(maxsize=8)
+def embedded_ranges(study_config: StudyConfig = StudyConfig(), learning_config: LearningConfig = LearningConfig(),
+                    coverage: float = 0.9) -> Ranges:
+    """Acceptable (a1, a2, d9) ranges from the section 2 study: per parameter, the central
+    ``coverage`` quantile range of the study's grasps graded >= ``store_grade`` by Appendix A,
+    over all five strategies (so the ranges are not just s5's sampling spread). Cached per
+    process: about 2 s for the default study's 10,000 grasps."""
+    if not 0.0 < coverage <= 1.0:
+        raise ConfigError(f"DesignedConfig.coverage {coverage}: must be in (0, 1]")
+    objects = study.prepare_objects(study_config)
+    cols = [features.FEATURE_NAMES.index(n) for n in ("a1", "a2", "d9")]
+    good = []
+    for name in strategies.STRATEGIES:
+        s = study.run_strategy(objects, name, study_config)
+        q = s.features[:, cols]
+        keep = np.isfinite(q).all(axis=1) & (s.grade >= learning_config.store_grade)
+        good.append(q[keep])
+    q = np.vstack(good)
+    if len(q) == 0:
+        raise ConfigError("the section 2 study has no grasp graded >= store_grade: no embedded ranges")
+    tail = (1.0 - coverage) / 2.0
+    lo, hi = np.quantile(q, tail, axis=0), np.quantile(q, 1.0 - tail, axis=0)
+    return Ranges(tuple(float(v) for v in lo), tuple(float(v) for v in hi))
+
+
+def _union(a: Ranges, qs: list[tuple[float, float, float]]) -> Ranges:
+    """``a`` extended to hold every quality point of ``qs`` (stored grasps extend the knowledge)."""
+    if not qs:
+        return a
+    q = np.asarray(qs, float)
+    return Ranges(tuple(np.minimum(a.low, q.min(axis=0)).tolist()),
+                  tuple(np.maximum(a.high, q.max(axis=0)).tolist()))
+
+
+# ---- recognition ----------------------------------------------------------------------------------
+
+
+def descriptor(sil: vision.Silhouette, m_per_px: float, bins: int = 72, harmonics: int = 8) -> np.ndarray:
+    """Rotation-invariant boundary signature: the magnitudes of the first ``harmonics`` Fourier
+    coefficients of r(angle) [m], the outer distance from the centre of mass to the boundary in
+    ``bins`` angular bins. Metres, so a small and a large object of one shape differ; a
+    rotation in the image is a cyclic shift of r, which the magnitudes do not see."""
+    d = sil.boundary.astype(float) - np.asarray(sil.center, float)
+    ang = np.arctan2(d[:, 1], d[:, 0])
+    r = np.hypot(d[:, 0], d[:, 1]) * m_per_px
+    idx = np.minimum(((ang + math.pi) / (2 * math.pi) * bins).astype(int), bins - 1)
+    sig = np.zeros(bins)
+    np.maximum.at(sig, idx, r)
+    empty = sig == 0.0
+    if empty.any():  # a bin no boundary pixel fell in: interpolate around the circle
+        x = np.flatnonzero(~empty)
+        sig[empty] = np.interp(np.flatnonzero(empty), x, sig[x], period=bins)
+    return np.abs(np.fft.rfft(sig))[:harmonics] / bins
+
+
+def descriptor_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """Distance of two signatures relative to their mean radius (the DC term): unitless."""
+    scale = max(float(a[0]), float(b[0]), 1e-12)
+    return float(np.linalg.norm(np.asarray(a) - np.asarray(b)) / scale)
+
+
+@dataclass
+class ObjectModel:
+    """A recognised object: its mean signature, its own memory and its failed grasps."""
+
+    signature: np.ndarray
+    memory: learning.Memory
+    seen: int = 1
+    failed: list[tuple[float, float, float]] = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"signature": [float(v) for v in self.signature], "seen": self.seen,
+                "failed": [list(q) for q in self.failed], "memory": self.memory.to_dict()}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], source: str) -> ObjectModel:
+        return cls(signature=np.asarray(data["signature"], float),
+                   memory=learning.Memory.from_dict(data["memory"], source), seen=int(data["seen"]),
+                   failed=[tuple(float(v) for v in q) for q in data["failed"]])
+
+
+# ---- structured search ----------------------------------------------------------------------------
+
+
+def _angles(cfg: DesignedConfig) -> list[float]:
+    n = int(math.floor(cfg.max_angle / cfg.angle_step + 1e-9)) if cfg.angle_step > 0 else 0
+    return [0.0] + [s * k * cfg.angle_step for k in range(1, n + 1) for s in (1, -1)]
+
+
+def search_lines(sil: vision.Silhouette, cfg: DesignedConfig) -> Iterator[tuple[str, np.ndarray, np.ndarray]]:
+    """(path, origin, direction) of the grasping lines in search order: the canonical line
+    (through the centre of mass, perpendicular to the main axis), the lines through the centre at
+    increasing angles from it, then the canonical line's parallels at increasing distance along
+    the main axis, alternating sides, while their origin lies on the object."""
+    c, axis = np.asarray(sil.center, float), np.asarray(sil.axis, float)
+    perp = strategies.perpendicular(axis)
+    for a in _angles(cfg):
+        yield (PATH_CANONICAL if a == 0.0 else PATH_ANGLE), c, strategies.rotate(perp, a)
+    step = cfg.offset_step * (sil.h1 + sil.h2)
+    if step <= 0:
+        return
+    h, w = sil.mask.shape
+    for k in range(1, int((sil.h1 + sil.h2) / step) + 1):
+        inside = False
+        for s in (1, -1):
+            o = c + s * k * step * axis
+            col, row = int(round(o[0])), int(round(o[1]))
+            if 0 <= row < h and 0 <= col < w and sil.mask[row, col]:
+                inside = True
+                yield PATH_OFFSET, o, perp
+        if not inside:
+            return
+
+
+def line_grasp(sil: vision.Silhouette, origin: np.ndarray, direction: np.ndarray, side: int
+               ) -> tuple[int, int] | None:
+    """Boundary indices (p1, p2) where the line meets the boundary both ways from ``origin``;
+    p1 is the end on the ``side`` of the main axis (the side (f1, f2) locate p1 on)."""
+    ia, ib = vision.ray_to_boundary(sil, origin, direction), vision.ray_to_boundary(sil, origin, -direction)
+    if ia is None or ib is None or ia == ib:
+        return None
+    perp = strategies.perpendicular(np.asarray(sil.axis, float))
+    ya = float((sil.boundary[ia] - sil.center) @ perp)
+    return (ia, ib) if side * ya >= 0 else (ib, ia)
+
+
+# ---- the policy -----------------------------------------------------------------------------------
+
+
+class DesignedPolicy(GraspPolicy):
+    """Section 5.4's grasping system; each of :data:`PARTS` can be switched off."""
+
+    replay_needs_observation = True
+
+    def __init__(self, config: LearningConfig = LearningConfig(), *, knowledge: bool = True,
+                 search: bool = True, memory: bool = True, recognition: bool = True,
+                 design: DesignedConfig = DesignedConfig(), study_config: StudyConfig = StudyConfig()) -> None:
+        self.config, self.design = config, design
+        self.parts = {"knowledge": bool(knowledge), "search": bool(search), "memory": bool(memory),
+                      "recognition": bool(recognition)}
+        off = [p for p in PARTS if not self.parts[p]]
+        self.name = "designed" + "".join(f"-no-{p}" for p in off)
+        self.embedded = embedded_ranges(study_config, config, design.coverage) if knowledge else None
+        self.objects: list[ObjectModel] = []
+
+    # -- knowledge --
+
+    def _examples(self) -> list[learning.StoredGrasp]:
+        return [e for o in self.objects for e in o.memory.examples]
+
+    def ranges(self) -> Ranges:
+        """The acceptable ranges now: the embedded ones extended by every stored grasp, or
+        (knowledge off) section 3.7.3's ranges of the stored grasps."""
+        ex = self._examples()
+        if self.embedded is not None:
+            return _union(self.embedded, [e.quality for e in ex])
+        n_good = sum(o.memory.n_good for o in self.objects)
+        return learning.acceptable_ranges(ex, n_good, self.config)
+
+    # -- recognition --
+
+    def recognise(self, obs: Observation) -> tuple[int | None, np.ndarray]:
+        """(index of the matching object model or None for a new object, the signature)."""
+        sig = descriptor(obs.silhouette, obs.kit.m_per_px, self.design.signature_bins,
+                         self.design.signature_harmonics)
+        if not self.parts["recognition"]:
+            return (0 if self.objects else None), sig
+        best, best_d = None, math.inf
+        for k, o in enumerate(self.objects):
+            d = descriptor_distance(sig, o.signature)
+            if d < best_d:
+                best, best_d = k, d
+        return (best if best_d <= self.design.match_distance else None), sig
+
+    # -- proposing --
+
+    def _predicted_poor(self, model: ObjectModel | None, q: tuple[float, float, float]) -> bool:
+        if model is None:
+            return False
+        return any(learning.in_box(q, f, self.design.failure_box) for f in model.failed)
+
+    def _candidate(self, obs: Observation, pts: tuple[int, int] | None) -> tuple[float, float, float] | None:
+        """The quality of a located, safe grasp (None: not located, normals undefined, unsafe)."""
+        if pts is None:
+            return None
+        sil, kit = obs.silhouette, obs.kit
+        q = kit.quality(sil, *pts)
+        return q if q is not None and kit.feasible(sil, *pts) else None
+
+    def _stored(self, obs: Observation, model: ObjectModel) -> GraspProposal | None:
+        """The first stored grasp of this object that locates, is safe and did not fail here."""
+        mem = model.memory
+        for e in mem.examples:
+            pts = obs.kit.locate(obs.silhouette, e.f1, e.f2)
+            q = self._candidate(obs, pts)
+            if q is None or self._predicted_poor(model, q):
+                continue
+            m = mem.match(q)
+            mid, box, exp = (m.example_id, m.box, m.expected_grade) if m else (e.id, max(self.config.box_sizes), e.average)
+            return GraspProposal(path=PATH_STORED, f1=e.f1, f2=e.f2, p1=pts[0], p2=pts[1], quality=q,
+                                 matched_id=mid, match_box=box, expected_grade=exp, source_id=e.id)
+        return None
+
+    def _candidates(self, obs: Observation, rng: np.random.Generator
+                    ) -> Iterator[tuple[str, tuple[int, int] | None, float, float]]:
+        """(path, points, f1 [px], f2 [rad]) in search order, or s5 draws without the search."""
+        sil, kit = obs.silhouette, obs.kit
+        if self.parts["search"]:
+            for path, origin, direction in search_lines(sil, self.design):
+                pts = line_grasp(sil, origin, direction, kit.side)
+                if pts is None:
+                    yield path, None, math.nan, math.nan
+                    continue
+                f1 = float((sil.boundary[pts[0]] - sil.center) @ sil.axis)
+                a1 = features.features(sil, *pts)["a1"]
+                yield path, pts, f1, float(a1)
+            return
+        for _ in range(self.config.max_heuristic_tries):
+            drawn = kit.propose_s5(sil, rng)
+            if drawn is None:
+                yield PATH_S5, None, math.nan, math.nan
+                continue
+            yield PATH_S5, kit.locate(sil, *drawn), float(drawn[0]), float(drawn[1])
+
+    def propose(self, obs: Observation, rng: np.random.Generator) -> GraspProposal:
+        """Stored grasps of the recognised object, then the search within the ranges, then the
+        first safe candidate that did not fail here, then the plain s5."""
+        k, _ = self.recognise(obs)
+        model = self.objects[k] if k is not None else None
+        if self.parts["memory"] and model is not None:
+            stored = self._stored(obs, model)
+            if stored is not None:
+                return stored
+        ranges = self.ranges()
+        first: GraspProposal | None = None
+        n = 0
+        for n, (path, pts, f1, f2) in enumerate(self._candidates(obs, rng), start=1):
+            q = self._candidate(obs, pts)
+            if q is None or self._predicted_poor(model, q):
+                continue
+            prop = GraspProposal(path=path, f1=f1, f2=f2, p1=pts[0], p2=pts[1], quality=q, candidates=n)
+            if ranges.contains(q):
+                return prop
+            first = first or GraspProposal(path=PATH_FALLBACK, f1=f1, f2=f2, p1=pts[0], p2=pts[1],
+                                           quality=q, candidates=n)
+        if first is not None:
+            return first
+        kit = obs.kit
+        return learning.heuristic_grasp(obs.silhouette, kit.locate, kit.quality, kit.propose_s5, rng,
+                                        path=PATH_FALLBACK, max_tries=self.config.max_heuristic_tries,
+                                        drawn=n, feasible=kit.feasible)
+
+    # -- learning --
+
+    def update(self, obs: Observation | None, proposal: GraspProposal, record: TrialRecord
+               ) -> dict[str, Any]:
+        """Attach the outcome to the recognised object (a new model for a new object)."""
+        if obs is None or obs.silhouette is None:
+            if obs is None:
+                raise ConfigError(f"policy {self.name!r} learns from observations: replay it with "
+                                  "observe= (grasp_cell.experiments.runner.replay_policy)")
+            return {"n_examples": len(self._examples())}
+        k, sig = self.recognise(obs)
+        if k is None:
+            self.objects.append(ObjectModel(signature=sig, memory=learning.Memory(config=self.config), seen=0))
+            k = len(self.objects) - 1
+        model = self.objects[k]
+        model.signature = (model.signature * model.seen + sig) / (model.seen + 1)
+        model.seen += 1
+        upd = learning.MemoryUpdate()
+        if self.parts["memory"]:
+            a1, a2, d9, f1, f2 = outcome_values(proposal, record)
+            q = None if None in (a1, a2, d9) else (a1, a2, d9)
+            upd = model.memory.record(grade=float(record.grade), quality=q, f1=f1, f2=f2,
+                                      matched_id=proposal.matched_id if proposal.path == PATH_STORED else None,
+                                      match_box=proposal.match_box)
+            if q is not None and record.grade < self.config.success_grade:
+                model.failed.append(q)
+        return {"stored_example": upd.stored, "removed_example": upd.removed,
+                "n_examples": len(self._examples())}
+
+    # -- state --
+
+    def state(self) -> dict[str, Any] | None:
+        return {"format": DESIGNED_FORMAT, "version": 1, "policy": self.name,
+                "design": asdict(self.design),
+                "ranges": asdict(self.ranges()), "objects": [o.to_dict() for o in self.objects]}
+
+    def save(self, path: str | Path) -> None:
+        buf = io.StringIO()
+        json.dump(self.state(), buf, indent=1)
+        buf.write("\n")
+        write_atomic(path, buf.getvalue())
+
+    def load(self, path: str | Path) -> None:
+        try:
+            data = json.loads(Path(path).read_text(encoding="utf-8"))
+        except (OSError, ValueError) as exc:
+            raise MemoryFileError(f"{path}: cannot read the designed policy's state ({exc})") from None
+        if not isinstance(data, dict) or data.get("format") != DESIGNED_FORMAT:
+            raise MemoryFileError(f"{path}: not a designed policy state file (format field)")
+        try:
+            self.objects = [ObjectModel.from_dict(o, str(path)) for o in data["objects"]]
+        except (KeyError, TypeError, ValueError) as exc:
+            raise MemoryFileError(f"{path}: missing or invalid field ({exc!s})") from None
+
+
+def designed_policy(variant: str = "designed", config: LearningConfig = LearningConfig()) -> DesignedPolicy:
+    """The policy a registry name gives: ``designed`` with every part, ``designed-no-PART[-no-PART]``
+    with those parts switched off (PART one of :data:`PARTS`)."""
+    rest = variant.removeprefix("designed")
+    off = [p for p in rest.split("-no-") if p] if rest.startswith("-no-") or not rest else None
+    if off is None or any(p not in PARTS for p in off):
+        raise ConfigError(f"policy {variant!r}: designed[-no-PART...], PART one of {', '.join(PARTS)}")
+    return DesignedPolicy(config, **{p: p not in off for p in PARTS})
