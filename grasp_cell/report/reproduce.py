@@ -58,6 +58,7 @@ from grasp_cell.experiments import registry
 from grasp_cell.experiments.runner import RunResult, WorldFactory, run_experiment
 from grasp_cell.experiments.worlds import WORLDS, world_factory
 from grasp_cell.learning import Memory
+from grasp_cell.report import claims, comparison
 from grasp_cell.report.markdown import experiment_table, part_names, targets_met, write_report
 from grasp_cell.study import compare, cones, tables as study
 
@@ -65,6 +66,9 @@ BACKENDS = WORLDS
 STATE_FILE = "reproduce.json"
 #: Seeds of a full reproduce: the targets are measured over >= 5 (about 5 min on 2 cores).
 FULL_SEEDS = 5
+#: The policy comparison runs on the Appendix A model: 7 policies x both experiments on the cell
+#: would take several times the rest of the run.
+COMPARISON_BACKEND = "mechanical"
 
 
 #: Thread pools each worker process should keep to one thread: Mesa's llvmpipe renders with a
@@ -296,6 +300,14 @@ def reproduce(
                              "versions": versions()}
         _save_state(state_path, state)
         report = write_report(out, state, exps, study_cfg)
+        # Issue 13: the designed policy against the learner and s5, its ablation, the paper's claims
+        t = time.perf_counter()
+        sections = comparison.reproduce_comparisons(
+            out / "comparison", experiment_configs(sizes, COMPARISON_BACKEND), world_factory(COMPARISON_BACKEND),
+            seeds=seeds, run_seed=seed, workers=workers, backend_name=COMPARISON_BACKEND, progress=progress)
+        claims.write_claims(out, study_config=study_cfg)
+        parts.done("comparison", time.perf_counter() - t)
+        claims.append_to_report(report, [*sections, ("The paper's claims beside ours", out / "claims.md")])
         bar.update(1)
     finally:
         bar.close()

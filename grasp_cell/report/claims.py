@@ -1,0 +1,318 @@
+"""The paper's claims with ours beside them (mean and 95 % CI over seeds), and measured reasons.
+
+Sources, all per seed: the section 2 study at ``study_seeds`` seeds (seed, seed + 1, ...: Table 1,
+Table 4's first step and full model, Table 5's (a2, d9) pair and (a1, a2, d9) triplet); a
+``reproduce`` folder's Experiments 1 and 2 (``trials.csv``: last-five gains over the baseline;
+``memories/seedK-session0.json``: Table 2's ranges, the stored examples, Table 3's rows).
+
+A claim *differs* when the paper's value lies outside our 95 % CI (a target such as "gain >= 20":
+when our mean misses it). Four differences get a diagnosis measured here, not argued:
+
+* Table 4's first R^2 - the same a2 explained by its 10-degree bins' mean grade (a step, like
+  Appendix A's friction cone) against the cubic polynomial terms the regression may use;
+* Table 2's d9 range - the stored examples' own d9 hull against the range after section 3.7.3's
+  Portion margin, and the objects the out-of-range examples were stored on;
+* Table 3's 96-100 row - which of the three learned ranges rules those grasps out, and the share
+  the designed policy's embedded ranges (derived from the study) rule out instead;
+* Experiment 2's success gain - each object's gain and the room its baseline left (100 - success).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import defaultdict
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from grasp_cell._io import write_atomic
+from grasp_cell.config import LearningConfig, StudyConfig
+from grasp_cell.experiments.results import read_trials
+from grasp_cell.experiments.summary import KIND_BASELINE, KIND_LEARN, PAPER_TABLE2, ci95
+from grasp_cell.grasping import features as feat
+from grasp_cell.grasping.designed import embedded_ranges
+from grasp_cell.learning import Memory
+from grasp_cell.study import compare, tables as study
+
+__all__ = ["Claim", "append_to_report", "claims_markdown", "experiment_claims", "study_claims", "write_claims"]
+
+DEG = 180.0 / math.pi
+SCALE = (DEG, DEG, 100.0)  # a1, a2 [deg], d9 [%]
+QUALITY = ("a1", "a2", "d9")
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One claim: the paper's value, ours (mean, 95 % CI half-width, n seeds) and why they differ."""
+
+    where: str
+    what: str
+    paper: float
+    mean: float
+    ci: float
+    n: int
+    target: bool = False  # the paper's value is a lower bound (">= paper")
+    reason: str = ""
+
+    @property
+    def differs(self) -> bool:
+        if not math.isfinite(self.mean):
+            return False
+        if self.target:
+            return self.mean < self.paper
+        return abs(self.mean - self.paper) > self.ci
+
+
+def _claim(where: str, what: str, paper: float, values: list[float], **kw: Any) -> Claim:
+    v = [x for x in values if math.isfinite(x)]
+    m, c = ci95(v) if v else (math.nan, math.nan)
+    return Claim(where, what, float(paper), m, c, len(v), **kw)
+
+
+# ---- the study ------------------------------------------------------------------------------------
+
+
+def _study_seed(cfg: StudyConfig) -> dict[str, float]:
+    """One study seed's numbers behind Tables 1, 4, 5 and the Table 4 diagnosis."""
+    objects = study.prepare_objects(cfg)
+    sets = {n: study.run_strategy(objects, n, cfg) for n in ("s1", "s2", "s3", "s4", "s5")}
+    out = {f"{n}_mean": float(s.grade.mean()) for n, s in sets.items()}
+    out["s5_prob80"] = float(100.0 * np.mean(sets["s5"].grade >= 80))
+    out["s5_minus_s4"] = out["s5_mean"] - out["s4_mean"]
+    s5 = sets["s5"]
+    keep = ~np.isnan(s5.features).any(axis=1)
+    F, y = s5.features[keep], s5.grade[keep]
+    X, names = study.design_matrix(F)
+    singles = [study.r_squared(X, y, [j]) for j in range(X.shape[1])]
+    out["t4_first"] = max(singles)
+    out["t4_first_is_a2sq"] = float(names[int(np.argmax(singles))] == "a2^2")
+    out["t4_a2_poly"] = study.r_squared(X, y, [names.index(n) for n in ("a2", "a2^2", "a2^3")])
+    out["t4_full"] = study.r_squared(X, y, list(range(X.shape[1])))
+    ia = feat.INDEX
+    a2_bins = np.floor(F[:, [ia["a2"]]] / cfg.angle_bin).astype(np.int64)
+    out["t4_a2_binned"] = study.prediction_quality(a2_bins, y)
+    pb = study.feature_bins(F, cfg.pair_bins, cfg.angle_bin)
+    tb = study.feature_bins(F, cfg.triplet_bins, cfg.angle_bin)
+    out["t5_a2_d9"] = study.prediction_quality(pb[:, [ia["a2"], ia["d9"]]], y)
+    out["t5_triplet"] = study.prediction_quality(tb[:, [ia["a1"], ia["a2"], ia["d9"]]], y)
+    out["zero_share"] = float(100.0 * np.mean(y == 0.0))
+    return out
+
+
+def study_claims(config: StudyConfig, seeds: int) -> list[Claim]:
+    """Tables 1, 4 and 5 at ``seeds`` study seeds (config.seed, config.seed + 1, ...)."""
+    per = [_study_seed(replace(config, seed=config.seed + k)) for k in range(seeds)]
+    col = {k: [p[k] for p in per] for k in per[0]}
+    out = [_claim("Table 1", f"{n} mean grade", study.PAPER_TABLE1[n][0], col[f"{n}_mean"])
+           for n in ("s1", "s2", "s3", "s4", "s5")]
+    out.append(_claim("Table 1", "s5 grasps graded >= 80 [%]", study.PAPER_TABLE1["s5"][2], col["s5_prob80"]))
+    out.append(_claim("Table 1", "s5 better than s4 (mean difference)", 0.0, col["s5_minus_s4"], target=True))
+    first_a2 = sum(col["t4_first_is_a2sq"])
+    binned, poly = ci95(col["t4_a2_binned"]), ci95(col["t4_a2_poly"])
+    reason = (f"a2 carries more than its polynomial shows: the mean grade of its 10-degree bins explains "
+              f"R^2 = {binned[0]:.2f} ± {binned[1]:.2f}, its terms a2, a2^2, a2^3 together only "
+              f"{poly[0]:.2f} ± {poly[1]:.2f}; Appendix A's grade is a step at the friction cone "
+              f"({ci95(col['zero_share'])[0]:.0f} % of the s5 grasps grade 0), which no low-order "
+              f"polynomial fits. a2^2 was the first variable in {first_a2:.0f} of {seeds} seeds.")
+    out.append(_claim("Table 4", "R^2 of the first variable (paper: a2^2)", study.PAPER_TABLE4[0][1],
+                      col["t4_first"], reason=reason))
+    out.append(_claim("Table 4", "R^2 of the full model", study.PAPER_FULL_R2, col["t4_full"]))
+    out.append(_claim("Table 5", "prediction quality of (a2, d9)", study.PAPER_TABLE5[0][1], col["t5_a2_d9"]))
+    out.append(_claim("Table 5", "prediction quality of (a1, a2, d9)", study.PAPER_TRIPLET, col["t5_triplet"]))
+    return out
+
+
+# ---- the experiments ------------------------------------------------------------------------------
+
+
+def _unit_stats(rows: list[dict[str, Any]]) -> dict[tuple[int, str], dict[str, Any]]:
+    """Per (seed, kind): grades per iteration of the first session and per object."""
+    by: dict[tuple[int, str], dict[str, Any]] = defaultdict(lambda: {"its": defaultdict(list), "obj": defaultdict(list)})
+    for r in rows:
+        if r["session"] != 0:
+            continue
+        u = by[(r["seed_index"], r["kind"])]
+        u["its"][r["iteration"]].append(r["grade"])
+        u["obj"][r["object"]].append((r["iteration"], r["grade"]))
+    return by
+
+
+def _gains(rows: list[dict[str, Any]], success_grade: float) -> tuple[list[float], list[float], dict[str, list[float]], dict[str, list[float]]]:
+    """Per seed: last-five grade and success gains over the baseline (first session); per object:
+    the success gain and the baseline's success."""
+    st = _unit_stats(rows)
+    g_grade, g_succ = [], []
+    obj_gain: dict[str, list[float]] = defaultdict(list)
+    obj_base: dict[str, list[float]] = defaultdict(list)
+    for k in sorted({k for k, _ in st}):
+        learn, base = st.get((k, KIND_LEARN)), st.get((k, KIND_BASELINE))
+        if learn is None or base is None:
+            continue
+        its = sorted(learn["its"])[-5:]
+        lg = np.concatenate([learn["its"][i] for i in its])
+        bg = np.concatenate(list(base["its"].values()))
+        g_grade.append(float(lg.mean() - bg.mean()))
+        g_succ.append(float(100.0 * (np.mean(lg >= success_grade) - np.mean(bg >= success_grade))))
+        for o, vals in learn["obj"].items():
+            last = [g for i, g in vals if i in its]
+            b = [g for _, g in base["obj"].get(o, [])]
+            if last and b:
+                bs = 100.0 * np.mean(np.asarray(b) >= success_grade)
+                obj_gain[o].append(100.0 * float(np.mean(np.asarray(last) >= success_grade)) - bs)
+                obj_base[o].append(bs)
+    return g_grade, g_succ, obj_gain, obj_base
+
+
+def _memories(folder: Path) -> list[Memory]:
+    return [Memory.load(p) for p in sorted((folder / "memories").glob("seed*-session0.json"))]
+
+
+def _hull(mem: Memory) -> tuple[np.ndarray, np.ndarray]:
+    q = np.array([e.quality for e in mem.examples]) * np.asarray(SCALE)
+    return q.min(axis=0), q.max(axis=0)
+
+
+def _d9_origins(rows: list[dict[str, Any]], limit: float) -> dict[str, int]:
+    """Objects whose trials stored an example with d9 above ``limit`` (fraction), counted."""
+    out: dict[str, int] = defaultdict(int)
+    for r in rows:
+        if r["kind"] == KIND_LEARN and r["session"] == 0 and r["stored_example"] is not None \
+                and r["d9"] is not None and r["d9"] > limit:
+            out[r["object"]] += 1
+    return dict(sorted(out.items(), key=lambda kv: -kv[1]))
+
+
+def _table2_claims(folder: Path, rows: list[dict[str, Any]]) -> list[Claim]:
+    mems = _memories(folder)
+    if not mems:
+        return []
+    ranges = [m.ranges() for m in mems]
+    out = []
+    for i, name in enumerate(QUALITY):
+        for j, side in enumerate(("min", "max")):
+            vals = [(r.low if j == 0 else r.high)[i] * SCALE[i] for r in ranges]
+            reason = ""
+            if name == "d9" and side == "max":
+                hull = ci95([_hull(m)[1][2] for m in mems if m.examples])
+                origins = _d9_origins(rows, PAPER_TABLE2["d9"][1] / 100.0)
+                top = ", ".join(f"{o} {n}" for o, n in list(origins.items())[:5])
+                good = ci95([float(m.n_good) for m in mems])
+                reason = (f"the stored examples themselves reach d9 = {hull[0]:.0f} ± {hull[1]:.0f} %; the rest is "
+                          f"section 3.7.3's margin Portion = exp(-n/10) of the gap to +100 % (n = "
+                          f"{good[0]:.0f} ± {good[1]:.0f} good trials). Examples stored above the paper's "
+                          f"14 % came from: {top or 'none'} (count over seeds): off-centre grasps that held "
+                          "on these objects in our cell.")
+            out.append(_claim("Table 2", f"learned {name} {side} [{'%' if name == 'd9' else 'deg'}]",
+                              PAPER_TABLE2[name][j], vals, reason=reason))
+    out.append(_claim("Section 4.2", "stored examples at the end of Experiment 2", 52.0,
+                      [float(len(m.examples)) for m in mems]))
+    return out
+
+
+def _table3_claims(mems: list[Memory], study_cfg: StudyConfig) -> list[Claim]:
+    if not mems:
+        return []
+    q, g = compare.study_grasps(study_cfg)
+    per = [compare.table3_rows(m, q, g) for m in mems]
+    top = (np.rint(g) >= 96)
+    out_of: dict[str, list[float]] = {n: [] for n in QUALITY}
+    for m in mems:
+        r = m.ranges()
+        for i, n in enumerate(QUALITY):
+            out_of[n].append(float(100.0 * np.mean((q[top, i] < r.low[i]) | (q[top, i] > r.high[i]))))
+    emb = embedded_ranges(study_cfg)
+    emb_out = 100.0 * np.mean([not emb.contains(tuple(x)) for x in q[top]])
+    parts = "; ".join(f"{n} {ci95(v)[0]:.0f} ± {ci95(v)[1]:.0f} %" for n, v in out_of.items())
+    reason = (f"of the model's 96-100 grasps, outside each learned range: {parts}. The embedded ranges "
+              f"the designed policy derives from the study itself rule out {emb_out:.0f} %: the ranges "
+              "Experiment 2 learned and the mechanical model disagree about which grasps are good.")
+    out = []
+    for k, row in enumerate(per[0]):
+        out.append(_claim("Table 3", f"{row['range']}: not acceptable [%]",
+                          compare.PAPER_TABLE3[row["range"]][0], [p[k]["not_acceptable"] for p in per],
+                          reason=reason if row["range"] == "96-100" else ""))
+    out.append(_claim("Table 3", "96-100: matched within 5 [%]", compare.PAPER_TABLE3["96-100"][2],
+                      [p[-1]["diff5"] for p in per]))
+    return out
+
+
+def experiment_claims(folder: Path, key: str, learning: LearningConfig = LearningConfig()) -> list[Claim]:
+    """Experiment ``key``'s gains (targets of the report: grade >= 10, success >= 20)."""
+    csv = folder / "trials.csv"
+    if not csv.exists():
+        return []
+    rows = read_trials(csv)
+    g, s, obj_gain, obj_base = _gains(rows, learning.success_grade)
+    room = sorted(((o, float(np.mean(v)), float(np.mean(obj_base[o]))) for o, v in obj_gain.items()),
+                  key=lambda t: t[1])
+    low = ", ".join(f"{o} {gain:+.0f} (baseline {b:.0f} %)" for o, gain, b in room[:4])
+    near = [o for o, _, b in room if b >= 80.0]
+    reason = (f"per object (success gain, baseline success): lowest {low}. {len(near)} of {len(room)} objects "
+              f"already succeed >= 80 % in the baseline ({', '.join(near) or 'none'}), so they leave "
+              "under 20 points of room.")
+    where = f"Experiment {key}"
+    return [_claim(where, "grade gain over the baseline (last 5 iterations)", 10.0, g, target=True),
+            _claim(where, "success gain over the baseline [points]", 20.0, s, target=True,
+                   reason=reason if key == "2" else "")]
+
+
+# ---- the report -----------------------------------------------------------------------------------
+
+
+def claims_markdown(claims: list[Claim]) -> str:
+    """The claims as a table, then each measured reason for a difference."""
+    lines = ["| where | claim | paper | ours (95 % CI) | seeds | differs |", "|---|---|---|---|---|---|"]
+    for c in claims:
+        ours = "–" if not math.isfinite(c.mean) else f"{c.mean:.3g} ± {c.ci:.2g}"
+        paper = f"≥ {c.paper:g}" if c.target else f"{c.paper:g}"
+        lines.append(f"| {c.where} | {c.what} | {paper} | {ours} | {c.n} | {'**yes**' if c.differs else 'no'} |")
+    why = [c for c in claims if c.reason and c.differs]
+    if why:
+        lines += ["", "Measured reasons for the differences:", ""]
+        lines += [f"- **{c.where}, {c.what}**: {c.reason}" for c in why]
+    rest = [c for c in claims if c.differs and not c.reason]
+    if rest:
+        lines += ["", "Differences without a measured reason yet: " + "; ".join(f"{c.where} {c.what}" for c in rest) + "."]
+    return "\n".join(lines)
+
+
+def write_claims(folder: str | Path, *, study_seeds: int | None = None, study_config: StudyConfig | None = None
+                 ) -> str:
+    """claims.md and claims.json for a reproduce folder; returns the Markdown."""
+    folder = Path(folder)
+    state = json.loads((folder / "reproduce.json").read_text(encoding="utf-8"))
+    params = state["params"]
+    if study_config is None:
+        sizes = params.get("sizes", {})
+        study_config = replace(StudyConfig(), seed=int(params.get("seed", 0)))
+        if sizes.get("study_objects"):
+            study_config = replace(study_config, objects=int(sizes["study_objects"]))
+        if sizes.get("study_grasps_per_object"):
+            study_config = replace(study_config, grasps_per_object=int(sizes["study_grasps_per_object"]))
+    seeds = study_seeds or int(params.get("seeds", 1))
+    claims = study_claims(study_config, seeds)
+    for key in ("1", "2"):
+        claims += experiment_claims(folder / f"experiment{key}", key)
+    e2 = folder / "experiment2"
+    if (e2 / "trials.csv").exists():
+        rows = read_trials(e2 / "trials.csv")
+        claims += _table2_claims(e2, rows)
+        claims += _table3_claims(_memories(e2), study_config)
+    text = (f"Claims of the paper beside ours: {params.get('backend', 'cell')} backend, {params.get('seeds')} "
+            f"experiment seed(s), {seeds} study seed(s).\n\n" + claims_markdown(claims))
+    write_atomic(folder / "claims.md", text + "\n")
+    write_atomic(folder / "claims.json", json.dumps([c.__dict__ | {"differs": c.differs} for c in claims], indent=1) + "\n")
+    return text
+
+
+def append_to_report(report: str | Path, sections: list[tuple[str, Path]]) -> Path:
+    """Add each existing Markdown file of ``sections`` ((title, path)) to the end of ``report``."""
+    report = Path(report)
+    text = report.read_text(encoding="utf-8").rstrip("\n")
+    for title, path in sections:
+        if path.exists():
+            text += f"\n\n## {title}\n\n" + path.read_text(encoding="utf-8").strip("\n")
+    return write_atomic(report, text + "\n")

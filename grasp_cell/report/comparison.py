@@ -1,0 +1,219 @@
+"""Policies compared on one experiment with the same seeds and trial budget (issue 13).
+
+Each policy runs the experiment's learning sessions (no baseline) into ``out/<policy>/`` through
+:func:`grasp_cell.experiments.runner.run_experiment`; every trial's placement comes from the same
+trial seed whatever the policy, so the policies see the same objects in the same poses. Per seed:
+
+* ``first5`` / ``last5``: mean grade and success rate [%] (grade >= ``success_grade``) of the first
+  five iterations of the first session and the last five of the last session;
+* ``trials_to_90``: the first trial (1-based, first session) at which the success rate over the
+  last ``window`` trials (two iterations) reaches 90 %; censored at the session's length + 1
+  where it never does.
+
+The table gives mean and 95 % CI over seeds (Student t), the median trials-to-90 and how many seeds
+reached it; the tests compare the first policy with each other on the per-seed last-five grade and
+success (Welch's t, two-sided; Mann-Whitney U, two-sided). ``comparison.png`` shows the average
+grade and the success rate per iteration with 95 % bands. Files: ``comparison.json``, ``.md``,
+``.csv``, ``.png``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.figure import Figure
+from scipy import stats
+
+from grasp_cell._io import csv_text, figure_png, write_atomic
+from grasp_cell.config import ExperimentConfig, LearningConfig
+from grasp_cell.experiments.results import read_trials
+from grasp_cell.experiments.runner import WorldFactory, run_experiment
+from grasp_cell.experiments.summary import KIND_LEARN, ci95
+
+__all__ = ["ABLATION", "COMPARED", "compare_policies", "comparison_markdown", "per_seed", "policy_stats",
+           "reproduce_comparisons",
+           "seed_curves", "tests_against", "trials_to_rate"]
+
+#: The issue's comparison: the designed system, the paper's learner, the s5 baseline.
+COMPARED = ("designed", "learner", "heuristic")
+#: The ablation of section 5.4's four parts.
+ABLATION = ("designed", "designed-no-knowledge", "designed-no-search", "designed-no-memory",
+            "designed-no-recognition")
+MEASURES = ("first5_grade", "first5_success", "last5_grade", "last5_success")
+
+
+def seed_curves(rows: Sequence[dict[str, Any]]) -> dict[int, list[list[float]]]:
+    """Per seed: the learning trials' grades per iteration, sessions one after another."""
+    by: dict[int, dict[tuple[int, int], list[tuple[int, float]]]] = {}
+    for r in rows:
+        if r["kind"] == KIND_LEARN:
+            by.setdefault(r["seed_index"], {}).setdefault((r["session"], r["iteration"]), []).append(
+                (r["position"], float(r["grade"])))
+    return {k: [[g for _, g in sorted(v[key])] for key in sorted(v)] for k, v in sorted(by.items())}
+
+
+def trials_to_rate(grades: Sequence[float], success_grade: float, window: int, rate: float = 0.9) -> int:
+    """First trial (1-based) at which the success rate over the last ``window`` trials reaches
+    ``rate``; len(grades) + 1 when it never does."""
+    ok = (np.asarray(grades, float) >= success_grade).astype(float)
+    if window < 1 or len(ok) < window:
+        return len(ok) + 1
+    rolling = np.convolve(ok, np.ones(window) / window, mode="valid")
+    hit = np.flatnonzero(rolling >= rate - 1e-12)
+    return int(hit[0] + window) if len(hit) else len(ok) + 1
+
+
+def per_seed(rows: Sequence[dict[str, Any]], experiment: ExperimentConfig, success_grade: float
+             ) -> dict[str, list[float]]:
+    """Each measure of the module doc, one value per seed."""
+    out: dict[str, list[float]] = {m: [] for m in (*MEASURES, "trials_to_90", "first_session_trials")}
+    first_n = experiment.iterations[0]
+    window = 2 * len(experiment.objects)
+    for its in seed_curves(rows).values():
+        first, last = its[:min(5, first_n)], its[-5:]
+        for name, part in (("first5", first), ("last5", last)):
+            g = np.concatenate(part)
+            out[f"{name}_grade"].append(float(g.mean()))
+            out[f"{name}_success"].append(float(100.0 * np.mean(g >= success_grade)))
+        session0 = np.concatenate(its[:first_n])
+        out["trials_to_90"].append(float(trials_to_rate(session0, success_grade, window)))
+        out["first_session_trials"].append(float(len(session0)))
+    return out
+
+
+def policy_stats(values: dict[str, list[float]]) -> dict[str, Any]:
+    """Mean and 95 % CI of each measure; median trials-to-90 and the seeds that reached it."""
+    res: dict[str, Any] = {m: dict(zip(("mean", "ci95"), ci95(values[m]))) for m in MEASURES}
+    t90 = np.asarray(values["trials_to_90"])
+    reached = t90 <= np.asarray(values["first_session_trials"])
+    res["trials_to_90"] = {"median": float(np.median(t90)), "reached": int(reached.sum()),
+                           "seeds": len(t90), "censored_at": float(values["first_session_trials"][0]) + 1}
+    return res
+
+
+def tests_against(a: Sequence[float], b: Sequence[float]) -> dict[str, float]:
+    """Welch's t and Mann-Whitney U (both two-sided) of a against b; NaN with < 2 values each."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    if len(a) < 2 or len(b) < 2:
+        return {"welch_t": math.nan, "welch_p": math.nan, "mannwhitney_u": math.nan, "mannwhitney_p": math.nan}
+    w = stats.ttest_ind(a, b, equal_var=False)
+    same = np.ptp(np.concatenate([a, b])) == 0
+    u = (math.nan, 1.0) if same else tuple(stats.mannwhitneyu(a, b, alternative="two-sided"))
+    t, p = (0.0, 1.0) if same else (float(w.statistic), float(w.pvalue))
+    return {"welch_t": t, "welch_p": p, "mannwhitney_u": float(u[0]), "mannwhitney_p": float(u[1])}
+
+
+def compare_policies(experiment: ExperimentConfig, factory: WorldFactory, out: str | Path,
+                     policies: Sequence[str] = COMPARED, *, seeds: int = 1, run_seed: int = 0,
+                     workers: int = 1, learning: LearningConfig | None = None, backend_name: str = "",
+                     progress: bool = True, title: str = "") -> dict[str, Any]:
+    """Run (or resume) every policy on ``experiment`` and write the comparison into ``out``."""
+    learning = learning or LearningConfig()
+    out = Path(out)
+    values: dict[str, dict[str, list[float]]] = {}
+    curves: dict[str, dict[int, list[list[float]]]] = {}
+    for p in policies:
+        cfg = replace(experiment, policy=p, baseline_iterations=0)
+        run_experiment(cfg, factory, out / p, seeds=seeds, run_seed=run_seed, workers=workers,
+                       learning=learning, baseline=False, backend_name=backend_name, progress=progress,
+                       figures=False)
+        rows = read_trials(out / p / "trials.csv")
+        values[p] = per_seed(rows, experiment, learning.success_grade)
+        curves[p] = seed_curves(rows)
+    ref = policies[0]
+    result = {
+        "experiment": experiment.name, "backend": backend_name, "seeds": seeds, "run_seed": run_seed,
+        "objects": list(experiment.objects), "iterations": list(experiment.iterations),
+        "title": title or f"{experiment.name}: {', '.join(policies)}",
+        "policies": {p: policy_stats(values[p]) for p in policies},
+        "per_seed": values,
+        "tests": {f"{ref} vs {p}": {m: tests_against(values[ref][m], values[p][m]) for m in ("last5_grade", "last5_success")}
+                  for p in policies[1:]},
+    }
+    write_atomic(out / "comparison.json", json.dumps(result, indent=1) + "\n")
+    write_atomic(out / "comparison.csv", csv_text(
+        [["policy", "seed", *MEASURES, "trials_to_90"],
+         *([p, k, *(f"{values[p][m][k]:.4f}" for m in (*MEASURES, "trials_to_90"))]
+           for p in policies for k in range(len(values[p]["last5_grade"])))]))
+    write_atomic(out / "comparison.md", comparison_markdown(result) + "\n")
+    plot_comparison(curves, experiment, result, out / "comparison.png", learning.success_grade)
+    return result
+
+
+def comparison_markdown(result: dict[str, Any]) -> str:
+    """The comparison's table and tests as Markdown."""
+    def cell(s: dict[str, float], nd: int = 1) -> str:
+        return f"{s['mean']:.{nd}f} ± {s['ci95']:.{nd}f}"
+
+    lines = [f"**{result['title']}** ({result['backend'] or 'world'} backend, {result['seeds']} seed(s), "
+             f"iterations {','.join(map(str, result['iterations']))} of {len(result['objects'])} objects)", "",
+             "| policy | first 5: grade | first 5: success % | last 5: grade | last 5: success % | "
+             "trials to 90 % success (median; seeds reaching it) |", "|---|---|---|---|---|---|"]
+    for p, s in result["policies"].items():
+        t = s["trials_to_90"]
+        lines.append(f"| {p} | {cell(s['first5_grade'])} | {cell(s['first5_success'])} | {cell(s['last5_grade'])} | "
+                     f"{cell(s['last5_success'])} | {t['median']:.0f} ({t['reached']}/{t['seeds']}) |")
+    lines += ["", "| test (last 5 iterations) | measure | Welch t | p | Mann-Whitney U | p |", "|---|---|---|---|---|---|"]
+    for name, by in result["tests"].items():
+        for m, t in by.items():
+            lines.append(f"| {name} | {m.replace('last5_', '')} | {t['welch_t']:.2f} | {t['welch_p']:.3g} | "
+                         f"{t['mannwhitney_u']:.1f} | {t['mannwhitney_p']:.3g} |")
+    lines += ["", "Mean ± 95 % CI over seeds. Trials to 90 %: the first trial of the first session at which "
+              "the success rate over the last two iterations' trials reaches 90 % (never: the session's "
+              "length + 1). Tests are two-sided, per-seed values."]
+    return "\n".join(lines)
+
+
+def plot_comparison(curves: dict[str, dict[int, list[list[float]]]], experiment: ExperimentConfig,
+                    result: dict[str, Any], path: Path, success_grade: float) -> Path:
+    """Average grade and success rate per iteration, mean and 95 % band over seeds, per policy."""
+    fig = Figure(figsize=(11, 4))
+    axes = fig.subplots(1, 2)
+    n_obj = len(experiment.objects)
+    for p, by_seed in curves.items():
+        per = np.array([[np.mean(it) for it in its] for its in by_seed.values()])
+        succ = np.array([[100.0 * np.mean(np.asarray(it) >= success_grade) for it in its] for its in by_seed.values()])
+        x = n_obj * (np.arange(per.shape[1]) + 1)
+        for ax, data in zip(axes, (per, succ)):
+            mean = data.mean(axis=0)
+            half = np.array([ci95(col)[1] for col in data.T])
+            line, = ax.plot(x, mean, marker="o", ms=3, label=p)
+            ax.fill_between(x, np.clip(mean - half, 0, 100), np.clip(mean + half, 0, 100),
+                            color=line.get_color(), alpha=0.15)
+    for ax, label in zip(axes, ("average grade", f"success rate (grade ≥ {success_grade:g}) [%]")):
+        ax.set_xlabel("trials (sessions one after another)")
+        ax.set_ylabel(label)
+        ax.set_ylim(0, 105)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle(f"{result['title']} (mean and 95% band over {result['seeds']} seed(s))")
+    fig.tight_layout()
+    return figure_png(fig, path, dpi=110)
+
+
+def reproduce_comparisons(out: str | Path, experiments: dict[str, ExperimentConfig], factory: WorldFactory, *,
+                          seeds: int, run_seed: int, workers: int, backend_name: str, progress: bool,
+                          ablation_key: str | None = "2") -> list[tuple[str, Path]]:
+    """``reproduce``'s comparison part: :data:`COMPARED` on every experiment, the :data:`ABLATION`
+    on ``ablation_key``; (title, comparison.md) of each, for the report."""
+    out = Path(out)
+    done = []
+    for key, cfg in experiments.items():
+        d = out / f"experiment{key}"
+        compare_policies(cfg, factory, d, COMPARED, seeds=seeds, run_seed=run_seed, workers=workers,
+                         backend_name=backend_name, progress=progress,
+                         title=f"Experiment {key}: the designed policy (section 5.4), the paper's learner, s5")
+        done.append((f"Comparison, Experiment {key}", d / "comparison.md"))
+    if ablation_key in experiments:
+        d = out / f"experiment{ablation_key}-ablation"
+        compare_policies(experiments[ablation_key], factory, d, ABLATION, seeds=seeds, run_seed=run_seed,
+                         workers=workers, backend_name=backend_name, progress=progress,
+                         title=f"Experiment {ablation_key}: ablation of the designed policy's four parts")
+        done.append((f"Ablation, Experiment {ablation_key}", d / "comparison.md"))
+    return done
