@@ -283,8 +283,9 @@ def write_claims(folder: str | Path, *, study_seeds: int | None = None, study_co
                  ) -> str:
     """claims.md and claims.json for a reproduce folder; returns the Markdown."""
     folder = Path(folder)
-    state = json.loads((folder / "reproduce.json").read_text(encoding="utf-8"))
-    params = state["params"]
+    state_file = folder / "reproduce.json"
+    # a folder of experiment runs (experiment1/, experiment2/) without reproduce.json works too
+    params = json.loads(state_file.read_text(encoding="utf-8"))["params"] if state_file.exists() else {}
     if study_config is None:
         sizes = params.get("sizes", {})
         study_config = replace(StudyConfig(), seed=int(params.get("seed", 0)))
@@ -293,6 +294,8 @@ def write_claims(folder: str | Path, *, study_seeds: int | None = None, study_co
         if sizes.get("study_grasps_per_object"):
             study_config = replace(study_config, grasps_per_object=int(sizes["study_grasps_per_object"]))
     seeds = study_seeds or int(params.get("seeds", 1))
+    e_seeds = sorted({r["seed_index"] for k in ("1", "2") if (folder / f"experiment{k}" / "trials.csv").exists()
+                      for r in read_trials(folder / f"experiment{k}" / "trials.csv")})
     claims = study_claims(study_config, seeds)
     for key in ("1", "2"):
         claims += experiment_claims(folder / f"experiment{key}", key)
@@ -301,8 +304,8 @@ def write_claims(folder: str | Path, *, study_seeds: int | None = None, study_co
         rows = read_trials(e2 / "trials.csv")
         claims += _table2_claims(e2, rows)
         claims += _table3_claims(_memories(e2), study_config)
-    text = (f"Claims of the paper beside ours: {params.get('backend', 'cell')} backend, {params.get('seeds')} "
-            f"experiment seed(s), {seeds} study seed(s).\n\n" + claims_markdown(claims))
+    text = (f"Claims of the paper beside ours: experiments on the {params.get('backend', 'given')} backend with "
+            f"{len(e_seeds)} seed(s), the section 2 study with {seeds} seed(s).\n\n" + claims_markdown(claims))
     write_atomic(folder / "claims.md", text + "\n")
     write_atomic(folder / "claims.json", json.dumps([c.__dict__ | {"differs": c.differs} for c in claims], indent=1) + "\n")
     return text

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -102,7 +103,10 @@ def tests_against(a: Sequence[float], b: Sequence[float]) -> dict[str, float]:
     a, b = np.asarray(a, float), np.asarray(b, float)
     if len(a) < 2 or len(b) < 2:
         return {"welch_t": math.nan, "welch_p": math.nan, "mannwhitney_u": math.nan, "mannwhitney_p": math.nan}
-    w = stats.ttest_ind(a, b, equal_var=False)
+    with warnings.catch_warnings():
+        # nearly equal samples (every seed at 100 % success) make scipy warn about precision
+        warnings.simplefilter("ignore", RuntimeWarning)
+        w = stats.ttest_ind(a, b, equal_var=False)
     same = np.ptp(np.concatenate([a, b])) == 0
     u = (math.nan, 1.0) if same else tuple(stats.mannwhitneyu(a, b, alternative="two-sided"))
     t, p = (0.0, 1.0) if same else (float(w.statistic), float(w.pvalue))
@@ -118,11 +122,12 @@ def compare_policies(experiment: ExperimentConfig, factory: WorldFactory, out: s
     out = Path(out)
     values: dict[str, dict[str, list[float]]] = {}
     curves: dict[str, dict[int, list[list[float]]]] = {}
+    ran = 0
     for p in policies:
         cfg = replace(experiment, policy=p, baseline_iterations=0)
-        run_experiment(cfg, factory, out / p, seeds=seeds, run_seed=run_seed, workers=workers,
+        ran += run_experiment(cfg, factory, out / p, seeds=seeds, run_seed=run_seed, workers=workers,
                        learning=learning, baseline=False, backend_name=backend_name, progress=progress,
-                       figures=False)
+                       figures=False).trials
         rows = read_trials(out / p / "trials.csv")
         values[p] = per_seed(rows, experiment, learning.success_grade)
         curves[p] = seed_curves(rows)
@@ -143,7 +148,7 @@ def compare_policies(experiment: ExperimentConfig, factory: WorldFactory, out: s
            for p in policies for k in range(len(values[p]["last5_grade"])))]))
     write_atomic(out / "comparison.md", comparison_markdown(result) + "\n")
     plot_comparison(curves, experiment, result, out / "comparison.png", learning.success_grade)
-    return result
+    return {**result, "trials_run_now": ran}
 
 
 def comparison_markdown(result: dict[str, Any]) -> str:
@@ -199,21 +204,23 @@ def plot_comparison(curves: dict[str, dict[int, list[list[float]]]], experiment:
 
 def reproduce_comparisons(out: str | Path, experiments: dict[str, ExperimentConfig], factory: WorldFactory, *,
                           seeds: int, run_seed: int, workers: int, backend_name: str, progress: bool,
-                          ablation_key: str | None = "2") -> list[tuple[str, Path]]:
+                          ablation_key: str | None = "2") -> tuple[list[tuple[str, Path]], int]:
     """``reproduce``'s comparison part: :data:`COMPARED` on every experiment, the :data:`ABLATION`
-    on ``ablation_key``; (title, comparison.md) of each, for the report."""
+    on ``ablation_key``; (title, comparison.md) of each, for the report, and the trials run now."""
     out = Path(out)
-    done = []
+    done, ran = [], 0
     for key, cfg in experiments.items():
         d = out / f"experiment{key}"
-        compare_policies(cfg, factory, d, COMPARED, seeds=seeds, run_seed=run_seed, workers=workers,
+        ran += compare_policies(cfg, factory, d, COMPARED, seeds=seeds, run_seed=run_seed, workers=workers,
                          backend_name=backend_name, progress=progress,
-                         title=f"Experiment {key}: the designed policy (section 5.4), the paper's learner, s5")
+                         title=f"Experiment {key}: the designed policy (section 5.4), the paper's learner, s5"
+                         )["trials_run_now"]
         done.append((f"Comparison, Experiment {key}", d / "comparison.md"))
     if ablation_key in experiments:
         d = out / f"experiment{ablation_key}-ablation"
-        compare_policies(experiments[ablation_key], factory, d, ABLATION, seeds=seeds, run_seed=run_seed,
+        ran += compare_policies(experiments[ablation_key], factory, d, ABLATION, seeds=seeds, run_seed=run_seed,
                          workers=workers, backend_name=backend_name, progress=progress,
-                         title=f"Experiment {ablation_key}: ablation of the designed policy's four parts")
+                         title=f"Experiment {ablation_key}: ablation of the designed policy's four parts"
+                         )["trials_run_now"]
         done.append((f"Ablation, Experiment {ablation_key}", d / "comparison.md"))
-    return done
+    return done, ran

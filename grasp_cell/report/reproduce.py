@@ -302,11 +302,14 @@ def reproduce(
         report = write_report(out, state, exps, study_cfg)
         # Issue 13: the designed policy against the learner and s5, its ablation, the paper's claims
         t = time.perf_counter()
-        sections = comparison.reproduce_comparisons(
+        sections, ran = comparison.reproduce_comparisons(
             out / "comparison", experiment_configs(sizes, COMPARISON_BACKEND), world_factory(COMPARISON_BACKEND),
             seeds=seeds, run_seed=seed, workers=workers, backend_name=COMPARISON_BACKEND, progress=progress)
         claims.write_claims(out, study_config=study_cfg)
-        parts.done("comparison", time.perf_counter() - t)
+        if ran or "seconds" not in parts.parts.get("comparison", {}):
+            parts.done("comparison", time.perf_counter() - t)
+        else:
+            parts.reused("comparison")
         claims.append_to_report(report, [*sections, ("The paper's claims beside ours", out / "claims.md")])
         bar.update(1)
     finally:
