@@ -28,7 +28,7 @@ def test_markdown_lists_reasons_only_for_differences():
           K.Claim("Table 1", "s5", 70.0, 70.5, 2.0, 3, reason="not shown"),
           K.Claim("Table 2", "d9 max", 14.0, 50.0, 5.0, 3)]
     md = K.claims_markdown(cs)
-    assert "measured because" in md and "not shown" not in md
+    assert "measured because" in md and "(within our CI): not shown" in md
     assert "without a measured reason yet: Table 2 d9 max" in md
 
 

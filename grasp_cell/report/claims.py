@@ -269,10 +269,11 @@ def claims_markdown(claims: list[Claim]) -> str:
         ours = "–" if not math.isfinite(c.mean) else f"{c.mean:.3g} ± {c.ci:.2g}"
         paper = f"≥ {c.paper:g}" if c.target else f"{c.paper:g}"
         lines.append(f"| {c.where} | {c.what} | {paper} | {ours} | {c.n} | {'**yes**' if c.differs else 'no'} |")
-    why = [c for c in claims if c.reason and c.differs]
+    why = [c for c in claims if c.reason]
     if why:
-        lines += ["", "Measured reasons for the differences:", ""]
-        lines += [f"- **{c.where}, {c.what}**: {c.reason}" for c in why]
+        lines += ["", "Measured diagnoses (given whether or not the claim differs at these seeds):", ""]
+        lines += [f"- **{c.where}, {c.what}** ({'differs' if c.differs else 'within our CI'}): {c.reason}"
+                  for c in why]
     rest = [c for c in claims if c.differs and not c.reason]
     if rest:
         lines += ["", "Differences without a measured reason yet: " + "; ".join(f"{c.where} {c.what}" for c in rest) + "."]
