@@ -12,6 +12,9 @@ import pytest
 from grasp_cell import vision
 from grasp_cell.config import SafetyConfig, StudyConfig
 from grasp_cell.errors import ConfigError
+from grasp_cell.experiments.registry import experiment_config
+from grasp_cell.experiments.runner import run_experiment
+from grasp_cell.experiments.worlds import world_factory
 from grasp_cell.grasping import designed as D
 from grasp_cell.grasping.policies import make_policy
 from grasp_cell.study.world import MechanicalWorld
@@ -178,3 +181,18 @@ def test_state_round_trip_and_names(box, tmp_path):
     assert D.designed_policy("designed-no-memory-no-search").name == "designed-no-search-no-memory"
     with pytest.raises(ConfigError):
         make_policy("designed-no-eyes")
+
+
+def test_interrupted_designed_run_resumes_exactly(tmp_path):
+    """A resumed run replays the logged trials with their observations again (recognition needs
+    the silhouette), and finishes with the same trial log as an uninterrupted run."""
+    cfg = experiment_config("2", "mechanical", iterations=[3], baseline_iterations=0, object_indices=[0, 5, 9],
+                            policy="designed")
+    run_experiment(cfg, world_factory("mechanical"), tmp_path / "a", progress=False, figures=False)
+    lines = (tmp_path / "a" / "trials.csv").read_text().splitlines(keepends=True)
+    (tmp_path / "b").mkdir()
+    (tmp_path / "b" / "trials.csv").write_text("".join(lines[:6]))  # header + 5 trials
+    res = run_experiment(cfg, world_factory("mechanical"), tmp_path / "b", progress=False, figures=False)
+    assert res.trials == len(lines) - 6
+    assert (tmp_path / "b" / "trials.csv").read_text() == "".join(lines)
+    assert res.summary["paths"] and all(not p.startswith("heuristic") for p in res.summary["paths"])
