@@ -37,7 +37,7 @@ from grasp_cell.experiments.results import read_trials
 from grasp_cell.experiments.runner import WorldFactory, run_experiment
 from grasp_cell.experiments.summary import KIND_LEARN, ci95
 
-__all__ = ["ABLATION", "COMPARED", "compare_policies", "comparison_markdown", "per_seed", "policy_stats",
+__all__ = ["ABLATION", "COMPARED", "compare_policies", "compare_runs", "comparison_markdown", "per_seed", "policy_stats",
            "reproduce_comparisons",
            "seed_curves", "tests_against", "trials_to_rate"]
 
@@ -120,20 +120,34 @@ def compare_policies(experiment: ExperimentConfig, factory: WorldFactory, out: s
     """Run (or resume) every policy on ``experiment`` and write the comparison into ``out``."""
     learning = learning or LearningConfig()
     out = Path(out)
-    values: dict[str, dict[str, list[float]]] = {}
-    curves: dict[str, dict[int, list[list[float]]]] = {}
     ran = 0
     for p in policies:
         cfg = replace(experiment, policy=p, baseline_iterations=0)
         ran += run_experiment(cfg, factory, out / p, seeds=seeds, run_seed=run_seed, workers=workers,
-                       learning=learning, baseline=False, backend_name=backend_name, progress=progress,
-                       figures=False).trials
-        rows = read_trials(out / p / "trials.csv")
-        values[p] = per_seed(rows, experiment, learning.success_grade)
-        curves[p] = seed_curves(rows)
+                              learning=learning, baseline=False, backend_name=backend_name,
+                              progress=progress, figures=False).trials
+    runs = {p: read_trials(out / p / "trials.csv") for p in policies}
+    result = compare_runs(runs, experiment, out, learning=learning, backend_name=backend_name,
+                          run_seed=run_seed, title=title)
+    return {**result, "trials_run_now": ran}
+
+
+def compare_runs(runs: dict[str, Sequence[dict[str, Any]]], experiment: ExperimentConfig, out: str | Path, *,
+                 learning: LearningConfig | None = None, backend_name: str = "", run_seed: int = 0,
+                 title: str = "") -> dict[str, Any]:
+    """The comparison of finished runs (trials.csv rows by policy, the first compared with each
+    other): comparison.json/.md/.csv/.png in ``out``. Runs of :func:`run_experiment` with the same
+    run seed saw the same placements; their learning rows are used, a baseline's are not."""
+    learning = learning or LearningConfig()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    policies = list(runs)
+    values = {p: per_seed(rows, experiment, learning.success_grade) for p, rows in runs.items()}
+    curves = {p: seed_curves(rows) for p, rows in runs.items()}
     ref = policies[0]
     result = {
-        "experiment": experiment.name, "backend": backend_name, "seeds": seeds, "run_seed": run_seed,
+        "experiment": experiment.name, "backend": backend_name,
+        "seeds": min(len(v["last5_grade"]) for v in values.values()), "run_seed": run_seed,
         "objects": list(experiment.objects), "iterations": list(experiment.iterations),
         "title": title or f"{experiment.name}: {', '.join(policies)}",
         "policies": {p: policy_stats(values[p]) for p in policies},
@@ -148,7 +162,7 @@ def compare_policies(experiment: ExperimentConfig, factory: WorldFactory, out: s
            for p in policies for k in range(len(values[p]["last5_grade"])))]))
     write_atomic(out / "comparison.md", comparison_markdown(result) + "\n")
     plot_comparison(curves, experiment, result, out / "comparison.png", learning.success_grade)
-    return {**result, "trials_run_now": ran}
+    return result
 
 
 def comparison_markdown(result: dict[str, Any]) -> str:
