@@ -53,7 +53,7 @@ def test_reproduce_ten_seeds_writes_comparison_ablation_and_claims(tmp_path):
     claims = json.loads((tmp_path / "claims.json").read_text())
     assert {c["where"] for c in claims} >= {"Table 1", "Table 2", "Table 3", "Experiment 2"}
     assert all(c["n"] == 10 for c in claims if c["where"] in ("Table 1", "Table 2", "Experiment 2"))
-    abl = json.loads((tmp_path / "comparison" / "experiment2-ablation" / "comparison.json").read_text())
+    abl = json.loads((tmp_path / "comparison" / "experiment2" / "ablation" / "comparison.json").read_text())
     assert abl["seeds"] == 10 and len(abl["policies"]) == 5
     # the claims command rewrites the same file from the folder
     assert main(["claims", str(tmp_path), "--study-seeds", "2"]) == 0

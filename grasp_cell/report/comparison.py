@@ -38,7 +38,7 @@ from grasp_cell.experiments.runner import WorldFactory, run_experiment
 from grasp_cell.experiments.summary import KIND_LEARN, ci95
 
 __all__ = ["ABLATION", "COMPARED", "compare_policies", "compare_runs", "comparison_markdown", "per_seed", "policy_stats",
-           "reproduce_comparisons",
+           "reproduce_comparisons", "run_policies",
            "seed_curves", "tests_against", "trials_to_rate"]
 
 #: The issue's comparison: the designed system, the paper's learner, the s5 baseline.
@@ -113,20 +113,27 @@ def tests_against(a: Sequence[float], b: Sequence[float]) -> dict[str, float]:
     return {"welch_t": t, "welch_p": p, "mannwhitney_u": float(u[0]), "mannwhitney_p": float(u[1])}
 
 
-def compare_policies(experiment: ExperimentConfig, factory: WorldFactory, out: str | Path,
-                     policies: Sequence[str] = COMPARED, *, seeds: int = 1, run_seed: int = 0,
-                     workers: int = 1, learning: LearningConfig | None = None, backend_name: str = "",
-                     progress: bool = True, title: str = "") -> dict[str, Any]:
-    """Run (or resume) every policy on ``experiment`` and write the comparison into ``out``."""
-    learning = learning or LearningConfig()
-    out = Path(out)
-    ran = 0
+def run_policies(experiment: ExperimentConfig, factory: WorldFactory, out: str | Path, policies: Sequence[str], *,
+                 seeds: int = 1, run_seed: int = 0, workers: int = 1, learning: LearningConfig | None = None,
+                 backend_name: str = "", progress: bool = True) -> tuple[dict[str, list[dict[str, Any]]], int]:
+    """Run (or resume) each policy's learning sessions into ``out/<policy>/``: the rows by
+    policy and the number of trials run now."""
+    out, ran = Path(out), 0
     for p in policies:
         cfg = replace(experiment, policy=p, baseline_iterations=0)
         ran += run_experiment(cfg, factory, out / p, seeds=seeds, run_seed=run_seed, workers=workers,
                               learning=learning, baseline=False, backend_name=backend_name,
                               progress=progress, figures=False).trials
-    runs = {p: read_trials(out / p / "trials.csv") for p in policies}
+    return {p: read_trials(out / p / "trials.csv") for p in policies}, ran
+
+
+def compare_policies(experiment: ExperimentConfig, factory: WorldFactory, out: str | Path,
+                     policies: Sequence[str] = COMPARED, *, seeds: int = 1, run_seed: int = 0,
+                     workers: int = 1, learning: LearningConfig | None = None, backend_name: str = "",
+                     progress: bool = True, title: str = "") -> dict[str, Any]:
+    """Run (or resume) every policy on ``experiment`` and write the comparison into ``out``."""
+    runs, ran = run_policies(experiment, factory, out, policies, seeds=seeds, run_seed=run_seed, workers=workers,
+                             learning=learning, backend_name=backend_name, progress=progress)
     result = compare_runs(runs, experiment, out, learning=learning, backend_name=backend_name,
                           run_seed=run_seed, title=title)
     return {**result, "trials_run_now": ran}
@@ -225,16 +232,16 @@ def reproduce_comparisons(out: str | Path, experiments: dict[str, ExperimentConf
     done, ran = [], 0
     for key, cfg in experiments.items():
         d = out / f"experiment{key}"
-        ran += compare_policies(cfg, factory, d, COMPARED, seeds=seeds, run_seed=run_seed, workers=workers,
-                         backend_name=backend_name, progress=progress,
-                         title=f"Experiment {key}: the designed policy (section 5.4), the paper's learner, s5"
-                         )["trials_run_now"]
+        wanted = list(COMPARED) + ([p for p in ABLATION if p not in COMPARED] if key == ablation_key else [])
+        # one run per policy: the ablation's "designed" is the comparison's
+        runs, n = run_policies(cfg, factory, d, wanted, seeds=seeds, run_seed=run_seed, workers=workers,
+                               backend_name=backend_name, progress=progress)
+        ran += n
+        compare_runs({p: runs[p] for p in COMPARED}, cfg, d, backend_name=backend_name, run_seed=run_seed,
+                     title=f"Experiment {key}: the designed policy (section 5.4), the paper's learner, s5")
         done.append((f"Comparison, Experiment {key}", d / "comparison.md"))
-    if ablation_key in experiments:
-        d = out / f"experiment{ablation_key}-ablation"
-        ran += compare_policies(experiments[ablation_key], factory, d, ABLATION, seeds=seeds, run_seed=run_seed,
-                         workers=workers, backend_name=backend_name, progress=progress,
-                         title=f"Experiment {ablation_key}: ablation of the designed policy's four parts"
-                         )["trials_run_now"]
-        done.append((f"Ablation, Experiment {ablation_key}", d / "comparison.md"))
+        if key == ablation_key:
+            compare_runs({p: runs[p] for p in ABLATION}, cfg, d / "ablation", backend_name=backend_name,
+                         run_seed=run_seed, title=f"Experiment {key}: ablation of the designed policy's four parts")
+            done.append((f"Ablation, Experiment {key}", d / "ablation" / "comparison.md"))
     return done, ran
