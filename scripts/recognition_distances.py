@@ -37,21 +37,35 @@ def main() -> None:
             sigs[n] = []
             for s in range(args.poses):
                 obs = world.observe(n, np.random.default_rng([7, s]))
-                sigs[n].append(descriptor(obs.silhouette, obs.kit.m_per_px, cfg.signature_bins, cfg.signature_harmonics))
+                sigs[n].append(
+                    descriptor(obs.silhouette, obs.kit.m_per_px, cfg.signature_bins, cfg.signature_harmonics)
+                )
     finally:
         close = getattr(world, "close", None)
         if callable(close):
             close()
     same = [descriptor_distance(a, b) for v in sigs.values() for a, b in itertools.combinations(v, 2)]
-    diff = {(a, b): min(descriptor_distance(x, y) for x in sigs[a] for y in sigs[b])
-            for a, b in itertools.combinations(names, 2)}
+    diff = {
+        (a, b): min(descriptor_distance(x, y) for x in sigs[a] for y in sigs[b])
+        for a, b in itertools.combinations(names, 2)
+    }
     closest = min(diff, key=diff.get)
-    print(json.dumps({
-        "world": args.world, "objects": len(names), "poses": args.poses,
-        "same_max": round(max(same), 4), "same_p95": round(float(np.quantile(same, 0.95)), 4),
-        "different_min": round(min(diff.values()), 4),
-        "different_p5": round(float(np.quantile(list(diff.values()), 0.05)), 4),
-        "closest_pair": list(closest), "match_distance": cfg.match_distance}, indent=1))
+    print(
+        json.dumps(
+            {
+                "world": args.world,
+                "objects": len(names),
+                "poses": args.poses,
+                "same_max": round(max(same), 4),
+                "same_p95": round(float(np.quantile(same, 0.95)), 4),
+                "different_min": round(min(diff.values()), 4),
+                "different_p5": round(float(np.quantile(list(diff.values()), 0.05)), 4),
+                "closest_pair": list(closest),
+                "match_distance": cfg.match_distance,
+            },
+            indent=1,
+        )
+    )
 
 
 if __name__ == "__main__":

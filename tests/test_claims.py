@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 import math
 
-import pytest
 
 from grasp_cell.cli import main
 from grasp_cell.config import ExperimentSizes, ReproduceConfig, StudyConfig
@@ -24,9 +23,11 @@ def test_differs_uses_the_ci_or_the_target():
 
 
 def test_markdown_lists_reasons_only_for_differences():
-    cs = [K.Claim("Table 4", "first R^2", 0.633, 0.2, 0.01, 3, reason="measured because"),
-          K.Claim("Table 1", "s5", 70.0, 70.5, 2.0, 3, reason="not shown"),
-          K.Claim("Table 2", "d9 max", 14.0, 50.0, 5.0, 3)]
+    cs = [
+        K.Claim("Table 4", "first R^2", 0.633, 0.2, 0.01, 3, reason="measured because"),
+        K.Claim("Table 1", "s5", 70.0, 70.5, 2.0, 3, reason="not shown"),
+        K.Claim("Table 2", "d9 max", 14.0, 50.0, 5.0, 3),
+    ]
     md = K.claims_markdown(cs)
     assert "measured because" in md and "(within our CI): not shown" in md
     assert "without a measured reason yet: Table 2 d9 max" in md
@@ -39,16 +40,25 @@ def test_study_claims_carry_the_table4_diagnosis():
     assert {c.where for c in cs} == {"Table 1", "Table 4", "Table 5"}
 
 
-TINY10 = ReproduceConfig(study_objects=4, study_grasps_per_object=20, experiments=(
-    ("1", ExperimentSizes(iterations=(2,), baseline=1, objects=(0, 1))),
-    ("2", ExperimentSizes(iterations=(2,), baseline=1, objects=(0, 5)))))
+TINY10 = ReproduceConfig(
+    study_objects=4,
+    study_grasps_per_object=20,
+    experiments=(
+        ("1", ExperimentSizes(iterations=(2,), baseline=1, objects=(0, 1))),
+        ("2", ExperimentSizes(iterations=(2,), baseline=1, objects=(0, 5))),
+    ),
+)
 
 
 def test_reproduce_ten_seeds_writes_comparison_ablation_and_claims(tmp_path):
     res = R.reproduce(tmp_path, seeds=10, backend="mechanical", progress=False, sizes=TINY10)
     report = res.report.read_text()
-    for title in ("Comparison, Experiment 1", "Comparison, Experiment 2", "Ablation, Experiment 2",
-                  "The paper's claims beside ours"):
+    for title in (
+        "Comparison, Experiment 1",
+        "Comparison, Experiment 2",
+        "Ablation, Experiment 2",
+        "The paper's claims beside ours",
+    ):
         assert f"## {title}" in report
     claims = json.loads((tmp_path / "claims.json").read_text())
     assert {c["where"] for c in claims} >= {"Table 1", "Table 2", "Table 3", "Experiment 2"}

@@ -15,8 +15,9 @@ from grasp_cell.experiments.results import read_trials
 from grasp_cell.experiments.worlds import world_factory
 from grasp_cell.report import comparison as C
 
-EXP = ExperimentConfig(name="fixture", objects=("a", "b", "c"), iterations=(6,), baseline_iterations=0,
-                       random_order=False)
+EXP = ExperimentConfig(
+    name="fixture", objects=("a", "b", "c"), iterations=(6,), baseline_iterations=0, random_order=False
+)
 
 
 def rows_for(grades_by_seed):
@@ -25,8 +26,17 @@ def rows_for(grades_by_seed):
     for k, its in enumerate(grades_by_seed):
         for it, gs in enumerate(its):
             for pos, g in enumerate(gs):
-                out.append({"seed_index": k, "kind": "learn", "session": 0, "iteration": it, "position": pos,
-                            "object": EXP.objects[pos], "grade": g})
+                out.append(
+                    {
+                        "seed_index": k,
+                        "kind": "learn",
+                        "session": 0,
+                        "iteration": it,
+                        "position": pos,
+                        "object": EXP.objects[pos],
+                        "grade": g,
+                    }
+                )
     return out
 
 
@@ -60,8 +70,15 @@ def test_tests_against():
 
 def test_compare_policies_at_ten_seeds_tiny(tmp_path):
     cfg = experiment_config("2", "mechanical", iterations=[2], object_indices=[0, 5])
-    res = C.compare_policies(cfg, world_factory("mechanical"), tmp_path, C.COMPARED, seeds=10,
-                             backend_name="mechanical", progress=False)
+    res = C.compare_policies(
+        cfg,
+        world_factory("mechanical"),
+        tmp_path,
+        C.COMPARED,
+        seeds=10,
+        backend_name="mechanical",
+        progress=False,
+    )
     assert set(res["policies"]) == set(C.COMPARED) and res["seeds"] == 10
     assert all(len(res["per_seed"][p]["last5_grade"]) == 10 for p in C.COMPARED)
     assert set(res["tests"]) == {"designed vs learner", "designed vs heuristic"}
@@ -74,8 +91,23 @@ def test_compare_policies_at_ten_seeds_tiny(tmp_path):
 
 
 def test_compare_cli(tmp_path, capsys):
-    assert main(["compare", "2", "--ablation", "--seeds", "2", "--iterations", "1", "--no-progress",
-                 "--out", str(tmp_path)]) == 0
+    assert (
+        main(
+            [
+                "compare",
+                "2",
+                "--ablation",
+                "--seeds",
+                "2",
+                "--iterations",
+                "1",
+                "--no-progress",
+                "--out",
+                str(tmp_path),
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     assert all(f"| {p} |" in out for p in C.ABLATION)
     assert main(["compare", "2", "--policies", "designed", "--out", str(tmp_path / "x")]) == 2

@@ -64,8 +64,9 @@ def notched():
 def perform(policy, obs, grade, rng_seed=0):
     prop = policy.propose(obs, np.random.default_rng(rng_seed))
     a1, a2, d9 = prop.quality
-    rec = TrialRecord(object=obs.object, seed=None, grade=grade, path=prop.path, f1=prop.f1, f2=prop.f2,
-                      a1=a1, a2=a2, d9=d9)
+    rec = TrialRecord(
+        object=obs.object, seed=None, grade=grade, path=prop.path, f1=prop.f1, f2=prop.f2, a1=a1, a2=a2, d9=d9
+    )
     policy.update(obs, prop, rec)
     return prop
 
@@ -74,7 +75,9 @@ def test_embedded_ranges_come_from_the_study_and_hold_the_canonical_grasp():
     r = D.embedded_ranges()
     assert all(lo < 0.0 < hi for lo, hi in zip(r.low, r.high))  # the canonical (0, 0, 0) is good
     wider = D.embedded_ranges(coverage=0.99)
-    assert all(w <= lo for w, lo in zip(wider.low, r.low)) and all(w >= hi for w, hi in zip(wider.high, r.high))
+    assert all(w <= lo for w, lo in zip(wider.low, r.low)) and all(
+        w >= hi for w, hi in zip(wider.high, r.high)
+    )
     with pytest.raises(ConfigError):
         D.embedded_ranges(coverage=0.0)
 
@@ -101,7 +104,9 @@ def test_search_order_angles_then_offsets(box):
     assert paths[0] == "canonical" and paths[1:n_angles] == ["search-angle"] * 12
     assert set(paths[n_angles:]) == {"search-offset"}
     perp = np.array([-box.silhouette.axis[1], box.silhouette.axis[0]])
-    angles = [math.degrees(math.atan2(perp[0] * d[1] - perp[1] * d[0], perp @ d)) for _, _, d in lines[:n_angles]]
+    angles = [
+        math.degrees(math.atan2(perp[0] * d[1] - perp[1] * d[0], perp @ d)) for _, _, d in lines[:n_angles]
+    ]
     assert np.allclose(angles, [0, 10, -10, 20, -20, 30, -30, 40, -40, 50, -50, 60, -60])
     offsets = [float((o - box.silhouette.center) @ box.silhouette.axis) for _, o, _ in lines[n_angles:]]
     assert np.all(np.diff(np.abs(offsets)) >= -1e-9) and offsets[0] > 0 > offsets[1]
@@ -126,7 +131,9 @@ def test_unsafe_canonical_grasp_moves_on_in_search_order(notched):
 def test_recognition_same_object_other_pose_matches_different_objects_do_not():
     world, pol = MechanicalWorld(), make_policy("designed")
     first = world.observe("cone03", np.random.default_rng(1))
-    pol.update(first, pol.propose(first, np.random.default_rng(0)), TrialRecord(object="cone03", seed=1, grade=50.0))
+    pol.update(
+        first, pol.propose(first, np.random.default_rng(0)), TrialRecord(object="cone03", seed=1, grade=50.0)
+    )
     for seed in (2, 3, 4):
         again = world.observe("cone03", np.random.default_rng(seed))
         assert pol.recognise(again)[0] == 0
@@ -162,7 +169,10 @@ def test_memory_switch(box):
 
 
 def test_recognition_switch_keeps_grasps_with_their_object(box, bar):
-    for name, path_on_bar, survives in (("designed", "canonical", True), ("designed-no-recognition", "stored", False)):
+    for name, path_on_bar, survives in (
+        ("designed", "canonical", True),
+        ("designed-no-recognition", "stored", False),
+    ):
         pol = make_policy(name)
         perform(pol, box, grade=100.0)  # stored on the box
         prop = perform(pol, bar, grade=20.0)
@@ -186,8 +196,9 @@ def test_state_round_trip_and_names(box, tmp_path):
 def test_interrupted_designed_run_resumes_exactly(tmp_path):
     """A resumed run replays the logged trials with their observations again (recognition needs
     the silhouette), and finishes with the same trial log as an uninterrupted run."""
-    cfg = experiment_config("2", "mechanical", iterations=[3], baseline_iterations=0, object_indices=[0, 5, 9],
-                            policy="designed")
+    cfg = experiment_config(
+        "2", "mechanical", iterations=[3], baseline_iterations=0, object_indices=[0, 5, 9], policy="designed"
+    )
     run_experiment(cfg, world_factory("mechanical"), tmp_path / "a", progress=False, figures=False)
     lines = (tmp_path / "a" / "trials.csv").read_text().splitlines(keepends=True)
     (tmp_path / "b").mkdir()

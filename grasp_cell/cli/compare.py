@@ -23,12 +23,24 @@ def cmd_compare(args: argparse.Namespace) -> int:
         policies = tuple(p.strip() for p in args.policies.split(",") if p.strip())
         if len(policies) < 2:
             raise ConfigError(f"--policies {args.policies!r}: name at least two, comma-separated")
-    cfg = experiment_config(args.number, args.backend, sessions=args.sessions,
-                            iterations=None if args.iterations is None else parse_iterations(args.iterations))
+    cfg = experiment_config(
+        args.number,
+        args.backend,
+        sessions=args.sessions,
+        iterations=None if args.iterations is None else parse_iterations(args.iterations),
+    )
     out = args.out or f"out/compare{args.number}{'-ablation' if args.ablation else ''}-{args.backend}"
-    res = comparison.compare_policies(cfg, world_factory(args.backend), out, policies, seeds=args.seeds,
-                                      run_seed=args.seed, workers=args.workers, backend_name=args.backend,
-                                      progress=not args.no_progress)
+    res = comparison.compare_policies(
+        cfg,
+        world_factory(args.backend),
+        out,
+        policies,
+        seeds=args.seeds,
+        run_seed=args.seed,
+        workers=args.workers,
+        backend_name=args.backend,
+        progress=not args.no_progress,
+    )
     print(comparison.comparison_markdown(res))
     print(f"wrote {out}/comparison.md, .json, .csv, .png")
     return 0
@@ -45,26 +57,50 @@ def cmd_claims(args: argparse.Namespace) -> int:
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``compare`` and ``claims``."""
-    p = subparsers.add_parser("compare", help="section 5.4's designed policy against the learner and s5 "
-                              "(or its ablation) on an experiment, same seeds and trials")
+    p = subparsers.add_parser(
+        "compare",
+        help="section 5.4's designed policy against the learner and s5 "
+        "(or its ablation) on an experiment, same seeds and trials",
+    )
     p.add_argument("number", choices=list(EXPERIMENTS), help="the experiment (registry key)")
-    p.add_argument("--ablation", action="store_true",
-                   help="compare designed with each of its four parts switched off instead")
-    p.add_argument("--policies", metavar="A,B,...", default=None,
-                   help="the policies, the first compared with each other (default designed,learner,heuristic)")
-    p.add_argument("--sessions", metavar="N", type=positive, default=None, help="sessions (default the experiment's)")
+    p.add_argument(
+        "--ablation",
+        action="store_true",
+        help="compare designed with each of its four parts switched off instead",
+    )
+    p.add_argument(
+        "--policies",
+        metavar="A,B,...",
+        default=None,
+        help="the policies, the first compared with each other (default designed,learner,heuristic)",
+    )
+    p.add_argument(
+        "--sessions", metavar="N", type=positive, default=None, help="sessions (default the experiment's)"
+    )
     p.add_argument("--iterations", metavar="N[,N...]", default=None, help="iterations per session")
-    p.add_argument("--seeds", metavar="N", type=positive, default=10, help="independent repetitions (default 10)")
+    p.add_argument(
+        "--seeds", metavar="N", type=positive, default=10, help="independent repetitions (default 10)"
+    )
     p.add_argument("--seed", metavar="S", type=seed_arg, default=0, help="the run's seed (default 0)")
-    p.add_argument("--backend", choices=WORLDS, default="mechanical",
-                   help="mechanical: the Appendix A model (default, fast); cell: the MuJoCo workcell")
+    p.add_argument(
+        "--backend",
+        choices=WORLDS,
+        default="mechanical",
+        help="mechanical: the Appendix A model (default, fast); cell: the MuJoCo workcell",
+    )
     p.add_argument("--workers", metavar="N", type=positive, default=1, help="worker processes (default 1)")
     p.add_argument("--out", metavar="DIR", default=None, help="output folder; rerun to resume")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_compare)
-    c = subparsers.add_parser("claims", help="the paper's claims with ours (95%% CI) beside them, "
-                              "from a reproduce folder")
+    c = subparsers.add_parser(
+        "claims", help="the paper's claims with ours (95%% CI) beside them, from a reproduce folder"
+    )
     c.add_argument("dir", metavar="DIR", help="a grasp-cell reproduce output folder")
-    c.add_argument("--study-seeds", metavar="N", type=positive, default=None,
-                   help="study seeds for Tables 1, 4, 5 (default: the folder's --seeds)")
+    c.add_argument(
+        "--study-seeds",
+        metavar="N",
+        type=positive,
+        default=None,
+        help="study seeds for Tables 1, 4, 5 (default: the folder's --seeds)",
+    )
     c.set_defaults(func=cmd_claims)

@@ -29,7 +29,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=seed_arg, default=0, metavar="N", help="trial seed (default 0)")
     p.add_argument("--policy", metavar="NAME|module:Class",
                    help="grasp policy: s1..s5 (heuristics), learner (section 3.7, with --memory), "
-                   "heuristic (the learner's s5 path), or your own class by import path (default s5)")
+                   "heuristic (the learner's s5 path), designed (section 5.4; designed-no-knowledge, -no-search, "
+                   "-no-memory, -no-recognition), or your own class by import path (default s5)")
     p.add_argument("--strategy", metavar="s1..s5", help="heuristic strategy (the same as --policy s1..s5)")
     p.add_argument("--memory", type=Path, metavar="MEMORY.json",
                    help="load the learner's stored grasps from this file (with --policy learner)")

@@ -53,8 +53,18 @@ from grasp_cell.learning import Ranges
 from grasp_cell.study import tables as study
 from grasp_cell.trial import GraspProposal, Observation, TrialRecord
 
-__all__ = ["DESIGNED_FORMAT", "PARTS", "DesignedConfig", "DesignedPolicy", "ObjectModel",
-           "descriptor", "descriptor_distance", "designed_policy", "embedded_ranges", "search_lines"]
+__all__ = [
+    "DESIGNED_FORMAT",
+    "PARTS",
+    "DesignedConfig",
+    "DesignedPolicy",
+    "ObjectModel",
+    "descriptor",
+    "descriptor_distance",
+    "designed_policy",
+    "embedded_ranges",
+    "search_lines",
+]
 
 DESIGNED_FORMAT = "grasp_cell.designed"
 #: The four parts of section 5.4, in the paper's order.
@@ -95,8 +105,11 @@ class DesignedConfig:
 
 
 @functools.lru_cache(maxsize=8)
-def embedded_ranges(study_config: StudyConfig = StudyConfig(), learning_config: LearningConfig = LearningConfig(),
-                    coverage: float = 0.9) -> Ranges:
+def embedded_ranges(
+    study_config: StudyConfig = StudyConfig(),
+    learning_config: LearningConfig = LearningConfig(),
+    coverage: float = 0.9,
+) -> Ranges:
     """Acceptable (a1, a2, d9) ranges from the section 2 study: per parameter, the central
     ``coverage`` quantile range of the study's grasps graded >= ``store_grade`` by Appendix A,
     over all five strategies (so the ranges are not just s5's sampling spread). Cached per
@@ -124,8 +137,9 @@ def _union(a: Ranges, qs: list[tuple[float, float, float]]) -> Ranges:
     if not qs:
         return a
     q = np.asarray(qs, float)
-    return Ranges(tuple(np.minimum(a.low, q.min(axis=0)).tolist()),
-                  tuple(np.maximum(a.high, q.max(axis=0)).tolist()))
+    return Ranges(
+        tuple(np.minimum(a.low, q.min(axis=0)).tolist()), tuple(np.maximum(a.high, q.max(axis=0)).tolist())
+    )
 
 
 # ---- recognition ----------------------------------------------------------------------------------
@@ -165,14 +179,21 @@ class ObjectModel:
     failed: list[tuple[float, float, float]] = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"signature": [float(v) for v in self.signature], "seen": self.seen,
-                "failed": [list(q) for q in self.failed], "memory": self.memory.to_dict()}
+        return {
+            "signature": [float(v) for v in self.signature],
+            "seen": self.seen,
+            "failed": [list(q) for q in self.failed],
+            "memory": self.memory.to_dict(),
+        }
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], source: str) -> ObjectModel:
-        return cls(signature=np.asarray(data["signature"], float),
-                   memory=learning.Memory.from_dict(data["memory"], source), seen=int(data["seen"]),
-                   failed=[tuple(float(v) for v in q) for q in data["failed"]])
+        return cls(
+            signature=np.asarray(data["signature"], float),
+            memory=learning.Memory.from_dict(data["memory"], source),
+            seen=int(data["seen"]),
+            failed=[tuple(float(v) for v in q) for q in data["failed"]],
+        )
 
 
 # ---- structured search ----------------------------------------------------------------------------
@@ -208,8 +229,9 @@ def search_lines(sil: vision.Silhouette, cfg: DesignedConfig) -> Iterator[tuple[
             return
 
 
-def line_grasp(sil: vision.Silhouette, origin: np.ndarray, direction: np.ndarray, side: int
-               ) -> tuple[int, int] | None:
+def line_grasp(
+    sil: vision.Silhouette, origin: np.ndarray, direction: np.ndarray, side: int
+) -> tuple[int, int] | None:
     """Boundary indices (p1, p2) where the line meets the boundary both ways from ``origin``;
     p1 is the end on the ``side`` of the main axis (the side (f1, f2) locate p1 on)."""
     ia, ib = vision.ray_to_boundary(sil, origin, direction), vision.ray_to_boundary(sil, origin, -direction)
@@ -228,12 +250,24 @@ class DesignedPolicy(GraspPolicy):
 
     replay_needs_observation = True
 
-    def __init__(self, config: LearningConfig = LearningConfig(), *, knowledge: bool = True,
-                 search: bool = True, memory: bool = True, recognition: bool = True,
-                 design: DesignedConfig = DesignedConfig(), study_config: StudyConfig = StudyConfig()) -> None:
+    def __init__(
+        self,
+        config: LearningConfig = LearningConfig(),
+        *,
+        knowledge: bool = True,
+        search: bool = True,
+        memory: bool = True,
+        recognition: bool = True,
+        design: DesignedConfig = DesignedConfig(),
+        study_config: StudyConfig = StudyConfig(),
+    ) -> None:
         self.config, self.design = config, design
-        self.parts = {"knowledge": bool(knowledge), "search": bool(search), "memory": bool(memory),
-                      "recognition": bool(recognition)}
+        self.parts = {
+            "knowledge": bool(knowledge),
+            "search": bool(search),
+            "memory": bool(memory),
+            "recognition": bool(recognition),
+        }
         off = [p for p in PARTS if not self.parts[p]]
         self.name = "designed" + "".join(f"-no-{p}" for p in off)
         self.embedded = embedded_ranges(study_config, config, design.coverage) if knowledge else None
@@ -257,8 +291,9 @@ class DesignedPolicy(GraspPolicy):
 
     def recognise(self, obs: Observation) -> tuple[int | None, np.ndarray]:
         """(index of the matching object model or None for a new object, the signature)."""
-        sig = descriptor(obs.silhouette, obs.kit.m_per_px, self.design.signature_bins,
-                         self.design.signature_harmonics)
+        sig = descriptor(
+            obs.silhouette, obs.kit.m_per_px, self.design.signature_bins, self.design.signature_harmonics
+        )
         if not self.parts["recognition"]:
             return (0 if self.objects else None), sig
         best, best_d = None, math.inf
@@ -292,13 +327,28 @@ class DesignedPolicy(GraspPolicy):
             if q is None or self._predicted_poor(model, q):
                 continue
             m = mem.match(q)
-            mid, box, exp = (m.example_id, m.box, m.expected_grade) if m else (e.id, max(self.config.box_sizes), e.average)
-            return GraspProposal(path=PATH_STORED, f1=e.f1, f2=e.f2, p1=pts[0], p2=pts[1], quality=q,
-                                 matched_id=mid, match_box=box, expected_grade=exp, source_id=e.id)
+            mid, box, exp = (
+                (m.example_id, m.box, m.expected_grade)
+                if m
+                else (e.id, max(self.config.box_sizes), e.average)
+            )
+            return GraspProposal(
+                path=PATH_STORED,
+                f1=e.f1,
+                f2=e.f2,
+                p1=pts[0],
+                p2=pts[1],
+                quality=q,
+                matched_id=mid,
+                match_box=box,
+                expected_grade=exp,
+                source_id=e.id,
+            )
         return None
 
-    def _candidates(self, obs: Observation, rng: np.random.Generator
-                    ) -> Iterator[tuple[str, tuple[int, int] | None, float, float]]:
+    def _candidates(
+        self, obs: Observation, rng: np.random.Generator
+    ) -> Iterator[tuple[str, tuple[int, int] | None, float, float]]:
         """(path, points, f1 [px], f2 [rad]) in search order, or s5 draws without the search."""
         sil, kit = obs.silhouette, obs.kit
         if self.parts["search"]:
@@ -337,28 +387,40 @@ class DesignedPolicy(GraspPolicy):
             prop = GraspProposal(path=path, f1=f1, f2=f2, p1=pts[0], p2=pts[1], quality=q, candidates=n)
             if ranges.contains(q):
                 return prop
-            first = first or GraspProposal(path=PATH_FALLBACK, f1=f1, f2=f2, p1=pts[0], p2=pts[1],
-                                           quality=q, candidates=n)
+            first = first or GraspProposal(
+                path=PATH_FALLBACK, f1=f1, f2=f2, p1=pts[0], p2=pts[1], quality=q, candidates=n
+            )
         if first is not None:
             return first
         kit = obs.kit
-        return learning.heuristic_grasp(obs.silhouette, kit.locate, kit.quality, kit.propose_s5, rng,
-                                        path=PATH_FALLBACK, max_tries=self.config.max_heuristic_tries,
-                                        drawn=n, feasible=kit.feasible)
+        return learning.heuristic_grasp(
+            obs.silhouette,
+            kit.locate,
+            kit.quality,
+            kit.propose_s5,
+            rng,
+            path=PATH_FALLBACK,
+            max_tries=self.config.max_heuristic_tries,
+            drawn=n,
+            feasible=kit.feasible,
+        )
 
     # -- learning --
 
-    def update(self, obs: Observation | None, proposal: GraspProposal, record: TrialRecord
-               ) -> dict[str, Any]:
+    def update(self, obs: Observation | None, proposal: GraspProposal, record: TrialRecord) -> dict[str, Any]:
         """Attach the outcome to the recognised object (a new model for a new object)."""
         if obs is None or obs.silhouette is None:
             if obs is None:
-                raise ConfigError(f"policy {self.name!r} learns from observations: replay it with "
-                                  "observe= (grasp_cell.experiments.runner.replay_policy)")
+                raise ConfigError(
+                    f"policy {self.name!r} learns from observations: replay it with "
+                    "observe= (grasp_cell.experiments.runner.replay_policy)"
+                )
             return {"n_examples": len(self._examples())}
         k, sig = self.recognise(obs)
         if k is None:
-            self.objects.append(ObjectModel(signature=sig, memory=learning.Memory(config=self.config), seen=0))
+            self.objects.append(
+                ObjectModel(signature=sig, memory=learning.Memory(config=self.config), seen=0)
+            )
             k = len(self.objects) - 1
         model = self.objects[k]
         model.signature = (model.signature * model.seen + sig) / (model.seen + 1)
@@ -367,20 +429,33 @@ class DesignedPolicy(GraspPolicy):
         if self.parts["memory"]:
             a1, a2, d9, f1, f2 = outcome_values(proposal, record)
             q = None if None in (a1, a2, d9) else (a1, a2, d9)
-            upd = model.memory.record(grade=float(record.grade), quality=q, f1=f1, f2=f2,
-                                      matched_id=proposal.matched_id if proposal.path == PATH_STORED else None,
-                                      match_box=proposal.match_box)
+            upd = model.memory.record(
+                grade=float(record.grade),
+                quality=q,
+                f1=f1,
+                f2=f2,
+                matched_id=proposal.matched_id if proposal.path == PATH_STORED else None,
+                match_box=proposal.match_box,
+            )
             if q is not None and record.grade < self.config.success_grade:
                 model.failed.append(q)
-        return {"stored_example": upd.stored, "removed_example": upd.removed,
-                "n_examples": len(self._examples())}
+        return {
+            "stored_example": upd.stored,
+            "removed_example": upd.removed,
+            "n_examples": len(self._examples()),
+        }
 
     # -- state --
 
     def state(self) -> dict[str, Any] | None:
-        return {"format": DESIGNED_FORMAT, "version": 1, "policy": self.name,
-                "design": asdict(self.design),
-                "ranges": asdict(self.ranges()), "objects": [o.to_dict() for o in self.objects]}
+        return {
+            "format": DESIGNED_FORMAT,
+            "version": 1,
+            "policy": self.name,
+            "design": asdict(self.design),
+            "ranges": asdict(self.ranges()),
+            "objects": [o.to_dict() for o in self.objects],
+        }
 
     def save(self, path: str | Path) -> None:
         buf = io.StringIO()

@@ -37,7 +37,14 @@ from grasp_cell.grasping.designed import embedded_ranges
 from grasp_cell.learning import Memory
 from grasp_cell.study import compare, tables as study
 
-__all__ = ["Claim", "append_to_report", "claims_markdown", "experiment_claims", "study_claims", "write_claims"]
+__all__ = [
+    "Claim",
+    "append_to_report",
+    "claims_markdown",
+    "experiment_claims",
+    "study_claims",
+    "write_claims",
+]
 
 DEG = 180.0 / math.pi
 SCALE = (DEG, DEG, 100.0)  # a1, a2 [deg], d9 [%]
@@ -106,22 +113,35 @@ def study_claims(config: StudyConfig, seeds: int) -> list[Claim]:
     """Tables 1, 4 and 5 at ``seeds`` study seeds (config.seed, config.seed + 1, ...)."""
     per = [_study_seed(replace(config, seed=config.seed + k)) for k in range(seeds)]
     col = {k: [p[k] for p in per] for k in per[0]}
-    out = [_claim("Table 1", f"{n} mean grade", study.PAPER_TABLE1[n][0], col[f"{n}_mean"])
-           for n in ("s1", "s2", "s3", "s4", "s5")]
+    out = [
+        _claim("Table 1", f"{n} mean grade", study.PAPER_TABLE1[n][0], col[f"{n}_mean"])
+        for n in ("s1", "s2", "s3", "s4", "s5")
+    ]
     out.append(_claim("Table 1", "s5 grasps graded >= 80 [%]", study.PAPER_TABLE1["s5"][2], col["s5_prob80"]))
     out.append(_claim("Table 1", "s5 better than s4 (mean difference)", 0.0, col["s5_minus_s4"], target=True))
     first_a2 = sum(col["t4_first_is_a2sq"])
     binned, poly = ci95(col["t4_a2_binned"]), ci95(col["t4_a2_poly"])
-    reason = (f"a2 carries more than its polynomial shows: the mean grade of its 10-degree bins explains "
-              f"R^2 = {binned[0]:.2f} ± {binned[1]:.2f}, its terms a2, a2^2, a2^3 together only "
-              f"{poly[0]:.2f} ± {poly[1]:.2f}; Appendix A's grade is a step at the friction cone "
-              f"({ci95(col['zero_share'])[0]:.0f} % of the s5 grasps grade 0), which no low-order "
-              f"polynomial fits. a2^2 was the first variable in {first_a2:.0f} of {seeds} seeds.")
-    out.append(_claim("Table 4", "R^2 of the first variable (paper: a2^2)", study.PAPER_TABLE4[0][1],
-                      col["t4_first"], reason=reason))
+    reason = (
+        f"a2 carries more than its polynomial shows: the mean grade of its 10-degree bins explains "
+        f"R^2 = {binned[0]:.2f} ± {binned[1]:.2f}, its terms a2, a2^2, a2^3 together only "
+        f"{poly[0]:.2f} ± {poly[1]:.2f}; Appendix A's grade is a step at the friction cone "
+        f"({ci95(col['zero_share'])[0]:.0f} % of the s5 grasps grade 0), which no low-order "
+        f"polynomial fits. a2^2 was the first variable in {first_a2:.0f} of {seeds} seeds."
+    )
+    out.append(
+        _claim(
+            "Table 4",
+            "R^2 of the first variable (paper: a2^2)",
+            study.PAPER_TABLE4[0][1],
+            col["t4_first"],
+            reason=reason,
+        )
+    )
     out.append(_claim("Table 4", "R^2 of the full model", study.PAPER_FULL_R2, col["t4_full"]))
     out.append(_claim("Table 5", "prediction quality of (a2, d9)", study.PAPER_TABLE5[0][1], col["t5_a2_d9"]))
-    out.append(_claim("Table 5", "prediction quality of (a1, a2, d9)", study.PAPER_TRIPLET, col["t5_triplet"]))
+    out.append(
+        _claim("Table 5", "prediction quality of (a1, a2, d9)", study.PAPER_TRIPLET, col["t5_triplet"])
+    )
     return out
 
 
@@ -130,7 +150,9 @@ def study_claims(config: StudyConfig, seeds: int) -> list[Claim]:
 
 def _unit_stats(rows: list[dict[str, Any]]) -> dict[tuple[int, str], dict[str, Any]]:
     """Per (seed, kind): grades per iteration of the first session and per object."""
-    by: dict[tuple[int, str], dict[str, Any]] = defaultdict(lambda: {"its": defaultdict(list), "obj": defaultdict(list)})
+    by: dict[tuple[int, str], dict[str, Any]] = defaultdict(
+        lambda: {"its": defaultdict(list), "obj": defaultdict(list)}
+    )
     for r in rows:
         if r["session"] != 0:
             continue
@@ -140,7 +162,9 @@ def _unit_stats(rows: list[dict[str, Any]]) -> dict[tuple[int, str], dict[str, A
     return by
 
 
-def _gains(rows: list[dict[str, Any]], success_grade: float) -> tuple[list[float], list[float], dict[str, list[float]], dict[str, list[float]]]:
+def _gains(
+    rows: list[dict[str, Any]], success_grade: float
+) -> tuple[list[float], list[float], dict[str, list[float]], dict[str, list[float]]]:
     """Per seed: last-five grade and success gains over the baseline (first session); per object:
     the success gain and the baseline's success."""
     st = _unit_stats(rows)
@@ -179,10 +203,36 @@ def _d9_origins(rows: list[dict[str, Any]], limit: float) -> dict[str, int]:
     """Objects whose trials stored an example with d9 above ``limit`` (fraction), counted."""
     out: dict[str, int] = defaultdict(int)
     for r in rows:
-        if r["kind"] == KIND_LEARN and r["session"] == 0 and r["stored_example"] is not None \
-                and r["d9"] is not None and r["d9"] > limit:
+        if (
+            r["kind"] == KIND_LEARN
+            and r["session"] == 0
+            and r["stored_example"] is not None
+            and r["d9"] is not None
+            and r["d9"] > limit
+        ):
             out[r["object"]] += 1
     return dict(sorted(out.items(), key=lambda kv: -kv[1]))
+
+
+def _d9_reason(mems: list[Memory], rows: list[dict[str, Any]], d9_max: list[float]) -> str:
+    """Table 2's d9 maximum: the examples' own hull, the Portion margin on top, where they came from."""
+    with_ex = [(m, v) for m, v in zip(mems, d9_max) if m.examples]
+    hull = ci95([_hull(m)[1][2] for m, _ in with_ex])
+    margin = ci95([v - _hull(m)[1][2] for m, v in with_ex])
+    good = ci95([float(m.n_good) for m in mems])
+    limit = PAPER_TABLE2["d9"][1]
+    above = sum(int(np.sum(np.array([e.d9 for e in m.examples]) * 100.0 > limit)) for m in mems)
+    total = sum(len(m.examples) for m in mems)
+    origins = _d9_origins(rows, limit / 100.0)
+    top = ", ".join(f"{o} {n}" for o, n in list(origins.items())[:5])
+    return (
+        f"the range is the stored examples' own hull: their largest d9 is {hull[0]:.0f} ± {hull[1]:.0f} %, "
+        f"and section 3.7.3's Portion margin adds {margin[0]:.1f} ± {margin[1]:.1f} points (n = "
+        f"{good[0]:.0f} "
+        f"good trials). {above} of the {total} final examples lie above the paper's {limit:g} %; the trials "
+        f"that stored such examples were on: {top or 'none'} (all seeds). Each was graded >= 95: grasps far "
+        "from the centre of mass, in units of h1 (the short half-length), that held in our cell."
+    )
 
 
 def _table2_claims(folder: Path, rows: list[dict[str, Any]]) -> list[Claim]:
@@ -196,19 +246,24 @@ def _table2_claims(folder: Path, rows: list[dict[str, Any]]) -> list[Claim]:
             vals = [(r.low if j == 0 else r.high)[i] * SCALE[i] for r in ranges]
             reason = ""
             if name == "d9" and side == "max":
-                hull = ci95([_hull(m)[1][2] for m in mems if m.examples])
-                origins = _d9_origins(rows, PAPER_TABLE2["d9"][1] / 100.0)
-                top = ", ".join(f"{o} {n}" for o, n in list(origins.items())[:5])
-                good = ci95([float(m.n_good) for m in mems])
-                reason = (f"the stored examples themselves reach d9 = {hull[0]:.0f} ± {hull[1]:.0f} %; the rest is "
-                          f"section 3.7.3's margin Portion = exp(-n/10) of the gap to +100 % (n = "
-                          f"{good[0]:.0f} ± {good[1]:.0f} good trials). Examples stored above the paper's "
-                          f"14 % came from: {top or 'none'} (count over seeds): off-centre grasps that held "
-                          "on these objects in our cell.")
-            out.append(_claim("Table 2", f"learned {name} {side} [{'%' if name == 'd9' else 'deg'}]",
-                              PAPER_TABLE2[name][j], vals, reason=reason))
-    out.append(_claim("Section 4.2", "stored examples at the end of Experiment 2", 52.0,
-                      [float(len(m.examples)) for m in mems]))
+                reason = _d9_reason(mems, rows, vals)
+            out.append(
+                _claim(
+                    "Table 2",
+                    f"learned {name} {side} [{'%' if name == 'd9' else 'deg'}]",
+                    PAPER_TABLE2[name][j],
+                    vals,
+                    reason=reason,
+                )
+            )
+    out.append(
+        _claim(
+            "Section 4.2",
+            "stored examples at the end of Experiment 2",
+            52.0,
+            [float(len(m.examples)) for m in mems],
+        )
+    )
     return out
 
 
@@ -217,7 +272,7 @@ def _table3_claims(mems: list[Memory], study_cfg: StudyConfig) -> list[Claim]:
         return []
     q, g = compare.study_grasps(study_cfg)
     per = [compare.table3_rows(m, q, g) for m in mems]
-    top = (np.rint(g) >= 96)
+    top = np.rint(g) >= 96
     out_of: dict[str, list[float]] = {n: [] for n in QUALITY}
     for m in mems:
         r = m.ranges()
@@ -226,16 +281,30 @@ def _table3_claims(mems: list[Memory], study_cfg: StudyConfig) -> list[Claim]:
     emb = embedded_ranges(study_cfg)
     emb_out = 100.0 * np.mean([not emb.contains(tuple(x)) for x in q[top]])
     parts = "; ".join(f"{n} {ci95(v)[0]:.0f} ± {ci95(v)[1]:.0f} %" for n, v in out_of.items())
-    reason = (f"of the model's 96-100 grasps, outside each learned range: {parts}. The embedded ranges "
-              f"the designed policy derives from the study itself rule out {emb_out:.0f} %: the ranges "
-              "Experiment 2 learned and the mechanical model disagree about which grasps are good.")
+    reason = (
+        f"of the model's 96-100 grasps, outside each learned range: {parts}. The embedded ranges "
+        f"the designed policy derives from the study itself rule out {emb_out:.0f} %: the ranges "
+        "Experiment 2 learned and the mechanical model disagree about which grasps are good."
+    )
     out = []
     for k, row in enumerate(per[0]):
-        out.append(_claim("Table 3", f"{row['range']}: not acceptable [%]",
-                          compare.PAPER_TABLE3[row["range"]][0], [p[k]["not_acceptable"] for p in per],
-                          reason=reason if row["range"] == "96-100" else ""))
-    out.append(_claim("Table 3", "96-100: matched within 5 [%]", compare.PAPER_TABLE3["96-100"][2],
-                      [p[-1]["diff5"] for p in per]))
+        out.append(
+            _claim(
+                "Table 3",
+                f"{row['range']}: not acceptable [%]",
+                compare.PAPER_TABLE3[row["range"]][0],
+                [p[k]["not_acceptable"] for p in per],
+                reason=reason if row["range"] == "96-100" else "",
+            )
+        )
+    out.append(
+        _claim(
+            "Table 3",
+            "96-100: matched within 5 [%]",
+            compare.PAPER_TABLE3["96-100"][2],
+            [p[-1]["diff5"] for p in per],
+        )
+    )
     return out
 
 
@@ -246,17 +315,28 @@ def experiment_claims(folder: Path, key: str, learning: LearningConfig = Learnin
         return []
     rows = read_trials(csv)
     g, s, obj_gain, obj_base = _gains(rows, learning.success_grade)
-    room = sorted(((o, float(np.mean(v)), float(np.mean(obj_base[o]))) for o, v in obj_gain.items()),
-                  key=lambda t: t[1])
+    room = sorted(
+        ((o, float(np.mean(v)), float(np.mean(obj_base[o]))) for o, v in obj_gain.items()), key=lambda t: t[1]
+    )
     low = ", ".join(f"{o} {gain:+.0f} (baseline {b:.0f} %)" for o, gain, b in room[:4])
     near = [o for o, _, b in room if b >= 80.0]
-    reason = (f"per object (success gain, baseline success): lowest {low}. {len(near)} of {len(room)} objects "
-              f"already succeed >= 80 % in the baseline ({', '.join(near) or 'none'}), so they leave "
-              "under 20 points of room.")
+    reason = (
+        f"per object (success gain, baseline success): lowest {low}. {len(near)} of {len(room)} objects "
+        f"already succeed >= 80 % in the baseline ({', '.join(near) or 'none'}), so they leave "
+        "under 20 points of room."
+    )
     where = f"Experiment {key}"
-    return [_claim(where, "grade gain over the baseline (last 5 iterations)", 10.0, g, target=True),
-            _claim(where, "success gain over the baseline [points]", 20.0, s, target=True,
-                   reason=reason if key == "2" else "")]
+    return [
+        _claim(where, "grade gain over the baseline (last 5 iterations)", 10.0, g, target=True),
+        _claim(
+            where,
+            "success gain over the baseline [points]",
+            20.0,
+            s,
+            target=True,
+            reason=reason if key == "2" else "",
+        ),
+    ]
 
 
 # ---- the report -----------------------------------------------------------------------------------
@@ -268,20 +348,30 @@ def claims_markdown(claims: list[Claim]) -> str:
     for c in claims:
         ours = "–" if not math.isfinite(c.mean) else f"{c.mean:.3g} ± {c.ci:.2g}"
         paper = f"≥ {c.paper:g}" if c.target else f"{c.paper:g}"
-        lines.append(f"| {c.where} | {c.what} | {paper} | {ours} | {c.n} | {'**yes**' if c.differs else 'no'} |")
+        lines.append(
+            f"| {c.where} | {c.what} | {paper} | {ours} | {c.n} | {'**yes**' if c.differs else 'no'} |"
+        )
     why = [c for c in claims if c.reason]
     if why:
         lines += ["", "Measured diagnoses (given whether or not the claim differs at these seeds):", ""]
-        lines += [f"- **{c.where}, {c.what}** ({'differs' if c.differs else 'within our CI'}): {c.reason}"
-                  for c in why]
+        lines += [
+            f"- **{c.where}, {c.what}** ({'differs' if c.differs else 'within our CI'}): {c.reason}"
+            for c in why
+        ]
     rest = [c for c in claims if c.differs and not c.reason]
     if rest:
-        lines += ["", "Differences without a measured reason yet: " + "; ".join(f"{c.where} {c.what}" for c in rest) + "."]
+        lines += [
+            "",
+            "Differences without a measured reason yet: "
+            + "; ".join(f"{c.where} {c.what}" for c in rest)
+            + ".",
+        ]
     return "\n".join(lines)
 
 
-def write_claims(folder: str | Path, *, study_seeds: int | None = None, study_config: StudyConfig | None = None
-                 ) -> str:
+def write_claims(
+    folder: str | Path, *, study_seeds: int | None = None, study_config: StudyConfig | None = None
+) -> str:
     """claims.md and claims.json for a reproduce folder; returns the Markdown."""
     folder = Path(folder)
     state_file = folder / "reproduce.json"
@@ -295,8 +385,14 @@ def write_claims(folder: str | Path, *, study_seeds: int | None = None, study_co
         if sizes.get("study_grasps_per_object"):
             study_config = replace(study_config, grasps_per_object=int(sizes["study_grasps_per_object"]))
     seeds = study_seeds or int(params.get("seeds", 1))
-    e_seeds = sorted({r["seed_index"] for k in ("1", "2") if (folder / f"experiment{k}" / "trials.csv").exists()
-                      for r in read_trials(folder / f"experiment{k}" / "trials.csv")})
+    e_seeds = sorted(
+        {
+            r["seed_index"]
+            for k in ("1", "2")
+            if (folder / f"experiment{k}" / "trials.csv").exists()
+            for r in read_trials(folder / f"experiment{k}" / "trials.csv")
+        }
+    )
     claims = study_claims(study_config, seeds)
     for key in ("1", "2"):
         claims += experiment_claims(folder / f"experiment{key}", key)
@@ -305,10 +401,15 @@ def write_claims(folder: str | Path, *, study_seeds: int | None = None, study_co
         rows = read_trials(e2 / "trials.csv")
         claims += _table2_claims(e2, rows)
         claims += _table3_claims(_memories(e2), study_config)
-    text = (f"Claims of the paper beside ours: experiments on the {params.get('backend', 'given')} backend with "
-            f"{len(e_seeds)} seed(s), the section 2 study with {seeds} seed(s).\n\n" + claims_markdown(claims))
+    text = (
+        f"Claims of the paper beside ours: experiments on the {params.get('backend', 'given')} backend with "
+        f"{len(e_seeds)} seed(s), the section 2 study with {seeds} seed(s).\n\n" + claims_markdown(claims)
+    )
     write_atomic(folder / "claims.md", text + "\n")
-    write_atomic(folder / "claims.json", json.dumps([c.__dict__ | {"differs": c.differs} for c in claims], indent=1) + "\n")
+    write_atomic(
+        folder / "claims.json",
+        json.dumps([c.__dict__ | {"differs": c.differs} for c in claims], indent=1) + "\n",
+    )
     return text
 
 

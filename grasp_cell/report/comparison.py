@@ -37,15 +37,31 @@ from grasp_cell.experiments.results import read_trials
 from grasp_cell.experiments.runner import WorldFactory, run_experiment
 from grasp_cell.experiments.summary import KIND_LEARN, ci95
 
-__all__ = ["ABLATION", "COMPARED", "compare_policies", "compare_runs", "comparison_markdown", "per_seed", "policy_stats",
-           "reproduce_comparisons", "run_policies",
-           "seed_curves", "tests_against", "trials_to_rate"]
+__all__ = [
+    "ABLATION",
+    "COMPARED",
+    "compare_policies",
+    "compare_runs",
+    "comparison_markdown",
+    "per_seed",
+    "policy_stats",
+    "reproduce_comparisons",
+    "run_policies",
+    "seed_curves",
+    "tests_against",
+    "trials_to_rate",
+]
 
 #: The issue's comparison: the designed system, the paper's learner, the s5 baseline.
 COMPARED = ("designed", "learner", "heuristic")
 #: The ablation of section 5.4's four parts.
-ABLATION = ("designed", "designed-no-knowledge", "designed-no-search", "designed-no-memory",
-            "designed-no-recognition")
+ABLATION = (
+    "designed",
+    "designed-no-knowledge",
+    "designed-no-search",
+    "designed-no-memory",
+    "designed-no-recognition",
+)
 MEASURES = ("first5_grade", "first5_success", "last5_grade", "last5_success")
 
 
@@ -55,7 +71,8 @@ def seed_curves(rows: Sequence[dict[str, Any]]) -> dict[int, list[list[float]]]:
     for r in rows:
         if r["kind"] == KIND_LEARN:
             by.setdefault(r["seed_index"], {}).setdefault((r["session"], r["iteration"]), []).append(
-                (r["position"], float(r["grade"])))
+                (r["position"], float(r["grade"]))
+            )
     return {k: [[g for _, g in sorted(v[key])] for key in sorted(v)] for k, v in sorted(by.items())}
 
 
@@ -70,14 +87,15 @@ def trials_to_rate(grades: Sequence[float], success_grade: float, window: int, r
     return int(hit[0] + window) if len(hit) else len(ok) + 1
 
 
-def per_seed(rows: Sequence[dict[str, Any]], experiment: ExperimentConfig, success_grade: float
-             ) -> dict[str, list[float]]:
+def per_seed(
+    rows: Sequence[dict[str, Any]], experiment: ExperimentConfig, success_grade: float
+) -> dict[str, list[float]]:
     """Each measure of the module doc, one value per seed."""
     out: dict[str, list[float]] = {m: [] for m in (*MEASURES, "trials_to_90", "first_session_trials")}
     first_n = experiment.iterations[0]
     window = 2 * len(experiment.objects)
     for its in seed_curves(rows).values():
-        first, last = its[:min(5, first_n)], its[-5:]
+        first, last = its[: min(5, first_n)], its[-5:]
         for name, part in (("first5", first), ("last5", last)):
             g = np.concatenate(part)
             out[f"{name}_grade"].append(float(g.mean()))
@@ -93,8 +111,12 @@ def policy_stats(values: dict[str, list[float]]) -> dict[str, Any]:
     res: dict[str, Any] = {m: dict(zip(("mean", "ci95"), ci95(values[m]))) for m in MEASURES}
     t90 = np.asarray(values["trials_to_90"])
     reached = t90 <= np.asarray(values["first_session_trials"])
-    res["trials_to_90"] = {"median": float(np.median(t90)), "reached": int(reached.sum()),
-                           "seeds": len(t90), "censored_at": float(values["first_session_trials"][0]) + 1}
+    res["trials_to_90"] = {
+        "median": float(np.median(t90)),
+        "reached": int(reached.sum()),
+        "seeds": len(t90),
+        "censored_at": float(values["first_session_trials"][0]) + 1,
+    }
     return res
 
 
@@ -102,7 +124,12 @@ def tests_against(a: Sequence[float], b: Sequence[float]) -> dict[str, float]:
     """Welch's t and Mann-Whitney U (both two-sided) of a against b; NaN with < 2 values each."""
     a, b = np.asarray(a, float), np.asarray(b, float)
     if len(a) < 2 or len(b) < 2:
-        return {"welch_t": math.nan, "welch_p": math.nan, "mannwhitney_u": math.nan, "mannwhitney_p": math.nan}
+        return {
+            "welch_t": math.nan,
+            "welch_p": math.nan,
+            "mannwhitney_u": math.nan,
+            "mannwhitney_p": math.nan,
+        }
     with warnings.catch_warnings():
         # nearly equal samples (every seed at 100 % success) make scipy warn about precision
         warnings.simplefilter("ignore", RuntimeWarning)
@@ -113,35 +140,83 @@ def tests_against(a: Sequence[float], b: Sequence[float]) -> dict[str, float]:
     return {"welch_t": t, "welch_p": p, "mannwhitney_u": float(u[0]), "mannwhitney_p": float(u[1])}
 
 
-def run_policies(experiment: ExperimentConfig, factory: WorldFactory, out: str | Path, policies: Sequence[str], *,
-                 seeds: int = 1, run_seed: int = 0, workers: int = 1, learning: LearningConfig | None = None,
-                 backend_name: str = "", progress: bool = True) -> tuple[dict[str, list[dict[str, Any]]], int]:
+def run_policies(
+    experiment: ExperimentConfig,
+    factory: WorldFactory,
+    out: str | Path,
+    policies: Sequence[str],
+    *,
+    seeds: int = 1,
+    run_seed: int = 0,
+    workers: int = 1,
+    learning: LearningConfig | None = None,
+    backend_name: str = "",
+    progress: bool = True,
+) -> tuple[dict[str, list[dict[str, Any]]], int]:
     """Run (or resume) each policy's learning sessions into ``out/<policy>/``: the rows by
     policy and the number of trials run now."""
     out, ran = Path(out), 0
     for p in policies:
         cfg = replace(experiment, policy=p, baseline_iterations=0)
-        ran += run_experiment(cfg, factory, out / p, seeds=seeds, run_seed=run_seed, workers=workers,
-                              learning=learning, baseline=False, backend_name=backend_name,
-                              progress=progress, figures=False).trials
+        ran += run_experiment(
+            cfg,
+            factory,
+            out / p,
+            seeds=seeds,
+            run_seed=run_seed,
+            workers=workers,
+            learning=learning,
+            baseline=False,
+            backend_name=backend_name,
+            progress=progress,
+            figures=False,
+        ).trials
     return {p: read_trials(out / p / "trials.csv") for p in policies}, ran
 
 
-def compare_policies(experiment: ExperimentConfig, factory: WorldFactory, out: str | Path,
-                     policies: Sequence[str] = COMPARED, *, seeds: int = 1, run_seed: int = 0,
-                     workers: int = 1, learning: LearningConfig | None = None, backend_name: str = "",
-                     progress: bool = True, title: str = "") -> dict[str, Any]:
+def compare_policies(
+    experiment: ExperimentConfig,
+    factory: WorldFactory,
+    out: str | Path,
+    policies: Sequence[str] = COMPARED,
+    *,
+    seeds: int = 1,
+    run_seed: int = 0,
+    workers: int = 1,
+    learning: LearningConfig | None = None,
+    backend_name: str = "",
+    progress: bool = True,
+    title: str = "",
+) -> dict[str, Any]:
     """Run (or resume) every policy on ``experiment`` and write the comparison into ``out``."""
-    runs, ran = run_policies(experiment, factory, out, policies, seeds=seeds, run_seed=run_seed, workers=workers,
-                             learning=learning, backend_name=backend_name, progress=progress)
-    result = compare_runs(runs, experiment, out, learning=learning, backend_name=backend_name,
-                          run_seed=run_seed, title=title)
+    runs, ran = run_policies(
+        experiment,
+        factory,
+        out,
+        policies,
+        seeds=seeds,
+        run_seed=run_seed,
+        workers=workers,
+        learning=learning,
+        backend_name=backend_name,
+        progress=progress,
+    )
+    result = compare_runs(
+        runs, experiment, out, learning=learning, backend_name=backend_name, run_seed=run_seed, title=title
+    )
     return {**result, "trials_run_now": ran}
 
 
-def compare_runs(runs: dict[str, Sequence[dict[str, Any]]], experiment: ExperimentConfig, out: str | Path, *,
-                 learning: LearningConfig | None = None, backend_name: str = "", run_seed: int = 0,
-                 title: str = "") -> dict[str, Any]:
+def compare_runs(
+    runs: dict[str, Sequence[dict[str, Any]]],
+    experiment: ExperimentConfig,
+    out: str | Path,
+    *,
+    learning: LearningConfig | None = None,
+    backend_name: str = "",
+    run_seed: int = 0,
+    title: str = "",
+) -> dict[str, Any]:
     """The comparison of finished runs (trials.csv rows by policy, the first compared with each
     other): comparison.json/.md/.csv/.png in ``out``. Runs of :func:`run_experiment` with the same
     run seed saw the same placements; their learning rows are used, a baseline's are not."""
@@ -153,20 +228,36 @@ def compare_runs(runs: dict[str, Sequence[dict[str, Any]]], experiment: Experime
     curves = {p: seed_curves(rows) for p, rows in runs.items()}
     ref = policies[0]
     result = {
-        "experiment": experiment.name, "backend": backend_name,
-        "seeds": min(len(v["last5_grade"]) for v in values.values()), "run_seed": run_seed,
-        "objects": list(experiment.objects), "iterations": list(experiment.iterations),
+        "experiment": experiment.name,
+        "backend": backend_name,
+        "seeds": min(len(v["last5_grade"]) for v in values.values()),
+        "run_seed": run_seed,
+        "objects": list(experiment.objects),
+        "iterations": list(experiment.iterations),
         "title": title or f"{experiment.name}: {', '.join(policies)}",
         "policies": {p: policy_stats(values[p]) for p in policies},
         "per_seed": values,
-        "tests": {f"{ref} vs {p}": {m: tests_against(values[ref][m], values[p][m]) for m in ("last5_grade", "last5_success")}
-                  for p in policies[1:]},
+        "tests": {
+            f"{ref} vs {p}": {
+                m: tests_against(values[ref][m], values[p][m]) for m in ("last5_grade", "last5_success")
+            }
+            for p in policies[1:]
+        },
     }
     write_atomic(out / "comparison.json", json.dumps(result, indent=1) + "\n")
-    write_atomic(out / "comparison.csv", csv_text(
-        [["policy", "seed", *MEASURES, "trials_to_90"],
-         *([p, k, *(f"{values[p][m][k]:.4f}" for m in (*MEASURES, "trials_to_90"))]
-           for p in policies for k in range(len(values[p]["last5_grade"])))]))
+    write_atomic(
+        out / "comparison.csv",
+        csv_text(
+            [
+                ["policy", "seed", *MEASURES, "trials_to_90"],
+                *(
+                    [p, k, *(f"{values[p][m][k]:.4f}" for m in (*MEASURES, "trials_to_90"))]
+                    for p in policies
+                    for k in range(len(values[p]["last5_grade"]))
+                ),
+            ]
+        ),
+    )
     write_atomic(out / "comparison.md", comparison_markdown(result) + "\n")
     plot_comparison(curves, experiment, result, out / "comparison.png", learning.success_grade)
     return result
@@ -174,44 +265,72 @@ def compare_runs(runs: dict[str, Sequence[dict[str, Any]]], experiment: Experime
 
 def comparison_markdown(result: dict[str, Any]) -> str:
     """The comparison's table and tests as Markdown."""
+
     def cell(s: dict[str, float], nd: int = 1) -> str:
         return f"{s['mean']:.{nd}f} ± {s['ci95']:.{nd}f}"
 
-    lines = [f"**{result['title']}** ({result['backend'] or 'world'} backend, {result['seeds']} seed(s), "
-             f"iterations {','.join(map(str, result['iterations']))} of {len(result['objects'])} objects)", "",
-             "| policy | first 5: grade | first 5: success % | last 5: grade | last 5: success % | "
-             "trials to 90 % success (median; seeds reaching it) |", "|---|---|---|---|---|---|"]
+    lines = [
+        f"**{result['title']}** ({result['backend'] or 'world'} backend, {result['seeds']} seed(s), "
+        f"iterations {','.join(map(str, result['iterations']))} of {len(result['objects'])} objects)",
+        "",
+        "| policy | first 5: grade | first 5: success % | last 5: grade | last 5: success % | "
+        "trials to 90 % success (median; seeds reaching it) |",
+        "|---|---|---|---|---|---|",
+    ]
     for p, s in result["policies"].items():
         t = s["trials_to_90"]
-        lines.append(f"| {p} | {cell(s['first5_grade'])} | {cell(s['first5_success'])} | {cell(s['last5_grade'])} | "
-                     f"{cell(s['last5_success'])} | {t['median']:.0f} ({t['reached']}/{t['seeds']}) |")
-    lines += ["", "| test (last 5 iterations) | measure | Welch t | p | Mann-Whitney U | p |", "|---|---|---|---|---|---|"]
+        lines.append(
+            f"| {p} | {cell(s['first5_grade'])} | {cell(s['first5_success'])} | {cell(s['last5_grade'])} | "
+            f"{cell(s['last5_success'])} | {t['median']:.0f} ({t['reached']}/{t['seeds']}) |"
+        )
+    lines += [
+        "",
+        "| test (last 5 iterations) | measure | Welch t | p | Mann-Whitney U | p |",
+        "|---|---|---|---|---|---|",
+    ]
     for name, by in result["tests"].items():
         for m, t in by.items():
-            lines.append(f"| {name} | {m.replace('last5_', '')} | {t['welch_t']:.2f} | {t['welch_p']:.3g} | "
-                         f"{t['mannwhitney_u']:.1f} | {t['mannwhitney_p']:.3g} |")
-    lines += ["", "Mean ± 95 % CI over seeds. Trials to 90 %: the first trial of the first session at which "
-              "the success rate over the last two iterations' trials reaches 90 % (never: the session's "
-              "length + 1). Tests are two-sided, per-seed values."]
+            lines.append(
+                f"| {name} | {m.replace('last5_', '')} | {t['welch_t']:.2f} | {t['welch_p']:.3g} | "
+                f"{t['mannwhitney_u']:.1f} | {t['mannwhitney_p']:.3g} |"
+            )
+    lines += [
+        "",
+        "Mean ± 95 % CI over seeds. Trials to 90 %: the first trial of the first session at which "
+        "the success rate over the last two iterations' trials reaches 90 % (never: the session's "
+        "length + 1). Tests are two-sided, per-seed values.",
+    ]
     return "\n".join(lines)
 
 
-def plot_comparison(curves: dict[str, dict[int, list[list[float]]]], experiment: ExperimentConfig,
-                    result: dict[str, Any], path: Path, success_grade: float) -> Path:
+def plot_comparison(
+    curves: dict[str, dict[int, list[list[float]]]],
+    experiment: ExperimentConfig,
+    result: dict[str, Any],
+    path: Path,
+    success_grade: float,
+) -> Path:
     """Average grade and success rate per iteration, mean and 95 % band over seeds, per policy."""
     fig = Figure(figsize=(11, 4))
     axes = fig.subplots(1, 2)
     n_obj = len(experiment.objects)
     for p, by_seed in curves.items():
         per = np.array([[np.mean(it) for it in its] for its in by_seed.values()])
-        succ = np.array([[100.0 * np.mean(np.asarray(it) >= success_grade) for it in its] for its in by_seed.values()])
+        succ = np.array(
+            [[100.0 * np.mean(np.asarray(it) >= success_grade) for it in its] for its in by_seed.values()]
+        )
         x = n_obj * (np.arange(per.shape[1]) + 1)
         for ax, data in zip(axes, (per, succ)):
             mean = data.mean(axis=0)
             half = np.array([ci95(col)[1] for col in data.T])
-            line, = ax.plot(x, mean, marker="o", ms=3, label=p)
-            ax.fill_between(x, np.clip(mean - half, 0, 100), np.clip(mean + half, 0, 100),
-                            color=line.get_color(), alpha=0.15)
+            (line,) = ax.plot(x, mean, marker="o", ms=3, label=p)
+            ax.fill_between(
+                x,
+                np.clip(mean - half, 0, 100),
+                np.clip(mean + half, 0, 100),
+                color=line.get_color(),
+                alpha=0.15,
+            )
     for ax, label in zip(axes, ("average grade", f"success rate (grade ≥ {success_grade:g}) [%]")):
         ax.set_xlabel("trials (sessions one after another)")
         ax.set_ylabel(label)
@@ -223,9 +342,18 @@ def plot_comparison(curves: dict[str, dict[int, list[list[float]]]], experiment:
     return figure_png(fig, path, dpi=110)
 
 
-def reproduce_comparisons(out: str | Path, experiments: dict[str, ExperimentConfig], factory: WorldFactory, *,
-                          seeds: int, run_seed: int, workers: int, backend_name: str, progress: bool,
-                          ablation_key: str | None = "2") -> tuple[list[tuple[str, Path]], int]:
+def reproduce_comparisons(
+    out: str | Path,
+    experiments: dict[str, ExperimentConfig],
+    factory: WorldFactory,
+    *,
+    seeds: int,
+    run_seed: int,
+    workers: int,
+    backend_name: str,
+    progress: bool,
+    ablation_key: str | None = "2",
+) -> tuple[list[tuple[str, Path]], int]:
     """``reproduce``'s comparison part: :data:`COMPARED` on every experiment, the :data:`ABLATION`
     on ``ablation_key``; (title, comparison.md) of each, for the report, and the trials run now."""
     out = Path(out)
@@ -234,14 +362,35 @@ def reproduce_comparisons(out: str | Path, experiments: dict[str, ExperimentConf
         d = out / f"experiment{key}"
         wanted = list(COMPARED) + ([p for p in ABLATION if p not in COMPARED] if key == ablation_key else [])
         # one run per policy: the ablation's "designed" is the comparison's
-        runs, n = run_policies(cfg, factory, d, wanted, seeds=seeds, run_seed=run_seed, workers=workers,
-                               backend_name=backend_name, progress=progress)
+        runs, n = run_policies(
+            cfg,
+            factory,
+            d,
+            wanted,
+            seeds=seeds,
+            run_seed=run_seed,
+            workers=workers,
+            backend_name=backend_name,
+            progress=progress,
+        )
         ran += n
-        compare_runs({p: runs[p] for p in COMPARED}, cfg, d, backend_name=backend_name, run_seed=run_seed,
-                     title=f"Experiment {key}: the designed policy (section 5.4), the paper's learner, s5")
+        compare_runs(
+            {p: runs[p] for p in COMPARED},
+            cfg,
+            d,
+            backend_name=backend_name,
+            run_seed=run_seed,
+            title=f"Experiment {key}: the designed policy (section 5.4), the paper's learner, s5",
+        )
         done.append((f"Comparison, Experiment {key}", d / "comparison.md"))
         if key == ablation_key:
-            compare_runs({p: runs[p] for p in ABLATION}, cfg, d / "ablation", backend_name=backend_name,
-                         run_seed=run_seed, title=f"Experiment {key}: ablation of the designed policy's four parts")
+            compare_runs(
+                {p: runs[p] for p in ABLATION},
+                cfg,
+                d / "ablation",
+                backend_name=backend_name,
+                run_seed=run_seed,
+                title=f"Experiment {key}: ablation of the designed policy's four parts",
+            )
             done.append((f"Ablation, Experiment {key}", d / "ablation" / "comparison.md"))
     return done, ran
