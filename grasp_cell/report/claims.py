@@ -225,13 +225,17 @@ def _d9_reason(mems: list[Memory], rows: list[dict[str, Any]], d9_max: list[floa
     total = sum(len(m.examples) for m in mems)
     origins = _d9_origins(rows, limit / 100.0)
     top = ", ".join(f"{o} {n}" for o, n in list(origins.items())[:5])
+    where = (
+        f"{above} of the {total} final examples lie above the paper's {limit:g} %; the trials that stored "
+        f"such examples were on: {top} (all seeds), each graded >= 95: grasps far from the centre of mass, "
+        "in units of h1 (the short half-length), that held in this world."
+        if above and top
+        else f"none of the {total} final examples lies above the paper's {limit:g} %."
+    )
     return (
         f"the range is the stored examples' own hull: their largest d9 is {hull[0]:.0f} ± {hull[1]:.0f} %, "
         f"and section 3.7.3's Portion margin adds {margin[0]:.1f} ± {margin[1]:.1f} points (n = "
-        f"{good[0]:.0f} "
-        f"good trials). {above} of the {total} final examples lie above the paper's {limit:g} %; the trials "
-        f"that stored such examples were on: {top or 'none'} (all seeds). Each was graded >= 95: grasps far "
-        "from the centre of mass, in units of h1 (the short half-length), that held in our cell."
+        f"{good[0]:.0f} good trials). " + where
     )
 
 
