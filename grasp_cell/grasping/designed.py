@@ -85,8 +85,12 @@ class DesignedConfig:
     -step, ... while their origin stays on the object. ``coverage``: the embedded ranges hold this
     central fraction of the study's very good grasps per parameter. ``signature_bins`` angular
     bins of r(angle); ``signature_harmonics`` Fourier magnitudes kept; ``match_distance`` the
-    largest relative signature distance still recognised as the same object (measured:
-    ``scripts/recognition_distances.py`` prints same-object and different-object distances).
+    largest relative signature distance still recognised as the same object. Measured with
+    ``scripts/recognition_distances.py``: same object in other poses up to 0.028 (mechanical,
+    95th percentile 0.007) and 0.032 (cell, 95th percentile 0.022); different objects from 0.030
+    (mechanical) and 0.055 (cell). 0.02 errs toward splitting: a pose now and then becomes a new
+    object model (15-18 models for Experiment 2's 15 cones over 10 seeds) but no two objects share
+    one, which is the failure that brings back the contradictions recognition is there to end.
     ``failure_box`` (paper units, like ``LearningConfig.box_sizes``): a candidate this close in
     (a1, a2, d9) to a grasp that failed on the same object is predicted poor.
     """
