@@ -180,29 +180,20 @@ def compare_policies(
     out: str | Path,
     policies: Sequence[str] = COMPARED,
     *,
-    seeds: int = 1,
-    run_seed: int = 0,
-    workers: int = 1,
-    learning: LearningConfig | None = None,
-    backend_name: str = "",
-    progress: bool = True,
     title: str = "",
+    **run: Any,
 ) -> dict[str, Any]:
-    """Run (or resume) every policy on ``experiment`` and write the comparison into ``out``."""
-    runs, ran = run_policies(
-        experiment,
-        factory,
-        out,
-        policies,
-        seeds=seeds,
-        run_seed=run_seed,
-        workers=workers,
-        learning=learning,
-        backend_name=backend_name,
-        progress=progress,
-    )
+    """Run (or resume) every policy on ``experiment`` (``run``: :func:`run_policies`' options) and
+    write the comparison into ``out``."""
+    runs, ran = run_policies(experiment, factory, out, policies, **run)
     result = compare_runs(
-        runs, experiment, out, learning=learning, backend_name=backend_name, run_seed=run_seed, title=title
+        runs,
+        experiment,
+        out,
+        learning=run.get("learning"),
+        backend_name=run.get("backend_name", ""),
+        run_seed=run.get("run_seed", 0),
+        title=title,
     )
     return {**result, "trials_run_now": ran}
 
