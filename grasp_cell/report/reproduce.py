@@ -57,6 +57,7 @@ from grasp_cell.experiments.runner import RunResult, WorldFactory, plan_units, r
 from grasp_cell.experiments.worlds import WORLDS, world_factory
 from grasp_cell.learning import Memory
 from grasp_cell.progress import PartsProgress
+from grasp_cell.report import claims, comparison
 from grasp_cell.report.markdown import experiment_table, part_names, targets_met, write_report
 from grasp_cell.study import compare, cones, tables as study
 
@@ -64,6 +65,9 @@ BACKENDS = WORLDS
 STATE_FILE = "reproduce.json"
 #: Seeds of a full reproduce: the targets are measured over >= 5 (about 5 min on 2 cores).
 FULL_SEEDS = 5
+#: The policy comparison runs on the Appendix A model: 7 policies x both experiments on the cell
+#: would take several times the rest of the run.
+COMPARISON_BACKEND = "mechanical"
 
 
 #: Thread pools each worker process should keep to one thread: Mesa's llvmpipe renders with a
@@ -248,7 +252,8 @@ FEATURE_GRASP_IN_TRIALS = 1.0 / 200
 
 
 def reproduce_weights(parts: Sequence[str], experiments: dict[str, ExperimentConfig], seeds: int,
-                      study: Any, backend: str) -> dict[str, float]:
+                      study: Any, backend: str,
+                      comparison_experiments: dict[str, ExperimentConfig] | None = None) -> dict[str, float]:
     """Weights of ``grasp-cell reproduce``'s parts in cell trials.
 
     An experiment weighs its trials; a study table its mechanically graded grasps times
@@ -267,6 +272,11 @@ def reproduce_weights(parts: Sequence[str], experiments: dict[str, ExperimentCon
             weights[name] = TABLE1_GRASP_IN_TRIALS * grasps * 5  # s1..s5
         elif name in ("tables45", "table3"):
             weights[name] = FEATURE_GRASP_IN_TRIALS * grasps  # the s5 grasps, with features
+        elif name == "comparison" and comparison_experiments:
+            # learning sessions only, one run per policy, on the mechanical model
+            weights[name] = TABLE1_GRASP_IN_TRIALS * sum(
+                len(comparison.policies_for(key)) * sum(u.iterations for u in plan_units(exp, seeds, False))
+                * len(exp.objects) for key, exp in comparison_experiments.items())
         else:
             weights[name] = TABLE1_GRASP_IN_TRIALS
     return weights
@@ -308,8 +318,9 @@ def reproduce(
     parts = _Parts(state_path, state)
     study_cfg = study_config(sizes, seed)
     exps = experiment_configs(sizes, backend)
-    bar = PartsProgress(reproduce_weights(part_names(exps), exps, seeds, study_cfg, backend),
-                        enabled=progress)
+    comparison_exps = experiment_configs(sizes, COMPARISON_BACKEND)
+    bar = PartsProgress(reproduce_weights(part_names(exps), exps, seeds, study_cfg, backend,
+                                          comparison_exps), enabled=progress)
     try:
         bar.set_postfix_str("Tables 1, 4, 5")
         _study_parts(out, study_cfg, parts)
@@ -324,12 +335,25 @@ def reproduce(
         if t2:
             _table3_part(out, f"experiment{t2[0]}", study_cfg, parts)
         bar.update(1)
+        # section 5.4's designed policy against the learner and s5, its ablation (issue 13)
+        bar.set_postfix_str("comparison")
+        t = time.perf_counter()
+        sections, ran = comparison.reproduce_comparisons(
+            out / "comparison", comparison_exps, world_factory(COMPARISON_BACKEND),
+            seeds=seeds, run_seed=seed, workers=workers, backend_name=COMPARISON_BACKEND, progress=progress)
+        if ran or "seconds" not in parts.parts.get("comparison", {}):
+            parts.done("comparison", time.perf_counter() - t)
+        else:
+            parts.reused("comparison")
+        bar.update(1)
         bar.set_postfix_str("report")
         state["last_run"] = {"seconds": round(time.perf_counter() - t_start, 2), "workers": workers,
                              "finished": datetime.now(timezone.utc).isoformat(timespec="seconds"),
                              "versions": versions()}
         _save_state(state_path, state)
         report = write_report(out, state, exps, study_cfg)
+        claims.write_claims(out, study_config=study_cfg)
+        claims.append_to_report(report, [*sections, ("The paper's claims beside ours", out / "claims.md")])
         bar.update(1)
     finally:
         bar.close()
