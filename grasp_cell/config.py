@@ -511,3 +511,36 @@ class BanditConfig:
     bonus: float = 0.3
     warmup: int = 10
     epsilon: float = 0.1
+
+
+# ---- section: the designed policy (section 5.4, issue 13) ----------------------------------------
+
+
+@dataclass(frozen=True)
+class DesignedConfig:
+    """The designed system's search and recognition settings (not physical constants).
+
+    ``angle_step``/``max_angle`` [rad]: lines through the centre of mass are tried at 0, +step,
+    -step, +2 step, ... up to ``max_angle`` from the canonical line. ``offset_step`` [fraction of
+    the object's length h1 + h2]: the parallel lines then move along the main axis by +step,
+    -step, ... while their origin stays on the object. ``coverage``: the embedded ranges hold this
+    central fraction of the study's very good grasps per parameter. ``signature_bins`` angular
+    bins of r(angle); ``signature_harmonics`` Fourier magnitudes kept; ``match_distance`` the
+    largest relative signature distance still recognised as the same object. Measured with
+    ``scripts/recognition_distances.py``: same object in other poses up to 0.028 (mechanical,
+    95th percentile 0.007) and 0.032 (cell, 95th percentile 0.022); different objects from 0.030
+    (mechanical) and 0.055 (cell). 0.02 errs toward splitting: a pose now and then becomes a new
+    object model (15-18 models for Experiment 2's 15 cones over 10 seeds) but no two objects share
+    one, which is the failure that brings back the contradictions recognition is there to end.
+    ``failure_box`` (paper units, like ``LearningConfig.box_sizes``): a candidate this close in
+    (a1, a2, d9) to a grasp that failed on the same object is predicted poor.
+    """
+
+    angle_step: float = 0.17453292519943295  # 10 deg
+    max_angle: float = 1.0471975511965976  # 60 deg
+    offset_step: float = 0.05
+    coverage: float = 0.9
+    signature_bins: int = 72
+    signature_harmonics: int = 8
+    match_distance: float = 0.02
+    failure_box: float = 3.0
