@@ -13,6 +13,7 @@ import sys
 from collections.abc import Sequence
 
 from grasp_cell.cli._args import check_output_dir, non_negative, positive, seed_arg
+from grasp_cell.cli._executor import add_executor_arguments
 from grasp_cell.errors import GraspCellError
 from grasp_cell.experiments.registry import EXPERIMENTS, WORLDS
 
@@ -38,6 +39,7 @@ def add_arguments(parser: argparse.ArgumentParser, number: str) -> None:
                         f"(default out/experiment{number}[-mechanical])")
     parser.add_argument("--workers", metavar="N", type=positive, default=1,
                         help="worker processes over sessions and seeds (default 1)")
+    add_executor_arguments(parser)
     parser.add_argument("--objects", metavar="SET|FILE.toml", default=None,
                         help="run on an object set instead: a registry set (experiment1, experiment2, "
                         "basic) or a TOML file of registry names and meshes with mass and scale (cell only)")
@@ -66,7 +68,7 @@ def run_from_args(args: argparse.Namespace) -> int:
         baseline_iterations=args.baseline_iterations, seeds=args.seeds, seed=args.seed,
         out=args.out, workers=args.workers, backend=args.backend,
         progress=not args.no_progress, objects=objects, policy=args.policy,
-        baseline_policy=args.baseline_policy)
+        baseline_policy=args.baseline_policy, executor=args.executor, address=args.address)
     return 0
 
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 
 from grasp_cell.cli._args import check_output_dir, positive, seed_arg
+from grasp_cell.cli._executor import add_executor_arguments
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
@@ -16,7 +17,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
     check_output_dir(args.out)
     res = reproduce(args.out, quick=args.quick, workers=args.workers, seed=args.seed,
-                    seeds=args.seeds, backend=args.backend, progress=not args.no_progress)
+                    seeds=args.seeds, backend=args.backend, progress=not args.no_progress,
+                    executor=args.executor, address=args.address)
     ran = [name for name, p in res.parts.items() if p.get("ran")]
     kept = [name for name, p in res.parts.items() if not p.get("ran")]
     print(f"wrote {res.report} in {res.seconds:.1f} s (computed: {', '.join(ran) or 'nothing'}"
@@ -37,6 +39,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="a small version (10 cones, short experiments, one seed) for CI")
     p.add_argument("--workers", metavar="N", type=positive, default=1,
                    help="worker processes for the experiments (default 1)")
+    add_executor_arguments(p)
     p.add_argument("--seed", metavar="S", type=seed_arg, default=0, help="the run's seed (default 0)")
     p.add_argument("--seeds", metavar="N", type=positive, default=None,
                    help="independent repetitions of each experiment (default 5; 1 with --quick)")

@@ -26,7 +26,7 @@ from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -40,8 +40,11 @@ from grasp_cell.learning import MEMORY_FORMAT, Memory
 from grasp_cell.progress import progress_bar
 from grasp_cell.trial import GraspProposal, TrialRecord, World, run_trial
 
-__all__ = ["RunResult", "Unit", "UnitJob", "WorldFactory", "object_order", "plan_units", "replay",
-           "replay_policy", "run_experiment", "run_unit", "trial_seed"]
+if TYPE_CHECKING:  # executors imports this module
+    from grasp_cell.experiments.executors import Executor
+
+__all__ = ["RunResult", "Unit", "UnitJob", "WorldFactory", "close_world", "object_order", "plan_units",
+           "replay", "replay_policy", "run_experiment", "run_jobs_locally", "run_unit", "trial_seed"]
 
 _KIND_CODE = {KIND_LEARN: 0, KIND_BASELINE: 1}
 _ORDER_KEY = 1_000_000  # spawn-key slot of the per-iteration object order (never an object index)
@@ -187,7 +190,7 @@ def run_unit(job: UnitJob, world: World, sink: Callable[[dict[str, Any]], None])
 _WORKER: dict[str, Any] = {}
 
 
-def _close(world: Any) -> None:
+def close_world(world: Any) -> None:
     """Close a world that holds resources (the cell's renderers); others have no close()."""
     close = getattr(world, "close", None)
     if callable(close):
@@ -197,7 +200,7 @@ def _close(world: Any) -> None:
 def _worker_init(factory: WorldFactory, rows: Any) -> None:
     _WORKER["factory"], _WORKER["queue"], _WORKER["world"] = factory, rows, None
     # the worker's world lives as long as the process: close its renderers when it exits
-    atexit.register(lambda: _close(_WORKER["world"]))
+    atexit.register(lambda: close_world(_WORKER["world"]))
 
 
 def _worker_run(job: UnitJob) -> tuple[tuple[int, str, int], dict[str, Any] | None]:
@@ -250,7 +253,7 @@ def _check_params(out: Path, params: dict[str, Any]) -> None:
         _write_json(run_file, params)
 
 
-def _run_jobs(jobs: list[UnitJob], factory: WorldFactory, workers: int, take: Callable[[dict[str, Any]], None],
+def run_jobs_locally(jobs: list[UnitJob], factory: WorldFactory, workers: int, take: Callable[[dict[str, Any]], None],
               expected: Callable[[], bool]) -> dict[tuple[int, str, int], dict[str, Any] | None]:
     """Every job's final policy state; rows go to ``take`` as trials end, in any order."""
     states: dict[tuple[int, str, int], dict[str, Any] | None] = {}
@@ -260,7 +263,7 @@ def _run_jobs(jobs: list[UnitJob], factory: WorldFactory, workers: int, take: Ca
             for job in jobs:
                 states[job.unit.key] = run_unit(job, world, take)
         finally:
-            _close(world)
+            close_world(world)
         return states
     ctx = multiprocessing.get_context("spawn")  # a forked renderer hangs (shared notes)
     rows_q = ctx.Queue()
@@ -305,8 +308,11 @@ def run_experiment(
     backend_name: str = "",
     progress: bool = True,
     figures: bool = True,
+    executor: Executor | None = None,
 ) -> RunResult:
-    """Run (or resume) an experiment into ``out``; see the module docstring for the outputs."""
+    """Run (or resume) an experiment into ``out``; see the module docstring for the outputs.
+
+    ``executor`` (:mod:`.executors`) runs the units; None: the local pool of ``workers``."""
     if seeds < 1 or workers < 1:
         raise ConfigError(f"seeds ({seeds}) and workers ({workers}) must be >= 1")
     for name in (experiment.policy, experiment.baseline_policy):
@@ -335,7 +341,9 @@ def run_experiment(
         bar.update(1)
 
     try:
-        states = _run_jobs(jobs, world_factory, workers, take, lambda: ran < total - len(done_rows))
+        expected = lambda: ran < total - len(done_rows)  # noqa: E731
+        states = (run_jobs_locally(jobs, world_factory, workers, take, expected) if executor is None
+                  else executor.run(jobs, world_factory, take, expected))
     finally:
         bar.close()
         sink.close()

@@ -53,6 +53,7 @@ from grasp_cell.config import (
 )
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments import registry
+from grasp_cell.experiments.executors import Executor, make_executor
 from grasp_cell.experiments.runner import RunResult, WorldFactory, plan_units, run_experiment
 from grasp_cell.experiments.worlds import WORLDS, world_factory
 from grasp_cell.learning import Memory
@@ -283,12 +284,15 @@ def reproduce(
     progress: bool = True,
     sizes: ReproduceConfig | None = None,
     learning: LearningConfig | None = None,
+    executor: str = "local",
+    address: str | None = None,
 ) -> ReproduceResult:
     """Run (or resume) every part into ``out`` and write ``report.md``; see the module doc.
 
     ``quick`` uses :data:`grasp_cell.config.REPRODUCE_QUICK` (``sizes`` overrides both presets).
     ``seeds`` defaults to :data:`FULL_SEEDS` (the issue's targets are over >= 5 seeds), or 1
-    with ``quick``.
+    with ``quick``. ``executor``/``address`` choose where the experiments' units run
+    (:func:`grasp_cell.experiments.executors.make_executor`).
     """
     t_start = time.perf_counter()
     seeds = (1 if quick else FULL_SEEDS) if seeds is None else seeds
@@ -296,6 +300,7 @@ def reproduce(
         raise ConfigError(f"--workers {workers} / --seeds {seeds}: must be >= 1")
     sizes = sizes if sizes is not None else (REPRODUCE_QUICK if quick else REPRODUCE_FULL)
     factory = world_factory(backend)
+    units_executor = make_executor(executor, workers=workers, address=address)
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out {out}: exists and is not a directory")
@@ -317,7 +322,8 @@ def reproduce(
         for key, cfg in exps.items():
             bar.set_postfix_str(f"Experiment {key}")
             _experiment_part(out, key, cfg, factory, parts, workers=workers, seeds=seeds, seed=seed,
-                             learning=learning or LearningConfig(), backend=backend, progress=progress)
+                             learning=learning or LearningConfig(), backend=backend, progress=progress,
+                             executor=units_executor)
             bar.update(1)
         bar.set_postfix_str("Table 3")
         t2 = [k for k in exps if registry.EXPERIMENTS[k].table2]
@@ -339,13 +345,14 @@ def reproduce(
 
 def _experiment_part(out: Path, key: str, cfg: ExperimentConfig, factory: WorldFactory, parts: _Parts, *,
                      workers: int, seeds: int, seed: int, learning: LearningConfig, backend: str,
-                     progress: bool) -> None:
+                     progress: bool, executor: Executor | None = None) -> None:
     """One experiment, resumed from its own trials.csv; its time sums the invocations that ran."""
     name = f"experiment{key}"
     t = time.perf_counter()
     with single_threaded_workers(workers):
         res = run_experiment(cfg, factory, out / name, seeds=seeds, run_seed=seed, workers=workers,
-                             learning=learning, backend_name=backend, progress=progress)
+                             learning=learning, backend_name=backend, progress=progress,
+                             executor=executor)
     if res.trials or "seconds" not in parts.parts.get(name, {}):
         prev = parts.parts.get(name, {}).get("seconds", 0.0) if res.trials else 0.0
         parts.done(name, prev + time.perf_counter() - t, trials=res.summary["trials"])
@@ -369,24 +376,28 @@ def run_experiment_command(
     policy: str | None = None,
     baseline_policy: str | None = None,
     echo: Callable[[str], None] = print,
+    executor: str = "local",
+    address: str | None = None,
 ) -> RunResult:
     """``grasp-cell experiment N``: run (or resume) one experiment and print its summary.
 
     The same entry point serves ``scripts/experiment1.py`` and ``scripts/experiment2.py``.
     ``out`` defaults to ``out/experiment<N>`` (``-mechanical`` appended on that backend).
-    ``objects`` (an object set) replaces the experiment's objects on the cell.
+    ``objects`` (an object set) replaces the experiment's objects on the cell; ``executor`` and
+    ``address`` choose where the units run (:func:`~grasp_cell.experiments.executors.make_executor`).
     """
     cfg = registry.experiment_config(number, backend, sessions=sessions, iterations=iterations,
                                      baseline_iterations=baseline_iterations,
                                      objects=None if objects is None else [r.name for r in objects],
                                      policy=policy, baseline_policy=baseline_policy)
     factory = world_factory(backend, objects or ())
+    units_executor = make_executor(executor, workers=workers, address=address)
     if out is None:
         out = Path("out") / (f"experiment{number}" + ("-mechanical" if backend == "mechanical" else ""))
     t = time.perf_counter()
     with single_threaded_workers(workers):
         res = run_experiment(cfg, factory, out, seeds=seeds, run_seed=seed, workers=workers,
-                             backend_name=backend, progress=progress)
+                             backend_name=backend, progress=progress, executor=units_executor)
     wall = time.perf_counter() - t
     echo(experiment_table(res.summary))
     met = targets_met(res.summary)

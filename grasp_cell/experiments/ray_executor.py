@@ -1,0 +1,113 @@
+"""The Ray executor (``--executor ray``): one Ray task per unit of an experiment.
+
+Imported only when Ray is asked for (:func:`grasp_cell.experiments.executors.make_executor`), so
+Ray stays an optional extra. Each task runs one unit (:func:`~grasp_cell.experiments.runner.run_unit`)
+and returns its rows and the policy's final state; a Ray worker process keeps the world it built
+(one compiled cell per object, bounded by ``CellWorld(max_cells=...)``) for the next units of the
+same run. A task whose worker dies is retried by Ray (``max_retries``); it reruns the unit from
+the rows the driver had when it was submitted, so the retried result is the same. The driver
+writes a unit's rows when that unit and every unit planned before it are done: ``trials.csv``
+then has the same bytes as a one-worker local run, whatever the number of Ray workers.
+"""
+
+from __future__ import annotations
+
+import atexit
+import os
+import uuid
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import ray
+
+from grasp_cell.experiments.runner import UnitJob, WorldFactory, close_world, run_unit
+
+__all__ = ["KILL_ONCE_ENV", "RayExecutor"]
+
+#: fault injection for the tests: a worker that finds this variable set to a path that does not
+#: exist yet creates it and dies (``os._exit``) after its unit's first trial, once per path
+KILL_ONCE_ENV = "GRASP_CELL_TEST_KILL_WORKER_ONCE"
+
+#: the world a Ray worker process keeps between the units of one run (run token -> world)
+_WORLD: dict[str, Any] = {}
+
+
+def _world(token: str, factory: WorldFactory) -> Any:
+    """This process's world for the run ``token``; a world of an earlier run is closed."""
+    if _WORLD.get("token") != token:
+        close_world(_WORLD.get("world"))
+        if not _WORLD:  # first world of this process: close its renderers when it exits
+            atexit.register(lambda: close_world(_WORLD.get("world")))
+        _WORLD["token"], _WORLD["world"] = token, factory()
+    return _WORLD["world"]
+
+
+def _maybe_die(rows: list[dict[str, Any]]) -> None:
+    marker = os.environ.get(KILL_ONCE_ENV)
+    if marker and len(rows) == 1:
+        try:
+            Path(marker).open("x").close()
+        except FileExistsError:
+            return
+        os._exit(1)  # a crash, not an exception: Ray sees the worker die and retries the task
+
+
+@ray.remote(num_cpus=1)
+def _run_unit_task(token: str, factory: WorldFactory, job: UnitJob) -> tuple[list[dict[str, Any]], Any]:
+    rows: list[dict[str, Any]] = []
+
+    def sink(row: dict[str, Any]) -> None:
+        rows.append(row)
+        _maybe_die(rows)
+
+    state = run_unit(job, _world(token, factory), sink)
+    return rows, state
+
+
+class RayExecutor:
+    """Units as Ray tasks, on a local Ray instance of ``workers`` CPUs (``address`` None) or on
+    the cluster at ``address`` (``auto`` or ``host:port``). An instance the caller already
+    connected (``ray.is_initialized()``) is used as it is and left running."""
+
+    def __init__(self, workers: int = 1, address: str | None = None, max_retries: int = 3) -> None:
+        self.workers, self.address, self.max_retries = workers, address, max_retries
+
+    def run(self, jobs: list[UnitJob], factory: WorldFactory, take: Callable[[dict[str, Any]], None],
+            expected: Callable[[], bool]) -> dict[tuple[int, str, int], Any]:
+        """Run ``jobs`` as tasks; each unit's rows go to ``take`` in plan order (module doc)."""
+        started = not ray.is_initialized()
+        if started:
+            ray.init(address=self.address, num_cpus=None if self.address else self.workers,
+                     include_dashboard=False, log_to_driver=False)
+        pending: dict[Any, int] = {}
+        try:
+            factory_ref = ray.put(factory)
+            token = uuid.uuid4().hex
+            task = _run_unit_task.options(max_retries=self.max_retries)
+            pending = {task.remote(token, factory_ref, job): i for i, job in enumerate(jobs)}
+            return self._collect(jobs, pending, take)
+        finally:
+            for ref in pending:  # on an error or Ctrl-C: resume redoes the units not written
+                ray.cancel(ref, force=True)
+            if started:
+                ray.shutdown()
+
+    @staticmethod
+    def _collect(jobs: list[UnitJob], pending: dict[Any, int],
+                 take: Callable[[dict[str, Any]], None]) -> dict[tuple[int, str, int], Any]:
+        """Wait for the tasks; release finished units to ``take`` in plan order."""
+        states: dict[tuple[int, str, int], Any] = {}
+        finished: dict[int, tuple[list[dict[str, Any]], Any]] = {}
+        released = 0
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            for ref in ready:
+                finished[pending.pop(ref)] = ray.get(ref)
+            while released in finished:
+                rows, state = finished.pop(released)
+                for row in rows:
+                    take(row)
+                states[jobs[released].unit.key] = state
+                released += 1
+        return states

@@ -1,0 +1,140 @@
+"""Tests of grasp_cell.experiments.executors: the local executor is today's pool, ``--executor ray``
+without Ray is a one-line error, and (with Ray installed) a local Ray instance of 2 CPUs gives the
+local executor's bytes, also when a worker dies mid-unit and when a killed driver resumes."""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import replace
+
+import pytest
+
+from grasp_cell.config import ExperimentConfig
+from grasp_cell.errors import ConfigError
+from grasp_cell.experiments import runner as E
+from grasp_cell.experiments.executors import RAY_MISSING, LocalExecutor, make_executor
+from grasp_cell.experiments.registry import experiment_config
+from grasp_cell.study.world import MechanicalWorld
+
+try:
+    import ray
+except ImportError:  # the [ray] extra is not installed
+    ray = None
+
+needs_ray = pytest.mark.skipif(ray is None, reason='Ray is not installed (pip install -e ".[ray]")')
+
+#: a tiny Experiment 1 on the mechanical model: 2 seeds x (2 sessions + baseline) = 6 units
+TINY = replace(experiment_config("1", "mechanical"), iterations=(4, 3), baseline_iterations=2)
+OUTPUTS = ("trials.csv", "summary.json", "memory.json", "table2.csv")
+
+
+def run(exp: ExperimentConfig, out, executor=None, world=MechanicalWorld, seeds=2):
+    return E.run_experiment(exp, world, out, seeds=seeds, progress=False, figures=False,
+                            executor=executor)
+
+
+def same_bytes(a, b, names=OUTPUTS):
+    for name in names:
+        assert (a / name).read_bytes() == (b / name).read_bytes(), name
+
+
+@pytest.fixture(scope="module")
+def local_tiny(tmp_path_factory):
+    out = tmp_path_factory.mktemp("local")
+    run(TINY, out)
+    return out
+
+
+def test_local_executor_is_the_pool(tmp_path, local_tiny):
+    run(TINY, tmp_path, LocalExecutor(1))
+    same_bytes(local_tiny, tmp_path)
+
+
+def test_bad_executor_options():
+    with pytest.raises(ConfigError, match="--executor 'dask'"):
+        make_executor("dask")
+    with pytest.raises(ConfigError, match="--address auto: only with --executor ray"):
+        make_executor("local", address="auto")
+    with pytest.raises(ConfigError, match="--workers 0"):
+        make_executor("ray", workers=0)
+
+
+def test_missing_ray_is_one_line(monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)  # import ray now fails as if not installed
+    monkeypatch.delitem(sys.modules, "grasp_cell.experiments.ray_executor", raising=False)
+    with pytest.raises(ConfigError) as exc:
+        make_executor("ray", workers=2)
+    assert str(exc.value) == RAY_MISSING and "\n" not in RAY_MISSING
+
+
+def test_cli_missing_ray(monkeypatch, capsys, tmp_path):
+    from grasp_cell.cli import main
+
+    monkeypatch.setitem(sys.modules, "ray", None)
+    monkeypatch.delitem(sys.modules, "grasp_cell.experiments.ray_executor", raising=False)
+    code = main(["experiment", "1", "--backend", "mechanical", "--executor", "ray",
+                 "--out", str(tmp_path / "x"), "--no-progress"])
+    assert code == 2
+    assert capsys.readouterr().err.strip() == f"grasp-cell experiment 1: error: {RAY_MISSING}"
+    assert not (tmp_path / "x" / "trials.csv").exists()
+
+
+# ---- with Ray ---------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def ray_instance(tmp_path_factory):
+    """One local Ray instance of 2 CPUs for the module; its workers inherit the kill switch,
+    disarmed (the marker file exists) until a test removes the marker."""
+    if ray is None:
+        pytest.skip('Ray is not installed (pip install -e ".[ray]")')
+    from grasp_cell.experiments.ray_executor import KILL_ONCE_ENV
+
+    marker = tmp_path_factory.mktemp("kill") / "killed"
+    marker.touch()
+    mp = pytest.MonkeyPatch()
+    mp.setenv(KILL_ONCE_ENV, str(marker))
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        yield marker
+    finally:
+        ray.shutdown()
+        mp.undo()
+
+
+@needs_ray
+def test_ray_equals_local_bytes(tmp_path, local_tiny, ray_instance):
+    run(TINY, tmp_path, make_executor("ray", workers=2))
+    same_bytes(local_tiny, tmp_path)
+    assert ray.is_initialized()  # an instance the caller started is left running
+
+
+@needs_ray
+def test_killed_worker_is_retried(tmp_path, local_tiny, ray_instance):
+    ray_instance.unlink()  # arm: the first worker to finish a trial dies
+    run(TINY, tmp_path, make_executor("ray", workers=2))
+    assert ray_instance.exists(), "no worker was killed"
+    same_bytes(local_tiny, tmp_path)
+
+
+@needs_ray
+def test_killed_driver_resumes_on_ray(tmp_path, local_tiny, ray_instance):
+    lines = (local_tiny / "trials.csv").read_bytes().splitlines(keepends=True)
+    tmp_path.mkdir(exist_ok=True)
+    (tmp_path / "run.json").write_bytes((local_tiny / "run.json").read_bytes())
+    # what a driver killed during its 24th write leaves: 23 rows and a torn line
+    (tmp_path / "trials.csv").write_bytes(b"".join(lines[:24]) + lines[24][:9])
+    res = run(TINY, tmp_path, make_executor("ray", workers=2))
+    assert res.trials == len(lines) - 24
+    same_bytes(local_tiny, tmp_path)
+
+
+@needs_ray
+def test_ray_cell_run_equals_local(tmp_path, ray_instance):
+    from grasp_cell.cell.control import CellWorld
+
+    exp = ExperimentConfig(name="tiny-cell", objects=("o1", "o3"), iterations=(2,),
+                           baseline_iterations=1, random_order=True)
+    run(exp, tmp_path / "local", world=CellWorld, seeds=1)
+    run(exp, tmp_path / "ray", make_executor("ray", workers=2), world=CellWorld, seeds=1)
+    same_bytes(tmp_path / "local", tmp_path / "ray", ("trials.csv", "summary.json", "memory.json"))
