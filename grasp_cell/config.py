@@ -50,6 +50,10 @@ class WorkcellConfig:
     #: the pads' friction (sliding, torsional [m], rolling [m]) set on the compiled model through
     #: MjSpec; None keeps assets/gripper.xml's (what the cell was calibrated with)
     pad_friction: tuple[float, float, float] | None = None
+    #: squeeze per pad [N] when closed, set on the grip actuator's force range through MjSpec;
+    #: None keeps assets/gripper.xml's (10 N). The servo saturates (an exact force whatever the
+    #: object's width) up to kp x its smallest overshoot: 2000 x 0.032 = 64 N.
+    grip_force: float | None = None
 
 
 @dataclass(frozen=True)

@@ -138,3 +138,18 @@ def test_ray_cell_run_equals_local(tmp_path, ray_instance):
     run(exp, tmp_path / "local", world=CellWorld, seeds=1)
     run(exp, tmp_path / "ray", make_executor("ray", workers=2), world=CellWorld, seeds=1)
     same_bytes(tmp_path / "local", tmp_path / "ray", ("trials.csv", "summary.json", "memory.json"))
+
+
+@needs_ray
+def test_ray_sweep_equals_local(tmp_path, ray_instance):
+    from grasp_cell.experiments.sweep import run_sweep
+
+    sets = [("learning.store_grade", (90.0, 95.0)), ("learning.portion_trials", (5.0, 10.0))]
+    exp = replace(TINY, iterations=(3,), baseline_iterations=1)
+    run_sweep(exp, sets, tmp_path / "local", seeds=2, backend="mechanical", progress=False)
+    run_sweep(exp, sets, tmp_path / "ray", seeds=2, backend="mechanical", progress=False,
+              executor=make_executor("ray", workers=2))
+    same_bytes(tmp_path / "local", tmp_path / "ray", ("sweep.csv", "sweep.md"))
+    for p in range(4):
+        same_bytes(tmp_path / "local" / f"point{p:02d}", tmp_path / "ray" / f"point{p:02d}",
+                   ("trials.csv", "summary.json"))

@@ -365,13 +365,15 @@ class CellWorld:
     """
 
     def __init__(self, config: TrialConfig = TrialConfig(), strategy_config: StrategyConfig = StrategyConfig(),
-                 objects: Sequence[ObjectRef] = (), max_cells: int | None = None) -> None:
+                 objects: Sequence[ObjectRef] = (), max_cells: int | None = None,
+                 cell_config: WorkcellConfig = WorkcellConfig()) -> None:
         if max_cells is not None and max_cells < 1:
             raise ConfigError(f"CellWorld max_cells: {max_cells} must be >= 1")
         self.config = config
         self.strategy_config = strategy_config
         self.refs = {r.name: r for r in objects}
         self.max_cells = max_cells
+        self.cell_config = cell_config  # the physics of every cell (MjSpec changes: sweeps)
         self._trials: OrderedDict[str, Trial] = OrderedDict()
         self._calib: calibration.TopCalibration | None = None
 
@@ -386,7 +388,8 @@ class CellWorld:
         obj = objects.get_object(source, mass=mass, scale=scale)
         if ref is not None:
             obj = replace(obj, name=ref.name)
-        t = Trial(obj, config=self.config, strategy_config=self.strategy_config, calib=self._calib)
+        t = Trial(obj, config=self.config, strategy_config=self.strategy_config, calib=self._calib,
+                  cell_config=self.cell_config)
         self._calib = t.calib
         self._trials[object_name] = t
         while self.max_cells is not None and len(self._trials) > self.max_cells:

@@ -222,12 +222,14 @@ def _yaw(xmat: np.ndarray) -> float:
 
 
 def compose(obj: ObjectSpec | None, scene: Path,
-            pad_friction: tuple[float, float, float] | None = None) -> mujoco.MjModel:
+            pad_friction: tuple[float, float, float] | None = None,
+            grip_force: float | None = None) -> mujoco.MjModel:
     """Compile the scene with ``obj`` added as body/joint ``object`` (class ``object``).
 
     The object's mass is spread over its convex pieces in proportion to their volumes, so MuJoCo
     computes the inertia of the whole from the pieces' (convex) shapes. ``pad_friction`` replaces
-    the pads' (sliding, torsional, rolling) friction in the spec; the files stay untouched.
+    the pads' (sliding, torsional, rolling) friction in the spec, ``grip_force`` [N per pad] the
+    grip actuator's force range (divided by its tendon's coefficient); the files stay untouched.
     """
     try:
         spec = mujoco.MjSpec.from_file(str(scene))
@@ -238,12 +240,23 @@ def compose(obj: ObjectSpec | None, scene: Path,
             raise SceneError(f"pad_friction {pad_friction}: expected three finite values >= 0")
         for name in PAD_GEOMS:
             spec.geom(name).friction = [float(v) for v in pad_friction]
+    if grip_force is not None:
+        _set_grip_force(spec, grip_force)
     if obj is not None:
         _add_object(spec, obj)
     try:
         return spec.compile()
     except ValueError as exc:
         raise SceneError(f"{scene}: cannot compile with object {obj.name if obj else None!r}: {exc}") from None
+
+
+def _set_grip_force(spec: mujoco.MjSpec, force: float) -> None:
+    """Saturate the grip servo at ``force`` [N] per pad (:attr:`CellGeometry.grip_force`)."""
+    if not (math.isfinite(force) and force > 0):
+        raise SceneError(f"grip_force {force}: expected a finite force > 0 N")
+    grip = spec.actuator(GRIP_ACTUATOR)
+    coef = abs(float(spec.tendon(grip.target).path[0].coef))  # both fingers share it
+    grip.forcerange = [-force / coef, force / coef]
 
 
 def _add_object(spec: mujoco.MjSpec, obj: ObjectSpec) -> None:
@@ -284,7 +297,7 @@ class Workcell:
     def __init__(self, obj: ObjectSpec | None = None, config: WorkcellConfig = WorkcellConfig()) -> None:
         self.config = config
         self.object = obj
-        self.model = compose(obj, config.scene, config.pad_friction)
+        self.model = compose(obj, config.scene, config.pad_friction, config.grip_force)
         self.data = mujoco.MjData(self.model)
         self.names = CellNames.resolve(self.model)
         self.geometry = CellGeometry.read(self.model, self.names)

@@ -40,6 +40,9 @@ def add_arguments(parser: argparse.ArgumentParser, number: str) -> None:
     parser.add_argument("--workers", metavar="N", type=positive, default=1,
                         help="worker processes over sessions and seeds (default 1)")
     add_executor_arguments(parser)
+    parser.add_argument("--max-cells", metavar="N", type=positive, default=None,
+                        help="compiled cells (one per object, ~70 MB each) a worker keeps, least "
+                        "recently used out (default: all; cell only)")
     parser.add_argument("--objects", metavar="SET|FILE.toml", default=None,
                         help="run on an object set instead: a registry set (experiment1, experiment2, "
                         "basic) or a TOML file of registry names and meshes with mass and scale (cell only)")
@@ -68,7 +71,8 @@ def run_from_args(args: argparse.Namespace) -> int:
         baseline_iterations=args.baseline_iterations, seeds=args.seeds, seed=args.seed,
         out=args.out, workers=args.workers, backend=args.backend,
         progress=not args.no_progress, objects=objects, policy=args.policy,
-        baseline_policy=args.baseline_policy, executor=args.executor, address=args.address)
+        baseline_policy=args.baseline_policy, executor=args.executor, address=args.address,
+        max_cells=args.max_cells)
     return 0
 
 

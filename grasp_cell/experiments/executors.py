@@ -40,6 +40,14 @@ class Executor(Protocol):
         """Run ``jobs``, every row to ``take``; ``expected()`` is True while rows are missing."""
         ...
 
+    def __enter__(self) -> Executor:
+        """Hold the executor's resources (a Ray connection) over several runs."""
+        ...
+
+    def __exit__(self, *exc: object) -> None:
+        """Release what :meth:`__enter__` took."""
+        ...
+
 
 @dataclass(frozen=True)
 class LocalExecutor:
@@ -51,6 +59,13 @@ class LocalExecutor:
             expected: Callable[[], bool]) -> UnitStates:
         """Run ``jobs`` in the local pool (:func:`~grasp_cell.experiments.runner.run_jobs_locally`)."""
         return run_jobs_locally(jobs, factory, self.workers, take, expected)
+
+    def __enter__(self) -> LocalExecutor:
+        """Nothing to hold: each run starts its own pool."""
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        """Nothing to release."""
 
 
 def make_executor(name: str = "local", *, workers: int = 1, address: str | None = None) -> Executor:

@@ -68,18 +68,35 @@ def _run_unit_task(token: str, factory: WorldFactory, job: UnitJob) -> tuple[lis
 class RayExecutor:
     """Units as Ray tasks, on a local Ray instance of ``workers`` CPUs (``address`` None) or on
     the cluster at ``address`` (``auto`` or ``host:port``). An instance the caller already
-    connected (``ray.is_initialized()``) is used as it is and left running."""
+    connected (``ray.is_initialized()``) is used as it is and left running; ``with executor:``
+    keeps one connection over several runs."""
 
     def __init__(self, workers: int = 1, address: str | None = None, max_retries: int = 3) -> None:
         self.workers, self.address, self.max_retries = workers, address, max_retries
+        self._started = False
+
+    def __enter__(self) -> RayExecutor:
+        """Connect once for several runs (a sweep's grid points); :meth:`__exit__` disconnects."""
+        self._started = self._connect()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if getattr(self, "_started", False):
+            ray.shutdown()
+            self._started = False
+
+    def _connect(self) -> bool:
+        """Start or join Ray unless connected already; True when this call connected."""
+        if ray.is_initialized():
+            return False
+        ray.init(address=self.address, num_cpus=None if self.address else self.workers,
+                 include_dashboard=False, log_to_driver=False)
+        return True
 
     def run(self, jobs: list[UnitJob], factory: WorldFactory, take: Callable[[dict[str, Any]], None],
             expected: Callable[[], bool]) -> dict[tuple[int, str, int], Any]:
         """Run ``jobs`` as tasks; each unit's rows go to ``take`` in plan order (module doc)."""
-        started = not ray.is_initialized()
-        if started:
-            ray.init(address=self.address, num_cpus=None if self.address else self.workers,
-                     include_dashboard=False, log_to_driver=False)
+        started = self._connect()
         pending: dict[Any, int] = {}
         try:
             factory_ref = ray.put(factory)

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Sequence
+from typing import Any
 
 from grasp_cell.cell.control import CellWorld
 from grasp_cell.cell.object_sets import ObjectRef
+from grasp_cell.config import WorkcellConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.registry import WORLDS
 from grasp_cell.experiments.runner import WorldFactory
@@ -15,11 +17,20 @@ from grasp_cell.study.world import MechanicalWorld
 __all__ = ["WORLDS", "world_factory"]
 
 
-def world_factory(name: str, objects: Sequence[ObjectRef] = ()) -> WorldFactory:
+def world_factory(name: str, objects: Sequence[ObjectRef] = (), *, max_cells: int | None = None,
+                  cell_config: WorkcellConfig | None = None) -> WorldFactory:
     """The zero-argument factory of world ``name``: ``"cell"`` (the MuJoCo workcell; ``objects``
-    tells it how to load the names of an object set) or ``"mechanical"`` (the section 2 model)."""
+    tells it how to load the names of an object set, ``max_cells`` bounds the compiled cells a
+    worker keeps, ``cell_config`` its physics) or ``"mechanical"`` (the section 2 model)."""
     if name == "mechanical":
+        if max_cells is not None or cell_config is not None:
+            raise ConfigError("--max-cells and gripper parameters: the mechanical model has no cells; use --backend cell")
         return MechanicalWorld
     if name == "cell":
-        return functools.partial(CellWorld, objects=tuple(objects)) if objects else CellWorld
+        kw: dict[str, Any] = {"objects": tuple(objects)} if objects else {}
+        if max_cells is not None:
+            kw["max_cells"] = max_cells
+        if cell_config is not None:
+            kw["cell_config"] = cell_config
+        return functools.partial(CellWorld, **kw) if kw else CellWorld
     raise ConfigError(f"--backend {name!r}: choose one of {', '.join(WORLDS)}")

@@ -378,19 +378,21 @@ def run_experiment_command(
     echo: Callable[[str], None] = print,
     executor: str = "local",
     address: str | None = None,
+    max_cells: int | None = None,
 ) -> RunResult:
     """``grasp-cell experiment N``: run (or resume) one experiment and print its summary.
 
     The same entry point serves ``scripts/experiment1.py`` and ``scripts/experiment2.py``.
     ``out`` defaults to ``out/experiment<N>`` (``-mechanical`` appended on that backend).
     ``objects`` (an object set) replaces the experiment's objects on the cell; ``executor`` and
-    ``address`` choose where the units run (:func:`~grasp_cell.experiments.executors.make_executor`).
+    ``address`` choose where the units run (:func:`~grasp_cell.experiments.executors.make_executor`),
+    ``max_cells`` bounds the compiled cells a worker keeps.
     """
     cfg = registry.experiment_config(number, backend, sessions=sessions, iterations=iterations,
                                      baseline_iterations=baseline_iterations,
                                      objects=None if objects is None else [r.name for r in objects],
                                      policy=policy, baseline_policy=baseline_policy)
-    factory = world_factory(backend, objects or ())
+    factory = world_factory(backend, objects or (), max_cells=max_cells)
     units_executor = make_executor(executor, workers=workers, address=address)
     if out is None:
         out = Path("out") / (f"experiment{number}" + ("-mechanical" if backend == "mechanical" else ""))

@@ -1,0 +1,146 @@
+"""Benchmark of experiments at scale (issue 11; a benchmark, not a timed test).
+
+1. Throughput: the same experiment (default: Experiment 2 on the cell, ``--iterations 2
+   --baseline-iterations 1 --seeds 2``: 4 units of 15-30 trials) with 1 local worker, 2 local
+   workers and Ray with ``--workers`` CPUs; trials/s of each (wall time of ``run_experiment``,
+   world builds included; Ray's start-up is timed apart), Ray's speed-up over 1 worker and its
+   overhead against the local pool of the same size. The three runs' trials.csv must be equal.
+2. Resident memory per worker: a fresh spawned process builds a ``CellWorld`` over 15 objects
+   (Experiment 2's) and over 50 (those at scales 1, 0.9, 0.8 and 0.7), runs one trial on each,
+   and reports its peak and final RSS, with ``max_cells`` unset (every cell kept) and set.
+
+    python scripts/bench_scale.py [--workers 2] [--max-cells 4] [--skip-throughput] [--skip-memory]
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing
+import os
+import resource
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import grasp_cell.cell  # noqa: F401  (selects the OpenGL backend before mujoco is imported)
+import numpy as np
+
+from grasp_cell.cell.control import CellWorld
+from grasp_cell.cell.object_sets import ObjectRef
+from grasp_cell.cell.objects import get_object
+from grasp_cell.errors import GraspCellError
+from grasp_cell.experiments.executors import make_executor
+from grasp_cell.experiments.registry import experiment_config
+from grasp_cell.experiments.runner import run_experiment
+from grasp_cell.experiments.worlds import world_factory
+from grasp_cell.grasping.policies import make_policy
+from grasp_cell.report.reproduce import single_threaded_workers
+from grasp_cell.trial import run_trial
+
+SCALES = (1.0, 0.9, 0.8, 0.7)
+
+
+def _rss_mb() -> float:
+    """This process's resident set now [MB] (Linux /proc)."""
+    with open("/proc/self/status", encoding="ascii") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def _memory_probe(refs: tuple[ObjectRef, ...], max_cells: int | None, q: multiprocessing.Queue) -> None:
+    """In a fresh process: one trial on every object; RSS at the start, peak and end."""
+    start = _rss_mb()
+    world = CellWorld(objects=refs, max_cells=max_cells)
+    policy = make_policy("s5")
+    t = time.perf_counter()
+    for i, r in enumerate(refs):
+        run_trial(world, r.name, policy, np.random.default_rng(i), policy_rng=np.random.default_rng((i, 1)))
+    seconds = time.perf_counter() - t
+    end = _rss_mb()
+    world.close()
+    q.put({"start_mb": start, "end_mb": end, "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+           "seconds": seconds, "cells_kept": len(refs) if max_cells is None else min(max_cells, len(refs))})
+
+
+def object_refs(n: int) -> tuple[ObjectRef, ...]:
+    """``n`` objects: Experiment 2's 15 at scale 1, then at 0.9, 0.8, 0.7 (names tell the scale);
+    a scaled object that no longer fits the gripper is left out."""
+    refs: list[ObjectRef] = []
+    for s in SCALES:
+        for name in experiment_config("2").objects:
+            if len(refs) == n:
+                return tuple(refs)
+            try:
+                get_object(name, scale=s)
+            except GraspCellError:
+                continue
+            refs.append(ObjectRef(name if s == 1.0 else f"{name}@{s:g}", name, scale=None if s == 1.0 else s))
+    return tuple(refs)
+
+
+def memory(n: int, max_cells: int | None) -> dict[str, float]:
+    """RSS of a fresh worker process over ``n`` objects."""
+    ctx = multiprocessing.get_context("spawn")
+    q = ctx.Queue()
+    p = ctx.Process(target=_memory_probe, args=(object_refs(n), max_cells, q))
+    p.start()
+    res = q.get()
+    p.join()
+    return res
+
+
+def throughput(workers: int, executor: str, exp, seeds: int, out: Path) -> tuple[float, int, float]:
+    """(wall seconds of the run, trials, connect seconds) of one run."""
+    ex = make_executor(executor, workers=workers)
+    with single_threaded_workers(workers if executor == "local" else 2):
+        t = time.perf_counter()
+        with ex:
+            connect = time.perf_counter() - t
+            t = time.perf_counter()
+            res = run_experiment(exp, world_factory("cell"), out, seeds=seeds, workers=workers,
+                                 executor=ex, progress=False, figures=False)
+            wall = time.perf_counter() - t
+    return wall, res.trials, connect
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--iterations", type=int, default=2)
+    ap.add_argument("--baseline-iterations", type=int, default=1)
+    ap.add_argument("--seeds", type=int, default=2)
+    ap.add_argument("--max-cells", type=int, default=4)
+    ap.add_argument("--skip-throughput", action="store_true")
+    ap.add_argument("--skip-memory", action="store_true")
+    args = ap.parse_args()
+    print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} at the start")
+    if not args.skip_throughput:
+        exp = replace(experiment_config("2"), iterations=(args.iterations,),
+                      baseline_iterations=args.baseline_iterations)
+        with tempfile.TemporaryDirectory() as tmp:
+            runs = {}
+            for label, workers, executor in (("local x1", 1, "local"), (f"local x{args.workers}", args.workers, "local"),
+                                             (f"ray x{args.workers}", args.workers, "ray")):
+                wall, trials, connect = throughput(workers, executor, exp, args.seeds, Path(tmp) / label)
+                runs[label] = trials / wall
+                extra = f" (+{connect:.1f} s Ray start-up, not counted)" if executor == "ray" else ""
+                print(f"{label:>10}: {trials} trials in {wall:.1f} s = {trials / wall:.2f} trials/s{extra}")
+            csvs = {(Path(tmp) / k / "trials.csv").read_bytes() for k in runs}
+            print(f"trials.csv identical across the three runs: {len(csvs) == 1}")
+        ray_rate, local_rate = runs[f"ray x{args.workers}"], runs[f"local x{args.workers}"]
+        print(f"Ray speed-up over 1 worker: {ray_rate / runs['local x1']:.2f}x (target >= 1.7x); "
+              f"overhead against the local pool: {100 * (local_rate / ray_rate - 1):+.1f}% (target <= 10%)")
+    if not args.skip_memory:
+        for n in (15, 50):
+            for mc in (None, args.max_cells):
+                m = memory(n, mc)
+                print(f"RSS, {n} objects, max_cells={mc}: peak {m['peak_mb']:.0f} MB, end {m['end_mb']:.0f} MB "
+                      f"(start {m['start_mb']:.0f} MB; {n} trials in {m['seconds']:.1f} s)")
+    print(f"load average {os.getloadavg()[0]:.1f} at the end (other processes share the CPUs)")
+
+
+if __name__ == "__main__":
+    main()
