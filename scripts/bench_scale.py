@@ -9,7 +9,8 @@
    (Experiment 2's) and over 50 (those at scales 1, 0.9, 0.8 and 0.7), runs one trial on each,
    and reports its peak and final RSS, with ``max_cells`` unset (every cell kept) and set.
 
-    python scripts/bench_scale.py [--workers 2] [--max-cells 4] [--skip-throughput] [--skip-memory]
+    python scripts/bench_scale.py [--workers 2] [--max-cells 2] [--iterations 2] [--baseline-iterations 1]
+                                  [--seeds 2] [--skip-throughput] [--skip-memory]
 """
 
 from __future__ import annotations
@@ -17,7 +18,6 @@ from __future__ import annotations
 import argparse
 import multiprocessing
 import os
-import resource
 import tempfile
 import time
 from dataclasses import replace
@@ -41,11 +41,13 @@ from grasp_cell.trial import run_trial
 SCALES = (1.0, 0.9, 0.8, 0.7)
 
 
-def _rss_mb() -> float:
-    """This process's resident set now [MB] (Linux /proc)."""
+def _rss_mb(field: str = "VmRSS") -> float:
+    """This process's resident set now (``VmRSS``) or its peak (``VmHWM``) [MB] (Linux /proc).
+    Not ``ru_maxrss``: Linux carries that over an exec, so a spawned child would report its
+    parent's peak."""
     with open("/proc/self/status", encoding="ascii") as f:
         for line in f:
-            if line.startswith("VmRSS:"):
+            if line.startswith(field + ":"):
                 return int(line.split()[1]) / 1024
     return float("nan")
 
@@ -61,7 +63,7 @@ def _memory_probe(refs: tuple[ObjectRef, ...], max_cells: int | None, q: multipr
     seconds = time.perf_counter() - t
     end = _rss_mb()
     world.close()
-    q.put({"start_mb": start, "end_mb": end, "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+    q.put({"start_mb": start, "end_mb": end, "peak_mb": _rss_mb("VmHWM"),
            "seconds": seconds, "cells_kept": len(refs) if max_cells is None else min(max_cells, len(refs))})
 
 
@@ -92,7 +94,8 @@ def memory(n: int, max_cells: int | None) -> dict[str, float]:
     return res
 
 
-def throughput(workers: int, executor: str, exp, seeds: int, out: Path) -> tuple[float, int, float]:
+def throughput(workers: int, executor: str, exp, seeds: int, out: Path, max_cells: int | None = None
+               ) -> tuple[float, int, float]:
     """(wall seconds of the run, trials, connect seconds) of one run."""
     ex = make_executor(executor, workers=workers)
     with single_threaded_workers(workers if executor == "local" else 2):
@@ -100,7 +103,7 @@ def throughput(workers: int, executor: str, exp, seeds: int, out: Path) -> tuple
         with ex:
             connect = time.perf_counter() - t
             t = time.perf_counter()
-            res = run_experiment(exp, world_factory("cell"), out, seeds=seeds, workers=workers,
+            res = run_experiment(exp, world_factory("cell", max_cells=max_cells), out, seeds=seeds, workers=workers,
                                  executor=ex, progress=False, figures=False)
             wall = time.perf_counter() - t
     return wall, res.trials, connect
@@ -112,7 +115,7 @@ def main() -> None:
     ap.add_argument("--iterations", type=int, default=2)
     ap.add_argument("--baseline-iterations", type=int, default=1)
     ap.add_argument("--seeds", type=int, default=2)
-    ap.add_argument("--max-cells", type=int, default=4)
+    ap.add_argument("--max-cells", type=int, default=2)
     ap.add_argument("--skip-throughput", action="store_true")
     ap.add_argument("--skip-memory", action="store_true")
     args = ap.parse_args()
@@ -128,8 +131,13 @@ def main() -> None:
                 runs[label] = trials / wall
                 extra = f" (+{connect:.1f} s Ray start-up, not counted)" if executor == "ray" else ""
                 print(f"{label:>10}: {trials} trials in {wall:.1f} s = {trials / wall:.2f} trials/s{extra}")
-            csvs = {(Path(tmp) / k / "trials.csv").read_bytes() for k in runs}
-            print(f"trials.csv identical across the three runs: {len(csvs) == 1}")
+            csv = {k: (Path(tmp) / k / "trials.csv").read_bytes() for k in runs}
+            pool = csv[f"local x{args.workers}"]  # rows in the order they ended: compare sorted
+            print(f"trials.csv: Ray's bytes equal 1 worker's: {csv[f'ray x{args.workers}'] == csv['local x1']}; "
+                  f"the pool's rows (sorted) equal: {sorted(pool.splitlines()) == sorted(csv['local x1'].splitlines())}")
+            wall, trials, _ = throughput(1, "local", exp, args.seeds, Path(tmp) / "lru", args.max_cells)
+            print(f"local x1 with max_cells={args.max_cells}: {trials / wall:.2f} trials/s "
+                  f"({trials / wall / runs['local x1']:.2f}x of all cells kept: evicted cells are rebuilt)")
         ray_rate, local_rate = runs[f"ray x{args.workers}"], runs[f"local x{args.workers}"]
         print(f"Ray speed-up over 1 worker: {ray_rate / runs['local x1']:.2f}x (target >= 1.7x); "
               f"overhead against the local pool: {100 * (local_rate / ray_rate - 1):+.1f}% (target <= 10%)")

@@ -153,3 +153,22 @@ def test_ray_sweep_equals_local(tmp_path, ray_instance):
     for p in range(4):
         same_bytes(tmp_path / "local" / f"point{p:02d}", tmp_path / "ray" / f"point{p:02d}",
                    ("trials.csv", "summary.json"))
+
+
+def test_ray_is_imported_only_when_chosen():
+    import subprocess
+
+    code = ("import sys, grasp_cell.cli, grasp_cell.experiments.sweep, grasp_cell.report.reproduce; "
+            "grasp_cell.cli.build_parser(); print('ray' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
+
+
+@needs_ray
+def test_user_error_in_a_task_is_one_line(tmp_path, ray_instance):
+    from grasp_cell.cell.control import CellWorld
+
+    exp = ExperimentConfig(name="bad", objects=("no_such_object",), iterations=(1,), baseline_iterations=0)
+    with pytest.raises(ConfigError, match="unknown object 'no_such_object'") as exc:
+        run(exp, tmp_path, make_executor("ray", workers=2), world=CellWorld, seeds=1)
+    assert type(exc.value) is ConfigError and "\n" not in str(exc.value)

@@ -8,6 +8,11 @@ same run. A task whose worker dies is retried by Ray (``max_retries``); it rerun
 the rows the driver had when it was submitted, so the retried result is the same. The driver
 writes a unit's rows when that unit and every unit planned before it are done: ``trials.csv``
 then has the same bytes as a one-worker local run, whatever the number of Ray workers.
+
+On a cluster (``--address``) every node needs the same grasp_cell installed (and its OpenGL
+backend); a local instance's workers inherit the driver's environment (``PYTHONPATH``,
+``MUJOCO_GL``, the one-thread render settings of
+:func:`grasp_cell.report.reproduce.single_threaded_workers`).
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ from typing import Any
 
 import ray
 
+from grasp_cell.errors import GraspCellError
 from grasp_cell.experiments.runner import UnitJob, WorldFactory, close_world, run_unit
 
 __all__ = ["KILL_ONCE_ENV", "RayExecutor"]
@@ -63,6 +69,17 @@ def _run_unit_task(token: str, factory: WorldFactory, job: UnitJob) -> tuple[lis
 
     state = run_unit(job, _world(token, factory), sink)
     return rows, state
+
+
+def _result(ref: Any) -> tuple[list[dict[str, Any]], Any]:
+    """A task's result; a user error raised in the task is raised again as itself (one line),
+    not as Ray's wrapper with the worker's traceback."""
+    try:
+        return ray.get(ref)
+    except ray.exceptions.RayTaskError as exc:
+        if isinstance(exc.cause, GraspCellError):
+            raise exc.cause from None
+        raise
 
 
 class RayExecutor:
@@ -120,7 +137,7 @@ class RayExecutor:
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1)
             for ref in ready:
-                finished[pending.pop(ref)] = ray.get(ref)
+                finished[pending.pop(ref)] = _result(ref)
             while released in finished:
                 rows, state = finished.pop(released)
                 for row in rows:

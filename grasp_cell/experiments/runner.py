@@ -341,7 +341,9 @@ def run_experiment(
         bar.update(1)
 
     try:
-        expected = lambda: ran < total - len(done_rows)  # noqa: E731
+        def expected() -> bool:
+            return ran < total - len(done_rows)
+
         states = (run_jobs_locally(jobs, world_factory, workers, take, expected) if executor is None
                   else executor.run(jobs, world_factory, take, expected))
     finally:

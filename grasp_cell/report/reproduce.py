@@ -319,12 +319,13 @@ def reproduce(
         bar.set_postfix_str("Tables 1, 4, 5")
         _study_parts(out, study_cfg, parts)
         bar.update(2)
-        for key, cfg in exps.items():
-            bar.set_postfix_str(f"Experiment {key}")
-            _experiment_part(out, key, cfg, factory, parts, workers=workers, seeds=seeds, seed=seed,
-                             learning=learning or LearningConfig(), backend=backend, progress=progress,
-                             executor=units_executor)
-            bar.update(1)
+        with units_executor:  # one Ray connection for every experiment
+            for key, cfg in exps.items():
+                bar.set_postfix_str(f"Experiment {key}")
+                _experiment_part(out, key, cfg, factory, parts, workers=workers, seeds=seeds, seed=seed,
+                                 learning=learning or LearningConfig(), backend=backend,
+                                 progress=progress, executor=units_executor)
+                bar.update(1)
         bar.set_postfix_str("Table 3")
         t2 = [k for k in exps if registry.EXPERIMENTS[k].table2]
         if t2:
