@@ -168,7 +168,8 @@ def test_ray_is_imported_only_when_chosen():
 def test_user_error_in_a_task_is_one_line(tmp_path, ray_instance):
     from grasp_cell.cell.control import CellWorld
 
-    exp = ExperimentConfig(name="bad", objects=("no_such_object",), iterations=(1,), baseline_iterations=0)
+    exp = ExperimentConfig(name="bad", objects=("no_such_object",), iterations=(1,), baseline_iterations=0,
+                           random_order=False)
     with pytest.raises(ConfigError, match="unknown object 'no_such_object'") as exc:
         run(exp, tmp_path, make_executor("ray", workers=2), world=CellWorld, seeds=1)
     assert type(exc.value) is ConfigError and "\n" not in str(exc.value)

@@ -85,6 +85,14 @@ def test_learning_parameter_changes_what_is_learned(tmp_path):
     assert low["examples"] > high["examples"]
 
 
+def test_a_grip_too_weak_for_an_object_is_refused_before_any_trial(tmp_path):
+    exp = replace(experiment_config("2"), objects=("soda_can", "o1"))
+    with pytest.raises(ConfigError, match=r"--set gripper.force=2: object 'o1': mass 0.45 kg is more "
+                       r"than the gripper can lift: 0.41 kg \(2 pads x 2 N x friction 1 / g\)$"):
+        S.run_sweep(exp, [("gripper.force", (10.0, 2.0))], tmp_path, progress=False)
+    assert not (tmp_path / "point00").exists()
+
+
 def test_cli_list_and_errors(capsys, tmp_path):
     assert main(["sweep", "--list"]) == 0
     out = capsys.readouterr().out
@@ -102,3 +110,14 @@ def test_cli_sweep_runs(capsys, tmp_path):
                  "--baseline-iterations", "1", "--out", str(tmp_path), "--no-progress"])
     assert code == 0
     assert "| 1 | 95 |" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_cell_sweep_of_the_grip_force(tmp_path):
+    exp = replace(experiment_config("2"), objects=("o1", "soda_can"), iterations=(2,), baseline_iterations=1)
+    res = S.run_sweep(exp, [("gripper.force", (3.0, 10.0))], tmp_path, seeds=1, progress=False)
+    assert res.trials == 2 * 3 * 2
+    run = (tmp_path / "point00" / "run.json").read_text()
+    assert '"backend": "cell[gripper.force=3]"' in run  # the physics are part of what resumes
+    weak, strong = res.rows
+    assert weak["baseline_grade"] <= strong["baseline_grade"]

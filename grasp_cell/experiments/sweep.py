@@ -33,7 +33,8 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from grasp_cell._io import csv_text, figure_png, write_atomic
-from grasp_cell.cell.workcell import PAD_GEOMS, CellGeometry, CellNames, compose
+from grasp_cell.cell.objects import get_object
+from grasp_cell.cell.workcell import PAD_GEOMS, CellGeometry, CellNames, check_liftable, compose
 from grasp_cell.config import ExperimentConfig, LearningConfig, WorkcellConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.executors import Executor, LocalExecutor
@@ -160,6 +161,23 @@ def configs(point: dict[str, float], learning: LearningConfig = LearningConfig()
     return cell, replace(learning, **changes)
 
 
+def check_objects_liftable(experiment: ExperimentConfig, points: list[dict[str, float]],
+                           point_configs: list[tuple[WorkcellConfig | None, LearningConfig]]) -> None:
+    """A grid point whose pads cannot hold one of the experiment's objects at all (weak grip,
+    slippery pads: :func:`~grasp_cell.cell.workcell.check_liftable`) is refused before any trial."""
+    specs = [get_object(name) for name in experiment.objects]
+    for point, (cell, _) in zip(points, point_configs):
+        if cell is None:
+            continue
+        model = compose(None, cell.scene, cell.pad_friction, cell.grip_force)
+        geometry = CellGeometry.read(model, CellNames.resolve(model))
+        for spec in specs:
+            try:
+                check_liftable(spec, geometry)
+            except ConfigError as exc:
+                raise ConfigError(f"--set {_point_label(point)}: {exc}".split("; give a")[0]) from None
+
+
 def seed_measures(rows: Sequence[dict[str, Any]], experiment: ExperimentConfig, seeds: int,
                   learning: LearningConfig) -> list[dict[str, float]]:
     """Per seed: baseline and learned (last five iterations of each session) mean grade and
@@ -229,6 +247,8 @@ def run_sweep(
         raise ConfigError("sweep: the gains are against the baseline; give --baseline-iterations >= 1")
     learning = learning or LearningConfig()
     point_configs = [configs(p, learning) for p in points]  # every value checked before a trial
+    if backend == "cell":
+        check_objects_liftable(experiment, points, point_configs)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     _check_sweep(out, {"experiment": asdict(experiment), "grid": points, "seeds": seeds,
