@@ -26,7 +26,7 @@ from typing import Any
 
 import ray
 
-from grasp_cell.errors import GraspCellError
+from grasp_cell.errors import ConfigError, GraspCellError
 from grasp_cell.experiments.runner import UnitJob, WorldFactory, close_world, run_unit
 
 __all__ = ["KILL_ONCE_ENV", "RayExecutor"]
@@ -106,8 +106,12 @@ class RayExecutor:
         """Start or join Ray unless connected already; True when this call connected."""
         if ray.is_initialized():
             return False
-        ray.init(address=self.address, num_cpus=None if self.address else self.workers,
-                 include_dashboard=False, log_to_driver=False)
+        try:
+            ray.init(address=self.address, num_cpus=None if self.address else self.workers,
+                     include_dashboard=False, log_to_driver=False)
+        except (ConnectionError, TimeoutError) as exc:  # an address with no cluster behind it
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise ConfigError(f"--address {self.address}: cannot join a Ray cluster ({first})") from None
         return True
 
     def run(self, jobs: list[UnitJob], factory: WorldFactory, take: Callable[[dict[str, Any]], None],

@@ -253,8 +253,9 @@ def _check_params(out: Path, params: dict[str, Any]) -> None:
         _write_json(run_file, params)
 
 
-def run_jobs_locally(jobs: list[UnitJob], factory: WorldFactory, workers: int, take: Callable[[dict[str, Any]], None],
-              expected: Callable[[], bool]) -> dict[tuple[int, str, int], dict[str, Any] | None]:
+def run_jobs_locally(jobs: list[UnitJob], factory: WorldFactory, workers: int,
+                     take: Callable[[dict[str, Any]], None], expected: Callable[[], bool]
+                     ) -> dict[tuple[int, str, int], dict[str, Any] | None]:
     """Every job's final policy state; rows go to ``take`` as trials end, in any order."""
     states: dict[tuple[int, str, int], dict[str, Any] | None] = {}
     if workers == 1:

@@ -398,7 +398,8 @@ def run_experiment_command(
     if out is None:
         out = Path("out") / (f"experiment{number}" + ("-mechanical" if backend == "mechanical" else ""))
     t = time.perf_counter()
-    with single_threaded_workers(workers):
+    # connected (to Ray) before the run's folder is written: a bad --address leaves nothing behind
+    with single_threaded_workers(workers), units_executor:
         res = run_experiment(cfg, factory, out, seeds=seeds, run_seed=seed, workers=workers,
                              backend_name=backend, progress=progress, executor=units_executor)
     wall = time.perf_counter() - t
