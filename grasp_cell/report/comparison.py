@@ -33,6 +33,7 @@ from scipy import stats
 
 from grasp_cell._io import csv_text, figure_png, write_atomic
 from grasp_cell.config import ExperimentConfig, LearningConfig
+from grasp_cell.experiments.executors import Executor
 from grasp_cell.experiments.results import read_trials
 from grasp_cell.experiments.runner import WorldFactory, run_experiment
 from grasp_cell.experiments.summary import KIND_LEARN, ci95
@@ -152,6 +153,7 @@ def run_policies(
     learning: LearningConfig | None = None,
     backend_name: str = "",
     progress: bool = True,
+    executor: Executor | None = None,
 ) -> tuple[dict[str, list[dict[str, Any]]], int]:
     """Run (or resume) each policy's learning sessions into ``out/<policy>/``: the rows by
     policy and the number of trials run now."""
@@ -170,6 +172,7 @@ def run_policies(
             backend_name=backend_name,
             progress=progress,
             figures=False,
+            executor=executor,
         ).trials
     return {p: read_trials(out / p / "trials.csv") for p in policies}, ran
 
@@ -350,6 +353,7 @@ def reproduce_comparisons(
     backend_name: str,
     progress: bool,
     ablation_key: str | None = "2",
+    executor: Executor | None = None,
 ) -> tuple[list[tuple[str, Path]], int]:
     """``reproduce``'s comparison part: :data:`COMPARED` on every experiment, the :data:`ABLATION`
     on ``ablation_key``; (title, comparison.md) of each, for the report, and the trials run now."""
@@ -369,6 +373,7 @@ def reproduce_comparisons(
             workers=workers,
             backend_name=backend_name,
             progress=progress,
+            executor=executor,
         )
         ran += n
         compare_runs(
