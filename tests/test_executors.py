@@ -173,3 +173,18 @@ def test_user_error_in_a_task_is_one_line(tmp_path, ray_instance):
     with pytest.raises(ConfigError, match="unknown object 'no_such_object'") as exc:
         run(exp, tmp_path, make_executor("ray", workers=2), world=CellWorld, seeds=1)
     assert type(exc.value) is ConfigError and "\n" not in str(exc.value)
+
+
+@needs_ray
+def test_physics_study_on_ray_equals_local(tmp_path, ray_instance):
+    from grasp_cell.cell.object_sets import refs_for_names
+    from grasp_cell.config import PhysicsStudyConfig
+    from grasp_cell.study import physics
+
+    refs = refs_for_names(["o2", "soda_can"])
+    cfg = PhysicsStudyConfig(grasps=2, table1_grasps=0, strategies=("s5",), chunk=1)
+    local = physics.run_physics(refs, tmp_path / "local", cfg, progress=False)
+    on_ray = physics.run_physics(refs, tmp_path / "ray", cfg, progress=False,
+                                 executor=make_executor("ray", workers=2))
+    assert on_ray.ran == local.ran == 4
+    assert physics.read_grasps(on_ray.grasps_csv) == physics.read_grasps(local.grasps_csv)

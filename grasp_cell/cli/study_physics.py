@@ -4,12 +4,12 @@
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from dataclasses import replace
 from pathlib import Path
 
 from grasp_cell.cli._args import non_negative, positive, seed_arg
+from grasp_cell.cli._executor import add_executor_arguments
 from grasp_cell.cli.study import _out
 from grasp_cell.config import PhysicsStudyConfig, QualityConfig
 from grasp_cell.errors import ConfigError
@@ -25,6 +25,7 @@ def _strategies(text: str) -> tuple[str, ...]:
 def cmd_physics(args: argparse.Namespace) -> int:
     """Grade the grasps in the cell (resumable), then print the three-way tables."""
     from grasp_cell.cell.object_sets import load_object_set  # noqa: PLC0415 (keep --help fast)
+    from grasp_cell.experiments.executors import make_executor  # noqa: PLC0415
     from grasp_cell.study import physics, physics_tables  # noqa: PLC0415
 
     cfg = replace(PhysicsStudyConfig(), grasps=args.grasps, table1_grasps=args.table1_grasps,
@@ -33,15 +34,16 @@ def cmd_physics(args: argparse.Namespace) -> int:
         raise ConfigError("--strategies: s5 is needed (Tables 4 and 5 use its grasps)")
     out = _out(args)
     t0 = time.perf_counter()
+    executor = make_executor(args.executor, workers=args.workers, address=args.address)
     run = physics.run_physics(load_object_set(args.objects), out, cfg, workers=args.workers,
-                              progress=not args.no_progress and sys.stderr.isatty())
+                              progress=not args.no_progress, executor=executor)
     graded = time.perf_counter() - t0
     rows = physics.read_grasps(run.grasps_csv)
     paths = physics_tables.write_physics_tables(out, rows, physics_tables.compute_tables(rows),
                                                 physics_tables.model_tables())
     print(paths[0].read_text(encoding="utf-8"), end="")
     print(f"graded {run.ran} grasps now ({run.total} in all) in {graded:.0f} s with "
-          f"{args.workers} worker(s); wrote {run.grasps_csv} and {paths[0]}")
+          f"{args.workers} worker(s) ({args.executor}); wrote {run.grasps_csv} and {paths[0]}")
     return 0
 
 
@@ -84,6 +86,7 @@ def register(study_sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seeds", type=positive, default=d.seeds, help="seed indices (default %(default)s)")
     p.add_argument("--seed", type=seed_arg, default=d.seed, help="run seed (default %(default)s)")
     p.add_argument("--workers", type=positive, default=1, help="worker processes (default 1)")
+    add_executor_arguments(p)
     p.add_argument("--out", default="out/study_physics", help="output folder (default %(default)s)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_physics)

@@ -13,8 +13,11 @@ function of its coordinates (:func:`~grasp_cell.experiments.runner.trial_seed`).
 
 from __future__ import annotations
 
+import atexit
 import importlib
-from collections.abc import Callable
+import multiprocessing
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -40,6 +43,12 @@ class Executor(Protocol):
         """Run ``jobs``, every row to ``take``; ``expected()`` is True while rows are missing."""
         ...
 
+    def map(self, fn: Callable[[Any], list[dict[str, Any]]], items: Sequence[Any],
+            take: Callable[[dict[str, Any]], None], cleanup: Callable[[], None] | None = None) -> None:
+        """Call ``fn`` (a picklable module-level function) on every item, each of its rows to
+        ``take`` as items finish, in any order; ``cleanup`` frees a worker's resources at exit."""
+        ...
+
     def __enter__(self) -> Executor:
         """Hold the executor's resources (a Ray connection) over several runs."""
         ...
@@ -60,12 +69,43 @@ class LocalExecutor:
         """Run ``jobs`` in the local pool (:func:`~grasp_cell.experiments.runner.run_jobs_locally`)."""
         return run_jobs_locally(jobs, factory, self.workers, take, expected)
 
+    def map(self, fn: Callable[[Any], list[dict[str, Any]]], items: Sequence[Any],
+            take: Callable[[dict[str, Any]], None], cleanup: Callable[[], None] | None = None) -> None:
+        """``fn`` over ``items`` here (1 worker) or in a spawn pool (a forked renderer hangs)."""
+        if self.workers == 1:
+            try:
+                for item in items:
+                    for row in fn(item):
+                        take(row)
+            finally:
+                if cleanup is not None:
+                    cleanup()
+            return
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx, initializer=_at_exit,
+                                 initargs=(cleanup,)) as pool:
+            futures = [pool.submit(fn, item) for item in items]
+            try:
+                for fut in as_completed(futures):
+                    for row in fut.result():
+                        take(row)
+            except BaseException:
+                for f in futures:
+                    f.cancel()
+                raise
+
     def __enter__(self) -> LocalExecutor:
         """Nothing to hold: each run starts its own pool."""
         return self
 
     def __exit__(self, *exc: object) -> None:
         """Nothing to release."""
+
+
+def _at_exit(cleanup: Callable[[], None] | None) -> None:
+    # a pool worker's resources (renderers) live as long as the process: free them before it exits
+    if cleanup is not None:
+        atexit.register(cleanup)
 
 
 def make_executor(name: str = "local", *, workers: int = 1, address: str | None = None) -> Executor:

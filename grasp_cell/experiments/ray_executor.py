@@ -20,7 +20,7 @@ from __future__ import annotations
 import atexit
 import os
 import uuid
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -71,7 +71,20 @@ def _run_unit_task(token: str, factory: WorldFactory, job: UnitJob) -> tuple[lis
     return rows, state
 
 
-def _result(ref: Any) -> tuple[list[dict[str, Any]], Any]:
+@ray.remote(num_cpus=1)
+def _map_task(fn: Callable[[Any], list[dict[str, Any]]], item: Any,
+              cleanup: Callable[[], None] | None) -> list[dict[str, Any]]:
+    if cleanup is not None and not _CLEANUPS.get(cleanup):
+        _CLEANUPS[cleanup] = True
+        atexit.register(cleanup)  # the worker's resources (renderers) go when it exits
+    return fn(item)
+
+
+#: the cleanups this worker process registered (one registration each)
+_CLEANUPS: dict[Any, bool] = {}
+
+
+def _result(ref: Any) -> Any:
     """A task's result; a user error raised in the task is raised again as itself (one line),
     not as Ray's wrapper with the worker's traceback."""
     try:
@@ -127,6 +140,26 @@ class RayExecutor:
             return self._collect(jobs, pending, take)
         finally:
             for ref in pending:  # on an error or Ctrl-C: resume redoes the units not written
+                ray.cancel(ref, force=True)
+            if started:
+                ray.shutdown()
+
+    def map(self, fn: Callable[[Any], list[dict[str, Any]]], items: Sequence[Any],
+            take: Callable[[dict[str, Any]], None], cleanup: Callable[[], None] | None = None) -> None:
+        """``fn`` over ``items`` as Ray tasks (retried when a worker dies); rows to ``take`` as
+        tasks finish."""
+        started = self._connect()
+        pending: list[Any] = []
+        try:
+            fn_ref, cleanup_ref = ray.put(fn), ray.put(cleanup)
+            task = _map_task.options(max_retries=self.max_retries)
+            pending = [task.remote(fn_ref, item, cleanup_ref) for item in items]
+            while pending:
+                ready, pending = ray.wait(pending, num_returns=1)
+                for row in _result(ready[0]):
+                    take(row)
+        finally:
+            for ref in pending:
                 ray.cancel(ref, force=True)
             if started:
                 ray.shutdown()

@@ -342,17 +342,9 @@ def reproduce(
             if t2:
                 _table3_part(out, f"experiment{t2[0]}", study_cfg, parts)
             bar.update(1)
-            # section 5.4's designed policy against the learner and s5, its ablation (issue 13)
             bar.set_postfix_str("comparison")
-            t = time.perf_counter()
-            sections, ran = comparison.reproduce_comparisons(
-                out / "comparison", comparison_exps, world_factory(COMPARISON_BACKEND),
-                seeds=seeds, run_seed=seed, workers=workers, backend_name=COMPARISON_BACKEND,
-                progress=progress, executor=units_executor)
-            if ran or "seconds" not in parts.parts.get("comparison", {}):
-                parts.done("comparison", time.perf_counter() - t)
-            else:
-                parts.reused("comparison")
+            sections = _comparison_part(out, comparison_exps, parts, seeds=seeds, seed=seed, workers=workers,
+                                        progress=progress, executor=units_executor)
             bar.update(1)
         bar.set_postfix_str("report")
         state["last_run"] = {"seconds": round(time.perf_counter() - t_start, 2), "workers": workers,
@@ -367,6 +359,21 @@ def reproduce(
         bar.close()
     return ReproduceResult(out=out, report=report, seconds=time.perf_counter() - t_start,
                            parts=dict(parts.parts))
+
+
+def _comparison_part(out: Path, exps: dict[str, ExperimentConfig], parts: _Parts, *, seeds: int, seed: int,
+                     workers: int, progress: bool, executor: Executor) -> list[tuple[str, Path]]:
+    """Section 5.4's designed policy against the learner and s5, and its ablation (issue 13), on
+    :data:`COMPARISON_BACKEND`; the (title, comparison.md) sections for the report."""
+    t = time.perf_counter()
+    sections, ran = comparison.reproduce_comparisons(
+        out / "comparison", exps, world_factory(COMPARISON_BACKEND), seeds=seeds, run_seed=seed,
+        workers=workers, backend_name=COMPARISON_BACKEND, progress=progress, executor=executor)
+    if ran or "seconds" not in parts.parts.get("comparison", {}):
+        parts.done("comparison", time.perf_counter() - t)
+    else:
+        parts.reused("comparison")
+    return sections
 
 
 def _experiment_part(out: Path, key: str, cfg: ExperimentConfig, factory: WorldFactory, parts: _Parts, *,

@@ -19,33 +19,30 @@ the grasps already there.
 
 from __future__ import annotations
 
-import atexit
 import csv
 import io
-import json
 import math
-import multiprocessing
 import zlib
-from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 import mujoco
 import numpy as np
-from tqdm import tqdm
 
-from grasp_cell._io import write_atomic
 from grasp_cell.cell.control import CellWorld, Trial
 from grasp_cell.cell.object_sets import ObjectRef
 from grasp_cell.config import MechanicsConfig, PhysicsStudyConfig, TrialConfig
 from grasp_cell.errors import ConfigError
+from grasp_cell.experiments.executors import Executor, LocalExecutor
 from grasp_cell.experiments.results import CsvSink
+from grasp_cell.experiments.runner import check_params
 from grasp_cell.grasping import features as feat
 from grasp_cell.grasping.policies import make_policy
 from grasp_cell.grasping.strategies import STRATEGIES
 from grasp_cell.study import mechanics
+from grasp_cell.progress import progress_bar
 from grasp_cell.trial import ask_policy
 
 __all__ = ["GRASP_FIELDS", "Chunk", "grade_chunk", "grasp_seed", "plan_chunks", "read_grasps",
@@ -241,34 +238,6 @@ def plan_chunks(objects: Sequence[ObjectRef], config: PhysicsStudyConfig,
     return out
 
 
-def _worker_init() -> None:
-    # a worker's cells live as long as the process: free their renderers before it exits
-    atexit.register(close_worlds)
-
-
-def _execute(chunks: list[Chunk], workers: int, take: Callable[[dict[str, Any]], None]) -> None:
-    """Grade every chunk here (1 worker) or in a spawn pool; rows go to ``take`` as chunks end."""
-    if workers == 1:
-        try:
-            for c in chunks:
-                for row in grade_chunk(c):
-                    take(row)
-        finally:
-            close_worlds()
-        return
-    ctx = multiprocessing.get_context("spawn")  # a forked renderer hangs (shared notes)
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init) as pool:
-        futures = [pool.submit(grade_chunk, c) for c in chunks]
-        try:
-            for fut in as_completed(futures):
-                for row in fut.result():
-                    take(row)
-        except BaseException:
-            for f in futures:
-                f.cancel()
-            raise
-
-
 @dataclass(frozen=True)
 class PhysicsRun:
     """A finished physics study: its folder, grasps.csv and how many grasps ran now."""
@@ -279,41 +248,30 @@ class PhysicsRun:
     total: int
 
 
-def _check_params(out: Path, params: dict[str, Any]) -> None:
-    params = json.loads(json.dumps(params))
-    path = out / "run.json"
-    if path.exists():
-        old = json.loads(path.read_text(encoding="utf-8"))
-        if old != params:
-            diff = sorted(k for k in params if old.get(k) != params.get(k))
-            raise ConfigError(f"{path}: {out} holds a study with other parameters "
-                              f"({', '.join(diff)}); use another --out")
-    else:
-        write_atomic(path, json.dumps(params, indent=1) + "\n")
-
-
 def run_physics(objects: Sequence[ObjectRef], out: str | Path,
                 config: PhysicsStudyConfig = PhysicsStudyConfig(), *, workers: int = 1,
-                trial: TrialConfig = TrialConfig(), progress: bool = True) -> PhysicsRun:
-    """Grade (or finish grading) the study's grasps into ``out/grasps.csv``."""
+                trial: TrialConfig = TrialConfig(), progress: bool = True,
+                executor: Executor | None = None) -> PhysicsRun:
+    """Grade (or finish grading) the study's grasps into ``out/grasps.csv``; the chunks run on
+    ``executor`` (default: ``workers`` local processes; rows are sorted on read, so the tables
+    do not depend on where or in which order chunks ran)."""
     if workers < 1 or config.seeds < 1 or config.grasps < 1 or config.chunk < 1:
         raise ConfigError("--workers, --seeds, --grasps and the chunk size must be >= 1")
     if not objects:
         raise ConfigError("--objects: the set is empty")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    _check_params(out, {"study": asdict(config), "objects": [asdict(o) for o in objects],
+    check_params(out, {"study": asdict(config), "objects": [asdict(o) for o in objects],
                         "trial": asdict(trial)})
     csv_path = out / "grasps.csv"
     done_rows = read_grasps(csv_path) if csv_path.exists() and csv_path.stat().st_size else []
     done = {(r["seed_index"], r["strategy"], r["object"], r["grasp"]) for r in done_rows}
     total = sum(len(c.grasps) for c in plan_chunks(objects, config, frozenset(), trial))
     chunks = plan_chunks(objects, config, done, trial)
-    bar = tqdm(total=total, initial=len(done), disable=not progress, unit="grasp",
-               desc="physics study", dynamic_ncols=True)
+    bar = progress_bar(total, "physics study", initial=len(done), enabled=progress, unit="grasp")
     sink = _Sink(csv_path, bar)
     try:
-        _execute(chunks, workers, sink.write)
+        (executor or LocalExecutor(workers)).map(grade_chunk, chunks, sink.write, cleanup=close_worlds)
     finally:
         bar.close()
         sink.close()
