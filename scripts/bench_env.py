@@ -8,7 +8,11 @@
 3. two async envs (``make_vec``, spawn workers, same-step autoreset so every step is a grasp):
    steps/s over both, and its ratio to (1) (target >= 1.7 on two cores).
 
-    python scripts/bench_env.py [--object o2] [--steps 40] [--observation dict|vector]
+The async workers render with one thread each; the one env of (1) renders with as many llvmpipe
+threads as Mesa picks (all cores). Run with ``LP_NUM_THREADS=1`` for the per-process scaling
+(measured 2026-12-16, idle 2-core VM: 1.89x; 1.41x against the multi-threaded single env).
+
+    [LP_NUM_THREADS=1] python scripts/bench_env.py [--object o2] [--steps 40] [--observation dict|vector]
 """
 
 from __future__ import annotations

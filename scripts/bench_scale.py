@@ -5,12 +5,16 @@
    workers and Ray with ``--workers`` CPUs; trials/s of each (wall time of ``run_experiment``,
    world builds included; Ray's start-up is timed apart), Ray's speed-up over 1 worker and its
    overhead against the local pool of the same size. The three runs' trials.csv must be equal.
-2. Resident memory per worker: a fresh spawned process builds a ``CellWorld`` over 15 objects
+2. Loop overhead (``--loop``): Experiment 1 on the cell with 1 worker at its default sizes,
+   through a world that times its own ``observe``/``act``: the experiment's wall time per trial
+   against the time inside the cell (what the runner, the policy, the CSV and the summary add),
+   and against the median trial of ``scripts/bench_trial.py``'s loop (s5 on o2) in the same run.
+3. Resident memory per worker: a fresh spawned process builds a ``CellWorld`` over 15 objects
    (Experiment 2's) and over 50 (those at scales 1, 0.9, 0.8 and 0.7), runs one trial on each,
    and reports its peak and final RSS, with ``max_cells`` unset (every cell kept) and set.
 
     python scripts/bench_scale.py [--workers 2] [--max-cells 2] [--iterations 2] [--baseline-iterations 1]
-                                  [--seeds 2] [--skip-throughput] [--skip-memory]
+                                  [--seeds 2] [--skip-throughput] [--skip-memory] [--loop]
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ from __future__ import annotations
 import argparse
 import multiprocessing
 import os
+import statistics
 import tempfile
 import time
 from dataclasses import replace
@@ -26,6 +31,7 @@ from pathlib import Path
 import grasp_cell.cell  # noqa: F401  (selects the OpenGL backend before mujoco is imported)
 import numpy as np
 
+from grasp_cell.cell import control
 from grasp_cell.cell.control import CellWorld
 from grasp_cell.cell.object_sets import ObjectRef
 from grasp_cell.cell.objects import get_object
@@ -109,6 +115,48 @@ def throughput(workers: int, executor: str, exp, seeds: int, out: Path, max_cell
     return wall, res.trials, connect
 
 
+class _TimedWorld:
+    """A world that adds the seconds spent in its ``observe`` and ``act`` to ``spent``."""
+
+    def __init__(self, world, spent: list[float]) -> None:
+        self.world, self.spent = world, spent
+
+    def observe(self, object_name, rng):
+        t = time.perf_counter()
+        try:
+            return self.world.observe(object_name, rng)
+        finally:
+            self.spent[0] += time.perf_counter() - t
+
+    def act(self, obs, proposal):
+        t = time.perf_counter()
+        try:
+            return self.world.act(obs, proposal)
+        finally:
+            self.spent[0] += time.perf_counter() - t
+
+    def close(self) -> None:
+        self.world.close()
+
+
+def loop_overhead(out: Path) -> None:
+    """Print Experiment 1's wall per trial against the cell's own time and a bare trial's median."""
+    with control.Trial("o2") as trial:
+        trial.run(0)  # the renderers' creation, once per process
+        bare = statistics.median(min(trial.run(s).wall_s for _ in range(2)) for s in range(20))
+    spent = [0.0]
+    t = time.perf_counter()
+    res = run_experiment(experiment_config("1"), lambda: _TimedWorld(world_factory("cell")(), spent), out,
+                         progress=False, figures=False)
+    wall = time.perf_counter() - t
+    per = wall / res.trials
+    print(f"loop: Experiment 1, {res.trials} trials in {wall:.1f} s = {per:.4f} s per trial; inside the "
+          f"cell {spent[0] / res.trials:.4f} s per trial: the loop adds {100 * (wall / spent[0] - 1):.1f}% "
+          f"(cell builds, policy, CSV, summary)")
+    print(f"loop: bench_trial median (s5 on o2, 20 seeds, best of 2) {bare:.4f} s; experiment per trial / "
+          f"that = {per / bare:.2f} (target <= 1.15; the experiment's objects and policy differ from o2's s5)")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workers", type=int, default=2)
@@ -118,6 +166,7 @@ def main() -> None:
     ap.add_argument("--max-cells", type=int, default=2)
     ap.add_argument("--skip-throughput", action="store_true")
     ap.add_argument("--skip-memory", action="store_true")
+    ap.add_argument("--loop", action="store_true", help="also measure the experiment loop's overhead")
     args = ap.parse_args()
     print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} at the start")
     if not args.skip_throughput:
@@ -141,6 +190,9 @@ def main() -> None:
         ray_rate, local_rate = runs[f"ray x{args.workers}"], runs[f"local x{args.workers}"]
         print(f"Ray speed-up over 1 worker: {ray_rate / runs['local x1']:.2f}x (target >= 1.7x); "
               f"overhead against the local pool: {100 * (local_rate / ray_rate - 1):+.1f}% (target <= 10%)")
+    if args.loop:
+        with tempfile.TemporaryDirectory() as tmp:
+            loop_overhead(Path(tmp) / "loop")
     if not args.skip_memory:
         for n in (15, 50):
             for mc in (None, args.max_cells):

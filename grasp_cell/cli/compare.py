@@ -7,16 +7,18 @@ from __future__ import annotations
 import argparse
 
 from grasp_cell.cli._args import positive, seed_arg
+from grasp_cell.cli._executor import add_executor_arguments
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.registry import EXPERIMENTS, WORLDS
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
     """Run (or resume) the comparison and print its table."""
-    from grasp_cell.experiments.registry import experiment_config  # noqa: PLC0415 (keep --help fast)
+    from grasp_cell.experiments.executors import make_executor  # noqa: PLC0415 (keep --help fast)
+    from grasp_cell.experiments.registry import experiment_config  # noqa: PLC0415
     from grasp_cell.experiments.worlds import world_factory  # noqa: PLC0415
     from grasp_cell.report import comparison  # noqa: PLC0415
-    from grasp_cell.report.reproduce import parse_iterations  # noqa: PLC0415
+    from grasp_cell.report.reproduce import parse_iterations, single_threaded_workers  # noqa: PLC0415
 
     policies = comparison.ABLATION if args.ablation else comparison.COMPARED
     if args.policies:
@@ -30,17 +32,20 @@ def cmd_compare(args: argparse.Namespace) -> int:
         iterations=None if args.iterations is None else parse_iterations(args.iterations),
     )
     out = args.out or f"out/compare{args.number}{'-ablation' if args.ablation else ''}-{args.backend}"
-    res = comparison.compare_policies(
-        cfg,
-        world_factory(args.backend),
-        out,
-        policies,
-        seeds=args.seeds,
-        run_seed=args.seed,
-        workers=args.workers,
-        backend_name=args.backend,
-        progress=not args.no_progress,
-    )
+    executor = make_executor(args.executor, workers=args.workers, address=args.address)
+    with single_threaded_workers(args.workers), executor:  # one Ray connection for every policy
+        res = comparison.compare_policies(
+            cfg,
+            world_factory(args.backend),
+            out,
+            policies,
+            seeds=args.seeds,
+            run_seed=args.seed,
+            workers=args.workers,
+            backend_name=args.backend,
+            progress=not args.no_progress,
+            executor=executor,
+        )
     print(comparison.comparison_markdown(res))
     print(f"wrote {out}/comparison.md, .json, .csv, .png")
     return 0
@@ -89,6 +94,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="mechanical: the Appendix A model (default, fast); cell: the MuJoCo workcell",
     )
     p.add_argument("--workers", metavar="N", type=positive, default=1, help="worker processes (default 1)")
+    add_executor_arguments(p)
     p.add_argument("--out", metavar="DIR", default=None, help="output folder; rerun to resume")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_compare)

@@ -248,6 +248,10 @@ def _table3_part(out: Path, source: str, study_cfg: StudyConfig, parts: _Parts) 
 # regressions in 0.39 s; Table 3, 500 grasps judged in 0.21 s. Rounded: only ratios matter.
 #: a Table 1 grasp (Appendix A grade only) [cell trials]
 TABLE1_GRASP_IN_TRIALS = 1.0 / 1000
+#: a trial of an experiment on the mechanical model (the policy, its memory, the trial log):
+#: measured with the default `grasp-cell reproduce` on the same machine, 2026-12-16: 3375 cell
+#: trials in 370 s (0.11 s each), the comparison's 10500 mechanical trials in 81 s (0.0077 s)
+MECHANICAL_TRIAL_IN_TRIALS = 1.0 / 14
 #: a grasp of Tables 3-5 (with its 20 features) [cell trials]
 FEATURE_GRASP_IN_TRIALS = 1.0 / 200
 
@@ -257,11 +261,11 @@ def reproduce_weights(parts: Sequence[str], experiments: dict[str, ExperimentCon
                       comparison_experiments: dict[str, ExperimentConfig] | None = None) -> dict[str, float]:
     """Weights of ``grasp-cell reproduce``'s parts in cell trials.
 
-    An experiment weighs its trials; a study table its mechanically graded grasps times
-    :data:`TABLE1_GRASP_IN_TRIALS` or :data:`FEATURE_GRASP_IN_TRIALS` (on the mechanical backend an experiment's trial is such a
-    grasp too, so the experiments weigh that much less); the report nothing but a token.
+    An experiment weighs its trials (a mechanical model's trial :data:`MECHANICAL_TRIAL_IN_TRIALS`,
+    as do the policy comparison's); a study table its mechanically graded grasps times
+    :data:`TABLE1_GRASP_IN_TRIALS` or :data:`FEATURE_GRASP_IN_TRIALS`; the report nothing but a token.
     """
-    trial = 1.0 if backend == "cell" else TABLE1_GRASP_IN_TRIALS
+    trial = 1.0 if backend == "cell" else MECHANICAL_TRIAL_IN_TRIALS
     grasps = study.objects * study.grasps_per_object
     weights: dict[str, float] = {}
     for name in parts:
@@ -275,7 +279,7 @@ def reproduce_weights(parts: Sequence[str], experiments: dict[str, ExperimentCon
             weights[name] = FEATURE_GRASP_IN_TRIALS * grasps  # the s5 grasps, with features
         elif name == "comparison" and comparison_experiments:
             # learning sessions only, one run per policy, on the mechanical model
-            weights[name] = TABLE1_GRASP_IN_TRIALS * sum(
+            weights[name] = MECHANICAL_TRIAL_IN_TRIALS * sum(
                 len(comparison.policies_for(key)) * sum(u.iterations for u in plan_units(exp, seeds, False))
                 * len(exp.objects) for key, exp in comparison_experiments.items())
         else:
