@@ -12,45 +12,57 @@ import numpy as np
 from scipy.ndimage import maximum_filter1d, minimum_filter1d
 
 from grasp_cell.cell.solids import ObjectSpec, footprints
-from grasp_cell.cell.workcell import CellGeometry, CellNames, check_liftable, compose
+from grasp_cell.cell.workcell import CellGeometry, CellNames, check_liftable, compile_cell
 from grasp_cell.config import ObjectsConfig, WorkcellConfig
 from grasp_cell.errors import MeshError
 
 
 @dataclass(frozen=True)
 class GripperLimits:
-    """What an object must fit, measured on the compiled cell (:class:`CellGeometry`) less the
+    """What an object must fit: the compiled cell's geometry (:class:`CellGeometry`) less the
     margins of :class:`~grasp_cell.config.ObjectsConfig` [m, kg]."""
 
-    opening_m: float  #: pad faces apart when open
-    span_m: float  #: widest jaw span taken: the opening less the clearance for the pose error
-    finger_width_m: float  #: pad width: the strip of the object the jaws close on
-    work_area_m: tuple[float, float]  #: site ``work_area``'s size (x, y)
-    max_height_m: float  #: palm underside at the grasping height, less the palm margin
-    liftable_mass_kg: float  #: 2 mu F / g (:attr:`CellGeometry.liftable_mass`)
-    geometry: CellGeometry  #: what they were read from
+    geometry: CellGeometry  #: read from the compiled model
+    config: ObjectsConfig  #: the margins kept from it
 
-    @classmethod
-    def from_geometry(cls, geometry: CellGeometry, config: ObjectsConfig) -> GripperLimits:
-        """The limits of a cell whose geometry was read from its compiled model."""
-        return cls(
-            opening_m=geometry.gripper_opening,
-            span_m=geometry.gripper_opening - config.grasp_clearance_m,
-            finger_width_m=2.0 * float(geometry.pad_half_size[1]),
-            work_area_m=(2.0 * float(geometry.work_area_half_extents[0]),
-                         2.0 * float(geometry.work_area_half_extents[1])),
-            max_height_m=geometry.grasp_height + geometry.tcp_to_palm_bottom - config.palm_margin_m,
-            liftable_mass_kg=geometry.liftable_mass,
-            geometry=geometry,
-        )
+    @property
+    def opening_m(self) -> float:
+        """Pad faces apart when open."""
+        return self.geometry.gripper_opening
+
+    @property
+    def span_m(self) -> float:
+        """Widest jaw span taken: the opening less the clearance for the pose error."""
+        return self.geometry.gripper_opening - self.config.grasp_clearance_m
+
+    @property
+    def finger_width_m(self) -> float:
+        """Pad width: the strip of the object the jaws close on."""
+        return 2.0 * float(self.geometry.pad_half_size[1])
+
+    @property
+    def work_area_m(self) -> tuple[float, float]:
+        """Site ``work_area``'s size (x, y)."""
+        half = self.geometry.work_area_half_extents
+        return 2.0 * float(half[0]), 2.0 * float(half[1])
+
+    @property
+    def max_height_m(self) -> float:
+        """The palm's underside at the grasping height, less the palm margin."""
+        return self.geometry.grasp_height + self.geometry.tcp_to_palm_bottom - self.config.palm_margin_m
+
+    @property
+    def liftable_mass_kg(self) -> float:
+        """2 mu F / g (:attr:`CellGeometry.liftable_mass`)."""
+        return self.geometry.liftable_mass
 
 
 @lru_cache(maxsize=8)
 def cell_limits(config: ObjectsConfig = ObjectsConfig(),
                 workcell: WorkcellConfig = WorkcellConfig()) -> GripperLimits:
     """The limits of the cell ``workcell`` describes, from its compiled empty scene (cached)."""
-    model = compose(None, workcell.scene, workcell.pad_friction)
-    return GripperLimits.from_geometry(CellGeometry.read(model, CellNames.resolve(model)), config)
+    model = compile_cell(None, workcell)
+    return GripperLimits(CellGeometry.read(model, CellNames.resolve(model)), config)
 
 def grasp_width(spec: ObjectSpec, finger_width_m: float, n_directions: int = 90) -> tuple[float, float]:
     """Narrowest jaw span [m] over grasps through the centre of mass, and its direction [rad].

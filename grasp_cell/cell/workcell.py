@@ -259,6 +259,11 @@ def _set_grip_force(spec: mujoco.MjSpec, force: float) -> None:
     grip.forcerange = [-force / coef, force / coef]
 
 
+def compile_cell(obj: ObjectSpec | None, config: WorkcellConfig) -> mujoco.MjModel:
+    """:func:`compose` with every setting of ``config`` (scene, pad friction, grip force)."""
+    return compose(obj, config.scene, config.pad_friction, config.grip_force)
+
+
 def _add_object(spec: mujoco.MjSpec, obj: ObjectSpec) -> None:
 
     if not obj.pieces:
@@ -297,7 +302,7 @@ class Workcell:
     def __init__(self, obj: ObjectSpec | None = None, config: WorkcellConfig = WorkcellConfig()) -> None:
         self.config = config
         self.object = obj
-        self.model = compose(obj, config.scene, config.pad_friction, config.grip_force)
+        self.model = compile_cell(obj, config)
         self.data = mujoco.MjData(self.model)
         self.names = CellNames.resolve(self.model)
         self.geometry = CellGeometry.read(self.model, self.names)

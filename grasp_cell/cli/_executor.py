@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from grasp_cell.experiments.executors import EXECUTORS
+from grasp_cell.experiments import EXECUTORS
 
 
 def add_executor_arguments(parser: argparse.ArgumentParser) -> None:

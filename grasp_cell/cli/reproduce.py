@@ -9,6 +9,7 @@ import argparse
 
 from grasp_cell.cli._args import check_output_dir, positive, seed_arg
 from grasp_cell.cli._executor import add_executor_arguments
+from grasp_cell.experiments.registry import WORLDS
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
@@ -28,8 +29,6 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``reproduce`` to the top-level parser."""
-    from grasp_cell.report.reproduce import BACKENDS
-
     p = subparsers.add_parser(
         "reproduce", help="Tables 1-5, Experiments 1 and 2 with figures, and report.md",
         description="Reproduce the paper's tables and figures into one folder with a report.md "
@@ -43,7 +42,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", metavar="S", type=seed_arg, default=0, help="the run's seed (default 0)")
     p.add_argument("--seeds", metavar="N", type=positive, default=None,
                    help="independent repetitions of each experiment (default 5; 1 with --quick)")
-    p.add_argument("--backend", choices=BACKENDS, default="cell",
+    p.add_argument("--backend", choices=WORLDS, default="cell",
                    help="trial backend of the experiments (default cell: the MuJoCo workcell)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_reproduce)

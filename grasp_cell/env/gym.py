@@ -23,6 +23,7 @@ a renderer must not be inherited by forked workers (use ``vector_kwargs={"contex
 from __future__ import annotations
 
 import copy
+import functools
 import math
 import os
 from collections.abc import Sequence
@@ -35,7 +36,7 @@ from gymnasium import spaces
 from grasp_cell.cell.control import CellWorld
 from grasp_cell.cell.object_sets import ObjectRef, load_object_set
 from grasp_cell.cell.objects import get_object
-from grasp_cell.cell.workcell import compose
+from grasp_cell.cell.workcell import compile_cell
 from grasp_cell.config import LearningConfig, StrategyConfig, TrialConfig, WorkcellConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.grasping.policies import ExplicitParams, ExplicitPoints, GraspPolicy
@@ -77,9 +78,11 @@ def _object_refs(objects: str | os.PathLike[str] | Sequence[str | ObjectRef]) ->
     return refs
 
 
+@functools.lru_cache(maxsize=4)
 def _top_resolution(config: WorkcellConfig) -> tuple[int, int]:
-    """(width, height) of the top camera, read from the scene (no renderer is made)."""
-    model = compose(None, config.scene, config.pad_friction)
+    """(width, height) of the top camera, read from the scene (no renderer is made; once per
+    process and config: every env of a vector shares it)."""
+    model = compile_cell(None, config)
     w, h = model.cam_resolution[model.camera("top").id]
     return int(w), int(h)
 

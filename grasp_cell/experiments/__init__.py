@@ -4,5 +4,10 @@
 - :mod:`.runner`: units, seeds, workers, resume (:func:`run_experiment`);
 - :mod:`.results`: the trial log ``trials.csv``;
 - :mod:`.summary`: curves, targets, Table 2 and the figures;
-- :mod:`.worlds`: the worlds by name (``cell``, ``mechanical``).
+- :mod:`.worlds`: the worlds by name (``cell``, ``mechanical``);
+- :mod:`.executors`: where units run (``local``, ``ray``); :mod:`.sweep`: grids of parameters.
 """
+
+#: the executors ``--executor`` accepts (here, so that the CLI lists them without importing any)
+EXECUTORS = ("local", "ray")
+

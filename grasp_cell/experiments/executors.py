@@ -22,12 +22,11 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 from grasp_cell.errors import ConfigError
+from grasp_cell.experiments import EXECUTORS
 from grasp_cell.experiments.runner import UnitJob, WorldFactory, run_jobs_locally
 
 __all__ = ["EXECUTORS", "Executor", "LocalExecutor", "UnitStates", "make_executor"]
 
-#: the executors ``--executor`` accepts
-EXECUTORS = ("local", "ray")
 
 #: each unit's final policy state, by unit key (seed index, kind, session)
 UnitStates = dict[tuple[int, str, int], dict[str, Any] | None]

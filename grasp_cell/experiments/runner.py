@@ -246,16 +246,17 @@ def _write_json(path: Path, data: Any) -> None:
     write_atomic(path, json.dumps(data, indent=1) + "\n")
 
 
-def check_params(out: Path, params: dict[str, Any]) -> None:
-    """Write run.json, or check that the run in ``out`` has the same parameters."""
+def check_params(out: Path, params: dict[str, Any], file_name: str = "run.json",
+                 holds: str = "a run with other parameters") -> None:
+    """Write ``file_name`` (run.json), or check that the run in ``out`` has the same parameters;
+    ``holds`` names what a mismatch is in the error (e.g. "another sweep")."""
     params = json.loads(json.dumps(params))  # tuples -> lists, as read back
-    run_file = out / "run.json"
+    run_file = out / file_name
     if run_file.exists():
         old = json.loads(run_file.read_text(encoding="utf-8"))
         if old != params:
             diff = sorted(k for k in params if old.get(k) != params[k])
-            raise ConfigError(f"{run_file}: {out} holds a run with other parameters "
-                              f"({', '.join(diff)}); use another --out")
+            raise ConfigError(f"{run_file}: {out} holds {holds} ({', '.join(diff)}); use another --out")
     else:
         _write_json(run_file, params)
 

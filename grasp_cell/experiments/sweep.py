@@ -21,7 +21,6 @@ Physical parameters (``gripper.*``) change the compiled cell through ``MjSpec``
 from __future__ import annotations
 
 import itertools
-import json
 import math
 import os
 from collections.abc import Sequence
@@ -34,12 +33,13 @@ from matplotlib.figure import Figure
 
 from grasp_cell._io import csv_text, figure_png, write_atomic
 from grasp_cell.cell.objects import get_object
-from grasp_cell.cell.workcell import PAD_GEOMS, CellGeometry, CellNames, check_liftable, compose
-from grasp_cell.config import ExperimentConfig, LearningConfig, WorkcellConfig
+from grasp_cell.cell.fit import cell_limits
+from grasp_cell.cell.workcell import PAD_GEOMS, CellGeometry, CellNames, check_liftable, compile_cell
+from grasp_cell.config import ExperimentConfig, LearningConfig, ObjectsConfig, WorkcellConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.executors import Executor, LocalExecutor
 from grasp_cell.experiments.results import read_trials
-from grasp_cell.experiments.runner import run_experiment
+from grasp_cell.experiments.runner import check_params, run_experiment
 from grasp_cell.experiments.summary import KIND_BASELINE, KIND_LEARN, ci95, iteration_stats
 from grasp_cell.experiments.worlds import world_factory
 from grasp_cell.progress import PartsProgress
@@ -98,7 +98,7 @@ def current_values(cell: WorkcellConfig = WorkcellConfig(),
 
 def _cell_values(cell: WorkcellConfig) -> dict[str, float]:
     """The pads' friction (sliding, torsional, rolling) and the grip force of the compiled cell."""
-    model = compose(None, cell.scene, cell.pad_friction, cell.grip_force)
+    model = compile_cell(None, cell)
     geometry = CellGeometry.read(model, CellNames.resolve(model))
     friction = model.geom_friction[model.geom(PAD_GEOMS[0]).id]
     return {"gripper.pad_friction": float(friction[0]), "gripper.pad_torsion": float(friction[1]),
@@ -169,8 +169,7 @@ def check_objects_liftable(experiment: ExperimentConfig, points: list[dict[str, 
     for point, (cell, _) in zip(points, point_configs):
         if cell is None:
             continue
-        model = compose(None, cell.scene, cell.pad_friction, cell.grip_force)
-        geometry = CellGeometry.read(model, CellNames.resolve(model))
+        geometry = cell_limits(ObjectsConfig(), cell).geometry
         for spec in specs:
             try:
                 check_liftable(spec, geometry)
@@ -213,19 +212,6 @@ def _point_label(point: dict[str, float]) -> str:
     return ", ".join(f"{k}={v:g}" for k, v in point.items())
 
 
-def _check_sweep(out: Path, params: dict[str, Any]) -> None:
-    """Write sweep.json, or check that the sweep in ``out`` is the same one."""
-    params = json.loads(json.dumps(params))
-    path = out / "sweep.json"
-    if path.exists():
-        old = json.loads(path.read_text(encoding="utf-8"))
-        if old != params:
-            diff = sorted(k for k in params if old.get(k) != params[k])
-            raise ConfigError(f"{path}: {out} holds another sweep ({', '.join(diff)}); use another --out")
-    else:
-        write_atomic(path, json.dumps(params, indent=1) + "\n")
-
-
 def run_sweep(
     experiment: ExperimentConfig,
     sets: Sequence[tuple[str, Sequence[float]]],
@@ -251,8 +237,9 @@ def run_sweep(
         check_objects_liftable(experiment, points, point_configs)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    _check_sweep(out, {"experiment": asdict(experiment), "grid": points, "seeds": seeds,
-                       "run_seed": run_seed, "backend": backend, "learning": asdict(learning)})
+    check_params(out, {"experiment": asdict(experiment), "grid": points, "seeds": seeds,
+                       "run_seed": run_seed, "backend": backend, "learning": asdict(learning)},
+                 "sweep.json", "another sweep")
     trials = sum(experiment.iterations) + experiment.baseline_iterations
     bar = PartsProgress({f"point {i}": seeds * trials * len(experiment.objects) for i in range(len(points))},
                         "sweep", enabled=progress)
