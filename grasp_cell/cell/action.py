@@ -187,24 +187,31 @@ class Arm:
         self._target = target
         return self._run(q_goal, target)
 
-    def _run(self, q_goal: np.ndarray, target: np.ndarray) -> MoveResult:
-        m, d, cfg = self.cell.model, self.cell.data, self.config
-        wall0, sim0 = time.perf_counter(), d.time
-        q0 = self.joints()
+    def trajectory(self, q0: np.ndarray, q_goal: np.ndarray, carrying: bool) -> np.ndarray:
+        """The servo set-points (n, 4) of a move from ``q0`` to ``q_goal``, each held for
+        ``config.servo_substeps`` steps (slower by ``carry_speed_scale`` while ``carrying``)."""
+        cfg, dt = self.config, self.cell.model.opt.timestep
         dq = q_goal - q0
         # minimum-jerk duration: peak speed 1.875 * |dq| / T must stay under max_speed.
         speed = np.asarray(cfg.max_speed)
-        if self.gripper_state() is GripperState.CLOSED_ON_OBJECT:
+        if carrying:
             speed = speed * cfg.carry_speed_scale
         duration = max(cfg.min_duration, float(np.max(1.875 * np.abs(dq) / speed)))
         sub = max(1, cfg.servo_substeps)
-        nset = max(1, math.ceil(duration / (sub * m.opt.timestep)))
+        nset = max(1, math.ceil(duration / (sub * dt)))
         # each set-point is held for `sub` steps: sample the profile at the middle of its hold.
         s = (np.arange(nset) + 0.5) / nset
         pos = s**3 * (10.0 - 15.0 * s + 6.0 * s**2)
-        vel = s**2 * (30.0 - 60.0 * s + 30.0 * s**2) / (nset * sub * m.opt.timestep)
+        vel = s**2 * (30.0 - 60.0 * s + 30.0 * s**2) / (nset * sub * dt)
         ctrl = q0 + np.outer(pos, dq) + np.outer(vel, dq * self._lead)
         np.clip(ctrl, self._ctrl_lo, self._ctrl_hi, out=ctrl)
+        return ctrl
+
+    def _run(self, q_goal: np.ndarray, target: np.ndarray) -> MoveResult:
+        m, d, cfg = self.cell.model, self.cell.data, self.config
+        wall0, sim0 = time.perf_counter(), d.time
+        ctrl = self.trajectory(self.joints(), q_goal, self.gripper_state() is GripperState.CLOSED_ON_OBJECT)
+        sub = max(1, cfg.servo_substeps)
         ctrl_view, step = d.ctrl[self._ctrl], mujoco.mj_step
         for row in ctrl:
             ctrl_view[:] = row

@@ -248,6 +248,16 @@ class Trial:
 
     # ---- steps 4-8 ------------------------------------------------------------------------------
     def _steps(self, sil: vision.Silhouette, c: GraspProposal, log: _Log, keep_images: bool) -> None:
+        p1, p2, x, y, theta = self.plan_grasp(sil, c, log)
+        tcp_z_close = self._grasp(x, y, theta, log)
+        self._present_and_grade(sil, p1, p2, tcp_z_close, log, keep_images)
+        self._put_back(x, y, theta, log)
+
+    def plan_grasp(self, sil: vision.Silhouette, c: GraspProposal, log: _Log
+                   ) -> tuple[np.ndarray, np.ndarray, float, float, float]:
+        """Steps 4-5 (no physics): the grasp points [px], their features and safety into
+        ``log``, and the action (x, y [m], theta [rad]); a refused grasp raises _TrialEnd.
+        Shared with the batch engine (:mod:`grasp_cell.cell.batch`)."""
         f = log.fields
         if not c.located:
             raise _TrialEnd(c.failure())
@@ -273,9 +283,7 @@ class Trial:
         f.update(x=x, y=y, theta=theta)
         f["moves"] = {}
         log.lap("calibrate")
-        tcp_z_close = self._grasp(x, y, theta, log)
-        self._present_and_grade(sil, p1, p2, tcp_z_close, log, keep_images)
-        self._put_back(x, y, theta, log)
+        return p1, p2, x, y, theta
 
     def _grasp(self, x: float, y: float, theta: float, log: _Log) -> float:
         """Step 6: approach, descend, close, lift; returns the tool height at closing [m]."""

@@ -54,6 +54,17 @@ def add_arguments(parser: argparse.ArgumentParser, number: str) -> None:
     parser.add_argument("--backend", choices=WORLDS, default="cell",
                         help="cell: the MuJoCo workcell (default); mechanical: the Appendix A "
                         "model on the section 2 cones")
+    parser.add_argument("--engine", choices=("mujoco", "warp"), default="mujoco",
+                        help="mujoco: MuJoCo's C library, one world per call (default); warp: "
+                        "MuJoCo Warp, --worlds units in lock-step per call (pip install -e \".[warp]\")")
+    parser.add_argument("--worlds", metavar="N", type=positive, default=8,
+                        help="with --engine warp: worlds per call = units run side by side (default 8)")
+    parser.add_argument("--device", default="cpu", metavar="cpu|cuda",
+                        help="with --engine warp: Warp's device (default cpu: single-threaded, for "
+                        "development; cuda for speed)")
+    parser.add_argument("--renderer", choices=("warp", "mujoco"), default="warp",
+                        help="with --engine warp: images from Warp's batch ray tracer (default) or "
+                        "MuJoCo's OpenGL renderer")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -72,7 +83,8 @@ def run_from_args(args: argparse.Namespace) -> int:
         out=args.out, workers=args.workers, backend=args.backend,
         progress=not args.no_progress, objects=objects, policy=args.policy,
         baseline_policy=args.baseline_policy, executor=args.executor, address=args.address,
-        max_cells=args.max_cells)
+        max_cells=args.max_cells, engine=args.engine, worlds=args.worlds, device=args.device,
+        renderer=args.renderer)
     return 0
 
 

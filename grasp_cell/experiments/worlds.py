@@ -18,10 +18,23 @@ __all__ = ["WORLDS", "world_factory"]
 
 
 def world_factory(name: str, objects: Sequence[ObjectRef] = (), *, max_cells: int | None = None,
-                  cell_config: WorkcellConfig | None = None) -> WorldFactory:
+                  cell_config: WorkcellConfig | None = None, batch: Any = None) -> WorldFactory:
     """The zero-argument factory of world ``name``: ``"cell"`` (the MuJoCo workcell; ``objects``
     tells it how to load the names of an object set, ``max_cells`` bounds the compiled cells a
-    worker keeps, ``cell_config`` its physics) or ``"mechanical"`` (the section 2 model)."""
+    worker keeps, ``cell_config`` its physics) or ``"mechanical"`` (the section 2 model).
+    ``batch`` (a :class:`~grasp_cell.cell.batch.BatchConfig`): the cell on MuJoCo Warp, that many
+    worlds per call (:class:`~grasp_cell.cell.batch.BatchWorld`)."""
+    if batch is not None:
+        if name != "cell":
+            raise ConfigError("--engine warp runs the cell: use --backend cell")
+        if max_cells is not None:
+            raise ConfigError("--max-cells: the warp engine keeps one batch per object")
+        from grasp_cell.cell.batch import BatchWorld  # noqa: PLC0415 (the [warp] extra)
+
+        kw = {"objects": tuple(objects), "batch": batch}
+        if cell_config is not None:
+            kw["cell_config"] = cell_config
+        return functools.partial(BatchWorld, **kw)
     if name == "mechanical":
         if max_cells is not None or cell_config is not None:
             raise ConfigError("--max-cells and gripper parameters: the mechanical model has no cells; use --backend cell")

@@ -416,6 +416,10 @@ def run_experiment_command(
     executor: str = "local",
     address: str | None = None,
     max_cells: int | None = None,
+    engine: str = "mujoco",
+    worlds: int = 1,
+    device: str = "cpu",
+    renderer: str = "warp",
 ) -> RunResult:
     """``grasp-cell experiment N``: run (or resume) one experiment and print its summary.
 
@@ -423,21 +427,39 @@ def run_experiment_command(
     ``out`` defaults to ``out/experiment<N>`` (``-mechanical`` appended on that backend).
     ``objects`` (an object set) replaces the experiment's objects on the cell; ``executor`` and
     ``address`` choose where the units run (:func:`~grasp_cell.experiments.executors.make_executor`),
-    ``max_cells`` bounds the compiled cells a worker keeps.
+    ``max_cells`` bounds the compiled cells a worker keeps. ``engine="warp"`` runs ``worlds``
+    units in lock-step on MuJoCo Warp (``device``, images from ``renderer``;
+    :mod:`grasp_cell.cell.batch`, :mod:`grasp_cell.experiments.lockstep`).
     """
     cfg = registry.experiment_config(number, backend, sessions=sessions, iterations=iterations,
                                      baseline_iterations=baseline_iterations,
                                      objects=None if objects is None else [r.name for r in objects],
                                      policy=policy, baseline_policy=baseline_policy)
-    factory = world_factory(backend, objects or (), max_cells=max_cells)
-    units_executor = make_executor(executor, workers=workers, address=address)
+    backend_name = backend
+    if engine == "mujoco":
+        factory = world_factory(backend, objects or (), max_cells=max_cells)
+        units_executor = make_executor(executor, workers=workers, address=address)
+    elif engine == "warp":
+        from grasp_cell.cell.batch import BatchConfig  # noqa: PLC0415
+        from grasp_cell.experiments.lockstep import LockstepExecutor  # noqa: PLC0415
+
+        if executor != "local" or workers != 1:
+            raise ConfigError("--engine warp batches the units in one process: use --worlds, not "
+                              "--workers / --executor")
+        batch = BatchConfig(worlds=worlds, device=device, renderer=renderer)
+        batch.check()
+        factory = world_factory(backend, objects or (), max_cells=max_cells, batch=batch)
+        units_executor = LockstepExecutor(worlds)
+        backend_name = f"{backend}+warp"
+    else:
+        raise ConfigError(f"--engine {engine!r}: choose mujoco or warp")
     if out is None:
         out = Path("out") / (f"experiment{number}" + ("-mechanical" if backend == "mechanical" else ""))
     t = time.perf_counter()
     # connected (to Ray) before the run's folder is written: a bad --address leaves nothing behind
     with single_threaded_workers(workers), units_executor:
         res = run_experiment(cfg, factory, out, seeds=seeds, run_seed=seed, workers=workers,
-                             backend_name=backend, progress=progress, executor=units_executor)
+                             backend_name=backend_name, progress=progress, executor=units_executor)
     wall = time.perf_counter() - t
     echo(experiment_table(res.summary))
     met = targets_met(res.summary)

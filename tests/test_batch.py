@@ -1,0 +1,93 @@
+"""Tests of grasp_cell.cell.batch (the warp engine). Without the [warp] extra only the checks that
+need no MuJoCo Warp run; the physics tests are slow (Warp's CPU device steps ~10-100 world-steps/s
+and compiles its kernels for minutes on first use) and skip with the reason when it is missing."""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import numpy as np
+import pytest
+
+from grasp_cell.cell.batch import WARP_MISSING, BatchConfig, import_warp
+from grasp_cell.errors import ConfigError
+
+try:
+    import mujoco_warp  # noqa: F401
+except ImportError:  # the [warp] extra is not installed
+    HAVE_WARP = False
+else:
+    HAVE_WARP = True
+
+needs_warp = pytest.mark.skipif(not HAVE_WARP, reason='MuJoCo Warp is not installed (pip install -e ".[warp]")')
+
+
+def test_batch_config_checks():
+    BatchConfig().check()
+    with pytest.raises(ConfigError, match="--worlds 0"):
+        BatchConfig(worlds=0).check()
+    with pytest.raises(ConfigError, match="renderer 'pov'"):
+        BatchConfig(renderer="pov").check()
+    with pytest.raises(ConfigError, match="--device 'tpu'"):
+        BatchConfig(device="tpu").check()
+
+
+def test_missing_warp_is_one_line(monkeypatch):
+    monkeypatch.setitem(sys.modules, "mujoco_warp", None)  # import fails as if not installed
+    with pytest.raises(ConfigError) as exc:
+        import_warp()
+    assert str(exc.value).startswith(WARP_MISSING) and "\n" not in str(exc.value)
+
+
+def test_engine_warp_refuses_workers_and_mechanical(tmp_path):
+    from grasp_cell.report.reproduce import run_experiment_command
+
+    with pytest.raises(ConfigError, match="--worlds, not --workers"):
+        run_experiment_command("1", engine="warp", workers=2, out=tmp_path / "a", echo=lambda s: None)
+    with pytest.raises(ConfigError, match="--backend cell"):
+        run_experiment_command("1", engine="warp", backend="mechanical", out=tmp_path / "b", echo=lambda s: None)
+    with pytest.raises(ConfigError, match="--engine 'jax'"):
+        run_experiment_command("1", engine="jax", out=tmp_path / "c", echo=lambda s: None)
+
+
+def _batch_records(obj: str, seeds: list[int], renderer: str = "warp"):
+    from grasp_cell.cell.batch import BatchTrial
+    from grasp_cell.cell.control import Trial
+    from grasp_cell.grasping.policies import make_policy
+    from grasp_cell.trial import ask_policy
+
+    bt = BatchTrial(Trial(obj), BatchConfig(worlds=len(seeds), renderer=renderer))
+    try:
+        rngs = [np.random.default_rng(s) for s in seeds]
+        obs = bt.observe_many(rngs, seeds, keep_images=True)
+        props = [ask_policy(make_policy("s5"), o, r) for o, r in zip(obs, rngs)]
+        return bt.act_many(list(zip(obs, props)))
+    finally:
+        bt.close()
+
+
+@pytest.mark.slow
+@needs_warp
+def test_batch_is_deterministic_and_agrees_with_the_c_path():
+    """Two worlds of o2 (seeds 0, 1) twice on Warp's CPU device: the same records and images; and
+    against MuJoCo C: the same held, grades within 2 points, features within a pixel."""
+    from grasp_cell.cell.control import Trial
+
+    seeds = [0, 1]
+    a = _batch_records("o2", seeds)
+    b = _batch_records("o2", seeds)
+    for ra, rb in zip(a, b):
+        assert ra.to_json(wall=False) == rb.to_json(wall=False)
+        assert np.array_equal(ra.images["top"], rb.images["top"])
+        assert all(np.array_equal(x, y) for x, y in zip(ra.images["side"], rb.images["side"]))
+    with Trial("o2") as t:
+        ref = [t.run(s) for s in seeds]
+    one_px = math.atan(1 / 6)  # VisionConfig.normal_neighbour_px: one pixel turns a normal by this
+    for c, w in zip(ref, a):
+        assert w.reason is None and c.reason is None
+        assert w.held == c.held
+        assert abs(w.grade - c.grade) <= 2.0
+        assert abs(w.a1 - c.a1) <= one_px and abs(w.a2 - c.a2) <= one_px
+        assert abs(w.d9 - c.d9) <= 1.0 / math.dist(c.p1_px, c.p2_px)
+        assert w.put_back is None and w.sim_s > 2.0 and w.renders == 1 + t.config.side_frames
