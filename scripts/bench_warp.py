@@ -2,8 +2,8 @@
 """Throughput of the warp engine by world count, beside MuJoCo's C path in the same run.
 
 For each N of ``--worlds``: one batch of N graded trials (object ``--object``, seeds 0..N-1, s5)
-on MuJoCo Warp (``--device``), after a warm-up batch of that size (kernel compilation and render
-contexts excluded); and ``--c-trials`` trials of the C path (one world per call, one core).
+on MuJoCo Warp (``--device``), after a warm-up (kernel compilation and render contexts
+excluded); and ``--c-trials`` trials of the C path (one world per call, one core).
 Prints and writes (``--out``) graded trials/s, renders/s (images per second of rendering wall
 time) and physics world-steps/s.
 
@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from grasp_cell._io import write_atomic
-from grasp_cell.cell.batch import RENDERERS, BatchConfig, BatchTrial, import_warp
+from grasp_cell.cell.batch import RENDERERS, BatchConfig, BatchTrial, Steps, import_warp
 from grasp_cell.cell.control import Trial
 from grasp_cell.grasping.policies import make_policy
 from grasp_cell.trial import ask_policy
@@ -44,8 +44,12 @@ def bench_c(name: str, n: int) -> dict:
             "world_steps_per_s": round(steps / wall, 1), "graded": sum(r.reason is None for r in recs)}
 
 
+def _idle(n: int):
+    yield Steps(n)
+
+
 def bench_warp(name: str, n: int, device: str, renderer: str, calib: object) -> dict:
-    """One batch of n trials on n worlds (after a warm-up batch of the same size)."""
+    """One batch of n trials on n worlds (after a warm-up: render contexts, a few steps)."""
     bt = BatchTrial(Trial(name, calib=calib), BatchConfig(worlds=n, device=device, renderer=renderer))
 
     def batch(seeds: list[int]) -> list:
@@ -54,8 +58,10 @@ def bench_warp(name: str, n: int, device: str, renderer: str, calib: object) -> 
         props = [ask_policy(make_policy("s5"), o, r) for o, r in zip(obs, rngs, strict=True)]
         return bt.act_many(list(zip(obs, props, strict=True)))
 
-    batch([1000 + s for s in range(n)])
     b = bt.batch
+    for cam in ("top", "side"):  # warm-up: render contexts and first launches (kernels are cached on disk)
+        b.render_worlds(cam, [0])
+    b.run([_idle(10)])
     b.steps, b.renders, b.wall_step, b.wall_render = 0, 0, 0.0, 0.0
     t = time.perf_counter()
     recs = batch(list(range(n)))

@@ -59,7 +59,8 @@ def probe(name: str, m: mujoco.MjModel, steps: int = 50) -> dict:
         warnings.simplefilter("always")
         try:
             wm = mjw.put_model(m)
-            wd = mjw.put_data(m, d, nworld=2)
+            cfg = BatchConfig()
+            wd = mjw.put_data(m, d, nworld=2, nconmax=cfg.nconmax, njmax=cfg.njmax)
             t = time.perf_counter()
             for _ in range(steps):
                 mjw.step(wm, wd)
@@ -75,6 +76,9 @@ def probe(name: str, m: mujoco.MjModel, steps: int = 50) -> dict:
             row["accepted"] = False
             row["error"] = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
         row["warnings"] = sorted({str(w.message).splitlines()[0][:160] for w in caught})
+        if row.get("accepted"):
+            row["max_nefc"] = int(wd.nefc.numpy().max())
+            row["nacon"] = int(wd.nacon.numpy()[0])
     return row
 
 
@@ -90,7 +94,7 @@ def cameras(obj_name: str) -> dict:
     for cam in ("top", "side"):
         gl = trial.cell.render(cam)
         t = time.perf_counter()
-        warp_img = bc._render(cam, [0])[0]
+        warp_img = bc.render_worlds(cam, [0])[0]
         dt = time.perf_counter() - t
         g1, g2 = (cv2.cvtColor(x, cv2.COLOR_RGB2GRAY).astype(int) for x in (gl, warp_img))
         out[cam] = {"shape": list(gl.shape), "grey_mean_gl": round(float(g1.mean()), 2),

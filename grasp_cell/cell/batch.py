@@ -47,7 +47,7 @@ from grasp_cell.errors import ConfigError, GraspCellError, UnreachableError, Vis
 from grasp_cell.trial import GraspProposal, Observation, TrialRecord
 
 __all__ = ["ENGINES", "RENDERERS", "WARP_MISSING", "BatchCell", "BatchConfig", "BatchTrial", "BatchWorld",
-           "import_warp"]
+           "Image", "Steps", "import_warp"]
 
 ENGINES = ("mujoco", "warp")  #: --engine: MuJoCo's C library (one world per call) or MuJoCo Warp
 RENDERERS = ("warp", "mujoco")  #: where a batch world's images come from
@@ -61,7 +61,8 @@ def import_warp() -> tuple[Any, Any]:
         import mujoco_warp as mjw
     except ImportError as exc:
         raise ConfigError(f"{WARP_MISSING} ({exc})") from None
-    wp.config.quiet = True
+    wp.config.quiet = True  # no banner; and no line per kernel module loaded (hundreds, first use)
+    wp.config.log_level = max(wp.config.log_level, wp.LOG_WARNING)
     return wp, mjw
 
 
@@ -88,16 +89,20 @@ class BatchConfig:
 
 
 @dataclass(frozen=True)
-class _Steps:
+class Steps:
+    """A world script's request: step me ``n`` physics steps with my current controls."""
+
     n: int
 
 
 @dataclass(frozen=True)
-class _Image:
+class Image:
+    """A world script's request: an RGB image of ``camera`` in my current state (sent back)."""
+
     camera: str
 
 
-Script = Generator[Any, Any, Any]  # yields _Steps / _Image, receives images, returns its result
+Script = Generator[Any, Any, Any]  # yields Steps / Image, receives images, returns its result
 
 
 class _State:
@@ -139,6 +144,9 @@ class BatchCell:
             self.mjw.reset_data_keyframe(self.wm, self.wd, cell.names.home_key)
         self.state = _State(self.wd)
         self._rc: dict[str, Any] = {}
+        self._last_contacts: tuple[np.ndarray, np.ndarray] | None = None
+        self.site_xpos = np.zeros((self.nworld, 3))
+        self.site_xmat = np.zeros((self.nworld, 9))
         self.steps = 0  #: batch steps taken (each steps every world)
         self.renders = 0  #: batch renders (each renders one camera of every world)
         self.wall_step = 0.0  #: wall time [s] in mjw.step
@@ -172,14 +180,14 @@ class BatchCell:
             assert gen is not None
             try:
                 req = gen.send(value)
-                while isinstance(req, _Steps) and req.n <= 0:
+                while isinstance(req, Steps) and req.n <= 0:
                     req = gen.send(None)
             except StopIteration as stop:
                 results[i], gens[i] = stop.value, None
                 return
-            if isinstance(req, _Steps):
+            if isinstance(req, Steps):
                 left[i] = req.n
-            elif isinstance(req, _Image):
+            elif isinstance(req, Image):
                 wants[i] = req.camera
             else:
                 raise TypeError(f"a world script yielded {req!r}")
@@ -201,6 +209,11 @@ class BatchCell:
                     self.wall_step += time.perf_counter() - t
                     self.steps += k
                     self.state.download(self.wd, active)
+                    self._check_capacity()
+                    # the last step's tool-site kinematics (what the C path reads after mj_step)
+                    site = self.trial.cell.names.tcp_site
+                    self.site_xpos = self.wd.site_xpos.numpy()[:, site].astype(float)
+                    self.site_xmat = self.wd.site_xmat.numpy()[:, site].astype(float).reshape(n, 9)
                     self._last_contacts = None
                     left[active] -= k
                     for i in active[left[active] == 0]:
@@ -208,7 +221,7 @@ class BatchCell:
                 elif wants:
                     camera = next(iter(wants.values()))
                     waiting = [i for i, c in wants.items() if c == camera]
-                    images = self._render(camera, waiting)
+                    images = self.render_worlds(camera, waiting)
                     for i in waiting:
                         del wants[i]
                         sends[i] = images[i]
@@ -218,9 +231,21 @@ class BatchCell:
                     break
         return results[: len(scripts)]
 
+    def _check_capacity(self) -> None:
+        """Warp's contact and constraint arrays are fixed: a full one drops constraints silently
+        (a line on stdout), so the trial's physics would be wrong: refuse it (checked at the end
+        of every batch of steps)."""
+        nefc = int(self.wd.nefc.numpy().max())
+        nacon = int(self.wd.nacon.numpy()[0])
+        if nefc >= self.config.njmax or nacon >= self.config.nconmax * self.nworld:
+            raise ConfigError(
+                f"object {self.trial.obj.name!r}: MuJoCo Warp's arrays are full ({nefc} constraint rows in a "
+                f"world for njmax {self.config.njmax}, {nacon} contacts for {self.config.nconmax} x "
+                f"{self.nworld} worlds): raise BatchConfig.njmax / nconmax")
+
     def contacts(self, i: int) -> list[tuple[int, int]]:
         """World ``i``'s contacts (geom pairs) of its last step (as MuJoCo's ``d.contact``)."""
-        if getattr(self, "_last_contacts", None) is None:
+        if self._last_contacts is None:
             nacon = int(self.wd.nacon.numpy()[0])
             geom = self.wd.contact.geom.numpy()[:nacon]
             world = self.wd.contact.worldid.numpy()[:nacon]
@@ -229,7 +254,7 @@ class BatchCell:
         return [(int(a), int(b)) for a, b in geom[world == i]]
 
     # ---- images ----------------------------------------------------------------------------
-    def _render(self, camera: str, worlds: Sequence[int]) -> dict[int, np.ndarray]:
+    def render_worlds(self, camera: str, worlds: Sequence[int]) -> dict[int, np.ndarray]:
         """RGB uint8 (H, W, 3) images of ``camera`` for ``worlds`` in their current states."""
         t = time.perf_counter()
         self.renders += 1
@@ -293,10 +318,7 @@ class _WorldView:
 
     def site_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """The tool site's position and rotation of the last step (Warp's kinematics of it)."""
-        site = self.names.tcp_site
-        d = self.batch.wd
-        return (d.site_xpos.numpy()[self.i, site].astype(float),
-                d.site_xmat.numpy()[self.i, site].astype(float).reshape(-1))
+        return self.batch.site_xpos[self.i], self.batch.site_xmat[self.i]
 
     def pose(self) -> np.ndarray:
         """Tool pose (x, y, z, theta) of the current qpos (host kinematics, as Arm.pose)."""
@@ -333,7 +355,7 @@ def _move(v: _WorldView, x: float, y: float, z: float, theta: float) -> Script:
     sub, sl = max(1, cfg.servo_substeps), arm._ctrl
     for row in ctrl:
         v.ctrl[sl] = row
-        yield _Steps(sub)
+        yield Steps(sub)
     v.ctrl[sl] = q_goal
     pos_tol, ang_tol, k = cfg.position_tolerance, cfg.angle_tolerance, cfg.check_every
     reached = False
@@ -347,7 +369,7 @@ def _move(v: _WorldView, x: float, y: float, z: float, theta: float) -> Script:
             if e_pos <= pos_tol and e_ang <= ang_tol:
                 reached = True
                 break
-        yield _Steps(k)
+        yield Steps(k)
     pose = v.pose()
     e_pos, e_ang = arm._errors(pose, target)
     return MoveResult(reached=reached, pose=tuple(float(p) for p in pose),  # type: ignore[arg-type]
@@ -359,11 +381,11 @@ def _grip(v: _WorldView, close: bool) -> Script:
     cfg, n, dt = v.batch.trial.arm.config, v.names, v.model.opt.timestep
     v.ctrl[n.grip_actuator] = v.model.actuator_ctrlrange[n.grip_actuator, 1 if close else 0]
     k = cfg.check_every
-    yield _Steps(max(1, round(cfg.min_gripper_s / dt)))
+    yield Steps(max(1, round(cfg.min_gripper_s / dt)))
     for _ in range(max(1, math.ceil(cfg.gripper_timeout / (k * dt)))):
         if np.max(np.abs(v.qvel[n.finger_dof])) < cfg.gripper_still_speed:
             break
-        yield _Steps(k)
+        yield Steps(k)
     return v.gripper_state()
 
 
@@ -416,12 +438,12 @@ class BatchTrial:
             dof = n.object_dof
             chunk = max(1, round(cfg.settle_hold_s / m.opt.timestep))
             for _ in range(max(1, math.ceil(cfg.settle_max_s / (chunk * m.opt.timestep)))):
-                yield _Steps(chunk)
+                yield Steps(chunk)
                 q = v.qvel[dof: dof + 6].astype(float)
                 if np.linalg.norm(q[:3]) < cfg.settle_speed and np.linalg.norm(q[3:]) < cfg.settle_spin:
                     break
         s["time"][i] = 0.0
-        rgb = yield _Image("top")
+        rgb = yield Image("top")
         return cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
 
     def observe_many(self, rngs: Sequence[np.random.Generator], seeds: Sequence[int | None] | None = None,
@@ -494,15 +516,15 @@ class BatchTrial:
             r = yield from _move(v, float(px), float(py), float(pz), float(pt))
             moves["present"] = (r.reached, r.error_mm / 1e3)
             dt = v.model.opt.timestep
-            yield _Steps(max(0, round(t.config.present_settle_s / dt)))
+            yield Steps(max(0, round(t.config.present_settle_s / dt)))
             tcp_z_present = float(v.pose()[2])
             optimal = grading.optimal_height(tcp_z_close, tcp_z_present, g.table_z)
             frames, lows = [], []
             steps = max(0, round(t.config.side_interval_s / dt))
             for n in range(t.config.side_frames):
                 if n and steps:
-                    yield _Steps(steps)
-                frames.append((yield _Image("side")))
+                    yield Steps(steps)
+                frames.append((yield Image("side")))
                 lows.append(v.object_lowest_z())
             log.renders += len(frames)
             if job.keep_images:
