@@ -4,8 +4,16 @@ local executor's bytes, also when a worker dies mid-unit and when a killed drive
 
 from __future__ import annotations
 
+import contextlib
+import os
+import shutil
+import signal
+import subprocess
 import sys
+import tempfile
+import time
 from dataclasses import replace
+from pathlib import Path
 
 import pytest
 
@@ -82,9 +90,64 @@ def test_cli_missing_ray(monkeypatch, capsys, tmp_path):
 # ---- with Ray ---------------------------------------------------------------------------------
 
 
+@contextlib.contextmanager
+def foreign_ray_cluster(cpus: int = 1):
+    """Another Ray instance on this machine (``ray start --head``) that ``RAY_ADDRESS`` points at,
+    as a user's own cluster would be: ours must not join it unless ``--address`` says so. Started
+    with ``--block`` in its own temp dir so that stopping it stops its processes only (``ray stop``
+    would stop every Ray instance on the machine)."""
+    temp = Path(tempfile.mkdtemp(prefix="rayf", dir="/tmp"))  # short: Ray's socket paths are limited
+    ray_cli = Path(sys.executable).with_name("ray")
+    proc = subprocess.Popen([str(ray_cli), "start", "--head", "--block", "--port", "0",
+                             f"--num-cpus={cpus}", "--include-dashboard=false", "--disable-usage-stats",
+                             f"--temp-dir={temp}"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    address_file = temp / "ray_current_cluster"
+    try:
+        deadline = time.monotonic() + 120
+        while not address_file.exists() or not address_file.read_text().strip():
+            if proc.poll() is not None or time.monotonic() > deadline:
+                pytest.fail(f"ray start --head did not start (exit {proc.poll()})")
+            time.sleep(0.5)
+        yield address_file.read_text().strip()
+    finally:
+        os.killpg(proc.pid, signal.SIGTERM)  # the head and the processes it started, nothing else
+        try:
+            proc.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+        shutil.rmtree(temp, ignore_errors=True)
+
+
+@needs_ray
+def test_no_address_starts_a_private_instance_beside_a_foreign_one(tmp_path, capsys):
+    """Issue 20: with another Ray instance named by RAY_ADDRESS (and so found by a bare
+    ``ray.init()``), ``--executor ray`` without ``--address`` starts its own instance of
+    ``--workers`` CPUs instead of joining it (or failing on ``num_cpus``)."""
+    from grasp_cell.cli import main
+
+    assert not ray.is_initialized()
+    with foreign_ray_cluster(cpus=1) as foreign, pytest.MonkeyPatch.context() as mp:
+        mp.setenv("RAY_ADDRESS", foreign)
+        seen = {}
+        executor = make_executor("ray", workers=2)
+        with executor:
+            seen["cpus"] = ray.cluster_resources()["CPU"]
+            seen["gcs"] = ray.get_runtime_context().gcs_address
+        assert seen["cpus"] == 2 and seen["gcs"] != foreign, seen
+        assert not ray.is_initialized()
+        args = ["experiment", "1", "--backend", "mechanical", "--sessions", "1", "--iterations", "3",
+                "--baseline-iterations", "2", "--seeds", "2", "--no-progress"]
+        assert main([*args, "--out", str(tmp_path / "local")]) == 0
+        assert main([*args, "--executor", "ray", "--workers", "2", "--out", str(tmp_path / "ray")]) == 0
+        assert "(2 worker(s))" in capsys.readouterr().out
+    same_bytes(tmp_path / "local", tmp_path / "ray", ("trials.csv", "summary.json"))
+
+
 @pytest.fixture(scope="module")
 def ray_instance(tmp_path_factory):
-    """One local Ray instance of 2 CPUs for the module; its workers inherit the kill switch,
+    """One private local Ray instance of 2 CPUs for the module, started while a foreign one (1 CPU)
+    runs on the machine and ``RAY_ADDRESS`` names it; its workers inherit the kill switch,
     disarmed (the marker file exists) until a test removes the marker."""
     if ray is None:
         pytest.skip('Ray is not installed (pip install -e ".[ray]")')
@@ -93,13 +156,16 @@ def ray_instance(tmp_path_factory):
     marker = tmp_path_factory.mktemp("kill") / "killed"
     marker.touch()
     mp = pytest.MonkeyPatch()
-    mp.setenv(KILL_ONCE_ENV, str(marker))
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-    try:
-        yield marker
-    finally:
-        ray.shutdown()
-        mp.undo()
+    with foreign_ray_cluster(cpus=1) as foreign:
+        mp.setenv(KILL_ONCE_ENV, str(marker))
+        mp.setenv("RAY_ADDRESS", foreign)
+        ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)
+        try:
+            assert ray.cluster_resources()["CPU"] == 2  # ours, not the foreign 1-CPU cluster
+            yield marker
+        finally:
+            ray.shutdown()
+            mp.undo()
 
 
 @needs_ray

@@ -96,8 +96,9 @@ def _result(ref: Any) -> Any:
 
 
 class RayExecutor:
-    """Units as Ray tasks, on a local Ray instance of ``workers`` CPUs (``address`` None) or on
-    the cluster at ``address`` (``auto`` or ``host:port``). An instance the caller already
+    """Units as Ray tasks, on a private local Ray instance of ``workers`` CPUs (``address`` None:
+    started for this run even when another Ray instance runs on the machine) or on the cluster at
+    ``address`` (``auto`` or ``host:port``). An instance the caller already
     connected (``ray.is_initialized()``) is used as it is and left running; ``with executor:``
     keeps one connection over several runs."""
 
@@ -120,7 +121,9 @@ class RayExecutor:
         if ray.is_initialized():
             return False
         try:
-            ray.init(address=self.address, num_cpus=None if self.address else self.workers,
+            # No --address: a private local instance ("local"), never the cluster that
+            # RAY_ADDRESS or the last `ray start` on this machine points at (Ray's default).
+            ray.init(address=self.address or "local", num_cpus=None if self.address else self.workers,
                      include_dashboard=False, log_to_driver=False)
         except (ConnectionError, TimeoutError) as exc:  # an address with no cluster behind it
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
