@@ -12,8 +12,7 @@ from grasp_cell.cell.object_sets import ObjectRef, load_object_set
 from grasp_cell.cli import main
 from grasp_cell.errors import ConfigError
 
-MESHES = Path(__file__).resolve().parents[2] / "shared" / "meshes"
-needs_meshes = pytest.mark.skipif(not (MESHES / "angle_block.STL").exists(), reason="shared/meshes not beside the repo")
+MESHES = Path(__file__).resolve().parent / "fixtures" / "meshes"  # trimesh's models (MIT), README beside them
 
 
 def write_set(folder: Path, body: str) -> Path:
@@ -28,7 +27,6 @@ def test_registry_sets_are_object_sets():
     assert refs[0] == ObjectRef("o1", "o1")
 
 
-@needs_meshes
 def test_a_set_file_runs_a_tiny_experiment_2(tmp_path, capsys):
     path = write_set(tmp_path, f'''
 [[objects]]

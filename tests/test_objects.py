@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import time
 from pathlib import Path
 
@@ -17,9 +16,9 @@ from grasp_cell.cli import main as cli_main
 from grasp_cell.config import ObjectsConfig
 from grasp_cell.errors import ConfigError, GraspCellError, MeshError
 
-# CI runs from a clone with a copy of shared/ beside it; $GRASP_CELL_MESHES overrides.
-MESHES = Path(os.environ.get("GRASP_CELL_MESHES", Path(__file__).resolve().parents[2] / "shared" / "meshes"))
-needs_meshes = pytest.mark.skipif(not MESHES.is_dir(), reason=f"shared meshes not found at {MESHES}")
+# Researchers' meshes (trimesh's models, MIT; tests/fixtures/meshes/README.md): in the repository,
+# so that a clone runs these tests.
+MESHES = Path(__file__).resolve().parent / "fixtures" / "meshes"
 
 # The masses documented in docs/objects.md [kg].
 DOCUMENTED_MASS = {
@@ -28,8 +27,8 @@ DOCUMENTED_MASS = {
     "tennis_ball": 0.057, "plug": 0.045, "doll": 0.12, "hammer": 0.30, "dinosaur": 0.10,
 }
 
-# Shared meshes: (file, scale to metres, extents [mm] sorted when it rests square to its axes
-# (README of shared/meshes), or the expected error text).
+# The fixture meshes: (file, scale to metres, extents [mm] sorted when it rests square to its axes
+# (tests/fixtures/meshes/README.md), or the expected error text).
 MESH_CASES = [
     ("featuretype.STL", 0.0254, (34.9, 63.5, 127.0), None),
     ("angle_block.STL", 0.0254, (25.4, 34.0, 34.3), None),
@@ -238,9 +237,8 @@ def test_decomposition_cache_hit_is_fast_and_identical(tmp_path: Path, cfg: Obje
     assert "(cached)" not in again.description
 
 
-@needs_meshes
 @pytest.mark.parametrize(("filename", "scale", "extents_mm", "error"), MESH_CASES)
-def test_shared_meshes(filename: str, scale: float, extents_mm: tuple | None, error: str | None) -> None:
+def test_researchers_meshes(filename: str, scale: float, extents_mm: tuple | None, error: str | None) -> None:
     # The tests' shared cache ($GRASP_CELL_CACHE, set by conftest), not a fresh one: CoACD on these
     # files takes ~20 s cold; the cold path and cache identity are tested on the ring above.
     cfg = ObjectsConfig()
