@@ -77,6 +77,9 @@ class BatchConfig:
     #: ~10-40 (pads on the object's hull pieces, object on the table)
     nconmax: int = 96
     njmax: int = 400  #: constraint rows per world (contacts x cone dimensions, limits, equality)
+    #: the solver's tolerance; None: MuJoCo Warp's, the model's 1e-8 raised to 1e-6 for float32
+    #: (``put_model``): a lower one only makes the float32 Newton solver run more iterations
+    solver_tolerance: float | None = None
 
     def check(self) -> None:
         """Raise ConfigError on a bad field."""
@@ -139,6 +142,9 @@ class BatchCell:
         self.device = self.wp.get_device(config.device)
         with self.wp.ScopedDevice(self.device):
             self.wm = self.mjw.put_model(self.model)
+            if config.solver_tolerance is not None:
+                self.wm.opt.tolerance.assign(np.full(self.wm.opt.tolerance.shape, config.solver_tolerance,
+                                                     dtype=np.float32))
             self.wd = self.mjw.make_data(self.model, nworld=self.nworld, nconmax=config.nconmax,
                                          njmax=config.njmax)
             self.mjw.reset_data_keyframe(self.wm, self.wd, cell.names.home_key)
