@@ -75,6 +75,24 @@ def bench_warp(name: str, n: int, device: str, renderer: str, calib: object) -> 
             "graded": sum(r.reason is None for r in recs)}
 
 
+def bench_steps(name: str, n: int, device: str, renderer: str, calib: object, steps: int) -> dict:
+    """Physics and rendering alone: n worlds at the home pose with the object resting (the arm's
+    servos holding), ``steps`` batch steps and one top and one side batch render."""
+    bt = BatchTrial(Trial(name, calib=calib), BatchConfig(worlds=n, device=device, renderer=renderer))
+    b = bt.batch
+    for cam in ("top", "side"):  # warm-up
+        b.render_worlds(cam, [0])
+    b.run([_idle(2) for _ in range(n)])
+    b.steps, b.renders, b.wall_step, b.wall_render = 0, 0, 0.0, 0.0
+    b.run([_idle(steps) for _ in range(n)])
+    for cam in ("top", "side"):
+        b.render_worlds(cam, list(range(n)))
+    bt.close()
+    return {"engine": "warp", "device": device, "renderer": renderer, "worlds": n, "what": "steps+renders only",
+            "world_steps_per_s": round(n * b.steps / b.wall_step, 1), "renders_per_s": round(2 * n / b.wall_render, 2),
+            "step_s": round(b.wall_step, 3), "render_s": round(b.wall_render, 3), "trials_per_s": None}
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--worlds", default="1,8,64", help="comma-separated world counts (default 1,8,64)")
@@ -83,6 +101,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--object", default="o2", help="object (default o2)")
     p.add_argument("--c-trials", type=int, default=5, help="C path trials (default 5)")
     p.add_argument("--out", default=None, help="folder for bench_warp.json (default: print only)")
+    p.add_argument("--step-worlds", default="", help="world counts for physics+render alone (no trial script)")
+    p.add_argument("--steps", type=int, default=10, help="batch steps of --step-worlds (default 10)")
     args = p.parse_args(argv)
     wp, _ = import_warp()
     counts = [int(v) for v in args.worlds.split(",") if v.strip()]
@@ -91,6 +111,9 @@ def main(argv: list[str] | None = None) -> int:
     calib = Trial(args.object).calib
     for n in counts:
         rows.append(bench_warp(args.object, n, args.device, args.renderer, calib))
+        print(json.dumps(rows[-1]), flush=True)
+    for n in [int(v) for v in args.step_worlds.split(",") if v.strip()]:
+        rows.append(bench_steps(args.object, n, args.device, args.renderer, calib, args.steps))
         print(json.dumps(rows[-1]), flush=True)
     rows.append(bench_c(args.object, args.c_trials))  # again: the load of a shared machine drifts
     print(json.dumps(rows[-1]), flush=True)
