@@ -17,88 +17,22 @@ hidden state.
 
 from __future__ import annotations
 
-import functools
 import math
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
-from grasp_cell.config import SafetyConfig, StrategyConfig
-from grasp_cell.grasping import features, safety, strategies
+from grasp_cell.errors import ConfigError
+from grasp_cell.grasping.kit import GraspKit, Quality
 
 if TYPE_CHECKING:
     from grasp_cell.vision import Silhouette
 
-__all__ = ["GraspKit", "GraspProposal", "Observation", "Policy", "TrialRecord", "TrialResult", "World",
-           "ask_policy", "run_trial"]
-
-Quality = tuple[float, float, float]  # (a1 [rad], a2 [rad], d9 [fraction of h1])
-
-
-@functools.lru_cache(maxsize=64)
-def _strategy(name: str, config: StrategyConfig, sigma_length: float | None) -> strategies.Strategy:
-    return strategies.get_strategy(name, config, sigma_length=sigma_length)
-
-
-@dataclass(frozen=True)
-class GraspKit:
-    """The grasp primitives of a world, at its camera's scale and with its gripper.
-
-    ``m_per_px`` is the top image's scale at the plane the grasp points are mapped through;
-    ``safety`` is Appendix B with this world's gripper; ``apply_safety`` whether the world
-    refuses unsafe grasps; ``strategy_draws`` how often a heuristic draws again while its grasp
-    is unsafe; ``s5_sigma_length`` the cell's s5 spread of f1 (None: the study's s5).
-    """
-
-    m_per_px: float
-    safety: SafetyConfig
-    strategies: StrategyConfig = StrategyConfig()
-    apply_safety: bool = True
-    strategy_draws: int = 20
-    s5_sigma_length: float | None = None
-
-    @property
-    def side(self) -> int:
-        """+1 or -1: the side of the main axis p1 is located on (``StrategyConfig.p1_side``)."""
-        return -1 if self.strategies.p1_side == "-Y" else 1
-
-    def strategy(self, name: str) -> strategies.Strategy:
-        """This world's heuristic ``name`` (s1..s5; s5 with the world's f1 spread)."""
-        return _strategy(name, self.strategies, self.s5_sigma_length if name == "s5" else None)
-
-    def locate_grasp(self, sil: Silhouette, f1: float, f2: float) -> strategies.Grasp | strategies.Failure:
-        """Figure 8: the grasp located by (f1 [px], f2 [rad]), or why not."""
-        if not (math.isfinite(f1) and math.isfinite(f2)):
-            return strategies.Failure(f"f1 = {f1}, f2 = {f2} are not finite")
-        return strategies.locate(sil, f1, f2, self.side)
-
-    def locate(self, sil: Silhouette, f1: float, f2: float) -> tuple[int, int] | None:
-        """Boundary indices located by (f1 [px], f2 [rad]), or None."""
-        g = self.locate_grasp(sil, f1, f2)
-        return None if isinstance(g, strategies.Failure) else (g.i1, g.i2)
-
-    @staticmethod
-    def quality(sil: Silhouette, i1: int, i2: int) -> Quality | None:
-        """(a1 [rad], a2 [rad], d9) of the grasp on boundary indices i1, i2; None if undefined."""
-        f = features.features(sil, i1, i2)
-        q = (f["a1"], f["a2"], f["d9"])
-        return q if all(math.isfinite(v) for v in q) else None
-
-    def safety_check(self, sil: Silhouette, i1: int, i2: int) -> safety.SafetyResult:
-        """Appendix B with this world's gripper."""
-        pts = sil.boundary.astype(float)
-        return safety.check(sil.mask, pts[i1], pts[i2], self.m_per_px, self.safety)
-
-    def feasible(self, sil: Silhouette, i1: int, i2: int) -> bool:
-        """True when the world would perform this grasp (safe, or safety not applied)."""
-        return not self.apply_safety or self.safety_check(sil, i1, i2).ok
-
-    def propose_s5(self, sil: Silhouette, rng: np.random.Generator) -> tuple[float, float] | None:
-        """One draw of this world's s5: (f1 [px], f2 [rad]), or None when it located nothing."""
-        g = self.strategy("s5").draw(sil, rng)
-        return None if isinstance(g, strategies.Failure) else (g.f1, g.f2)
-
+__all__ = ["GraspKit", "GraspPolicy", "GraspProposal", "Observation", "TrialRecord", "TrialResult", "World",
+           "ask_policy", "outcome_values", "run_trial"]
 
 @dataclass(frozen=True, eq=False)
 class Observation:
@@ -222,13 +156,52 @@ class World(Protocol):
     def act(self, obs: Observation, proposal: GraspProposal) -> TrialRecord: ...
 
 
-class Policy(Protocol):
-    """What :func:`run_trial` needs of a policy (:class:`grasp_cell.grasping.policies.GraspPolicy`)."""
+def outcome_values(proposal: GraspProposal, record: TrialRecord
+                   ) -> tuple[float | None, float | None, float | None, float | None, float | None]:
+    """(a1, a2, d9, f1, f2) of a trial: the world's record, else what the policy proposed."""
+    q = proposal.quality or (None, None, None)
 
-    def propose(self, obs: Observation, rng: np.random.Generator) -> GraspProposal: ...
+    def fl(v: Any) -> float | None:
+        return None if v is None else float(v)
+
+    return (fl(record.a1 if record.a1 is not None else q[0]),
+            fl(record.a2 if record.a2 is not None else q[1]),
+            fl(record.d9 if record.d9 is not None else q[2]),
+            fl(record.f1 if record.f1 is not None else proposal.f1),
+            fl(record.f2 if record.f2 is not None else proposal.f2))
+
+
+class GraspPolicy(ABC):
+    """Proposes grasps; may learn from outcomes. Subclass and implement :meth:`propose`.
+
+    Every random draw comes from the ``rng`` given to :meth:`propose`. :meth:`update` gets the
+    observation (None while an experiment replays a resumed run from its trial log), the
+    proposal and the world's record, and returns what the trial log should note (for the
+    paper's learner: the stored / removed example and the number of examples).
+    """
+
+    name: str = ""
+
+    @abstractmethod
+    def propose(self, obs: Observation, rng: np.random.Generator) -> GraspProposal:
+        """A grasp on ``obs`` (``p1``/``p2`` None and a ``reason`` when there is none)."""
 
     def update(self, obs: Observation | None, proposal: GraspProposal, record: TrialRecord
-               ) -> dict[str, Any]: ...
+               ) -> dict[str, Any]:
+        """Learn from one trial; the default learns nothing."""
+        return {}
+
+    def state(self) -> dict[str, Any] | None:
+        """The learned state as JSON-able data (None: nothing learned)."""
+        return None
+
+    def save(self, path: str | Path) -> None:
+        """Write the learned state atomically (policies that learn override this)."""
+        raise ConfigError(f"policy {self.name!r} has no state to save")
+
+    def load(self, path: str | Path) -> None:
+        """Read a learned state written by :meth:`save`."""
+        raise ConfigError(f"policy {self.name!r} has no state to load")
 
 
 @dataclass(frozen=True)
@@ -240,14 +213,14 @@ class TrialResult:
     learned: dict[str, Any]
 
 
-def ask_policy(policy: Policy, obs: Observation, rng: np.random.Generator) -> GraspProposal:
+def ask_policy(policy: GraspPolicy, obs: Observation, rng: np.random.Generator) -> GraspProposal:
     """The policy's proposal on ``obs``; where vision saw nothing there is nothing to ask."""
     if obs.silhouette is None:
         return GraspProposal(path="none", reason=obs.failure)
     return policy.propose(obs, rng)
 
 
-def run_trial(world: World, object_name: str, policy: Policy, rng: np.random.Generator,
+def run_trial(world: World, object_name: str, policy: GraspPolicy, rng: np.random.Generator,
               policy_rng: np.random.Generator | None = None) -> TrialResult:
     """Observe, ask the policy, act, tell the policy. ``rng`` places the object (and, without
     ``policy_rng``, also feeds the policy's draws, continuing the same stream)."""

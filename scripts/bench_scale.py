@@ -41,7 +41,7 @@ from grasp_cell.experiments.registry import experiment_config
 from grasp_cell.experiments.runner import run_experiment
 from grasp_cell.experiments.worlds import world_factory
 from grasp_cell.grasping.policies import make_policy
-from grasp_cell.report.reproduce import single_threaded_workers
+from grasp_cell.experiments.executors import single_threaded_workers
 from grasp_cell.trial import run_trial
 
 SCALES = (1.0, 0.9, 0.8, 0.7)

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from grasp_cell.report import reproduce as R
+from grasp_cell.cli._args import parse_iterations
 from grasp_cell.cli import build_parser, main
 from grasp_cell.experiments import registry
 from grasp_cell.experiments.registry import EXPERIMENTS
@@ -59,7 +59,7 @@ def test_sessions_and_iterations():
     sub = registry.experiment_config("2", "mechanical", object_indices=[0, 9])
     assert sub.objects == ("cone00", "cone09") and sub.random_order
     assert registry.experiment_config("2", "cell", object_indices=[9]).objects == ("soda_can",)
-    assert R.parse_iterations("20,20,25") == (20, 20, 25)
+    assert parse_iterations("20,20,25") == (20, 20, 25)
 
 
 @pytest.mark.parametrize("call, message", [
@@ -71,8 +71,8 @@ def test_sessions_and_iterations():
     (lambda: registry.experiment_config("1", "gpu"), "choose one of cell, mechanical"),
     (lambda: registry.experiment_config("4", "cell"), "choose one of 1, 2"),
     (lambda: registry.experiment_config("2", "cell", iterations=[4, 5]), "give --sessions 2"),
-    (lambda: R.parse_iterations("20,x"), "comma-separated integers"),
-    (lambda: R.parse_iterations("20,0"), ">= 1 iteration"),
+    (lambda: parse_iterations("20,x"), "comma-separated integers"),
+    (lambda: parse_iterations("20,0"), ">= 1 iteration"),
 ])
 def test_bad_sizes_are_one_line_errors(call, message):
     with pytest.raises(ConfigError, match=message.replace("+", r"\+")) as exc:

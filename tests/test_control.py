@@ -150,7 +150,7 @@ def test_chooser_that_locates_nothing(box_trial: control.Trial) -> None:
 
 
 def test_bad_selections_are_user_errors(box_trial: control.Trial) -> None:
-    with pytest.raises(ConfigError, match="policy 's7'"):
+    with pytest.raises(ConfigError, match="strategy 's7'"):
         box_trial.run(0, "s7")
     with pytest.raises(ConfigError, match="finite"):
         box_trial.run(0, ExplicitParams(math.nan, 0.0))

@@ -16,7 +16,8 @@ from grasp_cell.experiments.registry import experiment_config
 from grasp_cell.experiments.runner import run_experiment
 from grasp_cell.experiments.worlds import world_factory
 from grasp_cell.grasping import designed as D
-from grasp_cell.grasping.policies import make_policy
+from grasp_cell.grasping.policies import designed_policy, make_policy
+from grasp_cell.study import knowledge as K
 from grasp_cell.study.world import MechanicalWorld
 from grasp_cell.trial import GraspKit, Observation, TrialRecord
 
@@ -72,14 +73,14 @@ def perform(policy, obs, grade, rng_seed=0):
 
 
 def test_embedded_ranges_come_from_the_study_and_hold_the_canonical_grasp():
-    r = D.embedded_ranges()
+    r = K.embedded_ranges()
     assert all(lo < 0.0 < hi for lo, hi in zip(r.low, r.high))  # the canonical (0, 0, 0) is good
-    wider = D.embedded_ranges(coverage=0.99)
+    wider = K.embedded_ranges(coverage=0.99)
     assert all(w <= lo for w, lo in zip(wider.low, r.low)) and all(
         w >= hi for w, hi in zip(wider.high, r.high)
     )
     with pytest.raises(ConfigError):
-        D.embedded_ranges(coverage=0.0)
+        K.embedded_ranges(coverage=0.0)
 
 
 @pytest.mark.parametrize("name", ["box", "bar"])
@@ -144,7 +145,7 @@ def test_recognition_same_object_other_pose_matches_different_objects_do_not():
 def test_knowledge_switch(wedge):
     sil = wedge.silhouette
     canonical = D.line_grasp(sil, *list(D.search_lines(sil, D.DesignedConfig()))[0][1:], KIT.side)
-    assert KIT.feasible(sil, *canonical) and not D.embedded_ranges().contains(KIT.quality(sil, *canonical))
+    assert KIT.feasible(sil, *canonical) and not K.embedded_ranges().contains(KIT.quality(sil, *canonical))
     with_k = make_policy("designed").propose(wedge, np.random.default_rng(0))
     without = make_policy("designed-no-knowledge").propose(wedge, np.random.default_rng(0))
     assert without.path == "canonical"  # nothing known: the canonical grasp is acceptable
@@ -188,7 +189,7 @@ def test_state_round_trip_and_names(box, tmp_path):
     other = make_policy("designed")
     other.load(tmp_path / "d.json")
     assert other.propose(box, np.random.default_rng(0)).path == "stored"
-    assert D.designed_policy("designed-no-memory-no-search").name == "designed-no-search-no-memory"
+    assert designed_policy("designed-no-memory-no-search").name == "designed-no-search-no-memory"
     with pytest.raises(ConfigError):
         make_policy("designed-no-eyes")
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from grasp_cell.config import ExperimentConfig
-from grasp_cell.experiments import runner as E
+from grasp_cell.experiments import runner as E, units as U
 from grasp_cell.experiments.registry import EXPERIMENTS, experiment_config
 from grasp_cell.experiments.results import read_trials
 from grasp_cell.grasping.policies import make_policy
@@ -40,16 +40,16 @@ def sorted_rows(path):
 
 
 def test_trial_seeds_depend_on_coordinates_only():
-    s = E.trial_seed(0, 0, "learn", 1, 2, 3)
-    assert s == E.trial_seed(0, 0, "learn", 1, 2, 3)
-    others = {E.trial_seed(0, 0, "learn", 1, 2, 4), E.trial_seed(0, 1, "learn", 1, 2, 3),
-              E.trial_seed(1, 0, "learn", 1, 2, 3), E.trial_seed(0, 0, "baseline", 1, 2, 3)}
+    s = U.trial_seed(0, 0, "learn", 1, 2, 3)
+    assert s == U.trial_seed(0, 0, "learn", 1, 2, 3)
+    others = {U.trial_seed(0, 0, "learn", 1, 2, 4), U.trial_seed(0, 1, "learn", 1, 2, 3),
+              U.trial_seed(1, 0, "learn", 1, 2, 3), U.trial_seed(0, 0, "baseline", 1, 2, 3)}
     assert s not in others and len(others) == 4
     fixed = replace(SMALL, random_order=False)
-    assert E.object_order(fixed, 0, 0, "learn", 0, 5) == [0, 1, 2, 3]
-    orders = {tuple(E.object_order(EXPERIMENT2, 0, 0, "learn", 0, it)) for it in range(5)}
+    assert U.object_order(fixed, 0, 0, "learn", 0, 5) == [0, 1, 2, 3]
+    orders = {tuple(U.object_order(EXPERIMENT2, 0, 0, "learn", 0, it)) for it in range(5)}
     assert len(orders) == 5 and all(sorted(o) == list(range(15)) for o in orders)
-    assert E.object_order(EXPERIMENT2, 0, 0, "learn", 0, 3) == E.object_order(
+    assert U.object_order(EXPERIMENT2, 0, 0, "learn", 0, 3) == U.object_order(
         EXPERIMENT2, 0, 0, "learn", 0, 3)
 
 
@@ -65,11 +65,11 @@ def test_replay_rebuilds_the_memory(tmp_path):
     run(tmp_path / "a")
     rows = [x for x in read_trials(tmp_path / "a" / "trials.csv")
             if x["kind"] == "learn" and x["session"] == 1]
-    mem = E.replay(sorted(rows, key=lambda x: (x["iteration"], x["position"])), Memory().config)
+    mem = U.replay(sorted(rows, key=lambda x: (x["iteration"], x["position"])), Memory().config)
     assert mem.to_dict() == Memory.load(tmp_path / "a" / "memory.json").to_dict()
     bad = dict(rows[0], n_examples=rows[0]["n_examples"] + 1)
     with pytest.raises(ConfigError, match="does not replay"):
-        E.replay([bad], Memory().config)
+        U.replay([bad], Memory().config)
 
 
 class _Interrupting:

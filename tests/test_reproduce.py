@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from grasp_cell.experiments import executors as X
 from grasp_cell.report import reproduce as R
 from grasp_cell.cli import main
 from grasp_cell.config import REPRODUCE_QUICK, ExperimentSizes, ReproduceConfig
@@ -189,12 +190,12 @@ def test_reproduce_quick_on_the_cell(tmp_path):
 
 
 def test_workers_get_single_threaded_renderers(monkeypatch):
-    for k in R.WORKER_THREAD_VARS:
+    for k in X.WORKER_THREAD_VARS:
         monkeypatch.delenv(k, raising=False)
     monkeypatch.setenv("OMP_NUM_THREADS", "3")  # the user's value wins
-    with R.single_threaded_workers(1):
+    with X.single_threaded_workers(1):
         assert "LP_NUM_THREADS" not in os.environ
-    with R.single_threaded_workers(2):
+    with X.single_threaded_workers(2):
         assert os.environ["LP_NUM_THREADS"] == "1" and os.environ["OMP_NUM_THREADS"] == "3"
     assert "LP_NUM_THREADS" not in os.environ and os.environ["OMP_NUM_THREADS"] == "3"
 

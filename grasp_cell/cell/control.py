@@ -48,8 +48,9 @@ from grasp_cell.config import (
     WorkcellConfig,
 )
 from grasp_cell.errors import CalibrationError, ConfigError, GraspCellError, UnreachableError, VisionError
-from grasp_cell.grasping.policies import GraspPolicy, make_policy
-from grasp_cell.trial import GraspKit, GraspProposal, Observation, TrialRecord, ask_policy
+from grasp_cell.grasping.simple import StrategyPolicy
+from grasp_cell.grasping.kit import GraspKit
+from grasp_cell.trial import GraspPolicy, GraspProposal, Observation, TrialRecord, ask_policy
 
 __all__ = ["CellWorld", "Trial"]
 
@@ -111,7 +112,7 @@ class Trial:
             obj = objects.get_object(obj, mass=mass, scale=scale)
         if config.side_frames < 1:
             raise ConfigError(f"TrialConfig.side_frames: {config.side_frames} must be >= 1")
-        make_policy(config.strategy)  # the default policy must exist
+        StrategyPolicy(config.strategy)  # the default policy must exist
         self.obj = obj
         self.config = config
         self.vision_config = vision_config
@@ -226,14 +227,15 @@ class Trial:
         keep_images: bool = False,
         video: str | Path | None = None,
     ) -> TrialRecord:
-        """One trial: observe, ask ``policy`` (default ``config.strategy``), act, tell the policy.
+        """One trial: observe, ask ``policy`` (a heuristic's name, default ``config.strategy``),
+        act, tell the policy.
 
         ``rng`` is the trial's generator or a seed; the policy draws from the same stream unless
         ``policy_rng`` is given. ``keep_images`` puts the top and side images into
         ``record.images``; ``video`` writes an MP4 of the trial from ``config.video_camera``.
         """
         if policy is None or isinstance(policy, str):
-            policy = make_policy(policy or self.config.strategy)
+            policy = StrategyPolicy(policy or self.config.strategy)
         seed = int(rng) if isinstance(rng, (int, np.integer)) else None
         gen = np.random.default_rng(seed) if seed is not None else rng
         self._video = None if video is None else check_video_path(video)

@@ -18,7 +18,6 @@ import trimesh
 
 from grasp_cell._io import write_atomic
 from grasp_cell.cell.catalogue import WHITE
-from grasp_cell.cell.fit import check_fits
 from grasp_cell.cell.meshfile import check_arrays, check_mesh_file
 from grasp_cell.cell.solids import ObjectSpec, Piece, centre_of_mass, check_mass_scale, freeze, hull, piece_volume, resting_rotation, to_object_frame
 from grasp_cell.config import ObjectsConfig
@@ -116,6 +115,7 @@ def load_mesh(path: str | os.PathLike[str], *, mass: float | None = None, scale:
     decomposed with CoACD (cached); open meshes become their convex hull (said in the
     description); triangle soups and degenerate meshes are refused. The
     resting pose is the stable face of lowest centre of mass (see ``resting_rotation``).
+    Not checked against the gripper: :func:`grasp_cell.cell.objects.load_mesh` does that.
     """
     config = config or ObjectsConfig()
     check_mass_scale(mass, scale)
@@ -180,8 +180,6 @@ def load_mesh(path: str | os.PathLike[str], *, mass: float | None = None, scale:
         mass = config.default_density_kg_m3 * volume
         notes.append(f"mass from {config.default_density_kg_m3:g} kg/m^3")
     desc = f"mesh {p.name} x{scale:g} ({how}{'; ' + '; '.join(notes) if notes else ''})"
-    spec = ObjectSpec(p.stem, float(mass), freeze(pieces), WHITE, desc)
-    check_fits(spec, config, str(p))
-    return spec
+    return ObjectSpec(p.stem, float(mass), freeze(pieces), WHITE, desc)
 
 

@@ -21,7 +21,8 @@ from pathlib import Path
 
 from grasp_cell.cell.catalogue import OBJECT_SETS, REGISTRY, object_names, registry_object
 from grasp_cell.cell.fit import GripperLimits, cell_limits, check_fits, check_mass, grasp_width, narrowest_grasp
-from grasp_cell.cell.meshes import MESH_EXTENSIONS, cache_dir, load_mesh
+from grasp_cell.cell import meshes
+from grasp_cell.cell.meshes import MESH_EXTENSIONS, cache_dir
 from grasp_cell.cell.solids import ObjectSpec, check_mass_scale, freeze
 from grasp_cell.config import ObjectsConfig
 from grasp_cell.errors import ConfigError
@@ -48,6 +49,16 @@ def _scaled(spec: ObjectSpec, scale: float) -> ObjectSpec:
     # scaling about the origin keeps the frame: z = 0 stays lowest, the centre of mass stays at x-y 0
     return replace(spec, pieces=freeze([(v * scale, f) for v, f in spec.pieces]),
                    description=f"{spec.description} (scaled x{scale:g})")
+
+
+def load_mesh(path: str | os.PathLike[str], *, mass: float | None = None, scale: float | None = None,
+              config: ObjectsConfig | None = None) -> ObjectSpec:
+    """An object from an STL, OBJ or PLY file (:func:`grasp_cell.cell.meshes.load_mesh`), checked
+    to fit the default cell's gripper and work area (:func:`~grasp_cell.cell.fit.check_fits`)."""
+    config = config or ObjectsConfig()
+    spec = meshes.load_mesh(path, mass=mass, scale=scale, config=config)
+    check_fits(spec, config, str(Path(path)))
+    return spec
 
 
 def get_object(name_or_path: str | os.PathLike[str], *, mass: float | None = None, scale: float | None = None,

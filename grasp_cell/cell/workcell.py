@@ -17,7 +17,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import cv2
 import mujoco
@@ -25,10 +24,8 @@ import numpy as np
 import trimesh
 
 from grasp_cell.config import WorkcellConfig
+from grasp_cell.cell.solids import ObjectSpec
 from grasp_cell.errors import ConfigError, GraspCellError, MeshError, SceneError
-
-if TYPE_CHECKING:  # objects imports workcell's names; only the ObjectSpec type is needed here
-    from grasp_cell.cell.objects import ObjectSpec
 
 #: Names of the cell, looked up in the compiled model (never indices).
 ARM_JOINTS = ("shoulder", "elbow", "quill", "wrist")

@@ -120,3 +120,14 @@ class OneLineParser(argparse.ArgumentParser):
         message = " ".join(message.split())  # argparse messages can hold newlines
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
+
+def parse_iterations(text: str) -> tuple[int, ...]:
+    """``"20,20,25"`` -> (20, 20, 25); each a positive integer."""
+    try:
+        values = tuple(int(v) for v in text.split(","))
+    except ValueError:
+        raise ConfigError(f"--iterations {text!r}: expected comma-separated integers, "
+                          "e.g. 20,20,25") from None
+    if not values or min(values) < 1:
+        raise ConfigError(f"--iterations {text!r}: every session needs >= 1 iteration")
+    return values

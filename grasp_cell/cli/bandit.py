@@ -36,7 +36,7 @@ def run_from_args(args: argparse.Namespace) -> int:
     from grasp_cell.cell.object_sets import load_object_set  # noqa: PLC0415 (keep --help fast)
     from grasp_cell.env.baseline import compare_learners, comparison_config, comparison_table  # noqa: PLC0415
     from grasp_cell.errors import ConfigError  # noqa: PLC0415
-    from grasp_cell.report.reproduce import single_threaded_workers  # noqa: PLC0415
+    from grasp_cell.experiments.executors import single_threaded_workers  # noqa: PLC0415
 
     objects = None if args.objects is None else load_object_set(args.objects)
     indices = None

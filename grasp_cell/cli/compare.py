@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import argparse
 
-from grasp_cell.cli._args import positive, seed_arg
+from grasp_cell.cli._args import parse_iterations, positive, seed_arg
 from grasp_cell.cli._executor import add_executor_arguments
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.registry import EXPERIMENTS, WORLDS
@@ -18,7 +18,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from grasp_cell.experiments.registry import experiment_config  # noqa: PLC0415
     from grasp_cell.experiments.worlds import world_factory  # noqa: PLC0415
     from grasp_cell.report import comparison  # noqa: PLC0415
-    from grasp_cell.report.reproduce import parse_iterations, single_threaded_workers  # noqa: PLC0415
+    from grasp_cell.experiments.executors import single_threaded_workers  # noqa: PLC0415
 
     policies = comparison.ABLATION if args.ablation else comparison.COMPARED
     if args.policies:

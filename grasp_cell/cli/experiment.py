@@ -9,13 +9,21 @@ build the same parser with :func:`add_arguments` and run :func:`run_from_args`.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
-from collections.abc import Sequence
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
 
-from grasp_cell.cli._args import check_output_dir, non_negative, positive, seed_arg
+from grasp_cell.cli._args import check_output_dir, non_negative, parse_iterations, positive, seed_arg
 from grasp_cell.cli._executor import add_executor_arguments
 from grasp_cell.errors import GraspCellError
 from grasp_cell.experiments.registry import EXPERIMENTS, WORLDS
+
+if TYPE_CHECKING:
+    from grasp_cell.cell.object_sets import ObjectRef
+    from grasp_cell.experiments.runner import RunResult
 
 
 def add_arguments(parser: argparse.ArgumentParser, number: str) -> None:
@@ -57,10 +65,67 @@ def add_arguments(parser: argparse.ArgumentParser, number: str) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
+def run_experiment_command(
+    number: str,
+    *,
+    sessions: int | None = None,
+    iterations: Sequence[int] | None = None,
+    baseline_iterations: int | None = None,
+    seeds: int = 1,
+    seed: int = 0,
+    out: str | os.PathLike[str] | None = None,
+    workers: int = 1,
+    backend: str = "cell",
+    progress: bool = True,
+    objects: Sequence[ObjectRef] | None = None,
+    policy: str | None = None,
+    baseline_policy: str | None = None,
+    echo: Callable[[str], None] = print,
+    executor: str = "local",
+    address: str | None = None,
+    max_cells: int | None = None,
+) -> RunResult:
+    """``grasp-cell experiment N``: run (or resume) one experiment and print its summary.
+
+    The same entry point serves ``scripts/experiment1.py`` and ``scripts/experiment2.py``.
+    ``out`` defaults to ``out/experiment<N>`` (``-mechanical`` appended on that backend).
+    ``objects`` (an object set) replaces the experiment's objects on the cell; ``executor`` and
+    ``address`` choose where the units run (:func:`~grasp_cell.experiments.executors.make_executor`),
+    ``max_cells`` bounds the compiled cells a worker keeps.
+    """
+    # imported here so that --help stays fast
+    from grasp_cell.experiments import registry  # noqa: PLC0415
+    from grasp_cell.experiments.executors import make_executor, single_threaded_workers  # noqa: PLC0415
+    from grasp_cell.experiments.runner import run_experiment  # noqa: PLC0415
+    from grasp_cell.experiments.worlds import world_factory  # noqa: PLC0415
+    from grasp_cell.report.markdown import experiment_table, targets_met  # noqa: PLC0415
+
+    cfg = registry.experiment_config(number, backend, sessions=sessions, iterations=iterations,
+                                     baseline_iterations=baseline_iterations,
+                                     objects=None if objects is None else [r.name for r in objects],
+                                     policy=policy, baseline_policy=baseline_policy)
+    factory = world_factory(backend, objects or (), max_cells=max_cells)
+    units_executor = make_executor(executor, workers=workers, address=address)
+    if out is None:
+        out = Path("out") / (f"experiment{number}" + ("-mechanical" if backend == "mechanical" else ""))
+    t = time.perf_counter()
+    # connected (to Ray) before the run's folder is written: a bad --address leaves nothing behind
+    with single_threaded_workers(workers), units_executor:
+        res = run_experiment(cfg, factory, out, seeds=seeds, run_seed=seed, workers=workers,
+                             backend_name=backend, progress=progress, executor=units_executor)
+    wall = time.perf_counter() - t
+    echo(experiment_table(res.summary))
+    met = targets_met(res.summary)
+    echo("targets: " + ", ".join(f"{k}: {'yes' if v else 'NO'}" for k, v in met.items()))
+    echo(f"{res.trials} trial(s) run now, {res.summary['trials']} in all, in {wall:.1f} s "
+         f"({workers} worker(s)); wrote {Path(out) / 'trials.csv'}, summary.json, memory.json, "
+         "table2.md, grades.png, success_examples.png")
+    return res
+
+
 def run_from_args(args: argparse.Namespace) -> int:
     """Run the experiment the parsed ``args`` describe (``args.number`` is a registry key)."""
     from grasp_cell.cell.object_sets import load_object_set  # noqa: PLC0415 (keep --help fast)
-    from grasp_cell.report.reproduce import parse_iterations, run_experiment_command  # noqa: PLC0415
 
     if args.out is not None:
         check_output_dir(args.out)

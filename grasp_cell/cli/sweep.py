@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import argparse
 
-from grasp_cell.cli._args import check_output_dir, non_negative, positive, seed_arg
+from grasp_cell.cli._args import check_output_dir, non_negative, parse_iterations, positive, seed_arg
 from grasp_cell.cli._executor import add_executor_arguments
 from grasp_cell.experiments.registry import EXPERIMENTS, WORLDS
 
@@ -33,7 +33,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from grasp_cell.experiments import registry  # noqa: PLC0415
     from grasp_cell.experiments.executors import make_executor  # noqa: PLC0415
     from grasp_cell.experiments.sweep import grid, parse_set, run_sweep  # noqa: PLC0415
-    from grasp_cell.report.reproduce import parse_iterations, single_threaded_workers  # noqa: PLC0415
+    from grasp_cell.experiments.executors import single_threaded_workers  # noqa: PLC0415
 
     if args.list:
         return cmd_list(args)

@@ -7,7 +7,7 @@ and regresses reward on (observation, action) with k nearest neighbours (:class:
 :func:`train_bandit` trains it on an experiment's objects with the experiment's own schedule:
 the same units (one per seed and session, each from a fresh learner), the same object order per
 iteration and the same trial seeds as the runner gives the paper's learner
-(:func:`grasp_cell.experiments.runner.trial_seed`), so each of its trials sees the object placed
+(:func:`grasp_cell.experiments.units.trial_seed`), so each of its trials sees the object placed
 exactly where the paper's learner saw it. Its rows go to ``trials.csv`` in the runner's format;
 a rerun resumes, recomputing the finished trials of an unfinished unit and checking that they
 come out the same.
@@ -28,7 +28,8 @@ from grasp_cell.config import BanditConfig, ExperimentConfig
 from grasp_cell.env.gym import GraspCellEnv
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.results import CsvSink, read_trials
-from grasp_cell.experiments.runner import Unit, check_params, object_order, plan_units, trial_seed
+from grasp_cell.experiments.runner import check_params
+from grasp_cell.experiments.units import Unit, object_order, plan_units, trial_seed
 from grasp_cell.experiments.summary import KIND_LEARN
 from grasp_cell.progress import progress_bar
 

@@ -39,8 +39,8 @@ from grasp_cell.cell.objects import get_object
 from grasp_cell.cell.workcell import compile_cell
 from grasp_cell.config import LearningConfig, StrategyConfig, TrialConfig, WorkcellConfig
 from grasp_cell.errors import ConfigError
-from grasp_cell.grasping.policies import ExplicitParams, ExplicitPoints, GraspPolicy
-from grasp_cell.trial import GraspProposal, Observation, TrialRecord, ask_policy
+from grasp_cell.grasping.simple import ExplicitParams, ExplicitPoints
+from grasp_cell.trial import GraspPolicy, GraspProposal, Observation, TrialRecord, ask_policy
 
 __all__ = ["ACTION_FIELDS", "ACTION_MODES", "OBSERVATION_MODES", "VECTOR_FIELDS", "GraspCellEnv"]
 

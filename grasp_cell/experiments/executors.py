@@ -1,9 +1,9 @@
 """Where an experiment's units run: the local process pool or a Ray cluster.
 
-An :class:`Executor` runs :class:`~grasp_cell.experiments.runner.UnitJob` s and hands every
+An :class:`Executor` runs :class:`~grasp_cell.experiments.units.UnitJob` s and hands every
 finished trial's row to the driver's ``take`` (which alone writes ``trials.csv``), returning each
 unit's final policy state. Results do not depend on the executor: every trial's seeds are a
-function of its coordinates (:func:`~grasp_cell.experiments.runner.trial_seed`).
+function of its coordinates (:func:`~grasp_cell.experiments.units.trial_seed`).
 
 - :class:`LocalExecutor`: today's spawn pool (``--workers N``); rows stream as trials end.
 - ``RayExecutor`` (:mod:`grasp_cell.experiments.ray_executor`, imported only when chosen so that
@@ -14,18 +14,23 @@ function of its coordinates (:func:`~grasp_cell.experiments.runner.trial_seed`).
 from __future__ import annotations
 
 import atexit
+import contextlib
 import importlib
 import multiprocessing
-from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+import os
+import queue as queue_mod
+import uuid
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, as_completed, wait
 from dataclasses import dataclass
 from typing import Any, Protocol
 
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments import EXECUTORS
-from grasp_cell.experiments.runner import UnitJob, WorldFactory, run_jobs_locally
+from grasp_cell.experiments.units import UnitJob, WorldFactory, close_world, process_world, run_unit
 
-__all__ = ["EXECUTORS", "Executor", "LocalExecutor", "UnitStates", "make_executor"]
+__all__ = ["EXECUTORS", "WORKER_THREAD_VARS", "Executor", "LocalExecutor", "UnitStates", "make_executor",
+           "single_threaded_workers"]
 
 
 #: each unit's final policy state, by unit key (seed index, kind, session)
@@ -65,8 +70,39 @@ class LocalExecutor:
 
     def run(self, jobs: list[UnitJob], factory: WorldFactory, take: Callable[[dict[str, Any]], None],
             expected: Callable[[], bool]) -> UnitStates:
-        """Run ``jobs`` in the local pool (:func:`~grasp_cell.experiments.runner.run_jobs_locally`)."""
-        return run_jobs_locally(jobs, factory, self.workers, take, expected)
+        """Every job's final policy state; rows go to ``take`` as trials end, in any order."""
+        states: UnitStates = {}
+        if self.workers == 1:
+            world = factory()
+            try:
+                for job in jobs:
+                    states[job.unit.key] = run_unit(job, world, take)
+            finally:
+                close_world(world)
+            return states
+        ctx = multiprocessing.get_context("spawn")  # a renderer in a forked process hangs
+        rows_q = ctx.Queue()
+        # Longest units first so the last worker is not left with a long tail.
+        ordered = sorted(jobs, key=lambda j: -(j.unit.iterations - len(j.done)))
+        token = uuid.uuid4().hex
+        pool = ProcessPoolExecutor(max_workers=min(self.workers, len(jobs)), mp_context=ctx,
+                                   initializer=_unit_worker_init, initargs=(rows_q,))
+        try:
+            pending = {pool.submit(_unit_worker_run, token, factory, j) for j in ordered}
+            while pending:
+                _drain(rows_q, take, timeout=0.2)
+                finished, pending = wait(pending, timeout=0, return_when=FIRST_COMPLETED)
+                for fut in finished:
+                    key, state = fut.result()
+                    states[key] = state
+            # Rows put just before a worker returned may still be in the pipe.
+            while expected():
+                if not _drain(rows_q, take, timeout=5.0):
+                    break
+        finally:
+            # On an error or Ctrl-C do not wait for the queued units: resume redoes them.
+            pool.shutdown(wait=True, cancel_futures=True)
+        return states
 
     def map(self, fn: Callable[[Any], list[dict[str, Any]]], items: Sequence[Any],
             take: Callable[[dict[str, Any]], None], cleanup: Callable[[], None] | None = None) -> None:
@@ -101,6 +137,34 @@ class LocalExecutor:
         """Nothing to release."""
 
 
+#: the row queue of this pool worker process (set by its initializer)
+_ROWS: dict[str, Any] = {}
+
+
+def _unit_worker_init(rows: Any) -> None:
+    _ROWS["queue"] = rows
+
+
+def _unit_worker_run(token: str, factory: WorldFactory, job: UnitJob
+                     ) -> tuple[tuple[int, str, int], dict[str, Any] | None]:
+    # one world (one set of renderers) per worker process for the whole run
+    state = run_unit(job, process_world(token, factory), _ROWS["queue"].put)
+    return job.unit.key, state
+
+
+def _drain(q: Any, take: Callable[[dict[str, Any]], None], timeout: float) -> bool:
+    """Write every queued row; False when nothing arrived within ``timeout``."""
+    got = False
+    try:
+        row = q.get(timeout=timeout)
+        while True:
+            take(row)
+            got = True
+            row = q.get_nowait()
+    except queue_mod.Empty:
+        return got
+
+
 def _at_exit(cleanup: Callable[[], None] | None) -> None:
     # a pool worker's resources (renderers) live as long as the process: free them before it exits
     if cleanup is not None:
@@ -127,3 +191,31 @@ def make_executor(name: str = "local", *, workers: int = 1, address: str | None 
             raise
         return module.RayExecutor(workers=workers, address=address)
     raise ConfigError(f"--executor {name!r}: choose one of {', '.join(EXECUTORS)}")
+
+
+#: Thread pools each worker process should keep to one thread: Mesa's llvmpipe renders with a
+#: thread per CPU (EGL/OSMesa here), and BLAS likewise, so N workers would oversubscribe the
+#: cores. Measured on the 2-core machine: --workers 2 took 39.5 s with llvmpipe's default
+#: threads against 31.9 s with one (Experiment 1, one seed; --workers 1: 52 s either way).
+WORKER_THREAD_VARS = ("LP_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
+                      "MKL_NUM_THREADS")
+
+
+@contextlib.contextmanager
+def single_threaded_workers(workers: int) -> Iterator[None]:
+    """While spawning more than one worker, give them one render/BLAS thread each (a value
+    the user set wins); the environment is restored afterwards."""
+    if workers <= 1:
+        yield
+        return
+    saved = {k: os.environ.get(k) for k in WORKER_THREAD_VARS}
+    for k in WORKER_THREAD_VARS:
+        os.environ.setdefault(k, "1")
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v

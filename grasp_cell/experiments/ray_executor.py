@@ -1,7 +1,7 @@
 """The Ray executor (``--executor ray``): one Ray task per unit of an experiment.
 
 Imported only when Ray is asked for (:func:`grasp_cell.experiments.executors.make_executor`), so
-Ray stays an optional extra. Each task runs one unit (:func:`~grasp_cell.experiments.runner.run_unit`)
+Ray stays an optional extra. Each task runs one unit (:func:`~grasp_cell.experiments.units.run_unit`)
 and returns its rows and the policy's final state; a Ray worker process keeps the world it built
 (one compiled cell per object, bounded by ``CellWorld(max_cells=...)``) for the next units of the
 same run. A task whose worker dies is retried by Ray (``max_retries``); it reruns the unit from
@@ -12,7 +12,7 @@ then has the same bytes as a one-worker local run, whatever the number of Ray wo
 On a cluster (``--address``) every node needs the same grasp_cell installed (and its OpenGL
 backend); a local instance's workers inherit the driver's environment (``PYTHONPATH``,
 ``MUJOCO_GL``, the one-thread render settings of
-:func:`grasp_cell.report.reproduce.single_threaded_workers`).
+:func:`grasp_cell.experiments.executors.single_threaded_workers`).
 """
 
 from __future__ import annotations
@@ -27,27 +27,13 @@ from typing import Any
 import ray
 
 from grasp_cell.errors import ConfigError, GraspCellError
-from grasp_cell.experiments.runner import UnitJob, WorldFactory, close_world, run_unit
+from grasp_cell.experiments.units import UnitJob, WorldFactory, process_world, run_unit
 
 __all__ = ["KILL_ONCE_ENV", "RayExecutor"]
 
 #: fault injection for the tests: a worker that finds this variable set to a path that does not
 #: exist yet creates it and dies (``os._exit``) after its unit's first trial, once per path
 KILL_ONCE_ENV = "GRASP_CELL_TEST_KILL_WORKER_ONCE"
-
-#: the world a Ray worker process keeps between the units of one run (run token -> world)
-_WORLD: dict[str, Any] = {}
-
-
-def _world(token: str, factory: WorldFactory) -> Any:
-    """This process's world for the run ``token``; a world of an earlier run is closed."""
-    if _WORLD.get("token") != token:
-        close_world(_WORLD.get("world"))
-        if not _WORLD:  # first world of this process: close its renderers when it exits
-            atexit.register(lambda: close_world(_WORLD.get("world")))
-        _WORLD["token"], _WORLD["world"] = token, factory()
-    return _WORLD["world"]
-
 
 def _maybe_die(rows: list[dict[str, Any]]) -> None:
     marker = os.environ.get(KILL_ONCE_ENV)
@@ -67,7 +53,7 @@ def _run_unit_task(token: str, factory: WorldFactory, job: UnitJob) -> tuple[lis
         rows.append(row)
         _maybe_die(rows)
 
-    state = run_unit(job, _world(token, factory), sink)
+    state = run_unit(job, process_world(token, factory), sink)
     return rows, state
 
 

@@ -11,7 +11,7 @@ from grasp_cell.cell.object_sets import ObjectRef
 from grasp_cell.config import WorkcellConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.registry import WORLDS
-from grasp_cell.experiments.runner import WorldFactory
+from grasp_cell.experiments.units import WorldFactory
 from grasp_cell.study.world import MechanicalWorld
 
 __all__ = ["WORLDS", "world_factory"]

@@ -3,7 +3,8 @@
 The paper ends with a design it never built:
 
 * **embedded knowledge** - acceptable ranges of (a1, a2, d9) known before the first trial,
-  derived here from the section 2 study (:func:`embedded_ranges`): the central
+  given to the policy (derived from the section 2 study by
+  :func:`grasp_cell.study.knowledge.embedded_ranges`): the central
   ``coverage`` of the quality parameters of the study's "very good" grasps (Appendix A grade
   >= ``LearningConfig.store_grade``) over every strategy s1..s5 on the study's cones;
 * **structured search** - the canonical grasp first (the grasping line through the centre of
@@ -20,19 +21,18 @@ The paper ends with a design it never built:
 
 ``DesignedPolicy(knowledge=False, ...)`` switches a part off for the ablation; the registry names
 ``designed-no-knowledge``, ``designed-no-search``, ``designed-no-memory`` and
-``designed-no-recognition`` (:func:`designed_policy`) do the same from the CLI. Without search the
+``designed-no-recognition`` (:func:`designed_parts`) do the same from the CLI. Without search the
 candidates are s5 draws; without knowledge the ranges are section 3.7.3's; without memory nothing
 is stored or remembered as failed; without recognition all objects share one memory.
 
 The policy's :meth:`~DesignedPolicy.propose` changes nothing; :meth:`~DesignedPolicy.update`
 recognises the observed object again (the same state gives the same answer) and learns. It needs
 the observation to learn (``replay_needs_observation``): a resumed experiment observes the logged
-trials again from their seeds (:func:`grasp_cell.experiments.runner.replay_policy`).
+trials again from their seeds (:func:`grasp_cell.experiments.units.replay_policy`).
 """
 
 from __future__ import annotations
 
-import functools
 import io
 import json
 import math
@@ -45,13 +45,11 @@ import numpy as np
 
 from grasp_cell import learning, vision
 from grasp_cell._io import write_atomic
-from grasp_cell.config import DesignedConfig, LearningConfig, StudyConfig
+from grasp_cell.config import DesignedConfig, LearningConfig
 from grasp_cell.errors import ConfigError, MemoryFileError
 from grasp_cell.grasping import features, strategies
-from grasp_cell.grasping.interface import GraspPolicy, outcome_values
 from grasp_cell.learning import Ranges
-from grasp_cell.study import tables as study
-from grasp_cell.trial import GraspProposal, Observation, TrialRecord
+from grasp_cell.trial import GraspPolicy, GraspProposal, Observation, TrialRecord, outcome_values
 
 __all__ = [
     "DESIGNED_FORMAT",
@@ -61,8 +59,7 @@ __all__ = [
     "ObjectModel",
     "descriptor",
     "descriptor_distance",
-    "designed_policy",
-    "embedded_ranges",
+    "designed_parts",
     "search_lines",
 ]
 
@@ -76,34 +73,6 @@ PATH_STORED, PATH_S5, PATH_FALLBACK = "stored", "s5-search", "fallback"
 
 
 # ---- embedded knowledge ---------------------------------------------------------------------------
-
-
-@functools.lru_cache(maxsize=8)
-def embedded_ranges(
-    study_config: StudyConfig = StudyConfig(),
-    learning_config: LearningConfig = LearningConfig(),
-    coverage: float = 0.9,
-) -> Ranges:
-    """Acceptable (a1, a2, d9) ranges from the section 2 study: per parameter, the central
-    ``coverage`` quantile range of the study's grasps graded >= ``store_grade`` by Appendix A,
-    over all five strategies (so the ranges are not just s5's sampling spread). Cached per
-    process: about 2 s for the default study's 10,000 grasps."""
-    if not 0.0 < coverage <= 1.0:
-        raise ConfigError(f"DesignedConfig.coverage {coverage}: must be in (0, 1]")
-    objects = study.prepare_objects(study_config)
-    cols = [features.FEATURE_NAMES.index(n) for n in ("a1", "a2", "d9")]
-    good = []
-    for name in strategies.STRATEGIES:
-        s = study.run_strategy(objects, name, study_config)
-        q = s.features[:, cols]
-        keep = np.isfinite(q).all(axis=1) & (s.grade >= learning_config.store_grade)
-        good.append(q[keep])
-    q = np.vstack(good)
-    if len(q) == 0:
-        raise ConfigError("the section 2 study has no grasp graded >= store_grade: no embedded ranges")
-    tail = (1.0 - coverage) / 2.0
-    lo, hi = np.quantile(q, tail, axis=0), np.quantile(q, 1.0 - tail, axis=0)
-    return Ranges(tuple(float(v) for v in lo), tuple(float(v) for v in hi))
 
 
 def _union(a: Ranges, qs: list[tuple[float, float, float]]) -> Ranges:
@@ -233,7 +202,7 @@ class DesignedPolicy(GraspPolicy):
         memory: bool = True,
         recognition: bool = True,
         design: DesignedConfig = DesignedConfig(),
-        study_config: StudyConfig = StudyConfig(),
+        embedded: Ranges | None = None,
     ) -> None:
         self.config, self.design = config, design
         self.parts = {
@@ -244,7 +213,10 @@ class DesignedPolicy(GraspPolicy):
         }
         off = [p for p in PARTS if not self.parts[p]]
         self.name = "designed" + "".join(f"-no-{p}" for p in off)
-        self.embedded = embedded_ranges(study_config, config, design.coverage) if knowledge else None
+        if knowledge and embedded is None:
+            raise ConfigError("DesignedPolicy(knowledge=True) needs its embedded ranges "
+                              "(grasp_cell.study.knowledge.embedded_ranges)")
+        self.embedded = embedded if knowledge else None
         self.objects: list[ObjectModel] = []
 
     # -- knowledge --
@@ -387,7 +359,7 @@ class DesignedPolicy(GraspPolicy):
             if obs is None:
                 raise ConfigError(
                     f"policy {self.name!r} learns from observations: replay it with "
-                    "observe= (grasp_cell.experiments.runner.replay_policy)"
+                    "observe= (grasp_cell.experiments.units.replay_policy)"
                 )
             return {"n_examples": len(self._examples())}
         k, sig = self.recognise(obs)
@@ -450,11 +422,11 @@ class DesignedPolicy(GraspPolicy):
             raise MemoryFileError(f"{path}: missing or invalid field ({exc!s})") from None
 
 
-def designed_policy(variant: str = "designed", config: LearningConfig = LearningConfig()) -> DesignedPolicy:
-    """The policy a registry name gives: ``designed`` with every part, ``designed-no-PART[-no-PART]``
-    with those parts switched off (PART one of :data:`PARTS`)."""
+def designed_parts(variant: str) -> dict[str, bool]:
+    """The parts a registry name switches on: ``designed`` every part, ``designed-no-PART[-no-PART]``
+    all but those (PART one of :data:`PARTS`)."""
     rest = variant.removeprefix("designed")
     off = [p for p in rest.split("-no-") if p] if rest.startswith("-no-") or not rest else None
     if off is None or any(p not in PARTS for p in off):
         raise ConfigError(f"policy {variant!r}: designed[-no-PART...], PART one of {', '.join(PARTS)}")
-    return DesignedPolicy(config, **{p: p not in off for p in PARTS})
+    return {p: p not in off for p in PARTS}

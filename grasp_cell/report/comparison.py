@@ -35,7 +35,8 @@ from grasp_cell._io import csv_text, figure_png, write_atomic
 from grasp_cell.config import ExperimentConfig, LearningConfig
 from grasp_cell.experiments.executors import Executor
 from grasp_cell.experiments.results import read_trials
-from grasp_cell.experiments.runner import WorldFactory, run_experiment
+from grasp_cell.experiments.runner import run_experiment
+from grasp_cell.experiments.units import WorldFactory
 from grasp_cell.experiments.summary import KIND_LEARN, ci95
 
 __all__ = [

@@ -27,14 +27,13 @@ for ``reproduce``; the report is :mod:`grasp_cell.report.markdown`.
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import importlib.metadata
 import json
 import os
 import platform
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, replace
 from datetime import datetime, timezone
 from pathlib import Path
@@ -42,7 +41,6 @@ from typing import Any
 
 from grasp_cell import __version__
 from grasp_cell._io import write_atomic
-from grasp_cell.cell.object_sets import ObjectRef
 from grasp_cell.config import (
     REPRODUCE_FULL,
     REPRODUCE_QUICK,
@@ -53,13 +51,14 @@ from grasp_cell.config import (
 )
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments import registry
-from grasp_cell.experiments.executors import Executor, make_executor
-from grasp_cell.experiments.runner import RunResult, WorldFactory, plan_units, run_experiment
+from grasp_cell.experiments.executors import Executor, make_executor, single_threaded_workers
+from grasp_cell.experiments.runner import run_experiment
+from grasp_cell.experiments.units import WorldFactory, plan_units
 from grasp_cell.experiments.worlds import WORLDS, world_factory
 from grasp_cell.learning import Memory
 from grasp_cell.progress import PartsProgress
 from grasp_cell.report import claims, comparison
-from grasp_cell.report.markdown import experiment_table, part_names, targets_met, write_report
+from grasp_cell.report.markdown import part_names, write_report
 from grasp_cell.study import compare, cones, tables as study
 
 BACKENDS = WORLDS
@@ -69,46 +68,6 @@ FULL_SEEDS = 5
 #: The policy comparison runs on the Appendix A model: 7 policies x both experiments on the cell
 #: would take several times the rest of the run.
 COMPARISON_BACKEND = "mechanical"
-
-
-#: Thread pools each worker process should keep to one thread: Mesa's llvmpipe renders with a
-#: thread per CPU (EGL/OSMesa here), and BLAS likewise, so N workers would oversubscribe the
-#: cores. Measured on the 2-core machine: --workers 2 took 39.5 s with llvmpipe's default
-#: threads against 31.9 s with one (Experiment 1, one seed; --workers 1: 52 s either way).
-WORKER_THREAD_VARS = ("LP_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
-                      "MKL_NUM_THREADS")
-
-
-@contextlib.contextmanager
-def single_threaded_workers(workers: int) -> Iterator[None]:
-    """While spawning more than one worker, give them one render/BLAS thread each (a value
-    the user set wins); the environment is restored afterwards."""
-    if workers <= 1:
-        yield
-        return
-    saved = {k: os.environ.get(k) for k in WORKER_THREAD_VARS}
-    for k in WORKER_THREAD_VARS:
-        os.environ.setdefault(k, "1")
-    try:
-        yield
-    finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
-
-
-def parse_iterations(text: str) -> tuple[int, ...]:
-    """``"20,20,25"`` -> (20, 20, 25); each a positive integer."""
-    try:
-        values = tuple(int(v) for v in text.split(","))
-    except ValueError:
-        raise ConfigError(f"--iterations {text!r}: expected comma-separated integers, "
-                          "e.g. 20,20,25") from None
-    if not values or min(values) < 1:
-        raise ConfigError(f"--iterations {text!r}: every session needs >= 1 iteration")
-    return values
 
 
 @dataclass(frozen=True)
@@ -397,58 +356,6 @@ def _experiment_part(out: Path, key: str, cfg: ExperimentConfig, factory: WorldF
         parts.reused(name)
 
 
-def run_experiment_command(
-    number: str,
-    *,
-    sessions: int | None = None,
-    iterations: Sequence[int] | None = None,
-    baseline_iterations: int | None = None,
-    seeds: int = 1,
-    seed: int = 0,
-    out: str | os.PathLike[str] | None = None,
-    workers: int = 1,
-    backend: str = "cell",
-    progress: bool = True,
-    objects: Sequence[ObjectRef] | None = None,
-    policy: str | None = None,
-    baseline_policy: str | None = None,
-    echo: Callable[[str], None] = print,
-    executor: str = "local",
-    address: str | None = None,
-    max_cells: int | None = None,
-) -> RunResult:
-    """``grasp-cell experiment N``: run (or resume) one experiment and print its summary.
-
-    The same entry point serves ``scripts/experiment1.py`` and ``scripts/experiment2.py``.
-    ``out`` defaults to ``out/experiment<N>`` (``-mechanical`` appended on that backend).
-    ``objects`` (an object set) replaces the experiment's objects on the cell; ``executor`` and
-    ``address`` choose where the units run (:func:`~grasp_cell.experiments.executors.make_executor`),
-    ``max_cells`` bounds the compiled cells a worker keeps.
-    """
-    cfg = registry.experiment_config(number, backend, sessions=sessions, iterations=iterations,
-                                     baseline_iterations=baseline_iterations,
-                                     objects=None if objects is None else [r.name for r in objects],
-                                     policy=policy, baseline_policy=baseline_policy)
-    factory = world_factory(backend, objects or (), max_cells=max_cells)
-    units_executor = make_executor(executor, workers=workers, address=address)
-    if out is None:
-        out = Path("out") / (f"experiment{number}" + ("-mechanical" if backend == "mechanical" else ""))
-    t = time.perf_counter()
-    # connected (to Ray) before the run's folder is written: a bad --address leaves nothing behind
-    with single_threaded_workers(workers), units_executor:
-        res = run_experiment(cfg, factory, out, seeds=seeds, run_seed=seed, workers=workers,
-                             backend_name=backend, progress=progress, executor=units_executor)
-    wall = time.perf_counter() - t
-    echo(experiment_table(res.summary))
-    met = targets_met(res.summary)
-    echo("targets: " + ", ".join(f"{k}: {'yes' if v else 'NO'}" for k, v in met.items()))
-    echo(f"{res.trials} trial(s) run now, {res.summary['trials']} in all, in {wall:.1f} s "
-         f"({workers} worker(s)); wrote {Path(out) / 'trials.csv'}, summary.json, memory.json, "
-         "table2.md, grades.png, success_examples.png")
-    return res
-
-
 __all__ = [
-    "BACKENDS", "ReproduceResult", "experiment_configs", "parse_iterations", "reproduce",
-    "run_experiment_command", "study_config", "versions",
+    "BACKENDS", "ReproduceResult", "experiment_configs", "reproduce", "study_config", "versions",
 ]

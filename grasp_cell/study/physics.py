@@ -20,6 +20,7 @@ the grasps already there.
 from __future__ import annotations
 
 import csv
+import functools
 import io
 import math
 import zlib
@@ -38,6 +39,7 @@ from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.executors import Executor, LocalExecutor
 from grasp_cell.experiments.results import CsvSink
 from grasp_cell.experiments.runner import check_params
+from grasp_cell.experiments.units import process_world, release_process_world
 from grasp_cell.grasping import features as feat
 from grasp_cell.grasping.policies import make_policy
 from grasp_cell.grasping.strategies import STRATEGIES
@@ -81,20 +83,6 @@ class Chunk:
     run_seed: int
     trial: TrialConfig = TrialConfig()
     mechanics: MechanicsConfig = MechanicsConfig()
-
-
-_WORLDS: dict[tuple[Any, ...], CellWorld] = {}  # one cell world per process and configuration
-
-
-def _world(chunk: Chunk) -> CellWorld:
-    key = (chunk.trial, chunk.obj)
-    w = _WORLDS.get(key)
-    if w is None:
-        for old in _WORLDS.values():  # one compiled object at a time keeps a worker's memory small
-            old.close()
-        _WORLDS.clear()
-        w = _WORLDS[key] = CellWorld(chunk.trial, objects=(chunk.obj,), max_cells=1)
-    return w
 
 
 def _contact_line(t: Trial, p1: np.ndarray, p2: np.ndarray) -> dict[str, float]:
@@ -144,17 +132,12 @@ def _one(t: Trial, chunk: Chunk, policy: Any, i: int) -> dict[str, Any]:
 
 def grade_chunk(chunk: Chunk) -> list[dict[str, Any]]:
     """Grade the chunk's grasps in the cell; one grasps.csv row per grasp, in grasp order."""
-    world = _world(chunk)
+    # one compiled object at a time per process keeps a worker's memory small
+    world = process_world((chunk.trial, chunk.obj),
+                          functools.partial(CellWorld, chunk.trial, objects=(chunk.obj,), max_cells=1))
     t = world.trial(chunk.obj.name)
     policy = make_policy(chunk.strategy)
     return [_one(t, chunk, policy, i) for i in chunk.grasps]
-
-
-def close_worlds() -> None:
-    """Free the renderers of this process's cell worlds."""
-    for w in _WORLDS.values():
-        w.close()
-    _WORLDS.clear()
 
 
 # ---- grasps.csv ---------------------------------------------------------------------------------
@@ -271,7 +254,7 @@ def run_physics(objects: Sequence[ObjectRef], out: str | Path,
     bar = progress_bar(total, "physics study", initial=len(done), enabled=progress, unit="grasp")
     sink = _Sink(csv_path, bar)
     try:
-        (executor or LocalExecutor(workers)).map(grade_chunk, chunks, sink.write, cleanup=close_worlds)
+        (executor or LocalExecutor(workers)).map(grade_chunk, chunks, sink.write, cleanup=release_process_world)
     finally:
         bar.close()
         sink.close()
