@@ -17,22 +17,25 @@ hidden state.
 
 from __future__ import annotations
 
+import json
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Any, ClassVar, Protocol, TypedDict
 
 import numpy as np
 
-from grasp_cell.errors import ConfigError
+from grasp_cell._io import write_atomic
+from grasp_cell.errors import ConfigError, MemoryFileError
 from grasp_cell.grasping.kit import GraspKit, Quality
 
 if TYPE_CHECKING:
     from grasp_cell.vision import Silhouette
 
-__all__ = ["GraspKit", "GraspPolicy", "GraspProposal", "Observation", "TrialRecord", "TrialResult", "World",
-           "ask_policy", "outcome_values", "run_trial"]
+__all__ = ["REPLAYS", "REPLAY_OBSERVATIONS", "REPLAY_OUTCOMES", "GraspKit", "GraspPolicy", "GraspProposal",
+           "Learned", "Observation", "TrialRecord", "TrialResult", "World", "ask_policy", "check_policy",
+           "outcome_values", "run_trial"]
 
 @dataclass(frozen=True, eq=False)
 class Observation:
@@ -171,37 +174,96 @@ def outcome_values(proposal: GraspProposal, record: TrialRecord
             fl(record.f2 if record.f2 is not None else proposal.f2))
 
 
-class GraspPolicy(ABC):
-    """Proposes grasps; may learn from outcomes. Subclass and implement :meth:`propose`.
+#: How a resumed run retells a logged trial to a fresh policy (:attr:`GraspPolicy.replay`).
+REPLAY_OUTCOMES, REPLAY_OBSERVATIONS = "outcomes", "observations"
+REPLAYS = (REPLAY_OUTCOMES, REPLAY_OBSERVATIONS)
 
-    Every random draw comes from the ``rng`` given to :meth:`propose`. :meth:`update` gets the
-    observation (None while an experiment replays a resumed run from its trial log), the
-    proposal and the world's record, and returns what the trial log should note (for the
-    paper's learner: the stored / removed example and the number of examples).
+
+class Learned(TypedDict, total=False):
+    """What :meth:`GraspPolicy.update` reports for the trial log (every key optional)."""
+
+    stored_example: int | None  # id of the example the trial stored
+    removed_example: int | None  # id of the example it removed
+    n_examples: int  # examples held after the trial (0: none); a resumed run checks it
+
+
+class GraspPolicy(ABC):
+    """The contract of every grasp policy: the paper's heuristics and learner, section 5.4's
+    design, a researcher's own class (``"mypkg.module:MyPolicy"``).
+
+    A policy **must** implement :meth:`propose`, drawing every random number from the ``rng``
+    it is given. It **may** implement:
+
+    - :meth:`update` to learn from a trial's outcome; it returns :class:`Learned` (the trial
+      log's ``stored_example``, ``removed_example`` and ``n_examples``);
+    - :meth:`state` / :meth:`set_state` to hand its learned state over as JSON-able data (a
+      worker returns it to the driver; :meth:`save` / :meth:`load` write and read it as JSON,
+      atomically);
+    - :meth:`memory_of` when that state holds section 3.7's memory of stored grasps (the run
+      writes it as ``memory.json`` and builds Table 2 from it).
+
+    Class attributes: ``name`` (the trial log's path prefix and the error messages' name) and
+    ``replay``: how a resumed run retells the logged trials to a fresh policy, through
+    :meth:`update` with ``obs=None`` (``"outcomes"``, the default) or with the observation
+    rebuilt from the trial's seed (``"observations"``, for a policy that learns from what it
+    saw). :func:`check_policy` checks all of this when a policy is made.
     """
 
     name: str = ""
+    replay: ClassVar[str] = REPLAY_OUTCOMES
 
     @abstractmethod
     def propose(self, obs: Observation, rng: np.random.Generator) -> GraspProposal:
         """A grasp on ``obs`` (``p1``/``p2`` None and a ``reason`` when there is none)."""
 
     def update(self, obs: Observation | None, proposal: GraspProposal, record: TrialRecord
-               ) -> dict[str, Any]:
-        """Learn from one trial; the default learns nothing."""
+               ) -> Learned:
+        """Learn from one trial (``obs`` None while a resumed run replays, see ``replay``);
+        the default learns nothing."""
         return {}
 
     def state(self) -> dict[str, Any] | None:
         """The learned state as JSON-able data (None: nothing learned)."""
         return None
 
+    def set_state(self, state: dict[str, Any], source: str = "state") -> None:
+        """Take over a :meth:`state` (``source`` names it in errors); the default has none."""
+        raise ConfigError(f"{source}: policy {self.name!r} has no state to load")
+
+    def memory_of(self, state: dict[str, Any], source: str = "state") -> Any | None:
+        """Section 3.7's memory (:class:`grasp_cell.learning.Memory`) in a :meth:`state` of
+        this policy, if it keeps one; else None."""
+        return None
+
     def save(self, path: str | Path) -> None:
-        """Write the learned state atomically (policies that learn override this)."""
-        raise ConfigError(f"policy {self.name!r} has no state to save")
+        """Write :meth:`state` as JSON atomically."""
+        state = self.state()
+        if state is None:
+            raise ConfigError(f"policy {self.name!r} has no state to save")
+        write_atomic(path, json.dumps(state, indent=1) + "\n")
 
     def load(self, path: str | Path) -> None:
-        """Read a learned state written by :meth:`save`."""
-        raise ConfigError(f"policy {self.name!r} has no state to load")
+        """Read a state written by :meth:`save` (:meth:`set_state`)."""
+        try:
+            data = json.loads(Path(path).read_text(encoding="utf-8"))
+        except (OSError, ValueError, RecursionError) as exc:
+            raise MemoryFileError(f"{path}: cannot read the policy's state ({exc})") from None
+        if not isinstance(data, dict):
+            raise MemoryFileError(f"{path}: not a policy state file (expected a JSON object)")
+        self.set_state(data, str(path))
+
+
+def check_policy(policy: Any, name: str) -> GraspPolicy:
+    """``policy`` if it keeps the :class:`GraspPolicy` contract, else a one-line ConfigError
+    naming ``name`` (a registry name or an import path)."""
+    if not isinstance(policy, GraspPolicy):
+        raise ConfigError(f"policy {name!r}: {type(policy).__name__} is not a GraspPolicy "
+                          "(subclass grasp_cell.trial.GraspPolicy and implement propose)")
+    if policy.replay not in REPLAYS:
+        raise ConfigError(f"policy {name!r}: replay = {policy.replay!r}: choose one of {', '.join(REPLAYS)}")
+    if not isinstance(policy.name, str):
+        raise ConfigError(f"policy {name!r}: its name must be a string, got {type(policy.name).__name__}")
+    return policy
 
 
 @dataclass(frozen=True)
@@ -210,7 +272,7 @@ class TrialResult:
 
     proposal: GraspProposal
     record: TrialRecord
-    learned: dict[str, Any]
+    learned: Learned
 
 
 def ask_policy(policy: GraspPolicy, obs: Observation, rng: np.random.Generator) -> GraspProposal:

@@ -13,11 +13,12 @@ import pytest
 
 from grasp_cell.cell import control
 from grasp_cell.cli import main
-from grasp_cell.errors import ConfigError
+from grasp_cell.config import LearningConfig
+from grasp_cell.errors import ConfigError, MemoryFileError
 from grasp_cell.experiments import registry
 from grasp_cell.experiments.runner import run_experiment
 from grasp_cell.experiments.worlds import world_factory
-from grasp_cell.grasping.policies import POLICIES, GraspPolicy, PaperLearner, make_policy
+from grasp_cell.grasping.policies import DESIGNED, POLICIES, GraspPolicy, PaperLearner, make_policy
 from grasp_cell.study.world import MechanicalWorld
 from grasp_cell.trial import GraspProposal, Observation, TrialRecord, run_trial
 
@@ -173,3 +174,83 @@ def test_observation_type_is_what_policies_get():
     world = MechanicalWorld()
     obs = world.observe("cone00", np.random.default_rng(0))
     assert isinstance(obs, Observation) and obs.silhouette is not None and obs.calibration is None
+
+
+# ---- the policy contract, checked when a policy is made ------------------------------------------
+
+CONTRACT_BREAKERS = '''
+from grasp_cell.trial import GraspPolicy, GraspProposal
+
+
+class NotAPolicy:
+    def propose(self, obs, rng):
+        return GraspProposal(path="x")
+
+    def update(self, obs, proposal, record):
+        return {}
+
+
+class BadReplay(GraspPolicy):
+    replay = "everything"
+
+    def propose(self, obs, rng):
+        return GraspProposal(path="x")
+
+
+class Broken(GraspPolicy):
+    def __init__(self, width=1.0):
+        raise TypeError("a bug inside the constructor")
+
+    def propose(self, obs, rng):
+        return GraspProposal(path="x")
+'''
+
+
+@pytest.fixture()
+def breakers(tmp_path, monkeypatch):
+    (tmp_path / "my_breakers.py").write_text(textwrap.dedent(CONTRACT_BREAKERS))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    yield "my_breakers"
+    sys.modules.pop("my_breakers", None)
+
+
+def test_the_contract_is_checked_when_the_policy_is_made(breakers):
+    with pytest.raises(ConfigError, match="NotAPolicy is not a GraspPolicy"):
+        make_policy(f"{breakers}:NotAPolicy")
+    with pytest.raises(ConfigError, match="replay = 'everything': choose one of outcomes, observations"):
+        make_policy(f"{breakers}:BadReplay")
+    with pytest.raises(ConfigError, match="unexpected keyword argument 'depth'"):
+        make_policy(f"{breakers}:Broken", depth=2)
+    with pytest.raises(TypeError, match="a bug inside"):  # a bug is not reported as a bad parameter
+        make_policy(f"{breakers}:Broken", width=2.0)
+    with pytest.raises(ConfigError, match="unexpected keyword argument"):
+        make_policy("s3", f1=0.0)
+
+
+def test_replay_and_learning_config_are_declared_not_guessed():
+    from grasp_cell.trial import REPLAY_OBSERVATIONS, REPLAY_OUTCOMES
+
+    assert make_policy("designed").replay == REPLAY_OBSERVATIONS
+    assert make_policy("learner").replay == make_policy("s5").replay == REPLAY_OUTCOMES
+    assert {n for n, e in POLICIES.items() if e.learning} == {"learner", "heuristic", *DESIGNED}
+    cfg = LearningConfig(store_grade=90.0)
+    assert make_policy("learner", learning_config=cfg).config == cfg
+    assert make_policy("s5", learning_config=cfg).name == "s5"  # a heuristic ignores it
+
+
+def test_state_save_load_through_the_contract(tmp_path):
+    designed = make_policy("designed-no-knowledge")
+    designed.save(tmp_path / "d.json")
+    again = make_policy("designed-no-knowledge")
+    again.load(tmp_path / "d.json")
+    assert again.state() == designed.state()
+    with pytest.raises(MemoryFileError, match="not a designed policy state file"):
+        make_policy("designed-no-knowledge").load(_write(tmp_path / "m.json", make_policy("learner").state()))
+    learner = make_policy("learner")
+    assert learner.memory_of(learner.state()).to_dict() == learner.memory.to_dict()
+    assert designed.memory_of(designed.state()) is None
+
+
+def _write(path, data):
+    path.write_text(json.dumps(data))
+    return path

@@ -29,7 +29,7 @@ from grasp_cell.experiments.results import CsvSink, read_trials
 from grasp_cell.experiments.summary import KIND_LEARN, plot_figures, summarize, write_table2
 from grasp_cell.experiments.units import UnitJob, WorldFactory, plan_units
 from grasp_cell.grasping.policies import make_policy
-from grasp_cell.learning import MEMORY_FORMAT, Memory
+from grasp_cell.learning import Memory
 from grasp_cell.progress import progress_bar
 
 __all__ = ["RunResult", "check_params", "run_experiment"]
@@ -63,10 +63,17 @@ def check_params(out: Path, params: dict[str, Any], file_name: str = "run.json",
         _write_json(run_file, params)
 
 
-def _memories(states: dict[tuple[int, str, int], dict[str, Any] | None]) -> dict[tuple[int, int], Memory]:
-    """The learning units' memories (for policies whose state is the paper's memory)."""
-    return {(k, s): Memory.from_dict(st) for (k, kind, s), st in states.items()
-            if kind == KIND_LEARN and isinstance(st, dict) and st.get("format") == MEMORY_FORMAT}
+def _memories(states: dict[tuple[int, str, int], dict[str, Any] | None], policy: str,
+              learning: LearningConfig) -> dict[tuple[int, int], Memory]:
+    """The learning units' section 3.7 memories, for a policy that keeps one
+    (:meth:`~grasp_cell.trial.GraspPolicy.memory_of` its final state)."""
+    learner = make_policy(policy, learning_config=learning)
+    out = {}
+    for (k, kind, s), st in states.items():
+        memory = None if kind != KIND_LEARN or st is None else learner.memory_of(st, f"seed {k} session {s}")
+        if memory is not None:
+            out[(k, s)] = memory
+    return out
 
 
 def run_experiment(
@@ -132,7 +139,7 @@ def _finish(out: Path, experiment: ExperimentConfig, seeds: int, learning: Learn
             states: dict[tuple[int, str, int], dict[str, Any] | None], figures: bool) -> dict[str, Any]:
     """Write the memories, summary.json, Table 2 and the figures of a finished run."""
     rows = read_trials(out / "trials.csv")
-    memories = _memories(states)
+    memories = _memories(states, experiment.policy, learning)
     for (k, s), mem in memories.items():
         mem.save(out / "memories" / f"seed{k}-session{s}.json")
     last = len(experiment.iterations) - 1

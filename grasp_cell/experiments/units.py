@@ -24,7 +24,7 @@ from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.summary import KIND_BASELINE, KIND_LEARN
 from grasp_cell.grasping.policies import GraspPolicy, PaperLearner, make_policy, outcome_values
 from grasp_cell.learning import Memory
-from grasp_cell.trial import GraspProposal, TrialRecord, World, run_trial
+from grasp_cell.trial import REPLAY_OBSERVATIONS, GraspProposal, TrialRecord, World, run_trial
 
 __all__ = ["Unit", "UnitJob", "WorldFactory", "close_world", "object_order", "plan_units",
            "process_world", "release_process_world", "replay", "replay_policy", "run_unit", "trial_seed"]
@@ -110,7 +110,7 @@ def replay_policy(policy: GraspPolicy, rows: Sequence[dict[str, Any]],
     """Tell ``policy`` the logged trials (in trial order), checking each row replays.
 
     ``observe(row)`` gives the trial's observation again (from its seed) for policies that learn
-    from what they saw (``replay_needs_observation``, e.g. recognition); others get None."""
+    from what they saw (``replay = "observations"``, e.g. recognition); others get None."""
     for r in rows:
         learned = policy.update(None if observe is None else observe(r), *_row_trial(r))
         if learned.get("n_examples", 0) != r["n_examples"]:
@@ -165,7 +165,7 @@ def run_unit(job: UnitJob, world: World, sink: Callable[[dict[str, Any]], None])
                           "finished trials are not the first ones of the unit; cannot resume")
     policy = make_policy(job.policy_name, learning_config=job.learning)
     observe = ((lambda r: world.observe(r["object"], np.random.default_rng(r["trial_seed"])))
-               if getattr(policy, "replay_needs_observation", False) else None)
+               if policy.replay == REPLAY_OBSERVATIONS else None)
     policy = replay_policy(policy, done, observe)
     for it, pos, oi, seed in schedule[len(done):]:
         # placement and the policy's draws come from two streams of the trial's seed

@@ -27,29 +27,25 @@ is stored or remembered as failed; without recognition all objects share one mem
 
 The policy's :meth:`~DesignedPolicy.propose` changes nothing; :meth:`~DesignedPolicy.update`
 recognises the observed object again (the same state gives the same answer) and learns. It needs
-the observation to learn (``replay_needs_observation``): a resumed experiment observes the logged
+the observation to learn (``replay = "observations"``): a resumed experiment observes the logged
 trials again from their seeds (:func:`grasp_cell.experiments.units.replay_policy`).
 """
 
 from __future__ import annotations
 
-import io
-import json
 import math
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from grasp_cell import learning, vision
-from grasp_cell._io import write_atomic
 from grasp_cell.config import DesignedConfig, LearningConfig
 from grasp_cell.errors import ConfigError, MemoryFileError
 from grasp_cell.grasping import features, strategies
 from grasp_cell.learning import Ranges
-from grasp_cell.trial import GraspPolicy, GraspProposal, Observation, TrialRecord, outcome_values
+from grasp_cell.trial import REPLAY_OBSERVATIONS, GraspPolicy, GraspProposal, Learned, Observation, TrialRecord, outcome_values
 
 __all__ = [
     "DESIGNED_FORMAT",
@@ -191,7 +187,7 @@ def line_grasp(
 class DesignedPolicy(GraspPolicy):
     """Section 5.4's grasping system; each of :data:`PARTS` can be switched off."""
 
-    replay_needs_observation = True
+    replay = REPLAY_OBSERVATIONS
 
     def __init__(
         self,
@@ -353,7 +349,7 @@ class DesignedPolicy(GraspPolicy):
 
     # -- learning --
 
-    def update(self, obs: Observation | None, proposal: GraspProposal, record: TrialRecord) -> dict[str, Any]:
+    def update(self, obs: Observation | None, proposal: GraspProposal, record: TrialRecord) -> Learned:
         """Attach the outcome to the recognised object (a new model for a new object)."""
         if obs is None or obs.silhouette is None:
             if obs is None:
@@ -403,23 +399,13 @@ class DesignedPolicy(GraspPolicy):
             "objects": [o.to_dict() for o in self.objects],
         }
 
-    def save(self, path: str | Path) -> None:
-        buf = io.StringIO()
-        json.dump(self.state(), buf, indent=1)
-        buf.write("\n")
-        write_atomic(path, buf.getvalue())
-
-    def load(self, path: str | Path) -> None:
+    def set_state(self, state: dict[str, Any], source: str = "state") -> None:
+        if state.get("format") != DESIGNED_FORMAT:
+            raise MemoryFileError(f"{source}: not a designed policy state file (format field)")
         try:
-            data = json.loads(Path(path).read_text(encoding="utf-8"))
-        except (OSError, ValueError) as exc:
-            raise MemoryFileError(f"{path}: cannot read the designed policy's state ({exc})") from None
-        if not isinstance(data, dict) or data.get("format") != DESIGNED_FORMAT:
-            raise MemoryFileError(f"{path}: not a designed policy state file (format field)")
-        try:
-            self.objects = [ObjectModel.from_dict(o, str(path)) for o in data["objects"]]
+            self.objects = [ObjectModel.from_dict(o, source) for o in state["objects"]]
         except (KeyError, TypeError, ValueError) as exc:
-            raise MemoryFileError(f"{path}: missing or invalid field ({exc!s})") from None
+            raise MemoryFileError(f"{source}: missing or invalid field ({exc!s})") from None
 
 
 def designed_parts(variant: str) -> dict[str, bool]:

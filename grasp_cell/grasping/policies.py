@@ -17,7 +17,9 @@ from __future__ import annotations
 
 import functools
 import importlib
+import inspect
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -26,14 +28,15 @@ import numpy as np
 from grasp_cell import learning
 from grasp_cell.config import DesignedConfig, LearningConfig, StudyConfig
 from grasp_cell.errors import ConfigError
+from grasp_cell.registry import Registry
 from grasp_cell.grasping import selection, strategies
 from grasp_cell.grasping.designed import DesignedPolicy, designed_parts
 from grasp_cell.grasping.simple import ExplicitParams, ExplicitPoints, StrategyPolicy
 from grasp_cell.study.knowledge import embedded_ranges
-from grasp_cell.trial import GraspPolicy, GraspProposal, Observation, TrialRecord, outcome_values
+from grasp_cell.trial import GraspPolicy, GraspProposal, Learned, Observation, TrialRecord, check_policy, outcome_values
 
 __all__ = [
-    "DESIGNED", "POLICIES", "ExplicitParams", "ExplicitPoints", "GraspPolicy", "PaperLearner",
+    "DESIGNED", "POLICIES", "ExplicitParams", "ExplicitPoints", "GraspPolicy", "PaperLearner", "PolicyEntry",
     "StrategyPolicy", "designed_policy", "make_policy", "outcome_values", "policy_names",
 ]
 
@@ -62,7 +65,7 @@ class PaperLearner(GraspPolicy):
                                         feasible=kit.feasible)
 
     def update(self, obs: Observation | None, proposal: GraspProposal, record: TrialRecord
-               ) -> dict[str, Any]:
+               ) -> Learned:
         """Record the trial in the memory (section 3.7.2); nothing without learning."""
         if not self.learn:
             return {}
@@ -77,10 +80,14 @@ class PaperLearner(GraspPolicy):
     def state(self) -> dict[str, Any] | None:
         return self.memory.to_dict() if self.learn else None
 
-    def save(self, path: str | Path) -> None:
-        self.memory.save(path)
+    def set_state(self, state: dict[str, Any], source: str = "state") -> None:
+        self.memory = learning.Memory.from_dict(state, source)
+
+    def memory_of(self, state: dict[str, Any], source: str = "state") -> learning.Memory | None:
+        return learning.Memory.from_dict(state, source) if self.learn else None
 
     def load(self, path: str | Path) -> None:
+        """Read a memory file (:meth:`grasp_cell.learning.Memory.load`: validated field by field)."""
         self.memory = learning.Memory.load(path)
 
 
@@ -104,17 +111,24 @@ def designed_policy(variant: str = "designed", config: LearningConfig = Learning
 DESIGNED = ("designed", *(f"designed-no-{p}" for p in ("knowledge", "search", "memory", "recognition")))
 
 
-#: Policies by name; each value builds a fresh policy (``learning`` goes to the learners).
-POLICIES: dict[str, Callable[..., GraspPolicy]] = {
-    **{name: _strategy_factory(name) for name in strategies.STRATEGIES},
-    "f1f2": ExplicitParams,
-    "points": ExplicitPoints,
-    "learner": PaperLearner,
-    "heuristic": lambda config=LearningConfig(): PaperLearner(config, learn=False),
-    **{name: functools.partial(designed_policy, name) for name in DESIGNED},
-}
-#: Policies that take a LearningConfig.
-_LEARNERS = ("learner", "heuristic", *DESIGNED)
+@dataclass(frozen=True)
+class PolicyEntry:
+    """A named policy: ``factory(**params)`` builds a fresh one; ``learning``: it takes the run's
+    :class:`~grasp_cell.config.LearningConfig` (as ``config``)."""
+
+    factory: Callable[..., GraspPolicy]
+    learning: bool = False
+
+
+#: Policies by name.
+POLICIES: Registry[PolicyEntry] = Registry("policy", {
+    **{name: PolicyEntry(_strategy_factory(name)) for name in strategies.STRATEGIES},
+    "f1f2": PolicyEntry(ExplicitParams),
+    "points": PolicyEntry(ExplicitPoints),
+    "learner": PolicyEntry(PaperLearner, learning=True),
+    "heuristic": PolicyEntry(lambda config=LearningConfig(): PaperLearner(config, learn=False), learning=True),
+    **{name: PolicyEntry(functools.partial(designed_policy, name), learning=True) for name in DESIGNED},
+}, hint=", or give a class by import path (module:Class)")
 
 
 def policy_names() -> tuple[str, ...]:
@@ -136,26 +150,24 @@ def _import_policy(spec: str) -> Callable[..., GraspPolicy]:
 
 def make_policy(name: str, *, learning_config: LearningConfig | None = None, **params: Any
                 ) -> GraspPolicy:
-    """A fresh policy by registry name or import path (``"pkg.module:Class"``).
+    """A fresh policy by registry name or import path (``"pkg.module:Class"``), checked against
+    the contract (:func:`grasp_cell.trial.check_policy`).
 
     ``params`` go to the policy's constructor (``f1``/``f2`` for "f1f2", ``p1``/``p2`` for
-    "points"); ``learning_config`` to the paper's learners. Unknown names are a ConfigError that
-    lists the valid ones.
+    "points"); ``learning_config`` to the policies that learn by the paper's rules. Unknown
+    names, and parameters the constructor does not take, are a ConfigError.
     """
     if ":" in name:
         factory = _import_policy(name)
-    elif name in POLICIES:
-        factory = POLICIES[name]
-        if name in _LEARNERS and learning_config is not None:
-            params = {**params, "config": learning_config}
     else:
-        raise ConfigError(f"policy {name!r}: choose one of {', '.join(POLICIES)}, or give a class "
-                          "by import path (module:Class)")
+        entry = POLICIES[name]
+        factory = entry.factory
+        if entry.learning and learning_config is not None:
+            params = {**params, "config": learning_config}
     try:
-        policy = factory(**params)
+        inspect.signature(factory).bind(**params)
     except TypeError as exc:
         raise ConfigError(f"policy {name!r}: {exc}") from None
-    if not callable(getattr(policy, "propose", None)) or not callable(getattr(policy, "update", None)):
-        raise ConfigError(f"policy {name!r}: {type(policy).__name__} has no propose()/update() "
-                          "(subclass grasp_cell.grasping.policies.GraspPolicy)")
-    return policy
+    except ValueError:  # a callable without a signature (a builtin): let the call decide
+        pass
+    return check_policy(factory(**params), name)
