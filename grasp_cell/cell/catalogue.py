@@ -12,8 +12,9 @@ from functools import lru_cache
 import numpy as np
 import trimesh
 
+from grasp_cell.cell.sets import OBJECT_SETS
 from grasp_cell.cell.solids import ObjectSpec, Piece, freeze, hull, piece_volume, to_object_frame
-from grasp_cell.errors import ConfigError
+from grasp_cell.registry import Registry
 
 # ------------------------------------------------------------------------------------------------
 # procedural primitives (all convex point clouds; hulls are taken by hull)
@@ -214,7 +215,8 @@ def _pear(t: np.ndarray) -> np.ndarray:
 
 _CONE_DOC = "generalized cone, flat underneath"
 
-REGISTRY: dict[str, _Entry] = {
+#: the built-in objects by name
+REGISTRY: Registry[_Entry] = Registry("unknown object", {
     "box": _Entry(0.30, WHITE, "60 x 40 x 40 mm box lying on a 60 x 40 face", lambda: [_box((0, 0, 0.02), (0.060, 0.040, 0.040))]),
     "cylinder": _Entry(0.20, _PALE_BLUE, "cylinder 50 mm across, 80 mm tall, standing on its base",
                        lambda: [_cylinder((0, 0, 0), (0, 0, 0.080), 0.025, 32)]),
@@ -245,23 +247,12 @@ REGISTRY: dict[str, _Entry] = {
     "doll": _Entry(0.12, _PALE_PINK, "plastic doll lying on its back, 185 x 68 x 40 mm", _doll),
     "hammer": _Entry(0.30, _PALE_YELLOW, "wooden mallet lying flat, 205 mm long, head 90 mm across (300 g: a real one; 150 g as a toy held anywhere)", _hammer),
     "dinosaur": _Entry(0.10, _PALE_GREEN, "plastic toy dinosaur standing on four legs, 227 x 50 x 88 mm", _dinosaur),
-}
-
-#: named object sets: the first cell objects and the paper's two experiments
-OBJECT_SETS: dict[str, tuple[str, ...]] = {
-    "basic": ("box", "cylinder"),
-    "experiment1": ("o1", "o2", "o3", "o4", "o5"),
-    "experiment2": ("o1", "o2", "o3", "o4", "o5", "stone1", "stone2", "stone3", "cup", "soda_can",
-                    "tennis_ball", "plug", "doll", "hammer", "dinosaur"),
-}
-
+}, hint=", or give a mesh path (.stl/.obj/.ply)")
 
 def object_names(set_name: str | None = None) -> tuple[str, ...]:
     """Names of the registry's objects, or of one set of :data:`OBJECT_SETS`."""
     if set_name is None:
         return tuple(REGISTRY)
-    if set_name not in OBJECT_SETS:
-        raise ConfigError(f"unknown object set {set_name!r} (known: {', '.join(OBJECT_SETS)})")
     return OBJECT_SETS[set_name]
 
 

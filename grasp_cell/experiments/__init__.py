@@ -8,6 +8,11 @@
 - :mod:`.executors`: where units run (``local``, ``ray``); :mod:`.sweep`: grids of parameters.
 """
 
+from grasp_cell.registry import Registry
+
 #: the executors ``--executor`` accepts (here, so that the CLI lists them without importing any)
-EXECUTORS = ("local", "ray")
+EXECUTORS: Registry[str] = Registry("--executor", {
+    "local": "spawned processes on this machine (--workers N)",
+    "ray": "one Ray task per unit, on a local Ray instance or the cluster at --address",
+})
 

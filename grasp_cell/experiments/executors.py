@@ -28,6 +28,7 @@ from typing import Any, Protocol
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments import EXECUTORS
 from grasp_cell.experiments.units import UnitJob, WorldFactory, close_world, process_world, run_unit
+from grasp_cell.registry import Registry
 
 __all__ = ["EXECUTORS", "WORKER_THREAD_VARS", "Executor", "LocalExecutor", "UnitStates", "make_executor",
            "single_threaded_workers"]
@@ -171,26 +172,34 @@ def _at_exit(cleanup: Callable[[], None] | None) -> None:
         atexit.register(cleanup)
 
 
+def _local(workers: int, address: str | None) -> Executor:
+    if address is not None:
+        raise ConfigError(f"--address {address}: only with --executor ray")
+    return LocalExecutor(workers)
+
+
+def _ray(workers: int, address: str | None) -> Executor:
+    try:
+        # imported by name so that the package never imports Ray unless it is asked for
+        module = importlib.import_module("grasp_cell.experiments.ray_executor")
+    except ModuleNotFoundError as exc:
+        if exc.name is not None and exc.name.split(".")[0] == "ray":
+            raise ConfigError(RAY_MISSING) from None
+        raise
+    return module.RayExecutor(workers=workers, address=address)
+
+
+#: the builder of each executor of :data:`~grasp_cell.experiments.EXECUTORS`
+_BUILDERS: Registry[Callable[[int, str | None], Executor]] = Registry(EXECUTORS.what, {"local": _local, "ray": _ray})
+
+
 def make_executor(name: str = "local", *, workers: int = 1, address: str | None = None) -> Executor:
     """The executor ``name``: ``local`` (``workers`` processes) or ``ray`` (``address``: join a
     cluster, ``auto`` or ``host:port``; None: start a local Ray instance with ``workers`` CPUs).
     Without Ray installed, ``ray`` is a one-line :class:`ConfigError` saying what to install."""
     if workers < 1:
         raise ConfigError(f"--workers {workers}: must be >= 1")
-    if name == "local":
-        if address is not None:
-            raise ConfigError(f"--address {address}: only with --executor ray")
-        return LocalExecutor(workers)
-    if name == "ray":
-        try:
-            # imported by name so that the package never imports Ray unless it is asked for
-            module = importlib.import_module("grasp_cell.experiments.ray_executor")
-        except ModuleNotFoundError as exc:
-            if exc.name is not None and exc.name.split(".")[0] == "ray":
-                raise ConfigError(RAY_MISSING) from None
-            raise
-        return module.RayExecutor(workers=workers, address=address)
-    raise ConfigError(f"--executor {name!r}: choose one of {', '.join(EXECUTORS)}")
+    return _BUILDERS[name](workers, address)
 
 
 #: Thread pools each worker process should keep to one thread: Mesa's llvmpipe renders with a

@@ -12,13 +12,18 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
+from grasp_cell.cell.sets import OBJECT_SETS
 from grasp_cell.config import ExperimentConfig, ExperimentSizes
 from grasp_cell.errors import ConfigError
+from grasp_cell.registry import Registry
 
 __all__ = ["EXPERIMENTS", "WORLDS", "ExperimentEntry", "experiment_config", "get_entry"]
 
-#: Where an experiment's trials run: the MuJoCo cell, or the Appendix A model on the cones.
-WORLDS = ("cell", "mechanical")
+#: Where an experiment's trials run (:func:`grasp_cell.experiments.worlds.world_factory`).
+WORLDS: Registry[str] = Registry("--backend", {
+    "cell": "the MuJoCo workcell",
+    "mechanical": "the Appendix A model on the section 2 cones",
+})
 
 
 @dataclass(frozen=True)
@@ -37,7 +42,7 @@ class ExperimentEntry:
     quick: ExperimentSizes = ExperimentSizes()  # sizes for `reproduce --quick`
 
 
-EXPERIMENTS: dict[str, ExperimentEntry] = {
+EXPERIMENTS: Registry[ExperimentEntry] = Registry("experiment", {
     "1": ExperimentEntry(
         key="1",
         config=ExperimentConfig(name="experiment1", objects=("o5", "o3", "o4", "o1", "o2"),  # section 4.1's order
@@ -54,8 +59,7 @@ EXPERIMENTS: dict[str, ExperimentEntry] = {
         key="2",
         config=ExperimentConfig(
             name="experiment2",
-            objects=("o1", "o2", "o3", "o4", "o5", "stone1", "stone2", "stone3", "cup", "soda_can",
-                     "tennis_ball", "plug", "doll", "hammer", "dinosaur"),
+            objects=OBJECT_SETS["experiment2"],
             iterations=(15,), baseline_iterations=5, random_order=True),
         model_objects=tuple(f"cone{i:02d}" for i in range(15)),
         help="15 objects in random order; 1 session (Figures 17, 18, Table 2)",
@@ -69,15 +73,12 @@ EXPERIMENTS: dict[str, ExperimentEntry] = {
         # mix of easy and hard objects; 6 iterations are the fewest that show examples level off
         quick=ExperimentSizes(iterations=(6,), baseline=2, objects=(0, 5, 8, 9, 10, 13)),
     ),
-}
+})
 
 
 def get_entry(key: str) -> ExperimentEntry:
     """The registry entry ``key``, or ConfigError listing the keys."""
-    try:
-        return EXPERIMENTS[key]
-    except KeyError:
-        raise ConfigError(f"experiment {key!r}: choose one of {', '.join(EXPERIMENTS)}") from None
+    return EXPERIMENTS[key]
 
 
 def _iterations(base: tuple[int, ...], sessions: int | None, iterations: Sequence[int] | None) -> tuple[int, ...]:
@@ -119,8 +120,7 @@ def experiment_config(
     ``object_indices`` selects objects by index; ``objects`` replaces them (the names of an
     object set, :func:`grasp_cell.cell.object_sets.load_object_set`).
     """
-    if world not in WORLDS:
-        raise ConfigError(f"--backend {world!r}: choose one of {', '.join(WORLDS)}")
+    WORLDS[world]  # an unknown world lists the valid ones
     entry = get_entry(key)
     cfg = entry.config
     if world == "mechanical":

@@ -43,6 +43,7 @@ from grasp_cell.experiments.runner import check_params, run_experiment
 from grasp_cell.experiments.summary import KIND_BASELINE, KIND_LEARN, ci95, iteration_stats
 from grasp_cell.experiments.worlds import world_factory
 from grasp_cell.progress import PartsProgress
+from grasp_cell.registry import Registry
 
 __all__ = ["MEASURES", "PARAMETERS", "SweepParameter", "SweepResult", "configs", "current_values", "grid",
            "parse_set", "plot_sweep", "run_sweep", "seed_measures", "write_outputs"]
@@ -68,7 +69,7 @@ class SweepParameter:
 #: The sweepable parameters. Ranges: where the model still means what it says (the pads' torsion
 #: (2/3) mu a for a contact patch radius a up to the pad's 17 mm half-diagonal at mu up to 2.5;
 #: the grip servo saturates, an exact force, up to 64 N: WorkcellConfig.grip_force).
-PARAMETERS = {p.name: p for p in (
+PARAMETERS: Registry[SweepParameter] = Registry("--set", {p.name: p for p in (
     SweepParameter("gripper.pad_friction", "-", 0.1, 3.0, "pads' sliding friction coefficient"),
     SweepParameter("gripper.pad_torsion", "m", 0.0, 0.03,
                    "pads' torsional friction: soft-finger resistance to spin about the grip axis"),
@@ -80,7 +81,7 @@ PARAMETERS = {p.name: p for p in (
                    "Portion = exp(-n / portion_trials): how soon stored grasps take over"),
     SweepParameter("learning.max_heuristic_tries", "candidates", 1, 200,
                    "failed candidates before the plain heuristic", integer=True),
-)}
+)}, hint="; grasp-cell sweep --list shows them")
 
 MEASURES = ("baseline_grade", "learned_grade", "gain_grade", "baseline_success", "learned_success",
             "gain_success", "examples")

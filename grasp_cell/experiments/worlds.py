@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import functools
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from grasp_cell.cell.control import CellWorld
@@ -12,9 +12,31 @@ from grasp_cell.config import WorkcellConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.registry import WORLDS
 from grasp_cell.experiments.units import WorldFactory
+from grasp_cell.registry import Registry
 from grasp_cell.study.world import MechanicalWorld
 
 __all__ = ["WORLDS", "world_factory"]
+
+
+def _cell(objects: Sequence[ObjectRef], max_cells: int | None, cell_config: WorkcellConfig | None
+          ) -> WorldFactory:
+    kw: dict[str, Any] = {"objects": tuple(objects)} if objects else {}
+    if max_cells is not None:
+        kw["max_cells"] = max_cells
+    if cell_config is not None:
+        kw["cell_config"] = cell_config
+    return functools.partial(CellWorld, **kw) if kw else CellWorld
+
+
+def _mechanical(objects: Sequence[ObjectRef], max_cells: int | None, cell_config: WorkcellConfig | None
+                ) -> WorldFactory:
+    if max_cells is not None or cell_config is not None:
+        raise ConfigError("--max-cells and gripper parameters: the mechanical model has no cells; use --backend cell")
+    return MechanicalWorld
+
+
+#: the factory builder of each world of :data:`~grasp_cell.experiments.registry.WORLDS`
+_BUILDERS: Registry[Callable[..., WorldFactory]] = Registry(WORLDS.what, {"cell": _cell, "mechanical": _mechanical})
 
 
 def world_factory(name: str, objects: Sequence[ObjectRef] = (), *, max_cells: int | None = None,
@@ -22,15 +44,4 @@ def world_factory(name: str, objects: Sequence[ObjectRef] = (), *, max_cells: in
     """The zero-argument factory of world ``name``: ``"cell"`` (the MuJoCo workcell; ``objects``
     tells it how to load the names of an object set, ``max_cells`` bounds the compiled cells a
     worker keeps, ``cell_config`` its physics) or ``"mechanical"`` (the section 2 model)."""
-    if name == "mechanical":
-        if max_cells is not None or cell_config is not None:
-            raise ConfigError("--max-cells and gripper parameters: the mechanical model has no cells; use --backend cell")
-        return MechanicalWorld
-    if name == "cell":
-        kw: dict[str, Any] = {"objects": tuple(objects)} if objects else {}
-        if max_cells is not None:
-            kw["max_cells"] = max_cells
-        if cell_config is not None:
-            kw["cell_config"] = cell_config
-        return functools.partial(CellWorld, **kw) if kw else CellWorld
-    raise ConfigError(f"--backend {name!r}: choose one of {', '.join(WORLDS)}")
+    return _BUILDERS[name](objects, max_cells, cell_config)

@@ -19,8 +19,7 @@ class StrategyPolicy(GraspPolicy):
     as the paper's control subsystem only performs grasps the open gripper can reach."""
 
     def __init__(self, strategy: str = "s5") -> None:
-        if strategy not in strategies.STRATEGIES:
-            raise ConfigError(f"strategy {strategy!r}: choose one of {', '.join(strategies.STRATEGIES)}")
+        strategies.STRATEGIES[strategy]  # an unknown name lists the valid ones
         self.name = strategy
 
     def propose(self, obs: Observation, rng: np.random.Generator) -> GraspProposal:

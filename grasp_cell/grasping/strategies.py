@@ -31,6 +31,7 @@ import numpy as np
 from grasp_cell import vision
 from grasp_cell.config import StrategyConfig
 from grasp_cell.errors import ConfigError
+from grasp_cell.registry import Registry
 
 if TYPE_CHECKING:
     from grasp_cell.vision import Silhouette
@@ -250,7 +251,7 @@ class CellS5(S5):
 
 
 #: The registry of heuristic strategies by name.
-STRATEGIES: dict[str, type[Strategy]] = {cls.name: cls for cls in (S1, S2, S3, S4, S5)}
+STRATEGIES: Registry[type[Strategy]] = Registry("strategy", {cls.name: cls for cls in (S1, S2, S3, S4, S5)})
 
 
 def get_strategy(name: str, config: StrategyConfig = StrategyConfig(), *,
@@ -259,7 +260,4 @@ def get_strategy(name: str, config: StrategyConfig = StrategyConfig(), *,
     the cell's spread of f1 over the whole length (:class:`CellS5`)."""
     if name == "s5" and sigma_length is not None:
         return CellS5(config, sigma_length)
-    try:
-        return STRATEGIES[name](config)
-    except KeyError:
-        raise ConfigError(f"strategy {name!r}: choose one of {', '.join(STRATEGIES)}") from None
+    return STRATEGIES[name](config)
