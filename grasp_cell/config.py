@@ -414,7 +414,7 @@ class LearningConfig:
 
     Box sizes are the paper's numbers (3, 6, 9): each is the half-width of the box around a
     stored example, in degrees for a1 and a2 and in percent of the normalised distance for d9
-    (:func:`grasp_cell.learning.box_half_widths` converts them to radians / fractions).
+    (:func:`grasp_cell.grasping.learner.memory.box_half_widths` converts them to radians / fractions).
     """
 
     store_grade: float = 95.0  # a trial graded >= this is stored (section 3.7.2)

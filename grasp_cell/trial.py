@@ -231,7 +231,7 @@ class GraspPolicy(ABC):
         raise ConfigError(f"{source}: policy {self.name!r} has no state to load")
 
     def memory_of(self, state: dict[str, Any], source: str = "state") -> Any | None:
-        """Section 3.7's memory (:class:`grasp_cell.learning.Memory`) in a :meth:`state` of
+        """Section 3.7's memory (:class:`grasp_cell.grasping.learner.memory.Memory`) in a :meth:`state` of
         this policy, if it keeps one; else None."""
         return None
 

@@ -10,7 +10,7 @@ import pytest
 
 from grasp_cell.study.compare import compare, judge, table3_rows
 from grasp_cell.errors import MemoryFileError
-from grasp_cell.learning import Memory
+from grasp_cell.grasping.learner.memory import Memory
 
 D = math.radians
 

@@ -21,7 +21,7 @@ from grasp_cell.trial import run_trial
 
 EXPERIMENT2 = EXPERIMENTS["2"].config
 from grasp_cell.errors import ConfigError
-from grasp_cell.learning import Memory
+from grasp_cell.grasping.learner.memory import Memory
 
 SMALL = ExperimentConfig(name="small", objects=("cone04", "cone02", "cone03", "cone00"),
                          iterations=(6, 4), baseline_iterations=3, random_order=True)

@@ -22,7 +22,7 @@ import pytest
 import trimesh
 
 from grasp_cell.cli import main
-from grasp_cell.learning import Memory
+from grasp_cell.grasping.learner.memory import Memory
 
 MIN_CASES = 30
 _BOX = trimesh.creation.box((0.04, 0.03, 0.02))  # 12 triangles: cheap to load, never decomposed

@@ -12,7 +12,7 @@ import pytest
 
 from grasp_cell.config import QualityConfig
 from grasp_cell.errors import ConfigError
-from grasp_cell.learning import Memory
+from grasp_cell.grasping.learner.memory import Memory
 from grasp_cell.study import physics
 from grasp_cell.study import predictors as pr
 from grasp_cell.study.compare import judge

@@ -1,4 +1,4 @@
-"""Tests of grasp_cell.grasping.selection: section 3.7's selection loop, with fake protocols."""
+"""Tests of grasp_cell.grasping.learner.selection: section 3.7's selection loop, with fake protocols."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import math
 import numpy as np
 
 from grasp_cell.config import LearningConfig
-from grasp_cell.grasping.selection import select_grasp
-from grasp_cell.learning import (
+from grasp_cell.grasping.learner.selection import select_grasp
+from grasp_cell.grasping.learner.memory import (
     PATH_FALLBACK,
     PATH_HEURISTIC,
     PATH_MATCHED_HEURISTIC,

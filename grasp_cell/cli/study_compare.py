@@ -13,7 +13,7 @@ from grasp_cell.errors import ConfigError
 
 def cmd_compare(args: argparse.Namespace) -> int:
     """Judge the study's s5 grasps by a memory file and write table3.csv/.md."""
-    from grasp_cell.learning import Memory
+    from grasp_cell.grasping.learner.memory import Memory
     from grasp_cell.study import compare
 
     memory = Path(args.memory)

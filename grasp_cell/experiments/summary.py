@@ -21,7 +21,7 @@ from scipy import stats
 
 from grasp_cell._io import csv_text, figure_png, write_atomic
 from grasp_cell.config import ExperimentConfig, LearningConfig
-from grasp_cell.learning import Memory
+from grasp_cell.grasping.learner.memory import Memory
 
 __all__ = ["KIND_BASELINE", "KIND_LEARN", "PAPER_TABLE2", "iteration_stats", "plot_figures", "summarize",
            "table2_rows", "write_table2"]

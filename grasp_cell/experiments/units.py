@@ -23,7 +23,7 @@ from grasp_cell.config import ExperimentConfig, LearningConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.summary import KIND_BASELINE, KIND_LEARN
 from grasp_cell.grasping.policies import GraspPolicy, PaperLearner, make_policy, outcome_values
-from grasp_cell.learning import Memory
+from grasp_cell.grasping.learner.memory import Memory
 from grasp_cell.trial import REPLAY_OBSERVATIONS, GraspProposal, TrialRecord, World, run_trial
 
 __all__ = ["Unit", "UnitJob", "WorldFactory", "close_world", "object_order", "plan_units",

@@ -11,7 +11,7 @@ The paper ends with a design it never built:
   mass perpendicular to the main axis), then lines through the centre of mass at increasing
   angles from it, then lines parallel to it at increasing distance (:func:`search_lines`); each
   candidate must be located, safe (Appendix B) and inside the ranges;
-* **stored grasps** - section 3.7's memory (:class:`grasp_cell.learning.Memory`): grasps graded
+* **stored grasps** - section 3.7's memory (:class:`grasp_cell.grasping.learner.memory.Memory`): grasps graded
   >= 95 are stored and tried first; their quality parameters extend the embedded ranges; a
   grasp that failed (grade < ``success_grade``) on an object is not tried on it again;
 * **object recognition** - a rotation-invariant boundary signature (:func:`descriptor`, the
@@ -40,11 +40,12 @@ from typing import Any
 
 import numpy as np
 
-from grasp_cell import learning, vision
+from grasp_cell import vision
+from grasp_cell.grasping.learner import memory as learning
 from grasp_cell.config import DesignedConfig, LearningConfig
 from grasp_cell.errors import ConfigError, MemoryFileError
 from grasp_cell.grasping import features, strategies
-from grasp_cell.learning import Ranges
+from grasp_cell.grasping.learner.memory import Ranges
 from grasp_cell.trial import REPLAY_OBSERVATIONS, GraspPolicy, GraspProposal, Learned, Observation, TrialRecord, outcome_values
 
 __all__ = [

@@ -25,11 +25,12 @@ from typing import Any
 
 import numpy as np
 
-from grasp_cell import learning
+from grasp_cell.grasping.learner import memory as learning
 from grasp_cell.config import DesignedConfig, LearningConfig, StudyConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.registry import Registry
-from grasp_cell.grasping import selection, strategies
+from grasp_cell.grasping import strategies
+from grasp_cell.grasping.learner import selection
 from grasp_cell.grasping.designed import DesignedPolicy, designed_parts
 from grasp_cell.grasping.simple import ExplicitParams, ExplicitPoints, StrategyPolicy
 from grasp_cell.study.knowledge import embedded_ranges
@@ -43,7 +44,7 @@ __all__ = [
 
 class PaperLearner(GraspPolicy):
     """Section 3.7: stored grasps tried first, then s5 candidates that match an example and lie in
-    the learned ranges, then the plain s5 (:func:`grasp_cell.grasping.selection.select_grasp`).
+    the learned ranges, then the plain s5 (:func:`grasp_cell.grasping.learner.selection.select_grasp`).
 
     ``learn=False`` is the heuristic path alone (the experiments' baseline): it never stores a
     grasp. The memory is the policy's state, saved and loaded atomically (``memory.json``).
@@ -87,7 +88,7 @@ class PaperLearner(GraspPolicy):
         return learning.Memory.from_dict(state, source) if self.learn else None
 
     def load(self, path: str | Path) -> None:
-        """Read a memory file (:meth:`grasp_cell.learning.Memory.load`: validated field by field)."""
+        """Read a memory file (:meth:`grasp_cell.grasping.learner.memory.Memory.load`: validated field by field)."""
         self.memory = learning.Memory.load(path)
 
 

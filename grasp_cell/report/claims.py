@@ -34,7 +34,7 @@ from grasp_cell.experiments.results import read_trials
 from grasp_cell.experiments.summary import KIND_BASELINE, KIND_LEARN, PAPER_TABLE2, ci95
 from grasp_cell.grasping import features as feat
 from grasp_cell.study.knowledge import embedded_ranges
-from grasp_cell.learning import Memory
+from grasp_cell.grasping.learner.memory import Memory
 from grasp_cell.study import compare, tables as study
 
 __all__ = [

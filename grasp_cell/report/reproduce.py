@@ -55,7 +55,7 @@ from grasp_cell.experiments.executors import Executor, make_executor, single_thr
 from grasp_cell.experiments.runner import run_experiment
 from grasp_cell.experiments.units import WorldFactory, plan_units
 from grasp_cell.experiments.worlds import WORLDS, world_factory
-from grasp_cell.learning import Memory
+from grasp_cell.grasping.learner.memory import Memory
 from grasp_cell.progress import PartsProgress
 from grasp_cell.report import claims, comparison
 from grasp_cell.report.markdown import part_names, write_report

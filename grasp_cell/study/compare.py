@@ -18,7 +18,7 @@ import numpy as np
 from grasp_cell._io import csv_text, write_atomic
 from grasp_cell.config import StudyConfig
 from grasp_cell.grasping import features
-from grasp_cell.learning import Memory
+from grasp_cell.grasping.learner.memory import Memory
 from grasp_cell.study import tables as study
 
 #: Rows: model-grade bins (inclusive low, inclusive high) as the paper labels them; a grade g

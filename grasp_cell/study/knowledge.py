@@ -11,7 +11,7 @@ import numpy as np
 from grasp_cell.config import LearningConfig, StudyConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.grasping import features, strategies
-from grasp_cell.learning import Ranges
+from grasp_cell.grasping.learner.memory import Ranges
 from grasp_cell.study import tables as study
 
 __all__ = ["embedded_ranges"]

@@ -39,7 +39,7 @@ from grasp_cell.cell.object_sets import ObjectRef
 from grasp_cell.cell.workcell import Workcell
 from grasp_cell.config import MechanicsConfig, PhysicsStudyConfig, QualityConfig
 from grasp_cell.errors import ConfigError
-from grasp_cell.learning import Memory
+from grasp_cell.grasping.learner.memory import Memory
 from grasp_cell.study import quality
 from grasp_cell.study.compare import judge
 from grasp_cell.study.physics import read_grasps

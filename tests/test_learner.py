@@ -1,4 +1,4 @@
-"""Tests of grasp_cell.learning: each rule of section 3.7, the memory file, the selection loop.
+"""Tests of grasp_cell.grasping.learner: each rule of section 3.7, the memory file, the selection loop.
 
 The selection loop is exercised with tiny fakes of the locator / quality / proposer protocols:
 a "silhouette" here is a dict whose quality parameters are a known function of (f1, f2).
@@ -14,7 +14,7 @@ import pytest
 
 from grasp_cell.config import LearningConfig
 from grasp_cell.errors import MemoryFileError
-from grasp_cell.learning import (
+from grasp_cell.grasping.learner.memory import (
     Memory,
     StoredGrasp,
     acceptable_ranges,

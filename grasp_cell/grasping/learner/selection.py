@@ -1,5 +1,5 @@
 """Section 3.7's selection loop: which grasp to try on a new object, given the memory of stored
-grasps (:class:`grasp_cell.learning.Memory`): a stored grasp that matches, else an s5 candidate
+grasps (:class:`grasp_cell.grasping.learner.memory.Memory`): a stored grasp that matches, else an s5 candidate
 that matches and lies in the learned ranges, else plain s5. Written against small protocols
 (locate, quality, propose, feasible) so that any world's grasp kit can drive it.
 """
@@ -12,7 +12,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from grasp_cell.learning import (
+from grasp_cell.grasping.learner.memory import (
     PATH_STORED,
     PATH_MATCHED_HEURISTIC,
     PATH_FALLBACK,
