@@ -1,16 +1,14 @@
-"""Grasp policies: one interface for s1..s5, explicit grasps and the paper's learner.
+"""The registry of grasp policies by name (:data:`POLICIES`, :func:`make_policy`).
 
-A policy gets an :class:`~grasp_cell.trial.Observation` and a ``numpy.random.Generator`` and
-proposes a grasp (:class:`~grasp_cell.trial.GraspProposal`); after the trial it is told the
-outcome and may learn from it. The same policies run in the MuJoCo cell and in the section 2
-mechanical model: everything world-specific (image scale, gripper, safety) comes with the
-observation's :class:`~grasp_cell.trial.GraspKit`.
-
-Registry (:data:`POLICIES`, :func:`make_policy`): ``s1``..``s5`` (the heuristics of sections 2.1
-and 3.5, redrawn while unsafe), ``f1f2`` and ``points`` (explicit grasps), ``learner`` (section
-3.7: stored grasps, nearest-neighbour boxes, ranges, heuristic fallback) and ``heuristic`` (the
-learner's heuristic path alone: the experiments' baseline). A researcher's own class is given by
-import path, ``"mypkg.module:MyPolicy"``.
+Every policy keeps one contract, :class:`grasp_cell.trial.GraspPolicy`; :func:`make_policy`
+builds a fresh one by name or import path and checks it against the contract. The names:
+``s1``..``s5`` (the heuristics of sections 2.1 and 3.5, redrawn while unsafe) and ``f1f2`` /
+``points`` (explicit grasps), :mod:`grasp_cell.grasping.simple`; ``learner`` (section 3.7) and
+``heuristic`` (the learner's heuristic path alone: the experiments' baseline),
+:mod:`grasp_cell.grasping.learner`; ``designed`` and its ablations ``designed-no-PART`` (section
+5.4), :mod:`grasp_cell.grasping.designed`, given the embedded knowledge of the section 2 study
+(:mod:`grasp_cell.study.knowledge`; so this registry sits above the worlds). A researcher's own
+class is given by import path, ``"mypkg.module:MyPolicy"``.
 """
 
 from __future__ import annotations
@@ -20,76 +18,22 @@ import importlib
 import inspect
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from grasp_cell.grasping.learner import memory as learning
 from grasp_cell.config import DesignedConfig, LearningConfig, StudyConfig
 from grasp_cell.errors import ConfigError
-from grasp_cell.registry import Registry
 from grasp_cell.grasping import strategies
-from grasp_cell.grasping.learner import selection
 from grasp_cell.grasping.designed import DesignedPolicy, designed_parts
+from grasp_cell.grasping.learner.policy import PaperLearner
 from grasp_cell.grasping.simple import ExplicitParams, ExplicitPoints, StrategyPolicy
+from grasp_cell.registry import Registry
 from grasp_cell.study.knowledge import embedded_ranges
-from grasp_cell.trial import GraspPolicy, GraspProposal, Learned, Observation, TrialRecord, check_policy, outcome_values
+from grasp_cell.trial import GraspPolicy, check_policy, outcome_values
 
 __all__ = [
     "DESIGNED", "POLICIES", "ExplicitParams", "ExplicitPoints", "GraspPolicy", "PaperLearner", "PolicyEntry",
     "StrategyPolicy", "designed_policy", "make_policy", "outcome_values", "policy_names",
 ]
-
-
-class PaperLearner(GraspPolicy):
-    """Section 3.7: stored grasps tried first, then s5 candidates that match an example and lie in
-    the learned ranges, then the plain s5 (:func:`grasp_cell.grasping.learner.selection.select_grasp`).
-
-    ``learn=False`` is the heuristic path alone (the experiments' baseline): it never stores a
-    grasp. The memory is the policy's state, saved and loaded atomically (``memory.json``).
-    """
-
-    def __init__(self, config: LearningConfig = LearningConfig(), learn: bool = True) -> None:
-        self.config = config
-        self.learn = learn
-        self.name = "learner" if learn else "heuristic"
-        self.memory = learning.Memory(config=config)
-
-    def propose(self, obs: Observation, rng: np.random.Generator) -> GraspProposal:
-        kit, sil = obs.kit, obs.silhouette
-        if self.learn:
-            return selection.select_grasp(self.memory, sil, kit.locate, kit.quality, kit.propose_s5,
-                                         rng, kit.feasible)
-        return selection.heuristic_grasp(sil, kit.locate, kit.quality, kit.propose_s5, rng,
-                                        max_tries=self.config.max_heuristic_tries,
-                                        feasible=kit.feasible)
-
-    def update(self, obs: Observation | None, proposal: GraspProposal, record: TrialRecord
-               ) -> Learned:
-        """Record the trial in the memory (section 3.7.2); nothing without learning."""
-        if not self.learn:
-            return {}
-        a1, a2, d9, f1, f2 = outcome_values(proposal, record)
-        q = (a1, a2, d9)
-        upd = self.memory.record(grade=float(record.grade), quality=None if None in q else q,
-                                 f1=f1, f2=f2, matched_id=proposal.matched_id,
-                                 match_box=None if proposal.match_box is None else float(proposal.match_box))
-        return {"stored_example": upd.stored, "removed_example": upd.removed,
-                "n_examples": len(self.memory.examples)}
-
-    def state(self) -> dict[str, Any] | None:
-        return self.memory.to_dict() if self.learn else None
-
-    def set_state(self, state: dict[str, Any], source: str = "state") -> None:
-        self.memory = learning.Memory.from_dict(state, source)
-
-    def memory_of(self, state: dict[str, Any], source: str = "state") -> learning.Memory | None:
-        return learning.Memory.from_dict(state, source) if self.learn else None
-
-    def load(self, path: str | Path) -> None:
-        """Read a memory file (:meth:`grasp_cell.grasping.learner.memory.Memory.load`: validated field by field)."""
-        self.memory = learning.Memory.load(path)
 
 
 def _strategy_factory(name: str) -> Callable[..., GraspPolicy]:

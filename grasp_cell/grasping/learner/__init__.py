@@ -15,7 +15,8 @@ from grasp_cell.grasping.learner.memory import (
     Ranges,
     StoredGrasp,
 )
+from grasp_cell.grasping.learner.policy import PaperLearner
 from grasp_cell.grasping.learner.selection import heuristic_grasp, select_grasp
 
-__all__ = ["MEMORY_FORMAT", "Memory", "MemoryUpdate", "Ranges", "StoredGrasp", "heuristic_grasp",
-           "select_grasp"]
+__all__ = ["MEMORY_FORMAT", "Memory", "MemoryUpdate", "PaperLearner", "Ranges", "StoredGrasp",
+           "heuristic_grasp", "select_grasp"]
