@@ -208,3 +208,18 @@ def test_interrupted_designed_run_resumes_exactly(tmp_path):
     assert res.trials == len(lines) - 6
     assert (tmp_path / "b" / "trials.csv").read_text() == "".join(lines)
     assert res.summary["paths"] and all(not p.startswith("heuristic") for p in res.summary["paths"])
+
+
+class _NothingFeasible(GraspKit):
+    """A kit whose gripper can perform no grasp at all."""
+
+    def feasible(self, sil, i1, i2) -> bool:
+        return False
+
+
+def test_no_feasible_candidate_falls_back_to_the_heuristic_and_proposes_nothing(box):
+    kit = _NothingFeasible(m_per_px=KIT.m_per_px, safety=KIT.safety)
+    obs = Observation(object="box", image=box.image, silhouette=box.silhouette, kit=kit)
+    for name in ("designed", "designed-no-search"):
+        prop = make_policy(name).propose(obs, np.random.default_rng(0))
+        assert not prop.located and prop.path == "none" and prop.candidates > 0

@@ -42,6 +42,7 @@ import numpy as np
 
 from grasp_cell import vision
 from grasp_cell.grasping.learner import memory as learning
+from grasp_cell.grasping.learner import selection
 from grasp_cell.config import DesignedConfig, LearningConfig
 from grasp_cell.errors import ConfigError, MemoryFileError
 from grasp_cell.grasping import features, strategies
@@ -336,7 +337,7 @@ class DesignedPolicy(GraspPolicy):
         if first is not None:
             return first
         kit = obs.kit
-        return learning.heuristic_grasp(
+        return selection.heuristic_grasp(
             obs.silhouette,
             kit.locate,
             kit.quality,
