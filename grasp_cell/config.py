@@ -501,7 +501,7 @@ REPRODUCE_QUICK = ReproduceConfig(study_objects=10, study_grasps_per_object=50, 
 
 @dataclass(frozen=True)
 class BanditConfig:
-    """The generic contextual-bandit learner (:class:`grasp_cell.env.bandit.KnnBandit`).
+    """The generic contextual-bandit learner (:class:`grasp_cell.benchmarks.bandit.KnnBandit`).
 
     It knows nothing of the paper: a k-nearest-neighbour regressor from (observation vector,
     action), each standardised by what it has seen, to reward; each step it scores

@@ -1,6 +1,6 @@
 """The paper's learner, s5 and a generic k-NN contextual bandit on Experiment 2's objects.
 
-The bandit (:class:`grasp_cell.env.bandit.KnnBandit`) knows nothing of the paper and is trained
+The bandit (:class:`grasp_cell.benchmarks.bandit.KnnBandit`) knows nothing of the paper and is trained
 through the Gymnasium environment; all three arms get the same trial budget, object orders and
 trial seeds. Writes comparison.png (learning curves, 95% bands), comparison.md and
 comparison.json; the same as ``grasp-cell bandit``. Needs ``pip install -e ".[env]"``.

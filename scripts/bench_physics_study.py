@@ -16,7 +16,7 @@ from dataclasses import replace
 
 from grasp_cell.cell.object_sets import load_object_set
 from grasp_cell.config import PhysicsStudyConfig
-from grasp_cell.study.physics import run_physics
+from grasp_cell.benchmarks.physics import run_physics
 
 
 def main() -> int:

@@ -1,5 +1,5 @@
-"""The generic bandit (grasp_cell.env.bandit) and its comparison with the paper's learner
-(grasp_cell.env.baseline, ``grasp-cell bandit``, scripts/bandit_baseline.py)."""
+"""The generic bandit (grasp_cell.benchmarks.bandit) and its comparison with the paper's learner
+(grasp_cell.benchmarks.bandit_baseline, ``grasp-cell bandit``, scripts/bandit_baseline.py)."""
 
 from __future__ import annotations
 
@@ -14,8 +14,8 @@ import pytest
 pytest.importorskip("gymnasium")
 
 from grasp_cell.config import BanditConfig  # noqa: E402
-from grasp_cell.env.bandit import KnnBandit, train_bandit  # noqa: E402
-from grasp_cell.env.baseline import ARMS, compare_learners, comparison_config  # noqa: E402
+from grasp_cell.benchmarks.bandit import KnnBandit, train_bandit  # noqa: E402
+from grasp_cell.benchmarks.bandit_baseline import ARMS, compare_learners, comparison_config  # noqa: E402
 from grasp_cell.errors import ConfigError  # noqa: E402
 from grasp_cell.experiments.results import read_trials  # noqa: E402
 

@@ -179,7 +179,7 @@ def test_user_error_in_a_task_is_one_line(tmp_path, ray_instance):
 def test_physics_study_on_ray_equals_local(tmp_path, ray_instance):
     from grasp_cell.cell.object_sets import refs_for_names
     from grasp_cell.config import PhysicsStudyConfig
-    from grasp_cell.study import physics
+    from grasp_cell.benchmarks import physics
 
     refs = refs_for_names(["o2", "soda_can"])
     cfg = PhysicsStudyConfig(grasps=2, table1_grasps=0, strategies=("s5",), chunk=1)

@@ -14,8 +14,8 @@ from grasp_cell.cli import main
 from grasp_cell.config import PhysicsStudyConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.grasping import features as feat
-from grasp_cell.study import physics
-from grasp_cell.study import physics_tables as pt
+from grasp_cell.benchmarks import physics
+from grasp_cell.benchmarks import physics_tables as pt
 from grasp_cell.study import tables
 
 FIXTURE = Path(__file__).parent / "fixtures" / "physics_study" / "grasps.csv"

@@ -1,4 +1,4 @@
-"""The grasp-quality predictor benchmark (grasp_cell.study.predictors)."""
+"""The grasp-quality predictor benchmark (grasp_cell.benchmarks.predictors)."""
 
 from __future__ import annotations
 
@@ -13,8 +13,8 @@ import pytest
 from grasp_cell.config import QualityConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.grasping.learner.memory import Memory
-from grasp_cell.study import physics
-from grasp_cell.study import predictors as pr
+from grasp_cell.benchmarks import physics
+from grasp_cell.benchmarks import predictors as pr
 from grasp_cell.study.compare import judge
 
 FIXTURE = Path(__file__).parent / "fixtures" / "physics_study"

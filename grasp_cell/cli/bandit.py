@@ -1,6 +1,6 @@
 """``grasp-cell bandit``: the paper's learner, s5 and a generic k-NN bandit on the same trials.
 
-See :mod:`grasp_cell.env.baseline` for the three arms and the files; needs the ``env`` extra.
+See :mod:`grasp_cell.benchmarks.bandit_baseline` for the three arms and the files; needs the ``env`` extra.
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run_from_args(args: argparse.Namespace) -> int:
     """Run (or resume) the comparison the parsed ``args`` describe and print its table."""
     from grasp_cell.cell.object_sets import load_object_set  # noqa: PLC0415 (keep --help fast)
-    from grasp_cell.env.baseline import compare_learners, comparison_config, comparison_table  # noqa: PLC0415
+    from grasp_cell.benchmarks.bandit_baseline import compare_learners, comparison_config, comparison_table  # noqa: PLC0415
     from grasp_cell.errors import ConfigError  # noqa: PLC0415
     from grasp_cell.experiments.executors import single_threaded_workers  # noqa: PLC0415
 

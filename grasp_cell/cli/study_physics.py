@@ -26,7 +26,7 @@ def cmd_physics(args: argparse.Namespace) -> int:
     """Grade the grasps in the cell (resumable), then print the three-way tables."""
     from grasp_cell.cell.object_sets import load_object_set  # noqa: PLC0415 (keep --help fast)
     from grasp_cell.experiments.executors import make_executor  # noqa: PLC0415
-    from grasp_cell.study import physics, physics_tables  # noqa: PLC0415
+    from grasp_cell.benchmarks import physics, physics_tables  # noqa: PLC0415
 
     cfg = replace(PhysicsStudyConfig(), grasps=args.grasps, table1_grasps=args.table1_grasps,
                   strategies=args.strategies, seeds=args.seeds, seed=args.seed)
@@ -49,7 +49,7 @@ def cmd_physics(args: argparse.Namespace) -> int:
 
 def cmd_predictors(args: argparse.Namespace) -> int:
     """Score the physics-graded grasps by each predictor; print the table."""
-    from grasp_cell.study import predictors  # noqa: PLC0415 (keep --help fast)
+    from grasp_cell.benchmarks import predictors  # noqa: PLC0415 (keep --help fast)
 
     grasps = Path(args.grasps)
     if not grasps.is_file():

@@ -6,7 +6,7 @@ keeps what the tables and the predictors need, so they never rerun a trial: the 
 the grasp on the top image, the Appendix A model's grade of the same grasp (mass properties from
 the silhouette), the object's pose when the grasp was chosen and the grasping line in robot
 coordinates with the pads' contact height (for the analytic measures of
-:mod:`grasp_cell.study.quality`).
+:mod:`grasp_cell.benchmarks.quality`).
 
 Seeds: grasp ``i`` of (seed index ``k``, strategy ``s``, object ``o``) draws from a
 :class:`numpy.random.SeedSequence` of the run seed with spawn key (k, strategy number, CRC-32 of

@@ -1,6 +1,6 @@
 """A benchmark of grasp-quality predictors on physics-graded grasps (``grasp-cell study predictors``).
 
-Every grasp of a ``grasps.csv`` (:mod:`grasp_cell.study.physics`) that the cell actually tried
+Every grasp of a ``grasps.csv`` (:mod:`grasp_cell.benchmarks.physics`) that the cell actually tried
 (located, with its 20 features, not refused as unsafe) is scored by each predictor:
 
 ``appendix_a``     the section 2 mechanical model's grade of the grasp (Appendix A);
@@ -8,7 +8,7 @@ Every grasp of a ``grasps.csv`` (:mod:`grasp_cell.study.physics`) that the cell 
                    the learned ranges 0, else the matched stored grasp's average grade, else (in
                    range, no match) the memory's mean stored grade;
 ``force_closure``  1 when two soft-finger contacts with the pads' friction are in force closure;
-``epsilon``        the Ferrari-Canny epsilon of those contacts (:mod:`grasp_cell.study.quality`);
+``epsilon``        the Ferrari-Canny epsilon of those contacts (:mod:`grasp_cell.benchmarks.quality`);
 ``gravity_margin`` the disturbance [N] still resisted on top of gravity with the pads' squeeze;
 ``knn_a1_a2_d9``   k-nearest-neighbour regression on standardised (a1, a2, d9), cross-validated
                    (each grasp predicted by a model that never saw it): the learned upper reference.
@@ -40,9 +40,9 @@ from grasp_cell.cell.workcell import Workcell
 from grasp_cell.config import MechanicsConfig, PhysicsStudyConfig, QualityConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.grasping.learner.memory import Memory
-from grasp_cell.study import quality
+from grasp_cell.benchmarks import quality
 from grasp_cell.study.compare import judge
-from grasp_cell.study.physics import read_grasps
+from grasp_cell.benchmarks.physics import read_grasps
 
 __all__ = ["PREDICTORS", "Metrics", "analytic_scores", "evaluate", "knn_cv", "learned_scores",
            "run_predictors", "scored_rows", "top_precision"]

@@ -1,6 +1,6 @@
 """Tables 1, 4 and 5 recomputed on physics grades, beside the mechanical model's and the paper's.
 
-Input: the rows of a ``grasps.csv`` (:mod:`grasp_cell.study.physics`). Table 1 summarises each
+Input: the rows of a ``grasps.csv`` (:mod:`grasp_cell.benchmarks.physics`). Table 1 summarises each
 strategy's cell grades (a grasp that could not be located, or found no safe draw, grades 0 as in
 the cone study); Tables 4 and 5 run the study's own code (:func:`grasp_cell.study.tables.table4`,
 :func:`~grasp_cell.study.tables.table5`) on the located s5 grasps' features and cell grades. The

@@ -3,7 +3,7 @@
 Three arms on one experiment's objects, each a learning session per seed with the same trial
 budget, the same object order and the same trial seeds (so every arm sees each object placed in
 the same spot): the paper's learner (section 3.7) and the plain s5 heuristic through the
-experiments runner, and :class:`~grasp_cell.env.bandit.KnnBandit` through the Gymnasium
+experiments runner, and :class:`~grasp_cell.benchmarks.bandit.KnnBandit` through the Gymnasium
 environment. Outputs in ``out``: one folder per arm (``learner/``, ``s5/``, ``knn/``: the runner's
 files, resumable), ``comparison.png`` (average grade and success rate against trials, mean and
 95% band over seeds), ``comparison.md`` and ``comparison.json`` (the last five iterations' mean
@@ -24,7 +24,7 @@ from matplotlib.figure import Figure
 from grasp_cell._io import figure_png, write_atomic
 from grasp_cell.cell.object_sets import ObjectRef
 from grasp_cell.config import BanditConfig, ExperimentConfig, LearningConfig
-from grasp_cell.env.bandit import train_bandit
+from grasp_cell.benchmarks.bandit import train_bandit
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.registry import experiment_config
 from grasp_cell.experiments.results import read_trials
