@@ -61,3 +61,19 @@ def fall_back_without_osmesa() -> str | None:
     os.environ["MUJOCO_GL"] = os.environ["PYOPENGL_PLATFORM"] = "egl"
     return ("MUJOCO_GL=osmesa, but libOSMesa cannot be loaded (Debian/Ubuntu: apt-get install "
             "libosmesa6); rendering with EGL instead")
+
+
+#: The process that may hold OpenGL contexts: the first one to claim it. The value is global on
+#: purpose: what it guards is a property of the process (a context does not survive a fork: a
+#: forked child that renders with the inherited one hangs or corrupts frames), and a forked
+#: child inherits the value, which is how it knows it is one.
+_RENDER_PID: int | None = None
+
+
+def claim_render_process() -> bool:
+    """Claim this process for rendering; False when it was forked from a process that renders."""
+    global _RENDER_PID  # noqa: PLW0603 (one value per process, see above)
+    if _RENDER_PID is not None and _RENDER_PID != os.getpid():
+        return False
+    _RENDER_PID = os.getpid()
+    return True

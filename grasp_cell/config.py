@@ -21,7 +21,7 @@ ROOT_DIR = PACKAGE_DIR.parent
 SCENES_DIR = PACKAGE_DIR / "data" / "scenes" if (PACKAGE_DIR / "data").exists() else ROOT_DIR / "scenes"
 ASSETS_DIR = PACKAGE_DIR / "data" / "assets" if (PACKAGE_DIR / "data").exists() else ROOT_DIR / "assets"
 
-# ---- section: workcell / action (issue 2) -------------------------------------------------------
+# ---- section: workcell / action -----------------------------------------------------------------
 # Physical constants (link lengths, camera poses, grasp/approach heights, presentation pose, home,
 # gripper opening, pad sizes, grip force) are read from the compiled MJCF by name: see
 # grasp_cell.cell.workcell.CellGeometry. The values below are the software's own parameters.
@@ -60,7 +60,7 @@ class WorkcellConfig:
 class ActionConfig:
     """The action subsystem's motion parameters (paper, section 3.4)."""
 
-    #: a move is done within this distance [m] and angle [rad] of its target (issue 2).
+    #: a move is done within this distance [m] and angle [rad] of its target.
     position_tolerance: float = 1e-3
     angle_tolerance: float = 0.5 * 3.141592653589793 / 180.0
     #: peak joint speeds of the minimum-jerk trajectory: shoulder, elbow [rad/s], quill [m/s],
@@ -74,7 +74,7 @@ class ActionConfig:
     min_duration: float = 0.12
     #: after the trajectory, how long [s] the servos may take to settle before the move fails.
     settle_timeout: float = 0.5
-    #: tolerance is checked every this many physics steps (cheap moves, issue 2 benchmark).
+    #: tolerance is checked every this many physics steps (cheap moves: scripts/bench_cell.py).
     check_every: int = 5
     #: the trajectory's set-point is updated every this many physics steps (a 250 Hz servo loop
     #: at the 2 ms timestep); keeps Python's per-step cost small against mj_step.
@@ -87,7 +87,7 @@ class ActionConfig:
     min_gripper_s: float = 0.03
     gripper_timeout: float = 0.4
 
-# ---- section: objects (issues 2, 5) -------------------------------------------------------------
+# ---- section: objects ---------------------------------------------------------------------------
 
 @dataclass(frozen=True)
 class DecompositionConfig:
@@ -95,7 +95,7 @@ class DecompositionConfig:
 
     Tuned for speed on 2 CPU cores (~2-7 s per shared test mesh) rather than fidelity: a concavity
     threshold of 0.1 keeps the grasped outline within a few millimetres, and at most 16 pieces
-    keeps collision cheap (see the shared MuJoCo notes: pieces dominate step cost).
+    keeps collision cheap (pieces dominate the step cost: scripts/bench_cell.py).
     """
 
     threshold: float = 0.1
@@ -140,7 +140,7 @@ class ObjectsConfig:
     decomposition: DecompositionConfig = field(default_factory=DecompositionConfig)
 
 
-# ---- section: vision / calibration / grading (issue 3) ------------------------------------------
+# ---- section: vision / calibration / grading ----------------------------------------------------
 
 
 @dataclass(frozen=True)
@@ -218,7 +218,7 @@ class GradingConfig:
     depth_fraction: float = 0.75
     profile_window: float = 0.008  #: m
 
-# ---- section: section 2 study: cones, strategies, mechanical model (issue 4) --------------------
+# ---- section: section 2 study: cones, strategies, mechanical model ------------------------------
 
 
 @dataclass(frozen=True)
@@ -317,7 +317,7 @@ class StudyConfig:
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     mechanics: MechanicsConfig = field(default_factory=MechanicsConfig)
 
-# ---- section: physics-graded study and grasp-quality predictors (issue 12) ---------------------
+# ---- section: benchmarks: physics-graded study and grasp-quality predictors ---------------------
 
 
 @dataclass(frozen=True)
@@ -361,7 +361,7 @@ class QualityConfig:
     top_fraction: float = 0.10  # precision of each predictor's top 10 % grasps
 
 
-# ---- section: control / trial (issue 5) ---------------------------------------------------------
+# ---- section: control / trial -------------------------------------------------------------------
 
 
 @dataclass(frozen=True)
@@ -405,7 +405,7 @@ class TrialConfig:
     video_size: tuple[int, int] = (480, 360)
     video_fps: float = 25.0
 
-# ---- section: learning / experiments (issue 6) --------------------------------------------------
+# ---- section: learning / experiments ------------------------------------------------------------
 
 
 @dataclass(frozen=True)
@@ -464,7 +464,7 @@ class ExperimentSizes:
     objects: tuple[int, ...] | None = None
 
 
-# ---- section: reproduce (issue 6, `grasp-cell reproduce`) ---------------------------------------
+# ---- section: reproduce (`grasp-cell reproduce`) ------------------------------------------------
 
 
 @dataclass(frozen=True)
@@ -496,7 +496,7 @@ REPRODUCE_FULL = ReproduceConfig()
 REPRODUCE_QUICK = ReproduceConfig(study_objects=10, study_grasps_per_object=50, quick=True)
 
 
-# ---- section: environment / generic learner (issue 10, grasp_cell.env) --------------------------
+# ---- section: environment / generic learner (grasp_cell.env, grasp_cell.benchmarks.bandit) -----
 
 
 @dataclass(frozen=True)
@@ -517,7 +517,7 @@ class BanditConfig:
     epsilon: float = 0.1
 
 
-# ---- section: the designed policy (section 5.4, issue 13) ----------------------------------------
+# ---- section: the designed policy (section 5.4) -------------------------------------------------
 
 
 @dataclass(frozen=True)

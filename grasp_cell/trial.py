@@ -22,6 +22,7 @@ import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from pathlib import Path
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, ClassVar, Protocol, TypedDict
 
 import numpy as np
@@ -34,7 +35,7 @@ if TYPE_CHECKING:
     from grasp_cell.vision import Silhouette
 
 __all__ = ["REPLAYS", "REPLAY_OBSERVATIONS", "REPLAY_OUTCOMES", "GraspKit", "GraspPolicy", "GraspProposal",
-           "Learned", "Observation", "TrialRecord", "TrialResult", "World", "ask_policy", "check_policy",
+           "Learned", "Observation", "TrialRecord", "TrialResult", "World", "ask_policy", "check_policy", "complete_trial",
            "outcome_values", "run_trial"]
 
 @dataclass(frozen=True, eq=False)
@@ -287,7 +288,18 @@ def run_trial(world: World, object_name: str, policy: GraspPolicy, rng: np.rando
     """Observe, ask the policy, act, tell the policy. ``rng`` places the object (and, without
     ``policy_rng``, also feeds the policy's draws, continuing the same stream)."""
     obs = world.observe(object_name, rng)
-    proposal = ask_policy(policy, obs, rng if policy_rng is None else policy_rng)
-    record = world.act(obs, proposal)
+    return complete_trial(obs, policy, rng if policy_rng is None else policy_rng, world.act)
+
+
+def complete_trial(obs: Observation, policy: GraspPolicy, policy_rng: np.random.Generator,
+                   act: Callable[[Observation, GraspProposal], TrialRecord], *,
+                   before_act: Callable[[Observation, GraspProposal], None] | None = None) -> TrialResult:
+    """The rest of a trial once ``obs`` is taken: ask the policy, ``act``, tell the policy; the one
+    loop every trial runs through (:func:`run_trial`, the cell's ``Trial.run``, the physics
+    study). ``before_act`` sees the proposal while the world is still as observed."""
+    proposal = ask_policy(policy, obs, policy_rng)
+    if before_act is not None:
+        before_act(obs, proposal)
+    record = act(obs, proposal)
     learned = policy.update(obs, proposal, record)
     return TrialResult(proposal, record, learned)

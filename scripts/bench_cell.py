@@ -1,4 +1,4 @@
-"""Benchmark of the workcell (issue 2; a benchmark, not a timed test).
+"""Benchmark of the workcell (a benchmark, not a timed test).
 
 Prints: physics steps/s of the cell with an object; ms per top and per side render; the ratio of
 a move's wall time to bare ``mj_step`` for the same number of steps (target <= 1.2).

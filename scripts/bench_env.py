@@ -1,4 +1,4 @@
-"""Benchmark of the Gymnasium environment (issue 10; a benchmark, not a timed test).
+"""Benchmark of the Gymnasium environment (a benchmark, not a timed test).
 
 1. one env: episodes of ``reset(seed=i)`` + ``step(action)`` on one object, steps/s and the
    median wall time per episode;

@@ -1,4 +1,4 @@
-"""Benchmark of experiments at scale (issue 11; a benchmark, not a timed test).
+"""Benchmark of experiments at scale (a benchmark, not a timed test).
 
 1. Throughput: the same experiment (default: Experiment 2 on the cell, ``--iterations 2
    --baseline-iterations 1 --seeds 2``: 4 units of 15-30 trials) with 1 local worker, 2 local

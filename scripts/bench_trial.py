@@ -1,4 +1,4 @@
-"""Benchmark of one grasping trial end to end (issue 5; a benchmark, not a timed test).
+"""Benchmark of one grasping trial end to end (a benchmark, not a timed test).
 
 Runs ``--trials`` trials (seeds 0..N-1, strategy s5) on one object, each seed two ways:
 

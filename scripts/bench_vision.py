@@ -1,4 +1,4 @@
-"""Benchmark of the vision subsystem (issue 3): ms per top-image analysis and per side-image grading.
+"""Benchmark of the vision subsystem: ms per top-image analysis and per side-image grading.
 
 Targets on the project's 2-core machine: <= 10 ms per top image (segmentation, moments, boundary)
 and <= 5 ms per side image. Images are rendered once, outside the timed loops.

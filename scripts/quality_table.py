@@ -1,4 +1,4 @@
-"""Physics in which the paper's quality parameters matter (issue 5): grade against f1 and f2.
+"""Physics in which the paper's quality parameters matter: grade against f1 and f2.
 
 Runs full cell trials (top image, vision, calibration, grasp, side-camera grade) with explicit
 location parameters on

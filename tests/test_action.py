@@ -1,4 +1,4 @@
-"""The action subsystem: kinematics against the compiled model, moves, gripper states (issue 2)."""
+"""The action subsystem: kinematics against the compiled model, moves, gripper states."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The paper's claims beside ours (issue 13): when a claim differs, the measured reasons, and a claims
+"""The paper's claims beside ours: when a claim differs, the measured reasons, and a claims
 file from a tiny reproduce run at 10 seeds (the ``reproduce --seeds 10`` code path)."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Policy comparison (issue 13): per-seed measures on fixture rows, the tests, and one tiny run of
+"""Policy comparison: per-seed measures on fixture rows, the tests, and one tiny run of
 every compared policy at 10 seeds on the mechanical model (the 10-seed code path)."""
 
 from __future__ import annotations

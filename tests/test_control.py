@@ -310,7 +310,7 @@ def test_cli_unwritable_video_is_one_line_exit_2(capsys) -> None:
     assert "\n" not in err and "--video" in err
 
 
-# ---- the cell's heuristic (issue 6) ---------------------------------------------------------------
+# ---- the cell's heuristic -------------------------------------------------------------------------
 
 
 def _lopsided_silhouette():

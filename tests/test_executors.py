@@ -4,6 +4,8 @@ local executor's bytes, also when a worker dies mid-unit and when a killed drive
 
 from __future__ import annotations
 
+import functools
+import os
 import sys
 from dataclasses import replace
 
@@ -82,24 +84,41 @@ def test_cli_missing_ray(monkeypatch, capsys, tmp_path):
 # ---- with Ray ---------------------------------------------------------------------------------
 
 
+class DyingWorld:
+    """The mechanical model in a process that crashes (``os._exit``, as a killed worker does)
+    after its first trial, once per marker file: the first process to get there creates it."""
+
+    def __init__(self, marker: str) -> None:
+        self.world, self.marker, self.trials = MechanicalWorld(), marker, 0
+
+    def observe(self, object_name, rng):
+        return self.world.observe(object_name, rng)
+
+    def act(self, obs, proposal):
+        record = self.world.act(obs, proposal)
+        self.trials += 1
+        if self.trials == 1:
+            try:
+                open(self.marker, "x").close()
+            except FileExistsError:
+                return record
+            os._exit(1)  # a crash, not an exception: Ray sees the worker die and retries
+        return record
+
+
 @pytest.fixture(scope="module")
 def ray_instance(tmp_path_factory):
-    """One local Ray instance of 2 CPUs for the module; its workers inherit the kill switch,
-    disarmed (the marker file exists) until a test removes the marker."""
+    """One local Ray instance of 2 CPUs for the module; its workers unpickle this module's
+    DyingWorld by value (they cannot import the tests)."""
     if ray is None:
         pytest.skip('Ray is not installed (pip install -e ".[ray]")')
-    from grasp_cell.experiments.ray_executor import KILL_ONCE_ENV
-
-    marker = tmp_path_factory.mktemp("kill") / "killed"
-    marker.touch()
-    mp = pytest.MonkeyPatch()
-    mp.setenv(KILL_ONCE_ENV, str(marker))
+    ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
-        yield marker
+        yield tmp_path_factory.mktemp("kill") / "killed"
     finally:
         ray.shutdown()
-        mp.undo()
+        ray.cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
 
 
 @needs_ray
@@ -111,8 +130,7 @@ def test_ray_equals_local_bytes(tmp_path, local_tiny, ray_instance):
 
 @needs_ray
 def test_killed_worker_is_retried(tmp_path, local_tiny, ray_instance):
-    ray_instance.unlink()  # arm: the first worker to finish a trial dies
-    run(TINY, tmp_path, make_executor("ray", workers=2))
+    run(TINY, tmp_path, make_executor("ray", workers=2), world=functools.partial(DyingWorld, str(ray_instance)))
     assert ray_instance.exists(), "no worker was killed"
     same_bytes(local_tiny, tmp_path)
 

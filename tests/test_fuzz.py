@@ -1,4 +1,4 @@
-"""Malformed inputs of every kind a user hands the CLI (issue 14): mesh files (STL ascii and
+"""Malformed inputs of every kind a user hands the CLI: mesh files (STL ascii and
 binary, OBJ, PLY), memory files, images and object-set files, at least 30 of each, generated here.
 
 Each must give exit status 2, exactly one line on stderr, no traceback, and leave nothing in

@@ -196,7 +196,7 @@ def test_save_is_atomic_when_serialisation_fails(tmp_path, monkeypatch):
     assert p.read_text() == before and not list(tmp_path.glob(".*tmp"))
 
 
-# ---- the memory file, field by field (issue 14) --------------------------------------------------
+# ---- the memory file, field by field -------------------------------------------------------------
 
 
 def _memory_dict() -> dict:

@@ -280,7 +280,7 @@ def test_cli_lists_objects(capsys: pytest.CaptureFixture[str]) -> None:
     assert err == "grasp-cell objects: error: --mass must be a finite number > 0 kg, got -2.0"
 
 
-# ---- malformed mesh files (issue 14): one line naming the file and what is wrong ------------------
+# ---- malformed mesh files: one line naming the file and what is wrong -----------------------------
 
 _BOX = trimesh.creation.box((0.04, 0.03, 0.02))
 
@@ -352,7 +352,7 @@ def test_well_formed_files_still_load_in_every_format(tmp_path: Path) -> None:
         assert sorted(np.round(spec.extents * 1e3, 3)) == [20.0, 30.0, 40.0]
 
 
-# ---- grasp-width refusal (issue 14): only when no grasping line across the object fits -----------
+# ---- grasp-width refusal: only when no grasping line across the object fits -----------------------
 
 
 def _l_bracket_boxes() -> trimesh.Trimesh:

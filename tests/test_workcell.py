@@ -1,4 +1,4 @@
-"""The cell: scene, names, reset, cameras, gripper physics (issue 2). All measured in the sim."""
+"""The cell: scene, names, reset, cameras, gripper physics. All measured in the sim."""
 
 from __future__ import annotations
 

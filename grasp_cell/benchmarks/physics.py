@@ -45,7 +45,7 @@ from grasp_cell.grasping.policies import make_policy
 from grasp_cell.grasping.strategies import STRATEGIES
 from grasp_cell.study import mechanics
 from grasp_cell.progress import progress_bar
-from grasp_cell.trial import ask_policy
+from grasp_cell.trial import complete_trial
 
 __all__ = ["GRASP_FIELDS", "Chunk", "grade_chunk", "grasp_seed", "plan_chunks", "read_grasps",
            "run_physics", "PhysicsRun"]
@@ -105,23 +105,27 @@ def _one(t: Trial, chunk: Chunk, policy: Any, i: int) -> dict[str, Any]:
     """One graded grasp as a grasps.csv row."""
     seed = grasp_seed(chunk.run_seed, chunk.seed_index, chunk.strategy, chunk.obj.name, i)
     obs = t.observe(np.random.default_rng(seed), seed=seed)
-    proposal = ask_policy(policy, obs, np.random.default_rng((seed, 1)))
-    pos, quat = t.cell.object_pose()  # at rest where the grasp was chosen (act moves it)
     row: dict[str, Any] = dict.fromkeys(GRASP_FIELDS, None)
-    row.update(zip(_POSE, map(float, (*pos, *quat))))
-    sil = obs.silhouette
-    if sil is not None and proposal.located:
-        f = feat.features(sil, proposal.p1, proposal.p2)
-        row.update(f)
-        pts = sil.boundary.astype(float)
-        p1, p2 = pts[proposal.p1], pts[proposal.p2]
-        row.update(p1_x=float(p1[0]), p1_y=float(p1[1]), p2_x=float(p2[0]), p2_y=float(p2[1]))
-        props = mechanics.mass_properties(sil.mask, sil.center, sil.axis, t.m_per_px, chunk.mechanics)
-        torque = float(mechanics.rotation_torque(props, p1, p2, t.m_per_px, chunk.mechanics)[0])
-        row["model_torque"] = torque
-        row["model_grade"] = float(mechanics.grade(f["a1"], f["a2"], torque, chunk.mechanics))
-        row.update(_contact_line(t, p1, p2))
-    rec = t.act(obs, proposal)
+
+    def chosen(obs: Any, proposal: Any) -> None:
+        """What the tables need of the grasp, read before ``act`` moves the object."""
+        pos, quat = t.cell.object_pose()  # at rest where the grasp was chosen
+        row.update(zip(_POSE, map(float, (*pos, *quat))))
+        sil = obs.silhouette
+        if sil is not None and proposal.located:
+            f = feat.features(sil, proposal.p1, proposal.p2)
+            row.update(f)
+            pts = sil.boundary.astype(float)
+            p1, p2 = pts[proposal.p1], pts[proposal.p2]
+            row.update(p1_x=float(p1[0]), p1_y=float(p1[1]), p2_x=float(p2[0]), p2_y=float(p2[1]))
+            props = mechanics.mass_properties(sil.mask, sil.center, sil.axis, t.m_per_px, chunk.mechanics)
+            torque = float(mechanics.rotation_torque(props, p1, p2, t.m_per_px, chunk.mechanics)[0])
+            row["model_torque"] = torque
+            row["model_grade"] = float(mechanics.grade(f["a1"], f["a2"], torque, chunk.mechanics))
+            row.update(_contact_line(t, p1, p2))
+
+    result = complete_trial(obs, policy, np.random.default_rng((seed, 1)), t.act, before_act=chosen)
+    proposal, rec = result.proposal, result.record
     row.update(seed_index=chunk.seed_index, strategy=chunk.strategy, object=chunk.obj.name,
                grasp=i, trial_seed=seed, mass_kg=float(t.obj.mass), grade=float(rec.grade),
                reason=rec.reason, grading_reason=rec.grading_reason or None, held=rec.held,

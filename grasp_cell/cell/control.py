@@ -50,7 +50,7 @@ from grasp_cell.config import (
 from grasp_cell.errors import CalibrationError, ConfigError, GraspCellError, UnreachableError, VisionError
 from grasp_cell.grasping.simple import StrategyPolicy
 from grasp_cell.grasping.kit import GraspKit
-from grasp_cell.trial import GraspPolicy, GraspProposal, Observation, TrialRecord, ask_policy
+from grasp_cell.trial import GraspPolicy, GraspProposal, Observation, TrialRecord, complete_trial
 
 __all__ = ["CellWorld", "Trial"]
 
@@ -241,12 +241,9 @@ class Trial:
         self._video = None if video is None else check_video_path(video)
         try:
             obs = self.observe(gen, keep_images=keep_images, seed=seed)
-            proposal = ask_policy(policy, obs, gen if policy_rng is None else policy_rng)
-            record = self.act(obs, proposal)
+            return complete_trial(obs, policy, gen if policy_rng is None else policy_rng, self.act).record
         finally:
             self._video = None
-        policy.update(obs, proposal, record)
-        return record
 
     # ---- steps 4-8 ------------------------------------------------------------------------------
     def _steps(self, sil: vision.Silhouette, c: GraspProposal, log: _Log, keep_images: bool) -> None:

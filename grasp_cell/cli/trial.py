@@ -1,4 +1,4 @@
-"""``grasp-cell trial``: one grasping trial end to end in the cell (issue 5)."""
+"""``grasp-cell trial``: one grasping trial end to end in the cell."""
 
 from __future__ import annotations
 

@@ -33,6 +33,7 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
+from grasp_cell._gl import claim_render_process
 from grasp_cell.cell.control import CellWorld
 from grasp_cell.cell.object_sets import ObjectRef, load_object_set
 from grasp_cell.cell.objects import get_object
@@ -52,18 +53,11 @@ OBSERVATION_MODES = ("dict", "vector")
 VECTOR_FIELDS = ("center_x", "center_y", "axis_angle", "h1", "h2", "area")
 _OPTIONS = ("object",)
 
-# The process that built a cell (and so may hold a renderer). A forked child inherits this value
-# and refuses to render: an inherited OpenGL context hangs or corrupts frames.
-_RENDER_PID: int | None = None
-
-
 def _claim_renderer() -> None:
-    global _RENDER_PID  # noqa: PLW0603 (one value per process, by design)
-    if _RENDER_PID is not None and _RENDER_PID != os.getpid():
+    if not claim_render_process():
         raise ConfigError("GraspCellEnv: this process was forked from one that renders the cell; "
                           "start vector workers with spawn: make_vec(..., vectorization_mode=\"async\", "
                           "vector_kwargs={\"context\": \"spawn\"})")
-    _RENDER_PID = os.getpid()
 
 
 def _object_refs(objects: str | os.PathLike[str] | Sequence[str | ObjectRef]) -> tuple[ObjectRef, ...]:

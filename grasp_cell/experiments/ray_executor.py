@@ -18,10 +18,8 @@ backend); a local instance's workers inherit the driver's environment (``PYTHONP
 from __future__ import annotations
 
 import atexit
-import os
 import uuid
 from collections.abc import Callable, Sequence
-from pathlib import Path
 from typing import Any
 
 import ray
@@ -29,31 +27,12 @@ import ray
 from grasp_cell.errors import ConfigError, GraspCellError
 from grasp_cell.experiments.units import UnitJob, WorldFactory, process_world, run_unit
 
-__all__ = ["KILL_ONCE_ENV", "RayExecutor"]
-
-#: fault injection for the tests: a worker that finds this variable set to a path that does not
-#: exist yet creates it and dies (``os._exit``) after its unit's first trial, once per path
-KILL_ONCE_ENV = "GRASP_CELL_TEST_KILL_WORKER_ONCE"
-
-def _maybe_die(rows: list[dict[str, Any]]) -> None:
-    marker = os.environ.get(KILL_ONCE_ENV)
-    if marker and len(rows) == 1:
-        try:
-            Path(marker).open("x").close()
-        except FileExistsError:
-            return
-        os._exit(1)  # a crash, not an exception: Ray sees the worker die and retries the task
-
+__all__ = ["RayExecutor"]
 
 @ray.remote(num_cpus=1)
 def _run_unit_task(token: str, factory: WorldFactory, job: UnitJob) -> tuple[list[dict[str, Any]], Any]:
     rows: list[dict[str, Any]] = []
-
-    def sink(row: dict[str, Any]) -> None:
-        rows.append(row)
-        _maybe_die(rows)
-
-    state = run_unit(job, process_world(token, factory), sink)
+    state = run_unit(job, process_world(token, factory), rows.append)
     return rows, state
 
 

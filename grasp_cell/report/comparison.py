@@ -1,4 +1,4 @@
-"""Policies compared on one experiment with the same seeds and trial budget (issue 13).
+"""Policies compared on one experiment with the same seeds and trial budget.
 
 Each policy runs the experiment's learning sessions (no baseline) into ``out/<policy>/`` through
 :func:`grasp_cell.experiments.runner.run_experiment`; every trial's placement comes from the same

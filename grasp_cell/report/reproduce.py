@@ -326,7 +326,7 @@ def reproduce(
 
 def _comparison_part(out: Path, exps: dict[str, ExperimentConfig], parts: _Parts, *, seeds: int, seed: int,
                      workers: int, progress: bool, executor: Executor) -> list[tuple[str, Path]]:
-    """Section 5.4's designed policy against the learner and s5, and its ablation (issue 13), on
+    """Section 5.4's designed policy against the learner and s5, and its ablation, on
     :data:`COMPARISON_BACKEND`; the (title, comparison.md) sections for the report."""
     t = time.perf_counter()
     sections, ran = comparison.reproduce_comparisons(
