@@ -37,20 +37,10 @@
              rotation about the grasping line).
              friction: slide 1.0 (rubber on plastic/wood); torsion 0.007 m = (2/3)*mu*a for a
              contact patch of radius a ~ 10 mm: a 4 mm pad pressed at 10 N on the cell's curved,
-             tapered objects touches over part of its 24 mm face, not all of it. Two pads at
-             F = 10 N resist 2 * 0.007 * 10 = 0.14 N m by torsion alone; on a flat face the
-             several contact points' sliding friction adds to it. Measured (issue 6, 10 s5 trials
-             per Experiment 2 object): torsion 0.01 / 0.006 / 0.004 / 0.002 m -> success
-             (grade >= 80) 85 / 75 / 65 / 45 %. At 0.01 (a ~ 15 mm, the whole pad) 8 of the 15
-             objects graded 100 wherever s5 grasped them, a 450 g stone included; at 0.004 even
-             centred grasps of o1/o3/o5 (200-550 g) fail (f1 sweeps); 0.007 keeps centred grasps
-             of the heavy cones (grade 84-100) and makes off-centre ones turn, as in the paper
-             (section 5.1); with 0.006 instead, the learned last-5 success in Experiment 2 was
-             86.7 % vs 89.3 % at 0.007 (5 seeds). Sliding capacity 2 * 1.0 * 10 = 20 N.
-             solref 0.004 = 2 * timestep, the stiffest MuJoCo accepts: MuJoCo's friction is soft
-             (a held object creeps by about its velocity change x timeconst under the arm's
-             accelerations); measured creep of a held box over the fast carry to the presentation
-             pose: 13 mm at solref 0.01, 3.5 mm at 0.004 (1.5 mm at the carry speed).
+             tapered objects touches over part of its 24 mm face, not all of it (the value was
+             chosen by measurement: assets/README.md, "Pad torsion").
+             solref 0.004 = 2 * timestep, the stiffest MuJoCo accepts: the least soft-friction
+             creep of a held object (measured: assets/README.md, "Soft friction").
              solimp 0.95 0.99 0.001: the pad compresses ~0.1 mm at 10 N. -->
         <geom type="box" size="0.002 0.012 0.012" mass="0.002" priority="1" condim="4"
               friction="1.0 0.007 0.0001" solref="0.004 1" solimp="0.95 0.99 0.001"

@@ -7,11 +7,21 @@ the cell itself (masses, friction, solref, camera poses, gripper force) are owne
 needs a physical value, they say which MJCF element it is read from at run time.
 
 Change a value with :func:`dataclasses.replace` on a section, e.g.
-``replace(DEFAULT.vision, threshold=80)``.
+``replace(VisionConfig(), threshold=80)``. How the measured values were chosen:
+``docs/parameters.md``; the cell's physical constants: ``assets/README.md``.
+
+Why one file rather than each section beside its owner: it is the one place a researcher reads
+every parameter of a run with its unit (``run.json`` records them as written here); it imports
+nothing from the package, so it sits in the bottom layer (docs/architecture.md) and every layer
+can combine sections (an experiment's run holds the learning, trial and cell sections) without
+an import against the layer order; and the sections that several packages read (``StudyConfig``:
+the study, the designed policy's knowledge, the report; ``LearningConfig``: the learner, the
+runner, the sweep, the designed policy) would otherwise need a home of their own.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -62,7 +72,7 @@ class ActionConfig:
 
     #: a move is done within this distance [m] and angle [rad] of its target.
     position_tolerance: float = 1e-3
-    angle_tolerance: float = 0.5 * 3.141592653589793 / 180.0
+    angle_tolerance: float = math.radians(0.5)
     #: peak joint speeds of the minimum-jerk trajectory: shoulder, elbow [rad/s], quill [m/s],
     #: wrist [rad/s]. A minimum-jerk profile peaks at 1.875 x the mean speed, so a 120 deg
     #: shoulder swing takes ~0.5 s.
@@ -125,7 +135,7 @@ class ObjectsConfig:
     #: steepest side [rad] a pad may close on, from square to the closing direction: the pads'
     #: friction angle is 45 deg (mu = 1, assets/gripper.xml); 30 deg leaves a margin for the pose
     #: error, so a box is not "graspable" across its corner
-    max_contact_slope_rad: float = 0.5235987755982988
+    max_contact_slope_rad: float = math.radians(30)
     #: kept [m] between an object's top and the palm's underside at the grasping height, so the
     #: descent never stops on the palm (with 0.016 m + 0.080 m of assets/gripper.xml: 0.090 m)
     palm_margin_m: float = 0.006
@@ -133,7 +143,8 @@ class ObjectsConfig:
     min_size_m: float = 0.010
     #: density [kg/m^3] used for a mesh given without a mass: hollow plastic / light wood
     default_density_kg_m3: float = 600.0
-    #: a resting face must resist tipping by at least this angle [rad] (10 deg)
+    #: a resting face must resist tipping by at least this angle [rad] (0.1745: 10 deg rounded,
+    #: kept as written so that the objects' resting faces stay the same)
     min_tip_angle_rad: float = 0.1745
     #: decomposition cache; None: $GRASP_CELL_CACHE, else ~/.cache/grasp_cell
     cache_dir: Path | None = None
@@ -211,10 +222,7 @@ class GradingConfig:
     min_object_px: int = 30  #: fewer object pixels than this below the gripper: not held
     #: depth of the lowest point = tool point's depth - depth_fraction x the near extent of the
     #: object (top-image profile, max within +-profile_window of the lowest pixel's lateral
-    #: position). Measured on 14 objects x 4 poses (rotations about the grasping line 0..35 deg,
-    #: lowest point up to 50 mm below the camera axis): worst error 1.57 mm, mean 0.53 mm, and
-    #: 1.26 mm where the lowest point is within 28 mm of the axis (sag < ~12 mm). 1.0 (exactly the
-    #: near side, right for flat bottoms) gave 1.76 mm worst; 0.5 without the profile, 2.6 mm.
+    #: position); worst height error 1.57 mm over 56 held poses (docs/parameters.md).
     depth_fraction: float = 0.75
     profile_window: float = 0.008  #: m
 
@@ -290,7 +298,7 @@ class MechanicsConfig:
     k_mus_force: float = 0.0040
     best: float = 0.0080
     sigma: float = 0.0134
-    mu: float = 0.5235987755982988  # rad (30 deg), a round value: Table 5's angle bins edge on it
+    mu: float = math.radians(30)  # a round value: Table 5's angle bins edge on it
     density_kg_m3: float = 1000.0
     g: float = 9.81
 
@@ -311,7 +319,7 @@ class StudyConfig:
     # with edges on multiples of it (so edges fall on +-mu, where the grade jumps to 0).
     pair_bins: int = 8
     triplet_bins: int = 6
-    angle_bin: float = 0.17453292519943295  # rad (10 deg)
+    angle_bin: float = math.radians(10)
     cones: ConeConfig = field(default_factory=ConeConfig)
     strategies: StrategyConfig = field(default_factory=StrategyConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
@@ -385,20 +393,16 @@ class TrialConfig:
     #: Appendix B uses the cell's gripper (opening, 24 mm pad width, pad + finger thickness) with
     #: its footprint starting this far [m] outside each contact point. A 24 mm flat pad on a
     #: tapered outline, or a few degrees off the normal, first touches ~12 mm x tan(angle) beyond
-    #: the contact (harmless: the jaws still close on it); with the study's 1.5 mm only 4-33 % of
-    #: s5's grasps on o1-o5 and stone1 passed, with 4 mm 57-89 % (measured, 80 grasps each). A
-    #: finger landing on the object is still refused.
+    #: the contact (harmless: the jaws still close on it); the study's 1.5 mm refused most of
+    #: s5's grasps on the cones (docs/parameters.md). A finger landing on the object is still refused.
     safety_margin_m: float = 0.004
     #: False: an unsafe grasp is still performed (recorded as unsafe), e.g. to measure what the
     #: physics does with grasps Appendix B would refuse (scripts/quality_table.py)
     apply_safety: bool = True
     #: the cell's s5 draws f1 ~ N(0, s5_f1_sigma_length * (h1 + h2)) (control.CellS5), as a person
     #: spreads grasps over the whole length; None: the study's s5 (s5_f1_sigma_h1 = 0.25 of h1, the
-    #: shorter side, calibrated for Table 1 and unchanged). With h1's scale a lopsided object
-    #: (hammer: head at one end) was only ever grasped in the middle of its short side. Measured
-    #: (Experiment 2, 5 seeds, pad torsion 0.006 m; hammer 150 g with None, 300 g else): None / 0.2 / 0.25 -> baseline
-    #: success 75.2 / 67.5 / 67.5 %, grade 83.6 / 77.2 / 74.4; 0.25 = a quarter of the length
-    #: (half of h1 on a symmetric object, between the study's s4 0.35 and s3 0.7 of h1).
+    #: shorter side, calibrated for Table 1 and unchanged). 0.25: a quarter of the length, half
+    #: of h1 on a symmetric object (docs/parameters.md).
     s5_f1_sigma_length: float | None = 0.25
     #: video (only with --video): camera, size (width, height) [px] and frame rate [1/s]
     video_camera: str = "overview"
@@ -434,7 +438,7 @@ class LearningConfig:
     # angles between the grasping line and an internal normal, so |a| <= pi/2 [rad]; d9 is the
     # signed distance of the centre of mass from the grasping line over h1, which for the
     # grasps the heuristic can make stays within +-1 (the grasping line crosses the object).
-    angle_limit: float = 1.5707963267948966  # [rad]
+    angle_limit: float = math.pi / 2  # [rad]
     d9_limit: float = 1.0  # [fraction of h1]
 
 
@@ -530,18 +534,14 @@ class DesignedConfig:
     -step, ... while their origin stays on the object. ``coverage``: the embedded ranges hold this
     central fraction of the study's very good grasps per parameter. ``signature_bins`` angular
     bins of r(angle); ``signature_harmonics`` Fourier magnitudes kept; ``match_distance`` the
-    largest relative signature distance still recognised as the same object. Measured with
-    ``scripts/recognition_distances.py``: same object in other poses up to 0.028 (mechanical,
-    95th percentile 0.007) and 0.032 (cell, 95th percentile 0.022); different objects from 0.030
-    (mechanical) and 0.055 (cell). 0.02 errs toward splitting: a pose now and then becomes a new
-    object model (15-18 models for Experiment 2's 15 cones over 10 seeds) but no two objects share
-    one, which is the failure that brings back the contradictions recognition is there to end.
+    largest relative signature distance still recognised as the same object (0.02 errs toward
+    splitting: docs/parameters.md).
     ``failure_box`` (paper units, like ``LearningConfig.box_sizes``): a candidate this close in
     (a1, a2, d9) to a grasp that failed on the same object is predicted poor.
     """
 
-    angle_step: float = 0.17453292519943295  # 10 deg
-    max_angle: float = 1.0471975511965976  # 60 deg
+    angle_step: float = math.radians(10)
+    max_angle: float = math.radians(60)
     offset_step: float = 0.05
     coverage: float = 0.9
     signature_bins: int = 72

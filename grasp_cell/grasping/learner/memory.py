@@ -1,11 +1,12 @@
-"""The learning subsystem (paper, section 3.7): stored grasps, matching, ranges, selection.
+"""The learning subsystem (paper, section 3.7): stored grasps, matching, ranges, the memory file.
 
 A grasp is coded by its *location parameters* (f1, f2), which place the two points on an
 object's boundary, and its *quality parameters* (a1, a2, d9), which predict its grade. The
 memory is a list of :class:`StoredGrasp` kept sorted by average grade, then matched count.
 
-Units: a1, a2, f2 in radians, d9 as a signed fraction of h1; f1 in whatever unit the grasp
-locator uses (metres in the cell, pixels on the synthetic cones). The paper's box sizes 3, 6, 9
+Units: a1, a2, f2 in radians, d9 as a signed fraction of h1; f1 in pixels of the top image
+along the main axis (the strategies' unit, in the cell as on the synthetic cones: the world's
+:class:`~grasp_cell.grasping.kit.GraspKit` locates grasps in pixels). The paper's box sizes 3, 6, 9
 (degrees / percent) are converted by :func:`box_half_widths`.
 
 Rules, each a function below:
@@ -67,7 +68,7 @@ class StoredGrasp:
     """One stored example (section 3.7.2)."""
 
     id: int  # unique within a memory, never reused: trials.csv refers to it
-    f1: float  # location parameters
+    f1: float  # location parameters: f1 [px], f2 [rad]
     f2: float  # [rad]
     a1: float  # quality parameters [rad]
     a2: float  # [rad]
