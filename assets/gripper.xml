@@ -16,9 +16,6 @@
 
   <default>
     <default class="gripper">
-      <!-- contype 2 / conaffinity 1: gripper geoms touch the table and objects (contype 1,
-           conaffinity 3) but never each other, so a closed empty gripper makes no contacts. -->
-      <geom contype="2" conaffinity="1" rgba="0.95 0.40 0.05 1" group="2"/>
       <default class="finger_slide">
         <!-- armature 0.05 kg: the jaw drive's reflected inertia; it also keeps the 40 g fingers
              from overshooting their (soft) limits. damping 25 N s/m: closing speed at the 10 N
@@ -26,25 +23,32 @@
              acts only while the fingers move, so the static squeeze stays exactly F. -->
         <joint type="slide" range="0 0.044" armature="0.05" damping="25" solreflimit="0.004 1"/>
       </default>
-      <default class="finger">
-        <!-- finger plate: 10 mm thick (x), 24 mm wide (y), 92 mm long (z). -->
-        <geom type="box" size="0.005 0.012 0.046" mass="0.04"/>
-      </default>
-      <default class="pad">
-        <!-- Soft pad, 4 x 24 x 24 mm. priority 1: the pad's condim/friction/solref/solimp rule
-             every pad-object contact, whatever the object's own class says.
-             condim 4: sliding + torsional friction (the paper's soft-finger resistance to
-             rotation about the grasping line).
-             friction: slide 1.0 (rubber on plastic/wood); torsion 0.007 m = (2/3)*mu*a for a
-             contact patch of radius a ~ 10 mm: a 4 mm pad pressed at 10 N on the cell's curved,
-             tapered objects touches over part of its 24 mm face, not all of it (the value was
-             chosen by measurement: assets/README.md, "Pad torsion").
-             solref 0.004 = 2 * timestep, the stiffest MuJoCo accepts: the least soft-friction
-             creep of a held object (measured: assets/README.md, "Soft friction").
-             solimp 0.95 0.99 0.001: the pad compresses ~0.1 mm at 10 N. -->
-        <geom type="box" size="0.002 0.012 0.012" mass="0.002" priority="1" condim="4"
-              friction="1.0 0.007 0.0001" solref="0.004 1" solimp="0.95 0.99 0.001"
-              rgba="0.80 0.25 0.02 1"/>
+      <default class="collision">
+        <!-- collision geoms: contype 2 / conaffinity 1: gripper geoms touch the table and
+             objects (contype 1, conaffinity 3) but never each other, so a closed empty gripper
+             makes no contacts. The gripper's boxes are also what is drawn (group 2, the orange
+             the side camera's grading recognises), so it has no separate visual geoms. -->
+        <geom contype="2" conaffinity="1" rgba="0.95 0.40 0.05 1" group="2"/>
+        <default class="finger">
+          <!-- finger plate: 10 mm thick (x), 24 mm wide (y), 92 mm long (z). -->
+          <geom type="box" size="0.005 0.012 0.046" mass="0.04"/>
+        </default>
+        <default class="pad">
+          <!-- Soft pad, 4 x 24 x 24 mm. priority 1: the pad's condim/friction/solref/solimp rule
+               every pad-object contact, whatever the object's own class says.
+               condim 4: sliding + torsional friction (the paper's soft-finger resistance to
+               rotation about the grasping line).
+               friction: slide 1.0 (rubber on plastic/wood); torsion 0.007 m = (2/3)*mu*a for a
+               contact patch of radius a ~ 10 mm: a 4 mm pad pressed at 10 N on the cell's curved,
+               tapered objects touches over part of its 24 mm face, not all of it (the value was
+               chosen by measurement: assets/README.md, "Pad torsion").
+               solref 0.004 = 2 * timestep, the stiffest MuJoCo accepts: the least soft-friction
+               creep of a held object (measured: assets/README.md, "Soft friction").
+               solimp 0.95 0.99 0.001: the pad compresses ~0.1 mm at 10 N. -->
+          <geom type="box" size="0.002 0.012 0.012" mass="0.002" priority="1" condim="4"
+                friction="1.0 0.007 0.0001" solref="0.004 1" solimp="0.95 0.99 0.001"
+                rgba="0.80 0.25 0.02 1"/>
+        </default>
       </default>
     </default>
   </default>
@@ -53,7 +57,7 @@
     <!-- gravcomp 1: the arm's servos carry the gripper's own weight (as the Adept's integral
          action does), so only a held object loads the quill servo. -->
     <body name="palm" childclass="gripper" gravcomp="1">
-      <geom name="palm" type="box" size="0.075 0.02 0.015" pos="0 0 -0.015" mass="0.2"/>
+      <geom name="palm" class="collision" type="box" size="0.075 0.02 0.015" pos="0 0 -0.015" mass="0.2"/>
       <!-- tool centre point: midway between the pad centres, 110 mm below the flange. -->
       <site name="tcp" pos="0 0 -0.11" size="0.004" group="5" rgba="0 1 0 0"/>
       <!-- open: pad inner faces at x = +-0.045, i.e. a 90 mm opening; the 44 mm stroke of each

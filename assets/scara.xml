@@ -15,9 +15,12 @@
 
   <default>
     <default class="scara">
-      <!-- the arm's links are drawn but never collide: the paper's cell has nothing within reach
-           of the links, and only the gripper touches the table and the object. -->
-      <geom contype="0" conaffinity="0" group="2" rgba="0.22 0.26 0.34 1"/>
+      <default class="visual">
+        <!-- visual geoms: the arm's links are drawn but never collide: the paper's cell has
+             nothing within reach of the links, and only the gripper (its "collision" class)
+             touches the table and the object. -->
+        <geom contype="0" conaffinity="0" group="2" rgba="0.22 0.26 0.34 1"/>
+      </default>
       <!-- Servo gains: each joint is a position servo with natural frequency ~40 rad/s (6.4 Hz)
            and damping ratio ~1.1 at its nominal inertia I (armature + links + a 0.5 kg object):
            kp = I w^2, kv = 2 zeta sqrt(kp I). The armature (reflected motor inertia) dominates
@@ -51,22 +54,22 @@
 
   <worldbody>
     <body name="base" childclass="scara">
-      <geom name="column" type="cylinder" size="0.09 0.2" pos="0 0 0.2" mass="20"/>
+      <geom name="column" class="visual" type="cylinder" size="0.09 0.2" pos="0 0 0.2" mass="20"/>
       <!-- shoulder axis on the base axis; the inner link 425 mm long, 400 mm above the table. -->
       <body name="inner_link" pos="0 0 0.42">
         <joint name="shoulder" class="shoulder"/>
-        <geom name="inner_link" type="box" size="0.2575 0.05 0.025" pos="0.2125 0 0" mass="4"/>
+        <geom name="inner_link" class="visual" type="box" size="0.2575 0.05 0.025" pos="0.2125 0 0" mass="4"/>
         <body name="outer_link" pos="0.425 0 0.05">
           <joint name="elbow" class="elbow"/>
-          <geom name="outer_link" type="box" size="0.2275 0.04 0.025" pos="0.1875 0 0" mass="2.5"/>
+          <geom name="outer_link" class="visual" type="box" size="0.2275 0.04 0.025" pos="0.1875 0 0" mass="2.5"/>
           <!-- the quill at the outer link's end, 375 mm from the elbow. At quill 0 (fully up)
                the flange is at z = 0.32 and the tool centre point at z = 0.21. -->
           <body name="quill" pos="0.375 0 0" gravcomp="1">
             <joint name="quill" class="quill"/>
-            <geom name="quill" type="cylinder" size="0.015 0.15" pos="0 0 0" mass="0.8"/>
+            <geom name="quill" class="visual" type="cylinder" size="0.015 0.15" pos="0 0 0" mass="0.8"/>
             <body name="wrist" pos="0 0 -0.15" gravcomp="1">
               <joint name="wrist" class="wrist"/>
-              <geom name="flange" type="cylinder" size="0.03 0.005" pos="0 0 -0.005" mass="0.3"/>
+              <geom name="flange" class="visual" type="cylinder" size="0.03 0.005" pos="0 0 -0.005" mass="0.3"/>
               <site name="flange" pos="0 0 0" size="0.005" group="5" rgba="0 0 1 0"/>
               <attach model="gripper" body="palm" prefix="gripper_"/>
             </body>

@@ -51,6 +51,27 @@ def test_scene_loads_on_its_own() -> None:
     assert m.key("home").qpos.shape == (6,)
 
 
+def test_the_gripper_model_compiles_on_its_own() -> None:
+    m = mujoco.MjModel.from_xml_path(str(SCENE.parents[1] / "assets" / "gripper.xml"))
+    assert (m.nq, m.nu) == (2, 1) and m.geom("pad_left").priority == 1
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "MuJoCo 4.0.1 resolves a model asset declared in an included file against the wrong folder "
+    "(scenes/assets/gripper.xml), so the scene declares the gripper asset scara.xml attaches; "
+    "attaching scara.xml as a model instead needs an empty prefix, which warns on every compile"))
+def test_the_arm_model_compiles_on_its_own() -> None:
+    mujoco.MjModel.from_xml_path(str(SCENE.parents[1] / "assets" / "scara.xml"))
+
+
+def test_visual_geoms_never_collide_and_the_gripper_does() -> None:
+    m = mujoco.MjModel.from_xml_path(str(SCENE))
+    for name in ("column", "inner_link", "outer_link", "quill", "flange"):  # class "visual"
+        assert (m.geom(name).contype[0], m.geom(name).conaffinity[0]) == (0, 0), name
+    for name in ("gripper_palm", "gripper_finger_left", "gripper_pad_left"):  # class "collision"
+        assert (m.geom(name).contype[0], m.geom(name).conaffinity[0]) == (2, 1), name
+
+
 def test_everything_is_named_and_found_by_name() -> None:
     with Workcell(box_spec(0.05, 0.04, 0.04, 0.2)) as cell:
         m = cell.model
