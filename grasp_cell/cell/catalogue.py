@@ -12,7 +12,7 @@ from functools import lru_cache
 import numpy as np
 import trimesh
 
-from grasp_cell.cell.sets import OBJECT_SETS
+from grasp_cell.sets import OBJECT_SETS
 from grasp_cell.cell.solids import ObjectSpec, Piece, freeze, hull, piece_volume, to_object_frame
 from grasp_cell.registry import Registry
 

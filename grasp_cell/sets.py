@@ -1,5 +1,6 @@
-"""The named object sets: names only, so that the experiment registry (and ``--help``) can read
-them without importing any mesh code."""
+"""The named object sets of the cell's built-in objects (:mod:`grasp_cell.cell.catalogue`): names
+only, so that the experiment registry (and ``--help``) reads them without importing the cell (which
+picks the OpenGL backend) or any mesh code."""
 
 from __future__ import annotations
 
