@@ -5,20 +5,14 @@ executors, objects, object sets, strategies): a mapping whose unknown names are 
 from __future__ import annotations
 
 from collections.abc import Iterable, Iterator, MutableMapping
-from typing import Generic, TypeVar
+from typing import Any, Generic, TypeVar
 
 from grasp_cell.errors import ConfigError
 
-__all__ = ["Registry", "UnknownName"]
+__all__ = ["Registry"]
 
 T = TypeVar("T")
-
-
-class UnknownName(ConfigError, KeyError):
-    """A name a registry does not hold (a KeyError too, so ``Mapping.get`` and ``in`` work)."""
-
-    def __str__(self) -> str:  # KeyError would quote the message
-        return str(self.args[0]) if self.args else ""
+_MISSING: Any = object()
 
 
 class Registry(MutableMapping[str, T], Generic[T]):
@@ -26,7 +20,9 @@ class Registry(MutableMapping[str, T], Generic[T]):
 
     ``what`` names an entry in the error (``"--policy"``, ``"object"``); ``hint`` is added to it
     (e.g. how to give something that is not registered). ``registry[name]`` of an unknown name
-    raises :class:`UnknownName`: ``"--policy 'nope': choose one of s1, s2, ..."``.
+    raises a :class:`~grasp_cell.errors.ConfigError` (exactly that type, so that it crosses a
+    Ray task as itself): ``"--policy 'nope': choose one of s1, s2, ..."``; ``get``, ``in`` and
+    ``setdefault`` behave as on a dict.
     """
 
     def __init__(self, what: str, entries: Iterable[tuple[str, T]] | dict[str, T] = (), *,
@@ -38,7 +34,22 @@ class Registry(MutableMapping[str, T], Generic[T]):
         try:
             return self._entries[name]
         except KeyError:
-            raise UnknownName(self.unknown(name)) from None
+            raise ConfigError(self.unknown(name)) from None
+
+    def get(self, name: str, default: Any = None) -> Any:
+        """The entry ``name``, or ``default``."""
+        return self._entries.get(name, default)
+
+    def setdefault(self, name: str, default: Any = None) -> Any:
+        """The entry ``name``; ``default`` is added first where there is none."""
+        return self._entries.setdefault(name, default)
+
+    def pop(self, name: str, default: Any = _MISSING) -> Any:
+        """Remove and return the entry ``name`` (``default`` where there is none, if given)."""
+        if default is _MISSING:
+            self[name]  # an unknown name lists the valid ones
+            return self._entries.pop(name)
+        return self._entries.pop(name, default)
 
     def unknown(self, name: object) -> str:
         """The error message for ``name``, which is not registered."""

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from grasp_cell.errors import ConfigError
-from grasp_cell.registry import Registry, UnknownName
+from grasp_cell.registry import Registry
 
 
 def test_unknown_name_lists_the_valid_ones() -> None:
@@ -14,8 +14,8 @@ def test_unknown_name_lists_the_valid_ones() -> None:
     with pytest.raises(ConfigError) as exc:
         r["blue"]
     assert str(exc.value) == "--colour 'blue': choose one of red, green, or give an RGB triple"
-    assert isinstance(exc.value, KeyError) and isinstance(exc.value, UnknownName)
-    assert r.get("blue") is None  # Mapping.get still works
+    assert type(exc.value) is ConfigError  # exactly: a Ray task re-raises it as itself
+    assert r.get("blue") is None and r.get("red") == 1 and r.setdefault("red", 9) == 1
 
 
 def test_entries_can_be_added_and_removed(monkeypatch) -> None:
@@ -23,7 +23,9 @@ def test_entries_can_be_added_and_removed(monkeypatch) -> None:
     r["b"] = 2
     assert r.names() == ("a", "b") and len(r) == 2
     del r["a"]
-    assert dict(r) == {"b": 2}
+    assert dict(r) == {"b": 2} and r.pop("z", 0) == 0
+    with pytest.raises(ConfigError, match="choose one of b"):
+        r.pop("z")
     monkeypatch.setitem(r, "c", 3)
     assert r["c"] == 3
 

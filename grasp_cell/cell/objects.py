@@ -25,7 +25,7 @@ from grasp_cell.cell import meshes
 from grasp_cell.cell.meshes import MESH_EXTENSIONS, cache_dir
 from grasp_cell.cell.solids import ObjectSpec, check_mass_scale, freeze
 from grasp_cell.config import ObjectsConfig
-from grasp_cell.registry import UnknownName
+from grasp_cell.errors import ConfigError
 
 __all__ = [
     "ObjectSpec",
@@ -81,7 +81,7 @@ def get_object(name_or_path: str | os.PathLike[str], *, mass: float | None = Non
     elif Path(key).suffix.lower() in MESH_EXTENSIONS or os.sep in key or Path(key).exists():
         spec = load_mesh(key, mass=mass, scale=scale, config=config)
     else:
-        raise UnknownName(REGISTRY.unknown(key))
+        raise ConfigError(REGISTRY.unknown(key))
     check_mass(spec)
     return spec
 
