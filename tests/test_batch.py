@@ -41,7 +41,7 @@ def test_missing_warp_is_one_line(monkeypatch):
 
 
 def test_engine_warp_refuses_workers_and_mechanical(tmp_path):
-    from grasp_cell.report.reproduce import run_experiment_command
+    from grasp_cell.cli.experiment import run_experiment_command
 
     with pytest.raises(ConfigError, match="--worlds, not --workers"):
         run_experiment_command("1", engine="warp", workers=2, out=tmp_path / "a", echo=lambda s: None)

@@ -5,6 +5,7 @@ local executor's bytes, also when a worker dies mid-unit and when a killed drive
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
 import shutil
 import signal
@@ -90,6 +91,28 @@ def test_cli_missing_ray(monkeypatch, capsys, tmp_path):
 # ---- with Ray ---------------------------------------------------------------------------------
 
 
+class DyingWorld:
+    """The mechanical model in a process that crashes (``os._exit``, as a killed worker does)
+    after its first trial, once per marker file: the first process to get there creates it."""
+
+    def __init__(self, marker: str) -> None:
+        self.world, self.marker, self.trials = MechanicalWorld(), marker, 0
+
+    def observe(self, object_name, rng):
+        return self.world.observe(object_name, rng)
+
+    def act(self, obs, proposal):
+        record = self.world.act(obs, proposal)
+        self.trials += 1
+        if self.trials == 1:
+            try:
+                open(self.marker, "x").close()
+            except FileExistsError:
+                return record
+            os._exit(1)  # a crash, not an exception: Ray sees the worker die and retries
+        return record
+
+
 @contextlib.contextmanager
 def foreign_ray_cluster(cpus: int = 1):
     """Another Ray instance on this machine (``ray start --head``) that ``RAY_ADDRESS`` points at,
@@ -147,24 +170,21 @@ def test_no_address_starts_a_private_instance_beside_a_foreign_one(tmp_path, cap
 @pytest.fixture(scope="module")
 def ray_instance(tmp_path_factory):
     """One private local Ray instance of 2 CPUs for the module, started while a foreign one (1 CPU)
-    runs on the machine and ``RAY_ADDRESS`` names it; its workers inherit the kill switch,
-    disarmed (the marker file exists) until a test removes the marker."""
+    runs on the machine and ``RAY_ADDRESS`` names it; its workers unpickle this module's
+    DyingWorld by value (they cannot import the tests)."""
     if ray is None:
         pytest.skip('Ray is not installed (pip install -e ".[ray]")')
-    from grasp_cell.experiments.ray_executor import KILL_ONCE_ENV
-
-    marker = tmp_path_factory.mktemp("kill") / "killed"
-    marker.touch()
     mp = pytest.MonkeyPatch()
     with foreign_ray_cluster(cpus=1) as foreign:
-        mp.setenv(KILL_ONCE_ENV, str(marker))
         mp.setenv("RAY_ADDRESS", foreign)
+        ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])
         ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)
         try:
             assert ray.cluster_resources()["CPU"] == 2  # ours, not the foreign 1-CPU cluster
-            yield marker
+            yield tmp_path_factory.mktemp("kill") / "killed"
         finally:
             ray.shutdown()
+            ray.cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
             mp.undo()
 
 
@@ -177,8 +197,7 @@ def test_ray_equals_local_bytes(tmp_path, local_tiny, ray_instance):
 
 @needs_ray
 def test_killed_worker_is_retried(tmp_path, local_tiny, ray_instance):
-    ray_instance.unlink()  # arm: the first worker to finish a trial dies
-    run(TINY, tmp_path, make_executor("ray", workers=2))
+    run(TINY, tmp_path, make_executor("ray", workers=2), world=functools.partial(DyingWorld, str(ray_instance)))
     assert ray_instance.exists(), "no worker was killed"
     same_bytes(local_tiny, tmp_path)
 
@@ -245,7 +264,7 @@ def test_user_error_in_a_task_is_one_line(tmp_path, ray_instance):
 def test_physics_study_on_ray_equals_local(tmp_path, ray_instance):
     from grasp_cell.cell.object_sets import refs_for_names
     from grasp_cell.config import PhysicsStudyConfig
-    from grasp_cell.study import physics
+    from grasp_cell.benchmarks import physics
 
     refs = refs_for_names(["o2", "soda_can"])
     cfg = PhysicsStudyConfig(grasps=2, table1_grasps=0, strategies=("s5",), chunk=1)

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from grasp_cell.errors import ConfigError
-from grasp_cell.experiments.runner import UnitJob, WorldFactory, close_world, run_unit
+from grasp_cell.experiments.units import UnitJob, WorldFactory, close_world, run_unit
 from grasp_cell.trial import GraspProposal, Observation, TrialRecord
 
 __all__ = ["LockstepExecutor"]
