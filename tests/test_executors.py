@@ -8,6 +8,7 @@ import contextlib
 import os
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import tempfile
@@ -117,6 +118,61 @@ def foreign_ray_cluster(cpus: int = 1):
         except subprocess.TimeoutExpired:
             os.killpg(proc.pid, signal.SIGKILL)
         shutil.rmtree(temp, ignore_errors=True)
+
+
+@needs_ray
+def test_address_with_nothing_there_is_one_line_before_ray_init(tmp_path, monkeypatch, capsys):
+    """Issue 20: ``--address 127.0.0.1:1`` made Ray retry the GCS for minutes; a TCP probe of the
+    head says in one line that nothing is there, before ray.init, and writes no folder."""
+    from grasp_cell.cli import main
+    from grasp_cell.experiments.ray_executor import probe_head
+
+    def no_init(*a, **k):
+        raise AssertionError("ray.init called")
+
+    monkeypatch.setattr(ray, "init", no_init)
+    with pytest.raises(ConfigError, match=r"^--address 127.0.0.1:1: no Ray cluster there: connection refused$"):
+        with make_executor("ray", address="127.0.0.1:1"):
+            pass
+    out = tmp_path / "run"
+    assert main(["experiment", "1", "--backend", "mechanical", "--executor", "ray", "--address", "127.0.0.1:1",
+                 "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no Ray cluster there" in err and not out.exists()
+    monkeypatch.setenv("RAY_ADDRESS", "127.0.0.1:1")  # auto finds that address: probed too
+    with pytest.raises(ConfigError, match=r"^--address auto: no Ray cluster there \(the head 127.0.0.1:1\)"):
+        probe_head("auto")
+    with pytest.raises(ConfigError, match="not 'auto' or HOST:PORT"):
+        probe_head("localhost")
+
+
+@needs_ray
+def test_ctrl_c_ends_a_hanging_ray_connect(tmp_path):
+    """Issue 20: while ray.init retries a GCS that never answers (a port that accepts but is not
+    Ray), SIGINT used to be ignored until kill -9; now it ends the process at once."""
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(8)
+    port = srv.getsockname()[1]
+    proc = subprocess.Popen([sys.executable, "-m", "grasp_cell", "experiment", "1", "--backend", "mechanical",
+                             "--executor", "ray", "--address", f"127.0.0.1:{port}", "--out", str(tmp_path / "run"),
+                             "--no-progress"], stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 180
+        lines = []
+        for line in proc.stderr:  # Ray logs this line when it starts to connect
+            lines.append(line)
+            if "Connecting to existing Ray cluster" in line or time.monotonic() > deadline:
+                break
+        assert any("Connecting to existing Ray cluster" in x for x in lines), lines
+        time.sleep(2)  # inside ray.init's retries
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=15) != 0
+        assert not (tmp_path / "run").exists()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        srv.close()
 
 
 @needs_ray

@@ -18,8 +18,13 @@ backend); a local instance's workers inherit the driver's environment (``PYTHONP
 from __future__ import annotations
 
 import atexit
+import contextlib
 import os
+import signal
+import socket
+import threading
 import uuid
+from collections.abc import Iterator
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -29,11 +34,66 @@ import ray
 from grasp_cell.errors import ConfigError, GraspCellError
 from grasp_cell.experiments.runner import UnitJob, WorldFactory, close_world, run_unit
 
-__all__ = ["KILL_ONCE_ENV", "RayExecutor"]
+__all__ = ["KILL_ONCE_ENV", "RayExecutor", "probe_head"]
 
 #: fault injection for the tests: a worker that finds this variable set to a path that does not
 #: exist yet creates it and dies (``os._exit``) after its unit's first trial, once per path
 KILL_ONCE_ENV = "GRASP_CELL_TEST_KILL_WORKER_ONCE"
+
+#: seconds to wait for a TCP answer from a cluster's head before saying nothing is there
+PROBE_TIMEOUT_S = 5.0
+
+
+def _head_address(address: str) -> str | None:
+    """The ``host:port`` that joining ``address`` would contact, where it can be known without Ray:
+    ``host:port`` itself (``ray://`` stripped), or for ``auto`` ``$RAY_ADDRESS`` or the address
+    the last ``ray start`` on this machine recorded; None when Ray must look for itself."""
+    if address == "auto":
+        address = os.environ.get("RAY_ADDRESS", "")
+        if not address or address == "auto":
+            recorded = Path(os.environ.get("RAY_TMPDIR", "/tmp")) / "ray" / "ray_current_cluster"
+            try:
+                address = recorded.read_text(encoding="utf-8").strip()
+            except OSError:
+                return None
+    address = address.removeprefix("ray://")
+    return address or None
+
+
+def probe_head(address: str, timeout: float = PROBE_TIMEOUT_S) -> None:
+    """Fail in seconds, with one line, when nothing answers at ``address``'s head: Ray itself
+    retries the GCS for minutes (and may not see Ctrl-C meanwhile)."""
+    target = _head_address(address)
+    if target is None:
+        return
+    host, sep, port = target.rpartition(":")
+    if not sep or not port.isdigit() or not host:
+        raise ConfigError(f"--address {address}: not 'auto' or HOST:PORT")
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout).close()
+    except OSError as exc:
+        why = "connection refused" if isinstance(exc, ConnectionRefusedError) else (
+            f"no answer in {timeout:g} s" if isinstance(exc, TimeoutError) else (exc.strerror or type(exc).__name__))
+        seen = "" if target == address else f" (the head {target})"
+        raise ConfigError(f"--address {address}: no Ray cluster there{seen}: {why}") from None
+
+
+@contextlib.contextmanager
+def _signals_kill() -> Iterator[None]:
+    """Ctrl-C and SIGTERM end the process while Ray connects: ``ray.init`` can block in C++ for
+    minutes retrying a GCS, where Python's handlers never run. Nothing is written before it
+    returns (the run's folder comes after). Handlers Ray installs meanwhile are kept."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    saved = {sig: signal.signal(sig, signal.SIG_DFL) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, handler in saved.items():
+            if signal.getsignal(sig) == signal.SIG_DFL:
+                signal.signal(sig, handler)
+
 
 #: the world a Ray worker process keeps between the units of one run (run token -> world)
 _WORLD: dict[str, Any] = {}
@@ -120,11 +180,14 @@ class RayExecutor:
         """Start or join Ray unless connected already; True when this call connected."""
         if ray.is_initialized():
             return False
+        if self.address:
+            probe_head(self.address)
         try:
             # No --address: a private local instance ("local"), never the cluster that
             # RAY_ADDRESS or the last `ray start` on this machine points at (Ray's default).
-            ray.init(address=self.address or "local", num_cpus=None if self.address else self.workers,
-                     include_dashboard=False, log_to_driver=False)
+            with _signals_kill():
+                ray.init(address=self.address or "local", num_cpus=None if self.address else self.workers,
+                         include_dashboard=False, log_to_driver=False)
         except (ConnectionError, TimeoutError) as exc:  # an address with no cluster behind it
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             raise ConfigError(f"--address {self.address}: cannot join a Ray cluster ({first})") from None
