@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import math
 
+import pytest
 
 from grasp_cell.cli import main
 from grasp_cell.config import ExperimentSizes, ReproduceConfig, StudyConfig
@@ -20,6 +21,29 @@ def test_differs_uses_the_ci_or_the_target():
     assert not K._claim("T", "gain", 20.0, [25.0, 30.0], target=True).differs
     nan = K._claim("T", "x", 1.0, [])
     assert nan.n == 0 and math.isnan(nan.mean) and not nan.differs
+
+
+def test_one_seed_has_no_interval_and_never_differs():
+    one = K._claim("T", "x", 20.0, [9.0])
+    short = K._claim("T", "gain", 20.0, [5.0], target=True)
+    assert one.n == 1 and one.ci == 0.0 and not one.differs and not short.differs
+    md = K.claims_markdown([one, short])
+    assert "±" not in md and md.count("– (one seed)") == 2 and "**yes**" not in md
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda d: d / "missing", "no such folder"),
+    (lambda d: (d / "file.txt").write_text("x") and d / "file.txt", "not a folder"),
+    (lambda d: d, "no experiment1/trials.csv or experiment2/trials.csv"),
+    (lambda d: (d / "trials.csv").write_text("seed_index\n") and d, "one experiment's folder"),
+])
+def test_claims_of_a_folder_it_cannot_use_is_one_line_and_writes_nothing(tmp_path, capsys, make, message):
+    target = make(tmp_path)
+    before = sorted(tmp_path.rglob("*"))
+    assert main(["claims", str(target)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err and str(target) in err
+    assert sorted(tmp_path.rglob("*")) == before  # nothing created
 
 
 def test_markdown_lists_reasons_only_for_differences():

@@ -83,6 +83,9 @@ def test_learning_parameter_changes_what_is_learned(tmp_path):
     res = S.run_sweep(TINY, sets, tmp_path, seeds=1, backend="mechanical", progress=False)
     low, high = res.rows
     assert low["examples"] > high["examples"]
+    # one seed: no interval can be estimated; "± 0" would read as certainty (issue 20)
+    md = (tmp_path / "sweep.md").read_text()
+    assert "±" not in md.split("| point |", 1)[1] and "no confidence interval" in md
 
 
 def test_a_grip_too_weak_for_an_object_is_refused_before_any_trial(tmp_path):

@@ -42,6 +42,12 @@ def ci95(values: Sequence[float]) -> tuple[float, float]:
                                   / math.sqrt(len(v)))
 
 
+def mean_ci_text(mean: float, half: float, n: int, nd: int = 1) -> str:
+    """``mean ± half`` for a 95 % CI over ``n`` seeds; the mean alone for one seed (no interval
+    can be estimated from one value, and ``± 0`` would read as certainty)."""
+    return f"{mean:.{nd}f} ± {half:.{nd}f}" if n >= 2 else f"{mean:.{nd}f}"
+
+
 def iteration_stats(rows: Sequence[dict[str, Any]], success_grade: float
                     ) -> dict[tuple[int, str, int], list[dict[str, float]]]:
     """Per unit, per iteration: average and minimal grade, success rate [%], examples."""

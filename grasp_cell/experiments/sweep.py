@@ -40,7 +40,7 @@ from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.executors import Executor, LocalExecutor
 from grasp_cell.experiments.results import read_trials
 from grasp_cell.experiments.runner import check_params, run_experiment
-from grasp_cell.experiments.summary import KIND_BASELINE, KIND_LEARN, ci95, iteration_stats
+from grasp_cell.experiments.summary import KIND_BASELINE, KIND_LEARN, ci95, iteration_stats, mean_ci_text
 from grasp_cell.experiments.worlds import world_factory
 from grasp_cell.progress import PartsProgress
 
@@ -283,7 +283,8 @@ def write_outputs(out: Path, points: list[dict[str, float]], rows: list[dict[str
     header = ["point", *names, "seed", *MEASURES]
     write_atomic(out / "sweep.csv", csv_text([header, *[[_fmt(r[h]) for h in header] for r in rows]]))
     lines = [f"# Sweep: {len(points)} grid points x {seeds} seed(s)", "",
-             "Mean ± 95% confidence half-width over seeds (Student t). Learned: the last five "
+             ("Mean ± 95% confidence half-width over seeds (Student t). " if seeds >= 2 else
+              "Mean of one seed: no confidence interval (run --seeds 2 or more for one). ") + "Learned: the last five "
              "iterations of each session; gain: learned minus the heuristic baseline; "
              "grades 0-100, success rates in %.", "",
              "| point | " + " | ".join(f"{n} [{PARAMETERS[n].unit}]" for n in names) + " | "
@@ -293,8 +294,8 @@ def write_outputs(out: Path, points: list[dict[str, float]], rows: list[dict[str
         pr = [r for r in rows if r["point"] == i]
         cells = []
         for m in MEASURES:
-            mean, half = ci95([r[m] for r in pr])
-            cells.append(f"{mean:.1f} ± {half:.1f}")
+            values = [r[m] for r in pr]
+            cells.append(mean_ci_text(*ci95(values), len(values)))
         lines.append(f"| {i} | " + " | ".join(f"{p[n]:g}" for n in names) + " | " + " | ".join(cells) + " |")
     write_atomic(out / "sweep.md", "\n".join(lines) + "\n")
     plot_sweep(out / "sweep.png", points, rows)

@@ -6,7 +6,7 @@ Table 4's first step and full model, Table 5's (a2, d9) pair and (a1, a2, d9) tr
 ``memories/seedK-session0.json``: Table 2's ranges, the stored examples, Table 3's rows).
 
 A claim *differs* when the paper's value lies outside our 95 % CI (a target such as "gain >= 20":
-when our mean misses it). Four differences get a diagnosis measured here, not argued:
+when our mean misses it); from one seed there is no interval and no claim differs. Four differences get a diagnosis measured here, not argued:
 
 * Table 4's first R^2 - the same a2 explained by its 10-degree bins' mean grade (a step, like
   Appendix A's friction cone) against the cubic polynomial terms the regression may use;
@@ -30,6 +30,7 @@ import numpy as np
 
 from grasp_cell._io import write_atomic
 from grasp_cell.config import LearningConfig, StudyConfig
+from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.results import read_trials
 from grasp_cell.experiments.summary import KIND_BASELINE, KIND_LEARN, PAPER_TABLE2, ci95
 from grasp_cell.grasping import features as feat
@@ -66,7 +67,8 @@ class Claim:
 
     @property
     def differs(self) -> bool:
-        if not math.isfinite(self.mean):
+        """Outside our CI (or short of a target); never from fewer than 2 seeds (no interval)."""
+        if not math.isfinite(self.mean) or self.n < 2:
             return False
         if self.target:
             return self.mean < self.paper
@@ -350,16 +352,19 @@ def claims_markdown(claims: list[Claim]) -> str:
     """The claims as a table, then each measured reason for a difference."""
     lines = ["| where | claim | paper | ours (95 % CI) | seeds | differs |", "|---|---|---|---|---|---|"]
     for c in claims:
-        ours = "–" if not math.isfinite(c.mean) else f"{c.mean:.3g} ± {c.ci:.2g}"
+        if not math.isfinite(c.mean):
+            ours = "–"
+        else:
+            ours = f"{c.mean:.3g} ± {c.ci:.2g}" if c.n >= 2 else f"{c.mean:.3g} (no CI)"
         paper = f"≥ {c.paper:g}" if c.target else f"{c.paper:g}"
-        lines.append(
-            f"| {c.where} | {c.what} | {paper} | {ours} | {c.n} | {'**yes**' if c.differs else 'no'} |"
-        )
+        verdict = "**yes**" if c.differs else ("no" if c.n >= 2 else "– (one seed)")
+        lines.append(f"| {c.where} | {c.what} | {paper} | {ours} | {c.n} | {verdict} |")
     why = [c for c in claims if c.reason]
     if why:
         lines += ["", "Measured diagnoses (given whether or not the claim differs at these seeds):", ""]
         lines += [
-            f"- **{c.where}, {c.what}** ({'differs' if c.differs else 'within our CI'}): {c.reason}"
+            f"- **{c.where}, {c.what}** ({'differs' if c.differs else 'within our CI' if c.n >= 2 else 'one seed: no CI'}): "
+            f"{c.reason}"
             for c in why
         ]
     rest = [c for c in claims if c.differs and not c.reason]
@@ -373,11 +378,29 @@ def claims_markdown(claims: list[Claim]) -> str:
     return "\n".join(lines)
 
 
+def check_claims_folder(folder: Path) -> None:
+    """Refuse, in one line, a folder ``write_claims`` cannot use; nothing is created."""
+    if not folder.exists():
+        raise ConfigError(f"{folder}: no such folder (give a grasp-cell reproduce output folder)")
+    if not folder.is_dir():
+        raise ConfigError(f"{folder}: not a folder (give a grasp-cell reproduce output folder)")
+    if any((folder / f"experiment{k}" / "trials.csv").is_file() for k in ("1", "2")):
+        return
+    if (folder / "trials.csv").is_file():
+        raise ConfigError(f"{folder}: one experiment's folder; give the folder that holds experiment1/ "
+                          "and experiment2/ (a grasp-cell reproduce output folder)")
+    raise ConfigError(f"{folder}: no experiment1/trials.csv or experiment2/trials.csv "
+                      "(not a grasp-cell reproduce output folder)")
+
+
 def write_claims(
     folder: str | Path, *, study_seeds: int | None = None, study_config: StudyConfig | None = None
 ) -> str:
-    """claims.md and claims.json for a reproduce folder; returns the Markdown."""
+    """claims.md and claims.json for a reproduce folder; returns the Markdown. A folder that holds
+    no experiment run (missing, a file, empty, a bare experiment folder) is a one-line
+    :class:`ConfigError`, before anything is written."""
     folder = Path(folder)
+    check_claims_folder(folder)
     state_file = folder / "reproduce.json"
     # a folder of experiment runs (experiment1/, experiment2/) without reproduce.json works too
     params = json.loads(state_file.read_text(encoding="utf-8"))["params"] if state_file.exists() else {}

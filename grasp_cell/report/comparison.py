@@ -36,7 +36,7 @@ from grasp_cell.config import ExperimentConfig, LearningConfig
 from grasp_cell.experiments.executors import Executor
 from grasp_cell.experiments.results import read_trials
 from grasp_cell.experiments.runner import WorldFactory, run_experiment
-from grasp_cell.experiments.summary import KIND_LEARN, ci95
+from grasp_cell.experiments.summary import KIND_LEARN, ci95, mean_ci_text
 
 __all__ = [
     "ABLATION",
@@ -261,7 +261,7 @@ def comparison_markdown(result: dict[str, Any]) -> str:
     """The comparison's table and tests as Markdown."""
 
     def cell(s: dict[str, float], nd: int = 1) -> str:
-        return f"{s['mean']:.{nd}f} ± {s['ci95']:.{nd}f}"
+        return mean_ci_text(s["mean"], s["ci95"], result["seeds"], nd)
 
     lines = [
         f"**{result['title']}** ({result['backend'] or 'world'} backend, {result['seeds']} seed(s), "
