@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 import numpy as np
 
 from grasp_cell.config import SafetyConfig, StrategyConfig
+from grasp_cell.errors import ConfigError
 from grasp_cell.grasping import features, safety, strategies
 
 if TYPE_CHECKING:
@@ -241,10 +242,39 @@ class TrialResult:
 
 
 def ask_policy(policy: Policy, obs: Observation, rng: np.random.Generator) -> GraspProposal:
-    """The policy's proposal on ``obs``; where vision saw nothing there is nothing to ask."""
+    """The policy's proposal on ``obs``, checked (:func:`check_proposal`); where vision saw
+    nothing there is nothing to ask."""
     if obs.silhouette is None:
         return GraspProposal(path="none", reason=obs.failure)
-    return policy.propose(obs, rng)
+    return check_proposal(policy, policy.propose(obs, rng), len(obs.silhouette.boundary))
+
+
+def _policy_name(policy: Any) -> str:
+    return getattr(policy, "name", "") or type(policy).__name__
+
+
+def check_proposal(policy: Any, proposal: Any, n_boundary: int) -> GraspProposal:
+    """``proposal`` if it is a :class:`GraspProposal` whose ``p1``/``p2`` are both None or both
+    indices into the boundary's ``n_boundary`` points; otherwise a one-line :class:`ConfigError`
+    naming the policy and the value (a NaN, a float, a negative index that Python would wrap
+    to a real pixel, an index past the end)."""
+    name = _policy_name(policy)
+    if not isinstance(proposal, GraspProposal):
+        raise ConfigError(f"policy {name!r}: propose() returned {proposal!r}, not a GraspProposal")
+    if (proposal.p1 is None) != (proposal.p2 is None):
+        raise ConfigError(f"policy {name!r}: p1 = {proposal.p1!r} and p2 = {proposal.p2!r}: give both "
+                          "boundary indices or neither (with a reason)")
+    for key in ("p1", "p2"):
+        value = getattr(proposal, key)
+        if value is None:
+            continue
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+            raise ConfigError(f"policy {name!r}: {key} = {value!r} is not an integer index into the "
+                              f"object's boundary (0..{n_boundary - 1})")
+        if not 0 <= int(value) < n_boundary:
+            raise ConfigError(f"policy {name!r}: {key} = {int(value)} is outside the object's boundary "
+                              f"(0..{n_boundary - 1})")
+    return proposal
 
 
 def run_trial(world: World, object_name: str, policy: Policy, rng: np.random.Generator,

@@ -209,6 +209,21 @@ def test_options_and_constructor_errors(env):
         GraspCellEnv(objects="nosuch")
 
 
+@pytest.mark.parametrize("kwargs, message", [
+    ({"success_grade": -5}, r"success_grade=-5: must be a grade in \(0, 100\]"),
+    ({"success_grade": float("nan")}, r"success_grade=nan"),
+    ({"success_grade": 500}, r"success_grade=500"),
+    ({"success_grade": "80"}, r"success_grade='80'"),
+    ({"objects": 42}, r"objects=42: give an object set's name, a TOML file or a list of object names"),
+    ({"objects": ["o2", 7]}, r"objects: 7 is not an object name"),
+])
+def test_bad_constructor_values_are_one_line_errors(kwargs, message):
+    """Issue 20: these were accepted (success_grade) or a bare TypeError (objects=42)."""
+    with pytest.raises(ConfigError, match=r"^GraspCellEnv " + message):
+        GraspCellEnv(**{"objects": ["o2"], **kwargs})
+    assert GraspCellEnv(objects=["o2"], success_grade=100).success_grade == 100.0
+
+
 def test_render_is_the_overview_frame():
     e = GraspCellEnv(objects=["o2"], render_mode="rgb_array")
     try:

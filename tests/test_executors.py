@@ -196,7 +196,7 @@ def test_no_address_starts_a_private_instance_beside_a_foreign_one(tmp_path, cap
                 "--baseline-iterations", "2", "--seeds", "2", "--no-progress"]
         assert main([*args, "--out", str(tmp_path / "local")]) == 0
         assert main([*args, "--executor", "ray", "--workers", "2", "--out", str(tmp_path / "ray")]) == 0
-        assert "(2 worker(s))" in capsys.readouterr().out
+        assert "(Ray, a local instance: 2 CPU(s))" in capsys.readouterr().out
     same_bytes(tmp_path / "local", tmp_path / "ray", ("trials.csv", "summary.json"))
 
 

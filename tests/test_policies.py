@@ -133,9 +133,63 @@ def test_import_path_policy_runs_in_experiment(my_policy_module, tmp_path, capsy
     learn = [r for r in rows[1:] if ",learn," in r]
     assert learn and all(",widest," in r for r in learn)
     assert not (tmp_path / "x" / "memory.json").exists()  # no memory: nothing to save
+    summary = capsys.readouterr().out.strip().splitlines()[-1]
+    assert "wrote " in summary and "memory.json" not in summary and "table2.md" not in summary  # issue 20
     assert main(["experiment", "1", "--backend", "mechanical", "--policy", "nope", "--out",
                  str(tmp_path / "y"), "--no-progress"]) == 2
     assert "policy 'nope'" in capsys.readouterr().err and not (tmp_path / "y").exists()
+
+
+class _Bad(GraspPolicy):
+    """Proposes what it is given, whatever the object."""
+
+    name = "bad"
+
+    def __init__(self, p1, p2, none=False):
+        self.p1, self.p2, self.none = p1, p2, none
+
+    def propose(self, obs, rng):
+        return None if self.none else GraspProposal(path=self.name, f1=0.0, f2=0.0, p1=self.p1, p2=self.p2)
+
+
+@pytest.mark.parametrize("p1, p2, none, message", [
+    (float("nan"), 3, False, r"p1 = nan is not an integer index into the object's boundary \(0\.\.\d+\)"),
+    (2.0, 3, False, r"p1 = 2.0 is not an integer index"),
+    (1, 10**9, False, r"p2 = 1000000000 is outside the object's boundary \(0\.\.\d+\)"),
+    (-1, 3, False, r"p1 = -1 is outside the object's boundary"),  # Python would wrap it to a real pixel
+    (np.int64(-5), 3, False, r"p1 = -5 is outside"),
+    (True, 3, False, r"p1 = True is not an integer index"),
+    (4, None, False, r"p1 = 4 and p2 = None: give both"),
+    (None, None, True, r"propose\(\) returned None, not a GraspProposal"),
+])
+def test_a_bad_proposal_is_one_line_naming_the_policy_and_value(p1, p2, none, message):
+    with pytest.raises(ConfigError, match=r"^policy 'bad': " + message) as info:
+        run_trial(MechanicalWorld(), "cone03", _Bad(p1, p2, none), np.random.default_rng(0))
+    assert "\n" not in str(info.value)
+    # a good proposal of the same policy still runs, with any integer type
+    res = run_trial(MechanicalWorld(), "cone03", _Bad(np.int64(0), 5), np.random.default_rng(0))
+    assert res.proposal.p1 == 0
+
+
+def test_a_bad_policy_in_the_cli_is_one_line(tmp_path, monkeypatch, capsys):
+    (tmp_path / "badpol.py").write_text(textwrap.dedent('''
+        from grasp_cell.grasping.policies import GraspPolicy
+        from grasp_cell.trial import GraspProposal
+
+        class NanPolicy(GraspPolicy):
+            name = "nanpol"
+
+            def propose(self, obs, rng):
+                return GraspProposal(path=self.name, p1=float("nan"), p2=1)
+    '''))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    try:
+        code = main(["experiment", "1", "--backend", "mechanical", "--iterations", "2", "--baseline-iterations", "1",
+                     "--policy", "badpol:NanPolicy", "--out", str(tmp_path / "x"), "--no-progress"])
+    finally:
+        sys.modules.pop("badpol", None)
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "policy 'nanpol': p1 = nan" in err, err
 
 
 # ---- experiments as data -------------------------------------------------------------------------

@@ -66,6 +66,8 @@ def check_output_dir(path: str | os.PathLike[str], option: str = "--out") -> Pat
     The command creates it (``mkdir(parents=True)``) when it writes, so a run that fails on its
     inputs leaves no empty folder behind. Raises ConfigError naming ``option``.
     """
+    if not str(path).strip():  # Path("") is the current folder: never write there by accident
+        raise ConfigError(f"{option} '': give a folder name (. for the current folder)")
     p = Path(path)
     if p.exists():
         if not p.is_dir():
@@ -83,6 +85,8 @@ def check_output_file(path: str | os.PathLike[str], option: str,
     ``suffixes`` (lower case, with the dot) are the file types the command writes. Its folder is
     created when the file is written (:func:`make_parent`). Raises ConfigError naming ``option``.
     """
+    if not str(path).strip():
+        raise ConfigError(f"{option} '': give a file name")
     p = Path(path)
     if suffixes is not None and p.suffix.lower() not in suffixes:
         raise ConfigError(f"{option} {p}: give a file name ending in {' or '.join(suffixes)}")

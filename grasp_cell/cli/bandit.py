@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from grasp_cell.cli._args import positive, seed_arg
+from grasp_cell.cli._args import check_output_dir, positive, seed_arg
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -38,6 +38,7 @@ def run_from_args(args: argparse.Namespace) -> int:
     from grasp_cell.errors import ConfigError  # noqa: PLC0415
     from grasp_cell.report.reproduce import single_threaded_workers  # noqa: PLC0415
 
+    check_output_dir(args.out)
     objects = None if args.objects is None else load_object_set(args.objects)
     indices = None
     if args.object_indices is not None:

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import argparse
 
-from grasp_cell.cli._args import positive, seed_arg
+from grasp_cell.cli._args import check_output_dir, positive, seed_arg
 from grasp_cell.cli._executor import add_executor_arguments
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.registry import EXPERIMENTS, WORLDS
@@ -25,13 +25,19 @@ def cmd_compare(args: argparse.Namespace) -> int:
         policies = tuple(p.strip() for p in args.policies.split(",") if p.strip())
         if len(policies) < 2:
             raise ConfigError(f"--policies {args.policies!r}: name at least two, comma-separated")
+        twice = sorted({p for p in policies if policies.count(p) > 1})
+        if twice:
+            raise ConfigError(f"--policies {args.policies!r}: {', '.join(map(repr, twice))} given twice "
+                              "(each policy is compared once)")
     cfg = experiment_config(
         args.number,
         args.backend,
         sessions=args.sessions,
         iterations=None if args.iterations is None else parse_iterations(args.iterations),
     )
-    out = args.out or f"out/compare{args.number}{'-ablation' if args.ablation else ''}-{args.backend}"
+    if args.out is None:
+        args.out = f"out/compare{args.number}{'-ablation' if args.ablation else ''}-{args.backend}"
+    out = str(check_output_dir(args.out))
     executor = make_executor(args.executor, workers=args.workers, address=args.address)
     with single_threaded_workers(args.workers), executor:  # one Ray connection for every policy
         res = comparison.compare_policies(

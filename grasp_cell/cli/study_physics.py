@@ -56,7 +56,8 @@ def cmd_predictors(args: argparse.Namespace) -> int:
         raise ConfigError(f"--grasps {grasps}: no such file")
     if args.memory is not None and not Path(args.memory).is_file():
         raise ConfigError(f"--memory {args.memory}: no such file")
-    args.out = args.out or str(grasps.parent / "predictors")
+    if args.out is None:
+        args.out = str(grasps.parent / "predictors")
     out = _out(args)
     cfg = replace(QualityConfig(), bootstrap=args.bootstrap)
     predictors.run_predictors(grasps, out, args.memory, cfg)

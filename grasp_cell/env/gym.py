@@ -70,6 +70,12 @@ def _object_refs(objects: str | os.PathLike[str] | Sequence[str | ObjectRef]) ->
     """An object set by name or TOML file, or a sequence of registry names / ObjectRefs."""
     if isinstance(objects, (str, os.PathLike)):
         return load_object_set(objects)
+    if not isinstance(objects, (Sequence, set, frozenset)) or isinstance(objects, bytes):
+        raise ConfigError(f"GraspCellEnv objects={objects!r}: give an object set's name, a TOML file or a "
+                          "list of object names")
+    bad = [o for o in objects if not isinstance(o, (str, os.PathLike, ObjectRef))]
+    if bad:
+        raise ConfigError(f"GraspCellEnv objects: {bad[0]!r} is not an object name, a mesh path or an ObjectRef")
     refs = tuple(o if isinstance(o, ObjectRef) else ObjectRef(str(o), str(o)) for o in objects)
     if not refs:
         raise ConfigError("GraspCellEnv objects: give at least one object")
@@ -111,6 +117,9 @@ class GraspCellEnv(gymnasium.Env):
                 raise ConfigError(f"GraspCellEnv {field}={value!r}: choose one of {', '.join(map(str, valid))}")
         if isinstance(attempts, bool) or not isinstance(attempts, (int, np.integer)) or attempts < 1:
             raise ConfigError(f"GraspCellEnv attempts={attempts!r}: must be an integer >= 1")
+        if (isinstance(success_grade, bool) or not isinstance(success_grade, (int, float, np.number))
+                or not 0.0 < float(success_grade) <= 100.0):  # NaN fails the comparison too
+            raise ConfigError(f"GraspCellEnv success_grade={success_grade!r}: must be a grade in (0, 100]")
         self.refs = _object_refs(objects)
         self.object_names = tuple(r.name for r in self.refs)
         self.action_mode, self.observation_mode = action, observation

@@ -52,6 +52,10 @@ class Executor(Protocol):
         """Hold the executor's resources (a Ray connection) over several runs."""
         ...
 
+    def describe(self) -> str:
+        """Where the units ran, for a summary line: ``2 worker(s)``, ``Ray: 2 CPU(s)``."""
+        ...
+
     def __exit__(self, *exc: object) -> None:
         """Release what :meth:`__enter__` took."""
         ...
@@ -96,6 +100,10 @@ class LocalExecutor:
     def __enter__(self) -> LocalExecutor:
         """Nothing to hold: each run starts its own pool."""
         return self
+
+    def describe(self) -> str:
+        """``N worker(s)``."""
+        return f"{self.workers} worker(s)"
 
     def __exit__(self, *exc: object) -> None:
         """Nothing to release."""

@@ -165,6 +165,7 @@ class RayExecutor:
     def __init__(self, workers: int = 1, address: str | None = None, max_retries: int = 3) -> None:
         self.workers, self.address, self.max_retries = workers, address, max_retries
         self._started = False
+        self.cpus: float | None = None  # the instance's CPUs, read when connected
 
     def __enter__(self) -> RayExecutor:
         """Connect once for several runs (a sweep's grid points); :meth:`__exit__` disconnects."""
@@ -191,7 +192,16 @@ class RayExecutor:
         except (ConnectionError, TimeoutError) as exc:  # an address with no cluster behind it
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             raise ConfigError(f"--address {self.address}: cannot join a Ray cluster ({first})") from None
+        self.cpus = float(ray.cluster_resources().get("CPU", 0.0))
         return True
+
+    def describe(self) -> str:
+        """``Ray: N CPU(s)`` (the instance's CPUs as last seen, else the ``workers`` asked for)."""
+        if self.cpus is None and ray.is_initialized():
+            self.cpus = float(ray.cluster_resources().get("CPU", 0.0))
+        cpus = self.workers if self.cpus is None else self.cpus
+        where = f" at {self.address}" if self.address else ", a local instance"
+        return f"Ray{where}: {cpus:g} CPU(s)"
 
     def run(self, jobs: list[UnitJob], factory: WorldFactory, take: Callable[[dict[str, Any]], None],
             expected: Callable[[], bool]) -> dict[tuple[int, str, int], Any]:

@@ -397,6 +397,10 @@ def _experiment_part(out: Path, key: str, cfg: ExperimentConfig, factory: WorldF
         parts.reused(name)
 
 
+#: the files of an experiment's folder the summary line names, when written
+RUN_FILES = ("trials.csv", "summary.json", "memory.json", "table2.md", "grades.png", "success_examples.png")
+
+
 def run_experiment_command(
     number: str,
     *,
@@ -442,9 +446,11 @@ def run_experiment_command(
     echo(experiment_table(res.summary))
     met = targets_met(res.summary)
     echo("targets: " + ", ".join(f"{k}: {'yes' if v else 'NO'}" for k, v in met.items()))
+    # only the files this run has: a policy without a memory writes no memory.json nor table2.md
+    written = [f for f in RUN_FILES if (Path(out) / f).exists()]
     echo(f"{res.trials} trial(s) run now, {res.summary['trials']} in all, in {wall:.1f} s "
-         f"({workers} worker(s)); wrote {Path(out) / 'trials.csv'}, summary.json, memory.json, "
-         "table2.md, grades.png, success_examples.png")
+         f"({units_executor.describe()}); wrote {Path(out) / written[0]}"
+         + "".join(f", {f}" for f in written[1:]))
     return res
 
 
