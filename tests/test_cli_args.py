@@ -44,3 +44,54 @@ def test_one_line_parser(capsys: pytest.CaptureFixture[str]) -> None:
     assert exc.value.code == 2
     assert capsys.readouterr().err == ("grasp-cell demo: error: argument --n: invalid int value: 'x' "
                                        "(see grasp-cell demo --help)\n")
+
+
+def test_an_empty_out_is_refused(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                 capsys: pytest.CaptureFixture[str]) -> None:
+    """Issue 20: ``--out ""`` is Path("."): the command wrote into the current folder."""
+    from grasp_cell.cli import main
+
+    with pytest.raises(ConfigError, match=r"^--out '': give a folder name"):
+        check_output_dir("")
+    with pytest.raises(ConfigError, match=r"^--video '': give a file name"):
+        check_output_file("", "--video")
+    monkeypatch.chdir(tmp_path)
+    for args in (["experiment", "1", "--backend", "mechanical"], ["compare", "1"], ["bandit"],
+                 ["study", "strategies"], ["sweep", "--set", "learning.store_grade=90"]):
+        assert main([*args, "--out", ""]) == 2, args
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "--out '': give a folder name" in err, (args, err)
+    assert list(tmp_path.iterdir()) == []
+
+
+#: commands that fail on their input after --out was checked: (name, arguments with {o} for --out)
+FAILING_AFTER_OUT = [
+    ("experiment objects", ["experiment", "2", "--objects", "{t}/bad.toml", "--out", "{o}"]),
+    ("experiment baseline policy", ["experiment", "1", "--backend", "mechanical", "--baseline-policy", "nope",
+                                    "--out", "{o}"]),
+    ("sweep range", ["sweep", "--set", "gripper.force=100", "--out", "{o}"]),
+    ("compare unknown second policy", ["compare", "1", "--policies", "learner,nope", "--seeds", "2",
+                                       "--iterations", "2", "--out", "{o}"]),
+    ("compare policy twice", ["compare", "1", "--policies", "learner,learner", "--out", "{o}"]),
+    ("bandit objects", ["bandit", "--objects", "nope", "--out", "{o}"]),
+    ("study physics objects", ["study", "physics", "--objects", "nope", "--out", "{o}"]),
+    ("study predictors", ["study", "predictors", "--grasps", "{t}/missing.csv", "--out", "{o}"]),
+    ("study compare", ["study", "compare", "--memory", "{t}/missing.json", "--out", "{o}"]),
+    ("trial video", ["trial", "--object", "nope", "--video", "{o}/v.mp4"]),
+    ("render", ["render", "--object", "nope", "--out", "{o}/a.png"]),
+]
+
+
+@pytest.mark.parametrize(("name", "args"), FAILING_AFTER_OUT, ids=[c[0] for c in FAILING_AFTER_OUT])
+def test_an_error_leaves_no_out_folder(tmp_path: Path, capsys: pytest.CaptureFixture[str], name: str,
+                                       args: list[str]) -> None:
+    """Issue 20: a command refused on its input leaves no (empty) --out folder behind, and runs
+    nothing first (compare ran every policy before an unknown one)."""
+    from grasp_cell.cli import main
+
+    (tmp_path / "bad.toml").write_text('[[objects]]\nname = "nope"\n')
+    out = tmp_path / "out"
+    assert main([a.format(o=out, t=tmp_path) for a in args]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1, err
+    assert not out.exists(), sorted(p.name for p in out.rglob("*"))

@@ -174,6 +174,27 @@ def test_bad_paths_are_one_line_errors(tmp_path: Path) -> None:
         objects.get_object("teacup")
 
 
+def test_unknown_names_and_folders_say_so(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                          capsys: pytest.CaptureFixture[str]) -> None:
+    """Issue 20: ``trial --object nope`` (with a folder 'nope' here) said "unsupported mesh
+    extension ''" and a folder as mesh "not found": say what it is, with close names."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "nope").mkdir()
+    (tmp_path / "box.stl").mkdir()
+    with pytest.raises(ConfigError, match=r"^unknown object 'nope': not a mesh path"):
+        objects.get_object("nope")
+    with pytest.raises(ConfigError, match=r"^unknown object 'hamer': did you mean 'hammer'\? "):
+        objects.get_object("hamer")
+    with pytest.raises(ConfigError, match=r"did you mean 'o\d' or 'o\d' or 'o\d'\? "):
+        objects.get_object("o9")
+    for folder in (tmp_path / "nope", tmp_path / "box.stl"):
+        with pytest.raises(MeshError, match=r"a folder, not a mesh file"):
+            objects.get_object(str(folder))
+    assert cli_main(["trial", "--object", "nope"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "unknown object 'nope'" in err and "extension" not in err
+
+
 def test_too_large_for_gripper_or_work_area(tmp_path: Path, cfg: ObjectsConfig) -> None:
     path = tmp_path / "plate.stl"
     trimesh.creation.box((0.2, 0.2, 0.01)).export(path)

@@ -122,6 +122,8 @@ def load_mesh(path: str | os.PathLike[str], *, mass: float | None = None, scale:
     scale = 1.0 if scale is None else float(scale)
     p = Path(path)
     ext = p.suffix.lower()
+    if p.is_dir():
+        raise MeshError(f"{p}: a folder, not a mesh file (give an .stl, .obj or .ply file)")
     if ext not in MESH_EXTENSIONS:
         raise MeshError(f"{p}: unsupported mesh extension {p.suffix!r} (expected one of {', '.join(MESH_EXTENSIONS)})")
     try:

@@ -74,13 +74,14 @@ def _entry(raw: Any, index: int, base: Path, source: str) -> ObjectRef:
     mass, scale = _number(raw, "mass", where), _number(raw, "scale", where)
     if mesh is not None:
         path = Path(mesh) if Path(mesh).is_absolute() else base / mesh
+        if path.is_dir():
+            raise ConfigError(f"{where}: mesh = {mesh!r} is a folder ({path}), not a mesh file")
         if not path.is_file():
             raise ConfigError(f"{where}: mesh file {path} not found")
         src, label = str(path), name or path.stem
     else:
         if name not in objects.object_names():
-            raise ConfigError(f"{where}: unknown object {name!r} (known: {', '.join(objects.object_names())}; "
-                              "or give mesh = \"file.stl\")")
+            raise ConfigError(f"{where}: {objects.unknown_object_message(name)} (or give mesh = \"file.stl\")")
         src, label = name, name
     try:
         objects.get_object(src, mass=mass, scale=scale)

@@ -15,6 +15,7 @@ for their sizes, masses and how each rests.
 
 from __future__ import annotations
 
+import difflib
 import os
 from dataclasses import replace
 from pathlib import Path
@@ -41,7 +42,16 @@ __all__ = [
     "narrowest_grasp",
     "summary",
     "cache_dir",
+    "unknown_object_message",
 ]
+
+
+def unknown_object_message(name: str) -> str:
+    """``unknown object 'nope'``, the close registry names first (difflib), then all of them."""
+    close = difflib.get_close_matches(name, list(REGISTRY), n=3, cutoff=0.5)
+    hint = f"did you mean {' or '.join(map(repr, close))}? " if close else ""
+    return (f"unknown object {name!r}: {hint}not a mesh path (.stl/.obj/.ply) nor one of "
+            f"{', '.join(REGISTRY)}")
 
 
 def _scaled(spec: ObjectSpec, scale: float) -> ObjectSpec:
@@ -67,10 +77,10 @@ def get_object(name_or_path: str | os.PathLike[str], *, mass: float | None = Non
             spec = _scaled(spec, float(scale))
             check_fits(spec, config, key)
         spec = spec if mass is None else replace(spec, mass=float(mass))
-    elif Path(key).suffix.lower() in MESH_EXTENSIONS or os.sep in key or Path(key).exists():
+    elif Path(key).suffix.lower() in MESH_EXTENSIONS or os.sep in key:
         spec = load_mesh(key, mass=mass, scale=scale, config=config)
-    else:
-        raise ConfigError(f"unknown object {key!r}: not a mesh path (.stl/.obj/.ply) nor one of {', '.join(REGISTRY)}")
+    else:  # a bare word is a name, even where a file or folder of that name happens to exist
+        raise ConfigError(unknown_object_message(key))
     check_mass(spec)
     return spec
 

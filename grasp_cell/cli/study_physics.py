@@ -32,10 +32,11 @@ def cmd_physics(args: argparse.Namespace) -> int:
                   strategies=args.strategies, seeds=args.seeds, seed=args.seed)
     if "s5" not in cfg.strategies:
         raise ConfigError("--strategies: s5 is needed (Tables 4 and 5 use its grasps)")
+    objects = load_object_set(args.objects)  # checked before --out is created
+    executor = make_executor(args.executor, workers=args.workers, address=args.address)
     out = _out(args)
     t0 = time.perf_counter()
-    executor = make_executor(args.executor, workers=args.workers, address=args.address)
-    run = physics.run_physics(load_object_set(args.objects), out, cfg, workers=args.workers,
+    run = physics.run_physics(objects, out, cfg, workers=args.workers,
                               progress=not args.no_progress, executor=executor)
     graded = time.perf_counter() - t0
     rows = physics.read_grasps(run.grasps_csv)

@@ -34,7 +34,7 @@ from grasp_cell.trial import GraspProposal, Observation, TrialRecord
 
 __all__ = [
     "DESIGNED", "POLICIES", "ExplicitParams", "ExplicitPoints", "GraspPolicy", "PaperLearner",
-    "StrategyPolicy", "make_policy", "outcome_values", "policy_names",
+    "StrategyPolicy", "make_policy", "outcome_values", "policy_factory", "policy_names",
 ]
 
 
@@ -199,6 +199,17 @@ def _import_policy(spec: str) -> Callable[..., GraspPolicy]:
     return target
 
 
+def policy_factory(name: str) -> Callable[..., Any]:
+    """The class (or factory) of the policy ``name`` (registry name or ``module:Class``), without
+    making one: a cheap check of a name before a run. Unknown names are a ConfigError."""
+    if ":" in name:
+        return _import_policy(name)
+    if name in POLICIES:
+        return POLICIES[name]
+    raise ConfigError(f"policy {name!r}: choose one of {', '.join(POLICIES)}, or give a class "
+                      "by import path (module:Class)")
+
+
 def make_policy(name: str, *, learning_config: LearningConfig | None = None, **params: Any
                 ) -> GraspPolicy:
     """A fresh policy by registry name or import path (``"pkg.module:Class"``).
@@ -207,15 +218,9 @@ def make_policy(name: str, *, learning_config: LearningConfig | None = None, **p
     "points"); ``learning_config`` to the paper's learners. Unknown names are a ConfigError that
     lists the valid ones.
     """
-    if ":" in name:
-        factory = _import_policy(name)
-    elif name in POLICIES:
-        factory = POLICIES[name]
-        if name in _LEARNERS and learning_config is not None:
-            params = {**params, "config": learning_config}
-    else:
-        raise ConfigError(f"policy {name!r}: choose one of {', '.join(POLICIES)}, or give a class "
-                          "by import path (module:Class)")
+    factory = policy_factory(name)
+    if name in _LEARNERS and learning_config is not None:
+        params = {**params, "config": learning_config}
     try:
         policy = factory(**params)
     except TypeError as exc:

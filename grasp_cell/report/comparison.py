@@ -37,6 +37,8 @@ from grasp_cell.experiments.executors import Executor
 from grasp_cell.experiments.results import read_trials
 from grasp_cell.experiments.runner import WorldFactory, run_experiment
 from grasp_cell.experiments.summary import KIND_LEARN, ci95, mean_ci_text
+from grasp_cell.errors import ConfigError
+from grasp_cell.grasping.policies import policy_factory
 
 __all__ = [
     "ABLATION",
@@ -156,7 +158,13 @@ def run_policies(
     executor: Executor | None = None,
 ) -> tuple[dict[str, list[dict[str, Any]]], int]:
     """Run (or resume) each policy's learning sessions into ``out/<policy>/``: the rows by
-    policy and the number of trials run now."""
+    policy and the number of trials run now. Every name is checked (known, given once) before
+    the first trial."""
+    twice = sorted({p for p in policies if list(policies).count(p) > 1})
+    if twice:
+        raise ConfigError(f"policies: {', '.join(map(repr, twice))} given twice (each policy is compared once)")
+    for p in policies:
+        policy_factory(p)  # an unknown name fails now, not after the policies before it have run
     out, ran = Path(out), 0
     for p in policies:
         cfg = replace(experiment, policy=p, baseline_iterations=0)
