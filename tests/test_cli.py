@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import sys
 
 import pytest
@@ -141,3 +142,21 @@ def test_every_output_path_is_checked_first(argv, tmp_path, capsys: pytest.Captu
     assert _run([a.replace("{blocker}", str(blocker)) for a in argv]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "is a file, not a folder" in err, err
+
+
+def _parsers(parser):
+    yield parser
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for child in action.choices.values():
+                yield from _parsers(child)
+
+
+def test_no_help_prints_a_doubled_percent():
+    """Issue 20: descriptions are not %-formatted by argparse (help strings are): `95%%` showed."""
+    parsers = list(_parsers(build_parser()))
+    assert len(parsers) > 20
+    bad = [p.prog for p in parsers if "%%" in p.format_help()]
+    assert bad == []
+    experiment = next(p for p in parsers if p.prog.endswith("experiment 2"))
+    assert "about 80 MB each" in " ".join(experiment.format_help().split())  # as the README says

@@ -41,7 +41,7 @@ def add_arguments(parser: argparse.ArgumentParser, number: str) -> None:
                         help="worker processes over sessions and seeds (default 1)")
     add_executor_arguments(parser)
     parser.add_argument("--max-cells", metavar="N", type=positive, default=None,
-                        help="compiled cells (one per object, ~70 MB each) a worker keeps, least "
+                        help="compiled cells (one per object, about 80 MB each: README) a worker keeps, least "
                         "recently used out (default: all; cell only)")
     parser.add_argument("--objects", metavar="SET|FILE.toml", default=None,
                         help="run on an object set instead: a registry set (experiment1, experiment2, "

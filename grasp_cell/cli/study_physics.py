@@ -98,7 +98,7 @@ def register(study_sub: argparse._SubParsersAction) -> None:
         description="Score every tried grasp of a grasps.csv by the Appendix A model, the learned "
         "knowledge of a memory file, force closure and the Ferrari-Canny epsilon of soft-finger "
         "contacts on the object's mesh, the gravity margin, and a cross-validated k-NN on "
-        "(a1, a2, d9); ROC-AUC, Spearman (bootstrap 95%% CIs), top-10%% precision, ROC figure, "
+        "(a1, a2, d9); ROC-AUC, Spearman (bootstrap 95% CIs), top-10% precision, ROC figure, "
         "for all, light and heavy objects.")
     p.add_argument("--grasps", required=True, metavar="DIR/grasps.csv",
                    help="grasps.csv of `grasp-cell study physics` (run.json beside it)")

@@ -63,7 +63,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "sweep", help="an experiment over a grid of physical or learning parameters x seeds",
         description="Run an experiment at every point of a parameter grid (--set, repeatable) with "
-        "--seeds seeds each; writes sweep.csv, sweep.md (mean and 95%% CI per point) and sweep.png. "
+        "--seeds seeds each; writes sweep.csv, sweep.md (mean and 95% CI per point) and sweep.png. "
         "Rerun with the same --out to resume.")
     p.add_argument("--list", action="store_true",
                    help="list the parameters --set accepts, with units, ranges and current values")

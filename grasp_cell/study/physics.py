@@ -28,10 +28,12 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-import mujoco
 import numpy as np
 
-from grasp_cell.cell.control import CellWorld, Trial
+# grasp_cell.cell chooses MUJOCO_GL (a user's value wins) before anything imports mujoco: first
+from grasp_cell.cell.control import CellWorld, Trial  # isort: skip
+import mujoco  # noqa: E402,I001  (after the backend choice above)
+
 from grasp_cell.cell.object_sets import ObjectRef
 from grasp_cell.config import MechanicsConfig, PhysicsStudyConfig, TrialConfig
 from grasp_cell.errors import ConfigError
