@@ -28,7 +28,9 @@ def test_one_seed_has_no_interval_and_never_differs():
     short = K._claim("T", "gain", 20.0, [5.0], target=True)
     assert one.n == 1 and one.ci == 0.0 and not one.differs and not short.differs
     md = K.claims_markdown([one, short])
-    assert "±" not in md and md.count("– (one seed)") == 2 and "**yes**" not in md
+    rows = [line for line in md.splitlines() if line.startswith("| T |")]
+    assert len(rows) == 2 and not any("±" in r for r in rows)
+    assert md.count("– (one seed)") == 2 and "**yes**" not in md
 
 
 @pytest.mark.parametrize("make, message", [
@@ -92,3 +94,26 @@ def test_reproduce_ten_seeds_writes_comparison_ablation_and_claims(tmp_path):
     # the claims command rewrites the same file from the folder
     assert main(["claims", str(tmp_path), "--study-seeds", "2"]) == 0
     assert "2 seed(s)" in (tmp_path / "claims.md").read_text()
+
+
+def test_experiment_gain_is_one_definition_in_summary_report_and_claims(tmp_path):
+    """Issue 20: report.md pooled the sessions (35.2 ± 5.2), claims.md took the first session
+    (30.8 ± 9.8), both labelled "last 5 iterations". One definition (GAIN_DEFINITION), stated."""
+    from dataclasses import replace
+
+    from grasp_cell.experiments.registry import experiment_config
+    from grasp_cell.experiments.runner import run_experiment
+    from grasp_cell.experiments.summary import GAIN_DEFINITION
+    from grasp_cell.report.markdown import experiment_table
+    from grasp_cell.study.world import MechanicalWorld
+
+    exp = replace(experiment_config("1", "mechanical"), iterations=(6, 6), baseline_iterations=2)
+    res = run_experiment(exp, MechanicalWorld, tmp_path / "experiment1", seeds=2, progress=False, figures=False)
+    grade, success = K.experiment_claims(tmp_path / "experiment1", "1")
+    g = res.summary["gain_last5"]
+    assert grade.n == success.n == 2 * 2  # seeds x sessions
+    assert grade.mean == g["average"]["mean"] and grade.ci == g["average"]["ci95"]
+    assert success.mean == g["success"]["mean"]
+    assert "each session" in grade.what
+    assert GAIN_DEFINITION in experiment_table(res.summary)
+    assert GAIN_DEFINITION in K.claims_markdown([grade, success])

@@ -23,8 +23,8 @@ from grasp_cell._io import csv_text, figure_png, write_atomic
 from grasp_cell.config import ExperimentConfig, LearningConfig
 from grasp_cell.learning import Memory
 
-__all__ = ["KIND_BASELINE", "KIND_LEARN", "PAPER_TABLE2", "iteration_stats", "plot_figures", "summarize",
-           "table2_rows", "write_table2"]
+__all__ = ["GAIN_DEFINITION", "KIND_BASELINE", "KIND_LEARN", "PAPER_TABLE2", "iteration_stats", "last5_gains",
+           "mean_ci_text", "plot_figures", "summarize", "table2_rows", "write_table2"]
 
 #: The paper's Table 2 (learned in Experiment 2): (min, max) in degrees / percent.
 PAPER_TABLE2 = {"a1": (-20.0, 17.0), "a2": (-12.0, 24.0), "d9": (-20.0, 14.0)}
@@ -68,6 +68,29 @@ def iteration_stats(rows: Sequence[dict[str, Any]], success_grade: float
     return result
 
 
+#: how the experiments' gains are defined, for every table that shows them (report.md, claims.md)
+GAIN_DEFINITION = ("gain: each session's last 5 iterations minus its seed's heuristic baseline, "
+                   "sessions and seeds pooled (n = seeds x sessions)")
+
+
+def last5_gains(stats: dict[tuple[int, str, int], list[dict[str, float]]], seeds: int, sessions: int
+                ) -> dict[str, list[float]]:
+    """The targets' gains (:data:`GAIN_DEFINITION`): per seed and session, the mean average grade
+    and success rate [%] of the session's last five iterations minus the seed's baseline mean;
+    ``stats`` from :func:`iteration_stats`."""
+    gains: dict[str, list[float]] = {"average": [], "success": []}
+    for k in range(seeds):
+        if (k, KIND_BASELINE, 0) not in stats:
+            continue
+        b = {m: np.mean([x[m] for x in stats[(k, KIND_BASELINE, 0)]]) for m in gains}
+        for s in range(sessions):
+            if (k, KIND_LEARN, s) not in stats:
+                continue
+            for m in gains:
+                gains[m].append(float(np.mean([x[m] for x in stats[(k, KIND_LEARN, s)][-5:]]) - b[m]))
+    return gains
+
+
 def summarize(rows: Sequence[dict[str, Any]], experiment: ExperimentConfig, seeds: int,
               finals: Sequence[Memory], learning: LearningConfig) -> dict[str, Any]:
     """summary.json: curves (mean and 95% band over seeds), baseline, last-five targets."""
@@ -90,14 +113,7 @@ def summarize(rows: Sequence[dict[str, Any]], experiment: ExperimentConfig, seed
         base = {m: ci95([np.mean([x[m] for x in st[key]]) for key in base_keys])
                 for m in ("average", "minimum", "success")}
         result["baseline"] = {m: {"mean": v[0], "ci95": v[1]} for m, v in base.items()}
-        # The issue's targets, per seed: last five iterations of each session minus baseline.
-        gains: dict[str, list[float]] = {"average": [], "success": []}
-        for k in range(seeds):
-            b = {m: np.mean([x[m] for x in st[(k, KIND_BASELINE, 0)]]) for m in gains}
-            for s in range(len(experiment.iterations)):
-                for m in gains:
-                    gains[m].append(float(np.mean([x[m] for x in st[(k, KIND_LEARN, s)][-5:]])
-                                          - b[m]))
+        gains = last5_gains(st, seeds, len(experiment.iterations))
         result["gain_last5"] = {m: {"mean": ci95(v)[0], "ci95": ci95(v)[1], "min": min(v)}
                                 for m, v in gains.items()}
     paths: dict[str, int] = defaultdict(int)

@@ -32,7 +32,15 @@ from grasp_cell._io import write_atomic
 from grasp_cell.config import LearningConfig, StudyConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.results import read_trials
-from grasp_cell.experiments.summary import KIND_BASELINE, KIND_LEARN, PAPER_TABLE2, ci95
+from grasp_cell.experiments.summary import (
+    GAIN_DEFINITION,
+    KIND_BASELINE,
+    KIND_LEARN,
+    PAPER_TABLE2,
+    ci95,
+    iteration_stats,
+    last5_gains,
+)
 from grasp_cell.grasping import features as feat
 from grasp_cell.grasping.designed import embedded_ranges
 from grasp_cell.learning import Memory
@@ -164,13 +172,12 @@ def _unit_stats(rows: list[dict[str, Any]]) -> dict[tuple[int, str], dict[str, A
     return by
 
 
-def _gains(
+def _object_gains(
     rows: list[dict[str, Any]], success_grade: float
-) -> tuple[list[float], list[float], dict[str, list[float]], dict[str, list[float]]]:
-    """Per seed: last-five grade and success gains over the baseline (first session); per object:
-    the success gain and the baseline's success."""
+) -> tuple[dict[str, list[float]], dict[str, list[float]]]:
+    """Per object, one value per seed (first session): the success gain of the last five
+    iterations over the baseline, and the baseline's success."""
     st = _unit_stats(rows)
-    g_grade, g_succ = [], []
     obj_gain: dict[str, list[float]] = defaultdict(list)
     obj_base: dict[str, list[float]] = defaultdict(list)
     for k in sorted({k for k, _ in st}):
@@ -178,10 +185,6 @@ def _gains(
         if learn is None or base is None:
             continue
         its = sorted(learn["its"])[-5:]
-        lg = np.concatenate([learn["its"][i] for i in its])
-        bg = np.concatenate(list(base["its"].values()))
-        g_grade.append(float(lg.mean() - bg.mean()))
-        g_succ.append(float(100.0 * (np.mean(lg >= success_grade) - np.mean(bg >= success_grade))))
         for o, vals in learn["obj"].items():
             last = [g for i, g in vals if i in its]
             b = [g for _, g in base["obj"].get(o, [])]
@@ -189,7 +192,7 @@ def _gains(
                 bs = 100.0 * np.mean(np.asarray(b) >= success_grade)
                 obj_gain[o].append(100.0 * float(np.mean(np.asarray(last) >= success_grade)) - bs)
                 obj_base[o].append(bs)
-    return g_grade, g_succ, obj_gain, obj_base
+    return obj_gain, obj_base
 
 
 def _memories(folder: Path) -> list[Memory]:
@@ -320,7 +323,12 @@ def experiment_claims(folder: Path, key: str, learning: LearningConfig = Learnin
     if not csv.exists():
         return []
     rows = read_trials(csv)
-    g, s, obj_gain, obj_base = _gains(rows, learning.success_grade)
+    obj_gain, obj_base = _object_gains(rows, learning.success_grade)
+    # the gains as summary.json and report.md define them (GAIN_DEFINITION): one value, everywhere
+    seeds = 1 + max(r["seed_index"] for r in rows)
+    sessions = 1 + max(r["session"] for r in rows if r["kind"] == KIND_LEARN)
+    gains = last5_gains(iteration_stats(rows, learning.success_grade), seeds, sessions)
+    g, s = gains["average"], gains["success"]
     room = sorted(
         ((o, float(np.mean(v)), float(np.mean(obj_base[o]))) for o, v in obj_gain.items()), key=lambda t: t[1]
     )
@@ -333,10 +341,10 @@ def experiment_claims(folder: Path, key: str, learning: LearningConfig = Learnin
     )
     where = f"Experiment {key}"
     return [
-        _claim(where, "grade gain over the baseline (last 5 iterations)", 10.0, g, target=True),
+        _claim(where, "grade gain over the baseline (last 5 iterations of each session)", 10.0, g, target=True),
         _claim(
             where,
-            "success gain over the baseline [points]",
+            "success gain over the baseline [points] (last 5 iterations of each session)",
             20.0,
             s,
             target=True,
@@ -350,7 +358,7 @@ def experiment_claims(folder: Path, key: str, learning: LearningConfig = Learnin
 
 def claims_markdown(claims: list[Claim]) -> str:
     """The claims as a table, then each measured reason for a difference."""
-    lines = ["| where | claim | paper | ours (95 % CI) | seeds | differs |", "|---|---|---|---|---|---|"]
+    lines = ["| where | claim | paper | ours (mean ± 95 % CI) | n | differs |", "|---|---|---|---|---|---|"]
     for c in claims:
         if not math.isfinite(c.mean):
             ours = "–"
@@ -359,6 +367,8 @@ def claims_markdown(claims: list[Claim]) -> str:
         paper = f"≥ {c.paper:g}" if c.target else f"{c.paper:g}"
         verdict = "**yes**" if c.differs else ("no" if c.n >= 2 else "– (one seed)")
         lines.append(f"| {c.where} | {c.what} | {paper} | {ours} | {c.n} | {verdict} |")
+    lines += ["", f"n: the values the CI is over, one per seed; for the experiments' gains one per seed and "
+              f"session ({GAIN_DEFINITION}, as in report.md)."]
     why = [c for c in claims if c.reason]
     if why:
         lines += ["", "Measured diagnoses (given whether or not the claim differs at these seeds):", ""]

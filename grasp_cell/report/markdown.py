@@ -14,6 +14,7 @@ from typing import Any
 from grasp_cell._io import write_atomic
 from grasp_cell.config import ExperimentConfig, StudyConfig
 from grasp_cell.experiments.registry import ExperimentEntry, get_entry
+from grasp_cell.experiments.summary import GAIN_DEFINITION
 
 __all__ = ["examples_growth", "experiment_table", "part_names", "targets_met", "write_report"]
 
@@ -76,6 +77,8 @@ def experiment_table(summary: dict[str, Any]) -> str:
     paths = ", ".join(f"{k} {v}" for k, v in summary.get("paths", {}).items())
     lines += ["", f"Stored examples: added in the first half of each session, then in the second "
               f"half. Learning trials by the path that chose the grasp: {paths}."]
+    if "gain_last5" in summary:
+        lines += ["", f"The gains' {GAIN_DEFINITION}; their ± is the 95 % CI over those values."]
     return "\n".join(lines) + "\n"
 
 
@@ -173,10 +176,11 @@ def _claims(params: dict[str, Any], state: dict[str, Any], summaries: dict[str, 
         if "gain_last5" in s:
             g = s["gain_last5"]
             lines.append(f"| Exp. {number}: performance improves with experience (sec. 4) | "
-                         "average grade, last 5 iterations minus baseline (target ≥ 10) | "
+                         "average grade, last 5 iterations of each session minus the baseline "
+                         "(target ≥ 10) | "
                          f"{g['average']['mean']:+.1f} | {_yes(met['grade gain ≥ 10'])} |")
             lines.append(f"| Exp. {number}: more grasps succeed | success rate, last 5 "
-                         f"iterations minus baseline (target ≥ 20 points) | "
+                         f"iterations of each session minus the baseline (target ≥ 20 points) | "
                          f"{g['success']['mean']:+.1f} | {_yes(met['success gain ≥ 20'])} |")
         growth = examples_growth(s)
         txt = "; ".join(f"{a:+.1f} then {b:+.1f}" for a, b in growth)
@@ -226,7 +230,9 @@ def _experiment_section(out: Path, entry: ExperimentEntry, cfg: ExperimentConfig
         lines.append(f"*missing: {d}/summary.json*")
     if entry.table2:
         lines += [f"### Table 2: acceptable ranges learned in Experiment {number}", "",
-                  _include(out / d / "table2.md")]
+                  "Ours: the mean over seeds of each seed's final range, ± its standard deviation (SD) "
+                  "over seeds, not a confidence interval (claims.md gives the 95 % CI of the same ranges).",
+                  "", _include(out / d / "table2.md")]
     lines.append(f"Files: [`{d}/trials.csv`]({d}/trials.csv) (one row per trial), "
                  f"[`{d}/summary.json`]({d}/summary.json), [`{d}/memory.json`]"
                  f"({d}/memory.json).")
