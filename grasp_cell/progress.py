@@ -73,6 +73,7 @@ class PlainBar:
         self.start = self.last = clock()
         self.postfix = ""
         self.closed = False
+        self.suffix: Callable[[], str] | None = None  # the outer job's status, appended to each line
 
     # -- tqdm's surface
     def update(self, n: float = 1) -> None:
@@ -117,7 +118,8 @@ class PlainBar:
             text = f"{head}, {format_seconds(elapsed)}"
         else:
             text = f"{head}, {self.rate():.2f} {self.unit}s/s, ETA {format_seconds(self.eta())}"
-        return f"{text} [{self.postfix}]" if self.postfix else text
+        text = f"{text} [{self.postfix}]" if self.postfix else text
+        return f"{text} | {self.suffix()}" if self.suffix is not None else text
 
     def _print(self, final: bool = False) -> None:
         self.last = self.clock()
@@ -156,10 +158,49 @@ def progress_bar(total: float, desc: str, *, initial: float = 0, enabled: bool =
     if not enabled:
         return _NoBar()
     stream = stream if stream is not None else sys.stderr
+    outer = _ACTIVE[-1] if _ACTIVE else None
     if _is_terminal(stream):
-        return tqdm(total=total, initial=initial, desc=desc, unit=unit, file=stream,
-                    dynamic_ncols=True, position=position)
-    return PlainBar(total, desc, initial=initial, unit=unit, stream=stream, interval=interval)
+        bar: Any = tqdm(total=total, initial=initial, desc=desc, unit=unit, file=stream,
+                        dynamic_ncols=True, position=position if position is not None else (1 if outer else None))
+    else:
+        bar = PlainBar(total, desc, initial=initial, unit=unit, stream=stream, interval=interval)
+        if outer is not None:
+            bar.suffix = outer.status
+    return bar if outer is None else _Reporting(bar, outer, initial)
+
+
+class _Reporting:
+    """An inner bar whose units also advance the outer :class:`PartsProgress` (its ETA)."""
+
+    def __init__(self, bar: Any, outer: PartsProgress, initial: float) -> None:
+        self.bar, self.outer = bar, outer
+        outer.advance(initial, timed=False)  # a resumed run's rows took no time now
+
+    def update(self, n: float = 1) -> None:
+        """Count ``n`` units here and in the outer bar."""
+        self.outer.advance(n)
+        self.bar.update(n)
+
+    def set_postfix_str(self, s: str = "", refresh: bool = True) -> None:
+        """The inner bar's postfix."""
+        self.bar.set_postfix_str(s, refresh=refresh)
+
+    def close(self) -> None:
+        """Close the inner bar."""
+        self.bar.close()
+
+    def __enter__(self) -> _Reporting:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+#: the outer bars inner bars report to (reproduce's parts), innermost last
+_ACTIVE: list[PartsProgress] = []
+#: the fraction of the weight to run that must be done before an ETA is given: before that the
+#: rate is the set-up's and the study tables', not the trials' (a first ETA of 1 h 02 min for 16 min)
+MIN_ETA_FRACTION = 0.03
 
 
 class PartsProgress:
@@ -183,34 +224,72 @@ class PartsProgress:
         self.stream = stream if stream is not None else sys.stderr
         self.clock = clock
         self.index = 0  # parts done
-        self.done_weight = 0.0
-        self.timed_weight = 0.0  # weight of the parts that took time, for the rate
-        self.timed_seconds = 0.0
+        self.done_weight = 0.0  # finished parts, and the units done of the running part
+        self.skipped_weight = 0.0  # done without taking time (reused parts, resumed rows)
+        self.part_weight_done = 0.0  # of the running part, from its inner bars
+        self.unit_weight = 0.0  # weight of one unit of the running part's inner bars
         self.start = self.part_start = clock()
+        self.label = ""
         self.closed = False
         self._tqdm = None
         if enabled and _is_terminal(self.stream):
-                self._tqdm = tqdm(total=self.total, desc=desc, unit="trial", file=self.stream,
+            self._tqdm = tqdm(total=self.total, desc=desc, unit="trial", file=self.stream,
                               dynamic_ncols=True, position=0,
-                              bar_format="{l_bar}{bar}| {percentage:3.0f}% [{elapsed}<{remaining}{postfix}]")
+                              bar_format="{l_bar}{bar}| {percentage:3.0f}% [{elapsed}{postfix}]")
+        if enabled:
+            _ACTIVE.append(self)
 
     def eta(self) -> float:
-        """Seconds left: the remaining weight at the rate of the parts that took time."""
-        if self.timed_weight <= 0:
+        """Seconds left: the remaining weight at the rate of the weight done in this run (not
+        reused), once :data:`MIN_ETA_FRACTION` of the weight to run is done; inf before."""
+        timed = self.done_weight - self.skipped_weight
+        to_run = self.total - self.skipped_weight
+        elapsed = self.clock() - self.start
+        if timed <= 0 or elapsed <= 0 or timed < MIN_ETA_FRACTION * to_run:
             return math.inf
-        return (self.total - self.done_weight) * self.timed_seconds / self.timed_weight
+        return max(0.0, self.total - self.done_weight) * elapsed / timed
 
-    def set_postfix_str(self, s: str = "", refresh: bool = True) -> None:
-        """The part named ``s`` starts."""
+    def status(self) -> str:
+        """``reproduce: 23% by trials, ETA 12 min 10 s`` (appended to the inner bars' lines)."""
+        pct = 100.0 * self.done_weight / self.total if self.total else 0.0
+        return f"{self.desc}: {pct:.0f}% by trials, ETA {format_seconds(self.eta())}"
+
+    def _part_name(self, count: int) -> str:
+        k = min(self.index + 1, len(self.names))
+        last = min(self.index + count, len(self.names))
+        return f"part {k}/{len(self.names)}" if last <= k else f"parts {k}-{last}/{len(self.names)}"
+
+    def start_part(self, label: str, *, unit_weight: float = 0.0, count: int = 1) -> None:
+        """The next ``count`` parts, named ``label``, start; each unit its inner bars count
+        (:func:`progress_bar` while this bar is open) weighs ``unit_weight``."""
         self.part_start = self.clock()
+        self.label, self.unit_weight, self.part_weight_done = label, float(unit_weight), 0.0
         if self._tqdm is not None:
-            self._tqdm.set_postfix_str(s, refresh=refresh)
+            self._tqdm.set_postfix_str(f"{self._part_name(count)} {label}, ETA {format_seconds(self.eta())}")
         elif self.enabled:
-            k = min(self.index + 1, len(self.names))
             pct = 100.0 * self.done_weight / self.total if self.total else 0.0
-            print(f"{self.desc}: part {k}/{len(self.names)} {s}: {pct:.0f}% done by trials, "
+            print(f"{self.desc}: {self._part_name(count)} {label}: {pct:.0f}% done by trials, "
                   f"{format_seconds(self.clock() - self.start)} so far, ETA {format_seconds(self.eta())}",
                   file=self.stream, flush=True)
+
+    def set_postfix_str(self, s: str = "", refresh: bool = True) -> None:
+        """The part named ``s`` starts (:meth:`start_part` with no inner weight)."""
+        self.start_part(s)
+
+    def advance(self, units: float, timed: bool = True) -> None:
+        """``units`` of the running part's inner bars are done (``timed`` False: without taking
+        time now, e.g. rows of a resumed run); never past the part's weight."""
+        if self.index >= len(self.names) or self.unit_weight <= 0:
+            return
+        room = self.weights[self.names[self.index]] - self.part_weight_done
+        w = max(0.0, min(units * self.unit_weight, room))
+        self.part_weight_done += w
+        self.done_weight += w
+        if not timed:
+            self.skipped_weight += w
+        if self._tqdm is not None and w > 0:
+            self._tqdm.update(w)
+            self._tqdm.set_postfix_str(f"{self.label}, ETA {format_seconds(self.eta())}", refresh=False)
 
     def update(self, n: int = 1) -> None:
         """The next ``n`` parts are done."""
@@ -220,19 +299,22 @@ class PartsProgress:
             if self.index < len(self.names):
                 weight += self.weights[self.names[self.index]]
                 self.index += 1
-        self.done_weight += weight
-        if seconds > 0.5 and weight > 0:  # a reused part takes no time: it says nothing of the rate
-            self.timed_weight += weight
-            self.timed_seconds += seconds
+        rest = max(0.0, weight - self.part_weight_done)  # what the inner bars did not count
+        self.done_weight += rest
+        if seconds <= 0.5 and self.part_weight_done == 0:  # reused: says nothing of the rate
+            self.skipped_weight += rest
+        self.part_weight_done, self.unit_weight = 0.0, 0.0
         self.part_start = self.clock()
         if self._tqdm is not None:
-            self._tqdm.update(weight)
+            self._tqdm.update(rest)
 
     def close(self) -> None:
         """The final line (once)."""
         if self.closed:
             return
         self.closed = True
+        if self in _ACTIVE:
+            _ACTIVE.remove(self)
         if self._tqdm is not None:
             self._tqdm.close()
         elif self.enabled:

@@ -65,12 +65,12 @@ def test_progress_bar_picks_by_stream(monkeypatch: pytest.MonkeyPatch) -> None:
 
 def test_parts_eta_is_weighted_by_trials() -> None:
     out, clock = io.StringIO(), Clock()
-    parts = PartsProgress({"table1": 10, "experiment1": 1000, "report": 0}, stream=out, clock=clock)
+    parts = PartsProgress({"table1": 100, "experiment1": 1000, "report": 0}, stream=out, clock=clock)
     parts.set_postfix_str("Table 1")
-    clock.t = 7.0  # Table 1: 10 trials' worth in 7 s
+    clock.t = 70.0  # Table 1: 100 trials' worth in 70 s
     parts.update(1)
     parts.set_postfix_str("Experiment 1")
-    # 1000 trials at Table 1's rate (0.7 s each): 700 s, not one part's 7 s
+    # 1000 trials at Table 1's rate (0.7 s each): 700 s, not one part's 70 s
     assert parts.eta() == pytest.approx(700.0)
     clock.t = 607.0
     parts.update(1)
@@ -81,17 +81,70 @@ def test_parts_eta_is_weighted_by_trials() -> None:
     _clean(text)
     assert text.splitlines() == [
         "reproduce: part 1/3 Table 1: 0% done by trials, 0 s so far, ETA ?",
-        "reproduce: part 2/3 Experiment 1: 1% done by trials, 7 s so far, ETA 11 min 40 s",
+        "reproduce: part 2/3 Experiment 1: 9% done by trials, 1 min 10 s so far, ETA 11 min 40 s",
         "reproduce: part 3/3 report: 100% done by trials, 10 min 07 s so far, ETA 0 s",
         "reproduce: 3/3 parts in 10 min 07 s",
     ]
 
 
+def test_no_eta_from_a_sliver_of_the_run() -> None:
+    """Issue 20: the first ETA (from the study tables' 1 %) said 1 h 02 min when 16 min remained."""
+    clock = Clock()
+    with PartsProgress({"table1": 10, "experiment1": 1000}, stream=io.StringIO(), clock=clock) as parts:
+        parts.set_postfix_str("Table 1")
+        clock.t = 30.0  # slow for its weight
+        parts.update(1)
+        assert parts.eta() == float("inf")
+
+
 def test_reused_parts_do_not_set_the_rate() -> None:
     clock = Clock()
-    parts = PartsProgress({"a": 100, "b": 100}, stream=io.StringIO(), clock=clock)
-    parts.update(1)  # reused: no time passed
-    assert parts.eta() == float("inf")
+    with PartsProgress({"a": 100, "b": 100}, stream=io.StringIO(), clock=clock) as parts:
+        parts.update(1)  # reused: no time passed
+        assert parts.eta() == float("inf")
+
+
+def test_inner_bars_drive_the_eta_within_2x_from_5_percent() -> None:
+    """A reproduce-like run: a set-up, cheap tables, an experiment of 1000 cell trials (0.4 s each,
+    its first 50 twice as slow while cells compile), a comparison of 4000 mechanical trials (1/14 of a
+    cell trial each, measured elsewhere at 1/10 here), the report. From 5 % of the trials on every
+    ETA the inner bars' lines show is within 2x of the time really left."""
+    from grasp_cell.progress import _ACTIVE
+
+    out, clock = io.StringIO(), Clock()
+    mech = 1.0 / 14
+    weights = {"table1": 2.0, "tables45": 1.0, "experiment1": 1000.0, "comparison": 4000 * mech, "report": 0.001}
+    seen: list[tuple[float, float, float]] = []  # (time, fraction done, ETA)
+    with PartsProgress(weights, stream=out, clock=clock) as parts:
+        clock.t = 3.0  # imports, calibration
+        parts.set_postfix_str("Table 1")
+        clock.t += 2.0
+        parts.update(1)
+        parts.set_postfix_str("Tables 4, 5")
+        clock.t += 1.0
+        parts.update(1)
+        for label, n, cost, unit in (("Experiment 1", 1000, 0.4, 1.0), ("comparison", 4000, 0.04, mech)):
+            parts.start_part(label, unit_weight=unit)
+            bar = progress_bar(n, label, stream=out)
+            bar.bar.clock = clock
+            bar.bar.start = bar.bar.last = clock.t
+            for i in range(n):
+                clock.t += cost * (2 if label == "Experiment 1" and i < 50 else 1)
+                bar.update(1)
+                seen.append((clock.t, parts.done_weight / parts.total, parts.eta()))
+            bar.close()
+            parts.update(1)
+        parts.set_postfix_str("report")
+        parts.update(1)
+        end = clock.t
+    assert _ACTIVE == []
+    checked = [(eta, end - t) for t, frac, eta in seen if frac >= 0.05 and end - t > 1.0]
+    assert len(checked) > 1000
+    assert all(0.5 <= eta / left <= 2.0 for eta, left in checked), max(checked, key=lambda x: abs(x[0] / x[1] - 1))
+    lines = out.getvalue().splitlines()
+    assert any("| reproduce: " in line and "% by trials, ETA " in line for line in lines)
+    assert [line.split(":")[1].split()[1] for line in lines if ": part" in line or ": parts" in line] == [
+        "1/5", "2/5", "3/5", "4/5", "5/5"]
 
 
 def test_format_seconds() -> None:

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from grasp_cell.report import comparison
 from grasp_cell.report import reproduce as R
 from grasp_cell.cli import main
 from grasp_cell.config import REPRODUCE_QUICK, ExperimentSizes, ReproduceConfig
@@ -216,3 +217,14 @@ def test_reproduce_weights_follow_the_trial_counts() -> None:
     assert list(w) == list(parts)
     assert w["experiment1"] == 45 and w["experiment2"] == 48  # the trials of --quick
     assert w["table1"] < 0.1 * w["experiment1"]
+
+
+def test_progress_numbers_every_part_and_names_the_policies(tmp_path, capsys):
+    """Issue 20: part 1/7 was followed by part 3/7, and the comparison's progress groups all
+    said the experiment's name, never the policy."""
+    run(tmp_path, progress=True)
+    err = capsys.readouterr().err
+    numbers = [line.split(" part ", 1)[1].split()[0] for line in err.splitlines() if ": part " in line]
+    assert numbers == [f"{k}/{len(PARTS)}" for k in range(1, len(PARTS) + 1)], numbers
+    for policy in comparison.COMPARED:
+        assert f"[{policy}]: " in err, policy

@@ -340,7 +340,8 @@ def run_experiment(
     jobs = [UnitJob(u, experiment, run_seed, learning, tuple(by_unit.get(u.key, ()))) for u in units]
     total = sum(u.iterations for u in units) * len(experiment.objects)
     sink = CsvSink(csv_path)
-    bar = progress_bar(total, experiment.name, initial=len(done_rows), enabled=progress)
+    # the policy in the label: a comparison runs the same experiment once per policy
+    bar = progress_bar(total, f"{experiment.name} [{experiment.policy}]", initial=len(done_rows), enabled=progress)
     ran = 0
 
     def take(row: dict[str, Any]) -> None:

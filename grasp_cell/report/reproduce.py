@@ -194,8 +194,10 @@ class _Parts:
         _save_state(self.path, self.state)
 
 
-def _study_parts(out: Path, study_cfg: StudyConfig, parts: _Parts) -> None:
-    """Table 1 (and Figure 3), then Tables 4 and 5, each unless already written."""
+def _study_parts(out: Path, study_cfg: StudyConfig, parts: _Parts,
+                 between: Callable[[], None] = lambda: None) -> None:
+    """Table 1 (and Figure 3), then (after ``between()``: the progress) Tables 4 and 5, each
+    unless already written."""
     study_dir = out / "study"
     objects = None
     if not all((study_dir / f).exists() for f in ("table1.csv", "table1.md")):
@@ -211,6 +213,7 @@ def _study_parts(out: Path, study_cfg: StudyConfig, parts: _Parts) -> None:
         study_dir.mkdir(parents=True, exist_ok=True)
         drawn = study.study_cones(study_cfg) if objects is None else [o.cone for o in objects]
         cones.figure3(drawn, study_dir / "figure3.png")
+    between()
     names45 = [f"table{k}.{x}" for k in (4, 5) for x in ("csv", "md")]
     if not all((study_dir / f).exists() for f in names45):
         t = time.perf_counter()
@@ -331,12 +334,18 @@ def reproduce(
     bar = PartsProgress(reproduce_weights(part_names(exps), exps, seeds, study_cfg, backend,
                                           comparison_exps), enabled=progress)
     try:
-        bar.set_postfix_str("Tables 1, 4, 5")
-        _study_parts(out, study_cfg, parts)
-        bar.update(2)
+        bar.set_postfix_str("Table 1")
+
+        def tables45() -> None:
+            bar.update(1)
+            bar.set_postfix_str("Tables 4, 5")
+
+        _study_parts(out, study_cfg, parts, between=tables45)
+        bar.update(1)
+        trial_weight = 1.0 if backend == "cell" else MECHANICAL_TRIAL_IN_TRIALS
         with units_executor:  # one Ray connection for every experiment
             for key, cfg in exps.items():
-                bar.set_postfix_str(f"Experiment {key}")
+                bar.start_part(f"Experiment {key}", unit_weight=trial_weight)
                 _experiment_part(out, key, cfg, factory, parts, workers=workers, seeds=seeds, seed=seed,
                                  learning=learning or LearningConfig(), backend=backend,
                                  progress=progress, executor=units_executor)
@@ -346,7 +355,7 @@ def reproduce(
             if t2:
                 _table3_part(out, f"experiment{t2[0]}", study_cfg, parts)
             bar.update(1)
-            bar.set_postfix_str("comparison")
+            bar.start_part("comparison", unit_weight=MECHANICAL_TRIAL_IN_TRIALS)
             sections = _comparison_part(out, comparison_exps, parts, seeds=seeds, seed=seed, workers=workers,
                                         progress=progress, executor=units_executor)
             bar.update(1)
