@@ -271,3 +271,64 @@ def test_forked_workers_refuse_to_render(env):
             venv.reset(seed=0)
     finally:
         venv.close(terminate=True)
+
+
+# ---- what a Gymnasium user expects (issue 20) ------------------------------------------------------
+
+
+def test_valid_actions_are_sampled_and_masked(env):
+    """85 % of uniform actions were refused: action_valid agrees with what step does, and
+    sample_valid_action / action_mask find the valid ones without running physics."""
+    env.reset(seed=3, options={"object": "o2"})
+    rng = np.random.default_rng(0)
+    uniform = [env.action_space.sample() for _ in range(40)]
+    share = np.mean([env.action_valid(a) for a in uniform])
+    mask = env.action_mask(9)
+    grid = env.action_grid(9)
+    assert grid.shape == (81, 2) and mask.shape == (81,) and 0 < mask.sum() < 81
+    a = env.sample_valid_action(rng)
+    assert a is not None and env.action_space.contains(a) and env.action_valid(a)
+    bad = grid[np.flatnonzero(~mask)[0]]
+    _, _, _, _, info = env.step(bad)  # a masked-out action is refused by the cell too
+    assert info["reason"] is not None and info["grade"] == 0.0
+    env.reset(seed=3, options={"object": "o2"})
+    _, _, _, _, info = env.step(a)
+    assert info["reason"] is None or "safe" not in str(info["reason"]), info["reason"]
+    assert 0.0 <= share < 1.0
+
+
+def test_normalised_spaces_channel_axis_and_resize():
+    e = GraspCellEnv(objects=["o2"], normalize=True, channel_axis=True, image_size=(96, 128))
+    try:
+        assert e.observation_space["image"].shape == (96, 128, 1)
+        assert e.observation_space["vector"].low.min() == -1.0 and e.observation_space["vector"].high.max() == 1.0
+        assert (e.action_space.low == -1).all() and (e.action_space.high == 1).all()
+        obs, _ = e.reset(seed=1)
+        assert e.observation_space.contains(obs) and obs["image"].dtype == np.uint8
+        assert obs["image"].max() > 100  # the object is still there after the resize
+        np.testing.assert_allclose(e.to_native([1.0, 0.0]), [1.0, 0.0], atol=1e-12)
+        np.testing.assert_allclose(e.to_native([0.0, -1.0]), [0.0, -np.pi / 2], atol=1e-7)
+        np.testing.assert_allclose(e.from_native(e.to_native([0.3, -0.2])), [0.3, -0.2], atol=1e-12)
+        with pytest.raises(ValueError, match=r"must be a finite number in \[-1, 1\]"):
+            e.step([0.0, 1.5])
+        from gymnasium.utils.env_checker import check_env
+
+        check_env(e, skip_render_check=True)
+    finally:
+        e.close()
+    with pytest.raises(ConfigError, match="image_size"):
+        GraspCellEnv(objects=["o2"], image_size=(4, 4))
+
+
+def test_overview_frame_is_lit_and_the_trial_images_are_not_changed():
+    e = GraspCellEnv(objects=["o2"], render_mode="rgb_array")
+    try:
+        e.reset(seed=0)
+        cell = e._world_now().trial("o2").cell
+        top, side, dark = cell.render_top(), cell.render_side(), cell.render("overview")
+        lit = e.render()
+        assert lit.mean() > 1.4 * dark.mean()
+        assert np.array_equal(cell.render_top(), top) and np.array_equal(cell.render_side(), side)
+        assert np.array_equal(cell.render("overview"), dark)  # the model's light is put back
+    finally:
+        e.close()

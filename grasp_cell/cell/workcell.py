@@ -41,6 +41,9 @@ PALM_GEOM = "gripper_palm"
 GRIPPER_GEOMS = (PALM_GEOM, *FINGER_GEOMS, *PAD_GEOMS)
 TCP_SITE = "gripper_tcp"
 CAMERAS = ("top", "side", "overview")
+#: the headlight's (ambient, diffuse) intensity for frames a person looks at (:meth:`Workcell.render_lit`:
+#: the overview of the Gymnasium env's rgb_array); the scene's own is (0.25, 0.45)
+VIEWING_HEADLIGHT = (0.55, 0.75)
 OBJECT_BODY = "object"
 OBJECT_JOINT = "object"
 HOME_KEY = "home"
@@ -403,6 +406,20 @@ class Workcell:
         return False
 
     # ---- rendering ------------------------------------------------------------------------------
+    def render_lit(self, camera: str = "overview", headlight: tuple[float, float] = VIEWING_HEADLIGHT) -> np.ndarray:
+        """:meth:`render` for a person to look at: the headlight's (ambient, diffuse) raised for
+        this frame only. The cell is lit for its cameras (a black table, dark arm: the top
+        camera's silhouette and the side camera's grading depend on it), which leaves a view
+        of the whole cell too dark to see the grasp; the model's headlight is put back after, so
+        no other image changes."""
+        light = self.model.vis.headlight
+        saved = (light.ambient.copy(), light.diffuse.copy())
+        light.ambient[:], light.diffuse[:] = headlight[0], headlight[1]
+        try:
+            return self.render(camera)
+        finally:
+            light.ambient[:], light.diffuse[:] = saved
+
     def render(self, camera: str) -> np.ndarray:
         """RGB uint8 (H, W, 3) image of a named camera at its MJCF resolution (row 0 at the top)."""
         if camera not in self.names.cameras:

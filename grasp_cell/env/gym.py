@@ -29,6 +29,7 @@ import os
 from collections.abc import Sequence
 from typing import Any, SupportsFloat
 
+import cv2
 import gymnasium
 import numpy as np
 from gymnasium import spaces
@@ -101,6 +102,14 @@ class GraspCellEnv(gymnasium.Env):
     in [-pi/2, pi/2] from the internal normal at p1 (Figure 8). ``action="points"``: (x1, y1, x2,
     y2) top-image pixels, each snapped to the nearest boundary pixel. ``observation="dict"``:
     {"image": the grey top image, "vector": :data:`VECTOR_FIELDS`}; ``"vector"``: only the vector.
+
+    For learners: ``normalize=True`` maps every action component and the vector to [-1, 1]
+    (:meth:`to_native` gives the action in the units above); ``channel_axis=True`` gives the
+    image as (H, W, 1) and ``image_size=(H, W)`` resizes it (area averaging) for CNN policies.
+    Most uniformly drawn actions name a grasp the cell refuses (unlocatable, or the open gripper
+    would hit the object): :meth:`action_valid` checks one without running physics,
+    :meth:`sample_valid_action` draws a valid one, :meth:`action_mask` masks an n x n grid of
+    (f1, f2) actions (:meth:`action_grid`).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": TrialConfig().video_fps}
@@ -109,7 +118,8 @@ class GraspCellEnv(gymnasium.Env):
                  action: str = "params", observation: str = "dict", attempts: int = 1,
                  render_mode: str | None = None, success_grade: float = LearningConfig().success_grade,
                  config: TrialConfig = TrialConfig(), strategy_config: StrategyConfig = StrategyConfig(),
-                 max_cells: int | None = None) -> None:
+                 max_cells: int | None = None, normalize: bool = False, channel_axis: bool = False,
+                 image_size: tuple[int, int] | None = None) -> None:
         for field, value, valid in (("action", action, ACTION_MODES),
                                     ("observation", observation, OBSERVATION_MODES),
                                     ("render_mode", render_mode, (None, *self.metadata["render_modes"]))):
@@ -120,6 +130,11 @@ class GraspCellEnv(gymnasium.Env):
         if (isinstance(success_grade, bool) or not isinstance(success_grade, (int, float, np.number))
                 or not 0.0 < float(success_grade) <= 100.0):  # NaN fails the comparison too
             raise ConfigError(f"GraspCellEnv success_grade={success_grade!r}: must be a grade in (0, 100]")
+        if image_size is not None and (len(image_size) != 2 or not all(
+                isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 8 for v in image_size)):
+            raise ConfigError(f"GraspCellEnv image_size={image_size!r}: give (height, width), integers >= 8")
+        self.normalize, self.channel_axis = bool(normalize), bool(channel_axis)
+        self.image_size = None if image_size is None else (int(image_size[0]), int(image_size[1]))
         self.refs = _object_refs(objects)
         self.object_names = tuple(r.name for r in self.refs)
         self.action_mode, self.observation_mode = action, observation
@@ -131,14 +146,22 @@ class GraspCellEnv(gymnasium.Env):
                          high=np.array([w - 1, h - 1, math.pi, math.hypot(w, h), math.hypot(w, h), w * h],
                                        np.float32), dtype=np.float32)
         self._vector_space = vec
-        self.observation_space = vec if observation == "vector" else spaces.Dict(
-            {"image": spaces.Box(0, 255, (h, w), np.uint8), "vector": vec})
+        obs_vec = spaces.Box(-1.0, 1.0, (6,), np.float32) if self.normalize else vec
+        ih, iw = self.image_size or (h, w)
+        image = spaces.Box(0, 255, (ih, iw, 1) if self.channel_axis else (ih, iw), np.uint8)
+        self.observation_space = obs_vec if observation == "vector" else spaces.Dict(
+            {"image": image, "vector": obs_vec})
         if action == "params":
-            self.action_space = spaces.Box(np.array([-1.0, -math.pi / 2], np.float32),
-                                           np.array([1.0, math.pi / 2], np.float32), dtype=np.float32)
+            native = spaces.Box(np.array([-1.0, -math.pi / 2], np.float32),
+                                np.array([1.0, math.pi / 2], np.float32), dtype=np.float32)
         else:
-            self.action_space = spaces.Box(np.zeros(4, np.float32),
-                                           np.array([w - 1, h - 1, w - 1, h - 1], np.float32), dtype=np.float32)
+            native = spaces.Box(np.zeros(4, np.float32),
+                                np.array([w - 1, h - 1, w - 1, h - 1], np.float32), dtype=np.float32)
+        #: the action in the env's own units (f1 in [-1, 1], f2 [rad]; or pixels), whatever ``normalize``
+        self.native_action_space = native
+        n = len(ACTION_FIELDS[action])
+        self.action_space = spaces.Box(-np.ones(n, np.float32), np.ones(n, np.float32), dtype=np.float32) \
+            if self.normalize else native
         self._world: CellWorld | None = None
         self._obs: Observation | None = None
         self._object: str | None = None
@@ -191,12 +214,14 @@ class GraspCellEnv(gymnasium.Env):
         return obs_out, float(record.grade) / 100.0, bool(done), False, info
 
     def render(self) -> np.ndarray | None:
-        """The overview camera's RGB frame of the cell as it is now (``render_mode="rgb_array"``)."""
+        """The overview camera's RGB frame of the cell as it is now (``render_mode="rgb_array"``), lit for
+        a person to see the grasp (:meth:`~grasp_cell.cell.workcell.Workcell.render_lit`; the
+        cameras the trial uses keep the scene's light)."""
         if self.render_mode is None:
             return None
         if self._object is None:
             raise gymnasium.error.ResetNeeded("GraspCellEnv.render: call reset() first")
-        return self._world_now().trial(self._object).cell.render("overview")
+        return self._world_now().trial(self._object).cell.render_lit("overview")
 
     def close(self) -> None:
         """Free the cells' renderers."""
@@ -230,7 +255,55 @@ class GraspCellEnv(gymnasium.Env):
             if not (math.isfinite(v) and lo <= v <= hi):
                 raise ValueError(f"GraspCellEnv action {name} = {v!r}: must be a finite number in "
                                  f"[{lo:g}, {hi:g}]")
-        return a
+        return self.to_native(a) if self.normalize else a
+
+    def to_native(self, action: Any) -> np.ndarray:
+        """A normalised action ([-1, 1] per component) in the env's own units
+        (:attr:`native_action_space`: f1 in [-1, 1] and f2 [rad], or pixels)."""
+        lo = self.native_action_space.low.astype(np.float64)
+        hi = self.native_action_space.high.astype(np.float64)
+        return lo + (np.asarray(action, np.float64) + 1.0) * 0.5 * (hi - lo)
+
+    def from_native(self, action: Any) -> np.ndarray:
+        """The inverse of :meth:`to_native`."""
+        lo = self.native_action_space.low.astype(np.float64)
+        hi = self.native_action_space.high.astype(np.float64)
+        return 2.0 * (np.asarray(action, np.float64) - lo) / (hi - lo) - 1.0
+
+    # ---- valid actions (the cell refuses most random grasps as unlocatable or unsafe) ----------
+    def action_valid(self, action: Any) -> bool:
+        """Whether the grasp ``action`` names on the current observation would be performed:
+        two boundary points located (Figure 8) and the open gripper clear of the object
+        (Appendix B), the checks ``step`` makes before the arm moves. No physics runs."""
+        if self._obs is None:
+            raise gymnasium.error.ResetNeeded("GraspCellEnv.action_valid: call reset() first")
+        obs, sil = self._obs, self._obs.silhouette
+        if sil is None:
+            return False
+        proposal = ask_policy(self._policy(self._check_action(action), obs), obs, np.random.default_rng(0))
+        return proposal.located and obs.kit.feasible(sil, int(proposal.p1), int(proposal.p2))
+
+    def sample_valid_action(self, rng: np.random.Generator, tries: int = 200) -> np.ndarray | None:
+        """A uniform draw from the action space (``rng``: the caller's seeded generator) that
+        :meth:`action_valid` accepts, or None after ``tries`` draws."""
+        for _ in range(tries):
+            a = rng.uniform(self.action_space.low, self.action_space.high).astype(np.float32)
+            if self.action_valid(a):
+                return a
+        return None
+
+    def action_grid(self, n: int = 9) -> np.ndarray:
+        """``action="params"`` only: the (n*n, 2) actions of an n x n grid over the action space
+        (f1 slowest), in the space's own units: the actions :meth:`action_mask` masks."""
+        if self.action_mode != "params":
+            raise ConfigError("GraspCellEnv.action_grid: only with action='params' (points: use sample_valid_action)")
+        lo, hi = self.action_space.low, self.action_space.high
+        f1, f2 = np.meshgrid(np.linspace(lo[0], hi[0], n), np.linspace(lo[1], hi[1], n), indexing="ij")
+        return np.stack([f1.ravel(), f2.ravel()], axis=1).astype(np.float32)
+
+    def action_mask(self, n: int = 9) -> np.ndarray:
+        """(n*n,) bool: which actions of :meth:`action_grid` are valid on the current observation."""
+        return np.array([self.action_valid(a) for a in self.action_grid(n)], bool)
 
     def _policy(self, a: np.ndarray, obs: Observation) -> GraspPolicy:
         """The explicit policy that proposes the grasp the action names."""
@@ -248,8 +321,18 @@ class GraspCellEnv(gymnasium.Env):
                np.array([s.center[0], s.center[1], s.axis_angle, s.h1, s.h2, s.area_px], np.float32))
         # float32 rounding may nudge a value just past the space's bound
         vec = np.clip(vec, self._vector_space.low, self._vector_space.high)
+        if self.normalize:
+            lo, hi = self._vector_space.low, self._vector_space.high
+            vec = np.clip(2.0 * (vec - lo) / (hi - lo) - 1.0, -1.0, 1.0).astype(np.float32)
+        if self.observation_mode == "vector":
+            return vec
         # a fresh image every call: callers keep observations (the final one repeats the last seen)
-        return vec if self.observation_mode == "vector" else {"image": obs.image.copy(), "vector": vec}
+        image = obs.image.copy()
+        if self.image_size is not None:  # area averaging: no aliasing of the silhouette's edge
+            image = cv2.resize(image, (self.image_size[1], self.image_size[0]), interpolation=cv2.INTER_AREA)
+        if self.channel_axis:
+            image = image[:, :, None]
+        return {"image": image, "vector": vec}
 
     def _info(self, record: TrialRecord, proposal: GraspProposal) -> dict[str, Any]:
         return {
