@@ -150,7 +150,7 @@ def test_chooser_that_locates_nothing(box_trial: control.Trial) -> None:
 
 
 def test_bad_selections_are_user_errors(box_trial: control.Trial) -> None:
-    with pytest.raises(ConfigError, match="policy 's7'"):
+    with pytest.raises(ConfigError, match="strategy 's7'"):
         box_trial.run(0, "s7")
     with pytest.raises(ConfigError, match="finite"):
         box_trial.run(0, ExplicitParams(math.nan, 0.0))
@@ -308,7 +308,7 @@ def test_cli_unwritable_video_is_one_line_exit_2(capsys) -> None:
     assert "\n" not in err and "--video" in err
 
 
-# ---- the cell's heuristic (issue 6) ---------------------------------------------------------------
+# ---- the cell's heuristic -------------------------------------------------------------------------
 
 
 def _lopsided_silhouette():

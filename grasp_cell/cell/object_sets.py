@@ -81,7 +81,7 @@ def _entry(raw: Any, index: int, base: Path, source: str) -> ObjectRef:
         src, label = str(path), name or path.stem
     else:
         if name not in objects.object_names():
-            raise ConfigError(f"{where}: {objects.unknown_object_message(name)} (or give mesh = \"file.stl\")")
+            raise ConfigError(f"{where}: {objects.REGISTRY.unknown(name)}")
         src, label = name, name
     try:
         objects.get_object(src, mass=mass, scale=scale)

@@ -15,14 +15,14 @@ for their sizes, masses and how each rests.
 
 from __future__ import annotations
 
-import difflib
 import os
 from dataclasses import replace
 from pathlib import Path
 
 from grasp_cell.cell.catalogue import OBJECT_SETS, REGISTRY, object_names, registry_object
 from grasp_cell.cell.fit import GripperLimits, cell_limits, check_fits, check_mass, grasp_width, narrowest_grasp
-from grasp_cell.cell.meshes import MESH_EXTENSIONS, cache_dir, load_mesh
+from grasp_cell.cell import meshes
+from grasp_cell.cell.meshes import MESH_EXTENSIONS, cache_dir
 from grasp_cell.cell.solids import ObjectSpec, check_mass_scale, freeze
 from grasp_cell.config import ObjectsConfig
 from grasp_cell.errors import ConfigError
@@ -42,22 +42,23 @@ __all__ = [
     "narrowest_grasp",
     "summary",
     "cache_dir",
-    "unknown_object_message",
 ]
-
-
-def unknown_object_message(name: str) -> str:
-    """``unknown object 'nope'``, the close registry names first (difflib), then all of them."""
-    close = difflib.get_close_matches(name, list(REGISTRY), n=3, cutoff=0.5)
-    hint = f"did you mean {' or '.join(map(repr, close))}? " if close else ""
-    return (f"unknown object {name!r}: {hint}not a mesh path (.stl/.obj/.ply) nor one of "
-            f"{', '.join(REGISTRY)}")
 
 
 def _scaled(spec: ObjectSpec, scale: float) -> ObjectSpec:
     # scaling about the origin keeps the frame: z = 0 stays lowest, the centre of mass stays at x-y 0
     return replace(spec, pieces=freeze([(v * scale, f) for v, f in spec.pieces]),
                    description=f"{spec.description} (scaled x{scale:g})")
+
+
+def load_mesh(path: str | os.PathLike[str], *, mass: float | None = None, scale: float | None = None,
+              config: ObjectsConfig | None = None) -> ObjectSpec:
+    """An object from an STL, OBJ or PLY file (:func:`grasp_cell.cell.meshes.load_mesh`), checked
+    to fit the default cell's gripper and work area (:func:`~grasp_cell.cell.fit.check_fits`)."""
+    config = config or ObjectsConfig()
+    spec = meshes.load_mesh(path, mass=mass, scale=scale, config=config)
+    check_fits(spec, config, str(Path(path)))
+    return spec
 
 
 def get_object(name_or_path: str | os.PathLike[str], *, mass: float | None = None, scale: float | None = None,
@@ -80,7 +81,7 @@ def get_object(name_or_path: str | os.PathLike[str], *, mass: float | None = Non
     elif Path(key).suffix.lower() in MESH_EXTENSIONS or os.sep in key:
         spec = load_mesh(key, mass=mass, scale=scale, config=config)
     else:  # a bare word is a name, even where a file or folder of that name happens to exist
-        raise ConfigError(unknown_object_message(key))
+        raise ConfigError(REGISTRY.unknown(key))
     check_mass(spec)
     return spec
 

@@ -42,8 +42,8 @@ from grasp_cell.experiments.summary import (
     last5_gains,
 )
 from grasp_cell.grasping import features as feat
-from grasp_cell.grasping.designed import embedded_ranges
-from grasp_cell.learning import Memory
+from grasp_cell.study.knowledge import embedded_ranges
+from grasp_cell.grasping.learner.memory import Memory
 from grasp_cell.study import compare, tables as study
 
 __all__ = [
