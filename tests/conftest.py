@@ -26,3 +26,17 @@ def pytest_sessionstart(session) -> None:  # noqa: ANN001
         reporter = session.config.pluginmanager.get_plugin("terminalreporter")
         if reporter is not None:
             reporter.write_line(f"note: {_GL_NOTE}")
+
+
+# the property tests' settings: reproducible (derandomized), fast, no example database; what
+# hypothesis still writes (a failing case's patch) goes beside the tests' caches, not into the tree
+os.environ.setdefault("HYPOTHESIS_STORAGE_DIRECTORY", str(Path(__file__).resolve().parents[1] / ".cache" / "hypothesis"))
+
+try:
+    from hypothesis import HealthCheck, settings
+except ImportError:  # hypothesis comes with the [test] extra; without it the property tests skip
+    pass
+else:
+    settings.register_profile("grasp_cell", derandomize=True, database=None, deadline=None, max_examples=25,
+                              suppress_health_check=[HealthCheck.too_slow])
+    settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "grasp_cell"))

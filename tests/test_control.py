@@ -346,5 +346,17 @@ def test_cell_s5_spreads_f1_over_the_whole_length() -> None:
 def test_cell_kit_proposes_with_the_cell_heuristic(box_trial: control.Trial) -> None:
     assert isinstance(box_trial.kit.strategy("s5"), CellS5)
     sil = _lopsided_silhouette()
-    f = box_trial.kit.propose_s5(sil, np.random.default_rng(0))
-    assert f is None or all(math.isfinite(v) for v in f)
+    kit = box_trial.kit
+    assert kit.s5_sigma_length == TrialConfig().s5_f1_sigma_length
+    # the kit's draw is the cell's s5 draw, seed for seed ...
+    cell = get_strategy("s5", kit.strategies, sigma_length=kit.s5_sigma_length)
+    for seed in range(5):
+        f = kit.propose_s5(sil, np.random.default_rng(seed))
+        g = cell.draw(sil, np.random.default_rng(seed))
+        assert f is not None and all(math.isfinite(v) for v in f)
+        assert f == (g.f1, g.f2)
+    # ... spread over the whole length, not the study's 0.25 h1
+    rng = np.random.default_rng(1)
+    f1s = [f[0] for f in (kit.propose_s5(sil, rng) for _ in range(200)) if f is not None]
+    assert len(f1s) > 150
+    assert np.std(f1s) > 1.5 * StrategyConfig().s5_f1_sigma_h1 * sil.h1

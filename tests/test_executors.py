@@ -45,9 +45,24 @@ def local_tiny(tmp_path_factory):
     return out
 
 
-def test_local_executor_is_the_pool(tmp_path, local_tiny):
-    run(TINY, tmp_path, LocalExecutor(1))
-    same_bytes(local_tiny, tmp_path)
+def test_local_executor_is_the_pool(tmp_path, local_tiny, monkeypatch):
+    # LocalExecutor(2) must hand its worker count to the spawn pool (not run in the driver) and
+    # give the bytes of the in-process run: comparing LocalExecutor(1) with the default would
+    # compare one code path with itself
+    seen = []
+
+    def spy(jobs, factory, workers, take, expected):
+        seen.append(workers)
+        return E.run_jobs_locally(jobs, factory, workers, take, expected)
+
+    monkeypatch.setattr("grasp_cell.experiments.executors.run_jobs_locally", spy)
+    run(TINY, tmp_path, LocalExecutor(2))
+    assert seen == [2]
+    same_bytes(local_tiny, tmp_path, [n for n in OUTPUTS if n != "trials.csv"])
+    # the pool's rows arrive as trials end: the same rows, in another order
+    rows = (tmp_path / "trials.csv").read_text().splitlines()
+    assert sorted(rows) == sorted((local_tiny / "trials.csv").read_text().splitlines())
+    assert {r.split(",")[0] for r in rows[1:]} == {"0", "1"}, "both seeds ran"
 
 
 def test_bad_executor_options():

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import os
-import time
 from pathlib import Path
 
 import mujoco
@@ -12,7 +11,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from grasp_cell.cell import catalogue, objects
+from grasp_cell.cell import catalogue, meshes, objects
 from grasp_cell.cli import main as cli_main
 from grasp_cell.config import ObjectsConfig
 from grasp_cell.errors import ConfigError, GraspCellError, MeshError
@@ -124,18 +123,16 @@ def test_sets_match_the_paper() -> None:
         objects.object_names("experiment9")
 
 
-def test_deterministic_and_fast() -> None:
+def test_deterministic() -> None:
+    # (its speed is scripts/bench_*'s business: no wall time is asserted in a test)
     catalogue.registry_object.cache_clear()
-    t0 = time.perf_counter()
     first = [objects.get_object(n) for n in objects.object_names()]
-    cold = time.perf_counter() - t0
     catalogue.registry_object.cache_clear()
     second = [objects.get_object(n) for n in objects.object_names()]
     for a, b in zip(first, second, strict=True):
         for (va, fa), (vb, fb) in zip(a.pieces, b.pieces, strict=True):
             np.testing.assert_array_equal(va, vb)
             np.testing.assert_array_equal(fa, fb)
-    assert cold < 10.0
 
 
 def test_mass_and_scale_overrides() -> None:
@@ -210,22 +207,23 @@ def test_convex_mesh_is_one_piece_with_density_mass(tmp_path: Path, cfg: Objects
     assert not (cfg.cache_dir / "pieces").exists()  # nothing to decompose, nothing cached
 
 
-def test_decomposition_cache_hit_is_fast_and_identical(tmp_path: Path, cfg: ObjectsConfig) -> None:
+def test_decomposition_cache_hit_skips_coacd_and_is_identical(tmp_path: Path, cfg: ObjectsConfig,
+                                                              monkeypatch: pytest.MonkeyPatch) -> None:
     # a ring 80 mm across: watertight and non-convex, so CoACD decomposes it
     path = tmp_path / "ring.stl"
     trimesh.creation.torus(major_radius=0.03, minor_radius=0.01, major_sections=24, minor_sections=12).export(path)
-    t0 = time.perf_counter()
+    runs = []
+    run_coacd = meshes.coacd.run_coacd
+    monkeypatch.setattr(meshes.coacd, "run_coacd", lambda *a, **k: runs.append(1) or run_coacd(*a, **k))
     cold = objects.load_mesh(path, mass=0.1, config=cfg)
-    t_cold = time.perf_counter() - t0
+    assert len(runs) == 1
     assert "CoACD" in cold.description and "(cached)" not in cold.description
     assert 2 <= len(cold.pieces) <= 16
     files = list((cfg.cache_dir / "pieces").glob("*.npz"))
     assert len(files) == 1 and not list((cfg.cache_dir / "pieces").glob("*.tmp"))
-    t0 = time.perf_counter()
     warm = objects.load_mesh(path, mass=0.1, config=cfg)
-    t_warm = time.perf_counter() - t0
     assert "(cached)" in warm.description
-    assert t_warm < t_cold / 3 and t_warm < 1.0, (t_cold, t_warm)
+    assert len(runs) == 1, "a cache hit does not run CoACD again"
     for (va, fa), (vb, fb) in zip(cold.pieces, warm.pieces, strict=True):
         np.testing.assert_array_equal(va, vb)
         np.testing.assert_array_equal(fa, fb)
@@ -235,7 +233,7 @@ def test_decomposition_cache_hit_is_fast_and_identical(tmp_path: Path, cfg: Obje
     assert len(list((cfg.cache_dir / "pieces").glob("*.npz"))) == 2
     files[0].write_bytes(b"not an npz")
     again = objects.load_mesh(path, mass=0.1, config=cfg)
-    assert "(cached)" not in again.description
+    assert "(cached)" not in again.description and len(runs) == 3
 
 
 @needs_meshes

@@ -35,6 +35,12 @@ def cell_world():
     world.close()
 
 
+#: the trials below that fail, and the step they fail at, for these seeds: every other policy's
+#: trial must run to the end (a policy that always fails must not pass)
+MECHANICAL_FAILS = {"points": "no grasp located"}  # the explicit pixels lie off the model's image
+CELL_FAILS = {"s1": "no safe grasp in 20 s1 draws", "points": "unsafe grasp: finger at p1"}
+
+
 @pytest.mark.parametrize("name", list(POLICIES))
 def test_every_policy_runs_on_the_mechanical_model(name):
     world = MechanicalWorld()
@@ -42,8 +48,12 @@ def test_every_policy_runs_on_the_mechanical_model(name):
     for seed in range(3):
         res = run_trial(world, "cone03", pol, np.random.default_rng(seed), np.random.default_rng((seed, 1)))
         assert isinstance(res.proposal, GraspProposal) and isinstance(res.record, TrialRecord)
-        assert 0.0 <= res.record.grade <= 100.0
-        assert res.record.reason is None or res.record.grade == 0.0
+        rec = res.record
+        assert 0.0 <= rec.grade <= 100.0 and rec.path == res.proposal.path
+        if name in MECHANICAL_FAILS:
+            assert rec.reason.startswith(MECHANICAL_FAILS[name]) and rec.grade == 0.0
+        else:
+            assert rec.reason is None and res.proposal.located, rec.reason
 
 
 @pytest.mark.parametrize("name", list(POLICIES))
@@ -51,7 +61,13 @@ def test_every_policy_runs_one_cell_trial(cell_world, name):
     res = run_trial(cell_world, "o2", policy(name), np.random.default_rng(4), np.random.default_rng(5))
     rec = res.record
     assert 0.0 <= rec.grade <= 100.0 and rec.object == "o2"
-    assert rec.reason is not None or rec.path == res.proposal.path
+    if name in CELL_FAILS:
+        assert rec.reason.startswith(CELL_FAILS[name]) and rec.grade == 0.0
+    else:
+        assert rec.path == res.proposal.path
+        # o2 is easy: every other policy's grasp closes on it and lifts it to the side camera
+        assert rec.reason is None, rec.reason
+        assert rec.gripper == "closed_on_object" and rec.held and rec.grade > 50.0
 
 
 def test_same_policies_same_seed_same_trial(cell_world):
@@ -122,7 +138,9 @@ def my_policy_module(tmp_path, monkeypatch):
 def test_import_path_policy_runs_in_trial(my_policy_module, capsys):
     assert main(["trial", "--object", "o2", "--seed", "3", "--policy", my_policy_module, "--json"]) in (0, 1)
     out = json.loads(capsys.readouterr().out)
-    assert out["path"] == "widest" or out["reason"]
+    # the policy's grasp (across the main axis through the centre) was located and ran to the end
+    assert out["path"] == "widest" and out["reason"] is None, out["reason"]
+    assert out["p1_px"] is not None and out["held"] and out["grade"] > 0.0
 
 
 def test_import_path_policy_runs_in_experiment(my_policy_module, tmp_path, capsys):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+import shutil
 from dataclasses import dataclass
 
 import grasp_cell  # noqa: F401  (selects the OpenGL backend before mujoco is imported)
@@ -70,14 +71,13 @@ def test_everything_is_named_and_found_by_name() -> None:
 
 
 def test_missing_name_is_a_scene_error(tmp_path) -> None:
-    text = SCENE.read_text().replace('name="top"', 'name="top_cam"')
-    bad = SCENE.parent / "_test_bad_scene.xml"
-    try:
-        bad.write_text(text)
-        with pytest.raises(SceneError, match="camera named 'top'"):
-            Workcell(None, WorkcellConfig(scene=bad))
-    finally:
-        bad.unlink()
+    # the scene includes ../assets/*.xml: a copy of both folders, so nothing is written in the tree
+    shutil.copytree(SCENE.parent, tmp_path / "scenes")
+    shutil.copytree(SCENE.parent.parent / "assets", tmp_path / "assets")
+    bad = tmp_path / "scenes" / "bad_scene.xml"
+    bad.write_text(SCENE.read_text().replace('name="top"', 'name="top_cam"'))
+    with pytest.raises(SceneError, match="camera named 'top'"):
+        Workcell(None, WorkcellConfig(scene=bad))
 
 
 def test_random_controls_one_second_no_warnings() -> None:
