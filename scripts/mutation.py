@@ -29,15 +29,17 @@ ROOT = Path(__file__).resolve().parents[1]
 
 # module name -> (source file, the test files that cover it)
 MODULES: dict[str, tuple[str, tuple[str, ...]]] = {
-    "vision": ("grasp_cell/vision.py", ("tests/test_vision.py", "tests/test_vision_properties.py")),
+    "vision": ("grasp_cell/vision.py", ("tests/test_vision.py", "tests/test_vision_properties.py",
+                                        "tests/test_strategies_properties.py")),
     "grading": ("grasp_cell/cell/grading.py", ("tests/test_grading.py",)),
     "safety": ("grasp_cell/grasping/safety.py", ("tests/test_safety.py",)),
     "features": ("grasp_cell/grasping/features.py", ("tests/test_features.py", "tests/test_features_properties.py")),
-    "strategies": ("grasp_cell/grasping/strategies.py", ("tests/test_strategies.py",)),
+    "strategies": ("grasp_cell/grasping/strategies.py",
+                   ("tests/test_strategies.py", "tests/test_strategies_properties.py")),
     "learning": ("grasp_cell/learning.py", ("tests/test_learning.py", "tests/test_learning_properties.py")),
     "calibration": ("grasp_cell/cell/calibration.py",
                     ("tests/test_calibration.py", "tests/test_calibration_properties.py")),
-    "mechanics": ("grasp_cell/study/mechanics.py", ("tests/test_mechanics.py",)),
+    "mechanics": ("grasp_cell/study/mechanics.py", ("tests/test_mechanics.py", "tests/test_features_properties.py")),
     "quality": ("grasp_cell/study/quality.py", ("tests/test_quality.py", "tests/test_quality_properties.py")),
 }
 

@@ -19,6 +19,7 @@ hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import assume, given  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
+from grasp_cell import vision  # noqa: E402
 from grasp_cell.grasping import features as F  # noqa: E402
 from grasp_cell.study import mechanics  # noqa: E402
 
@@ -119,3 +120,23 @@ def test_mechanical_grade_is_symmetric_in_the_two_fingers(grasps, com):
     # either finger sliding (|a| > mu) zeroes the grade
     mu = mechanics.MechanicsConfig().mu
     assert np.all(g12[(np.abs(a1) > mu) | (np.abs(a2) > mu)] == 0.0)
+
+
+def test_boundary_normals_are_visions_normals_and_features_use_them():
+    yy, xx = np.mgrid[0:200, 0:260]
+    img = np.where(((xx - 130) / 80.0) ** 2 + ((yy - 100) / 45.0) ** 2 <= 1.0, 200, 0).astype(np.uint8)
+    sil = vision.analyse(img)
+    normals = F.boundary_normals(sil)
+    assert normals.shape == (len(sil.boundary), 2)
+    for i in range(0, len(sil.boundary), 7):
+        n = vision.internal_normal(sil, i)
+        if n is None:
+            assert np.isnan(normals[i]).all()
+        else:
+            np.testing.assert_allclose(normals[i], n)
+    i1, i2 = 0, len(sil.boundary) // 2
+    f = F.features(sil, i1, i2)
+    pts = sil.boundary.astype(float)
+    expect = F.compute(pts[i1], pts[i2], normals[i1], normals[i2], sil.center, sil.axis, sil.h1, sil.h2)[0]
+    assert list(f) == list(F.FEATURE_NAMES)
+    np.testing.assert_allclose([f[k] for k in F.FEATURE_NAMES], expect)

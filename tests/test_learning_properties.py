@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -21,6 +22,7 @@ from hypothesis import strategies as st  # noqa: E402
 
 from grasp_cell import learning as L  # noqa: E402
 from grasp_cell.config import LearningConfig  # noqa: E402
+from grasp_cell.errors import MemoryFileError  # noqa: E402
 
 CFG = LearningConfig()
 ang = st.floats(-0.5, 0.5, allow_nan=False)  # rad
@@ -112,3 +114,32 @@ def test_neighbourhood_cap_only_shrinks(neighbourhood, matched_box, before, grad
         assert after == neighbourhood
     else:
         assert after < matched_box  # a contradicted example no longer matches at that box
+
+
+# ---- memory-file checks the mutation run found unpinned -----------------------------------------
+
+
+def _memory_dict() -> dict:
+    m = L.Memory()
+    for i in range(3):
+        m.record(grade=97.0, quality=(0.02 * i, -0.03 * i, 0.1 * i), f1=0.01 * i, f2=0.1 * i)
+    return json.loads(json.dumps(m.to_dict()))
+
+
+@pytest.mark.parametrize(("edit", "message"), [
+    (lambda d: d["config"].__setitem__("angle_limit", 0.0), r"config\.angle_limit: 0 is out of range \(0, 3\.14"),
+    (lambda d: d["examples"][1].__setitem__("f2", 3.5), r"examples\[1\]\.f2: 3\.5 is out of range \[-3\.14\d*, 3\.14"),
+    (lambda d: d["examples"][0].pop("matched"), r"examples\[0\]\.matched: missing"),
+])
+def test_memory_bounds_and_missing_fields(edit, message):
+    data = _memory_dict()
+    edit(data)
+    with pytest.raises(MemoryFileError, match=message):
+        L.Memory.from_dict(data)
+
+
+def test_saved_memory_is_indented_json(tmp_path):
+    m = L.Memory.from_dict(_memory_dict())
+    path = m.save(tmp_path / "memory.json")
+    text = path.read_text()
+    assert text == json.dumps(m.to_dict(), indent=1) + "\n"  # one field a line: diffs stay readable

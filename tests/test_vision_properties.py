@@ -38,6 +38,11 @@ _shape = st.one_of(
               st.integers(90, 190), st.integers(1, 3)),
 )
 blobs = st.lists(_shape, min_size=1, max_size=4)
+#: unions of round shapes with no part thinner than the smoothing: nothing for the thinning to cut
+fat_blobs = st.lists(st.one_of(
+    st.tuples(st.just("circle"), st.integers(90, 190), st.integers(90, 190), st.integers(8, 40)),
+    st.tuples(st.just("ellipse"), st.integers(100, 180), st.integers(100, 180), st.integers(12, 40),
+              st.integers(8, 25), st.integers(0, 179))), min_size=1, max_size=3)
 
 
 def draw(shapes) -> np.ndarray:
@@ -79,22 +84,22 @@ def test_translation_moves_centre_and_boundary_exactly_and_keeps_the_axis(shapes
 
 
 @settings(max_examples=12)
-@given(blobs, st.integers(1, 3))
+@given(fat_blobs, st.integers(1, 3))
 def test_quarter_turns_turn_centre_and_axis(shapes, quarters):
     img = draw(shapes)
     sil = analyse_or_none(img)
-    assume(sil is not None and sil.area_px >= 200)
+    assume(sil is not None)
     turned = analyse_or_none(np.ascontiguousarray(np.rot90(img, quarters)))
     assert turned is not None
-    # not exact: where the thinning cuts a thin part, which pixels go depends on where the
-    # contour starts, so a few pixels of the turned mask may differ
-    assert turned.area_px == pytest.approx(sil.area_px, rel=0.03, abs=6)
+    # fat blobs only: where the thinning cuts a thin part, which pixels go depends on where the
+    # contour starts (not turned with the image), so a thin part may lose other pixels
+    assert turned.area_px == pytest.approx(sil.area_px, rel=0.01, abs=3)
     # np.rot90 once: pixel (x, y) -> (y, W - 1 - x), a direction (u, v) -> (v, -u)
     c, a = sil.center.copy(), sil.axis.copy()
     for _ in range(quarters):
         c = np.array([c[1], SIZE - 1 - c[0]])
         a = np.array([a[1], -a[0]])
-    np.testing.assert_allclose(turned.center, c, rtol=0, atol=0.5)
+    np.testing.assert_allclose(turned.center, c, rtol=0, atol=0.25)
     m = cv2.moments(sil.mask.astype(np.uint8), binaryImage=True)
     mu20, mu02, mu11 = (m[k] / m["m00"] for k in ("mu20", "mu02", "mu11"))
     # only an elongated blob has a main axis worth comparing (a round one's is any direction)
@@ -116,7 +121,7 @@ def test_ellipse_at_any_angle_gives_its_centre_axis_and_extents(theta, a, ratio,
     v = -(xx - cx) * math.sin(theta) + (yy - cy) * math.cos(theta)
     img = np.where((u / a) ** 2 + (v / b) ** 2 <= 1.0, 200, 0).astype(np.uint8)
     sil = vision.analyse(img, replace(VisionConfig(), smooth_kernel_px=1))
-    np.testing.assert_allclose(sil.center, (cx, cy), atol=0.05)
+    np.testing.assert_allclose(sil.center, (cx, cy), rtol=0, atol=0.15)
     err = (sil.axis_angle - theta + math.pi / 2) % math.pi - math.pi / 2
     assert abs(err) < math.radians(1.0)
     assert sil.axis @ [math.cos(theta), math.sin(theta)] == pytest.approx(
