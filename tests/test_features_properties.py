@@ -140,3 +140,16 @@ def test_boundary_normals_are_visions_normals_and_features_use_them():
     expect = F.compute(pts[i1], pts[i2], normals[i1], normals[i2], sil.center, sil.axis, sil.h1, sil.h2)[0]
     assert list(f) == list(F.FEATURE_NAMES)
     np.testing.assert_allclose([f[k] for k in F.FEATURE_NAMES], expect)
+
+
+@given(st.floats(0.05, 0.6), st.floats(-0.7, 0.7), st.floats(-0.7, 0.7))
+def test_mechanical_grade_uses_the_given_config(mu, a1, a2):
+    from dataclasses import replace
+
+    cfg = replace(mechanics.MechanicsConfig(), mu=mu)
+    props = mechanics.MassProperties(0.4, 1e-4, np.array([0.0, 3.0]))
+    p1, p2 = np.array([[-30.0, 0.0]]), np.array([[30.0, 0.0]])
+    got = mechanics.grade_grasps(props, p1, p2, np.array([a1]), np.array([a2]), 0.0005, cfg)
+    torque = mechanics.rotation_torque(props, p1, p2, 0.0005, cfg)
+    assert got == pytest.approx(mechanics.grade(a1, a2, torque, cfg))
+    assert (got[0] == 0.0) == (abs(a1) > mu or abs(a2) > mu) or got[0] == pytest.approx(0.0, abs=1e-300)

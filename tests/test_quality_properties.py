@@ -76,3 +76,17 @@ def test_antipodal_grasp_through_the_centre_is_force_closure(width, mu, torsion)
     # and without torsion the spin about the grasping line is free: no closure
     w0 = Q.soft_finger_wrenches(pts, normals, np.zeros(3), mu, 0.0, 0.05)
     assert not Q.force_closure(w0) and Q.epsilon(w0) == 0.0
+
+
+@given(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0), st.floats(-1.0, 1.0))
+def test_tangent_basis_is_right_handed_and_as_documented(x, y, z):
+    n = np.array([x, y, z])
+    if np.linalg.norm(n) < 1e-3:
+        return
+    t1, t2 = Q.tangent_basis(n)
+    u = n / np.linalg.norm(n)
+    np.testing.assert_allclose(np.stack([u, t1, t2]) @ np.stack([u, t1, t2]).T, np.eye(3), atol=1e-12)
+    assert np.cross(u, t1) @ t2 == pytest.approx(1.0)
+    helper = [0.0, 0.0, 1.0] if abs(u[2]) < 0.9 else [0.0, 1.0, 0.0]  # t1 = n x z (n x y near z)
+    expect = np.cross(u, helper)
+    np.testing.assert_allclose(t1, expect / np.linalg.norm(expect), atol=1e-12)
