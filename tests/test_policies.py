@@ -3,6 +3,7 @@ path; a learner's state saved and loaded through the policy; clear errors for ba
 
 from __future__ import annotations
 
+import csv
 import json
 import sys
 import textwrap
@@ -169,8 +170,12 @@ def test_adding_an_experiment_is_one_registry_entry(monkeypatch, tmp_path, capsy
     monkeypatch.setitem(registry.EXPERIMENTS, "3", entry)
     assert main(["experiment", "3", "--backend", "mechanical", "--out", str(tmp_path / "e3"),
                  "--no-progress"]) == 0
-    rows = (tmp_path / "e3" / "trials.csv").read_text().splitlines()[1:]
-    assert len(rows) == (2 + 1) * 2 and any(",baseline,0,0,0,cone00,0" in r or ",s4," in r for r in rows)
+    with open(tmp_path / "e3" / "trials.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == (2 + 1) * 2
+    # the entry's baseline policy (s4), not the default s5, ran the baseline trials
+    baseline = [r for r in rows if r["kind"] == "baseline"]
+    assert len(baseline) == 2 and {r["path"] for r in baseline} == {"s4"}, baseline
     from grasp_cell.config import ReproduceConfig
     from grasp_cell.report.reproduce import experiment_configs
     assert "3" in experiment_configs(ReproduceConfig(quick=True), "mechanical")
