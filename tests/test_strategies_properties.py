@@ -75,3 +75,20 @@ def test_rays_start_inside_and_end_on_the_ray(x, y, angle):
     p = SIL.boundary[i].astype(float) - (x, y)
     assert p @ d >= -1.0  # ahead of the start
     assert abs(p[0] * d[1] - p[1] * d[0]) <= 1.0  # within a pixel of the ray's line
+
+
+def test_failures_name_the_step_and_choose_stops_after_max_tries():
+    # (lines the coverage run found unreached) f1 beyond the object: t1 outside, at every try
+    assert "outside the silhouette" in S.locate(SIL, 10 * SIL.h2, 0.0).reason
+    # from p1 straight out of the object (half a turn from the internal normal): nothing reached
+    i1 = S.find_p1(SIL, 0.0, 1)
+    out = S.locate(SIL, 0.0, math.pi, 1)
+    assert isinstance(out, S.Failure) and out.reason.startswith("no boundary reached from p1 at f2 = 180.0 deg")
+    assert S.find_p2(SIL, i1, math.pi) == out
+    far = S.get_strategy("s3", StrategyConfig(s3_f1_sigma_h1=1e6, max_tries=4))
+    calls = []
+    draw = far.draw
+    far.draw = lambda sil, rng: calls.append(1) or draw(sil, rng)
+    res = far.choose(SIL, np.random.default_rng(0))
+    assert isinstance(res, S.Failure) and len(calls) == 4
+    assert isinstance(S.get_strategy("s3").choose(SIL, np.random.default_rng(0)), S.Grasp)
