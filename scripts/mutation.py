@@ -36,11 +36,11 @@ MODULES: dict[str, tuple[str, tuple[str, ...]]] = {
     "features": ("grasp_cell/grasping/features.py", ("tests/test_features.py", "tests/test_features_properties.py")),
     "strategies": ("grasp_cell/grasping/strategies.py",
                    ("tests/test_strategies.py", "tests/test_strategies_properties.py")),
-    "learning": ("grasp_cell/learning.py", ("tests/test_learning.py", "tests/test_learning_properties.py")),
+    "learning": ("grasp_cell/grasping/learner/memory.py", ("tests/test_learner.py", "tests/test_learner_properties.py")),
     "calibration": ("grasp_cell/cell/calibration.py",
                     ("tests/test_calibration.py", "tests/test_calibration_properties.py")),
     "mechanics": ("grasp_cell/study/mechanics.py", ("tests/test_mechanics.py", "tests/test_features_properties.py")),
-    "quality": ("grasp_cell/study/quality.py", ("tests/test_quality.py", "tests/test_quality_properties.py")),
+    "quality": ("grasp_cell/benchmarks/quality.py", ("tests/test_quality.py", "tests/test_quality_properties.py")),
 }
 
 # exit codes as mutmut records them (mutmut.stats.status_by_exit_code)

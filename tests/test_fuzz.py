@@ -1,4 +1,4 @@
-"""Malformed inputs of every kind a user hands the CLI (issue 14): mesh files (STL ascii and
+"""Malformed inputs of every kind a user hands the CLI: mesh files (STL ascii and
 binary, OBJ, PLY), memory files, images and object-set files, at least 30 of each, generated here.
 
 Each must give exit status 2, exactly one line on stderr, no traceback, and leave nothing in
@@ -22,7 +22,7 @@ import pytest
 import trimesh
 
 from grasp_cell.cli import main
-from grasp_cell.learning import Memory
+from grasp_cell.grasping.learner.memory import Memory
 
 MIN_CASES = 30
 _BOX = trimesh.creation.box((0.04, 0.03, 0.02))  # 12 triangles: cheap to load, never decomposed

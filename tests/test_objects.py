@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import mujoco
@@ -16,9 +15,9 @@ from grasp_cell.cli import main as cli_main
 from grasp_cell.config import ObjectsConfig
 from grasp_cell.errors import ConfigError, GraspCellError, MeshError
 
-# CI runs from a clone with a copy of shared/ beside it; $GRASP_CELL_MESHES overrides.
-MESHES = Path(os.environ.get("GRASP_CELL_MESHES", Path(__file__).resolve().parents[2] / "shared" / "meshes"))
-needs_meshes = pytest.mark.skipif(not MESHES.is_dir(), reason=f"shared meshes not found at {MESHES}")
+# Researchers' meshes (trimesh's models, MIT; tests/fixtures/meshes/README.md): in the repository,
+# so that a clone runs these tests.
+MESHES = Path(__file__).resolve().parent / "fixtures" / "meshes"
 
 # The masses documented in docs/objects.md [kg].
 DOCUMENTED_MASS = {
@@ -27,8 +26,8 @@ DOCUMENTED_MASS = {
     "tennis_ball": 0.057, "plug": 0.045, "doll": 0.12, "hammer": 0.30, "dinosaur": 0.10,
 }
 
-# Shared meshes: (file, scale to metres, extents [mm] sorted when it rests square to its axes
-# (README of shared/meshes), or the expected error text).
+# The fixture meshes: (file, scale to metres, extents [mm] sorted when it rests square to its axes
+# (tests/fixtures/meshes/README.md), or the expected error text).
 MESH_CASES = [
     ("featuretype.STL", 0.0254, (34.9, 63.5, 127.0), None),
     ("angle_block.STL", 0.0254, (25.4, 34.0, 34.3), None),
@@ -236,9 +235,8 @@ def test_decomposition_cache_hit_skips_coacd_and_is_identical(tmp_path: Path, cf
     assert "(cached)" not in again.description and len(runs) == 3
 
 
-@needs_meshes
 @pytest.mark.parametrize(("filename", "scale", "extents_mm", "error"), MESH_CASES)
-def test_shared_meshes(filename: str, scale: float, extents_mm: tuple | None, error: str | None) -> None:
+def test_researchers_meshes(filename: str, scale: float, extents_mm: tuple | None, error: str | None) -> None:
     # The tests' shared cache ($GRASP_CELL_CACHE, set by conftest), not a fresh one: CoACD on these
     # files takes ~20 s cold; the cold path and cache identity are tested on the ring above.
     cfg = ObjectsConfig()
@@ -278,7 +276,7 @@ def test_cli_lists_objects(capsys: pytest.CaptureFixture[str]) -> None:
     assert err == "grasp-cell objects: error: --mass must be a finite number > 0 kg, got -2.0"
 
 
-# ---- malformed mesh files (issue 14): one line naming the file and what is wrong ------------------
+# ---- malformed mesh files: one line naming the file and what is wrong -----------------------------
 
 _BOX = trimesh.creation.box((0.04, 0.03, 0.02))
 
@@ -350,7 +348,7 @@ def test_well_formed_files_still_load_in_every_format(tmp_path: Path) -> None:
         assert sorted(np.round(spec.extents * 1e3, 3)) == [20.0, 30.0, 40.0]
 
 
-# ---- grasp-width refusal (issue 14): only when no grasping line across the object fits -----------
+# ---- grasp-width refusal: only when no grasping line across the object fits -----------------------
 
 
 def _l_bracket_boxes() -> trimesh.Trimesh:

@@ -1,4 +1,4 @@
-"""Property tests of grasp_cell.study.quality (hypothesis): force closure and epsilon do not depend
+"""Property tests of grasp_cell.benchmarks.quality (hypothesis): force closure and epsilon do not depend
 on where the grasp is in the world.
 
 A rigid motion (a turn about the vertical and a shift, optionally upside down) of the contact
@@ -18,7 +18,7 @@ hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import given  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-from grasp_cell.study import quality as Q  # noqa: E402
+from grasp_cell.benchmarks import quality as Q  # noqa: E402
 
 small = st.floats(-0.03, 0.03, allow_nan=False)
 tilt = st.floats(-0.6, 0.6, allow_nan=False)  # rad, a normal's departure from the grasping line

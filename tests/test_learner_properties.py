@@ -1,4 +1,4 @@
-"""Property tests of the learning rules of section 3.7 (grasp_cell.learning, hypothesis).
+"""Property tests of the learning rules of section 3.7 (grasp_cell.grasping.learner.memory, hypothesis).
 
 - Box matching is monotone in the box size: a quality point inside a box stays inside every
   larger box around the same centre; a duplicate at one size is one at every larger size; a
@@ -20,7 +20,7 @@ hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import given  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-from grasp_cell import learning as L  # noqa: E402
+from grasp_cell.grasping.learner import memory as L  # noqa: E402
 from grasp_cell.config import LearningConfig  # noqa: E402
 from grasp_cell.errors import MemoryFileError  # noqa: E402
 
