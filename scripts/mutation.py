@@ -32,7 +32,7 @@ MODULES: dict[str, tuple[str, tuple[str, ...]]] = {
     "vision": ("grasp_cell/vision.py", ("tests/test_vision.py", "tests/test_vision_properties.py",
                                         "tests/test_strategies_properties.py")),
     "grading": ("grasp_cell/cell/grading.py", ("tests/test_grading.py",)),
-    "safety": ("grasp_cell/grasping/safety.py", ("tests/test_safety.py",)),
+    "safety": ("grasp_cell/grasping/safety.py", ("tests/test_safety.py", "tests/test_safety_properties.py")),
     "features": ("grasp_cell/grasping/features.py", ("tests/test_features.py", "tests/test_features_properties.py")),
     "strategies": ("grasp_cell/grasping/strategies.py",
                    ("tests/test_strategies.py", "tests/test_strategies_properties.py")),

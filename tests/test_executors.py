@@ -55,16 +55,19 @@ def local_tiny(tmp_path_factory):
 
 
 def test_local_executor_is_the_pool(tmp_path, local_tiny, monkeypatch):
-    # LocalExecutor(2) must hand its worker count to the spawn pool (not run in the driver) and
+    # LocalExecutor(2) must run its units in a pool of 2 spawned workers (not in the driver) and
     # give the bytes of the in-process run: comparing LocalExecutor(1) with the default would
     # compare one code path with itself
+    from grasp_cell.experiments import executors
+
     seen = []
+    pool = executors.ProcessPoolExecutor
 
-    def spy(jobs, factory, workers, take, expected):
-        seen.append(workers)
-        return E.run_jobs_locally(jobs, factory, workers, take, expected)
+    def spy(*args, **kwargs):
+        seen.append(kwargs.get("max_workers"))
+        return pool(*args, **kwargs)
 
-    monkeypatch.setattr("grasp_cell.experiments.executors.run_jobs_locally", spy)
+    monkeypatch.setattr(executors, "ProcessPoolExecutor", spy)
     run(TINY, tmp_path, LocalExecutor(2))
     assert seen == [2]
     same_bytes(local_tiny, tmp_path, [n for n in OUTPUTS if n != "trials.csv"])
