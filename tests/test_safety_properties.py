@@ -78,3 +78,23 @@ def test_width_exactly_at_the_opening_is_allowed():
     px = CFG.opening_m / M_PER_PX
     assert safety.check_batch(mask, (10.0, 50.0), (10.0 + px, 50.0), M_PER_PX, CFG)[0] == safety.OK
     assert safety.check_batch(mask, (10.0, 50.0), (10.0 + px * 1.001, 50.0), M_PER_PX, CFG)[0] == safety.TOO_WIDE
+
+
+def test_too_wide_names_the_width_and_a_batch_is_its_grasps():
+    mask = np.zeros((100, 400), bool)
+    px = 1.5 * CFG.opening_m / M_PER_PX
+    res = safety.check(mask, (10.0, 50.0), (10.0 + px, 50.0), M_PER_PX, CFG)
+    assert res.ok is False
+    assert res.reason == (f"{safety.REASONS[safety.TOO_WIDE]}: {1.5 * CFG.opening_m:.4f} m > "
+                          f"opening_m {CFG.opening_m:.4f} m")
+    # a batch gives each grasp's own code (and footprints)
+    mask[40:60, 150:250] = True
+    rng = np.random.default_rng(3)
+    p1 = rng.uniform([120, 20], [280, 80], (12, 2))
+    p2 = p1 + rng.uniform(-60, 60, (12, 2))
+    codes = safety.check_batch(mask, p1, p2, M_PER_PX, CFG)
+    assert len(set(codes.tolist())) >= 2
+    fp = safety.finger_footprints(p1, p2, M_PER_PX, CFG)
+    for k in range(12):
+        assert codes[k] == safety.check_batch(mask, p1[k], p2[k], M_PER_PX, CFG)[0]
+        np.testing.assert_array_equal(fp[k], safety.finger_footprints(p1[k], p2[k], M_PER_PX, CFG)[0])
