@@ -3,6 +3,7 @@ path; a learner's state saved and loaded through the policy; clear errors for ba
 
 from __future__ import annotations
 
+import csv
 import json
 import sys
 import textwrap
@@ -36,6 +37,12 @@ def cell_world():
     world.close()
 
 
+#: the trials below that fail, and the step they fail at, for these seeds: every other policy's
+#: trial must run to the end (a policy that always fails must not pass)
+MECHANICAL_FAILS = {"points": "no grasp located"}  # the explicit pixels lie off the model's image
+CELL_FAILS = {"s1": "no safe grasp in 20 s1 draws", "points": "unsafe grasp: finger at p1"}
+
+
 @pytest.mark.parametrize("name", list(POLICIES))
 def test_every_policy_runs_on_the_mechanical_model(name):
     world = MechanicalWorld()
@@ -43,8 +50,12 @@ def test_every_policy_runs_on_the_mechanical_model(name):
     for seed in range(3):
         res = run_trial(world, "cone03", pol, np.random.default_rng(seed), np.random.default_rng((seed, 1)))
         assert isinstance(res.proposal, GraspProposal) and isinstance(res.record, TrialRecord)
-        assert 0.0 <= res.record.grade <= 100.0
-        assert res.record.reason is None or res.record.grade == 0.0
+        rec = res.record
+        assert 0.0 <= rec.grade <= 100.0 and rec.path == res.proposal.path
+        if name in MECHANICAL_FAILS:
+            assert rec.reason.startswith(MECHANICAL_FAILS[name]) and rec.grade == 0.0
+        else:
+            assert rec.reason is None and res.proposal.located, rec.reason
 
 
 @pytest.mark.parametrize("name", list(POLICIES))
@@ -52,7 +63,13 @@ def test_every_policy_runs_one_cell_trial(cell_world, name):
     res = run_trial(cell_world, "o2", policy(name), np.random.default_rng(4), np.random.default_rng(5))
     rec = res.record
     assert 0.0 <= rec.grade <= 100.0 and rec.object == "o2"
-    assert rec.reason is not None or rec.path == res.proposal.path
+    if name in CELL_FAILS:
+        assert rec.reason.startswith(CELL_FAILS[name]) and rec.grade == 0.0
+    else:
+        assert rec.path == res.proposal.path
+        # o2 is easy: every other policy's grasp closes on it and lifts it to the side camera
+        assert rec.reason is None, rec.reason
+        assert rec.gripper == "closed_on_object" and rec.held and rec.grade > 50.0
 
 
 def test_same_policies_same_seed_same_trial(cell_world):
@@ -123,7 +140,9 @@ def my_policy_module(tmp_path, monkeypatch):
 def test_import_path_policy_runs_in_trial(my_policy_module, capsys):
     assert main(["trial", "--object", "o2", "--seed", "3", "--policy", my_policy_module, "--json"]) in (0, 1)
     out = json.loads(capsys.readouterr().out)
-    assert out["path"] == "widest" or out["reason"]
+    # the policy's grasp (across the main axis through the centre) was located and ran to the end
+    assert out["path"] == "widest" and out["reason"] is None, out["reason"]
+    assert out["p1_px"] is not None and out["held"] and out["grade"] > 0.0
 
 
 def test_import_path_policy_runs_in_experiment(my_policy_module, tmp_path, capsys):
@@ -206,8 +225,12 @@ def test_adding_an_experiment_is_one_registry_entry(monkeypatch, tmp_path, capsy
     monkeypatch.setitem(registry.EXPERIMENTS, "3", entry)
     assert main(["experiment", "3", "--backend", "mechanical", "--out", str(tmp_path / "e3"),
                  "--no-progress"]) == 0
-    rows = (tmp_path / "e3" / "trials.csv").read_text().splitlines()[1:]
-    assert len(rows) == (2 + 1) * 2 and any(",baseline,0,0,0,cone00,0" in r or ",s4," in r for r in rows)
+    with open(tmp_path / "e3" / "trials.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == (2 + 1) * 2
+    # the entry's baseline policy (s4), not the default s5, ran the baseline trials
+    baseline = [r for r in rows if r["kind"] == "baseline"]
+    assert len(baseline) == 2 and {r["path"] for r in baseline} == {"s4"}, baseline
     from grasp_cell.config import ReproduceConfig
     from grasp_cell.report.reproduce import experiment_configs
     assert "3" in experiment_configs(ReproduceConfig(quick=True), "mechanical")
