@@ -4,6 +4,7 @@ executors, objects, object sets, strategies): a mapping whose unknown names are 
 
 from __future__ import annotations
 
+import difflib
 from collections.abc import Iterable, Iterator, MutableMapping
 from typing import Any, Generic, TypeVar
 
@@ -52,8 +53,11 @@ class Registry(MutableMapping[str, T], Generic[T]):
         return self._entries.pop(name, default)
 
     def unknown(self, name: object) -> str:
-        """The error message for ``name``, which is not registered."""
-        return f"{self.what} {name!r}: choose one of {', '.join(self._entries)}{self.hint}"
+        """The error message for ``name``, which is not registered; the close names (difflib)
+        last, as a question."""
+        close = difflib.get_close_matches(str(name), list(self._entries), n=3, cutoff=0.5)
+        ask = f"; did you mean {' or '.join(map(repr, close))}?" if close else ""
+        return f"{self.what} {name!r}: choose one of {', '.join(self._entries)}{self.hint}{ask}"
 
     def __setitem__(self, name: str, entry: T) -> None:
         self._entries[name] = entry

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import time
 from pathlib import Path
 
 import mujoco
@@ -11,7 +10,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from grasp_cell.cell import catalogue, objects
+from grasp_cell.cell import catalogue, meshes, objects
 from grasp_cell.cli import main as cli_main
 from grasp_cell.config import ObjectsConfig
 from grasp_cell.errors import ConfigError, GraspCellError, MeshError
@@ -123,18 +122,16 @@ def test_sets_match_the_paper() -> None:
         objects.object_names("experiment9")
 
 
-def test_deterministic_and_fast() -> None:
+def test_deterministic() -> None:
+    # (its speed is scripts/bench_*'s business: no wall time is asserted in a test)
     catalogue.registry_object.cache_clear()
-    t0 = time.perf_counter()
     first = [objects.get_object(n) for n in objects.object_names()]
-    cold = time.perf_counter() - t0
     catalogue.registry_object.cache_clear()
     second = [objects.get_object(n) for n in objects.object_names()]
     for a, b in zip(first, second, strict=True):
         for (va, fa), (vb, fb) in zip(a.pieces, b.pieces, strict=True):
             np.testing.assert_array_equal(va, vb)
             np.testing.assert_array_equal(fa, fb)
-    assert cold < 10.0
 
 
 def test_mass_and_scale_overrides() -> None:
@@ -174,6 +171,27 @@ def test_bad_paths_are_one_line_errors(tmp_path: Path) -> None:
         objects.get_object("teacup")
 
 
+def test_unknown_names_and_folders_say_so(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                          capsys: pytest.CaptureFixture[str]) -> None:
+    """Issue 20: ``trial --object nope`` (with a folder 'nope' here) said "unsupported mesh
+    extension ''" and a folder as mesh "not found": say what it is, with close names."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "nope").mkdir()
+    (tmp_path / "box.stl").mkdir()
+    with pytest.raises(ConfigError, match=r"^unknown object 'nope': not a mesh path"):
+        objects.get_object("nope")
+    with pytest.raises(ConfigError, match=r"^unknown object 'hamer': did you mean 'hammer'\? "):
+        objects.get_object("hamer")
+    with pytest.raises(ConfigError, match=r"did you mean 'o\d' or 'o\d' or 'o\d'\? "):
+        objects.get_object("o9")
+    for folder in (tmp_path / "nope", tmp_path / "box.stl"):
+        with pytest.raises(MeshError, match=r"a folder, not a mesh file"):
+            objects.get_object(str(folder))
+    assert cli_main(["trial", "--object", "nope"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "unknown object 'nope'" in err and "extension" not in err
+
+
 def test_too_large_for_gripper_or_work_area(tmp_path: Path, cfg: ObjectsConfig) -> None:
     path = tmp_path / "plate.stl"
     trimesh.creation.box((0.2, 0.2, 0.01)).export(path)
@@ -209,22 +227,23 @@ def test_convex_mesh_is_one_piece_with_density_mass(tmp_path: Path, cfg: Objects
     assert not (cfg.cache_dir / "pieces").exists()  # nothing to decompose, nothing cached
 
 
-def test_decomposition_cache_hit_is_fast_and_identical(tmp_path: Path, cfg: ObjectsConfig) -> None:
+def test_decomposition_cache_hit_skips_coacd_and_is_identical(tmp_path: Path, cfg: ObjectsConfig,
+                                                              monkeypatch: pytest.MonkeyPatch) -> None:
     # a ring 80 mm across: watertight and non-convex, so CoACD decomposes it
     path = tmp_path / "ring.stl"
     trimesh.creation.torus(major_radius=0.03, minor_radius=0.01, major_sections=24, minor_sections=12).export(path)
-    t0 = time.perf_counter()
+    runs = []
+    run_coacd = meshes.coacd.run_coacd
+    monkeypatch.setattr(meshes.coacd, "run_coacd", lambda *a, **k: runs.append(1) or run_coacd(*a, **k))
     cold = objects.load_mesh(path, mass=0.1, config=cfg)
-    t_cold = time.perf_counter() - t0
+    assert len(runs) == 1
     assert "CoACD" in cold.description and "(cached)" not in cold.description
     assert 2 <= len(cold.pieces) <= 16
     files = list((cfg.cache_dir / "pieces").glob("*.npz"))
     assert len(files) == 1 and not list((cfg.cache_dir / "pieces").glob("*.tmp"))
-    t0 = time.perf_counter()
     warm = objects.load_mesh(path, mass=0.1, config=cfg)
-    t_warm = time.perf_counter() - t0
     assert "(cached)" in warm.description
-    assert t_warm < t_cold / 3 and t_warm < 1.0, (t_cold, t_warm)
+    assert len(runs) == 1, "a cache hit does not run CoACD again"
     for (va, fa), (vb, fb) in zip(cold.pieces, warm.pieces, strict=True):
         np.testing.assert_array_equal(va, vb)
         np.testing.assert_array_equal(fa, fb)
@@ -234,7 +253,7 @@ def test_decomposition_cache_hit_is_fast_and_identical(tmp_path: Path, cfg: Obje
     assert len(list((cfg.cache_dir / "pieces").glob("*.npz"))) == 2
     files[0].write_bytes(b"not an npz")
     again = objects.load_mesh(path, mass=0.1, config=cfg)
-    assert "(cached)" not in again.description
+    assert "(cached)" not in again.description and len(runs) == 3
 
 
 @pytest.mark.parametrize(("filename", "scale", "extents_mm", "error"), MESH_CASES)

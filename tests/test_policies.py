@@ -3,6 +3,7 @@ path; a learner's state saved and loaded through the policy; clear errors for ba
 
 from __future__ import annotations
 
+import csv
 import json
 import sys
 import textwrap
@@ -36,6 +37,12 @@ def cell_world():
     world.close()
 
 
+#: the trials below that fail, and the step they fail at, for these seeds: every other policy's
+#: trial must run to the end (a policy that always fails must not pass)
+MECHANICAL_FAILS = {"points": "no grasp located"}  # the explicit pixels lie off the model's image
+CELL_FAILS = {"s1": "no safe grasp in 20 s1 draws", "points": "unsafe grasp: finger at p1"}
+
+
 @pytest.mark.parametrize("name", list(POLICIES))
 def test_every_policy_runs_on_the_mechanical_model(name):
     world = MechanicalWorld()
@@ -43,8 +50,12 @@ def test_every_policy_runs_on_the_mechanical_model(name):
     for seed in range(3):
         res = run_trial(world, "cone03", pol, np.random.default_rng(seed), np.random.default_rng((seed, 1)))
         assert isinstance(res.proposal, GraspProposal) and isinstance(res.record, TrialRecord)
-        assert 0.0 <= res.record.grade <= 100.0
-        assert res.record.reason is None or res.record.grade == 0.0
+        rec = res.record
+        assert 0.0 <= rec.grade <= 100.0 and rec.path == res.proposal.path
+        if name in MECHANICAL_FAILS:
+            assert rec.reason.startswith(MECHANICAL_FAILS[name]) and rec.grade == 0.0
+        else:
+            assert rec.reason is None and res.proposal.located, rec.reason
 
 
 @pytest.mark.parametrize("name", list(POLICIES))
@@ -52,7 +63,13 @@ def test_every_policy_runs_one_cell_trial(cell_world, name):
     res = run_trial(cell_world, "o2", policy(name), np.random.default_rng(4), np.random.default_rng(5))
     rec = res.record
     assert 0.0 <= rec.grade <= 100.0 and rec.object == "o2"
-    assert rec.reason is not None or rec.path == res.proposal.path
+    if name in CELL_FAILS:
+        assert rec.reason.startswith(CELL_FAILS[name]) and rec.grade == 0.0
+    else:
+        assert rec.path == res.proposal.path
+        # o2 is easy: every other policy's grasp closes on it and lifts it to the side camera
+        assert rec.reason is None, rec.reason
+        assert rec.gripper == "closed_on_object" and rec.held and rec.grade > 50.0
 
 
 def test_same_policies_same_seed_same_trial(cell_world):
@@ -123,7 +140,9 @@ def my_policy_module(tmp_path, monkeypatch):
 def test_import_path_policy_runs_in_trial(my_policy_module, capsys):
     assert main(["trial", "--object", "o2", "--seed", "3", "--policy", my_policy_module, "--json"]) in (0, 1)
     out = json.loads(capsys.readouterr().out)
-    assert out["path"] == "widest" or out["reason"]
+    # the policy's grasp (across the main axis through the centre) was located and ran to the end
+    assert out["path"] == "widest" and out["reason"] is None, out["reason"]
+    assert out["p1_px"] is not None and out["held"] and out["grade"] > 0.0
 
 
 def test_import_path_policy_runs_in_experiment(my_policy_module, tmp_path, capsys):
@@ -134,9 +153,63 @@ def test_import_path_policy_runs_in_experiment(my_policy_module, tmp_path, capsy
     learn = [r for r in rows[1:] if ",learn," in r]
     assert learn and all(",widest," in r for r in learn)
     assert not (tmp_path / "x" / "memory.json").exists()  # no memory: nothing to save
+    summary = capsys.readouterr().out.strip().splitlines()[-1]
+    assert "wrote " in summary and "memory.json" not in summary and "table2.md" not in summary  # issue 20
     assert main(["experiment", "1", "--backend", "mechanical", "--policy", "nope", "--out",
                  str(tmp_path / "y"), "--no-progress"]) == 2
     assert "policy 'nope'" in capsys.readouterr().err and not (tmp_path / "y").exists()
+
+
+class _Bad(GraspPolicy):
+    """Proposes what it is given, whatever the object."""
+
+    name = "bad"
+
+    def __init__(self, p1, p2, none=False):
+        self.p1, self.p2, self.none = p1, p2, none
+
+    def propose(self, obs, rng):
+        return None if self.none else GraspProposal(path=self.name, f1=0.0, f2=0.0, p1=self.p1, p2=self.p2)
+
+
+@pytest.mark.parametrize("p1, p2, none, message", [
+    (float("nan"), 3, False, r"p1 = nan is not an integer index into the object's boundary \(0\.\.\d+\)"),
+    (2.0, 3, False, r"p1 = 2.0 is not an integer index"),
+    (1, 10**9, False, r"p2 = 1000000000 is outside the object's boundary \(0\.\.\d+\)"),
+    (-1, 3, False, r"p1 = -1 is outside the object's boundary"),  # Python would wrap it to a real pixel
+    (np.int64(-5), 3, False, r"p1 = -5 is outside"),
+    (True, 3, False, r"p1 = True is not an integer index"),
+    (4, None, False, r"p1 = 4 and p2 = None: give both"),
+    (None, None, True, r"propose\(\) returned None, not a GraspProposal"),
+])
+def test_a_bad_proposal_is_one_line_naming_the_policy_and_value(p1, p2, none, message):
+    with pytest.raises(ConfigError, match=r"^policy 'bad': " + message) as info:
+        run_trial(MechanicalWorld(), "cone03", _Bad(p1, p2, none), np.random.default_rng(0))
+    assert "\n" not in str(info.value)
+    # a good proposal of the same policy still runs, with any integer type
+    res = run_trial(MechanicalWorld(), "cone03", _Bad(np.int64(0), 5), np.random.default_rng(0))
+    assert res.proposal.p1 == 0
+
+
+def test_a_bad_policy_in_the_cli_is_one_line(tmp_path, monkeypatch, capsys):
+    (tmp_path / "badpol.py").write_text(textwrap.dedent('''
+        from grasp_cell.grasping.policies import GraspPolicy
+        from grasp_cell.trial import GraspProposal
+
+        class NanPolicy(GraspPolicy):
+            name = "nanpol"
+
+            def propose(self, obs, rng):
+                return GraspProposal(path=self.name, p1=float("nan"), p2=1)
+    '''))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    try:
+        code = main(["experiment", "1", "--backend", "mechanical", "--iterations", "2", "--baseline-iterations", "1",
+                     "--policy", "badpol:NanPolicy", "--out", str(tmp_path / "x"), "--no-progress"])
+    finally:
+        sys.modules.pop("badpol", None)
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "policy 'nanpol': p1 = nan" in err, err
 
 
 # ---- experiments as data -------------------------------------------------------------------------
@@ -152,8 +225,12 @@ def test_adding_an_experiment_is_one_registry_entry(monkeypatch, tmp_path, capsy
     monkeypatch.setitem(registry.EXPERIMENTS, "3", entry)
     assert main(["experiment", "3", "--backend", "mechanical", "--out", str(tmp_path / "e3"),
                  "--no-progress"]) == 0
-    rows = (tmp_path / "e3" / "trials.csv").read_text().splitlines()[1:]
-    assert len(rows) == (2 + 1) * 2 and any(",baseline,0,0,0,cone00,0" in r or ",s4," in r for r in rows)
+    with open(tmp_path / "e3" / "trials.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == (2 + 1) * 2
+    # the entry's baseline policy (s4), not the default s5, ran the baseline trials
+    baseline = [r for r in rows if r["kind"] == "baseline"]
+    assert len(baseline) == 2 and {r["path"] for r in baseline} == {"s4"}, baseline
     from grasp_cell.config import ReproduceConfig
     from grasp_cell.report.reproduce import experiment_configs
     assert "3" in experiment_configs(ReproduceConfig(quick=True), "mechanical")

@@ -49,7 +49,7 @@ def add_arguments(parser: argparse.ArgumentParser, number: str) -> None:
                         help="worker processes over sessions and seeds (default 1)")
     add_executor_arguments(parser)
     parser.add_argument("--max-cells", metavar="N", type=positive, default=None,
-                        help="compiled cells (one per object, ~70 MB each) a worker keeps, least "
+                        help="compiled cells (one per object, about 80 MB each: README) a worker keeps, least "
                         "recently used out (default: all; cell only)")
     parser.add_argument("--objects", metavar="SET|FILE.toml", default=None,
                         help="run on an object set instead: a registry set (experiment1, experiment2, "
@@ -74,6 +74,10 @@ def add_arguments(parser: argparse.ArgumentParser, number: str) -> None:
                         help="with --engine warp: images from Warp's batch ray tracer (default) or "
                         "MuJoCo's OpenGL renderer")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+#: the files of an experiment's folder the summary line names, when written
+RUN_FILES = ("trials.csv", "summary.json", "memory.json", "table2.md", "grades.png", "success_examples.png")
 
 
 def run_experiment_command(
@@ -150,9 +154,11 @@ def run_experiment_command(
     echo(experiment_table(res.summary))
     met = targets_met(res.summary)
     echo("targets: " + ", ".join(f"{k}: {'yes' if v else 'NO'}" for k, v in met.items()))
+    # only the files this run has: a policy without a memory writes no memory.json nor table2.md
+    written = [f for f in RUN_FILES if (Path(out) / f).exists()]
     echo(f"{res.trials} trial(s) run now, {res.summary['trials']} in all, in {wall:.1f} s "
-         f"({workers} worker(s)); wrote {Path(out) / 'trials.csv'}, summary.json, memory.json, "
-         "table2.md, grades.png, success_examples.png")
+         f"({units_executor.describe()}); wrote {Path(out) / written[0]}"
+         + "".join(f", {f}" for f in written[1:]))
     return res
 
 
