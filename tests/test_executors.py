@@ -128,7 +128,7 @@ def foreign_ray_cluster(cpus: int = 1):
                             start_new_session=True)
     address_file = temp / "ray_current_cluster"
     try:
-        deadline = time.monotonic() + 120
+        deadline = time.monotonic() + 300  # a loaded 2-core machine takes minutes
         while not address_file.exists() or not address_file.read_text().strip():
             if proc.poll() is not None or time.monotonic() > deadline:
                 pytest.fail(f"ray start --head did not start (exit {proc.poll()})")
