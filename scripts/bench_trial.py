@@ -13,6 +13,11 @@ analysis + side grading), other (the rest: Python, kinematics, safety, calibrati
 plain wall / (bare mj_step + bare render) of the same trial (target <= 1.3).
 
     python scripts/bench_trial.py [--object o2] [--trials 20] [--repeats 2]
+
+With ``--realism NAME|FILE.toml`` (issue 18) it runs instead the same seeds on two cells of the
+object, the plain one and one under the profile, interleaved seed by seed (best of ``--repeats``
+each), and prints both medians per trial, the median of the per-seed ratios (seeds that ran to
+the end on both) and the time of the profile's post-process (sensor, lens) per trial.
 """
 
 from __future__ import annotations
@@ -75,7 +80,12 @@ def main() -> None:
     parser.add_argument("--object", default="o2", help="object name or mesh path (default o2)")
     parser.add_argument("--trials", type=int, default=20)
     parser.add_argument("--repeats", type=int, default=2, help="plain runs per seed (best taken)")
+    parser.add_argument("--realism", metavar="NAME|FILE.toml", default=None,
+                        help="compare the plain cell with this realism profile, interleaved")
     args = parser.parse_args()
+    if args.realism is not None:
+        compare_realism(args)
+        return
 
     with control.Trial(args.object) as trial:
         t = time.perf_counter()
@@ -121,6 +131,48 @@ def main() -> None:
     if full:
         print(f"  on the trials that ran to the end only: median {med(full):.3f}; their median wall "
               f"{med([w for (rec, *_), w in zip(rows, walls, strict=True) if rec.reason is None]):.4f} s")
+
+
+def compare_realism(args: argparse.Namespace) -> None:
+    """Plain against ``--realism``, seed by seed in one process (the load hits both alike)."""
+    from grasp_cell.cell import realism  # noqa: PLC0415
+
+    profile = realism.load_profile(args.realism)
+    post = [0.0]
+    frame = realism.SceneRealism.frame
+
+    def timed_frame(self, camera, image):
+        t = time.perf_counter()
+        out = frame(self, camera, image)
+        post[0] += time.perf_counter() - t
+        return out
+
+    realism.SceneRealism.frame = timed_frame
+    with control.Trial(args.object) as plain_t, control.Trial(args.object, realism=profile) as real_t:
+        plain_t.run(0), real_t.run(0)  # renderer creation, calibration
+        plain, real, posts = [], [], []
+        for seed in range(args.trials):
+            plain.append(min((plain_t.run(seed) for _ in range(args.repeats)), key=lambda r: r.wall_s))
+            best = None
+            for _ in range(args.repeats):
+                post[0] = 0.0
+                r = real_t.run(seed)
+                if best is None or r.wall_s < best[0].wall_s:
+                    best = (r, post[0])
+            real.append(best[0])
+            posts.append(best[1])
+    realism.SceneRealism.frame = frame
+    med = statistics.median
+    pw, rw = [r.wall_s for r in plain], [r.wall_s for r in real]
+    print(f"object {args.object}, {args.trials} seeds, profile {profile.name}")
+    print(f"median wall per trial: plain {med(pw):.4f} s, {profile.name} {med(rw):.4f} s, "
+          f"ratio of medians {med(rw) / med(pw):.3f}")
+    both = [b.wall_s / a.wall_s for a, b in zip(plain, real, strict=True) if a.reason is None and b.reason is None]
+    if both:
+        print(f"per-seed ratio {profile.name} / plain on the {len(both)} seeds that ran to the end on both: "
+              f"median {med(both):.3f} (min {min(both):.3f}, max {max(both):.3f})")
+    print(f"post-process (sensor, lens) per trial: median {1e3 * med(posts):.1f} ms "
+          f"({100 * med(posts) / med(pw):.1f} % of the plain trial)")
 
 
 if __name__ == "__main__":

@@ -33,6 +33,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from grasp_cell._io import write_atomic
+from grasp_cell.cell import realism as _realism
+from grasp_cell.cell.realism import RealismProfile
 from grasp_cell.config import CalibrationConfig, WorkcellConfig
 from grasp_cell.errors import CalibrationError, SceneError
 
@@ -323,9 +325,13 @@ def find_marker(image: np.ndarray, threshold: int = 128) -> np.ndarray:
 
 
 class MarkerRig:
-    """A composed cell with a movable marker and a top-camera renderer (close it, or use ``with``)."""
+    """A composed cell with a movable marker and a top-camera renderer (close it, or use ``with``).
 
-    def __init__(self, scene: Path | str = DEFAULT_SCENE, config: CalibrationConfig = CalibrationConfig()):
+    ``realism`` (a :class:`~grasp_cell.cell.realism.RealismProfile`): the marker images go
+    through its top camera's lens distortion and sensor, as the real camera's would."""
+
+    def __init__(self, scene: Path | str = DEFAULT_SCENE, config: CalibrationConfig = CalibrationConfig(),
+                 realism: RealismProfile | None = None):
         self.config = config
         self.model = _marker_model(scene, config)
         self.data = mujoco.MjData(self.model)
@@ -336,6 +342,8 @@ class MarkerRig:
         self._mocap = int(self.model.body(MARKER).mocapid[0])
         self.width, self.height = image_size(self.model, config.camera)
         self.renderer = mujoco.Renderer(self.model, self.height, self.width)
+        realism = _realism.active(realism)
+        self._post = None if realism is None else _realism.calibration_filter(realism, self.model, config.camera)
 
     def __enter__(self) -> "MarkerRig":
         return self
@@ -356,20 +364,22 @@ class MarkerRig:
         self.data.mocap_pos[self._mocap] = (x, y, z + self.config.marker_half_thickness)
         mujoco.mj_forward(self.model, self.data)
         self.renderer.update_scene(self.data, self.config.camera)
-        return self.renderer.render()
+        image = self.renderer.render()
+        return image if self._post is None else self._post(image)
 
     def locate(self, x: float, y: float, z: float) -> np.ndarray:
         """Pixel (x, y) of the marker put at robot (x, y) on plane ``z``."""
         return find_marker(self.render_marker(x, y, z), self.config.marker_threshold)
 
 
-def calibrate(scene: Path | str = DEFAULT_SCENE, config: CalibrationConfig = CalibrationConfig()
-              ) -> TopCalibration:
-    """Measure the four points on the table and on the upper plane, solve both homographies."""
+def calibrate(scene: Path | str = DEFAULT_SCENE, config: CalibrationConfig = CalibrationConfig(),
+              realism: RealismProfile | None = None) -> TopCalibration:
+    """Measure the four points on the table and on the upper plane, solve both homographies
+    (``realism``: through that profile's top camera, see :class:`MarkerRig`)."""
     if len(config.marker_xy) != 4:
         raise CalibrationError(f"marker_xy: {len(config.marker_xy)} points, the mapping needs 4")
     robot = np.array(config.marker_xy, dtype=np.float32)
-    with MarkerRig(scene, config) as rig:
+    with MarkerRig(scene, config, _realism.active(realism)) as rig:
         img_low = np.array([rig.locate(x, y, 0.0) for x, y in robot], dtype=np.float32)
         img_high = np.array([rig.locate(x, y, config.upper_z) for x, y in robot], dtype=np.float32)
         checks = np.array(config.check_xy, dtype=float).reshape(-1, 2)
@@ -427,13 +437,19 @@ def measure_accuracy(calib: TopCalibration, rng: np.random.Generator, n: int = 2
 
 # ---- storage ------------------------------------------------------------------------------------
 
-def calibration_file(config: CalibrationConfig = CalibrationConfig()) -> Path:
-    """Where the mapping is stored: ``config.file``, else the shared cache directory."""
+def calibration_file(config: CalibrationConfig = CalibrationConfig(),
+                     realism: RealismProfile | None = None) -> Path:
+    """Where the mapping is stored: ``config.file``, else the shared cache directory; a realism
+    profile's calibration (its own lens and sensor) is stored beside it under its digest."""
     if config.file is not None:
-        return Path(config.file)
-    root = os.environ.get("GRASP_CELL_CACHE")
-    base = Path(root) if root else Path.home() / ".cache" / "grasp_cell"
-    return base / "calibration_top.json"
+        path = Path(config.file)
+    else:
+        root = os.environ.get("GRASP_CELL_CACHE")
+        base = Path(root) if root else Path.home() / ".cache" / "grasp_cell"
+        path = base / "calibration_top.json"
+    if _realism.active(realism) is not None:
+        path = path.with_name(f"{path.stem}-realism-{realism.digest()}{path.suffix}")
+    return path
 
 
 def save(calib: TopCalibration, path: Path | str) -> None:
@@ -460,9 +476,12 @@ def load(path: Path | str) -> TopCalibration:
 
 
 def load_or_calibrate(scene: Path | str = DEFAULT_SCENE,
-                      config: CalibrationConfig = CalibrationConfig()) -> TopCalibration:
-    """The stored mapping if it belongs to this compiled scene and image size, else a new one (saved)."""
-    path = calibration_file(config)
+                      config: CalibrationConfig = CalibrationConfig(),
+                      realism: RealismProfile | None = None) -> TopCalibration:
+    """The stored mapping if it belongs to this compiled scene and image size, else a new one
+    (saved); ``realism``: calibrated through that profile's top camera (stored apart)."""
+    realism = _realism.active(realism)
+    path = calibration_file(config, realism)
     want = scene_hash(scene)
     try:
         calib = load(path)
@@ -470,6 +489,6 @@ def load_or_calibrate(scene: Path | str = DEFAULT_SCENE,
             return calib
     except CalibrationError:
         pass  # missing, stale format or corrupt: recalibrate
-    calib = calibrate(scene, config)
+    calib = calibrate(scene, config, realism)
     save(calib, path)
     return calib

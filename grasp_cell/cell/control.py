@@ -36,6 +36,7 @@ from grasp_cell import vision
 from grasp_cell.cell import calibration, grading, objects
 from grasp_cell.cell.action import Arm, GripperState
 from grasp_cell.cell.object_sets import ObjectRef
+from grasp_cell.cell.realism import RealismProfile
 from grasp_cell.cell.video import VideoRecorder, check_video_path
 from grasp_cell.cell.workcell import Workcell
 from grasp_cell.config import (
@@ -90,6 +91,8 @@ class Trial:
 
     ``obj`` is an :class:`~grasp_cell.cell.objects.ObjectSpec` or a registry name / mesh path
     (then ``mass`` [kg] and ``scale`` apply, as in :func:`grasp_cell.cell.objects.get_object`).
+    ``realism``: a :class:`~grasp_cell.cell.realism.RealismProfile` (None or ``clean``: today's
+    cell); the calibration is then made through that profile's camera.
     Use as a context manager (or :meth:`close`) to free the renderers.
     """
 
@@ -106,6 +109,7 @@ class Trial:
         strategy_config: StrategyConfig = StrategyConfig(),
         grading_config: GradingConfig = GradingConfig(),
         calib: calibration.TopCalibration | None = None,
+        realism: RealismProfile | None = None,
     ) -> None:
         if not isinstance(obj, objects.ObjectSpec):
             obj = objects.get_object(obj, mass=mass, scale=scale)
@@ -116,10 +120,12 @@ class Trial:
         self.config = config
         self.vision_config = vision_config
         self.grading_config = grading_config
-        self.cell = Workcell(obj, cell_config)
+        self.cell = Workcell(obj, cell_config, realism)
         # the arm slows down by itself while it holds the object (ActionConfig.carry_speed_scale)
         self.arm = Arm(self.cell, action_config)
-        self.calib = calib if calib is not None else calibration.load_or_calibrate(cell_config.scene)
+        # the real system calibrates through its own camera: under a realism profile, its lens
+        self.calib = (calib if calib is not None
+                      else calibration.load_or_calibrate(cell_config.scene, realism=self.cell.realism))
         g = self.cell.geometry
         # the grasp points are silhouette-edge pixels: map them at the edge's height (parallax)
         self.map_height = (self.calib.silhouette_height(obj.vertices) if config.map_height is None
@@ -366,7 +372,8 @@ class CellWorld:
 
     def __init__(self, config: TrialConfig = TrialConfig(), strategy_config: StrategyConfig = StrategyConfig(),
                  objects: Sequence[ObjectRef] = (), max_cells: int | None = None,
-                 cell_config: WorkcellConfig = WorkcellConfig()) -> None:
+                 cell_config: WorkcellConfig = WorkcellConfig(),
+                 realism: RealismProfile | None = None) -> None:
         if max_cells is not None and max_cells < 1:
             raise ConfigError(f"CellWorld max_cells: {max_cells} must be >= 1")
         self.config = config
@@ -374,6 +381,7 @@ class CellWorld:
         self.refs = {r.name: r for r in objects}
         self.max_cells = max_cells
         self.cell_config = cell_config  # the physics of every cell (MjSpec changes: sweeps)
+        self.realism = realism  # the cameras' and lights' realism profile (None: clean)
         self._trials: OrderedDict[str, Trial] = OrderedDict()
         self._calib: calibration.TopCalibration | None = None
 
@@ -389,7 +397,7 @@ class CellWorld:
         if ref is not None:
             obj = replace(obj, name=ref.name)
         t = Trial(obj, config=self.config, strategy_config=self.strategy_config, calib=self._calib,
-                  cell_config=self.cell_config)
+                  cell_config=self.cell_config, realism=self.realism)
         self._calib = t.calib
         self._trials[object_name] = t
         while self.max_cells is not None and len(self._trials) > self.max_cells:

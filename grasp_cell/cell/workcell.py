@@ -24,6 +24,8 @@ import mujoco
 import numpy as np
 import trimesh
 
+from grasp_cell.cell import realism as _realism
+from grasp_cell.cell.realism import RealismProfile
 from grasp_cell.config import WorkcellConfig
 from grasp_cell.errors import ConfigError, GraspCellError, MeshError, SceneError
 
@@ -299,7 +301,8 @@ class Workcell:
     Use as a context manager (or call :meth:`close`) so that the renderers are freed.
     """
 
-    def __init__(self, obj: ObjectSpec | None = None, config: WorkcellConfig = WorkcellConfig()) -> None:
+    def __init__(self, obj: ObjectSpec | None = None, config: WorkcellConfig = WorkcellConfig(),
+                 realism: RealismProfile | None = None) -> None:
         self.config = config
         self.object = obj
         self.model = compile_cell(obj, config)
@@ -308,6 +311,10 @@ class Workcell:
         self.geometry = CellGeometry.read(self.model, self.names)
         check_liftable(obj, self.geometry)  # every path to a trial builds a Workcell
         self._renderers: dict[str, mujoco.Renderer] = {}
+        #: the realism profile applied to this cell (None: the clean cell, realism never called)
+        self.realism = _realism.active(realism)
+        self._scene_realism = (None if self.realism is None else
+                               _realism.SceneRealism(self.realism, self.model, self.names, obj.name if obj else None))
         mujoco.mj_resetDataKeyframe(self.model, self.data, self.names.home_key)
         mujoco.mj_forward(self.model, self.data)
 
@@ -320,6 +327,8 @@ class Workcell:
         is stepped (arm at home) until it rests.
         """
         m, d, n = self.model, self.data, self.names
+        if self._scene_realism is not None:  # reads rng's state, draws nothing from it
+            self._scene_realism.begin_trial(rng)
         mujoco.mj_resetDataKeyframe(m, d, n.home_key)
         if n.object_qpos is not None:
             jitter = rng.uniform(-self.config.place_jitter, self.config.place_jitter, size=2)
@@ -427,16 +436,20 @@ class Workcell:
         return renderer.render()
 
     def render_top(self) -> np.ndarray:
-        """The top camera's 8-bit grey image, (576, 768) uint8: what vision sees."""
-        return cv2.cvtColor(self.render("top"), cv2.COLOR_RGB2GRAY)
+        """The top camera's 8-bit grey image, (576, 768) uint8: what vision sees (through the
+        realism profile's lens and sensor, if any)."""
+        grey = cv2.cvtColor(self.render("top"), cv2.COLOR_RGB2GRAY)
+        return grey if self._scene_realism is None else self._scene_realism.frame("top", grey)
 
     def render_side(self) -> np.ndarray:
         """The side camera's RGB image, (480, 640, 3) uint8.
 
         Colours (for grading): table and backdrop black (~8/255), gripper orange (R high, B low),
-        arm dark blue-grey, objects light (their ObjectSpec rgba).
+        arm dark blue-grey, objects light (their ObjectSpec rgba); through the realism profile's
+        sensor, if any.
         """
-        return self.render("side")
+        rgb = self.render("side")
+        return rgb if self._scene_realism is None else self._scene_realism.frame("side", rgb)
 
     def close(self) -> None:
         """Free the renderers (idempotent)."""

@@ -105,6 +105,23 @@ def make_parent(path: str | os.PathLike[str], option: str) -> Path:
     return p
 
 
+# ---- the realism profile -------------------------------------------------------------------------
+
+
+def add_realism_argument(parser: argparse.ArgumentParser) -> None:
+    """``--realism NAME|FILE.toml``: the cameras' and lights' realism profile (default clean)."""
+    parser.add_argument("--realism", metavar="NAME|FILE.toml", default=None,
+                        help="camera and lighting realism: clean (default, the noiseless cell), paper "
+                        "(an early-1990s 8-bit CCD), harsh, or a TOML profile; see grasp-cell realism --list")
+
+
+def realism_from_args(args: argparse.Namespace):  # -> RealismProfile | None (lazy import: fast --help)
+    """The profile ``--realism`` names, or None where it changes nothing (clean)."""
+    from grasp_cell.cell.realism import active, load_profile  # noqa: PLC0415
+
+    return active(load_profile(getattr(args, "realism", None)))
+
+
 # ---- argparse errors as one line -----------------------------------------------------------------
 
 

@@ -12,7 +12,14 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from grasp_cell.cli._args import check_output_dir, non_negative, positive, seed_arg
+from grasp_cell.cli._args import (
+    add_realism_argument,
+    check_output_dir,
+    non_negative,
+    positive,
+    realism_from_args,
+    seed_arg,
+)
 from grasp_cell.cli._executor import add_executor_arguments
 from grasp_cell.errors import GraspCellError
 from grasp_cell.experiments.registry import EXPERIMENTS, WORLDS
@@ -54,6 +61,7 @@ def add_arguments(parser: argparse.ArgumentParser, number: str) -> None:
     parser.add_argument("--backend", choices=WORLDS, default="cell",
                         help="cell: the MuJoCo workcell (default); mechanical: the Appendix A "
                         "model on the section 2 cones")
+    add_realism_argument(parser)
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -65,6 +73,7 @@ def run_from_args(args: argparse.Namespace) -> int:
     if args.out is not None:
         check_output_dir(args.out)
     objects = None if args.objects is None else load_object_set(args.objects)
+    realism = realism_from_args(args)
     run_experiment_command(
         args.number, sessions=args.sessions,
         iterations=None if args.iterations is None else parse_iterations(args.iterations),
@@ -72,7 +81,7 @@ def run_from_args(args: argparse.Namespace) -> int:
         out=args.out, workers=args.workers, backend=args.backend,
         progress=not args.no_progress, objects=objects, policy=args.policy,
         baseline_policy=args.baseline_policy, executor=args.executor, address=args.address,
-        max_cells=args.max_cells)
+        max_cells=args.max_cells, realism=realism)
     return 0
 
 

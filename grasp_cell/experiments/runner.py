@@ -255,7 +255,7 @@ def check_params(out: Path, params: dict[str, Any], file_name: str = "run.json",
     if run_file.exists():
         old = json.loads(run_file.read_text(encoding="utf-8"))
         if old != params:
-            diff = sorted(k for k in params if old.get(k) != params[k])
+            diff = sorted(k for k in {*params, *old} if old.get(k) != params.get(k))
             raise ConfigError(f"{run_file}: {out} holds {holds} ({', '.join(diff)}); use another --out")
     else:
         _write_json(run_file, params)
@@ -318,10 +318,13 @@ def run_experiment(
     progress: bool = True,
     figures: bool = True,
     executor: Executor | None = None,
+    realism: dict[str, Any] | None = None,
 ) -> RunResult:
     """Run (or resume) an experiment into ``out``; see the module docstring for the outputs.
 
-    ``executor`` (:mod:`.executors`) runs the units; None: the local pool of ``workers``."""
+    ``executor`` (:mod:`.executors`) runs the units; None: the local pool of ``workers``.
+    ``realism``: the world's realism profile (:meth:`RealismProfile.to_dict`), recorded in
+    run.json so that a run is never resumed under another profile (None: clean, not recorded)."""
     if seeds < 1 or workers < 1:
         raise ConfigError(f"seeds ({seeds}) and workers ({workers}) must be >= 1")
     for name in (experiment.policy, experiment.baseline_policy):
@@ -329,8 +332,11 @@ def run_experiment(
     learning = learning or LearningConfig()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    check_params(out, {"experiment": asdict(experiment), "seeds": seeds, "run_seed": run_seed,
-                        "baseline": baseline, "backend": backend_name, "learning": asdict(learning)})
+    params = {"experiment": asdict(experiment), "seeds": seeds, "run_seed": run_seed,
+              "baseline": baseline, "backend": backend_name, "learning": asdict(learning)}
+    if realism is not None:
+        params["realism"] = realism
+    check_params(out, params)
     csv_path = out / "trials.csv"
     done_rows = read_trials(csv_path)
     units = plan_units(experiment, seeds, baseline)

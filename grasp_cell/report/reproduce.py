@@ -43,6 +43,7 @@ from typing import Any
 from grasp_cell import __version__
 from grasp_cell._io import write_atomic
 from grasp_cell.cell.object_sets import ObjectRef
+from grasp_cell.cell.realism import RealismProfile, active
 from grasp_cell.config import (
     REPRODUCE_FULL,
     REPRODUCE_QUICK,
@@ -416,6 +417,7 @@ def run_experiment_command(
     executor: str = "local",
     address: str | None = None,
     max_cells: int | None = None,
+    realism: RealismProfile | None = None,
 ) -> RunResult:
     """``grasp-cell experiment N``: run (or resume) one experiment and print its summary.
 
@@ -429,7 +431,8 @@ def run_experiment_command(
                                      baseline_iterations=baseline_iterations,
                                      objects=None if objects is None else [r.name for r in objects],
                                      policy=policy, baseline_policy=baseline_policy)
-    factory = world_factory(backend, objects or (), max_cells=max_cells)
+    realism = active(realism)
+    factory = world_factory(backend, objects or (), max_cells=max_cells, realism=realism)
     units_executor = make_executor(executor, workers=workers, address=address)
     if out is None:
         out = Path("out") / (f"experiment{number}" + ("-mechanical" if backend == "mechanical" else ""))
@@ -437,7 +440,8 @@ def run_experiment_command(
     # connected (to Ray) before the run's folder is written: a bad --address leaves nothing behind
     with single_threaded_workers(workers), units_executor:
         res = run_experiment(cfg, factory, out, seeds=seeds, run_seed=seed, workers=workers,
-                             backend_name=backend, progress=progress, executor=units_executor)
+                             backend_name=backend, progress=progress, executor=units_executor,
+                             realism=None if realism is None else realism.to_dict())
     wall = time.perf_counter() - t
     echo(experiment_table(res.summary))
     met = targets_met(res.summary)
