@@ -1,5 +1,6 @@
 """Malformed inputs of every kind a user hands the CLI (issue 14): mesh files (STL ascii and
-binary, OBJ, PLY), memory files, images and object-set files, at least 30 of each, generated here.
+binary, OBJ, PLY), memory files, images, object-set files and realism profiles, at least 30 of
+each, generated here.
 
 Each must give exit status 2, exactly one line on stderr, no traceback, and leave nothing in
 the output folder. The cases run in-process (one CLI call each, a few ms); a few also run as a
@@ -270,6 +271,30 @@ def _object_sets() -> dict[str, bytes]:
     return cases
 
 
+def _realism_profiles() -> dict[str, bytes]:
+    """Realism profiles (issue 18): unknown keys, wrong types, NaN, negative noise, bad ranges."""
+    bodies = [
+        "[sensor]\nread_noise_e = -1", "[sensor]\nfull_well_e = -40000", "[sensor]\nfull_well_e = nan",
+        "[sensor]\nread_noise_e = inf", '[sensor]\nread_noise_e = "50"', "[sensor]\nread_noise_e = true",
+        "[sensor]\nbits = 9", "[sensor]\nbits = 0", "[sensor]\nbits = 7.5", "[sensor]\nvignetting = 1",
+        "[sensor]\nvignetting = -0.1", "[sensor]\nblur_px = [2, 1]", "[sensor]\nblur_px = 1",
+        "[sensor]\nblur_px = [0, nan]", "[sensor]\nblur_px = [0, 1, 2]", "[sensor]\nexposure_sigma = -0.1",
+        "[sensor]\nshot_noise = 1", "[sensors]\nread_noise_e = 1", "[lighting]\nshadows = 1",
+        "[lighting]\nambient = [0.5, 2]", "[lighting]\nintensity_sigma = nan",
+        "[lighting]\ndirection_sigma_rad = -1", "[appearance]\nobject_grey = [0.9, 0.1]",
+        "[appearance]\ntable_grey = [-0.1, 0.1]", '[appearance]\nobject_grey = "dark"',
+        "[geometry]\ndistortion = 0.5", "[geometry]\ndistortion = nan", "[geometry]\nbump_m = -0.01",
+        "[geometry]\nbump_rad = 2", "sensor = 3", "seed = -1", "seed = 1.5", 'name = ""',
+        "calibration_error_mm = -1", "colour = true",
+    ]
+    cases = {f"profile{k}.toml": (b + "\n").encode() for k, b in enumerate(bodies)}
+    cases["bad_toml.toml"] = b"[sensor\nread_noise_e = 1\n"
+    cases["binary.toml"] = _garbage(700, 300)
+    cases["utf16.toml"] = "[sensor]\nbits = 8\n".encode("utf-16")
+    cases["cut.toml"] = b"[sensor]\nread_noise_e = 1"[:-3]
+    return cases
+
+
 # ---- the checks ---------------------------------------------------------------------------------
 
 
@@ -304,6 +329,8 @@ FEEDS: dict[str, tuple[Callable[[], dict[str, bytes]], Callable[[Path, Path], li
     "image": (_images, lambda f, o: ["vision", str(f), "--overlay", str(o / "x.png")], "vision"),
     "object-set": (_object_sets, lambda f, o: ["experiment", "2", "--objects", str(f), "--out", str(o / "exp")],
                    "experiment 2"),
+    "realism": (_realism_profiles, lambda f, o: ["experiment", "2", "--realism", str(f), "--out", str(o / "exp")],
+                "experiment 2"),
 }
 
 

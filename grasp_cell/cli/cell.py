@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from grasp_cell.cli._args import check_output_file, make_parent, seed_arg
+from grasp_cell.cli._args import add_realism_argument, check_output_file, make_parent, realism_from_args, seed_arg
 from grasp_cell.errors import ConfigError
 
 
@@ -27,6 +27,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     _object_args(p, default=DEFAULT_OBJECT)
     p.add_argument("--seed", type=seed_arg, default=0, help="seed of the object's placement (default 0)")
     p.add_argument("--out", type=Path, required=True, help="output PNG file (its folder is created)")
+    add_realism_argument(p)
     p.set_defaults(func=_render)
 
     p = sub.add_parser(
@@ -84,7 +85,7 @@ def _render(args: argparse.Namespace) -> int:
     if not cv2.haveImageWriter(str(args.out)):
         raise ConfigError(f"--out {args.out}: not an image file name OpenCV can write (use .png)")
     obj = _load_object(args)
-    with Workcell(obj) as cell:
+    with Workcell(obj, realism=realism_from_args(args)) as cell:
         cell.reset(np.random.default_rng(args.seed))
         if args.camera == "side":
             arm = Arm(cell)

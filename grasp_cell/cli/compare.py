@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import argparse
 
-from grasp_cell.cli._args import positive, seed_arg
+from grasp_cell.cli._args import add_realism_argument, positive, realism_from_args, seed_arg
 from grasp_cell.cli._executor import add_executor_arguments
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.registry import EXPERIMENTS, WORLDS
@@ -32,11 +32,12 @@ def cmd_compare(args: argparse.Namespace) -> int:
         iterations=None if args.iterations is None else parse_iterations(args.iterations),
     )
     out = args.out or f"out/compare{args.number}{'-ablation' if args.ablation else ''}-{args.backend}"
+    realism = realism_from_args(args)
     executor = make_executor(args.executor, workers=args.workers, address=args.address)
     with single_threaded_workers(args.workers), executor:  # one Ray connection for every policy
         res = comparison.compare_policies(
             cfg,
-            world_factory(args.backend),
+            world_factory(args.backend, realism=realism),
             out,
             policies,
             seeds=args.seeds,
@@ -45,6 +46,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
             backend_name=args.backend,
             progress=not args.no_progress,
             executor=executor,
+            realism=None if realism is None else realism.to_dict(),
         )
     print(comparison.comparison_markdown(res))
     print(f"wrote {out}/comparison.md, .json, .csv, .png")
@@ -96,6 +98,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", metavar="N", type=positive, default=1, help="worker processes (default 1)")
     add_executor_arguments(p)
     p.add_argument("--out", metavar="DIR", default=None, help="output folder; rerun to resume")
+    add_realism_argument(p)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_compare)
     c = subparsers.add_parser(

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import argparse
 
-from grasp_cell.cli._args import check_output_dir, positive, seed_arg
+from grasp_cell.cli._args import add_realism_argument, check_output_dir, positive, realism_from_args, seed_arg
 from grasp_cell.cli._executor import add_executor_arguments
 from grasp_cell.experiments.registry import WORLDS
 
@@ -17,9 +17,10 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     from grasp_cell.report.reproduce import reproduce
 
     check_output_dir(args.out)
+    realism = realism_from_args(args)
     res = reproduce(args.out, quick=args.quick, workers=args.workers, seed=args.seed,
                     seeds=args.seeds, backend=args.backend, progress=not args.no_progress,
-                    executor=args.executor, address=args.address)
+                    executor=args.executor, address=args.address, realism=realism)
     ran = [name for name, p in res.parts.items() if p.get("ran")]
     kept = [name for name, p in res.parts.items() if not p.get("ran")]
     print(f"wrote {res.report} in {res.seconds:.1f} s (computed: {', '.join(ran) or 'nothing'}"
@@ -44,5 +45,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="independent repetitions of each experiment (default 5; 1 with --quick)")
     p.add_argument("--backend", choices=WORLDS, default="cell",
                    help="trial backend of the experiments (default cell: the MuJoCo workcell)")
+    add_realism_argument(p)
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_reproduce)

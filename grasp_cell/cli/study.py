@@ -17,7 +17,7 @@ from grasp_cell.config import StudyConfig
 from grasp_cell.errors import ConfigError
 
 #: Optional modules adding sub-commands to ``grasp-cell study``; skipped while absent.
-EXTENSIONS = ("grasp_cell.cli.study_compare", "grasp_cell.cli.study_physics")
+EXTENSIONS = ("grasp_cell.cli.study_compare", "grasp_cell.cli.study_physics", "grasp_cell.cli.study_vision")
 
 
 def _config(args: argparse.Namespace) -> StudyConfig:

@@ -8,7 +8,7 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from grasp_cell.cli._args import non_negative, positive, seed_arg
+from grasp_cell.cli._args import add_realism_argument, non_negative, positive, realism_from_args, seed_arg
 from grasp_cell.cli._executor import add_executor_arguments
 from grasp_cell.cli.study import _out
 from grasp_cell.config import PhysicsStudyConfig, QualityConfig
@@ -36,7 +36,8 @@ def cmd_physics(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     executor = make_executor(args.executor, workers=args.workers, address=args.address)
     run = physics.run_physics(load_object_set(args.objects), out, cfg, workers=args.workers,
-                              progress=not args.no_progress, executor=executor)
+                              progress=not args.no_progress, executor=executor,
+                              realism=realism_from_args(args))
     graded = time.perf_counter() - t0
     rows = physics.read_grasps(run.grasps_csv)
     paths = physics_tables.write_physics_tables(out, rows, physics_tables.compute_tables(rows),
@@ -88,6 +89,7 @@ def register(study_sub: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", type=positive, default=1, help="worker processes (default 1)")
     add_executor_arguments(p)
     p.add_argument("--out", default="out/study_physics", help="output folder (default %(default)s)")
+    add_realism_argument(p)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_physics)
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import argparse
 
-from grasp_cell.cli._args import check_output_dir, non_negative, positive, seed_arg
+from grasp_cell.cli._args import add_realism_argument, check_output_dir, non_negative, positive, realism_from_args, seed_arg
 from grasp_cell.cli._executor import add_executor_arguments
 from grasp_cell.experiments.registry import EXPERIMENTS, WORLDS
 
@@ -52,7 +52,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     with single_threaded_workers(args.workers):
         res = run_sweep(cfg, sets, args.out, seeds=args.seeds, run_seed=args.seed,
                         backend=args.backend, executor=executor, max_cells=args.max_cells,
-                        progress=not args.no_progress)
+                        progress=not args.no_progress, realism=realism_from_args(args))
     print((res.out / "sweep.md").read_text(encoding="utf-8"), end="")
     print(f"{res.trials} trial(s) run now; wrote {res.out / 'sweep.csv'}, sweep.md, sweep.png")
     return 0
@@ -88,5 +88,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--max-cells", metavar="N", type=positive, default=None,
                    help="compiled cells a worker keeps (least recently used out; default: all)")
     p.add_argument("--out", metavar="DIR", default=None, help="output folder (resumable)")
+    add_realism_argument(p)
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_sweep)

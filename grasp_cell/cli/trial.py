@@ -7,7 +7,7 @@ import json
 import math
 from pathlib import Path
 
-from grasp_cell.cli._args import check_output_file, make_parent, seed_arg
+from grasp_cell.cli._args import add_realism_argument, check_output_file, make_parent, realism_from_args, seed_arg
 from grasp_cell.config import VIDEO_SUFFIXES
 from grasp_cell.errors import ConfigError
 
@@ -43,6 +43,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="explicit grasp points in top-image pixels (snapped to the boundary)")
     p.add_argument("--video", type=Path, metavar="OUT.mp4", help="write an MP4 of the trial")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_realism_argument(p)
     p.set_defaults(func=run)
 
 
@@ -79,7 +80,8 @@ def run(args: argparse.Namespace) -> int:
     policy = _policy(args)
     if args.video is not None:
         check_output_file(args.video, "--video", VIDEO_SUFFIXES)  # before the trial, not after it
-    with control.Trial(args.object, mass=args.mass, scale=args.scale) as trial:
+    realism = realism_from_args(args)
+    with control.Trial(args.object, mass=args.mass, scale=args.scale, realism=realism) as trial:
         if args.video is not None:
             make_parent(args.video, "--video")
         rec = trial.run(args.seed, policy, video=args.video)

@@ -36,6 +36,7 @@ from gymnasium import spaces
 from grasp_cell.cell.control import CellWorld
 from grasp_cell.cell.object_sets import ObjectRef, load_object_set
 from grasp_cell.cell.objects import get_object
+from grasp_cell.cell.realism import RealismProfile, active, load_profile
 from grasp_cell.cell.workcell import compile_cell
 from grasp_cell.config import LearningConfig, StrategyConfig, TrialConfig, WorkcellConfig
 from grasp_cell.errors import ConfigError
@@ -95,6 +96,8 @@ class GraspCellEnv(gymnasium.Env):
     in [-pi/2, pi/2] from the internal normal at p1 (Figure 8). ``action="points"``: (x1, y1, x2,
     y2) top-image pixels, each snapped to the nearest boundary pixel. ``observation="dict"``:
     {"image": the grey top image, "vector": :data:`VECTOR_FIELDS`}; ``"vector"``: only the vector.
+    ``realism``: a realism profile (``"clean"`` default, ``"paper"``, ``"harsh"``, a TOML file or a
+    :class:`~grasp_cell.cell.realism.RealismProfile`): noisy cameras, varied lights and colours.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": TrialConfig().video_fps}
@@ -103,7 +106,8 @@ class GraspCellEnv(gymnasium.Env):
                  action: str = "params", observation: str = "dict", attempts: int = 1,
                  render_mode: str | None = None, success_grade: float = LearningConfig().success_grade,
                  config: TrialConfig = TrialConfig(), strategy_config: StrategyConfig = StrategyConfig(),
-                 max_cells: int | None = None) -> None:
+                 max_cells: int | None = None, realism: str | os.PathLike[str] | RealismProfile | None = None
+                 ) -> None:
         for field, value, valid in (("action", action, ACTION_MODES),
                                     ("observation", observation, OBSERVATION_MODES),
                                     ("render_mode", render_mode, (None, *self.metadata["render_modes"]))):
@@ -116,6 +120,8 @@ class GraspCellEnv(gymnasium.Env):
         self.action_mode, self.observation_mode = action, observation
         self.attempts, self.success_grade = int(attempts), float(success_grade)
         self.render_mode = render_mode
+        # a profile name or TOML file (grasp_cell.cell.realism), checked now: clean by default
+        self.realism = load_profile(realism)
         self._world_args = (config, strategy_config, max_cells)
         w, h = _top_resolution(WorkcellConfig())
         vec = spaces.Box(low=np.zeros(6, np.float32),
@@ -202,7 +208,8 @@ class GraspCellEnv(gymnasium.Env):
         if self._world is None:
             _claim_renderer()
             config, strategy_config, max_cells = self._world_args
-            self._world = CellWorld(config, strategy_config, objects=self.refs, max_cells=max_cells)
+            self._world = CellWorld(config, strategy_config, objects=self.refs, max_cells=max_cells,
+                                    realism=active(self.realism))
         return self._world
 
     def _check_action(self, action: Any) -> np.ndarray:

@@ -34,6 +34,7 @@ from matplotlib.figure import Figure
 from grasp_cell._io import csv_text, figure_png, write_atomic
 from grasp_cell.cell.objects import get_object
 from grasp_cell.cell.fit import cell_limits
+from grasp_cell.cell.realism import RealismProfile, active
 from grasp_cell.cell.workcell import PAD_GEOMS, CellGeometry, CellNames, check_liftable, compile_cell
 from grasp_cell.config import ExperimentConfig, LearningConfig, ObjectsConfig, WorkcellConfig
 from grasp_cell.errors import ConfigError
@@ -225,9 +226,12 @@ def run_sweep(
     max_cells: int | None = None,
     learning: LearningConfig | None = None,
     progress: bool = True,
+    realism: RealismProfile | None = None,
 ) -> SweepResult:
     """Run (or resume) ``experiment`` at every grid point of ``sets`` with ``seeds`` seeds each
-    into ``out``; see the module docstring for the files."""
+    into ``out``; see the module docstring for the files. ``realism``: the cell's cameras and
+    lights at every point (recorded in sweep.json and each point's run.json)."""
+    realism = active(realism)
     points = grid(sets, backend)
     if experiment.baseline_iterations < 1:
         raise ConfigError("sweep: the gains are against the baseline; give --baseline-iterations >= 1")
@@ -237,9 +241,11 @@ def run_sweep(
         check_objects_liftable(experiment, points, point_configs)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    check_params(out, {"experiment": asdict(experiment), "grid": points, "seeds": seeds,
-                       "run_seed": run_seed, "backend": backend, "learning": asdict(learning)},
-                 "sweep.json", "another sweep")
+    params = {"experiment": asdict(experiment), "grid": points, "seeds": seeds,
+              "run_seed": run_seed, "backend": backend, "learning": asdict(learning)}
+    if realism is not None:
+        params["realism"] = realism.to_dict()
+    check_params(out, params, "sweep.json", "another sweep")
     trials = sum(experiment.iterations) + experiment.baseline_iterations
     bar = PartsProgress({f"point {i}": seeds * trials * len(experiment.objects) for i in range(len(points))},
                         "sweep", enabled=progress)
@@ -247,7 +253,7 @@ def run_sweep(
     with bar, executor:
         rows, ran = _run_points(experiment, points, point_configs, out, bar, executor, seeds=seeds,
                                 run_seed=run_seed, backend=backend, max_cells=max_cells,
-                                progress=progress)
+                                progress=progress, realism=realism)
     write_outputs(out, points, rows, seeds)
     return SweepResult(out=out, rows=rows, trials=ran)
 
@@ -255,20 +261,21 @@ def run_sweep(
 def _run_points(experiment: ExperimentConfig, points: list[dict[str, float]],
                 point_configs: list[tuple[WorkcellConfig | None, LearningConfig]], out: Path,
                 bar: PartsProgress, executor: Executor, *, seeds: int, run_seed: int, backend: str,
-                max_cells: int | None, progress: bool) -> tuple[list[dict[str, Any]], int]:
+                max_cells: int | None, progress: bool, realism: RealismProfile | None = None
+                ) -> tuple[list[dict[str, Any]], int]:
     """Each grid point's experiment (resumed from its folder); its rows per seed."""
     rows: list[dict[str, Any]] = []
     ran = 0
     for i, (point, (cell, learn)) in enumerate(zip(points, point_configs)):
         bar.set_postfix_str(f"point {i}: {_point_label(point)}")
-        factory = world_factory(backend, max_cells=max_cells, cell_config=cell)
+        factory = world_factory(backend, max_cells=max_cells, cell_config=cell, realism=realism)
         # the physics go into run.json through the backend's name: a resume checks them too
         name = backend + (f"[{_point_label({k: v for k, v in point.items() if PARAMETERS[k].physical})}]"
                           if cell is not None else "")
         res = run_experiment(replace(experiment, name=f"{experiment.name} [{_point_label(point)}]"),
                              factory, out / f"point{i:02d}", seeds=seeds, run_seed=run_seed,
                              learning=learn, backend_name=name, progress=progress, figures=False,
-                             executor=executor)
+                             executor=executor, realism=None if realism is None else realism.to_dict())
         bar.update(1)
         ran += res.trials
         trial_rows = read_trials(out / f"point{i:02d}" / "trials.csv")

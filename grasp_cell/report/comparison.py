@@ -154,9 +154,10 @@ def run_policies(
     backend_name: str = "",
     progress: bool = True,
     executor: Executor | None = None,
+    realism: dict[str, Any] | None = None,
 ) -> tuple[dict[str, list[dict[str, Any]]], int]:
     """Run (or resume) each policy's learning sessions into ``out/<policy>/``: the rows by
-    policy and the number of trials run now."""
+    policy and the number of trials run now (``realism``: recorded in each run.json)."""
     out, ran = Path(out), 0
     for p in policies:
         cfg = replace(experiment, policy=p, baseline_iterations=0)
@@ -173,6 +174,7 @@ def run_policies(
             progress=progress,
             figures=False,
             executor=executor,
+            realism=realism,
         ).trials
     return {p: read_trials(out / p / "trials.csv") for p in policies}, ran
 

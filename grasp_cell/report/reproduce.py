@@ -301,20 +301,23 @@ def reproduce(
     learning: LearningConfig | None = None,
     executor: str = "local",
     address: str | None = None,
+    realism: RealismProfile | None = None,
 ) -> ReproduceResult:
     """Run (or resume) every part into ``out`` and write ``report.md``; see the module doc.
 
     ``quick`` uses :data:`grasp_cell.config.REPRODUCE_QUICK` (``sizes`` overrides both presets).
     ``seeds`` defaults to :data:`FULL_SEEDS` (the issue's targets are over >= 5 seeds), or 1
     with ``quick``. ``executor``/``address`` choose where the experiments' units run
-    (:func:`grasp_cell.experiments.executors.make_executor`).
+    (:func:`grasp_cell.experiments.executors.make_executor`). ``realism``: the cell's cameras and
+    lights (:mod:`grasp_cell.cell.realism`; the mechanical comparison has none).
     """
     t_start = time.perf_counter()
+    realism = active(realism)
     seeds = (1 if quick else FULL_SEEDS) if seeds is None else seeds
     if workers < 1 or seeds < 1:
         raise ConfigError(f"--workers {workers} / --seeds {seeds}: must be >= 1")
     sizes = sizes if sizes is not None else (REPRODUCE_QUICK if quick else REPRODUCE_FULL)
-    factory = world_factory(backend)
+    factory = world_factory(backend, realism=realism)
     units_executor = make_executor(executor, workers=workers, address=address)
     out = Path(out)
     if out.exists() and not out.is_dir():
@@ -322,6 +325,8 @@ def reproduce(
     out.mkdir(parents=True, exist_ok=True)
     params = json.loads(json.dumps({"quick": quick, "seed": seed, "seeds": seeds, "backend": backend,
                                     "sizes": asdict(sizes), "grasp_cell": __version__}))
+    if realism is not None:
+        params["realism"] = realism.to_dict()
     state_path = out / STATE_FILE
     state = _load_state(state_path, params)
     _save_state(state_path, state)
@@ -340,7 +345,8 @@ def reproduce(
                 bar.set_postfix_str(f"Experiment {key}")
                 _experiment_part(out, key, cfg, factory, parts, workers=workers, seeds=seeds, seed=seed,
                                  learning=learning or LearningConfig(), backend=backend,
-                                 progress=progress, executor=units_executor)
+                                 progress=progress, executor=units_executor,
+                                 realism=None if realism is None else realism.to_dict())
                 bar.update(1)
             bar.set_postfix_str("Table 3")
             t2 = [k for k in exps if registry.EXPERIMENTS[k].table2]
@@ -383,14 +389,15 @@ def _comparison_part(out: Path, exps: dict[str, ExperimentConfig], parts: _Parts
 
 def _experiment_part(out: Path, key: str, cfg: ExperimentConfig, factory: WorldFactory, parts: _Parts, *,
                      workers: int, seeds: int, seed: int, learning: LearningConfig, backend: str,
-                     progress: bool, executor: Executor | None = None) -> None:
+                     progress: bool, executor: Executor | None = None,
+                     realism: dict[str, Any] | None = None) -> None:
     """One experiment, resumed from its own trials.csv; its time sums the invocations that ran."""
     name = f"experiment{key}"
     t = time.perf_counter()
     with single_threaded_workers(workers):
         res = run_experiment(cfg, factory, out / name, seeds=seeds, run_seed=seed, workers=workers,
                              learning=learning, backend_name=backend, progress=progress,
-                             executor=executor)
+                             executor=executor, realism=realism)
     if res.trials or "seconds" not in parts.parts.get(name, {}):
         prev = parts.parts.get(name, {}).get("seconds", 0.0) if res.trials else 0.0
         parts.done(name, prev + time.perf_counter() - t, trials=res.summary["trials"])

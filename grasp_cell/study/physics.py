@@ -33,6 +33,7 @@ import numpy as np
 
 from grasp_cell.cell.control import CellWorld, Trial
 from grasp_cell.cell.object_sets import ObjectRef
+from grasp_cell.cell.realism import RealismProfile, active
 from grasp_cell.config import MechanicsConfig, PhysicsStudyConfig, TrialConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.executors import Executor, LocalExecutor
@@ -81,19 +82,20 @@ class Chunk:
     run_seed: int
     trial: TrialConfig = TrialConfig()
     mechanics: MechanicsConfig = MechanicsConfig()
+    realism: RealismProfile | None = None  # the cell's cameras and lights (None: clean)
 
 
 _WORLDS: dict[tuple[Any, ...], CellWorld] = {}  # one cell world per process and configuration
 
 
 def _world(chunk: Chunk) -> CellWorld:
-    key = (chunk.trial, chunk.obj)
+    key = (chunk.trial, chunk.obj, chunk.realism)
     w = _WORLDS.get(key)
     if w is None:
         for old in _WORLDS.values():  # one compiled object at a time keeps a worker's memory small
             old.close()
         _WORLDS.clear()
-        w = _WORLDS[key] = CellWorld(chunk.trial, objects=(chunk.obj,), max_cells=1)
+        w = _WORLDS[key] = CellWorld(chunk.trial, objects=(chunk.obj,), max_cells=1, realism=chunk.realism)
     return w
 
 
@@ -221,7 +223,7 @@ class _Sink(CsvSink):
 
 def plan_chunks(objects: Sequence[ObjectRef], config: PhysicsStudyConfig,
                 done: set[tuple[int, str, str, int]] = frozenset(),
-                trial: TrialConfig = TrialConfig()) -> list[Chunk]:
+                trial: TrialConfig = TrialConfig(), realism: RealismProfile | None = None) -> list[Chunk]:
     """The chunks still to grade: every (seed index, strategy, object), grasps not in ``done``."""
     unknown = [s for s in config.strategies if s not in STRATEGIES]
     if unknown:
@@ -234,7 +236,8 @@ def plan_chunks(objects: Sequence[ObjectRef], config: PhysicsStudyConfig,
             for k in range(config.seeds):
                 todo = [i for i in range(n) if (k, s, obj.name, i) not in done]
                 for a in range(0, len(todo), config.chunk):
-                    out.append(Chunk(obj, s, k, tuple(todo[a:a + config.chunk]), config.seed, trial))
+                    out.append(Chunk(obj, s, k, tuple(todo[a:a + config.chunk]), config.seed, trial,
+                                     realism=realism))
     return out
 
 
@@ -251,23 +254,27 @@ class PhysicsRun:
 def run_physics(objects: Sequence[ObjectRef], out: str | Path,
                 config: PhysicsStudyConfig = PhysicsStudyConfig(), *, workers: int = 1,
                 trial: TrialConfig = TrialConfig(), progress: bool = True,
-                executor: Executor | None = None) -> PhysicsRun:
+                executor: Executor | None = None, realism: RealismProfile | None = None) -> PhysicsRun:
     """Grade (or finish grading) the study's grasps into ``out/grasps.csv``; the chunks run on
     ``executor`` (default: ``workers`` local processes; rows are sorted on read, so the tables
-    do not depend on where or in which order chunks ran)."""
+    do not depend on where or in which order chunks ran). ``realism``: the cell's cameras and
+    lights (recorded in run.json)."""
+    realism = active(realism)
     if workers < 1 or config.seeds < 1 or config.grasps < 1 or config.chunk < 1:
         raise ConfigError("--workers, --seeds, --grasps and the chunk size must be >= 1")
     if not objects:
         raise ConfigError("--objects: the set is empty")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    check_params(out, {"study": asdict(config), "objects": [asdict(o) for o in objects],
-                        "trial": asdict(trial)})
+    params = {"study": asdict(config), "objects": [asdict(o) for o in objects], "trial": asdict(trial)}
+    if realism is not None:
+        params["realism"] = realism.to_dict()
+    check_params(out, params)
     csv_path = out / "grasps.csv"
     done_rows = read_grasps(csv_path) if csv_path.exists() and csv_path.stat().st_size else []
     done = {(r["seed_index"], r["strategy"], r["object"], r["grasp"]) for r in done_rows}
     total = sum(len(c.grasps) for c in plan_chunks(objects, config, frozenset(), trial))
-    chunks = plan_chunks(objects, config, done, trial)
+    chunks = plan_chunks(objects, config, done, trial, realism)
     bar = progress_bar(total, "physics study", initial=len(done), enabled=progress, unit="grasp")
     sink = _Sink(csv_path, bar)
     try:
