@@ -57,7 +57,7 @@ def cmd_claims(args: argparse.Namespace) -> int:
     """Write claims.md for a finished reproduce folder and print it."""
     from grasp_cell.report import claims  # noqa: PLC0415
 
-    text = claims.write_claims(args.dir, study_seeds=args.study_seeds)
+    text = claims.write_claims(args.dir, study_seeds=args.study_seeds, realism_run=args.realism_run)
     print(text)
     return 0
 
@@ -112,4 +112,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default=None,
         help="study seeds for Tables 1, 4, 5 (default: the folder's --seeds)",
     )
+    c.add_argument("--realism-run", metavar="DIR", default=None,
+                   help="an Experiment 2 folder run with --realism (same seeds): adds section 4.2's "
+                   "'tolerated instability of the vision subsystem' rows against DIR/experiment2")
     c.set_defaults(func=cmd_claims)

@@ -30,6 +30,7 @@ import numpy as np
 
 from grasp_cell._io import write_atomic
 from grasp_cell.config import LearningConfig, StudyConfig
+from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.results import read_trials
 from grasp_cell.experiments.summary import KIND_BASELINE, KIND_LEARN, PAPER_TABLE2, ci95
 from grasp_cell.grasping import features as feat
@@ -374,9 +375,13 @@ def claims_markdown(claims: list[Claim]) -> str:
 
 
 def write_claims(
-    folder: str | Path, *, study_seeds: int | None = None, study_config: StudyConfig | None = None
+    folder: str | Path, *, study_seeds: int | None = None, study_config: StudyConfig | None = None,
+    realism_run: str | Path | None = None,
 ) -> str:
-    """claims.md and claims.json for a reproduce folder; returns the Markdown."""
+    """claims.md and claims.json for a reproduce folder; returns the Markdown. ``realism_run``: an
+    Experiment 2 folder run under a realism profile (same seeds): section 4.2's "tolerated
+    instability of the vision subsystem" rows, against the targets and against ``folder``'s
+    clean Experiment 2 (:func:`grasp_cell.report.realism_runs.realism_claims`)."""
     folder = Path(folder)
     state_file = folder / "reproduce.json"
     # a folder of experiment runs (experiment1/, experiment2/) without reproduce.json works too
@@ -405,6 +410,15 @@ def write_claims(
         rows = read_trials(e2 / "trials.csv")
         claims += _table2_claims(e2, rows)
         claims += _table3_claims(_memories(e2), study_config)
+    if realism_run is not None:
+        from grasp_cell.report import realism_runs  # noqa: PLC0415 (it imports this module)
+
+        run = Path(realism_run)
+        if not (run / "trials.csv").exists() or not (e2 / "trials.csv").exists():
+            raise ConfigError(f"--realism-run {run}: needs its trials.csv and {e2 / 'trials.csv'}")
+        meta = json.loads((run / "run.json").read_text(encoding="utf-8")) if (run / "run.json").exists() else {}
+        name = meta.get("realism", {}).get("name", run.name)
+        claims += realism_runs.realism_claims(realism_runs.compare_profiles({"clean": e2, name: run}))
     text = (
         f"Claims of the paper beside ours: experiments on the {params.get('backend', 'given')} backend with "
         f"{len(e_seeds)} seed(s), the section 2 study with {seeds} seed(s).\n\n" + claims_markdown(claims)
