@@ -14,7 +14,8 @@ def _rows(slope: float, base: float, seeds: int = 3, its: int = 5, objs: int = 2
         for it in range(its):
             for o in range(objs):
                 rows.append({"seed_index": k, "kind": "learn", "session": 0, "iteration": it,
-                             "object": f"o{o}", "grade": 60.0 + slope * it + k})
+                             "object": f"o{o}", "grade": 60.0 + slope * it + k,
+                             "path": "stored" if o else "heuristic"})
         for o in range(objs):
             rows.append({"seed_index": k, "kind": "baseline", "session": 0, "iteration": 0,
                          "object": f"o{o}", "grade": base + k})
@@ -28,6 +29,7 @@ def test_per_seed_gain_and_slope() -> None:
     assert s[1]["grade_gain"] == pytest.approx(70.0 - 50.0)  # the last five = all five iterations
     assert s[0]["success_gain"] == pytest.approx(20.0)  # the last iteration (80) succeeds: 1 in 5
     assert s[2]["curve"] == pytest.approx([62.0, 67.0, 72.0, 77.0, 82.0])
+    assert s[0]["stored_first"] == pytest.approx(50.0)  # one object of two re-used a stored grasp
 
 
 def test_an_incomplete_seed_is_left_out() -> None:

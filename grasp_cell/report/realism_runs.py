@@ -35,11 +35,14 @@ def per_seed(rows: Sequence[dict[str, Any]], success_grade: float = LearningConf
     average and success, the last-five gains and the slope [grade per iteration] of the first five."""
     its: dict[int, dict[int, list[float]]] = defaultdict(lambda: defaultdict(list))
     base: dict[int, list[float]] = defaultdict(list)
+    stored0: dict[int, list[bool]] = defaultdict(list)  # iteration 0: the trial used a stored grasp
     for r in rows:
         if r["session"] != 0:
             continue
         if r["kind"] == KIND_LEARN:
             its[r["seed_index"]][r["iteration"]].append(r["grade"])
+            if r["iteration"] == 0:
+                stored0[r["seed_index"]].append(r["path"] == "stored")
         elif r["kind"] == KIND_BASELINE:
             base[r["seed_index"]].append(r["grade"])
     n_obj = max((len(v) for s in its.values() for v in s.values()), default=0)
@@ -57,7 +60,8 @@ def per_seed(rows: Sequence[dict[str, Any]], success_grade: float = LearningConf
                   "baseline": float(b.mean()), "baseline_success": 100.0 * float(np.mean(b >= success_grade)),
                   "grade_gain": float(last.mean() - b.mean()),
                   "success_gain": 100.0 * float(np.mean(last >= success_grade) - np.mean(b >= success_grade)),
-                  "slope": slope, "first": avg[0], "last": avg[-1]}
+                  "slope": slope, "first": avg[0], "last": avg[-1],
+                  "stored_first": 100.0 * float(np.mean(stored0[k])) if stored0[k] else math.nan}
     return out
 
 
@@ -72,7 +76,8 @@ def compare_profiles(runs: dict[str, Path]) -> dict[str, Any]:
     seeds = {p: per_seed(read_trials(Path(d) / "trials.csv")) for p, d in runs.items()}
     result: dict[str, Any] = {"profiles": {}, "paired": {}}
     for p, s in seeds.items():
-        keys = ("grade_gain", "success_gain", "slope", "baseline", "baseline_success", "first", "last")
+        keys = ("grade_gain", "success_gain", "slope", "baseline", "baseline_success", "first", "last",
+                "stored_first")
         curves = np.array([v["curve"] for v in s.values()]) if s else np.zeros((0, 0))
         result["profiles"][p] = {
             "folder": str(runs[p]), "seeds": sorted(s),
@@ -85,7 +90,7 @@ def compare_profiles(runs: dict[str, Path]) -> dict[str, Any]:
         common = sorted(set(seeds[ref]) & set(seeds[p]))
         result["paired"][f"{p} - {ref}"] = {
             k: _ci([seeds[p][s][k] - seeds[ref][s][k] for s in common])
-            for k in ("grade_gain", "success_gain", "slope", "baseline", "last")}
+            for k in ("grade_gain", "success_gain", "slope", "baseline", "first", "last", "stored_first")}
     result["per_seed"] = {p: {str(k): v for k, v in s.items()} for p, s in seeds.items()}
     return result
 
@@ -107,7 +112,11 @@ def realism_claims(result: dict[str, Any], experiment: str = "2") -> list[Claim]
               f"(clean {pc['baseline']['mean']:.1f}) and the learned last iterations "
               f"{pr['last']['mean']:.1f} (clean {pc['last']['mean']:.1f}); the learned average's slope over "
               f"the first {SLOPE_ITERATIONS} iterations is {pr['slope']['mean']:+.2f} +- {pr['slope']['ci95']:.2f} "
-              f"per iteration ({ref}: {pc['slope']['mean']:+.2f} +- {pc['slope']['ci95']:.2f})")
+              f"per iteration ({ref}: {pc['slope']['mean']:+.2f} +- {pc['slope']['ci95']:.2f}); already in the "
+              f"first iteration {pr['stored_first']['mean']:.0f} % of the trials re-use a grasp stored on another "
+              f"object ({ref}: {pc['stored_first']['mean']:.0f} %), so the first iteration averages "
+              f"{pr['first']['mean']:.1f} ({ref}: {pc['first']['mean']:.1f}) against a baseline of "
+              f"{pr['baseline']['mean']:.1f}")
     where = f"Section 4.2 (Experiment {experiment}, realism {real})"
     return [
         _claim(where, "tolerated instability of the vision subsystem: grade gain over the baseline", 10.0, g,
@@ -152,17 +161,20 @@ def write_comparison(out: str | Path, experiments: dict[str, dict[str, Path]]) -
     lines = ["# Experiments under realism profiles", ""]
     for k, r in results.items():
         lines += [f"## Experiment {k}", "", "| profile | seeds | baseline | learned, first it. | learned, last it. | "
-                  "grade gain | success gain [points] | slope, first 5 it. [grade/it.] |", "|---|---|---|---|---|---|---|---|"]
+                  "grade gain | success gain [points] | slope, first 5 it. [grade/it.] | stored grasps in it. 1 [%] |",
+                  "|---|---|---|---|---|---|---|---|---|"]
         for p, v in r["profiles"].items():
             f = lambda key, nd=1: f"{v[key]['mean']:.{nd}f} ± {v[key]['ci95']:.{nd}f}"  # noqa: E731
             lines.append(f"| {p} | {v['grade_gain']['n']} | {f('baseline')} | {f('first')} | {f('last')} | "
-                         f"{f('grade_gain')} | {f('success_gain')} | {f('slope', 2)} |")
+                         f"{f('grade_gain')} | {f('success_gain')} | {f('slope', 2)} | {f('stored_first', 0)} |")
         for name, d in r["paired"].items():
             lines.append(f"| {name} (paired) | {d['grade_gain']['n']} | {d['baseline']['mean']:+.1f} ± "
-                         f"{d['baseline']['ci95']:.1f} | | {d['last']['mean']:+.1f} ± {d['last']['ci95']:.1f} | "
+                         f"{d['baseline']['ci95']:.1f} | {d['first']['mean']:+.1f} ± {d['first']['ci95']:.1f} | "
+                         f"{d['last']['mean']:+.1f} ± {d['last']['ci95']:.1f} | "
                          f"{d['grade_gain']['mean']:+.1f} ± {d['grade_gain']['ci95']:.1f} | "
                          f"{d['success_gain']['mean']:+.1f} ± {d['success_gain']['ci95']:.1f} | "
-                         f"{d['slope']['mean']:+.2f} ± {d['slope']['ci95']:.2f} |")
+                         f"{d['slope']['mean']:+.2f} ± {d['slope']['ci95']:.2f} | "
+                         f"{d['stored_first']['mean']:+.0f} ± {d['stored_first']['ci95']:.0f} |")
         lines.append("")
     lines += ["## Claims", "", claims_markdown(claims)]
     write_atomic(out / "realism_runs.md", "\n".join(lines) + "\n")
