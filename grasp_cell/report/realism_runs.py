@@ -143,6 +143,7 @@ def _plot(path: Path, results: dict[str, dict[str, Any]]) -> None:
             ax.plot(x, m, "o-", color=colour, label=f"{p}: learned ({r['grade_gain']['n']} seeds)")
             ax.fill_between(x, m - c, m + c, color=colour, alpha=0.2)
             ax.axhline(r["baseline"]["mean"], color=colour, ls="--", lw=1, label=f"{p}: heuristic baseline")
+            ax.set_xticks(x)
         ax.set_xlabel("iteration")
         ax.set_ylabel("average grade")
         ax.set_title(f"Experiment {exp}: learned average grade, 95 % band")
