@@ -1,4 +1,4 @@
-"""Benchmark of the Gymnasium environment (issue 10; a benchmark, not a timed test).
+"""Benchmark of the Gymnasium environment (a benchmark, not a timed test).
 
 1. one env: episodes of ``reset(seed=i)`` + ``step(action)`` on one object, steps/s and the
    median wall time per episode;
@@ -28,7 +28,7 @@ import grasp_cell.env
 from grasp_cell.cell.control import Trial
 from grasp_cell.env import ENV_ID, GraspCellEnv
 from grasp_cell.grasping.policies import ExplicitParams
-from grasp_cell.report.reproduce import single_threaded_workers
+from grasp_cell.experiments.executors import single_threaded_workers
 from grasp_cell.trial import ask_policy
 
 ACTION = np.array([0.0, 0.0], np.float32)  # mid-way along the main axis, along the normal: a grasp

@@ -12,6 +12,8 @@ from pathlib import Path
 
 import pytest
 
+from grasp_cell.experiments import executors as X
+from grasp_cell.report import comparison
 from grasp_cell.report import reproduce as R
 from grasp_cell.cli import main
 from grasp_cell.config import REPRODUCE_QUICK, ExperimentSizes, ReproduceConfig
@@ -189,12 +191,12 @@ def test_reproduce_quick_on_the_cell(tmp_path):
 
 
 def test_workers_get_single_threaded_renderers(monkeypatch):
-    for k in R.WORKER_THREAD_VARS:
+    for k in X.WORKER_THREAD_VARS:
         monkeypatch.delenv(k, raising=False)
     monkeypatch.setenv("OMP_NUM_THREADS", "3")  # the user's value wins
-    with R.single_threaded_workers(1):
+    with X.single_threaded_workers(1):
         assert "LP_NUM_THREADS" not in os.environ
-    with R.single_threaded_workers(2):
+    with X.single_threaded_workers(2):
         assert os.environ["LP_NUM_THREADS"] == "1" and os.environ["OMP_NUM_THREADS"] == "3"
     assert "LP_NUM_THREADS" not in os.environ and os.environ["OMP_NUM_THREADS"] == "3"
 
@@ -216,3 +218,14 @@ def test_reproduce_weights_follow_the_trial_counts() -> None:
     assert list(w) == list(parts)
     assert w["experiment1"] == 45 and w["experiment2"] == 48  # the trials of --quick
     assert w["table1"] < 0.1 * w["experiment1"]
+
+
+def test_progress_numbers_every_part_and_names_the_policies(tmp_path, capsys):
+    """Issue 20: part 1/7 was followed by part 3/7, and the comparison's progress groups all
+    said the experiment's name, never the policy."""
+    run(tmp_path, progress=True)
+    err = capsys.readouterr().err
+    numbers = [line.split(" part ", 1)[1].split()[0] for line in err.splitlines() if ": part " in line]
+    assert numbers == [f"{k}/{len(PARTS)}" for k in range(1, len(PARTS) + 1)], numbers
+    for policy in comparison.COMPARED:
+        assert f"[{policy}]: " in err, policy

@@ -18,7 +18,6 @@ import trimesh
 
 from grasp_cell._io import write_atomic
 from grasp_cell.cell.catalogue import WHITE
-from grasp_cell.cell.fit import check_fits
 from grasp_cell.cell.meshfile import check_arrays, check_mesh_file
 from grasp_cell.cell.solids import ObjectSpec, Piece, centre_of_mass, check_mass_scale, freeze, hull, piece_volume, resting_rotation, to_object_frame
 from grasp_cell.config import ObjectsConfig
@@ -116,12 +115,15 @@ def load_mesh(path: str | os.PathLike[str], *, mass: float | None = None, scale:
     decomposed with CoACD (cached); open meshes become their convex hull (said in the
     description); triangle soups and degenerate meshes are refused. The
     resting pose is the stable face of lowest centre of mass (see ``resting_rotation``).
+    Not checked against the gripper: :func:`grasp_cell.cell.objects.load_mesh` does that.
     """
     config = config or ObjectsConfig()
     check_mass_scale(mass, scale)
     scale = 1.0 if scale is None else float(scale)
     p = Path(path)
     ext = p.suffix.lower()
+    if p.is_dir():
+        raise MeshError(f"{p}: a folder, not a mesh file (give an .stl, .obj or .ply file)")
     if ext not in MESH_EXTENSIONS:
         raise MeshError(f"{p}: unsupported mesh extension {p.suffix!r} (expected one of {', '.join(MESH_EXTENSIONS)})")
     try:
@@ -180,8 +182,6 @@ def load_mesh(path: str | os.PathLike[str], *, mass: float | None = None, scale:
         mass = config.default_density_kg_m3 * volume
         notes.append(f"mass from {config.default_density_kg_m3:g} kg/m^3")
     desc = f"mesh {p.name} x{scale:g} ({how}{'; ' + '; '.join(notes) if notes else ''})"
-    spec = ObjectSpec(p.stem, float(mass), freeze(pieces), WHITE, desc)
-    check_fits(spec, config, str(p))
-    return spec
+    return ObjectSpec(p.stem, float(mass), freeze(pieces), WHITE, desc)
 
 

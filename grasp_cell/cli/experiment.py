@@ -9,13 +9,18 @@ build the same parser with :func:`add_arguments` and run :func:`run_from_args`.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
-from collections.abc import Sequence
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 from grasp_cell.cli._args import (
     add_realism_argument,
     check_output_dir,
     non_negative,
+    parse_iterations,
     positive,
     realism_from_args,
     seed_arg,
@@ -23,6 +28,11 @@ from grasp_cell.cli._args import (
 from grasp_cell.cli._executor import add_executor_arguments
 from grasp_cell.errors import GraspCellError
 from grasp_cell.experiments.registry import EXPERIMENTS, WORLDS
+
+if TYPE_CHECKING:
+    from grasp_cell.cell.object_sets import ObjectRef
+    from grasp_cell.cell.realism import RealismProfile
+    from grasp_cell.experiments.runner import RunResult
 
 
 def add_arguments(parser: argparse.ArgumentParser, number: str) -> None:
@@ -48,7 +58,7 @@ def add_arguments(parser: argparse.ArgumentParser, number: str) -> None:
                         help="worker processes over sessions and seeds (default 1)")
     add_executor_arguments(parser)
     parser.add_argument("--max-cells", metavar="N", type=positive, default=None,
-                        help="compiled cells (one per object, ~70 MB each) a worker keeps, least "
+                        help="compiled cells (one per object, about 80 MB each: README) a worker keeps, least "
                         "recently used out (default: all; cell only)")
     parser.add_argument("--objects", metavar="SET|FILE.toml", default=None,
                         help="run on an object set instead: a registry set (experiment1, experiment2, "
@@ -65,10 +75,76 @@ def add_arguments(parser: argparse.ArgumentParser, number: str) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
+#: the files of an experiment's folder the summary line names, when written
+RUN_FILES = ("trials.csv", "summary.json", "memory.json", "table2.md", "grades.png", "success_examples.png")
+
+
+def run_experiment_command(
+    number: str,
+    *,
+    sessions: int | None = None,
+    iterations: Sequence[int] | None = None,
+    baseline_iterations: int | None = None,
+    seeds: int = 1,
+    seed: int = 0,
+    out: str | os.PathLike[str] | None = None,
+    workers: int = 1,
+    backend: str = "cell",
+    progress: bool = True,
+    objects: Sequence[ObjectRef] | None = None,
+    policy: str | None = None,
+    baseline_policy: str | None = None,
+    echo: Callable[[str], None] = print,
+    executor: str = "local",
+    address: str | None = None,
+    max_cells: int | None = None,
+    realism: RealismProfile | None = None,
+) -> RunResult:
+    """``grasp-cell experiment N``: run (or resume) one experiment and print its summary.
+
+    The same entry point serves ``scripts/experiment1.py`` and ``scripts/experiment2.py``.
+    ``out`` defaults to ``out/experiment<N>`` (``-mechanical`` appended on that backend).
+    ``objects`` (an object set) replaces the experiment's objects on the cell; ``executor`` and
+    ``address`` choose where the units run (:func:`~grasp_cell.experiments.executors.make_executor`),
+    ``max_cells`` bounds the compiled cells a worker keeps, ``realism`` (not clean) the cell's
+    cameras and lights (recorded in run.json).
+    """
+    # imported here so that --help stays fast
+    from grasp_cell.experiments import registry  # noqa: PLC0415
+    from grasp_cell.experiments.executors import make_executor, single_threaded_workers  # noqa: PLC0415
+    from grasp_cell.experiments.runner import run_experiment  # noqa: PLC0415
+    from grasp_cell.experiments.worlds import world_factory  # noqa: PLC0415
+    from grasp_cell.report.markdown import experiment_table, targets_met  # noqa: PLC0415
+
+    cfg = registry.experiment_config(number, backend, sessions=sessions, iterations=iterations,
+                                     baseline_iterations=baseline_iterations,
+                                     objects=None if objects is None else [r.name for r in objects],
+                                     policy=policy, baseline_policy=baseline_policy)
+    factory = world_factory(backend, objects or (), max_cells=max_cells, realism=realism)
+    units_executor = make_executor(executor, workers=workers, address=address)
+    if out is None:
+        out = Path("out") / (f"experiment{number}" + ("-mechanical" if backend == "mechanical" else ""))
+    t = time.perf_counter()
+    # connected (to Ray) before the run's folder is written: a bad --address leaves nothing behind
+    with single_threaded_workers(workers), units_executor:
+        res = run_experiment(cfg, factory, out, seeds=seeds, run_seed=seed, workers=workers,
+                             backend_name=backend, progress=progress, executor=units_executor,
+                             realism=None if realism is None else realism.to_dict())
+    wall = time.perf_counter() - t
+    echo(experiment_table(res.summary))
+    met = targets_met(res.summary)
+    echo("targets: " + ", ".join(f"{k}: {'yes' if v else 'NO'}" for k, v in met.items()))
+    # only the files this run has: a policy without a memory writes no memory.json nor table2.md
+    written = [f for f in RUN_FILES if (Path(out) / f).exists()]
+    echo(f"{res.trials} trial(s) run now, {res.summary['trials']} in all, in {wall:.1f} s "
+         f"({units_executor.describe()}); wrote {Path(out) / written[0]}"
+         + "".join(f", {f}" for f in written[1:]))
+    return res
+
+
 def run_from_args(args: argparse.Namespace) -> int:
     """Run the experiment the parsed ``args`` describe (``args.number`` is a registry key)."""
     from grasp_cell.cell.object_sets import load_object_set  # noqa: PLC0415 (keep --help fast)
-    from grasp_cell.report.reproduce import parse_iterations, run_experiment_command  # noqa: PLC0415
 
     if args.out is not None:
         check_output_dir(args.out)

@@ -26,16 +26,17 @@ def cmd_physics(args: argparse.Namespace) -> int:
     """Grade the grasps in the cell (resumable), then print the three-way tables."""
     from grasp_cell.cell.object_sets import load_object_set  # noqa: PLC0415 (keep --help fast)
     from grasp_cell.experiments.executors import make_executor  # noqa: PLC0415
-    from grasp_cell.study import physics, physics_tables  # noqa: PLC0415
+    from grasp_cell.benchmarks import physics, physics_tables  # noqa: PLC0415
 
     cfg = replace(PhysicsStudyConfig(), grasps=args.grasps, table1_grasps=args.table1_grasps,
                   strategies=args.strategies, seeds=args.seeds, seed=args.seed)
     if "s5" not in cfg.strategies:
         raise ConfigError("--strategies: s5 is needed (Tables 4 and 5 use its grasps)")
+    objects = load_object_set(args.objects)  # checked before --out is created
+    executor = make_executor(args.executor, workers=args.workers, address=args.address)
     out = _out(args)
     t0 = time.perf_counter()
-    executor = make_executor(args.executor, workers=args.workers, address=args.address)
-    run = physics.run_physics(load_object_set(args.objects), out, cfg, workers=args.workers,
+    run = physics.run_physics(objects, out, cfg, workers=args.workers,
                               progress=not args.no_progress, executor=executor,
                               realism=realism_from_args(args))
     graded = time.perf_counter() - t0
@@ -50,14 +51,15 @@ def cmd_physics(args: argparse.Namespace) -> int:
 
 def cmd_predictors(args: argparse.Namespace) -> int:
     """Score the physics-graded grasps by each predictor; print the table."""
-    from grasp_cell.study import predictors  # noqa: PLC0415 (keep --help fast)
+    from grasp_cell.benchmarks import predictors  # noqa: PLC0415 (keep --help fast)
 
     grasps = Path(args.grasps)
     if not grasps.is_file():
         raise ConfigError(f"--grasps {grasps}: no such file")
     if args.memory is not None and not Path(args.memory).is_file():
         raise ConfigError(f"--memory {args.memory}: no such file")
-    args.out = args.out or str(grasps.parent / "predictors")
+    if args.out is None:
+        args.out = str(grasps.parent / "predictors")
     out = _out(args)
     cfg = replace(QualityConfig(), bootstrap=args.bootstrap)
     predictors.run_predictors(grasps, out, args.memory, cfg)
@@ -98,7 +100,7 @@ def register(study_sub: argparse._SubParsersAction) -> None:
         description="Score every tried grasp of a grasps.csv by the Appendix A model, the learned "
         "knowledge of a memory file, force closure and the Ferrari-Canny epsilon of soft-finger "
         "contacts on the object's mesh, the gravity margin, and a cross-validated k-NN on "
-        "(a1, a2, d9); ROC-AUC, Spearman (bootstrap 95%% CIs), top-10%% precision, ROC figure, "
+        "(a1, a2, d9); ROC-AUC, Spearman (bootstrap 95% CIs), top-10% precision, ROC figure, "
         "for all, light and heavy objects.")
     p.add_argument("--grasps", required=True, metavar="DIR/grasps.csv",
                    help="grasps.csv of `grasp-cell study physics` (run.json beside it)")

@@ -9,7 +9,15 @@ from __future__ import annotations
 
 import argparse
 
-from grasp_cell.cli._args import add_realism_argument, check_output_dir, non_negative, positive, realism_from_args, seed_arg
+from grasp_cell.cli._args import (
+    add_realism_argument,
+    check_output_dir,
+    non_negative,
+    parse_iterations,
+    positive,
+    realism_from_args,
+    seed_arg,
+)
 from grasp_cell.cli._executor import add_executor_arguments
 from grasp_cell.experiments.registry import EXPERIMENTS, WORLDS
 
@@ -33,7 +41,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from grasp_cell.experiments import registry  # noqa: PLC0415
     from grasp_cell.experiments.executors import make_executor  # noqa: PLC0415
     from grasp_cell.experiments.sweep import grid, parse_set, run_sweep  # noqa: PLC0415
-    from grasp_cell.report.reproduce import parse_iterations, single_threaded_workers  # noqa: PLC0415
+    from grasp_cell.experiments.executors import single_threaded_workers  # noqa: PLC0415
 
     if args.list:
         return cmd_list(args)
@@ -63,7 +71,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "sweep", help="an experiment over a grid of physical or learning parameters x seeds",
         description="Run an experiment at every point of a parameter grid (--set, repeatable) with "
-        "--seeds seeds each; writes sweep.csv, sweep.md (mean and 95%% CI per point) and sweep.png. "
+        "--seeds seeds each; writes sweep.csv, sweep.md (mean and 95% CI per point) and sweep.png. "
         "Rerun with the same --out to resume.")
     p.add_argument("--list", action="store_true",
                    help="list the parameters --set accepts, with units, ranges and current values")

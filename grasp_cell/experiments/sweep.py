@@ -41,9 +41,10 @@ from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.executors import Executor, LocalExecutor
 from grasp_cell.experiments.results import read_trials
 from grasp_cell.experiments.runner import check_params, run_experiment
-from grasp_cell.experiments.summary import KIND_BASELINE, KIND_LEARN, ci95, iteration_stats
+from grasp_cell.experiments.summary import KIND_BASELINE, KIND_LEARN, ci95, iteration_stats, mean_ci_text
 from grasp_cell.experiments.worlds import world_factory
 from grasp_cell.progress import PartsProgress
+from grasp_cell.registry import Registry
 
 __all__ = ["MEASURES", "PARAMETERS", "SweepParameter", "SweepResult", "configs", "current_values", "grid",
            "parse_set", "plot_sweep", "run_sweep", "seed_measures", "write_outputs"]
@@ -69,7 +70,7 @@ class SweepParameter:
 #: The sweepable parameters. Ranges: where the model still means what it says (the pads' torsion
 #: (2/3) mu a for a contact patch radius a up to the pad's 17 mm half-diagonal at mu up to 2.5;
 #: the grip servo saturates, an exact force, up to 64 N: WorkcellConfig.grip_force).
-PARAMETERS = {p.name: p for p in (
+PARAMETERS: Registry[SweepParameter] = Registry("--set", {p.name: p for p in (
     SweepParameter("gripper.pad_friction", "-", 0.1, 3.0, "pads' sliding friction coefficient"),
     SweepParameter("gripper.pad_torsion", "m", 0.0, 0.03,
                    "pads' torsional friction: soft-finger resistance to spin about the grip axis"),
@@ -81,7 +82,7 @@ PARAMETERS = {p.name: p for p in (
                    "Portion = exp(-n / portion_trials): how soon stored grasps take over"),
     SweepParameter("learning.max_heuristic_tries", "candidates", 1, 200,
                    "failed candidates before the plain heuristic", integer=True),
-)}
+)}, hint="; grasp-cell sweep --list shows them")
 
 MEASURES = ("baseline_grade", "learned_grade", "gain_grade", "baseline_success", "learned_success",
             "gain_success", "examples")
@@ -290,7 +291,8 @@ def write_outputs(out: Path, points: list[dict[str, float]], rows: list[dict[str
     header = ["point", *names, "seed", *MEASURES]
     write_atomic(out / "sweep.csv", csv_text([header, *[[_fmt(r[h]) for h in header] for r in rows]]))
     lines = [f"# Sweep: {len(points)} grid points x {seeds} seed(s)", "",
-             "Mean ± 95% confidence half-width over seeds (Student t). Learned: the last five "
+             ("Mean ± 95% confidence half-width over seeds (Student t). " if seeds >= 2 else
+              "Mean of one seed: no confidence interval (run --seeds 2 or more for one). ") + "Learned: the last five "
              "iterations of each session; gain: learned minus the heuristic baseline; "
              "grades 0-100, success rates in %.", "",
              "| point | " + " | ".join(f"{n} [{PARAMETERS[n].unit}]" for n in names) + " | "
@@ -300,8 +302,8 @@ def write_outputs(out: Path, points: list[dict[str, float]], rows: list[dict[str
         pr = [r for r in rows if r["point"] == i]
         cells = []
         for m in MEASURES:
-            mean, half = ci95([r[m] for r in pr])
-            cells.append(f"{mean:.1f} ± {half:.1f}")
+            values = [r[m] for r in pr]
+            cells.append(mean_ci_text(*ci95(values), len(values)))
         lines.append(f"| {i} | " + " | ".join(f"{p[n]:g}" for n in names) + " | " + " | ".join(cells) + " |")
     write_atomic(out / "sweep.md", "\n".join(lines) + "\n")
     plot_sweep(out / "sweep.png", points, rows)
