@@ -63,7 +63,12 @@ def cmd_claims(args: argparse.Namespace) -> int:
     """Write claims.md for a finished reproduce folder and print it."""
     from grasp_cell.report import claims  # noqa: PLC0415
 
-    text = claims.write_claims(args.dir, study_seeds=args.study_seeds, realism_run=args.realism_run)
+    extra = []
+    if args.realism_run is not None:
+        from grasp_cell.report.realism_runs import folder_claims  # noqa: PLC0415
+
+        extra = folder_claims(args.dir, args.realism_run)
+    text = claims.write_claims(args.dir, study_seeds=args.study_seeds, extra=extra)
     print(text)
     return 0
 

@@ -22,6 +22,7 @@ from __future__ import annotations
 import json
 import math
 from collections import defaultdict
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -405,14 +406,12 @@ def check_claims_folder(folder: Path) -> None:
 
 def write_claims(
     folder: str | Path, *, study_seeds: int | None = None, study_config: StudyConfig | None = None,
-    realism_run: str | Path | None = None,
+    extra: Sequence[Claim] = (),
 ) -> str:
     """claims.md and claims.json for a reproduce folder; returns the Markdown. A folder that holds
     no experiment run (missing, a file, empty, a bare experiment folder) is a one-line
-    :class:`ConfigError`, before anything is written. ``realism_run``: an Experiment 2 folder run
-    under a realism profile (same seeds): section 4.2's "tolerated instability of the vision
-    subsystem" rows, against the targets and against ``folder``'s clean Experiment 2
-    (:func:`grasp_cell.report.realism_runs.realism_claims`)."""
+    :class:`ConfigError`, before anything is written. ``extra``: further rows (e.g. section 4.2's
+    under a realism profile, :func:`grasp_cell.report.realism_runs.folder_claims`)."""
     folder = Path(folder)
     check_claims_folder(folder)
     state_file = folder / "reproduce.json"
@@ -442,15 +441,7 @@ def write_claims(
         rows = read_trials(e2 / "trials.csv")
         claims += _table2_claims(e2, rows)
         claims += _table3_claims(_memories(e2), study_config)
-    if realism_run is not None:
-        from grasp_cell.report import realism_runs  # noqa: PLC0415 (it imports this module)
-
-        run = Path(realism_run)
-        if not (run / "trials.csv").exists() or not (e2 / "trials.csv").exists():
-            raise ConfigError(f"--realism-run {run}: needs its trials.csv and {e2 / 'trials.csv'}")
-        meta = json.loads((run / "run.json").read_text(encoding="utf-8")) if (run / "run.json").exists() else {}
-        name = meta.get("realism", {}).get("name", run.name)
-        claims += realism_runs.realism_claims(realism_runs.compare_profiles({"clean": e2, name: run}))
+    claims += list(extra)
     text = (
         f"Claims of the paper beside ours: experiments on the {params.get('backend', 'given')} backend with "
         f"{len(e_seeds)} seed(s), the section 2 study with {seeds} seed(s).\n\n" + claims_markdown(claims)

@@ -20,11 +20,12 @@ import numpy as np
 
 from grasp_cell._io import figure_png, write_atomic
 from grasp_cell.config import LearningConfig
+from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.results import read_trials
 from grasp_cell.experiments.summary import KIND_BASELINE, KIND_LEARN, ci95
 from grasp_cell.report.claims import Claim, _claim, claims_markdown
 
-__all__ = ["compare_profiles", "per_seed", "realism_claims", "write_comparison"]
+__all__ = ["compare_profiles", "folder_claims", "per_seed", "realism_claims", "write_comparison"]
 
 SLOPE_ITERATIONS = 5  #: the slope of the learned average over the first five iterations
 
@@ -124,6 +125,17 @@ def realism_claims(result: dict[str, Any], experiment: str = "2") -> list[Claim]
         _claim(where, "tolerated instability: success gain over the baseline [points]", 20.0, s, target=True),
         _claim(where, f"grade gain under {real} minus under {ref} (same seeds; tolerated: 0)", 0.0, d),
     ]
+
+
+def folder_claims(reproduce_folder: str | Path, realism_run: str | Path) -> list[Claim]:
+    """Section 4.2's rows for ``grasp-cell claims DIR --realism-run RUN``: RUN (an Experiment 2
+    folder run under a realism profile, same seeds) against DIR/experiment2 (clean)."""
+    e2, run = Path(reproduce_folder) / "experiment2", Path(realism_run)
+    if not (run / "trials.csv").exists() or not (e2 / "trials.csv").exists():
+        raise ConfigError(f"--realism-run {run}: needs its trials.csv and {e2 / 'trials.csv'}")
+    meta = json.loads((run / "run.json").read_text(encoding="utf-8")) if (run / "run.json").exists() else {}
+    name = meta.get("realism", {}).get("name", run.name)
+    return realism_claims(compare_profiles({"clean": e2, name: run}))
 
 
 def _plot(path: Path, results: dict[str, dict[str, Any]]) -> None:
