@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import argparse
 
-from grasp_cell.cli._args import check_output_dir, parse_iterations, positive, seed_arg
+from grasp_cell.cli._args import add_realism_argument, check_output_dir, parse_iterations, positive, realism_from_args, seed_arg
 from grasp_cell.cli._executor import add_executor_arguments
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.registry import EXPERIMENTS, WORLDS
@@ -38,11 +38,12 @@ def cmd_compare(args: argparse.Namespace) -> int:
     if args.out is None:
         args.out = f"out/compare{args.number}{'-ablation' if args.ablation else ''}-{args.backend}"
     out = str(check_output_dir(args.out))
+    realism = realism_from_args(args)
     executor = make_executor(args.executor, workers=args.workers, address=args.address)
     with single_threaded_workers(args.workers), executor:  # one Ray connection for every policy
         res = comparison.compare_policies(
             cfg,
-            world_factory(args.backend),
+            world_factory(args.backend, realism=realism),
             out,
             policies,
             seeds=args.seeds,
@@ -51,6 +52,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
             backend_name=args.backend,
             progress=not args.no_progress,
             executor=executor,
+            realism=None if realism is None else realism.to_dict(),
         )
     print(comparison.comparison_markdown(res))
     print(f"wrote {out}/comparison.md, .json, .csv, .png")
@@ -61,7 +63,12 @@ def cmd_claims(args: argparse.Namespace) -> int:
     """Write claims.md for a finished reproduce folder and print it."""
     from grasp_cell.report import claims  # noqa: PLC0415
 
-    text = claims.write_claims(args.dir, study_seeds=args.study_seeds)
+    extra = []
+    if args.realism_run is not None:
+        from grasp_cell.report.realism_runs import folder_claims  # noqa: PLC0415
+
+        extra = folder_claims(args.dir, args.realism_run)
+    text = claims.write_claims(args.dir, study_seeds=args.study_seeds, extra=extra)
     print(text)
     return 0
 
@@ -102,6 +109,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", metavar="N", type=positive, default=1, help="worker processes (default 1)")
     add_executor_arguments(p)
     p.add_argument("--out", metavar="DIR", default=None, help="output folder; rerun to resume")
+    add_realism_argument(p)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_compare)
     c = subparsers.add_parser(
@@ -115,4 +123,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default=None,
         help="study seeds for Tables 1, 4, 5 (default: the folder's --seeds)",
     )
+    c.add_argument("--realism-run", metavar="DIR", default=None,
+                   help="an Experiment 2 folder run with --realism (same seeds): adds section 4.2's "
+                   "'tolerated instability of the vision subsystem' rows against DIR/experiment2")
     c.set_defaults(func=cmd_claims)

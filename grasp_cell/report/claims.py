@@ -22,6 +22,7 @@ from __future__ import annotations
 import json
 import math
 from collections import defaultdict
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -404,11 +405,13 @@ def check_claims_folder(folder: Path) -> None:
 
 
 def write_claims(
-    folder: str | Path, *, study_seeds: int | None = None, study_config: StudyConfig | None = None
+    folder: str | Path, *, study_seeds: int | None = None, study_config: StudyConfig | None = None,
+    extra: Sequence[Claim] = (),
 ) -> str:
     """claims.md and claims.json for a reproduce folder; returns the Markdown. A folder that holds
     no experiment run (missing, a file, empty, a bare experiment folder) is a one-line
-    :class:`ConfigError`, before anything is written."""
+    :class:`ConfigError`, before anything is written. ``extra``: further rows (e.g. section 4.2's
+    under a realism profile, :func:`grasp_cell.report.realism_runs.folder_claims`)."""
     folder = Path(folder)
     check_claims_folder(folder)
     state_file = folder / "reproduce.json"
@@ -438,6 +441,7 @@ def write_claims(
         rows = read_trials(e2 / "trials.csv")
         claims += _table2_claims(e2, rows)
         claims += _table3_claims(_memories(e2), study_config)
+    claims += list(extra)
     text = (
         f"Claims of the paper beside ours: experiments on the {params.get('backend', 'given')} backend with "
         f"{len(e_seeds)} seed(s), the section 2 study with {seeds} seed(s).\n\n" + claims_markdown(claims)

@@ -157,10 +157,11 @@ def run_policies(
     backend_name: str = "",
     progress: bool = True,
     executor: Executor | None = None,
+    realism: dict[str, Any] | None = None,
 ) -> tuple[dict[str, list[dict[str, Any]]], int]:
     """Run (or resume) each policy's learning sessions into ``out/<policy>/``: the rows by
-    policy and the number of trials run now. Every name is checked (known, given once) before
-    the first trial."""
+    policy and the number of trials run now (``realism``: recorded in each run.json). Every name
+    is checked (known, given once) before the first trial."""
     twice = sorted({p for p in policies if list(policies).count(p) > 1})
     if twice:
         raise ConfigError(f"policies: {', '.join(map(repr, twice))} given twice (each policy is compared once)")
@@ -182,6 +183,7 @@ def run_policies(
             progress=progress,
             figures=False,
             executor=executor,
+            realism=realism,
         ).trials
     return {p: read_trials(out / p / "trials.csv") for p in policies}, ran
 
