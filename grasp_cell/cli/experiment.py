@@ -71,7 +71,6 @@ def add_arguments(parser: argparse.ArgumentParser, number: str) -> None:
     parser.add_argument("--backend", choices=WORLDS, default="cell",
                         help="cell: the MuJoCo workcell (default); mechanical: the Appendix A "
                         "model on the section 2 cones")
-<<<<<<< HEAD
     parser.add_argument("--engine", choices=("mujoco", "warp"), default="mujoco",
                         help="mujoco: MuJoCo's C library, one world per call (default); warp: "
                         "MuJoCo Warp, --worlds units in lock-step per call (pip install -e \".[warp]\")")
@@ -83,9 +82,7 @@ def add_arguments(parser: argparse.ArgumentParser, number: str) -> None:
     parser.add_argument("--renderer", choices=("warp", "mujoco"), default="warp",
                         help="with --engine warp: images from Warp's batch ray tracer (default) or "
                         "MuJoCo's OpenGL renderer")
-=======
     add_realism_argument(parser)
->>>>>>> issue18
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -112,14 +109,11 @@ def run_experiment_command(
     executor: str = "local",
     address: str | None = None,
     max_cells: int | None = None,
-<<<<<<< HEAD
     engine: str = "mujoco",
     worlds: int = 1,
     device: str = "cpu",
     renderer: str = "warp",
-=======
     realism: RealismProfile | None = None,
->>>>>>> issue18
 ) -> RunResult:
     """``grasp-cell experiment N``: run (or resume) one experiment and print its summary.
 
@@ -127,14 +121,10 @@ def run_experiment_command(
     ``out`` defaults to ``out/experiment<N>`` (``-mechanical`` appended on that backend).
     ``objects`` (an object set) replaces the experiment's objects on the cell; ``executor`` and
     ``address`` choose where the units run (:func:`~grasp_cell.experiments.executors.make_executor`),
-<<<<<<< HEAD
-    ``max_cells`` bounds the compiled cells a worker keeps. ``engine="warp"`` runs ``worlds``
+    ``max_cells`` bounds the compiled cells a worker keeps, ``realism`` (not clean) the cell's
+    cameras and lights (recorded in run.json). ``engine="warp"`` runs ``worlds``
     units in lock-step on MuJoCo Warp (``device``, images from ``renderer``;
     :mod:`grasp_cell.cell.batch`, :mod:`grasp_cell.experiments.lockstep`).
-=======
-    ``max_cells`` bounds the compiled cells a worker keeps, ``realism`` (not clean) the cell's
-    cameras and lights (recorded in run.json).
->>>>>>> issue18
     """
     # imported here so that --help stays fast
     from grasp_cell.experiments import registry  # noqa: PLC0415
@@ -147,10 +137,9 @@ def run_experiment_command(
                                      baseline_iterations=baseline_iterations,
                                      objects=None if objects is None else [r.name for r in objects],
                                      policy=policy, baseline_policy=baseline_policy)
-<<<<<<< HEAD
     backend_name = backend
     if engine == "mujoco":
-        factory = world_factory(backend, objects or (), max_cells=max_cells)
+        factory = world_factory(backend, objects or (), max_cells=max_cells, realism=realism)
         units_executor = make_executor(executor, workers=workers, address=address)
     elif engine == "warp":
         from grasp_cell.cell.batch import BatchConfig  # noqa: PLC0415 (the [warp] extra)
@@ -161,27 +150,20 @@ def run_experiment_command(
                               "--workers / --executor")
         batch = BatchConfig(worlds=worlds, device=device, renderer=renderer)
         batch.check()
-        factory = world_factory(backend, objects or (), max_cells=max_cells, batch=batch)
+        factory = world_factory(backend, objects or (), max_cells=max_cells, realism=realism,
+                                batch=batch)
         units_executor = LockstepExecutor(worlds)
         backend_name = f"{backend}+warp"
     else:
         raise ConfigError(f"--engine {engine!r}: choose mujoco or warp")
-=======
-    factory = world_factory(backend, objects or (), max_cells=max_cells, realism=realism)
-    units_executor = make_executor(executor, workers=workers, address=address)
->>>>>>> issue18
     if out is None:
         out = Path("out") / (f"experiment{number}" + ("-mechanical" if backend == "mechanical" else ""))
     t = time.perf_counter()
     # connected (to Ray) before the run's folder is written: a bad --address leaves nothing behind
     with single_threaded_workers(workers), units_executor:
         res = run_experiment(cfg, factory, out, seeds=seeds, run_seed=seed, workers=workers,
-<<<<<<< HEAD
-                             backend_name=backend_name, progress=progress, executor=units_executor)
-=======
-                             backend_name=backend, progress=progress, executor=units_executor,
+                             backend_name=backend_name, progress=progress, executor=units_executor,
                              realism=None if realism is None else realism.to_dict())
->>>>>>> issue18
     wall = time.perf_counter() - t
     echo(experiment_table(res.summary))
     met = targets_met(res.summary)
@@ -209,12 +191,8 @@ def run_from_args(args: argparse.Namespace) -> int:
         out=args.out, workers=args.workers, backend=args.backend,
         progress=not args.no_progress, objects=objects, policy=args.policy,
         baseline_policy=args.baseline_policy, executor=args.executor, address=args.address,
-<<<<<<< HEAD
         max_cells=args.max_cells, engine=args.engine, worlds=args.worlds, device=args.device,
-        renderer=args.renderer)
-=======
-        max_cells=args.max_cells, realism=realism)
->>>>>>> issue18
+        renderer=args.renderer, realism=realism)
     return 0
 
 
