@@ -1,42 +1,54 @@
-"""Benchmark of one grasping trial end to end (issue 5; a benchmark, not a timed test).
+"""Benchmark of grasping trials end to end, this tree beside a baseline commit (issues 5, 22; a
+benchmark, not a timed test).
 
-Runs ``--trials`` trials (seeds 0..N-1, strategy s5) on one object, each seed two ways:
+Two worker processes, one on this tree and one on the baseline (default commit 2ca7e30, unpacked
+with ``git archive``), each hold a ``CellWorld`` over the same objects (default: Experiment 2's
+15) and run the same trials (``run_trial`` with strategy s5, seeds 0..N-1 on every object, as an
+experiment does). They take turns, round by round, so the load of a shared machine hits both
+alike; the figures are ratios measured in one run. Each round has two passes per tree:
 
-1. plain: the wall time of each trial, best of ``--repeats`` (the median is the headline
-   figure, target <= 0.5 s);
-2. instrumented: the same seed again, right after (trials are deterministic, so the same
-   physics steps and the same frames) with ``mujoco.mj_step`` and the renderer's ``update_scene``/``render``
-   wrapped by timers, giving the bare physics and bare render time of each trial.
+1. plain: trials/s (wall time of the trials; the cells are built and warm before round 1);
+2. instrumented: the same trials again with ``mujoco.mj_step``, ``mjv_updateScene``,
+   ``mjr_render`` and ``mjr_readPixels`` wrapped by timers (both trees call them by module
+   attribute): the bare physics and render time per trial, the physics steps and frames.
 
-Breakdown per trial: physics (bare mj_step), renders (bare update_scene + render), vision (top
-analysis + side grading), other (the rest: Python, kinematics, safety, calibration). Ratio =
-plain wall / (bare mj_step + bare render) of the same trial (target <= 1.3).
+Breakdown per trial: physics (bare mj_step), renders, vision (top analysis + side grading, the
+trial's own timings), other (the rest: Python, kinematics, safety, calibration). The grade and
+reason of every trial must be the same on both trees (printed).
 
-    python scripts/bench_trial.py [--object o2] [--trials 20] [--repeats 2]
+    python scripts/bench_trial.py [--objects exp2|NAME,NAME] [--seeds 2] [--rounds 3]
+                                  [--baseline 2ca7e30 | --baseline-tree DIR]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
-import grasp_cell.cell  # noqa: F401  (selects the OpenGL backend before mujoco is imported)
-import mujoco
+ROOT = Path(__file__).resolve().parents[1]
 
-from grasp_cell.cell import control
 
+# ---- the worker (runs on either tree: only APIs both have) ---------------------------------------
 
 class _Timers:
-    """Wraps mj_step and the renderer's calls with perf_counter timers (instrumented pass only)."""
+    """Wraps MuJoCo's step and render entry points with perf_counter timers."""
 
-    def __init__(self) -> None:
+    def __init__(self, mujoco) -> None:
+        self.mujoco = mujoco
         self.physics = self.render = 0.0
         self.steps = self.frames = 0
-        self._saved: list[tuple[object, str, object]] = []
+        self._saved: list[tuple[str, object]] = []
 
-    def install(self, renderer_cls: type) -> None:
-        step = mujoco.mj_step
+    def install(self) -> None:
+        mj = self.mujoco
+        step = mj.mj_step
 
         def timed_step(m, d, nstep=1):
             t = time.perf_counter()
@@ -44,83 +56,156 @@ class _Timers:
             self.physics += time.perf_counter() - t
             self.steps += nstep
 
-        self._saved.append((mujoco, "mj_step", step))
-        mujoco.mj_step = timed_step
-        for name in ("update_scene", "render"):
-            orig = getattr(renderer_cls, name)
+        self._saved.append(("mj_step", step))
+        mj.mj_step = timed_step
+        for name in ("mjv_updateScene", "mjr_render", "mjr_readPixels"):
+            orig = getattr(mj, name)
 
-            def timed(obj, *a, _orig=orig, _name=name, **k):
+            def timed(*a, _orig=orig, _name=name, **k):
                 t = time.perf_counter()
-                out = _orig(obj, *a, **k)
+                out = _orig(*a, **k)
                 self.render += time.perf_counter() - t
-                self.frames += _name == "render"
+                self.frames += _name == "mjr_render"
                 return out
 
-            self._saved.append((renderer_cls, name, orig))
-            setattr(renderer_cls, name, timed)
+            self._saved.append((name, orig))
+            setattr(mj, name, timed)
 
     def uninstall(self) -> None:
-        for owner, name, orig in reversed(self._saved):
-            setattr(owner, name, orig)
+        for name, orig in reversed(self._saved):
+            setattr(self.mujoco, name, orig)
         self._saved.clear()
 
-    def reset(self) -> None:
-        self.physics = self.render = 0.0
-        self.steps = self.frames = 0
+
+def worker(objects: list[str]) -> None:
+    """Serve "run" requests on stdin (JSON lines) with this tree's grasp_cell; answers on stdout."""
+    import grasp_cell.cell  # noqa: F401  (selects the OpenGL backend before mujoco is imported)
+    import mujoco
+    import numpy as np
+
+    from grasp_cell.cell.control import CellWorld
+    from grasp_cell.grasping.policies import make_policy
+    from grasp_cell.trial import run_trial
+
+    world = CellWorld()
+    policy = make_policy("s5")
+
+    def one(name: str, seed: int):
+        return run_trial(world, name, policy, np.random.default_rng(seed),
+                         policy_rng=np.random.default_rng((seed, 1))).record
+
+    t = time.perf_counter()
+    for name in objects:  # build every cell and its render context before timing
+        one(name, 10**6)
+    out = sys.stdout
+    print(json.dumps({"ready": time.perf_counter() - t, "file": grasp_cell.__file__}), file=out, flush=True)
+    timers = _Timers(mujoco)
+    for line in sys.stdin:
+        req = json.loads(line)
+        if req.get("quit"):
+            break
+        trials = [(n, s) for s in req["seeds"] for n in objects]
+        t = time.perf_counter()
+        plain = [one(n, s) for n, s in trials]
+        wall = time.perf_counter() - t
+        rows = []
+        timers.install()
+        try:
+            for n, s in trials:
+                timers.physics = timers.render = 0.0
+                timers.steps = timers.frames = 0
+                t = time.perf_counter()
+                rec = one(n, s)
+                rows.append({"wall": time.perf_counter() - t, "physics": timers.physics,
+                             "render": timers.render, "steps": timers.steps, "frames": timers.frames,
+                             "vision": rec.timings.get("vision", 0.0) + rec.timings.get("grade", 0.0)})
+        finally:
+            timers.uninstall()
+        print(json.dumps({"wall": wall, "n": len(trials), "rows": rows,
+                          "walls": [r.wall_s for r in plain],
+                          "results": [[r.object, r.seed, r.grade, r.reason] for r in plain]}), file=out, flush=True)
+    world.close()
+
+
+# ---- the driver -----------------------------------------------------------------------------------
+
+def _tree(args: argparse.Namespace, tmp: str) -> Path:
+    if args.baseline_tree:
+        return Path(args.baseline_tree)
+    dest = Path(tmp) / args.baseline
+    dest.mkdir()
+    archive = subprocess.run(["git", "-C", str(ROOT), "archive", args.baseline], check=True, capture_output=True)
+    subprocess.run(["tar", "-x", "-C", str(dest)], input=archive.stdout, check=True)
+    return dest
+
+
+def _start(tree: Path, objects: list[str]) -> tuple[subprocess.Popen, dict]:
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    p = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--worker", ",".join(objects)],
+                         stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env, cwd=str(tree))
+    return p, json.loads(p.stdout.readline())
 
 
 def main() -> None:
     """Run the benchmark and print its measurements."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--object", default="o2", help="object name or mesh path (default o2)")
-    parser.add_argument("--trials", type=int, default=20)
-    parser.add_argument("--repeats", type=int, default=2, help="plain runs per seed (best taken)")
-    args = parser.parse_args()
-
-    with control.Trial(args.object) as trial:
-        t = time.perf_counter()
-        warm = trial.run(0)  # creates the renderers (EGL/OSMesa contexts): once per process
-        print(f"first trial (renderer creation included): {time.perf_counter() - t:.3f} s")
-        timers = _Timers()
-        renderer_cls = type(next(iter(trial.cell._renderers.values())))
-        plain, rows = [], []
-        # Plain and instrumented runs of each seed alternate, so that the load of this shared
-        # machine hits both alike; each plain wall is the best of --repeats runs.
-        for seed in range(args.trials):
-            runs = [trial.run(seed) for _ in range(args.repeats)]
-            plain.append(min(runs, key=lambda r: r.wall_s))
-            timers.install(renderer_cls)
-            try:
-                timers.reset()
-                rec = trial.run(seed)
-                rows.append((rec, timers.physics, timers.render, timers.steps, timers.frames))
-            finally:
-                timers.uninstall()
-    del warm
-
-    walls = [r.wall_s for r in plain]
-    ran = sum(r.reason is None for r in plain)
-    print(f"object {args.object}: {args.trials} trials, {ran} ran to the end "
-          f"(the rest ended early: {sorted({r.reason.split(':')[0] for r in plain if r.reason})})")
-    print(f"median wall per trial: {statistics.median(walls):.4f} s (min {min(walls):.4f}, max {max(walls):.4f})")
-    phys = [p for _, p, _, _, _ in rows]
-    rend = [r for _, _, r, _, _ in rows]
-    vis = [rec.timings.get("vision", 0.0) + rec.timings.get("grade", 0.0) for rec, *_ in rows]
-    other = [w - p - r - v for w, p, r, v in zip(walls, phys, rend, vis, strict=True)]
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--objects", default="exp2", help="exp2 (Experiment 2's 15 objects) or NAME,NAME,...")
+    ap.add_argument("--seeds", type=int, default=2, help="seeds per object and round")
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--baseline", default="2ca7e30", help="git revision to compare with (git archive)")
+    ap.add_argument("--baseline-tree", help="an unpacked tree to compare with instead of --baseline")
+    ap.add_argument("--worker", help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.worker is not None:
+        worker(args.worker.split(","))
+        return
+    if args.objects == "exp2":
+        sys.path.insert(0, str(ROOT))
+        from grasp_cell.experiments.registry import experiment_config
+        objects = list(experiment_config("2").objects)
+    else:
+        objects = args.objects.split(",")
+    print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} at the start")
+    with tempfile.TemporaryDirectory() as tmp:
+        trees = {"new": ROOT, "old": _tree(args, tmp)}
+        procs = {}
+        for label, tree in trees.items():
+            procs[label], hello = _start(tree, objects)
+            print(f"{label}: {hello['file']} (cells built in {hello['ready']:.1f} s)")
+        res: dict[str, list[dict]] = {"new": [], "old": []}
+        for r in range(args.rounds):
+            seeds = list(range(r * args.seeds, (r + 1) * args.seeds))
+            for label in (("old", "new") if r % 2 == 0 else ("new", "old")):
+                p = procs[label]
+                p.stdin.write(json.dumps({"seeds": seeds}) + "\n")
+                p.stdin.flush()
+                res[label].append(json.loads(p.stdout.readline()))
+            print(f"round {r + 1}: old {res['old'][-1]['n'] / res['old'][-1]['wall']:.2f} trials/s, "
+                  f"new {res['new'][-1]['n'] / res['new'][-1]['wall']:.2f} trials/s "
+                  f"(load {os.getloadavg()[0]:.1f})", flush=True)
+        for p in procs.values():
+            p.stdin.write(json.dumps({"quit": True}) + "\n")
+            p.stdin.close()
+            p.wait()
     med = statistics.median
-    print("median breakdown [s]: physics {:.4f}  renders {:.4f}  vision {:.4f}  other {:.4f}".format(
-        med(phys), med(rend), med(vis), med(other)))
-    print(f"median steps per trial {med([s for *_, s, _ in rows]):.0f}, frames per trial "
-          f"{med([f for *_, f in rows]):.0f}")
-    ratios = [w / (p + r) for w, p, r in zip(walls, phys, rend, strict=True)]
-    print(f"ratio wall / (bare mj_step + bare render): median {med(ratios):.3f} "
-          f"(min {min(ratios):.3f}, max {max(ratios):.3f})")
-    print(f"  wall / (bare mj_step + bare render + vision): median "
-          f"{med([w / (p + r + v) for w, p, r, v in zip(walls, phys, rend, vis, strict=True)]):.3f}")
-    full = [w / (p + r) for (rec, p, r, _, _), w in zip(rows, walls, strict=True) if rec.reason is None]
-    if full:
-        print(f"  on the trials that ran to the end only: median {med(full):.3f}; their median wall "
-              f"{med([w for (rec, *_), w in zip(rows, walls, strict=True) if rec.reason is None]):.4f} s")
+    print(f"\n{len(objects)} objects x {args.seeds} seeds x {args.rounds} rounds, strategy s5, one process each")
+    rate = {k: sum(x["n"] for x in v) / sum(x["wall"] for x in v) for k, v in res.items()}
+    print(f"trials/s: old {rate['old']:.2f}, new {rate['new']:.2f}: {rate['new'] / rate['old']:.2f}x (target >= 2x)")
+    print("per trial (medians)      wall     physics  renders  vision   other    steps  frames")
+    for label in ("old", "new"):
+        rows = [row for x in res[label] for row in x["rows"]]
+        walls = [w for x in res[label] for w in x["walls"]]
+        other = [r["wall"] - r["physics"] - r["render"] - r["vision"] for r in rows]
+        print(f"{label:<22} {med(walls):8.4f} {med([r['physics'] for r in rows]):8.4f} "
+              f"{med([r['render'] for r in rows]):8.4f} {med([r['vision'] for r in rows]):8.4f} "
+              f"{med(other):8.4f} {med([r['steps'] for r in rows]):8.0f} {med([r['frames'] for r in rows]):6.0f}")
+        print(f"{'':<22} mean wall {statistics.fmean(walls):.4f} s; totals: physics "
+              f"{sum(r['physics'] for r in rows):.1f} s, renders {sum(r['render'] for r in rows):.1f} s, vision "
+              f"{sum(r['vision'] for r in rows):.1f} s, other {sum(other):.1f} s over {len(rows)} instrumented trials")
+    same = [x["results"] for x in res["old"]] == [x["results"] for x in res["new"]]
+    n = sum(x["n"] for x in res["new"])
+    print(f"grades and reasons identical on both trees: {same} ({n} trials)")
+    print(f"load average {os.getloadavg()[0]:.1f} at the end (other processes share the CPUs)")
 
 
 if __name__ == "__main__":

@@ -348,3 +348,47 @@ def test_cell_kit_proposes_with_the_cell_heuristic(box_trial: control.Trial) -> 
     sil = _lopsided_silhouette()
     f = box_trial.kit.propose_s5(sil, np.random.default_rng(0))
     assert f is None or all(math.isfinite(v) for v in f)
+
+
+# ---- step 8 only where it is seen (issue 22) ----------------------------------------------------
+
+
+def test_put_back_changes_no_result(tmp_path: Path) -> None:
+    """An experiment with and without step 8 writes the same trials.csv; each record differs only
+    in what step 8 adds (put_back, its moves, the simulated time)."""
+    import functools
+
+    from grasp_cell.experiments.registry import experiment_config
+    from grasp_cell.experiments.runner import run_experiment
+
+    exp = experiment_config("2", "cell", iterations=(2,), baseline_iterations=0, objects=("o1", "o4", "cup"))
+    csv = {}
+    for put_back in (True, False):
+        factory = functools.partial(control.CellWorld, put_back=put_back)
+        run_experiment(exp, factory, tmp_path / str(put_back), run_seed=3, progress=False, figures=False)
+        csv[put_back] = (tmp_path / str(put_back) / "trials.csv").read_bytes()
+    assert csv[True] == csv[False] and csv[True].count(b"\n") == 7
+
+    seen, unseen = control.CellWorld(put_back=True), control.CellWorld()
+    try:
+        step8 = {"put_back", "sim_s", "moves"}
+        for name, seed in (("o2", 0), ("box", 4)):
+            a, b = (run_trial(w, name, make_policy("s5"), np.random.default_rng(seed)).record.to_json(wall=False)
+                    for w in (seen, unseen))
+            assert {k: v for k, v in a.items() if k not in step8} == {k: v for k, v in b.items() if k not in step8}
+            assert b["put_back"] is None and "retreat" not in b["moves"] and b["sim_s"] < a["sim_s"]
+            assert {k: a["moves"][k] for k in b["moves"]} == b["moves"]
+            if a["reason"] is None:
+                assert a["put_back"] is True and "retreat" in a["moves"]
+    finally:
+        seen.close()
+        unseen.close()
+
+
+def test_put_back_is_kept_for_trials_and_videos(box_trial: control.Trial, tmp_path: Path) -> None:
+    assert box_trial.put_back  # a Trial (the trial/move commands) puts the object back
+    with control.Trial("box", put_back=False, calib=box_trial.calib) as t:
+        rec = t.run(1, ExplicitParams(0.0, 0.0))
+        assert rec.put_back is None and "retreat" not in rec.moves
+        rec = t.run(1, ExplicitParams(0.0, 0.0), video=tmp_path / "t.mp4")  # a video shows step 8
+        assert rec.put_back is True and "retreat" in rec.moves

@@ -99,6 +99,65 @@ def test_segmentation_labels(view):
     assert m.lowest_px[1] < view.camera.height - 40  # ... not touching the gripper: not the held object
 
 
+def _full_frame(image, view, config=CFG):
+    """The side measurement on the whole frame, as grading did before it worked on the bright
+    pixels' box (issue 22): the reference the box must reproduce bit for bit."""
+    import cv2
+    hsv = cv2.cvtColor(image, cv2.COLOR_RGB2HSV)
+    v_min = config.dark_value + 1
+    lo, hi = view.gripper_hues[0] - config.gripper_hue_margin, view.gripper_hues[1] + config.gripper_hue_margin
+    gripper = np.zeros(hsv.shape[:2], np.uint8)
+    for a, b in ((lo, hi), (lo + 180, hi + 180), (lo - 180, hi - 180)):
+        a, b = max(a, 0), min(b, 179)
+        if a <= b:
+            gripper |= cv2.inRange(hsv, (a, config.gripper_saturation_min, v_min), (b, 255, 255))
+    bright = hsv[:, :, 2] >= v_min
+    labels = np.where(bright, gr.OBJECT, gr.BACKGROUND).astype(np.uint8)
+    cut = int(math.floor(view.palm_row())) + 1
+    labels[:cut][bright[:cut]] = gr.IGNORED
+    labels[gripper > 0] = gr.GRIPPER
+    obj = (labels == gr.OBJECT).astype(np.uint8)
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(obj, connectivity=8)
+    touch = cv2.dilate((labels == gr.GRIPPER).astype(np.uint8), np.ones((5, 5), np.uint8))
+    touching = np.zeros(n, bool)
+    touching[np.unique(lab[(touch > 0) & (obj > 0)])] = True
+    touching[0] = False
+    keep = np.flatnonzero(touching & (stats[:, cv2.CC_STAT_AREA] >= 3))
+    total = int(stats[keep, cv2.CC_STAT_AREA].sum()) if len(keep) else 0
+    if total < config.min_object_px:
+        return labels, None, total
+    bottoms = stats[keep, cv2.CC_STAT_TOP] + stats[keep, cv2.CC_STAT_HEIGHT] - 1
+    row = int(bottoms.max())
+    cols = np.flatnonzero(np.isin(lab[row], keep[bottoms == row]))
+    return labels, (float(cols.mean()), float(row)), total
+
+
+def test_bright_box_gives_the_full_frame_measurement(view):
+    rng = np.random.default_rng(0)
+    h, w = view.camera.height, view.camera.width
+    frames = [_synthetic(view)[0], _synthetic(view, fallen=True)[0], _synthetic(view, held=False)[0],
+              _synthetic(view, drop_px=12)[0], np.full((h, w, 3), 6, np.uint8)]
+    edge = _synthetic(view)[0]
+    edge[:, :3] = GREY  # bright pixels on the image border
+    edge[-2:, :] = ORANGE
+    frames.append(edge)
+    low = _synthetic(view, fallen=True)[0]
+    low[: int(view.palm_row()) - 45] = 6  # the box starts a few rows above the palm: not at row 0
+    frames.append(low)
+    for _ in range(4):  # dark frames with bright speckle and blobs of the gripper's and other colours
+        img = np.where(rng.random((h, w, 1)) < 0.0005, rng.integers(0, 256, (h, w, 3)), 5).astype(np.uint8)
+        for colour in (ORANGE, GREY, (41, 0, 0)):
+            y, x = rng.integers(0, h - 40), rng.integers(0, w - 40)
+            img[y:y + rng.integers(2, 40), x:x + rng.integers(2, 40)] = colour
+        frames.append(img)
+    for img in frames:
+        labels, lowest, total = _full_frame(img, view)
+        m = gr.measure_height(img, view)
+        assert np.array_equal(gr.segment_side(img, view), labels)
+        assert np.array_equal(m.labels, labels)
+        assert (m.lowest_px, m.object_px) == (lowest, total)
+
+
 def test_measured_height_follows_the_lowest_row(view):
     f = view.camera.focal_px
     depth = float(view.camera.depth_of(view.tcp)[0])

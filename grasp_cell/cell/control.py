@@ -12,7 +12,10 @@ once, reset before every trial). :meth:`Trial.observe` runs the paper's steps 1-
 6. approach above, descend to the fixed grasping height, close, lift;
 7. carry the object to the side camera and grade it by its minimal height
    (:mod:`grasp_cell.cell.grading`);
-8. put the object back where it was taken and retreat out of the top camera's view.
+8. put the object back where it was taken and retreat out of the top camera's view: only where
+   it is seen (``put_back=True``, the default of a :class:`Trial`, and always while a video is
+   recorded). The next trial resets the cell, so skipping it changes no grade, reason or
+   feature; :class:`CellWorld` (experiments, studies, the env) skips it by default.
 
 Every step's outcome goes into a frozen :class:`~grasp_cell.trial.TrialRecord`. A failed step
 ends the trial with grade 0 and a one-line ``reason``; :meth:`Trial.act` never raises for a
@@ -90,7 +93,8 @@ class Trial:
 
     ``obj`` is an :class:`~grasp_cell.cell.objects.ObjectSpec` or a registry name / mesh path
     (then ``mass`` [kg] and ``scale`` apply, as in :func:`grasp_cell.cell.objects.get_object`).
-    Use as a context manager (or :meth:`close`) to free the renderers.
+    Use as a context manager (or :meth:`close`) to free the renderers. ``put_back``: run step 8
+    (and the tidy-up after a failed grasp) after grading; a trial that records a video always does.
     """
 
     def __init__(
@@ -106,6 +110,7 @@ class Trial:
         strategy_config: StrategyConfig = StrategyConfig(),
         grading_config: GradingConfig = GradingConfig(),
         calib: calibration.TopCalibration | None = None,
+        put_back: bool = True,
     ) -> None:
         if not isinstance(obj, objects.ObjectSpec):
             obj = objects.get_object(obj, mass=mass, scale=scale)
@@ -114,6 +119,7 @@ class Trial:
         make_policy(config.strategy)  # the default policy must exist
         self.obj = obj
         self.config = config
+        self.put_back = put_back
         self.vision_config = vision_config
         self.grading_config = grading_config
         self.cell = Workcell(obj, cell_config)
@@ -275,7 +281,12 @@ class Trial:
         log.lap("calibrate")
         tcp_z_close = self._grasp(x, y, theta, log)
         self._present_and_grade(sil, p1, p2, tcp_z_close, log, keep_images)
-        self._put_back(x, y, theta, log)
+        if self._seen():
+            self._put_back(x, y, theta, log)
+
+    def _seen(self) -> bool:
+        """Whether the motions after grading are wanted: step 8 asked for, or a video recorded."""
+        return self.put_back or self._video is not None
 
     def _grasp(self, x: float, y: float, theta: float, log: _Log) -> float:
         """Step 6: approach, descend, close, lift; returns the tool height at closing [m]."""
@@ -349,6 +360,8 @@ class Trial:
 
     def _abort_up(self) -> None:
         """After a failed grasp: open, rise to the approach height and retreat (tidy for videos)."""
+        if not self._seen():
+            return
         self.arm.open()
         self.arm.lift()
         self.arm.retreat()
@@ -362,11 +375,13 @@ class CellWorld:
     stays bounded on large object sets. ``objects`` maps names to mesh files with their mass and
     scale (:mod:`grasp_cell.cell.object_sets`); other names are registry objects or mesh paths.
     A zero-argument call builds it, so the class itself is a picklable world factory.
+    ``put_back`` (default False): run step 8 after each trial (:class:`Trial`); no result depends
+    on it, it only costs time where nobody watches.
     """
 
     def __init__(self, config: TrialConfig = TrialConfig(), strategy_config: StrategyConfig = StrategyConfig(),
                  objects: Sequence[ObjectRef] = (), max_cells: int | None = None,
-                 cell_config: WorkcellConfig = WorkcellConfig()) -> None:
+                 cell_config: WorkcellConfig = WorkcellConfig(), put_back: bool = False) -> None:
         if max_cells is not None and max_cells < 1:
             raise ConfigError(f"CellWorld max_cells: {max_cells} must be >= 1")
         self.config = config
@@ -374,6 +389,7 @@ class CellWorld:
         self.refs = {r.name: r for r in objects}
         self.max_cells = max_cells
         self.cell_config = cell_config  # the physics of every cell (MjSpec changes: sweeps)
+        self.put_back = put_back
         self._trials: OrderedDict[str, Trial] = OrderedDict()
         self._calib: calibration.TopCalibration | None = None
 
@@ -389,7 +405,7 @@ class CellWorld:
         if ref is not None:
             obj = replace(obj, name=ref.name)
         t = Trial(obj, config=self.config, strategy_config=self.strategy_config, calib=self._calib,
-                  cell_config=self.cell_config)
+                  cell_config=self.cell_config, put_back=self.put_back)
         self._calib = t.calib
         self._trials[object_name] = t
         while self.max_cells is not None and len(self._trials) > self.max_cells:

@@ -152,10 +152,28 @@ def segment_side(image: np.ndarray, view: SideView, config: GradingConfig = Grad
     Geometry: bright pixels above the palm's underside are the arm (quill, flange) and ignored;
     the other bright pixels are the object.
     """
+    box, crop = _segment_box(image, view, config)
+    labels = np.zeros(image.shape[:2], np.uint8)  # BACKGROUND
+    if box is not None:
+        x0, y0 = box
+        labels[y0:y0 + crop.shape[0], x0:x0 + crop.shape[1]] = crop
+    return labels
+
+
+def _segment_box(image: np.ndarray, view: SideView, config: GradingConfig
+                 ) -> tuple[tuple[int, int] | None, np.ndarray]:
+    """:func:`segment_side` on the bounding box of the bright pixels (every pixel outside it is
+    dark: BACKGROUND): ``((x0, y0), labels of the box)``, or ``(None, empty)`` when all is dark.
+    The side frames are mostly black backdrop, so this is 3-10x less work per frame."""
     if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
         raise ConfigError(f"side image: expected (H, W, 3) uint8 RGB, got {image.shape} {image.dtype}")
-    hsv = cv2.cvtColor(image, cv2.COLOR_RGB2HSV)
     v_min = config.dark_value + 1
+    # OpenCV's HSV value of a uint8 pixel is max(R, G, B): bright = some channel >= v_min
+    dark = cv2.inRange(image, (0, 0, 0), (v_min - 1,) * 3)
+    x0, y0, w, h = cv2.boundingRect(cv2.bitwise_not(dark))
+    if w == 0:
+        return None, np.zeros((0, 0), np.uint8)
+    hsv = cv2.cvtColor(np.ascontiguousarray(image[y0:y0 + h, x0:x0 + w]), cv2.COLOR_RGB2HSV)
     # the gripper's hues widened by the margin, wrapping around red (OpenCV hue is 0..179)
     lo, hi = view.gripper_hues[0] - config.gripper_hue_margin, view.gripper_hues[1] + config.gripper_hue_margin
     gripper = np.zeros(hsv.shape[:2], np.uint8)
@@ -165,11 +183,11 @@ def segment_side(image: np.ndarray, view: SideView, config: GradingConfig = Grad
             gripper |= cv2.inRange(hsv, (a, config.gripper_saturation_min, v_min), (b, 255, 255))
     bright = hsv[:, :, 2] >= v_min
     labels = np.where(bright, OBJECT, BACKGROUND).astype(np.uint8)
-    cut = int(math.floor(view.palm_row())) + 1
+    cut = int(math.floor(view.palm_row())) + 1 - y0  # rows above the palm's underside, in the box
     if cut > 0:
         labels[: min(cut, labels.shape[0])][bright[: min(cut, labels.shape[0])]] = IGNORED
     labels[gripper > 0] = GRIPPER
-    return labels
+    return (x0, y0), labels
 
 
 @dataclass(frozen=True)
@@ -220,12 +238,18 @@ def measure_height(image: np.ndarray, view: SideView, near: NearProfile | None =
     ``near``: the object's near-side profile from the top image (:func:`near_profile`); None
     measures in the tool point's own vertical plane (module docstring).
     """
-    labels = segment_side(image, view, config)
-    obj = (labels == OBJECT).astype(np.uint8)
+    box, crop = _segment_box(image, view, config)
+    labels = np.zeros(image.shape[:2], np.uint8)
+    if box is None:
+        return SideMeasurement(None, None, 0, labels)
+    x0, y0 = box
+    labels[y0:y0 + crop.shape[0], x0:x0 + crop.shape[1]] = crop
+    # components, touch and stats on the bright box: every object and gripper pixel lies in it
+    obj = (crop == OBJECT).astype(np.uint8)
     n, lab, stats, _ = cv2.connectedComponentsWithStats(obj, connectivity=8)
     # Only parts touching the gripper are held (a fallen object lies apart, on the table);
     # specks where a dark face grazes the threshold are not the object either.
-    touch = cv2.dilate((labels == GRIPPER).astype(np.uint8), np.ones((5, 5), np.uint8))
+    touch = cv2.dilate((crop == GRIPPER).astype(np.uint8), np.ones((5, 5), np.uint8))
     touching = np.zeros(n, bool)
     touching[np.unique(lab[(touch > 0) & (obj > 0)])] = True
     touching[0] = False
@@ -234,8 +258,9 @@ def measure_height(image: np.ndarray, view: SideView, near: NearProfile | None =
     if total < config.min_object_px:
         return SideMeasurement(None, None, total, labels)
     bottoms = stats[keep, cv2.CC_STAT_TOP] + stats[keep, cv2.CC_STAT_HEIGHT] - 1
-    row = int(bottoms.max())
-    cols = np.flatnonzero(np.isin(lab[row], keep[bottoms == row]))
+    row_box = int(bottoms.max())
+    cols = np.flatnonzero(np.isin(lab[row_box], keep[bottoms == row_box])) + x0
+    row = row_box + y0
     col = float(cols.mean())
     # The object's edge lies between the last object row and the next: take the middle.
     px = np.array([[col, row + 0.5]])

@@ -24,6 +24,7 @@ import mujoco
 import numpy as np
 import trimesh
 
+from grasp_cell.cell.rendering import CellRenderer
 from grasp_cell.config import WorkcellConfig
 from grasp_cell.errors import ConfigError, GraspCellError, MeshError, SceneError
 
@@ -307,7 +308,7 @@ class Workcell:
         self.names = CellNames.resolve(self.model)
         self.geometry = CellGeometry.read(self.model, self.names)
         check_liftable(obj, self.geometry)  # every path to a trial builds a Workcell
-        self._renderers: dict[str, mujoco.Renderer] = {}
+        self._renderer: CellRenderer | None = None
         mujoco.mj_resetDataKeyframe(self.model, self.data, self.names.home_key)
         mujoco.mj_forward(self.model, self.data)
 
@@ -407,24 +408,14 @@ class Workcell:
         """RGB uint8 (H, W, 3) image of a named camera at its MJCF resolution (row 0 at the top)."""
         if camera not in self.names.cameras:
             raise SceneError(f"no camera named {camera!r}; cameras are {', '.join(CAMERAS)}")
-        renderer = self._renderers.get(camera)
-        if renderer is None:
-            width, height = self.model.cam_resolution[self.names.cameras[camera]]
-            try:
-                renderer = mujoco.Renderer(self.model, int(height), int(width))
-            except mujoco.FatalError as exc:
-                # mujoco picks its GL backend when first imported: imported before grasp_cell
-                # with MUJOCO_GL unset it has none here (no display).
-                raise GraspCellError(
-                    "cannot create an off-screen renderer: mujoco found no OpenGL backend (it reads "
-                    "MUJOCO_GL when first imported: import grasp_cell.cell before mujoco, or set MUJOCO_GL=egl or osmesa)"
-                ) from exc
-            self._renderers[camera] = renderer
+        if self._renderer is None:
+            # one GL context per thread, shared by every cell (grasp_cell.cell.rendering)
+            self._renderer = CellRenderer(self.model)
+        width, height = self.model.cam_resolution[self.names.cameras[camera]]
         # kinematics of the current state (cheap), so the image shows exactly qpos.
         mujoco.mj_kinematics(self.model, self.data)
         mujoco.mj_camlight(self.model, self.data)
-        renderer.update_scene(self.data, camera=camera)
-        return renderer.render()
+        return self._renderer.render(self.data, self.names.cameras[camera], int(width), int(height))
 
     def render_top(self) -> np.ndarray:
         """The top camera's 8-bit grey image, (576, 768) uint8: what vision sees."""
@@ -439,10 +430,10 @@ class Workcell:
         return self.render("side")
 
     def close(self) -> None:
-        """Free the renderers (idempotent)."""
-        for renderer in self._renderers.values():
-            renderer.close()
-        self._renderers.clear()
+        """Free the cell's render context (idempotent)."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
 
     def __enter__(self) -> Workcell:
         return self

@@ -202,7 +202,9 @@ class GraspCellEnv(gymnasium.Env):
         if self._world is None:
             _claim_renderer()
             config, strategy_config, max_cells = self._world_args
-            self._world = CellWorld(config, strategy_config, objects=self.refs, max_cells=max_cells)
+            # step 8 (put back, retreat) only where render() can show it
+            self._world = CellWorld(config, strategy_config, objects=self.refs, max_cells=max_cells,
+                                    put_back=self.render_mode is not None)
         return self._world
 
     def _check_action(self, action: Any) -> np.ndarray:

@@ -1,0 +1,73 @@
+"""Tests of grasp_cell.cell.rendering: cells sharing one GL context give the bytes that a
+``mujoco.Renderer`` per camera and cell gave (issue 22), and a closed cell leaves the others."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import grasp_cell.cell  # noqa: F401  (picks MUJOCO_GL)
+from grasp_cell.cell import rendering
+from grasp_cell.cell.action import Arm
+from grasp_cell.cell.objects import get_object
+from grasp_cell.cell.workcell import Workcell
+from grasp_cell.errors import GraspCellError
+
+import mujoco  # noqa: E402
+
+
+def _separate(cell: Workcell, camera: str) -> np.ndarray:
+    """The image through a renderer of its own (what the cell did before sharing a context)."""
+    width, height = cell.model.cam_resolution[cell.names.cameras[camera]]
+    mujoco.mj_kinematics(cell.model, cell.data)
+    mujoco.mj_camlight(cell.model, cell.data)
+    with mujoco.Renderer(cell.model, int(height), int(width)) as r:
+        r.update_scene(cell.data, camera=camera)
+        return r.render()
+
+
+@pytest.fixture(scope="module")
+def cells():
+    out = [Workcell(get_object(name)) for name in ("o2", "cup")]
+    for i, c in enumerate(out):
+        c.reset(np.random.default_rng(i))
+    yield out
+    for c in out:
+        c.close()
+
+
+def test_shared_context_gives_the_separate_renderers_images(cells) -> None:
+    shared = {(i, cam): c.render(cam) for cam in ("top", "side", "overview") for i, c in enumerate(cells)}
+    for (i, cam), img in shared.items():
+        assert img.dtype == np.uint8 and img.shape[2] == 3
+        assert cam == "side" or img.max() > 30  # not a black frame (the side camera sees the arm later)
+        assert np.array_equal(img, _separate(cells[i], cam)), (i, cam)
+    # interleaved cameras and cells, the gripper before the side camera: still the same bytes
+    c = cells[0]
+    assert Arm(c).present().reached
+    assert c.render("side").max() > 100
+    for cam in ("side", "top"):
+        assert np.array_equal(c.render(cam), _separate(c, cam))
+        assert np.array_equal(cells[1].render(cam), shared[(1, cam)])
+
+
+def test_one_context_per_thread_and_close(cells) -> None:
+    extra = Workcell(get_object("o1"))
+    try:
+        extra.render("top")
+        assert extra._renderer._ctx is cells[0]._renderer._ctx  # one GL context for the thread
+    finally:
+        extra.close()
+    extra.close()  # idempotent
+    assert np.array_equal(cells[1].render("side"), _separate(cells[1], "side"))  # the others still render
+    r = rendering.CellRenderer(cells[0].model)
+    r.close()
+    with pytest.raises(GraspCellError, match="closed"):
+        r.render(cells[0].data, 0, 64, 48)
+    # the model's shadow size is put back after the context is made without a shadow map
+    assert cells[0].model.vis.quality.shadowsize == 1024
+
+
+def test_image_larger_than_the_offscreen_buffer_is_refused(cells) -> None:
+    with pytest.raises(GraspCellError, match="off-screen buffer"):
+        cells[0]._renderer.render(cells[0].data, 0, 2000, 100)
