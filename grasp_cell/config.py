@@ -12,7 +12,7 @@ Change a value with :func:`dataclasses.replace` on a section, e.g.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 #: Repository root when run from a checkout, else the installed package's parent.
@@ -29,6 +29,36 @@ ASSETS_DIR = PACKAGE_DIR / "data" / "assets" if (PACKAGE_DIR / "data").exists() 
 
 #: video files a trial can write (imageio-ffmpeg picks the container from the suffix)
 VIDEO_SUFFIXES = (".mp4", ".mkv", ".mov", ".avi")
+
+
+# ---- section: physics profiles (issue 22) ----------------------------------------------------
+
+@dataclass(frozen=True)
+class PhysicsProfile:
+    """Solver settings to put on a compiled cell; None keeps the MJCF's value."""
+
+    name: str
+    timestep: float | None = None  #: s
+    integrator: str | None = None  #: euler, rk4, implicit, implicitfast
+    solver: str | None = None  #: pgs, cg, newton
+    iterations: int | None = None  #: constraint solver iterations (MJCF: 100)
+    ls_iterations: int | None = None  #: line-search iterations (MJCF: 50)
+    tolerance: float | None = None  #: solver's early-exit tolerance (MJCF: 1e-8)
+    noslip_iterations: int | None = None  #: noslip post-solver iterations (MJCF: 0, off)
+    object_margin: float | None = None  #: m, contact margin of the object's geoms (MJCF: 0)
+
+    def describe(self) -> str:
+        """The settings that differ from the MJCF, as ``key=value`` (``MJCF as written`` if none)."""
+        parts = [f"{f.name}={getattr(self, f.name)}" for f in fields(self)
+                 if f.name != "name" and getattr(self, f.name) is not None]
+        return ", ".join(parts) or "MJCF as written"
+
+
+#: The named profiles (``--physics``; grasp_cell.cell.profiles applies them). ``fast``: see the
+#: README's accuracy/speed table (scripts/bench_physics.py).
+PHYSICS_PROFILES: dict[str, PhysicsProfile] = {
+    "default": PhysicsProfile("default"),
+}
 
 
 @dataclass(frozen=True)
@@ -54,6 +84,9 @@ class WorkcellConfig:
     #: None keeps assets/gripper.xml's (10 N). The servo saturates (an exact force whatever the
     #: object's width) up to kp x its smallest overshoot: 2000 x 0.032 = 64 N.
     grip_force: float | None = None
+    #: the solver settings: a profile name of grasp_cell.cell.profiles.PHYSICS_PROFILES or a
+    #: PhysicsProfile; "default" is the MJCF as written (every recorded grade was made with it)
+    physics: str | PhysicsProfile = "default"
 
 
 @dataclass(frozen=True)

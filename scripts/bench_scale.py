@@ -1,4 +1,9 @@
-"""Benchmark of experiments at scale (issue 11; a benchmark, not a timed test).
+"""Benchmark of experiments at scale, this tree beside a baseline commit (issues 11, 22; a
+benchmark, not a timed test).
+
+Every measurement runs in a fresh process, on this tree and on the baseline (default commit
+2ca7e30, unpacked with ``git archive``; ``--baseline-tree DIR`` for an unpacked one), one after
+the other (old, new), so both see the same load; the figures to compare are the ratios of one run.
 
 1. Throughput: the same experiment (default: Experiment 2 on the cell, ``--iterations 2
    --baseline-iterations 1 --seeds 2``: 4 units of 15-30 trials) with 1 local worker, 2 local
@@ -9,20 +14,27 @@
    through a world that times its own ``observe``/``act``: the experiment's wall time per trial
    against the time inside the cell (what the runner, the policy, the CSV and the summary add),
    and against the median trial of ``scripts/bench_trial.py``'s loop (s5 on o2) in the same run.
-3. Resident memory per worker: a fresh spawned process builds a ``CellWorld`` over 15 objects
+3. Resident memory per worker: a fresh process builds a ``CellWorld`` over 15 objects
    (Experiment 2's) and over 50 (those at scales 1, 0.9, 0.8 and 0.7), runs one trial on each,
-   and reports its peak and final RSS, with ``max_cells`` unset (every cell kept) and set.
+   then ``--memory-rounds`` more rounds over every object in a random order (as an experiment
+   presents them), and reports its peak and final RSS and the rate of those rounds, by default
+   (``max_cells`` unset), with ``--max-cells``, and (this tree) with every cell's render context
+   kept (``rendering.MAX_CONTEXTS`` >= the objects) for the rate the default must keep (>= 0.9x).
 
     python scripts/bench_scale.py [--workers 2] [--max-cells 2] [--iterations 2] [--baseline-iterations 1]
                                   [--seeds 2] [--skip-throughput] [--skip-memory] [--loop]
+                                  [--baseline 2ca7e30 | --baseline-tree DIR] [--memory-rounds 2]
 """
 
 from __future__ import annotations
 
 import argparse
-import multiprocessing
+import hashlib
+import json
 import os
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from dataclasses import replace
@@ -45,6 +57,7 @@ from grasp_cell.report.reproduce import single_threaded_workers
 from grasp_cell.trial import run_trial
 
 SCALES = (1.0, 0.9, 0.8, 0.7)
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def _rss_mb(field: str = "VmRSS") -> float:
@@ -58,8 +71,13 @@ def _rss_mb(field: str = "VmRSS") -> float:
     return float("nan")
 
 
-def _memory_probe(refs: tuple[ObjectRef, ...], max_cells: int | None, q: multiprocessing.Queue) -> None:
-    """In a fresh process: one trial on every object; RSS at the start, peak and end."""
+def _memory_probe(n: int, max_cells: int | None, rounds: int, keep_contexts: bool) -> dict:
+    """In this fresh process: one trial on every object (the cells are built), then ``rounds``
+    rounds over every object in a random order; RSS at the start, the peak and the end."""
+    refs = object_refs(n)
+    if keep_contexts:
+        from grasp_cell.cell import rendering
+        rendering.MAX_CONTEXTS = max(rendering.MAX_CONTEXTS, n)
     start = _rss_mb()
     world = CellWorld(objects=refs, max_cells=max_cells)
     policy = make_policy("s5")
@@ -67,10 +85,17 @@ def _memory_probe(refs: tuple[ObjectRef, ...], max_cells: int | None, q: multipr
     for i, r in enumerate(refs):
         run_trial(world, r.name, policy, np.random.default_rng(i), policy_rng=np.random.default_rng((i, 1)))
     seconds = time.perf_counter() - t
+    order = np.random.default_rng(0)
+    t = time.perf_counter()
+    for k in range(rounds):
+        for i in order.permutation(len(refs)):
+            seed = (k + 1) * 1000 + int(i)
+            run_trial(world, refs[i].name, policy, np.random.default_rng(seed), policy_rng=np.random.default_rng((seed, 1)))
+    rate = rounds * len(refs) / (time.perf_counter() - t) if rounds else float("nan")
     end = _rss_mb()
     world.close()
-    q.put({"start_mb": start, "end_mb": end, "peak_mb": _rss_mb("VmHWM"),
-           "seconds": seconds, "cells_kept": len(refs) if max_cells is None else min(max_cells, len(refs))})
+    return {"start_mb": start, "end_mb": end, "peak_mb": _rss_mb("VmHWM"), "seconds": seconds,
+            "rate": rate, "cells_kept": len(refs) if max_cells is None else min(max_cells, len(refs))}
 
 
 def object_refs(n: int) -> tuple[ObjectRef, ...]:
@@ -89,30 +114,44 @@ def object_refs(n: int) -> tuple[ObjectRef, ...]:
     return tuple(refs)
 
 
-def memory(n: int, max_cells: int | None) -> dict[str, float]:
-    """RSS of a fresh worker process over ``n`` objects."""
-    ctx = multiprocessing.get_context("spawn")
-    q = ctx.Queue()
-    p = ctx.Process(target=_memory_probe, args=(object_refs(n), max_cells, q))
-    p.start()
-    res = q.get()
-    p.join()
-    return res
-
-
-def throughput(workers: int, executor: str, exp, seeds: int, out: Path, max_cells: int | None = None
-               ) -> tuple[float, int, float]:
-    """(wall seconds of the run, trials, connect seconds) of one run."""
+def throughput(workers: int, executor: str, seeds: int, iterations: int, baseline_iterations: int,
+               max_cells: int | None = None) -> dict:
+    """One run of Experiment 2 in a temporary folder: wall seconds, trials, Ray's connect seconds,
+    and trials.csv's rows (hashes, to compare the runs)."""
+    exp = replace(experiment_config("2"), iterations=(iterations,), baseline_iterations=baseline_iterations)
     ex = make_executor(executor, workers=workers)
-    with single_threaded_workers(workers if executor == "local" else 2):
+    with tempfile.TemporaryDirectory() as tmp, single_threaded_workers(workers if executor == "local" else 2):
         t = time.perf_counter()
         with ex:
             connect = time.perf_counter() - t
             t = time.perf_counter()
-            res = run_experiment(exp, world_factory("cell", max_cells=max_cells), out, seeds=seeds, workers=workers,
-                                 executor=ex, progress=False, figures=False)
+            res = run_experiment(exp, world_factory("cell", max_cells=max_cells), Path(tmp), seeds=seeds,
+                                 workers=workers, executor=ex, progress=False, figures=False)
             wall = time.perf_counter() - t
-    return wall, res.trials, connect
+        data = (Path(tmp) / "trials.csv").read_bytes()
+    return {"wall": wall, "trials": res.trials, "connect": connect,
+            "csv": hashlib.sha256(data).hexdigest(),
+            "rows": hashlib.sha256(b"\n".join(sorted(data.splitlines()))).hexdigest()}
+
+
+def _measure(tree: Path, what: str, **kw) -> dict:
+    """``what(**kw)`` in a fresh process on ``tree``'s grasp_cell (its JSON result)."""
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    r = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--measure", json.dumps([what, kw])],
+                       capture_output=True, text=True, env=env, cwd=str(tree))
+    if r.returncode != 0:
+        raise SystemExit(f"{what} on {tree} failed:\n{r.stderr[-3000:]}")
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def _tree(args: argparse.Namespace, tmp: str) -> Path:
+    if args.baseline_tree:
+        return Path(args.baseline_tree)
+    dest = Path(tmp) / "baseline"
+    dest.mkdir()
+    archive = subprocess.run(["git", "-C", str(ROOT), "archive", args.baseline], check=True, capture_output=True)
+    subprocess.run(["tar", "-x", "-C", str(dest)], input=archive.stdout, check=True)
+    return dest
 
 
 class _TimedWorld:
@@ -164,42 +203,76 @@ def main() -> None:
     ap.add_argument("--baseline-iterations", type=int, default=1)
     ap.add_argument("--seeds", type=int, default=2)
     ap.add_argument("--max-cells", type=int, default=2)
+    ap.add_argument("--memory-rounds", type=int, default=2)
     ap.add_argument("--skip-throughput", action="store_true")
     ap.add_argument("--skip-memory", action="store_true")
     ap.add_argument("--loop", action="store_true", help="also measure the experiment loop's overhead")
+    ap.add_argument("--baseline", default="2ca7e30", help="git revision to compare with (git archive)")
+    ap.add_argument("--baseline-tree", help="an unpacked tree to compare with instead of --baseline")
+    ap.add_argument("--measure", help=argparse.SUPPRESS)
     args = ap.parse_args()
-    print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} at the start")
-    if not args.skip_throughput:
-        exp = replace(experiment_config("2"), iterations=(args.iterations,),
-                      baseline_iterations=args.baseline_iterations)
-        with tempfile.TemporaryDirectory() as tmp:
-            runs = {}
-            for label, workers, executor in (("local x1", 1, "local"), (f"local x{args.workers}", args.workers, "local"),
-                                             (f"ray x{args.workers}", args.workers, "ray")):
-                wall, trials, connect = throughput(workers, executor, exp, args.seeds, Path(tmp) / label)
-                runs[label] = trials / wall
-                extra = f" (+{connect:.1f} s Ray start-up, not counted)" if executor == "ray" else ""
-                print(f"{label:>10}: {trials} trials in {wall:.1f} s = {trials / wall:.2f} trials/s{extra}")
-            csv = {k: (Path(tmp) / k / "trials.csv").read_bytes() for k in runs}
-            pool = csv[f"local x{args.workers}"]  # rows in the order they ended: compare sorted
-            print(f"trials.csv: Ray's bytes equal 1 worker's: {csv[f'ray x{args.workers}'] == csv['local x1']}; "
-                  f"the pool's rows (sorted) equal: {sorted(pool.splitlines()) == sorted(csv['local x1'].splitlines())}")
-            wall, trials, _ = throughput(1, "local", exp, args.seeds, Path(tmp) / "lru", args.max_cells)
-            print(f"local x1 with max_cells={args.max_cells}: {trials / wall:.2f} trials/s "
-                  f"({trials / wall / runs['local x1']:.2f}x of all cells kept: evicted cells are rebuilt)")
-        ray_rate, local_rate = runs[f"ray x{args.workers}"], runs[f"local x{args.workers}"]
-        print(f"Ray speed-up over 1 worker: {ray_rate / runs['local x1']:.2f}x (target >= 1.7x); "
-              f"overhead against the local pool: {100 * (local_rate / ray_rate - 1):+.1f}% (target <= 10%)")
-    if args.loop:
-        with tempfile.TemporaryDirectory() as tmp:
-            loop_overhead(Path(tmp) / "loop")
-    if not args.skip_memory:
-        for n in (15, 50):
-            for mc in (None, args.max_cells):
-                m = memory(n, mc)
-                print(f"RSS, {n} objects, max_cells={mc}: peak {m['peak_mb']:.0f} MB, end {m['end_mb']:.0f} MB "
-                      f"(start {m['start_mb']:.0f} MB; {n} trials in {m['seconds']:.1f} s)")
-    print(f"load average {os.getloadavg()[0]:.1f} at the end (other processes share the CPUs)")
+    if args.measure:
+        what, kw = json.loads(args.measure)
+        print(json.dumps({"throughput": throughput, "memory": _memory_probe}[what](**kw)))
+        return
+    print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} at the start "
+          "(other processes share the CPUs: compare the ratios of this run)", flush=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        trees = {"old": _tree(args, tmp), "new": ROOT}
+        if not args.skip_throughput:
+            _throughput_table(args, trees)
+        if args.loop:
+            with tempfile.TemporaryDirectory() as tmp2:
+                loop_overhead(Path(tmp2) / "loop")
+        if not args.skip_memory:
+            _memory_table(args, trees)
+    print(f"load average {os.getloadavg()[0]:.1f} at the end", flush=True)
+
+
+def _throughput_table(args: argparse.Namespace, trees: dict[str, Path]) -> None:
+    w = args.workers
+    kw = {"seeds": args.seeds, "iterations": args.iterations, "baseline_iterations": args.baseline_iterations}
+    runs: dict[tuple[str, str], dict] = {}
+    for label, workers, executor, mc in (("local x1", 1, "local", None), (f"local x{w}", w, "local", None),
+                                         (f"ray x{w}", w, "ray", None),
+                                         (f"local x1 max_cells={args.max_cells}", 1, "local", args.max_cells)):
+        for tree in ("old", "new"):
+            r = runs[(tree, label)] = _measure(trees[tree], "throughput", workers=workers, executor=executor,
+                                               max_cells=mc, **kw)
+            extra = f" (+{r['connect']:.1f} s Ray start-up, not counted)" if executor == "ray" else ""
+            print(f"{tree} {label:>22}: {r['trials']} trials in {r['wall']:.1f} s = {r['trials'] / r['wall']:.2f} "
+                  f"trials/s{extra} (load {os.getloadavg()[0]:.1f})", flush=True)
+    rate = {k: r["trials"] / r["wall"] for k, r in runs.items()}
+    one, pool, ray_ = "local x1", f"local x{w}", f"ray x{w}"
+    lru = f"local x1 max_cells={args.max_cells}"
+    print(f"\none worker, new / old: {rate[('new', one)] / rate[('old', one)]:.2f}x (target >= 2x)")
+    for t in ("old", "new"):
+        print(f"{t}: {pool} {rate[(t, pool)] / rate[(t, one)]:.2f}x of 1 worker; Ray {rate[(t, ray_)] / rate[(t, one)]:.2f}x "
+              f"of 1 worker (target >= 1.8x), overhead against the pool {100 * (rate[(t, pool)] / rate[(t, ray_)] - 1):+.1f}% "
+              f"(target <= 5%); max_cells={args.max_cells}: {rate[(t, lru)] / rate[(t, one)]:.2f}x of every cell kept")
+    csvs = {k: r["csv"] for k, r in runs.items()}
+    rows = {k: r["rows"] for k, r in runs.items()}
+    print(f"trials.csv: every run's rows (sorted) equal: {len(set(rows.values())) == 1}; Ray's bytes equal 1 "
+          f"worker's: {all(csvs[(t, ray_)] == csvs[(t, one)] for t in trees)}; new bytes equal old: "
+          f"{csvs[('new', one)] == csvs[('old', one)]}")
+
+
+def _memory_table(args: argparse.Namespace, trees: dict[str, Path]) -> None:
+    rounds = args.memory_rounds
+    for n in (15, 50):
+        res = {}
+        for label, tree, mc, keep in (("old default", "old", None, False), ("new default", "new", None, False),
+                                      ("new, every render context kept", "new", None, True),
+                                      (f"old max_cells={args.max_cells}", "old", args.max_cells, False),
+                                      (f"new max_cells={args.max_cells}", "new", args.max_cells, False)):
+            m = res[label] = _measure(trees[tree], "memory", n=n, max_cells=mc, rounds=rounds, keep_contexts=keep)
+            print(f"RSS, {n} objects, {label}: peak {m['peak_mb']:.0f} MB, end {m['end_mb']:.0f} MB (start "
+                  f"{m['start_mb']:.0f} MB; first trials {m['seconds']:.1f} s; then {m['rate']:.2f} trials/s over "
+                  f"{rounds} shuffled rounds) (load {os.getloadavg()[0]:.1f})", flush=True)
+        kept = res["new, every render context kept"]["rate"]
+        print(f"  {n} objects: new default runs {res['new default']['rate'] / kept:.2f}x the rate of keeping every "
+              f"render context (target >= 0.9x), {res['new default']['rate'] / res['old default']['rate']:.2f}x "
+              f"old default's", flush=True)
 
 
 if __name__ == "__main__":

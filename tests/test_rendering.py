@@ -68,6 +68,14 @@ def test_one_context_per_thread_and_close(cells) -> None:
     assert cells[0].model.vis.quality.shadowsize == 1024
 
 
+def test_evicted_render_contexts_are_made_again(cells, monkeypatch) -> None:
+    monkeypatch.setattr(rendering, "MAX_CONTEXTS", 1)
+    for _ in range(2):
+        for c in cells:  # each render evicts the other cell's context
+            assert np.array_equal(c.render("top"), _separate(c, "top"))
+    assert sum(c._renderer._con is not None for c in cells) == 1
+
+
 def test_image_larger_than_the_offscreen_buffer_is_refused(cells) -> None:
     with pytest.raises(GraspCellError, match="off-screen buffer"):
         cells[0]._renderer.render(cells[0].data, 0, 2000, 100)

@@ -5,7 +5,9 @@ OSMesa: a GL context 21 MB, MuJoCo's render context ~10 MB, a 10 000-geom scene 
 an experiment on 15 objects held 1.1 GB in one worker. Here a thread's cells share one GL context
 (:func:`shared_context`, sized once, freed at exit); each cell keeps only its model's render
 context (:class:`CellRenderer`: meshes and the off-screen buffer, without the shadow map when no
-light casts a shadow) and a scene sized to the model. Every camera renders into the same
+light casts a shadow) and a scene sized to the model; a thread keeps at most :data:`MAX_CONTEXTS`
+render contexts (least recently used out, made again when needed), so a worker's memory stays
+bounded on large object sets without rebuilding its cells. Every camera renders into the same
 off-screen buffer through its own viewport, as the per-camera renderers did: the images are the
 same bytes (tests/test_rendering.py).
 
@@ -19,6 +21,7 @@ from __future__ import annotations
 import atexit
 import threading
 import weakref
+from collections import OrderedDict
 from typing import Any
 
 import mujoco
@@ -27,13 +30,17 @@ from mujoco.rendering.classic import gl_context
 
 from grasp_cell.errors import GraspCellError
 
-__all__ = ["CellRenderer", "shared_context"]
+__all__ = ["MAX_CONTEXTS", "CellRenderer", "shared_context"]
 
 _LOCAL = threading.local()
 #: every live shared context (all threads), freed at interpreter exit after the cells' contexts
 _CONTEXTS: list[Any] = []
 _RENDERERS: weakref.WeakSet[CellRenderer] = weakref.WeakSet()
 _FONT = mujoco.mjtFontScale.mjFONTSCALE_50.value  # nothing is written on the images
+#: render contexts (~6.5 MB each with OSMesa: the 768 x 576 off-screen buffer, the model's
+#: meshes) a thread keeps; beyond that the least recently rendered cell's is freed and made again
+#: (~4 ms) at its next render. 16 keeps every cell of Experiment 2 (15 objects).
+MAX_CONTEXTS = 16
 
 
 def _no_gl() -> GraspCellError:
@@ -73,32 +80,56 @@ class CellRenderer:
         self.model = model
         vis = model.vis.global_
         self._ctx = shared_context(int(vis.offwidth), int(vis.offheight))
-        self._ctx.make_current()
-        shadowsize = int(model.vis.quality.shadowsize)
-        if model.nlight == 0 or not np.any(model.light_castshadow):
-            # no light casts a shadow: the shadow map (1024^2 depth, ~4 MB) would never be drawn
-            model.vis.quality.shadowsize = 0
-        try:
-            self._con: mujoco.MjrContext | None = mujoco.MjrContext(model, _FONT)
-        except mujoco.FatalError as exc:
-            raise _no_gl() from exc
-        finally:
-            model.vis.quality.shadowsize = shadowsize
-        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN.value, self._con)
-        self._con.readDepthMap = mujoco.mjtDepthMap.mjDEPTH_ZEROFAR
+        self._con: mujoco.MjrContext | None = None
+        self._closed = False
+        self._live = _live()  # the creating thread's (GL objects belong to its context)
         # room for every model geom and site, the decor of tendons, cameras and lights
         maxgeom = 2 * (model.ngeom + model.nsite + model.ncam + model.nlight) + 16 * model.ntendon + 100
         self._scene = mujoco.MjvScene(model, maxgeom=maxgeom)
         self._option = mujoco.MjvOption()
         self._camera = mujoco.MjvCamera()
         self._camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
-        self._buffers: dict[tuple[int, int], np.ndarray] = {}
         _RENDERERS.add(self)
+
+    def _context(self) -> mujoco.MjrContext:
+        """The model's render context, made (again) if it was never made or was evicted."""
+        live = self._live
+        if self._con is None:
+            self._con = self._make()
+        live[id(self)] = self
+        live.move_to_end(id(self))
+        while len(live) > max(1, MAX_CONTEXTS):
+            _, old = live.popitem(last=False)
+            old._free()
+        return self._con
+
+    def _make(self) -> mujoco.MjrContext:
+        self._ctx.make_current()
+        model = self.model
+        shadowsize = int(model.vis.quality.shadowsize)
+        if model.nlight == 0 or not np.any(model.light_castshadow):
+            # no light casts a shadow: the shadow map (1024^2 depth, ~4 MB) would never be drawn
+            model.vis.quality.shadowsize = 0
+        try:
+            con = mujoco.MjrContext(model, _FONT)
+        except mujoco.FatalError as exc:
+            raise _no_gl() from exc
+        finally:
+            model.vis.quality.shadowsize = shadowsize
+        con.readDepthMap = mujoco.mjtDepthMap.mjDEPTH_ZEROFAR
+        return con
+
+    def _free(self) -> None:
+        if self._con is not None:
+            self._ctx.make_current()
+            self._con.free()
+            self._con = None
+        self._live.pop(id(self), None)
 
     def render(self, data: mujoco.MjData, camera: int, width: int, height: int) -> np.ndarray:
         """RGB uint8 (height, width, 3) image of fixed camera ``camera`` (id), row 0 at the top.
         ``data`` must hold the kinematics and camera poses of the state to show."""
-        if self._con is None:
+        if self._closed:
             raise GraspCellError("CellRenderer.render: the renderer was closed")
         vis = self.model.vis.global_
         if width > vis.offwidth or height > vis.offheight:
@@ -109,23 +140,27 @@ class CellRenderer:
                                mujoco.mjtCatBit.mjCAT_ALL.value, self._scene)
         if self._scene.ngeom >= self._scene.maxgeom:
             raise GraspCellError(f"the scene has more than {self._scene.maxgeom} geoms to draw")
+        con = self._context()
         self._ctx.make_current()
-        buf = self._buffers.get((width, height))
-        if buf is None:
-            buf = self._buffers[(width, height)] = np.empty((height, width, 3), np.uint8)
+        buf = np.empty((height, width, 3), np.uint8)
         rect = mujoco.MjrRect(0, 0, width, height)
-        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN.value, self._con)  # this model's buffer
-        mujoco.mjr_render(rect, self._scene, self._con)
-        mujoco.mjr_readPixels(buf, None, rect, self._con)
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN.value, con)  # this model's buffer
+        mujoco.mjr_render(rect, self._scene, con)
+        mujoco.mjr_readPixels(buf, None, rect, con)
         return np.flipud(buf).copy()  # GL's row 0 is the bottom
 
     def close(self) -> None:
-        """Free this model's render context (the shared GL context stays)."""
-        if self._con is not None:
-            self._ctx.make_current()
-            self._con.free()
-            self._con = None
-        self._buffers.clear()
+        """Free this model's render context (the shared GL context stays); idempotent."""
+        self._free()
+        self._closed = True
+
+
+def _live() -> OrderedDict[int, CellRenderer]:
+    """This thread's cells that hold a render context, least recently rendered first."""
+    live = getattr(_LOCAL, "live", None)
+    if live is None:
+        live = _LOCAL.live = OrderedDict()
+    return live
 
 
 @atexit.register

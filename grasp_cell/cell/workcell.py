@@ -24,6 +24,7 @@ import mujoco
 import numpy as np
 import trimesh
 
+from grasp_cell.cell.profiles import apply_profile
 from grasp_cell.cell.rendering import CellRenderer
 from grasp_cell.config import WorkcellConfig
 from grasp_cell.errors import ConfigError, GraspCellError, MeshError, SceneError
@@ -304,8 +305,9 @@ class Workcell:
         self.config = config
         self.object = obj
         self.model = compile_cell(obj, config)
-        self.data = mujoco.MjData(self.model)
         self.names = CellNames.resolve(self.model)
+        apply_profile(self.model, config.physics, sorted(self.names.object_geoms))
+        self.data = mujoco.MjData(self.model)
         self.geometry = CellGeometry.read(self.model, self.names)
         check_liftable(obj, self.geometry)  # every path to a trial builds a Workcell
         self._renderer: CellRenderer | None = None

@@ -1,8 +1,9 @@
 """The cell as a Gymnasium environment: one episode is one grasping trial (a contextual bandit).
 
 ``reset`` places an object (drawn from the object set, or ``options={"object": name}``), renders
-the top camera and runs vision; ``step(action)`` grasps, lifts, grades at the side camera and
-puts the object back: ``reward = grade / 100``. With ``attempts=N`` a failed attempt (grade below
+the top camera and runs vision; ``step(action)`` grasps, lifts and grades at the side camera:
+``reward = grade / 100`` (the put-back of step 8 is simulated only with ``render_mode``, where
+``render()`` can show it; no reward depends on it). With ``attempts=N`` a failed attempt (grade below
 ``success_grade``) is followed by another on the same object, placed again exactly where it lay.
 
 Everything a trial does is :class:`grasp_cell.cell.control.Trial`'s ``observe`` / ``act`` through a
