@@ -54,8 +54,9 @@ class PhysicsProfile:
         return ", ".join(parts) or "MJCF as written"
 
 
-#: The named profiles (``--physics``; grasp_cell.cell.profiles applies them). ``fast``: see the
-#: README's accuracy/speed table (scripts/bench_physics.py).
+#: The named profiles (grasp_cell.cell.profiles applies them). No faster setting met the bar for a
+#: named profile (>= 99 % outcome agreement, p95 grade difference <= 2): README's accuracy/speed
+#: table (scripts/bench_physics.py).
 PHYSICS_PROFILES: dict[str, PhysicsProfile] = {
     "default": PhysicsProfile("default"),
 }

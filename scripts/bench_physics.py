@@ -14,8 +14,8 @@ them alike. Per setting:
   tool frame at the first and the last side frame (0.2 s apart), as a speed [um/s] (median and
   95th percentile over held trials); grading measures sag, so creep is an error of the grade.
 
-A setting with >= 99 % outcome agreement and p95 grade difference <= 2 points may be offered as a
-named profile (``--physics fast``), never as a silent default.
+A setting with >= 99 % outcome agreement and p95 grade difference <= 2 points ("eligible") may
+become a named profile (``grasp_cell.config.PHYSICS_PROFILES``), never a silent default.
 
 Outputs in ``--out``: ``trials.csv`` (one row per trial and setting; a rerun resumes from it),
 ``physics.csv`` and ``physics.md`` (the table).

@@ -4,11 +4,12 @@ benchmark, not a timed test).
 Two worker processes, one on this tree and one on the baseline (default commit 2ca7e30, unpacked
 with ``git archive``), each hold a ``CellWorld`` over the same objects (default: Experiment 2's
 15) and run the same trials (``run_trial`` with strategy s5, seeds 0..N-1 on every object, as an
-experiment does). They take turns, round by round, so the load of a shared machine hits both
-alike; the figures are ratios measured in one run. Each round has two passes per tree:
+experiment does). They take turns trial by trial (which tree goes first alternates), so the load
+of a shared machine hits both alike; the figures are ratios measured in one run. Each trial runs
+twice on each tree:
 
-1. plain: trials/s (wall time of the trials; the cells are built and warm before round 1);
-2. instrumented: the same trials again with ``mujoco.mj_step``, ``mjv_updateScene``,
+1. plain: trials/s (wall time of the trials; the cells are built and warm before the first);
+2. instrumented: the same trial again with ``mujoco.mj_step``, ``mjv_updateScene``,
    ``mjr_render`` and ``mjr_readPixels`` wrapped by timers (both trees call them by module
    attribute): the bare physics and render time per trial, the physics steps and frames.
 
@@ -17,7 +18,7 @@ trial's own timings), other (the rest: Python, kinematics, safety, calibration).
 reason of every trial must be the same on both trees (printed).
 
     python scripts/bench_trial.py [--objects exp2|NAME,NAME] [--seeds 2] [--rounds 3]
-                                  [--baseline 2ca7e30 | --baseline-tree DIR]
+                                  [--baseline 2ca7e30 | --baseline-tree DIR] [--cpu N]
 """
 
 from __future__ import annotations
@@ -104,7 +105,7 @@ def worker(objects: list[str]) -> None:
         req = json.loads(line)
         if req.get("quit"):
             break
-        trials = [(n, s) for s in req["seeds"] for n in objects]
+        trials = [tuple(t) for t in req["trials"]]
         t = time.perf_counter()
         plain = [one(n, s) for n, s in trials]
         wall = time.perf_counter() - t
@@ -139,9 +140,10 @@ def _tree(args: argparse.Namespace, tmp: str) -> Path:
     return dest
 
 
-def _start(tree: Path, objects: list[str]) -> tuple[subprocess.Popen, dict]:
+def _start(tree: Path, objects: list[str], cpu: int | None) -> tuple[subprocess.Popen, dict]:
     env = dict(os.environ, PYTHONPATH=str(tree))
-    p = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--worker", ",".join(objects)],
+    pin = [] if cpu is None else ["taskset", "-c", str(cpu)]
+    p = subprocess.Popen([*pin, sys.executable, str(Path(__file__).resolve()), "--worker", ",".join(objects)],
                          stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env, cwd=str(tree))
     return p, json.loads(p.stdout.readline())
 
@@ -154,6 +156,7 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--baseline", default="2ca7e30", help="git revision to compare with (git archive)")
     ap.add_argument("--baseline-tree", help="an unpacked tree to compare with instead of --baseline")
+    ap.add_argument("--cpu", type=int, help="pin both workers to this CPU (taskset): one core, literally")
     ap.add_argument("--worker", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.worker is not None:
@@ -170,25 +173,29 @@ def main() -> None:
         trees = {"new": ROOT, "old": _tree(args, tmp)}
         procs = {}
         for label, tree in trees.items():
-            procs[label], hello = _start(tree, objects)
-            print(f"{label}: {hello['file']} (cells built in {hello['ready']:.1f} s)")
+            procs[label], hello = _start(tree, objects, args.cpu)
+            print(f"{label}: {hello['file']} (cells built in {hello['ready']:.1f} s)", flush=True)
         res: dict[str, list[dict]] = {"new": [], "old": []}
         for r in range(args.rounds):
             seeds = list(range(r * args.seeds, (r + 1) * args.seeds))
-            for label in (("old", "new") if r % 2 == 0 else ("new", "old")):
-                p = procs[label]
-                p.stdin.write(json.dumps({"seeds": seeds}) + "\n")
-                p.stdin.flush()
-                res[label].append(json.loads(p.stdout.readline()))
-            print(f"round {r + 1}: old {res['old'][-1]['n'] / res['old'][-1]['wall']:.2f} trials/s, "
-                  f"new {res['new'][-1]['n'] / res['new'][-1]['wall']:.2f} trials/s "
-                  f"(load {os.getloadavg()[0]:.1f})", flush=True)
+            trials = [(n, s) for s in seeds for n in objects]
+            for i, trial in enumerate(trials):
+                for label in (("old", "new") if (r * len(trials) + i) % 2 == 0 else ("new", "old")):
+                    p = procs[label]
+                    p.stdin.write(json.dumps({"trials": [trial]}) + "\n")
+                    p.stdin.flush()
+                    res[label].append(json.loads(p.stdout.readline()))
+            k = len(trials)
+            rate = {lb: sum(x["n"] for x in v[-k:]) / sum(x["wall"] for x in v[-k:]) for lb, v in res.items()}
+            print(f"round {r + 1}: old {rate['old']:.2f} trials/s, new {rate['new']:.2f} trials/s: "
+                  f"{rate['new'] / rate['old']:.2f}x (load {os.getloadavg()[0]:.1f})", flush=True)
         for p in procs.values():
             p.stdin.write(json.dumps({"quit": True}) + "\n")
             p.stdin.close()
             p.wait()
     med = statistics.median
-    print(f"\n{len(objects)} objects x {args.seeds} seeds x {args.rounds} rounds, strategy s5, one process each")
+    pinned = "" if args.cpu is None else f", both pinned to CPU {args.cpu}"
+    print(f"\n{len(objects)} objects x {args.seeds} seeds x {args.rounds} rounds, strategy s5, one process each{pinned}")
     rate = {k: sum(x["n"] for x in v) / sum(x["wall"] for x in v) for k, v in res.items()}
     print(f"trials/s: old {rate['old']:.2f}, new {rate['new']:.2f}: {rate['new'] / rate['old']:.2f}x (target >= 2x)")
     print("per trial (medians)      wall     physics  renders  vision   other    steps  frames")

@@ -52,7 +52,7 @@ def test_a_profile_sets_what_it_names_and_nothing_else() -> None:
 
 
 @pytest.mark.parametrize("profile, match", [
-    ("nope", "--physics 'nope': choose one of default"),
+    ("nope", "physics profile 'nope': choose one of default"),
     (PhysicsProfile("x", timestep=0.0), "timestep 0.0"),
     (PhysicsProfile("x", integrator="verlet"), "integrator 'verlet'"),
     (PhysicsProfile("x", solver="magic"), "solver 'magic'"),

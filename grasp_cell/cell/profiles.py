@@ -1,10 +1,12 @@
 """Physics profiles: named changes of the solver settings the scene's MJCF sets (issue 22).
 
 ``default`` is the scene as written (2 ms, implicitfast, Newton, 100 iterations, no noslip): what
-every grade of this project was calibrated and recorded with. Other profiles trade accuracy for
-speed; each is offered only with its measured agreement with ``default``
-(``scripts/bench_physics.py``; docs in the README), and is only ever used when asked for
-(``--physics NAME``, :attr:`~grasp_cell.config.WorkcellConfig.physics`), never silently.
+every grade of this project was calibrated and recorded with. A profile that trades accuracy for
+speed is named here only once ``scripts/bench_physics.py`` measured >= 99 % outcome agreement
+with ``default`` and a p95 grade difference <= 2 points, and is only ever used when asked for
+(:attr:`~grasp_cell.config.WorkcellConfig.physics`), never silently. None of the settings
+measured so far qualified (README, "Physics accuracy against speed"); any
+:class:`PhysicsProfile` can still be given for experiments of one's own.
 
 A :class:`PhysicsProfile` changes the compiled model's options (and the object's contact margin)
 in place after compilation; every duration of the trial is in seconds, so a larger time step
@@ -36,7 +38,8 @@ def get_profile(profile: str | PhysicsProfile) -> PhysicsProfile:
     try:
         return PHYSICS_PROFILES[profile]
     except KeyError:
-        raise ConfigError(f"--physics {profile!r}: choose one of {', '.join(PHYSICS_PROFILES)}") from None
+        raise ConfigError(f"physics profile {profile!r}: choose one of {', '.join(PHYSICS_PROFILES)} "
+                          "or give a PhysicsProfile") from None
 
 
 def apply_profile(model: mujoco.MjModel, profile: str | PhysicsProfile,

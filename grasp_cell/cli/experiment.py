@@ -14,7 +14,6 @@ from collections.abc import Sequence
 
 from grasp_cell.cli._args import check_output_dir, non_negative, positive, seed_arg
 from grasp_cell.cli._executor import add_executor_arguments
-from grasp_cell.config import PHYSICS_PROFILES
 from grasp_cell.errors import GraspCellError
 from grasp_cell.experiments.registry import EXPERIMENTS, WORLDS
 
@@ -45,9 +44,6 @@ def add_arguments(parser: argparse.ArgumentParser, number: str) -> None:
                         help="compiled cells (one per object, ~1 MB each and a 6.5 MB render context "
                         "for the 16 most recently used) a worker keeps, least recently used out "
                         "(default: all; cell only)")
-    parser.add_argument("--physics", default="default", metavar="PROFILE",
-                        help=f"physics profile of the cell: {', '.join(PHYSICS_PROFILES)} (default: the "
-                        "MJCF as written; see the README's accuracy/speed table; recorded in run.json)")
     parser.add_argument("--objects", metavar="SET|FILE.toml", default=None,
                         help="run on an object set instead: a registry set (experiment1, experiment2, "
                         "basic) or a TOML file of registry names and meshes with mass and scale (cell only)")
@@ -77,7 +73,7 @@ def run_from_args(args: argparse.Namespace) -> int:
         out=args.out, workers=args.workers, backend=args.backend,
         progress=not args.no_progress, objects=objects, policy=args.policy,
         baseline_policy=args.baseline_policy, executor=args.executor, address=args.address,
-        max_cells=args.max_cells, physics=args.physics)
+        max_cells=args.max_cells)
     return 0
 
 

@@ -8,7 +8,7 @@ import math
 from pathlib import Path
 
 from grasp_cell.cli._args import check_output_file, make_parent, seed_arg
-from grasp_cell.config import PHYSICS_PROFILES, VIDEO_SUFFIXES, WorkcellConfig
+from grasp_cell.config import VIDEO_SUFFIXES
 from grasp_cell.errors import ConfigError
 
 
@@ -45,9 +45,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--no-put-back", action="store_true",
                    help="end after grading: skip step 8 (put back, retreat); no grade or reason changes "
                    "(a --video always shows it)")
-    p.add_argument("--physics", default="default", metavar="PROFILE",
-                   help=f"physics profile: {', '.join(PHYSICS_PROFILES)} (default: the MJCF as written; "
-                   "see the README's accuracy/speed table)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
@@ -81,14 +78,10 @@ def _policy(args: argparse.Namespace):
 def run(args: argparse.Namespace) -> int:
     """Handler of ``grasp-cell trial``; exit 0 when the trial ran (any grade), 1 when a step failed."""
     from grasp_cell.cell import control  # noqa: PLC0415 (keep --help fast)
-    from grasp_cell.cell.profiles import get_profile  # noqa: PLC0415
-
-    get_profile(args.physics)  # an unknown profile is a one-line error before anything runs
     policy = _policy(args)
     if args.video is not None:
         check_output_file(args.video, "--video", VIDEO_SUFFIXES)  # before the trial, not after it
-    with control.Trial(args.object, mass=args.mass, scale=args.scale, put_back=not args.no_put_back,
-                       cell_config=WorkcellConfig(physics=args.physics)) as trial:
+    with control.Trial(args.object, mass=args.mass, scale=args.scale, put_back=not args.no_put_back) as trial:
         if args.video is not None:
             make_parent(args.video, "--video")
         rec = trial.run(args.seed, policy, video=args.video)

@@ -50,7 +50,6 @@ from grasp_cell.config import (
     LearningConfig,
     ReproduceConfig,
     StudyConfig,
-    WorkcellConfig,
 )
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments import registry
@@ -417,7 +416,6 @@ def run_experiment_command(
     executor: str = "local",
     address: str | None = None,
     max_cells: int | None = None,
-    physics: str = "default",
 ) -> RunResult:
     """``grasp-cell experiment N``: run (or resume) one experiment and print its summary.
 
@@ -425,23 +423,13 @@ def run_experiment_command(
     ``out`` defaults to ``out/experiment<N>`` (``-mechanical`` appended on that backend).
     ``objects`` (an object set) replaces the experiment's objects on the cell; ``executor`` and
     ``address`` choose where the units run (:func:`~grasp_cell.experiments.executors.make_executor`),
-    ``max_cells`` bounds the compiled cells a worker keeps; ``physics`` names the cell's physics
-    profile (:data:`~grasp_cell.config.PHYSICS_PROFILES`; another than ``default`` is recorded in
-    run.json's backend, so a run never resumes with other physics).
+    ``max_cells`` bounds the compiled cells a worker keeps.
     """
     cfg = registry.experiment_config(number, backend, sessions=sessions, iterations=iterations,
                                      baseline_iterations=baseline_iterations,
                                      objects=None if objects is None else [r.name for r in objects],
                                      policy=policy, baseline_policy=baseline_policy)
-    backend_name, cell_config = backend, None
-    if physics != "default":
-        from grasp_cell.cell.profiles import get_profile  # noqa: PLC0415 (imports mujoco)
-
-        if backend != "cell":
-            raise ConfigError(f"--physics {physics}: the {backend} model has no MuJoCo physics; use --backend cell")
-        cell_config = WorkcellConfig(physics=get_profile(physics).name)
-        backend_name = f"{backend} (physics {physics})"
-    factory = world_factory(backend, objects or (), max_cells=max_cells, cell_config=cell_config)
+    factory = world_factory(backend, objects or (), max_cells=max_cells)
     units_executor = make_executor(executor, workers=workers, address=address)
     if out is None:
         out = Path("out") / (f"experiment{number}" + ("-mechanical" if backend == "mechanical" else ""))
@@ -449,7 +437,7 @@ def run_experiment_command(
     # connected (to Ray) before the run's folder is written: a bad --address leaves nothing behind
     with single_threaded_workers(workers), units_executor:
         res = run_experiment(cfg, factory, out, seeds=seeds, run_seed=seed, workers=workers,
-                             backend_name=backend_name, progress=progress, executor=units_executor)
+                             backend_name=backend, progress=progress, executor=units_executor)
     wall = time.perf_counter() - t
     echo(experiment_table(res.summary))
     met = targets_met(res.summary)
