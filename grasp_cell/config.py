@@ -31,7 +31,7 @@ ASSETS_DIR = PACKAGE_DIR / "data" / "assets" if (PACKAGE_DIR / "data").exists() 
 VIDEO_SUFFIXES = (".mp4", ".mkv", ".mov", ".avi")
 
 
-# ---- section: physics profiles (issue 22) ----------------------------------------------------
+# ---- section: physics profiles -------------------------------------------------------------------
 
 @dataclass(frozen=True)
 class PhysicsProfile:

@@ -1,4 +1,4 @@
-"""Accuracy against speed of the physics settings (issue 22; a benchmark, not a timed test).
+"""Accuracy against speed of the physics settings (a benchmark, not a timed test).
 
 Every setting (a :class:`~grasp_cell.cell.profiles.PhysicsProfile`: time step, integrator,
 solver iterations and tolerance, noslip, the object's contact margin) runs the same trials as

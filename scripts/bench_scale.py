@@ -1,4 +1,4 @@
-"""Benchmark of experiments at scale, this tree beside a baseline commit (issues 11, 22; a
+"""Benchmark of experiments at scale, this tree beside a baseline commit (a
 benchmark, not a timed test).
 
 Every measurement runs in a fresh process, on this tree and on the baseline (default commit
@@ -16,10 +16,10 @@ the other (old, new), so both see the same load; the figures to compare are the 
    and against the median trial of ``scripts/bench_trial.py``'s loop (s5 on o2) in the same run.
 3. Resident memory per worker: a fresh process builds a ``CellWorld`` over 15 objects
    (Experiment 2's) and over 50 (those at scales 1, 0.9, 0.8 and 0.7), runs one trial on each,
-   then ``--memory-rounds`` more rounds over every object in a random order (as an experiment
-   presents them), and reports its peak and final RSS and the rate of those rounds, by default
-   (``max_cells`` unset), with ``--max-cells``, and (this tree) with every cell's render context
-   kept (``rendering.MAX_CONTEXTS`` >= the objects) for the rate the default must keep (>= 0.9x).
+   and reports its peak and final RSS, by default (``max_cells`` unset) and with ``--max-cells``.
+   On this tree, the default and every cell's render context kept (``rendering.MAX_CONTEXTS`` >=
+   the objects) also run ``--memory-rounds`` more rounds over every object in a random order (as
+   an experiment presents them), both at the same time: the rate the default keeps (>= 0.9x).
 
     python scripts/bench_scale.py [--workers 2] [--max-cells 2] [--iterations 2] [--baseline-iterations 1]
                                   [--seeds 2] [--skip-throughput] [--skip-memory] [--loop]
@@ -91,7 +91,7 @@ def _memory_probe(n: int, max_cells: int | None, rounds: int, keep_contexts: boo
         for i in order.permutation(len(refs)):
             seed = (k + 1) * 1000 + int(i)
             run_trial(world, refs[i].name, policy, np.random.default_rng(seed), policy_rng=np.random.default_rng((seed, 1)))
-    rate = rounds * len(refs) / (time.perf_counter() - t) if rounds else float("nan")
+    rate = rounds * len(refs) / (time.perf_counter() - t) if rounds else float("nan")  # NaN: not measured
     end = _rss_mb()
     world.close()
     return {"start_mb": start, "end_mb": end, "peak_mb": _rss_mb("VmHWM"), "seconds": seconds,
@@ -136,12 +136,25 @@ def throughput(workers: int, executor: str, seeds: int, iterations: int, baselin
 
 def _measure(tree: Path, what: str, **kw) -> dict:
     """``what(**kw)`` in a fresh process on ``tree``'s grasp_cell (its JSON result)."""
-    env = dict(os.environ, PYTHONPATH=str(tree))
-    r = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--measure", json.dumps([what, kw])],
-                       capture_output=True, text=True, env=env, cwd=str(tree))
-    if r.returncode != 0:
-        raise SystemExit(f"{what} on {tree} failed:\n{r.stderr[-3000:]}")
-    return json.loads(r.stdout.strip().splitlines()[-1])
+    return _measure_all([(tree, what, kw)])[0]
+
+
+def _measure_all(jobs: list[tuple[Path, str, dict]]) -> list[dict]:
+    """Several measurements at the same time, each in a fresh process (so that they share the
+    machine's load alike); their JSON results in order."""
+    procs = []
+    for tree, what, kw in jobs:
+        env = dict(os.environ, PYTHONPATH=str(tree))
+        procs.append(subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--measure",
+                                       json.dumps([what, kw])], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                      text=True, env=env, cwd=str(tree)))
+    out = []
+    for p, (tree, what, _) in zip(procs, jobs, strict=True):
+        stdout, stderr = p.communicate()
+        if p.returncode != 0:
+            raise SystemExit(f"{what} on {tree} failed:\n{stderr[-3000:]}")
+        out.append(json.loads(stdout.strip().splitlines()[-1]))
+    return out
 
 
 def _tree(args: argparse.Namespace, tmp: str) -> Path:
@@ -209,6 +222,7 @@ def main() -> None:
     ap.add_argument("--loop", action="store_true", help="also measure the experiment loop's overhead")
     ap.add_argument("--baseline", default="2ca7e30", help="git revision to compare with (git archive)")
     ap.add_argument("--baseline-tree", help="an unpacked tree to compare with instead of --baseline")
+    ap.add_argument("--throughput-trees", default="old,new", help="trees whose throughput is measured (old,new)")
     ap.add_argument("--measure", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.measure:
@@ -236,7 +250,7 @@ def _throughput_table(args: argparse.Namespace, trees: dict[str, Path]) -> None:
     for label, workers, executor, mc in (("local x1", 1, "local", None), (f"local x{w}", w, "local", None),
                                          (f"ray x{w}", w, "ray", None),
                                          (f"local x1 max_cells={args.max_cells}", 1, "local", args.max_cells)):
-        for tree in ("old", "new"):
+        for tree in args.throughput_trees.split(","):
             r = runs[(tree, label)] = _measure(trees[tree], "throughput", workers=workers, executor=executor,
                                                max_cells=mc, **kw)
             extra = f" (+{r['connect']:.1f} s Ray start-up, not counted)" if executor == "ray" else ""
@@ -245,34 +259,44 @@ def _throughput_table(args: argparse.Namespace, trees: dict[str, Path]) -> None:
     rate = {k: r["trials"] / r["wall"] for k, r in runs.items()}
     one, pool, ray_ = "local x1", f"local x{w}", f"ray x{w}"
     lru = f"local x1 max_cells={args.max_cells}"
-    print(f"\none worker, new / old: {rate[('new', one)] / rate[('old', one)]:.2f}x (target >= 2x)")
-    for t in ("old", "new"):
+    measured = args.throughput_trees.split(",")
+    if len(measured) == 2:
+        print(f"\none worker, new / old: {rate[('new', one)] / rate[('old', one)]:.2f}x (target >= 2x)")
+    for t in measured:
         print(f"{t}: {pool} {rate[(t, pool)] / rate[(t, one)]:.2f}x of 1 worker; Ray {rate[(t, ray_)] / rate[(t, one)]:.2f}x "
               f"of 1 worker (target >= 1.8x), overhead against the pool {100 * (rate[(t, pool)] / rate[(t, ray_)] - 1):+.1f}% "
               f"(target <= 5%); max_cells={args.max_cells}: {rate[(t, lru)] / rate[(t, one)]:.2f}x of every cell kept")
     csvs = {k: r["csv"] for k, r in runs.items()}
     rows = {k: r["rows"] for k, r in runs.items()}
     print(f"trials.csv: every run's rows (sorted) equal: {len(set(rows.values())) == 1}; Ray's bytes equal 1 "
-          f"worker's: {all(csvs[(t, ray_)] == csvs[(t, one)] for t in trees)}; new bytes equal old: "
-          f"{csvs[('new', one)] == csvs[('old', one)]}")
+          f"worker's: {all(csvs[(t, ray_)] == csvs[(t, one)] for t in measured)}"
+          + (f"; new bytes equal old: {csvs[('new', one)] == csvs[('old', one)]}" if len(measured) == 2 else ""))
 
 
 def _memory_table(args: argparse.Namespace, trees: dict[str, Path]) -> None:
     rounds = args.memory_rounds
+
+    def show(n: int, label: str, m: dict) -> None:
+        rate = f"; then {m['rate']:.2f} trials/s over {rounds} shuffled rounds" if rounds and m["rate"] == m["rate"] else ""
+        print(f"RSS, {n} objects, {label}: peak {m['peak_mb']:.0f} MB, end {m['end_mb']:.0f} MB (start "
+              f"{m['start_mb']:.0f} MB; first trials {m['seconds']:.1f} s{rate}) (load {os.getloadavg()[0]:.1f})",
+              flush=True)
+
     for n in (15, 50):
-        res = {}
-        for label, tree, mc, keep in (("old default", "old", None, False), ("new default", "new", None, False),
-                                      ("new, every render context kept", "new", None, True),
-                                      (f"old max_cells={args.max_cells}", "old", args.max_cells, False),
-                                      (f"new max_cells={args.max_cells}", "new", args.max_cells, False)):
-            m = res[label] = _measure(trees[tree], "memory", n=n, max_cells=mc, rounds=rounds, keep_contexts=keep)
-            print(f"RSS, {n} objects, {label}: peak {m['peak_mb']:.0f} MB, end {m['end_mb']:.0f} MB (start "
-                  f"{m['start_mb']:.0f} MB; first trials {m['seconds']:.1f} s; then {m['rate']:.2f} trials/s over "
-                  f"{rounds} shuffled rounds) (load {os.getloadavg()[0]:.1f})", flush=True)
-        kept = res["new, every render context kept"]["rate"]
-        print(f"  {n} objects: new default runs {res['new default']['rate'] / kept:.2f}x the rate of keeping every "
-              f"render context (target >= 0.9x), {res['new default']['rate'] / res['old default']['rate']:.2f}x "
-              f"old default's", flush=True)
+        # the rates to compare run at the same time (the same load); the other probes give RSS only
+        default, kept = _measure_all([(trees["new"], "memory", dict(n=n, max_cells=None, rounds=rounds, keep_contexts=k))
+                                      for k in (False, True)])
+        show(n, "new default", default)
+        show(n, "new, every render context kept", kept)
+        if rounds:
+            print(f"  {n} objects: new default runs {default['rate'] / kept['rate']:.2f}x the rate of keeping every "
+                  "render context (target >= 0.9x; both ran at the same time)", flush=True)
+        labels = ("old default", f"old max_cells={args.max_cells}", f"new max_cells={args.max_cells}")
+        jobs = [(trees["old"], "memory", dict(n=n, max_cells=None, rounds=0, keep_contexts=False)),
+                (trees["old"], "memory", dict(n=n, max_cells=args.max_cells, rounds=0, keep_contexts=False)),
+                (trees["new"], "memory", dict(n=n, max_cells=args.max_cells, rounds=0, keep_contexts=False))]
+        for label, m in zip(labels, _measure_all(jobs), strict=True):
+            show(n, label, m)
 
 
 if __name__ == "__main__":

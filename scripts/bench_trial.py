@@ -1,4 +1,4 @@
-"""Benchmark of grasping trials end to end, this tree beside a baseline commit (issues 5, 22; a
+"""Benchmark of grasping trials end to end, this tree beside a baseline commit (a
 benchmark, not a timed test).
 
 Two worker processes, one on this tree and one on the baseline (default commit 2ca7e30, unpacked

@@ -350,7 +350,7 @@ def test_cell_kit_proposes_with_the_cell_heuristic(box_trial: control.Trial) -> 
     assert f is None or all(math.isfinite(v) for v in f)
 
 
-# ---- step 8 only where it is seen (issue 22) ----------------------------------------------------
+# ---- step 8 only where it is seen ---------------------------------------------------------------
 
 
 def test_put_back_changes_no_result(tmp_path: Path) -> None:

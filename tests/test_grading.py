@@ -101,7 +101,7 @@ def test_segmentation_labels(view):
 
 def _full_frame(image, view, config=CFG):
     """The side measurement on the whole frame, as grading did before it worked on the bright
-    pixels' box (issue 22): the reference the box must reproduce bit for bit."""
+    pixels' box: the reference the box must reproduce bit for bit."""
     import cv2
     hsv = cv2.cvtColor(image, cv2.COLOR_RGB2HSV)
     v_min = config.dark_value + 1

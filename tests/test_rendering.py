@@ -1,5 +1,5 @@
 """Tests of grasp_cell.cell.rendering: cells sharing one GL context give the bytes that a
-``mujoco.Renderer`` per camera and cell gave (issue 22), and a closed cell leaves the others."""
+``mujoco.Renderer`` per camera and cell gave, and a closed cell leaves the others."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Physics profiles: named changes of the solver settings the scene's MJCF sets (issue 22).
+"""Physics profiles: named changes of the solver settings the scene's MJCF sets.
 
 ``default`` is the scene as written (2 ms, implicitfast, Newton, 100 iterations, no noslip): what
 every grade of this project was calibrated and recorded with. A profile that trades accuracy for
