@@ -17,88 +17,26 @@ hidden state.
 
 from __future__ import annotations
 
-import functools
+import json
 import math
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Protocol
+from pathlib import Path
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any, ClassVar, Protocol, TypedDict
 
 import numpy as np
 
-from grasp_cell.config import SafetyConfig, StrategyConfig
-from grasp_cell.grasping import features, safety, strategies
+from grasp_cell._io import write_atomic
+from grasp_cell.errors import ConfigError, MemoryFileError
+from grasp_cell.grasping.kit import GraspKit, Quality
 
 if TYPE_CHECKING:
     from grasp_cell.vision import Silhouette
 
-__all__ = ["GraspKit", "GraspProposal", "Observation", "Policy", "TrialRecord", "TrialResult", "World",
-           "ask_policy", "run_trial"]
-
-Quality = tuple[float, float, float]  # (a1 [rad], a2 [rad], d9 [fraction of h1])
-
-
-@functools.lru_cache(maxsize=64)
-def _strategy(name: str, config: StrategyConfig, sigma_length: float | None) -> strategies.Strategy:
-    return strategies.get_strategy(name, config, sigma_length=sigma_length)
-
-
-@dataclass(frozen=True)
-class GraspKit:
-    """The grasp primitives of a world, at its camera's scale and with its gripper.
-
-    ``m_per_px`` is the top image's scale at the plane the grasp points are mapped through;
-    ``safety`` is Appendix B with this world's gripper; ``apply_safety`` whether the world
-    refuses unsafe grasps; ``strategy_draws`` how often a heuristic draws again while its grasp
-    is unsafe; ``s5_sigma_length`` the cell's s5 spread of f1 (None: the study's s5).
-    """
-
-    m_per_px: float
-    safety: SafetyConfig
-    strategies: StrategyConfig = StrategyConfig()
-    apply_safety: bool = True
-    strategy_draws: int = 20
-    s5_sigma_length: float | None = None
-
-    @property
-    def side(self) -> int:
-        """+1 or -1: the side of the main axis p1 is located on (``StrategyConfig.p1_side``)."""
-        return -1 if self.strategies.p1_side == "-Y" else 1
-
-    def strategy(self, name: str) -> strategies.Strategy:
-        """This world's heuristic ``name`` (s1..s5; s5 with the world's f1 spread)."""
-        return _strategy(name, self.strategies, self.s5_sigma_length if name == "s5" else None)
-
-    def locate_grasp(self, sil: Silhouette, f1: float, f2: float) -> strategies.Grasp | strategies.Failure:
-        """Figure 8: the grasp located by (f1 [px], f2 [rad]), or why not."""
-        if not (math.isfinite(f1) and math.isfinite(f2)):
-            return strategies.Failure(f"f1 = {f1}, f2 = {f2} are not finite")
-        return strategies.locate(sil, f1, f2, self.side)
-
-    def locate(self, sil: Silhouette, f1: float, f2: float) -> tuple[int, int] | None:
-        """Boundary indices located by (f1 [px], f2 [rad]), or None."""
-        g = self.locate_grasp(sil, f1, f2)
-        return None if isinstance(g, strategies.Failure) else (g.i1, g.i2)
-
-    @staticmethod
-    def quality(sil: Silhouette, i1: int, i2: int) -> Quality | None:
-        """(a1 [rad], a2 [rad], d9) of the grasp on boundary indices i1, i2; None if undefined."""
-        f = features.features(sil, i1, i2)
-        q = (f["a1"], f["a2"], f["d9"])
-        return q if all(math.isfinite(v) for v in q) else None
-
-    def safety_check(self, sil: Silhouette, i1: int, i2: int) -> safety.SafetyResult:
-        """Appendix B with this world's gripper."""
-        pts = sil.boundary.astype(float)
-        return safety.check(sil.mask, pts[i1], pts[i2], self.m_per_px, self.safety)
-
-    def feasible(self, sil: Silhouette, i1: int, i2: int) -> bool:
-        """True when the world would perform this grasp (safe, or safety not applied)."""
-        return not self.apply_safety or self.safety_check(sil, i1, i2).ok
-
-    def propose_s5(self, sil: Silhouette, rng: np.random.Generator) -> tuple[float, float] | None:
-        """One draw of this world's s5: (f1 [px], f2 [rad]), or None when it located nothing."""
-        g = self.strategy("s5").draw(sil, rng)
-        return None if isinstance(g, strategies.Failure) else (g.f1, g.f2)
-
+__all__ = ["REPLAYS", "REPLAY_OBSERVATIONS", "REPLAY_OUTCOMES", "GraspKit", "GraspPolicy", "GraspProposal",
+           "Learned", "Observation", "TrialRecord", "TrialResult", "World", "ask_policy", "check_policy", "complete_trial",
+           "outcome_values", "run_trial"]
 
 @dataclass(frozen=True, eq=False)
 class Observation:
@@ -222,13 +160,111 @@ class World(Protocol):
     def act(self, obs: Observation, proposal: GraspProposal) -> TrialRecord: ...
 
 
-class Policy(Protocol):
-    """What :func:`run_trial` needs of a policy (:class:`grasp_cell.grasping.policies.GraspPolicy`)."""
+def outcome_values(proposal: GraspProposal, record: TrialRecord
+                   ) -> tuple[float | None, float | None, float | None, float | None, float | None]:
+    """(a1, a2, d9, f1, f2) of a trial: the world's record, else what the policy proposed."""
+    q = proposal.quality or (None, None, None)
 
-    def propose(self, obs: Observation, rng: np.random.Generator) -> GraspProposal: ...
+    def fl(v: Any) -> float | None:
+        return None if v is None else float(v)
+
+    return (fl(record.a1 if record.a1 is not None else q[0]),
+            fl(record.a2 if record.a2 is not None else q[1]),
+            fl(record.d9 if record.d9 is not None else q[2]),
+            fl(record.f1 if record.f1 is not None else proposal.f1),
+            fl(record.f2 if record.f2 is not None else proposal.f2))
+
+
+#: How a resumed run retells a logged trial to a fresh policy (:attr:`GraspPolicy.replay`).
+REPLAY_OUTCOMES, REPLAY_OBSERVATIONS = "outcomes", "observations"
+REPLAYS = (REPLAY_OUTCOMES, REPLAY_OBSERVATIONS)
+
+
+class Learned(TypedDict, total=False):
+    """What :meth:`GraspPolicy.update` reports for the trial log (every key optional)."""
+
+    stored_example: int | None  # id of the example the trial stored
+    removed_example: int | None  # id of the example it removed
+    n_examples: int  # examples held after the trial (0: none); a resumed run checks it
+
+
+class GraspPolicy(ABC):
+    """The contract of every grasp policy: the paper's heuristics and learner, section 5.4's
+    design, a researcher's own class (``"mypkg.module:MyPolicy"``).
+
+    A policy **must** implement :meth:`propose`, drawing every random number from the ``rng``
+    it is given. It **may** implement:
+
+    - :meth:`update` to learn from a trial's outcome; it returns :class:`Learned` (the trial
+      log's ``stored_example``, ``removed_example`` and ``n_examples``);
+    - :meth:`state` / :meth:`set_state` to hand its learned state over as JSON-able data (a
+      worker returns it to the driver; :meth:`save` / :meth:`load` write and read it as JSON,
+      atomically);
+    - :meth:`memory_of` when that state holds section 3.7's memory of stored grasps (the run
+      writes it as ``memory.json`` and builds Table 2 from it).
+
+    Class attributes: ``name`` (the trial log's path prefix and the error messages' name) and
+    ``replay``: how a resumed run retells the logged trials to a fresh policy, through
+    :meth:`update` with ``obs=None`` (``"outcomes"``, the default) or with the observation
+    rebuilt from the trial's seed (``"observations"``, for a policy that learns from what it
+    saw). :func:`check_policy` checks all of this when a policy is made.
+    """
+
+    name: str = ""
+    replay: ClassVar[str] = REPLAY_OUTCOMES
+
+    @abstractmethod
+    def propose(self, obs: Observation, rng: np.random.Generator) -> GraspProposal:
+        """A grasp on ``obs`` (``p1``/``p2`` None and a ``reason`` when there is none)."""
 
     def update(self, obs: Observation | None, proposal: GraspProposal, record: TrialRecord
-               ) -> dict[str, Any]: ...
+               ) -> Learned:
+        """Learn from one trial (``obs`` None while a resumed run replays, see ``replay``);
+        the default learns nothing."""
+        return {}
+
+    def state(self) -> dict[str, Any] | None:
+        """The learned state as JSON-able data (None: nothing learned)."""
+        return None
+
+    def set_state(self, state: dict[str, Any], source: str = "state") -> None:
+        """Take over a :meth:`state` (``source`` names it in errors); the default has none."""
+        raise ConfigError(f"{source}: policy {self.name!r} has no state to load")
+
+    def memory_of(self, state: dict[str, Any], source: str = "state") -> Any | None:
+        """Section 3.7's memory (:class:`grasp_cell.grasping.learner.memory.Memory`) in a :meth:`state` of
+        this policy, if it keeps one; else None."""
+        return None
+
+    def save(self, path: str | Path) -> None:
+        """Write :meth:`state` as JSON atomically."""
+        state = self.state()
+        if state is None:
+            raise ConfigError(f"policy {self.name!r} has no state to save")
+        write_atomic(path, json.dumps(state, indent=1) + "\n")
+
+    def load(self, path: str | Path) -> None:
+        """Read a state written by :meth:`save` (:meth:`set_state`)."""
+        try:
+            data = json.loads(Path(path).read_text(encoding="utf-8"))
+        except (OSError, ValueError, RecursionError) as exc:
+            raise MemoryFileError(f"{path}: cannot read the policy's state ({exc})") from None
+        if not isinstance(data, dict):
+            raise MemoryFileError(f"{path}: not a policy state file (expected a JSON object)")
+        self.set_state(data, str(path))
+
+
+def check_policy(policy: Any, name: str) -> GraspPolicy:
+    """``policy`` if it keeps the :class:`GraspPolicy` contract, else a one-line ConfigError
+    naming ``name`` (a registry name or an import path)."""
+    if not isinstance(policy, GraspPolicy):
+        raise ConfigError(f"policy {name!r}: {type(policy).__name__} is not a GraspPolicy "
+                          "(subclass grasp_cell.trial.GraspPolicy and implement propose)")
+    if policy.replay not in REPLAYS:
+        raise ConfigError(f"policy {name!r}: replay = {policy.replay!r}: choose one of {', '.join(REPLAYS)}")
+    if not isinstance(policy.name, str):
+        raise ConfigError(f"policy {name!r}: its name must be a string, got {type(policy.name).__name__}")
+    return policy
 
 
 @dataclass(frozen=True)
@@ -237,22 +273,33 @@ class TrialResult:
 
     proposal: GraspProposal
     record: TrialRecord
-    learned: dict[str, Any]
+    learned: Learned
 
 
-def ask_policy(policy: Policy, obs: Observation, rng: np.random.Generator) -> GraspProposal:
+def ask_policy(policy: GraspPolicy, obs: Observation, rng: np.random.Generator) -> GraspProposal:
     """The policy's proposal on ``obs``; where vision saw nothing there is nothing to ask."""
     if obs.silhouette is None:
         return GraspProposal(path="none", reason=obs.failure)
     return policy.propose(obs, rng)
 
 
-def run_trial(world: World, object_name: str, policy: Policy, rng: np.random.Generator,
+def run_trial(world: World, object_name: str, policy: GraspPolicy, rng: np.random.Generator,
               policy_rng: np.random.Generator | None = None) -> TrialResult:
     """Observe, ask the policy, act, tell the policy. ``rng`` places the object (and, without
     ``policy_rng``, also feeds the policy's draws, continuing the same stream)."""
     obs = world.observe(object_name, rng)
-    proposal = ask_policy(policy, obs, rng if policy_rng is None else policy_rng)
-    record = world.act(obs, proposal)
+    return complete_trial(obs, policy, rng if policy_rng is None else policy_rng, world.act)
+
+
+def complete_trial(obs: Observation, policy: GraspPolicy, policy_rng: np.random.Generator,
+                   act: Callable[[Observation, GraspProposal], TrialRecord], *,
+                   before_act: Callable[[Observation, GraspProposal], None] | None = None) -> TrialResult:
+    """The rest of a trial once ``obs`` is taken: ask the policy, ``act``, tell the policy; the one
+    loop every trial runs through (:func:`run_trial`, the cell's ``Trial.run``, the physics
+    study). ``before_act`` sees the proposal while the world is still as observed."""
+    proposal = ask_policy(policy, obs, policy_rng)
+    if before_act is not None:
+        before_act(obs, proposal)
+    record = act(obs, proposal)
     learned = policy.update(obs, proposal, record)
     return TrialResult(proposal, record, learned)

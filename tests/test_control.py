@@ -150,7 +150,7 @@ def test_chooser_that_locates_nothing(box_trial: control.Trial) -> None:
 
 
 def test_bad_selections_are_user_errors(box_trial: control.Trial) -> None:
-    with pytest.raises(ConfigError, match="policy 's7'"):
+    with pytest.raises(ConfigError, match="strategy 's7'"):
         box_trial.run(0, "s7")
     with pytest.raises(ConfigError, match="finite"):
         box_trial.run(0, ExplicitParams(math.nan, 0.0))
@@ -276,10 +276,8 @@ def test_wedge_beyond_the_friction_angle_is_squeezed_out() -> None:
 
 @pytest.mark.slow
 def test_a_researchers_mesh() -> None:
-    mesh = Path(__file__).resolve().parent.parent.parent / "shared" / "meshes" / "angle_block.STL"
-    if not mesh.exists():
-        pytest.skip(f"{mesh} not here")
-    with control.Trial(mesh, scale=0.0254) as t:  # stored in inches (shared/meshes/README.md)
+    mesh = Path(__file__).resolve().parent / "fixtures" / "meshes" / "angle_block.STL"
+    with control.Trial(mesh, scale=0.0254) as t:  # stored in inches (tests/fixtures/meshes/README.md)
         recs = [t.run(s, ExplicitParams(0.0, 0.0)) for s in range(2)]
     assert all(r.reason is None and r.grade >= 90 for r in recs), [r.reason for r in recs]
 
@@ -310,7 +308,7 @@ def test_cli_unwritable_video_is_one_line_exit_2(capsys) -> None:
     assert "\n" not in err and "--video" in err
 
 
-# ---- the cell's heuristic (issue 6) ---------------------------------------------------------------
+# ---- the cell's heuristic -------------------------------------------------------------------------
 
 
 def _lopsided_silhouette():
