@@ -39,8 +39,8 @@ _RENDERERS: weakref.WeakSet[CellRenderer] = weakref.WeakSet()
 _FONT = mujoco.mjtFontScale.mjFONTSCALE_50.value  # nothing is written on the images
 #: render contexts (~6.5 MB each with OSMesa: the 768 x 576 off-screen buffer, the model's
 #: meshes) a thread keeps; beyond that the least recently rendered cell's is freed and made again
-#: (~4 ms) at its next render. 16 keeps every cell of Experiment 2 (15 objects).
-MAX_CONTEXTS = 16
+#: (~4 ms) at its next render. 8 keeps a 50-object worker under 600 MB (measured: 16 gave 619 MB).
+MAX_CONTEXTS = 8
 
 
 def _no_gl() -> GraspCellError:

@@ -50,7 +50,7 @@ def add_arguments(parser: argparse.ArgumentParser, number: str) -> None:
     add_executor_arguments(parser)
     parser.add_argument("--max-cells", metavar="N", type=positive, default=None,
                         help="compiled cells (one per object, ~1 MB each and a 6.5 MB render context "
-                        "for the 16 most recently used) a worker keeps, least recently used out "
+                        "for the 8 most recently used) a worker keeps, least recently used out "
                         "(default: all; cell only)")
     parser.add_argument("--objects", metavar="SET|FILE.toml", default=None,
                         help="run on an object set instead: a registry set (experiment1, experiment2, "
