@@ -32,10 +32,11 @@ def cmd_physics(args: argparse.Namespace) -> int:
                   strategies=args.strategies, seeds=args.seeds, seed=args.seed)
     if "s5" not in cfg.strategies:
         raise ConfigError("--strategies: s5 is needed (Tables 4 and 5 use its grasps)")
+    objects = load_object_set(args.objects)  # checked before --out is created
+    executor = make_executor(args.executor, workers=args.workers, address=args.address)
     out = _out(args)
     t0 = time.perf_counter()
-    executor = make_executor(args.executor, workers=args.workers, address=args.address)
-    run = physics.run_physics(load_object_set(args.objects), out, cfg, workers=args.workers,
+    run = physics.run_physics(objects, out, cfg, workers=args.workers,
                               progress=not args.no_progress, executor=executor)
     graded = time.perf_counter() - t0
     rows = physics.read_grasps(run.grasps_csv)
@@ -56,7 +57,8 @@ def cmd_predictors(args: argparse.Namespace) -> int:
         raise ConfigError(f"--grasps {grasps}: no such file")
     if args.memory is not None and not Path(args.memory).is_file():
         raise ConfigError(f"--memory {args.memory}: no such file")
-    args.out = args.out or str(grasps.parent / "predictors")
+    if args.out is None:
+        args.out = str(grasps.parent / "predictors")
     out = _out(args)
     cfg = replace(QualityConfig(), bootstrap=args.bootstrap)
     predictors.run_predictors(grasps, out, args.memory, cfg)
@@ -96,7 +98,7 @@ def register(study_sub: argparse._SubParsersAction) -> None:
         description="Score every tried grasp of a grasps.csv by the Appendix A model, the learned "
         "knowledge of a memory file, force closure and the Ferrari-Canny epsilon of soft-finger "
         "contacts on the object's mesh, the gravity margin, and a cross-validated k-NN on "
-        "(a1, a2, d9); ROC-AUC, Spearman (bootstrap 95%% CIs), top-10%% precision, ROC figure, "
+        "(a1, a2, d9); ROC-AUC, Spearman (bootstrap 95% CIs), top-10% precision, ROC figure, "
         "for all, light and heavy objects.")
     p.add_argument("--grasps", required=True, metavar="DIR/grasps.csv",
                    help="grasps.csv of `grasp-cell study physics` (run.json beside it)")

@@ -32,7 +32,7 @@ from grasp_cell.trial import GraspPolicy, check_policy, outcome_values
 
 __all__ = [
     "DESIGNED", "POLICIES", "ExplicitParams", "ExplicitPoints", "GraspPolicy", "PaperLearner", "PolicyEntry",
-    "StrategyPolicy", "designed_policy", "make_policy", "outcome_values", "policy_names",
+    "StrategyPolicy", "designed_policy", "make_policy", "outcome_values", "policy_factory", "policy_names",
 ]
 
 
@@ -91,6 +91,14 @@ def _import_policy(spec: str) -> Callable[..., GraspPolicy]:
     if target is None or not callable(target):
         raise ConfigError(f"policy {spec!r}: {module_name!r} has no class or factory {attr!r}")
     return target
+
+
+def policy_factory(name: str) -> Callable[..., Any]:
+    """The class (or factory) of the policy ``name`` (registry name or ``module:Class``), without
+    making one: a cheap check of a name before a run. Unknown names are a ConfigError."""
+    if ":" in name:
+        return _import_policy(name)
+    return POLICIES[name].factory  # an unknown name: the registry's one-line ConfigError
 
 
 def make_policy(name: str, *, learning_config: LearningConfig | None = None, **params: Any
