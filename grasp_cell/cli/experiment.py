@@ -58,8 +58,9 @@ def add_arguments(parser: argparse.ArgumentParser, number: str) -> None:
                         help="worker processes over sessions and seeds (default 1)")
     add_executor_arguments(parser)
     parser.add_argument("--max-cells", metavar="N", type=positive, default=None,
-                        help="compiled cells (one per object, about 80 MB each: README) a worker keeps, least "
-                        "recently used out (default: all; cell only)")
+                        help="compiled cells (one per object, ~1 MB each and a 6.5 MB render context "
+                        "for the 8 most recently used) a worker keeps, least recently used out "
+                        "(default: all; cell only)")
     parser.add_argument("--objects", metavar="SET|FILE.toml", default=None,
                         help="run on an object set instead: a registry set (experiment1, experiment2, "
                         "basic) or a TOML file of registry names and meshes with mass and scale (cell only)")

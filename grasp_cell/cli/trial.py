@@ -42,6 +42,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--points", metavar="X1,Y1,X2,Y2",
                    help="explicit grasp points in top-image pixels (snapped to the boundary)")
     p.add_argument("--video", type=Path, metavar="OUT.mp4", help="write an MP4 of the trial")
+    p.add_argument("--no-put-back", action="store_true",
+                   help="end after grading: skip step 8 (put back, retreat); no grade or reason changes "
+                   "(a --video always shows it)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     add_realism_argument(p)
     p.set_defaults(func=run)
@@ -76,12 +79,12 @@ def _policy(args: argparse.Namespace):
 def run(args: argparse.Namespace) -> int:
     """Handler of ``grasp-cell trial``; exit 0 when the trial ran (any grade), 1 when a step failed."""
     from grasp_cell.cell import control  # noqa: PLC0415 (keep --help fast)
-
     policy = _policy(args)
     if args.video is not None:
         check_output_file(args.video, "--video", VIDEO_SUFFIXES)  # before the trial, not after it
     realism = realism_from_args(args)
-    with control.Trial(args.object, mass=args.mass, scale=args.scale, realism=realism) as trial:
+    with control.Trial(args.object, mass=args.mass, scale=args.scale, realism=realism,
+                       put_back=not args.no_put_back) as trial:
         if args.video is not None:
             make_parent(args.video, "--video")
         rec = trial.run(args.seed, policy, video=args.video)
