@@ -20,6 +20,8 @@ PACKAGE_DIR = Path(__file__).resolve().parent
 ROOT_DIR = PACKAGE_DIR.parent
 SCENES_DIR = PACKAGE_DIR / "data" / "scenes" if (PACKAGE_DIR / "data").exists() else ROOT_DIR / "scenes"
 ASSETS_DIR = PACKAGE_DIR / "data" / "assets" if (PACKAGE_DIR / "data").exists() else ROOT_DIR / "assets"
+#: the object sets that ship with the package (objects/ at the root; grasp_cell/data/objects installed)
+OBJECTS_DIR = PACKAGE_DIR / "data" / "objects" if (PACKAGE_DIR / "data").exists() else ROOT_DIR / "objects"
 
 # ---- section: workcell / action (issue 2) -------------------------------------------------------
 # Physical constants (link lengths, camera poses, grasp/approach heights, presentation pose, home,

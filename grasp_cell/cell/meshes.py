@@ -107,20 +107,48 @@ def _shared_edge_fraction(mesh: trimesh.Trimesh) -> float:
     return float((counts == 2).mean()) if len(counts) else 0.0
 
 
-def load_mesh(path: str | os.PathLike[str], *, mass: float | None = None, scale: float | None = None,
-              config: ObjectsConfig | None = None) -> ObjectSpec:
-    """An object from an STL, OBJ or PLY file.
+def _obj_convex_parts(data: bytes, scale: float, ratio: float) -> list[Piece] | None:
+    """The convex parts of an OBJ made of several objects (``o``/``g`` groups), each convex
+    (volume >= ``ratio`` of its hull): the pieces as the file's author cut them, with no
+    decomposition. None for one group, or when a group is open or not convex."""
+    verts: list[list[float]] = []
+    groups: list[list[list[int]]] = [[]]
+    for raw in data.decode("utf-8", "replace").splitlines():
+        words = raw.split("#", 1)[0].split()
+        if not words:
+            continue
+        if words[0] == "v" and len(words) >= 4:
+            verts.append([float(x) for x in words[1:4]])
+        elif words[0] in ("o", "g"):
+            if groups[-1]:
+                groups.append([])
+        elif words[0] == "f" and len(words) >= 4:
+            idx = [int(w.split("/")[0]) for w in words[1:]]
+            idx = [i - 1 if i > 0 else len(verts) + i for i in idx]
+            groups[-1].extend([idx[0], idx[k], idx[k + 1]] for k in range(1, len(idx) - 1))
+    groups = [g for g in groups if g]
+    if len(groups) < 2:
+        return None
+    v_all = np.asarray(verts, float) * scale
+    pieces = []
+    for g in groups:
+        faces = np.asarray(g, np.int64)
+        used, inverse = np.unique(faces, return_inverse=True)
+        part = trimesh.Trimesh(v_all[used], inverse.reshape(-1, 3), process=True)
+        if not part.is_watertight or len(part.vertices) < 4:
+            return None
+        try:
+            piece = hull(part.vertices)
+        except Exception:  # qhull refuses a flat part: not a solid piece
+            return None
+        if abs(part.volume) < ratio * piece_volume(*piece):
+            return None
+        pieces.append(piece)
+    return pieces
 
-    ``scale`` converts the file's units to metres (default 1). Without ``mass`` the mass is
-    ``config.default_density_kg_m3`` times the volume. Watertight non-convex meshes are
-    decomposed with CoACD (cached); open meshes become their convex hull (said in the
-    description); triangle soups and degenerate meshes are refused. The
-    resting pose is the stable face of lowest centre of mass (see ``resting_rotation``).
-    """
-    config = config or ObjectsConfig()
-    check_mass_scale(mass, scale)
-    scale = 1.0 if scale is None else float(scale)
-    p = Path(path)
+
+def _file_pieces(p: Path, scale: float, config: ObjectsConfig) -> tuple[list[Piece], str, bytes]:
+    """One mesh file's convex pieces in the file's frame (scaled), how they were made, its bytes."""
     ext = p.suffix.lower()
     if ext not in MESH_EXTENSIONS:
         raise MeshError(f"{p}: unsupported mesh extension {p.suffix!r} (expected one of {', '.join(MESH_EXTENSIONS)})")
@@ -150,26 +178,69 @@ def load_mesh(path: str | os.PathLike[str], *, mass: float | None = None, scale:
     if shared < _MIN_SHARED_EDGE_FRACTION:
         raise MeshError(f"{p}: triangle soup ({shared:.0%} of edges shared by two faces), not a solid; "
                         "export it as a closed mesh")
-    notes = []
+    ratio = config.decomposition.convex_volume_ratio
+    parts = _obj_convex_parts(data, scale, ratio) if ext == ".obj" else None
+    if parts is not None:
+        return parts, f"{len(parts)} convex parts of the file", data
     if mesh.is_watertight:
         if mesh.volume < 0:
             mesh.invert()
         convex = mesh.convex_hull
-        if mesh.volume >= config.decomposition.convex_volume_ratio * convex.volume:
-            pieces, how = [hull(mesh.vertices)], "convex: 1 piece"
-        else:
-            try:
-                pieces, hit = _decomposed(mesh, data, scale, config)
-            except ValueError as exc:
-                raise MeshError(f"{p}: convex decomposition failed ({exc})") from None
-            how = f"CoACD: {len(pieces)} pieces{' (cached)' if hit else ''}"
+        if mesh.volume >= ratio * convex.volume:
+            return [hull(mesh.vertices)], "convex: 1 piece", data
+        try:
+            pieces, hit = _decomposed(mesh, data, scale, config)
+        except ValueError as exc:
+            raise MeshError(f"{p}: convex decomposition failed ({exc})") from None
+        return pieces, f"CoACD: {len(pieces)} pieces{' (cached)' if hit else ''}", data
+    open_edges = int(len(mesh.edges_sorted) - 2 * np.count_nonzero(
+        np.unique(mesh.edges_sorted, axis=0, return_counts=True)[1] == 2))
+    # an open surface has no inside, so no volume, centre of mass or decomposition: its
+    # convex hull is the one solid it defines unambiguously
+    return [hull(mesh.vertices)], f"open mesh ({open_edges} unpaired edges): replaced by its convex hull, 1 piece", data
+
+
+def mesh_sha256(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]]) -> str:
+    """sha256 of a mesh file's bytes; of several files, of their digests in order."""
+    files = [paths] if isinstance(paths, (str, os.PathLike)) else list(paths)
+    digests = [hashlib.sha256(Path(f).read_bytes()).hexdigest() for f in files]
+    if len(digests) == 1:
+        return digests[0]
+    return hashlib.sha256("\n".join(digests).encode()).hexdigest()
+
+
+def load_mesh(path: str | os.PathLike[str] | Sequence[str | os.PathLike[str]], *, mass: float | None = None,
+              scale: float | None = None, config: ObjectsConfig | None = None, fit: bool = True,
+              name: str | None = None) -> ObjectSpec:
+    """An object from an STL, OBJ or PLY file, or from several (the parts of one body, in one
+    frame: an MJCF body's collision meshes).
+
+    ``scale`` converts the files' units to metres (default 1). Without ``mass`` the mass is
+    ``config.default_density_kg_m3`` times the volume. An OBJ of several objects (``o``/``g``),
+    each convex, keeps them as its pieces; other watertight non-convex meshes are decomposed with
+    CoACD (cached); open meshes become their convex hull (said in the description); triangle
+    soups and degenerate meshes are refused. The resting pose is the stable face of lowest centre
+    of mass (see ``resting_rotation``). ``fit=False`` skips the check against the cell's limits
+    (``objects import`` reports those itself).
+    """
+    config = config or ObjectsConfig()
+    check_mass_scale(mass, scale)
+    scale = 1.0 if scale is None else float(scale)
+    files = [Path(path)] if isinstance(path, (str, os.PathLike)) else [Path(f) for f in path]
+    if not files:
+        raise MeshError("no mesh file given")
+    p = files[0]
+    pieces: list[Piece] = []
+    hows = []
+    for f in files:
+        got, how, _ = _file_pieces(f, scale, config)
+        pieces += got
+        hows.append(how)
+    if len(files) == 1:
+        how = hows[0]
     else:
-        open_edges = int(len(mesh.edges_sorted) - 2 * np.count_nonzero(
-            np.unique(mesh.edges_sorted, axis=0, return_counts=True)[1] == 2))
-        # an open surface has no inside, so no volume, centre of mass or decomposition: its
-        # convex hull is the one solid it defines unambiguously
-        pieces = [hull(mesh.vertices)]
-        how = f"open mesh ({open_edges} unpaired edges): replaced by its convex hull, 1 piece"
+        how = f"{len(files)} files, {len(pieces)} pieces"
+    notes = []
     com, volume = centre_of_mass(pieces)
     try:
         rot = resting_rotation(np.concatenate([v for v, _ in pieces]), com, config.min_tip_angle_rad)
@@ -179,9 +250,9 @@ def load_mesh(path: str | os.PathLike[str], *, mass: float | None = None, scale:
     if mass is None:
         mass = config.default_density_kg_m3 * volume
         notes.append(f"mass from {config.default_density_kg_m3:g} kg/m^3")
-    desc = f"mesh {p.name} x{scale:g} ({how}{'; ' + '; '.join(notes) if notes else ''})"
-    spec = ObjectSpec(p.stem, float(mass), freeze(pieces), WHITE, desc)
-    check_fits(spec, config, str(p))
+    label = p.name if len(files) == 1 else f"{p.parent.name}/ ({len(files)} meshes)"
+    desc = f"mesh {label} x{scale:g} ({how}{'; ' + '; '.join(notes) if notes else ''})"
+    spec = ObjectSpec(name or p.stem, float(mass), freeze(pieces), WHITE, desc)
+    if fit:
+        check_fits(spec, config, str(p))
     return spec
-
-

@@ -12,6 +12,13 @@ mass and scale (paths relative to the file)::
     mass = 0.25                       # kg
     scale = 0.001                     # the file is in millimetres
     name = "bracket"                  # optional; default: the file's stem
+    sha256 = "9f2c..."                # optional: the mesh's bytes, checked when the set is read
+    source = "urdf/bracket.urdf"      # optional: where the object was imported from
+
+``mesh`` may be a list of files: the parts of one body (an MJCF body's collision meshes).
+``grasp-cell objects import`` writes such files from URDF / MJCF / mesh folders
+(:mod:`grasp_cell.cell.importers`). The sets that ship with the package (:data:`SHIPPED_SETS`:
+``random-train``, ``random-test``) are such files under ``objects/``; see ``objects/README.md``.
 
 Every entry is loaded (and a mesh decomposed, cached) when the set is read, so a bad entry is a
 one-line error naming it before any trial runs.
@@ -26,11 +33,23 @@ from pathlib import Path
 from typing import Any
 
 from grasp_cell.cell import objects
+from grasp_cell.config import OBJECTS_DIR
 from grasp_cell.errors import ConfigError, GraspCellError
 
-__all__ = ["ObjectRef", "load_object_set", "refs_for_names"]
+__all__ = ["SHIPPED_SETS", "ObjectRef", "load_object_set", "refs_for_names", "set_names"]
 
-_KEYS = {"name", "mesh", "mass", "scale"}
+_KEYS = {"name", "mesh", "mass", "scale", "sha256", "source"}
+
+#: object sets shipped as TOML files with the package (their meshes beside them, offline)
+SHIPPED_SETS: dict[str, Path] = {
+    "random-train": OBJECTS_DIR / "random-train.toml",
+    "random-test": OBJECTS_DIR / "random-test.toml",
+}
+
+
+def set_names() -> tuple[str, ...]:
+    """Every set a name gives: the registry's and the shipped ones."""
+    return (*objects.OBJECT_SETS, *SHIPPED_SETS)
 
 
 @dataclass(frozen=True)
@@ -39,9 +58,11 @@ class ObjectRef:
     mesh path, with the mass [kg] and scale it is loaded with (None: the object's own)."""
 
     name: str
-    source: str
+    source: str | tuple[str, ...]  # a tuple: the mesh files of one body
     mass: float | None = None
     scale: float | None = None
+    sha256: str | None = None  # of the mesh bytes, as the set file gives it (checked when read)
+    origin: str | None = None  # the file it was imported from (the set file's ``source``)
 
 
 def refs_for_names(names: tuple[str, ...] | list[str]) -> tuple[ObjectRef, ...]:
@@ -66,17 +87,32 @@ def _entry(raw: Any, index: int, base: Path, source: str) -> ObjectRef:
     if unknown:
         raise ConfigError(f"{where}: unknown key(s) {', '.join(unknown)} (use {', '.join(sorted(_KEYS))})")
     name, mesh = raw.get("name"), raw.get("mesh")
-    for key, value in (("name", name), ("mesh", mesh)):
+    sha, origin = raw.get("sha256"), raw.get("source")
+    meshes = mesh if isinstance(mesh, list) and mesh else [mesh]
+    for key, value in (("name", name), *(("mesh", m) for m in meshes), ("source", origin)):
         if value is not None and (not isinstance(value, str) or not value.strip()):
-            raise ConfigError(f"{where}: {key} = {value!r} must be a non-empty string")
+            raise ConfigError(f"{where}: {key} = {value!r} must be a non-empty string (mesh: or a list of them)")
+    if sha is not None and (not isinstance(sha, str) or len(sha) != 64
+                            or any(c not in "0123456789abcdef" for c in sha)):
+        raise ConfigError(f"{where}: sha256 = {sha!r} must be 64 lower-case hex digits")
     if mesh is None and name is None:
         raise ConfigError(f"{where}: give a registry name or a mesh file")
+    if mesh is None and (sha is not None or origin is not None):
+        raise ConfigError(f"{where}: sha256 and source belong to a mesh entry")
     mass, scale = _number(raw, "mass", where), _number(raw, "scale", where)
+    src: str | tuple[str, ...]
     if mesh is not None:
-        path = Path(mesh) if Path(mesh).is_absolute() else base / mesh
-        if not path.is_file():
-            raise ConfigError(f"{where}: mesh file {path} not found")
-        src, label = str(path), name or path.stem
+        paths = [Path(m) if Path(m).is_absolute() else base / m for m in meshes]
+        for path in paths:
+            if not path.is_file():
+                raise ConfigError(f"{where}: mesh file {path} not found")
+        label = name or paths[0].stem
+        if sha is not None:
+            got = objects.mesh_sha256(paths)
+            if got != sha:
+                raise ConfigError(f"{where} ({label}): sha256 {got[:12]}... of the mesh file(s) is not the set's "
+                                  f"{sha[:12]}... (the mesh changed since the set was written)")
+        src = str(paths[0]) if len(paths) == 1 else tuple(str(p) for p in paths)
     else:
         if name not in objects.object_names():
             raise ConfigError(f"{where}: unknown object {name!r} (known: {', '.join(objects.object_names())}; "
@@ -86,16 +122,17 @@ def _entry(raw: Any, index: int, base: Path, source: str) -> ObjectRef:
         objects.get_object(src, mass=mass, scale=scale)
     except GraspCellError as exc:
         raise ConfigError(f"{where} ({label}): {exc}") from None
-    return ObjectRef(label, src, mass, scale)
+    return ObjectRef(label, src, mass, scale, sha, origin)
 
 
 def load_object_set(spec: str | Path) -> tuple[ObjectRef, ...]:
-    """The objects of a registry set (``experiment2``) or of a TOML set file, each checked."""
+    """The objects of a registry set (``experiment2``), a shipped set (``random-test``) or a TOML
+    set file, each checked."""
     if str(spec) in objects.OBJECT_SETS:
         return refs_for_names(objects.object_names(str(spec)))
-    path = Path(spec)
+    path = SHIPPED_SETS.get(str(spec), Path(spec))
     if path.suffix.lower() != ".toml":
-        raise ConfigError(f"--objects {spec}: give an object set ({', '.join(objects.OBJECT_SETS)}) "
+        raise ConfigError(f"--objects {spec}: give an object set ({', '.join(set_names())}) "
                           "or a .toml file")
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))

@@ -16,12 +16,13 @@ for their sizes, masses and how each rests.
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 
 from grasp_cell.cell.catalogue import OBJECT_SETS, REGISTRY, object_names, registry_object
 from grasp_cell.cell.fit import GripperLimits, cell_limits, check_fits, check_mass, grasp_width, narrowest_grasp
-from grasp_cell.cell.meshes import MESH_EXTENSIONS, cache_dir, load_mesh
+from grasp_cell.cell.meshes import MESH_EXTENSIONS, cache_dir, load_mesh, mesh_sha256
 from grasp_cell.cell.solids import ObjectSpec, check_mass_scale, freeze
 from grasp_cell.config import ObjectsConfig
 from grasp_cell.errors import ConfigError
@@ -41,6 +42,7 @@ __all__ = [
     "narrowest_grasp",
     "summary",
     "cache_dir",
+    "mesh_sha256",
 ]
 
 
@@ -50,9 +52,10 @@ def _scaled(spec: ObjectSpec, scale: float) -> ObjectSpec:
                    description=f"{spec.description} (scaled x{scale:g})")
 
 
-def get_object(name_or_path: str | os.PathLike[str], *, mass: float | None = None, scale: float | None = None,
-               config: ObjectsConfig | None = None) -> ObjectSpec:
-    """A registry object by name, or a mesh file by path (see :func:`load_mesh`).
+def get_object(name_or_path: str | os.PathLike[str] | Sequence[str], *, mass: float | None = None,
+               scale: float | None = None, config: ObjectsConfig | None = None) -> ObjectSpec:
+    """A registry object by name, a mesh file by path, or several mesh files (a tuple: the parts
+    of one body) (see :func:`load_mesh`).
 
     ``mass`` [kg] overrides the object's mass; ``scale`` multiplies its size. Raises ConfigError
     for a bad mass/scale, an unknown name or a mass the pads cannot lift, MeshError for a bad or
@@ -60,6 +63,10 @@ def get_object(name_or_path: str | os.PathLike[str], *, mass: float | None = Non
     """
     config = config or ObjectsConfig()
     check_mass_scale(mass, scale)
+    if isinstance(name_or_path, (tuple, list)):
+        spec = load_mesh(list(name_or_path), mass=mass, scale=scale, config=config)
+        check_mass(spec)
+        return spec
     key = str(name_or_path)
     if key in REGISTRY:
         spec = registry_object(key)

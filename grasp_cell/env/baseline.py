@@ -126,7 +126,7 @@ def compare_learners(experiment: ExperimentConfig, out: str | Path, *, seeds: in
     for arm in ("learner", "s5"):
         run_experiment(replace(experiment, policy=arm), factory, out / arm, seeds=seeds, run_seed=run_seed,
                        workers=workers, learning=learning, baseline=False, backend_name="cell",
-                       progress=progress, figures=False)
+                       progress=progress, figures=False, objects=objects)
     env_kwargs = {"objects": tuple(objects)} if objects else None
     train_bandit(experiment, out / "knn", seeds=seeds, run_seed=run_seed, config=bandit,
                  progress=progress, env_kwargs=env_kwargs)

@@ -17,10 +17,12 @@ Outputs in the run folder: ``run.json`` (the parameters, checked on resume), ``t
 from __future__ import annotations
 
 import atexit
+import hashlib
 import json
 import multiprocessing
 import os
 import queue as queue_mod
+import tempfile
 from collections import defaultdict
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -44,7 +46,8 @@ if TYPE_CHECKING:  # executors imports this module
     from grasp_cell.experiments.executors import Executor
 
 __all__ = ["RunResult", "Unit", "UnitJob", "WorldFactory", "close_world", "object_order", "plan_units",
-           "replay", "replay_policy", "run_experiment", "run_jobs_locally", "run_unit", "trial_seed"]
+           "replay", "replay_policy", "run_experiment", "run_jobs_locally", "run_unit", "state_examples", "trial_seed",
+           "FrozenPolicy"]
 
 _KIND_CODE = {KIND_LEARN: 0, KIND_BASELINE: 1}
 _ORDER_KEY = 1_000_000  # spawn-key slot of the per-iteration object order (never an object index)
@@ -104,6 +107,10 @@ class UnitJob:
     run_seed: int
     learning: LearningConfig
     done: tuple[dict[str, Any], ...]  # this unit's rows already in trials.csv
+    #: the policy's state to start from (what its save() wrote, as text; None: a fresh policy)
+    start_state: str | None = None
+    #: the policy does not learn (its memory frozen at start_state): generalisation tests
+    frozen: bool = False
 
     @property
     def policy_name(self) -> str:
@@ -170,6 +177,50 @@ def _row(job: UnitJob, it: int, pos: int, oi: int, seed: int, proposal: GraspPro
     }
 
 
+class FrozenPolicy(GraspPolicy):
+    """A policy whose memory does not change: it proposes as ``inner`` does and learns nothing;
+    ``n_examples`` (what it started with) goes to the trial log."""
+
+    def __init__(self, inner: GraspPolicy, n_examples: int) -> None:
+        self.inner, self.n_examples = inner, int(n_examples)
+        self.name = f"{inner.name} (frozen)"
+
+    def propose(self, obs: Any, rng: np.random.Generator) -> GraspProposal:
+        return self.inner.propose(obs, rng)
+
+    def update(self, obs: Any, proposal: GraspProposal, record: TrialRecord) -> dict[str, Any]:
+        return {"n_examples": self.n_examples}
+
+    def state(self) -> dict[str, Any] | None:
+        return self.inner.state()
+
+
+def state_examples(state: dict[str, Any] | None) -> int:
+    """Stored examples of a learner's state (the paper's memory, or the designed policy's
+    per-object memories); 0 for anything else."""
+    if not isinstance(state, dict):
+        return 0
+    if isinstance(state.get("examples"), list):
+        return len(state["examples"])
+    return sum(len(o.get("memory", {}).get("examples", [])) for o in state.get("objects", [])
+               if isinstance(o, dict))
+
+
+def _start_policy(job: UnitJob) -> GraspPolicy:
+    """The unit's fresh policy, loaded from ``job.start_state`` through its own load()."""
+    policy = make_policy(job.policy_name, learning_config=job.learning)
+    if job.start_state is not None:
+        # a file in the worker's own temp folder: the state travels in the job (Ray workers may
+        # not see the driver's disk) and goes in through the policy's load(), as a user's would
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / "state.json"
+            path.write_text(job.start_state, encoding="utf-8")
+            policy.load(path)
+    if job.frozen:
+        policy = FrozenPolicy(policy, state_examples(json.loads(job.start_state or "null")))
+    return policy
+
+
 def run_unit(job: UnitJob, world: World, sink: Callable[[dict[str, Any]], None]) -> dict[str, Any] | None:
     """Replay the unit's finished rows into a fresh policy, run the rest (each row goes to
     ``sink`` as it ends) and return the policy's final state."""
@@ -180,7 +231,7 @@ def run_unit(job: UnitJob, world: World, sink: Callable[[dict[str, Any]], None])
         # Rows are written in trial order, so a gap means the file was edited or mixed up.
         raise ConfigError(f"trials.csv: seed {u.seed_index} {u.kind} session {u.session}: the "
                           "finished trials are not the first ones of the unit; cannot resume")
-    policy = make_policy(job.policy_name, learning_config=job.learning)
+    policy = _start_policy(job)
     observe = ((lambda r: world.observe(r["object"], np.random.default_rng(r["trial_seed"])))
                if getattr(policy, "replay_needs_observation", False) else None)
     policy = replay_policy(policy, done, observe)
@@ -240,6 +291,18 @@ class RunResult:
     out: Path
     summary: dict[str, Any]
     trials: int  # trials run now (not replayed)
+    #: each unit's final policy state, by (seed index, kind, session)
+    states: dict[tuple[int, str, int], dict[str, Any] | None] | None = None
+
+
+def _read_json(path: Path) -> Any:
+    """A JSON file's data; None when it does not exist."""
+    if not path.exists():
+        return None
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise ConfigError(f"{path}: cannot read ({exc})") from None
 
 
 def _write_json(path: Path, data: Any) -> None:
@@ -318,26 +381,49 @@ def run_experiment(
     progress: bool = True,
     figures: bool = True,
     executor: Executor | None = None,
+    objects: Sequence[Any] = (),
+    start_states: dict[int, str] | None = None,
+    frozen: bool = False,
 ) -> RunResult:
     """Run (or resume) an experiment into ``out``; see the module docstring for the outputs.
 
-    ``executor`` (:mod:`.executors`) runs the units; None: the local pool of ``workers``."""
+    ``executor`` (:mod:`.executors`) runs the units; None: the local pool of ``workers``.
+    ``objects`` (:class:`~grasp_cell.cell.object_sets.ObjectRef`) say how the world loads the
+    experiment's names: run.json records every object's source, sha256, mass and scale
+    (:mod:`.provenance`) and a resume with a changed object is refused. ``start_states`` (by seed
+    index: a policy state file's text) start each seed's learning units from a learned state;
+    ``frozen`` keeps it (the policy learns nothing)."""
+    from grasp_cell.experiments.provenance import check_objects, object_records  # noqa: PLC0415 (cell imports)
+
     if seeds < 1 or workers < 1:
         raise ConfigError(f"seeds ({seeds}) and workers ({workers}) must be >= 1")
     for name in (experiment.policy, experiment.baseline_policy):
         make_policy(name)  # an unknown or broken policy fails before any trial runs
     learning = learning or LearningConfig()
     out = Path(out)
+    records = object_records(experiment.objects, objects)
+    old = _read_json(out / "run.json")
+    if old is not None and "objects" in old:
+        check_objects(out / "run.json", old["objects"], records)
     out.mkdir(parents=True, exist_ok=True)
-    check_params(out, {"experiment": asdict(experiment), "seeds": seeds, "run_seed": run_seed,
-                        "baseline": baseline, "backend": backend_name, "learning": asdict(learning)})
+    params: dict[str, Any] = {"experiment": asdict(experiment), "seeds": seeds, "run_seed": run_seed,
+                              "baseline": baseline, "backend": backend_name, "learning": asdict(learning)}
+    if start_states is not None or frozen:
+        params["start"] = {"frozen": frozen, "states_sha256": {
+            str(k): hashlib.sha256(v.encode()).hexdigest() for k, v in sorted((start_states or {}).items())}}
+    if old is None or "objects" in old:  # a run.json written before provenance was recorded resumes
+        params["objects"] = records
+    check_params(out, params)
     csv_path = out / "trials.csv"
     done_rows = read_trials(csv_path)
     units = plan_units(experiment, seeds, baseline)
     by_unit: dict[tuple[int, str, int], list[dict[str, Any]]] = defaultdict(list)
     for r in done_rows:
         by_unit[(r["seed_index"], r["kind"], r["session"])].append(r)
-    jobs = [UnitJob(u, experiment, run_seed, learning, tuple(by_unit.get(u.key, ()))) for u in units]
+    starts = start_states or {}
+    jobs = [UnitJob(u, experiment, run_seed, learning, tuple(by_unit.get(u.key, ())),
+                    starts.get(u.seed_index) if u.kind == KIND_LEARN else None, frozen and u.kind == KIND_LEARN)
+            for u in units]
     total = sum(u.iterations for u in units) * len(experiment.objects)
     sink = CsvSink(csv_path)
     bar = progress_bar(total, experiment.name, initial=len(done_rows), enabled=progress)
@@ -359,7 +445,7 @@ def run_experiment(
         bar.close()
         sink.close()
     summary = _finish(out, experiment, seeds, learning, states, figures)
-    return RunResult(out=out, summary=summary, trials=ran)
+    return RunResult(out=out, summary=summary, trials=ran, states=states)
 
 
 def _finish(out: Path, experiment: ExperimentConfig, seeds: int, learning: LearningConfig,

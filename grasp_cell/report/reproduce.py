@@ -437,7 +437,8 @@ def run_experiment_command(
     # connected (to Ray) before the run's folder is written: a bad --address leaves nothing behind
     with single_threaded_workers(workers), units_executor:
         res = run_experiment(cfg, factory, out, seeds=seeds, run_seed=seed, workers=workers,
-                             backend_name=backend, progress=progress, executor=units_executor)
+                             backend_name=backend, progress=progress, executor=units_executor,
+                             objects=objects or ())
     wall = time.perf_counter() - t
     echo(experiment_table(res.summary))
     met = targets_met(res.summary)
