@@ -52,6 +52,8 @@ class ImportedObject:
     mass: float | None
     scale: float
     source: Path
+    #: every mesh file the source names (visual ones too): not imported again as bare meshes
+    referenced: tuple[Path, ...] = ()
 
 
 @dataclass
@@ -129,7 +131,13 @@ def read_urdf(path: Path) -> ImportedObject:
             raise ConfigError(f"{where}: <inertial><mass value={mass_el.get('value')!r}> is not a number") from None
         if not math.isfinite(mass) or mass <= 0:
             raise ConfigError(f"{where}: mass {mass!r} must be positive")
-    return ImportedObject(path.stem, files, mass, scales.pop(), path)
+    named = []
+    for m in root.iter("mesh"):
+        try:
+            named.append(_mesh_path(m.get("filename", ""), path.parent, where))
+        except ConfigError:
+            pass  # a visual mesh that is missing is not this object's business
+    return ImportedObject(path.stem, files, mass, scales.pop(), path, tuple(named))
 
 
 def read_mjcf(path: Path) -> list[ImportedObject]:
@@ -140,6 +148,7 @@ def read_mjcf(path: Path) -> list[ImportedObject]:
         raise ConfigError(f"{path}: not a readable MJCF ({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})") from None
     meshdir = path.parent / (spec.meshdir or "")
     by_name = {m.name: m for m in spec.meshes}
+    named = tuple(meshdir / m.file for m in spec.meshes if m.file)
     found = []
     for body in spec.worldbody.bodies:
         geoms = [g for g in body.geoms if g.type == mujoco.mjtGeom.mjGEOM_MESH]
@@ -168,7 +177,7 @@ def read_mjcf(path: Path) -> list[ImportedObject]:
         generic = path.stem in ("model", "object", "scene")  # e.g. Google Scanned Objects: DIR/model.xml
         stem = path.parent.name if generic else path.stem
         name = stem if len(spec.worldbody.bodies) == 1 else f"{stem}_{body.name}"
-        found.append(ImportedObject(name, tuple(files), mass, scales.pop(), path))
+        found.append(ImportedObject(name, tuple(files), mass, scales.pop(), path, named))
     if not found:
         raise ConfigError(f"{path}: no body with a mesh geom")
     return found
@@ -206,7 +215,7 @@ def discover(paths: Sequence[str | os.PathLike[str]]) -> tuple[list[ImportedObje
                 found += read_mjcf(f)
         except GraspCellError as exc:
             malformed.append(str(exc))
-    used = {m.resolve() for o in found for m in o.meshes}
+    used = {m.resolve() for o in found for m in (*o.meshes, *o.referenced)}
     for f in files:
         if f.suffix.lower() in MESH_EXTENSIONS and f.resolve() not in used:
             found.append(ImportedObject(f.stem, (f,), None, 1.0, f))
@@ -234,7 +243,8 @@ def import_objects(paths: Sequence[str | os.PathLike[str]], *, name_prefix: str 
         k = 2
         while name in names:  # two datasets' "model" folders: keep both
             name, k = f"{base}_{k}", k + 1
-        obj = ImportedObject(name, obj.meshes, mass if mass is not None else obj.mass, obj.scale * scale, obj.source)
+        obj = ImportedObject(name, obj.meshes, mass if mass is not None else obj.mass, obj.scale * scale, obj.source,
+                             obj.referenced)
         try:
             spec = load_mesh(list(obj.meshes), mass=obj.mass, scale=obj.scale, config=config, fit=False, name=name)
         except GraspCellError as exc:

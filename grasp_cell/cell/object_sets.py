@@ -125,11 +125,11 @@ def _entry(raw: Any, index: int, base: Path, source: str) -> ObjectRef:
     return ObjectRef(label, src, mass, scale, sha, origin)
 
 
-def load_object_set(spec: str | Path) -> tuple[ObjectRef, ...]:
+def load_object_set(spec: str | Path, limit: int | None = None) -> tuple[ObjectRef, ...]:
     """The objects of a registry set (``experiment2``), a shipped set (``random-test``) or a TOML
-    set file, each checked."""
+    set file, each checked; ``limit``: the first ones only (the others are not read)."""
     if str(spec) in objects.OBJECT_SETS:
-        return refs_for_names(objects.object_names(str(spec)))
+        return refs_for_names(objects.object_names(str(spec)))[:limit]
     path = SHIPPED_SETS.get(str(spec), Path(spec))
     if path.suffix.lower() != ".toml":
         raise ConfigError(f"--objects {spec}: give an object set ({', '.join(set_names())}) "
@@ -148,7 +148,7 @@ def load_object_set(spec: str | Path) -> tuple[ObjectRef, ...]:
     unknown = sorted(set(data) - {"objects", "name", "description"})
     if unknown:
         raise ConfigError(f"{path}: unknown top-level key(s) {', '.join(unknown)}")
-    refs = tuple(_entry(raw, i, path.parent, str(path)) for i, raw in enumerate(entries))
+    refs = tuple(_entry(raw, i, path.parent, str(path)) for i, raw in enumerate(entries[:limit]))
     names = [r.name for r in refs]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:

@@ -75,7 +75,7 @@ class ObjectSetChoice:
 
 def resolve_set(spec: str, backend: str, limit: int | None = None) -> ObjectSetChoice:
     """``spec`` on ``backend``: on the cell an object set (a registry set, a shipped set or a TOML
-    file, :func:`~grasp_cell.cell.object_sets.load_object_set`); on the mechanical model
+    file, :func:`~grasp_cell.cell.object_sets.load_object_set`, or registry names with commas); on the mechanical model
     ``experiment2`` (its 15 cones), ``held-out-cones`` (the other section 2 cones) or cone names
     (``cone15,cone16``). ``limit``: the set's first objects only."""
     if backend not in WORLDS:
@@ -97,9 +97,18 @@ def resolve_set(spec: str, backend: str, limit: int | None = None) -> ObjectSetC
                 raise ConfigError(f"object set {spec!r} on the mechanical model: give experiment2, {HELD_OUT_CONES} "
                                   "or cone names (cone00..cone19)")
         return ObjectSetChoice(spec, names[:limit])
-    from grasp_cell.cell.object_sets import load_object_set  # noqa: PLC0415 (the cell's imports)
+    from grasp_cell.cell.object_sets import load_object_set, refs_for_names  # noqa: PLC0415 (the cell's imports)
 
-    refs = load_object_set(spec)[:limit]
+    if "," in spec:  # registry names: a subset of a registry set (reproduce --quick's Experiment 2)
+        refs = refs_for_names(tuple(n.strip() for n in spec.split(",") if n.strip()))
+        from grasp_cell.cell.objects import object_names  # noqa: PLC0415
+
+        bad = [r.name for r in refs if r.name not in object_names()]
+        if bad:
+            raise ConfigError(f"object set {spec!r}: unknown object(s) {', '.join(bad)}")
+        refs = refs[:limit]
+    else:
+        refs = load_object_set(spec, limit)
     return ObjectSetChoice(spec, tuple(r.name for r in refs), tuple(refs))
 
 

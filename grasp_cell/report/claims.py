@@ -42,6 +42,7 @@ __all__ = [
     "append_to_report",
     "claims_markdown",
     "experiment_claims",
+    "generalize_claims",
     "study_claims",
     "write_claims",
 ]
@@ -343,6 +344,36 @@ def experiment_claims(folder: Path, key: str, learning: LearningConfig = Learnin
     ]
 
 
+def generalize_claims(folder: Path) -> list[Claim]:
+    """Section 4.2's "the system successfully grasped new objects": the test-set success gain
+    over s5 [points] of the learner with its memory frozen after the train set (``generalize.json``
+    of :mod:`grasp_cell.experiments.generalize`), paired per seed; target: > 0 (>= 0 here)."""
+    path = folder / "generalize.json"
+    if not path.exists():
+        return []
+    result = json.loads(path.read_text(encoding="utf-8"))
+    arms, per = result["arms"], result["per_seed"]
+    base = per[result["baseline"]]["success"]
+    out = []
+    for arm in ("learner (frozen)", "designed (frozen)"):
+        if arm not in per:
+            continue
+        gain = [a - b for a, b in zip(per[arm]["success"], base)]
+        e = arms[arm]
+        reason = (f"on {result['test_objects']} unseen objects of {result['test']} after {result['train_iterations']} "
+                  f"iterations on {result['train']}: {arm} {e['success']['mean']:.1f} ± {e['success']['ci95']:.1f} % "
+                  f"success, s5 {arms[result['baseline']]['success']['mean']:.1f} ± "
+                  f"{arms[result['baseline']]['success']['ci95']:.1f} %; Welch p = "
+                  f"{e['success_tests']['welch_p']:.3g}")
+        learning = arms.get(arm.replace("frozen", "learning"))
+        if learning is not None:
+            reason += (f"; still learning on the test set: {learning['success']['mean']:.1f} ± "
+                       f"{learning['success']['ci95']:.1f} %")
+        out.append(_claim("Section 4.2", f"new objects grasped: test-set success gain over s5, {arm} [points]",
+                          0.0, gain, target=True, reason=reason))
+    return out
+
+
 # ---- the report -----------------------------------------------------------------------------------
 
 
@@ -405,6 +436,7 @@ def write_claims(
         rows = read_trials(e2 / "trials.csv")
         claims += _table2_claims(e2, rows)
         claims += _table3_claims(_memories(e2), study_config)
+    claims += generalize_claims(folder / "generalize")
     text = (
         f"Claims of the paper beside ours: experiments on the {params.get('backend', 'given')} backend with "
         f"{len(e_seeds)} seed(s), the section 2 study with {seeds} seed(s).\n\n" + claims_markdown(claims)

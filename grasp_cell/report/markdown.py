@@ -27,8 +27,9 @@ MIN_LEVEL_ITERATIONS = 6
 
 def part_names(exps: dict[str, ExperimentConfig]) -> tuple[str, ...]:
     """The parts of a reproduce run, in order: the study, each experiment, Table 3, the policy
-    comparison, the report."""
-    return ("table1", "tables45", *(f"experiment{k}" for k in exps), "table3", "comparison", "report")
+    comparison, the generalisation to new objects, the report."""
+    return ("table1", "tables45", *(f"experiment{k}" for k in exps), "table3", "comparison", "generalize",
+            "report")
 
 
 def _pm(mean: float, ci: float, nd: int = 1) -> str:

@@ -9,6 +9,8 @@ table1         section 2.1, strategies s1..s5       ``study/table1.csv``, ``.md`
 tables45       sections 2.2-2.3, Tables 4 and 5     ``study/table4.*``, ``study/table5.*``
 experimentK    each registry experiment (4.1, 4.2)  ``experimentK/`` (:mod:`grasp_cell.experiments`)
 table3         section 5.3, Experiment 2's memory   ``table3/table3.csv``, ``.md``
+comparison     section 5.4's policy, the ablation   ``comparison/`` (on the mechanical model)
+generalize     section 4.2: new objects             ``generalize/`` (:mod:`grasp_cell.experiments.generalize`)
 report         everything beside the paper          ``report.md``, ``reproduce.json``
 =============  ===================================  =============================================
 
@@ -69,6 +71,13 @@ FULL_SEEDS = 5
 #: The policy comparison runs on the Appendix A model: 7 policies x both experiments on the cell
 #: would take several times the rest of the run.
 COMPARISON_BACKEND = "mechanical"
+#: The generalisation part (section 4.2's last claim): the learner trained on Experiment 2's
+#: objects (its iterations), then tried on the first objects of a shipped held-out set
+#: (cell) or on the section 2 cones Experiment 2 does not use (mechanical), against s5.
+GENERALIZE_TEST = {"cell": "random-test", "mechanical": "held-out-cones"}
+GENERALIZE_POLICIES = ("learner", "s5")
+#: (test objects, test iterations): default and --quick
+GENERALIZE_SIZES = {False: (10, 3), True: (3, 1)}
 
 
 #: Thread pools each worker process should keep to one thread: Mesa's llvmpipe renders with a
@@ -258,7 +267,8 @@ FEATURE_GRASP_IN_TRIALS = 1.0 / 200
 
 def reproduce_weights(parts: Sequence[str], experiments: dict[str, ExperimentConfig], seeds: int,
                       study: Any, backend: str,
-                      comparison_experiments: dict[str, ExperimentConfig] | None = None) -> dict[str, float]:
+                      comparison_experiments: dict[str, ExperimentConfig] | None = None,
+                      quick: bool = False) -> dict[str, float]:
     """Weights of ``grasp-cell reproduce``'s parts in cell trials.
 
     An experiment weighs its trials (a mechanical model's trial :data:`MECHANICAL_TRIAL_IN_TRIALS`,
@@ -277,6 +287,11 @@ def reproduce_weights(parts: Sequence[str], experiments: dict[str, ExperimentCon
             weights[name] = TABLE1_GRASP_IN_TRIALS * grasps * 5  # s1..s5
         elif name in ("tables45", "table3"):
             weights[name] = FEATURE_GRASP_IN_TRIALS * grasps  # the s5 grasps, with features
+        elif name == "generalize" and "2" in experiments:
+            g = generalize_sizes(experiments["2"], backend, quick)
+            n_test = g["test_objects"] if backend == "cell" else 5
+            weights[name] = trial * seeds * (g["train_iterations"] * len(experiments["2"].objects)
+                                             + (2 * len(g["policies"]) - 1) * g["test_iterations"] * n_test)
         elif name == "comparison" and comparison_experiments:
             # learning sessions only, one run per policy, on the mechanical model
             weights[name] = MECHANICAL_TRIAL_IN_TRIALS * sum(
@@ -329,7 +344,7 @@ def reproduce(
     exps = experiment_configs(sizes, backend)
     comparison_exps = experiment_configs(sizes, COMPARISON_BACKEND)
     bar = PartsProgress(reproduce_weights(part_names(exps), exps, seeds, study_cfg, backend,
-                                          comparison_exps), enabled=progress)
+                                          comparison_exps, quick=quick), enabled=progress)
     try:
         bar.set_postfix_str("Tables 1, 4, 5")
         _study_parts(out, study_cfg, parts)
@@ -349,6 +364,12 @@ def reproduce(
             bar.set_postfix_str("comparison")
             sections = _comparison_part(out, comparison_exps, parts, seeds=seeds, seed=seed, workers=workers,
                                         progress=progress, executor=units_executor)
+            bar.update(1)
+            if "2" in exps:
+                bar.set_postfix_str("generalize")
+                sections += _generalize_part(out, exps["2"], parts, seeds=seeds, seed=seed, workers=workers,
+                                             backend=backend, progress=progress, executor=units_executor,
+                                             quick=quick)
             bar.update(1)
         bar.set_postfix_str("report")
         state["last_run"] = {"seconds": round(time.perf_counter() - t_start, 2), "workers": workers,
@@ -378,6 +399,30 @@ def _comparison_part(out: Path, exps: dict[str, ExperimentConfig], parts: _Parts
     else:
         parts.reused("comparison")
     return sections
+
+
+def generalize_sizes(train: ExperimentConfig, backend: str, quick: bool) -> dict[str, Any]:
+    """The generalisation part's arguments of :func:`~grasp_cell.experiments.generalize.run_generalize`."""
+    test_objects, test_iterations = GENERALIZE_SIZES[quick]
+    return {"train": ",".join(train.objects), "test": GENERALIZE_TEST[backend], "train_iterations": train.iterations[0],
+            "test_iterations": test_iterations, "test_objects": test_objects, "policies": GENERALIZE_POLICIES}
+
+
+def _generalize_part(out: Path, train: ExperimentConfig, parts: _Parts, *, seeds: int, seed: int, workers: int,
+                     backend: str, progress: bool, executor: Executor, quick: bool) -> list[tuple[str, Path]]:
+    """Section 4.2's "grasped new objects": :func:`generalize_sizes` into ``out/generalize``."""
+    from grasp_cell.experiments.generalize import run_generalize  # noqa: PLC0415
+
+    t = time.perf_counter()
+    with single_threaded_workers(workers):
+        result = run_generalize(out=out / "generalize", seeds=seeds, run_seed=seed, backend=backend, workers=workers,
+                                executor=executor, progress=progress, **generalize_sizes(train, backend, quick))
+    if result["trials_run_now"] or "seconds" not in parts.parts.get("generalize", {}):
+        prev = parts.parts.get("generalize", {}).get("seconds", 0.0) if result["trials_run_now"] else 0.0
+        parts.done("generalize", prev + time.perf_counter() - t)
+    else:
+        parts.reused("generalize")
+    return [("Generalisation to new objects (section 4.2)", out / "generalize" / "generalize.md")]
 
 
 def _experiment_part(out: Path, key: str, cfg: ExperimentConfig, factory: WorldFactory, parts: _Parts, *,
