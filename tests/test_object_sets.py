@@ -85,3 +85,28 @@ def test_object_sets_are_for_the_cell(tmp_path, capsys):
     assert main(["experiment", "2", "--backend", "mechanical", "--objects", "experiment1", "--out",
                  str(tmp_path / "x"), "--no-progress"]) == 2
     assert "the mechanical model grades its own cones" in capsys.readouterr().err
+
+
+def test_shipped_sets_load_offline_with_their_licence():
+    """random-train / random-test: every mesh and URDF they name is in the package, with the
+    sha256 the set gives, the licence beside them, and the held-out split of Quillen et al."""
+    import hashlib  # noqa: PLC0415
+    import tomllib  # noqa: PLC0415
+
+    from grasp_cell.cell.object_sets import SHIPPED_SETS  # noqa: PLC0415
+
+    ids = {}
+    for name, path in SHIPPED_SETS.items():
+        data = tomllib.loads(path.read_text())
+        for e in data["objects"]:
+            mesh = path.parent / e["mesh"]
+            assert hashlib.sha256(mesh.read_bytes()).hexdigest() == e["sha256"]
+            assert (path.parent / e["source"]).is_file() and e["mass"] == 0.1 and e["scale"] == 0.015
+        ids[name] = [int(e["name"].removeprefix("random_")) for e in data["objects"]]
+    assert len(ids["random-test"]) == 78 and all(i % 10 == 0 for i in ids["random-test"])
+    assert len(ids["random-train"]) == 87 and all(i % 10 for i in ids["random-train"])
+    folder = SHIPPED_SETS["random-test"].parent
+    assert "zlib" in (folder / "random" / "LICENSE.txt").read_text()
+    assert "Quillen" in (folder / "README.md").read_text()
+    refs = load_object_set("random-test", limit=2)  # built and checked against the cell
+    assert [r.name for r in refs] == ["random_000", "random_010"] and refs[0].origin == "random/000/000.urdf"

@@ -15,7 +15,7 @@ to new objects." Here (:func:`run_generalize`), each learning policy
    :func:`~grasp_cell.experiments.runner.trial_seed`) as the baseline (``test/s5/``); a policy that
    learns nothing (a heuristic named in ``policies``) runs the test only, like s5.
 
-The test runs use a seed derived from the run seed (:func:`test_seed`), so the test trials are
+The test runs use a seed derived from the run seed (:func:`held_out_seed`), so the test trials are
 not the train trials' placements. Per seed: the mean grade and the success rate [%] (grade >=
 ``LearningConfig.success_grade``) over all test trials; the table gives mean and 95 % CI over
 seeds, the paired gain over s5 (same trials, per seed) with its CI, and Welch's t and
@@ -49,7 +49,7 @@ from grasp_cell.experiments.summary import KIND_LEARN, ci95
 from grasp_cell.grasping.policies import make_policy
 
 __all__ = ["BASELINE", "DEFAULT_POLICIES", "HELD_OUT_CONES", "MODES", "generalize_markdown",
-           "resolve_set", "run_generalize", "summarize_generalize", "test_seed"]
+           "held_out_seed", "resolve_set", "run_generalize", "summarize_generalize"]
 
 BASELINE = "s5"
 DEFAULT_POLICIES = ("learner", "designed", BASELINE)
@@ -59,7 +59,7 @@ HELD_OUT_CONES = "held-out-cones"
 _CONE = re.compile(r"cone\d\d")
 
 
-def test_seed(run_seed: int) -> int:
+def held_out_seed(run_seed: int) -> int:
     """The test runs' seed: a function of the run seed, so test placements are not the train's."""
     return int(np.random.SeedSequence(run_seed, spawn_key=(19,)).generate_state(1, np.uint64)[0] >> 1)
 
@@ -97,16 +97,17 @@ def resolve_set(spec: str, backend: str, limit: int | None = None) -> ObjectSetC
                 raise ConfigError(f"object set {spec!r} on the mechanical model: give experiment2, {HELD_OUT_CONES} "
                                   "or cone names (cone00..cone19)")
         return ObjectSetChoice(spec, names[:limit])
-    from grasp_cell.cell.object_sets import load_object_set, refs_for_names  # noqa: PLC0415 (the cell's imports)
+    from grasp_cell.cell.object_sets import load_object_set, refs_for_names, set_names  # noqa: PLC0415 (the cell's imports)
+    from grasp_cell.cell.objects import object_names  # noqa: PLC0415
 
-    if "," in spec:  # registry names: a subset of a registry set (reproduce --quick's Experiment 2)
-        refs = refs_for_names(tuple(n.strip() for n in spec.split(",") if n.strip()))
-        from grasp_cell.cell.objects import object_names  # noqa: PLC0415
-
-        bad = [r.name for r in refs if r.name not in object_names()]
-        if bad:
-            raise ConfigError(f"object set {spec!r}: unknown object(s) {', '.join(bad)}")
-        refs = refs[:limit]
+    names = [n.strip() for n in spec.split(",") if n.strip()]
+    if "," in spec or (names and names[0] in object_names() and spec not in set_names()):
+        # registry names: a subset of a registry set (reproduce --quick's Experiment 2)
+        bad = [n for n in names if n not in object_names()]
+        if bad or not names:
+            raise ConfigError(f"object set {spec!r}: unknown object(s) {', '.join(bad)} (registry names, "
+                              f"comma-separated, or a set: {', '.join(set_names())}, or a .toml file)")
+        refs = refs_for_names(tuple(names))[:limit]
     else:
         refs = load_object_set(spec, limit)
     return ObjectSetChoice(spec, tuple(r.name for r in refs), tuple(refs))
@@ -158,7 +159,7 @@ def run_generalize(
                         baseline_iterations=0)
     test_cfg = replace(base, name="generalize-test", objects=te.names, iterations=(test_iterations,),
                        baseline_iterations=0)
-    tseed = test_seed(run_seed)
+    tseed = held_out_seed(run_seed)
     check_params(out, {"train": train, "test": test, "train_objects": list(tr.names),
                        "test_objects": list(te.names), "train_iterations": train_iterations,
                        "test_iterations": test_iterations, "policies": policies, "seeds": seeds,

@@ -1,0 +1,93 @@
+"""``grasp-cell generalize``: the policies learn on a train set, are tried on an unseen test set
+with their memory frozen and still learning, against s5 on the same test trials; resumable; the
+claims row of section 4.2's "grasped new objects"."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from grasp_cell.cli import main
+from grasp_cell.errors import ConfigError
+from grasp_cell.experiments.generalize import held_out_seed, resolve_set, run_generalize
+from grasp_cell.experiments.results import read_trials
+from grasp_cell.report.claims import generalize_claims
+
+
+def tiny(out, **kw):
+    kw = {"train_iterations": 2, "test_iterations": 2, "policies": ("learner", "designed"), "seeds": 2,
+          "backend": "mechanical", "progress": False, **kw}
+    return run_generalize("cone00,cone01,cone02", "cone15,cone16", out, **kw)
+
+
+def test_tiny_generalize_on_the_mechanical_model(tmp_path):
+    res = tiny(tmp_path)
+    assert set(res["arms"]) == {"learner (frozen)", "learner (learning)", "designed (frozen)",
+                                "designed (learning)", "s5"}
+    for f in ("generalize.json", "generalize.md", "generalize.csv", "generalize.png"):
+        assert (tmp_path / f).stat().st_size > 0
+    train = read_trials(tmp_path / "train" / "learner" / "trials.csv")
+    learned = {k: max(r["n_examples"] for r in train if r["seed_index"] == k and r["iteration"] == 1
+                      and r["position"] == 2) for k in (0, 1)}
+    frozen = read_trials(tmp_path / "test" / "learner-frozen" / "trials.csv")
+    live = read_trials(tmp_path / "test" / "learner-learning" / "trials.csv")
+    s5 = read_trials(tmp_path / "test" / "s5" / "trials.csv")
+    assert len(frozen) == len(live) == len(s5) == 2 * 2 * 2
+    # frozen: the train set's memory, unchanged (each seed its own)
+    for k in (0, 1):
+        assert {r["n_examples"] for r in frozen if r["seed_index"] == k} == {learned[k]}
+        assert all(r["stored_example"] is None for r in frozen)
+    # the state went through the policy's save()/load(): the learning arm starts from it
+    first = min((r for r in live if r["seed_index"] == 0), key=lambda r: (r["iteration"], r["position"]))
+    assert first["n_examples"] >= learned[0]
+    state = json.loads((tmp_path / "train" / "learner" / "policies" / "seed0.json").read_text())
+    assert len(state["examples"]) == learned[0]
+    # every arm ran the same test trials (objects in the same poses), not the train's
+    key = lambda rows: sorted((r["seed_index"], r["iteration"], r["position"], r["object"], r["trial_seed"]) for r in rows)
+    assert key(frozen) == key(live) == key(s5)
+    assert not {r["trial_seed"] for r in s5} & {r["trial_seed"] for r in train}
+    assert {r["object"] for r in s5} == {"cone15", "cone16"}
+    # the table's paired gain is per seed against s5
+    e = res["arms"]["learner (frozen)"]
+    per = res["per_seed"]
+    gains = [a - b for a, b in zip(per["learner (frozen)"]["success"], per["s5"]["success"])]
+    assert e["success_gain"]["mean"] == pytest.approx(sum(gains) / 2)
+    # resumed: nothing runs again, the same table
+    again = tiny(tmp_path)
+    assert again["trials_run_now"] == 0 and again["arms"] == res["arms"]
+    (claim_l, claim_d) = generalize_claims(tmp_path)
+    assert claim_l.where == "Section 4.2" and "learner (frozen)" in claim_l.what and claim_l.target
+    assert claim_l.mean == pytest.approx(e["success_gain"]["mean"]) and claim_l.n == 2
+
+
+def test_generalize_refuses_shared_objects_and_changed_parameters(tmp_path):
+    with pytest.raises(ConfigError, match="share object"):
+        run_generalize("cone00,cone01", "cone01", tmp_path / "a", backend="mechanical", progress=False)
+    tiny(tmp_path / "b", seeds=1, policies=("s5",))
+    with pytest.raises(ConfigError, match="test_iterations"):
+        tiny(tmp_path / "b", seeds=1, policies=("s5",), test_iterations=3)
+
+
+def test_sets_by_backend():
+    held = resolve_set("held-out-cones", "mechanical")
+    assert held.names == ("cone15", "cone16", "cone17", "cone18", "cone19")
+    assert len(resolve_set("experiment2", "mechanical").names) == 15
+    with pytest.raises(ConfigError, match="cone names"):
+        resolve_set("random-test", "mechanical")
+    assert held_out_seed(0) != 0 and held_out_seed(0) == held_out_seed(0) != held_out_seed(1)
+
+
+def test_tiny_generalize_on_the_cell(tmp_path, capsys):
+    """The cell with a shipped test set: a registry object to learn on, one held-out random object."""
+    out = tmp_path / "g"
+    assert main(["generalize", "--train", "box", "--test", "random-test", "--test-objects", "1",
+                 "--train-iterations", "1", "--test-iterations", "1", "--seeds", "1", "--policies", "learner",
+                 "--out", str(out), "--no-progress"]) == 0
+    text = capsys.readouterr().out
+    assert "| learner (frozen) |" in text and "| s5 |" in text
+    run = json.loads((out / "test" / "s5" / "run.json").read_text())
+    (obj,) = run["objects"]
+    assert obj["name"] == "random_000" and obj["mass_kg"] == 0.1 and obj["scale"] == 0.015
+    assert obj["source"].endswith("random/000/000.urdf") and len(obj["sha256"]) == 64
+    assert len(read_trials(out / "test" / "learner-frozen" / "trials.csv")) == 1
