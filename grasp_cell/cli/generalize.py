@@ -24,7 +24,7 @@ def cmd_generalize(args: argparse.Namespace) -> int:
                                 test_iterations=args.test_iterations, policies=policies, seeds=args.seeds,
                                 run_seed=args.seed, backend=args.backend, workers=args.workers,
                                 executor=executor, progress=not args.no_progress, max_cells=args.max_cells,
-                                test_objects=args.test_objects)
+                                test_objects=args.test_objects, train_objects=args.train_objects)
     print(generalize_markdown(result))
     print(f"{result['trials_run_now']} trial(s) run now; wrote {args.out}/generalize.md, .json, .csv, .png")
     return 0
@@ -45,6 +45,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="iterations over the train set (default 15, Experiment 2's)")
     p.add_argument("--test-iterations", metavar="M", type=positive, default=5,
                    help="iterations over the test set (default 5)")
+    p.add_argument("--train-objects", metavar="K", type=positive, default=None,
+                   help="only the train set's first K objects (default: all)")
     p.add_argument("--test-objects", metavar="K", type=positive, default=None,
                    help="only the test set's first K objects (default: all)")
     p.add_argument("--policies", default="learner,designed,s5", metavar="P[,P...]",

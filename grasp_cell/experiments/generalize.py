@@ -135,9 +135,11 @@ def run_generalize(
     progress: bool = True,
     max_cells: int | None = None,
     test_objects: int | None = None,
+    train_objects: int | None = None,
 ) -> dict[str, Any]:
     """Run (or resume) the generalisation test into ``out`` (see the module docstring) and
-    return its summary (``generalize.json``). ``test_objects``: the test set's first objects only."""
+    return its summary (``generalize.json``). ``train_objects`` / ``test_objects``: the sets'
+    first objects only (a subset of a large set)."""
     from grasp_cell.experiments.worlds import world_factory  # noqa: PLC0415 (the cell's imports)
 
     if train_iterations < 1 or test_iterations < 1 or seeds < 1:
@@ -147,7 +149,7 @@ def run_generalize(
     for p in policies:
         make_policy(p)  # an unknown policy fails before any trial runs
     learning = learning or LearningConfig()
-    tr, te = resolve_set(train, backend), resolve_set(test, backend, test_objects)
+    tr, te = resolve_set(train, backend, train_objects), resolve_set(test, backend, test_objects)
     both = sorted(set(tr.names) & set(te.names))
     if both:
         raise ConfigError(f"--train {train} and --test {test} share object(s) {', '.join(both)}: "
