@@ -4,6 +4,7 @@ lift with the reason; a malformed file is one line and the rest are still import
 
 from __future__ import annotations
 
+import json
 import tomllib
 from pathlib import Path
 
@@ -71,6 +72,11 @@ def test_fit_only_lists_the_rejected_with_reasons(tmp_path, capsys):
     refs = load_object_set(out)
     assert [r.name for r in refs] == ["a", "b"]
     assert refs[0].mass == 0.2 and refs[0].scale == 0.001 and refs[0].origin == "data/a/a.urdf"
+    # the set previewed like a registry set
+    assert main(["objects", str(out), "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert [(r["name"], r["mass_kg"], r["size_mm"]) for r in rows] == [("a", 0.2, [60.0, 40.0, 30.0]),
+                                                                      ("b", 0.1, [50.0, 40.0, 40.0])]
 
 
 def test_mjcf_body_with_two_mesh_geoms_is_one_object(tmp_path):

@@ -51,7 +51,7 @@ def test_every_part_is_written(done):
               "experiment1/trials.csv", "experiment1/grades.png",
               "experiment1/success_examples.png", "experiment2/table2.md",
               "experiment2/memory.json", "table3/table3.csv", "table3/table3.md",
-              "reproduce.json"):
+              "generalize/generalize.md", "generalize/generalize.png", "reproduce.json"):
         assert (out / f).stat().st_size > 0, f
     assert all(res.parts[p]["ran"] for p in PARTS[:-1])
     # Sizes reached the parts: Experiment 1 = (3 + 2 + 2 baseline) iterations x 5 cones.
@@ -59,6 +59,12 @@ def test_every_part_is_written(done):
     e2 = trials(out / "experiment2" / "trials.csv")
     assert len(e2) - 1 == 4 * 3 and {r[5] for r in e2[1:]} == {"cone00", "cone05", "cone09"}
     assert "4 random cones x 20 grasps" in (out / "study" / "table1.md").read_text()
+    # section 4.2's new objects: trained on Experiment 2's cones, tried on the cones it never used
+    g = json.loads((out / "generalize" / "generalize.json").read_text())
+    assert g["train_objects"] == 3 and g["test"] == "held-out-cones" and g["test_objects"] == 5
+    assert set(g["arms"]) == {"learner (frozen)", "learner (learning)", "s5"}
+    assert "Generalisation to new objects" in res.report.read_text()
+    assert "new objects grasped: test-set success gain over s5" in (out / "claims.md").read_text()
 
 
 def test_report_beside_the_paper(done):

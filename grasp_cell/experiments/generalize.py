@@ -39,7 +39,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from grasp_cell._io import csv_text, figure_png, write_atomic
-from grasp_cell.config import LearningConfig
+from grasp_cell.config import ExperimentConfig, LearningConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.executors import Executor
 from grasp_cell.experiments.registry import EXPERIMENTS, WORLDS
@@ -136,10 +136,14 @@ def run_generalize(
     max_cells: int | None = None,
     test_objects: int | None = None,
     train_objects: int | None = None,
+    train_runs: dict[str, tuple[ExperimentConfig, Path]] | None = None,
 ) -> dict[str, Any]:
     """Run (or resume) the generalisation test into ``out`` (see the module docstring) and
     return its summary (``generalize.json``). ``train_objects`` / ``test_objects``: the sets'
-    first objects only (a subset of a large set)."""
+    first objects only (a subset of a large set). ``train_runs`` (policy -> (experiment, folder))
+    take a policy's train run from a finished experiment of the same protocol instead (``reproduce``:
+    Experiment 2's own learning sessions, whose trials are the train run's, seed for seed): its
+    states are replayed from that folder's ``trials.csv``, no trial runs again."""
     from grasp_cell.experiments.worlds import world_factory  # noqa: PLC0415 (the cell's imports)
 
     if train_iterations < 1 or test_iterations < 1 or seeds < 1:
@@ -162,11 +166,16 @@ def run_generalize(
     test_cfg = replace(base, name="generalize-test", objects=te.names, iterations=(test_iterations,),
                        baseline_iterations=0)
     tseed = held_out_seed(run_seed)
-    check_params(out, {"train": train, "test": test, "train_objects": list(tr.names),
-                       "test_objects": list(te.names), "train_iterations": train_iterations,
-                       "test_iterations": test_iterations, "policies": policies, "seeds": seeds,
-                       "run_seed": run_seed, "test_seed": tseed, "backend": backend,
-                       "learning": asdict(learning)})
+    params = {"train": train, "test": test, "train_objects": list(tr.names),
+              "test_objects": list(te.names), "train_iterations": train_iterations,
+              "test_iterations": test_iterations, "policies": policies, "seeds": seeds,
+              "run_seed": run_seed, "test_seed": tseed, "backend": backend, "learning": asdict(learning)}
+    for p, (cfg, folder) in (train_runs or {}).items():
+        if cfg.objects != tr.names or cfg.iterations != (train_iterations,) or cfg.policy != p:
+            raise ConfigError(f"train run {folder} of {p}: its experiment ({cfg.policy} on {len(cfg.objects)} objects, "
+                              f"iterations {cfg.iterations}) is not this train run's")
+        params.setdefault("train_runs", {})[p] = str(folder)
+    check_params(out, params)
     train_factory = world_factory(backend, tr.refs, max_cells=max_cells)
     test_factory = world_factory(backend, te.refs, max_cells=max_cells)
     common = {"seeds": seeds, "workers": workers, "learning": learning, "baseline": False,
@@ -175,8 +184,13 @@ def run_generalize(
     ran = 0
     for p in policies:
         if p != BASELINE:
-            res = run_experiment(replace(train_cfg, policy=p), train_factory, out / "train" / p, run_seed=run_seed,
-                                 objects=tr.refs, **common)
+            if train_runs and p in train_runs:  # a finished experiment's learning sessions, replayed
+                cfg, folder = train_runs[p]
+                res = run_experiment(cfg, train_factory, folder, run_seed=run_seed, objects=tr.refs,
+                                     **{**common, "baseline": True})
+            else:
+                res = run_experiment(replace(train_cfg, policy=p), train_factory, out / "train" / p,
+                                     run_seed=run_seed, objects=tr.refs, **common)
             ran += res.trials
             states = {k: st for (k, kind, _), st in (res.states or {}).items() if kind == KIND_LEARN and st}
             if states:

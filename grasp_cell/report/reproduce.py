@@ -71,13 +71,14 @@ FULL_SEEDS = 5
 #: The policy comparison runs on the Appendix A model: 7 policies x both experiments on the cell
 #: would take several times the rest of the run.
 COMPARISON_BACKEND = "mechanical"
-#: The generalisation part (section 4.2's last claim): the learner trained on Experiment 2's
-#: objects (its iterations), then tried on the first objects of a shipped held-out set
-#: (cell) or on the section 2 cones Experiment 2 does not use (mechanical), against s5.
+#: The generalisation part (section 4.2's last claim): the learner after Experiment 2 (its own
+#: learning sessions' memories, replayed: no train trial runs again), tried on the first objects
+#: of a shipped held-out set (cell) or on the section 2 cones Experiment 2 does not use
+#: (mechanical), frozen and still learning, against s5 on the same trials.
 GENERALIZE_TEST = {"cell": "random-test", "mechanical": "held-out-cones"}
 GENERALIZE_POLICIES = ("learner", "s5")
 #: (test objects, test iterations): default and --quick
-GENERALIZE_SIZES = {False: (10, 3), True: (3, 1)}
+GENERALIZE_SIZES = {False: (10, 2), True: (3, 1)}
 
 
 #: Thread pools each worker process should keep to one thread: Mesa's llvmpipe renders with a
@@ -290,8 +291,8 @@ def reproduce_weights(parts: Sequence[str], experiments: dict[str, ExperimentCon
         elif name == "generalize" and "2" in experiments:
             g = generalize_sizes(experiments["2"], backend, quick)
             n_test = g["test_objects"] if backend == "cell" else 5
-            weights[name] = trial * seeds * (g["train_iterations"] * len(experiments["2"].objects)
-                                             + (2 * len(g["policies"]) - 1) * g["test_iterations"] * n_test)
+            # the train run is Experiment 2's, replayed: only the test trials run
+            weights[name] = trial * seeds * (2 * len(g["policies"]) - 1) * g["test_iterations"] * n_test
         elif name == "comparison" and comparison_experiments:
             # learning sessions only, one run per policy, on the mechanical model
             weights[name] = MECHANICAL_TRIAL_IN_TRIALS * sum(
@@ -369,7 +370,7 @@ def reproduce(
                 bar.set_postfix_str("generalize")
                 sections += _generalize_part(out, exps["2"], parts, seeds=seeds, seed=seed, workers=workers,
                                              backend=backend, progress=progress, executor=units_executor,
-                                             quick=quick)
+                                             quick=quick, learning=learning or LearningConfig())
             bar.update(1)
         bar.set_postfix_str("report")
         state["last_run"] = {"seconds": round(time.perf_counter() - t_start, 2), "workers": workers,
@@ -409,14 +410,18 @@ def generalize_sizes(train: ExperimentConfig, backend: str, quick: bool) -> dict
 
 
 def _generalize_part(out: Path, train: ExperimentConfig, parts: _Parts, *, seeds: int, seed: int, workers: int,
-                     backend: str, progress: bool, executor: Executor, quick: bool) -> list[tuple[str, Path]]:
-    """Section 4.2's "grasped new objects": :func:`generalize_sizes` into ``out/generalize``."""
+                     backend: str, progress: bool, executor: Executor, quick: bool,
+                     learning: LearningConfig) -> list[tuple[str, Path]]:
+    """Section 4.2's "grasped new objects": :func:`generalize_sizes` into ``out/generalize``,
+    the learner's train run being Experiment 2's (``out/experiment2``)."""
     from grasp_cell.experiments.generalize import run_generalize  # noqa: PLC0415
 
     t = time.perf_counter()
     with single_threaded_workers(workers):
         result = run_generalize(out=out / "generalize", seeds=seeds, run_seed=seed, backend=backend, workers=workers,
-                                executor=executor, progress=progress, **generalize_sizes(train, backend, quick))
+                                executor=executor, progress=progress, learning=learning,
+                                train_runs={"learner": (train, out / "experiment2")},
+                                **generalize_sizes(train, backend, quick))
     if result["trials_run_now"] or "seconds" not in parts.parts.get("generalize", {}):
         prev = parts.parts.get("generalize", {}).get("seconds", 0.0) if result["trials_run_now"] else 0.0
         parts.done("generalize", prev + time.perf_counter() - t)
