@@ -10,7 +10,7 @@ import pytest
 
 from grasp_cell.cli import main
 from grasp_cell.errors import ConfigError
-from grasp_cell.experiments.generalize import held_out_seed, resolve_set, run_generalize
+from grasp_cell.report.generalize import held_out_seed, resolve_set, run_generalize
 from grasp_cell.experiments.results import read_trials
 from grasp_cell.report.claims import generalize_claims
 

@@ -246,7 +246,7 @@ def import_objects(paths: Sequence[str | os.PathLike[str]], *, name_prefix: str 
         obj = ImportedObject(name, obj.meshes, mass if mass is not None else obj.mass, obj.scale * scale, obj.source,
                              obj.referenced)
         try:
-            spec = load_mesh(list(obj.meshes), mass=obj.mass, scale=obj.scale, config=config, fit=False, name=name)
+            spec = load_mesh(list(obj.meshes), mass=obj.mass, scale=obj.scale, config=config, name=name)
         except GraspCellError as exc:
             report.malformed.append(str(exc))
             continue

@@ -18,7 +18,6 @@ import trimesh
 
 from grasp_cell._io import write_atomic
 from grasp_cell.cell.catalogue import WHITE
-from grasp_cell.cell.fit import check_fits
 from grasp_cell.cell.meshfile import check_arrays, check_mesh_file
 from grasp_cell.cell.solids import ObjectSpec, Piece, centre_of_mass, check_mass_scale, freeze, hull, piece_volume, resting_rotation, to_object_frame
 from grasp_cell.config import ObjectsConfig
@@ -210,7 +209,7 @@ def mesh_sha256(paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]]
 
 
 def load_mesh(path: str | os.PathLike[str] | Sequence[str | os.PathLike[str]], *, mass: float | None = None,
-              scale: float | None = None, config: ObjectsConfig | None = None, fit: bool = True,
+              scale: float | None = None, config: ObjectsConfig | None = None,
               name: str | None = None) -> ObjectSpec:
     """An object from an STL, OBJ or PLY file, or from several (the parts of one body, in one
     frame: an MJCF body's collision meshes).
@@ -220,8 +219,8 @@ def load_mesh(path: str | os.PathLike[str] | Sequence[str | os.PathLike[str]], *
     each convex, keeps them as its pieces; other watertight non-convex meshes are decomposed with
     CoACD (cached); open meshes become their convex hull (said in the description); triangle
     soups and degenerate meshes are refused. The resting pose is the stable face of lowest centre
-    of mass (see ``resting_rotation``). ``fit=False`` skips the check against the cell's limits
-    (``objects import`` reports those itself).
+    of mass (see ``resting_rotation``). Not checked against the gripper:
+    :func:`grasp_cell.cell.objects.load_mesh` does that (``objects import`` reports it itself).
     """
     config = config or ObjectsConfig()
     check_mass_scale(mass, scale)
@@ -252,7 +251,4 @@ def load_mesh(path: str | os.PathLike[str] | Sequence[str | os.PathLike[str]], *
         notes.append(f"mass from {config.default_density_kg_m3:g} kg/m^3")
     label = p.name if len(files) == 1 else f"{p.parent.name}/ ({len(files)} meshes)"
     desc = f"mesh {label} x{scale:g} ({how}{'; ' + '; '.join(notes) if notes else ''})"
-    spec = ObjectSpec(name or p.stem, float(mass), freeze(pieces), WHITE, desc)
-    if fit:
-        check_fits(spec, config, str(p))
-    return spec
+    return ObjectSpec(name or p.stem, float(mass), freeze(pieces), WHITE, desc)

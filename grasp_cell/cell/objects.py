@@ -22,7 +22,8 @@ from pathlib import Path
 
 from grasp_cell.cell.catalogue import OBJECT_SETS, REGISTRY, object_names, registry_object
 from grasp_cell.cell.fit import GripperLimits, cell_limits, check_fits, check_mass, grasp_width, narrowest_grasp
-from grasp_cell.cell.meshes import MESH_EXTENSIONS, cache_dir, load_mesh, mesh_sha256
+from grasp_cell.cell import meshes
+from grasp_cell.cell.meshes import MESH_EXTENSIONS, cache_dir, mesh_sha256
 from grasp_cell.cell.solids import ObjectSpec, check_mass_scale, freeze
 from grasp_cell.config import ObjectsConfig
 from grasp_cell.errors import ConfigError
@@ -52,6 +53,18 @@ def _scaled(spec: ObjectSpec, scale: float) -> ObjectSpec:
                    description=f"{spec.description} (scaled x{scale:g})")
 
 
+def load_mesh(path: str | os.PathLike[str] | Sequence[str | os.PathLike[str]], *, mass: float | None = None,
+              scale: float | None = None, config: ObjectsConfig | None = None) -> ObjectSpec:
+    """An object from an STL, OBJ or PLY file, or several (the parts of one body)
+    (:func:`grasp_cell.cell.meshes.load_mesh`), checked to fit the default cell's gripper and work
+    area (:func:`~grasp_cell.cell.fit.check_fits`)."""
+    config = config or ObjectsConfig()
+    spec = meshes.load_mesh(path, mass=mass, scale=scale, config=config)
+    first = path if isinstance(path, (str, os.PathLike)) else list(path)[0]
+    check_fits(spec, config, str(Path(first)))
+    return spec
+
+
 def get_object(name_or_path: str | os.PathLike[str] | Sequence[str], *, mass: float | None = None,
                scale: float | None = None, config: ObjectsConfig | None = None) -> ObjectSpec:
     """A registry object by name, a mesh file by path, or several mesh files (a tuple: the parts
@@ -77,7 +90,7 @@ def get_object(name_or_path: str | os.PathLike[str] | Sequence[str], *, mass: fl
     elif Path(key).suffix.lower() in MESH_EXTENSIONS or os.sep in key or Path(key).exists():
         spec = load_mesh(key, mass=mass, scale=scale, config=config)
     else:
-        raise ConfigError(f"unknown object {key!r}: not a mesh path (.stl/.obj/.ply) nor one of {', '.join(REGISTRY)}")
+        raise ConfigError(REGISTRY.unknown(key))
     check_mass(spec)
     return spec
 

@@ -1,5 +1,5 @@
 """``grasp-cell generalize``: learn on one object set, try the unseen other (section 4.2's claim
-that learning generalises to new objects); see :mod:`grasp_cell.experiments.generalize`."""
+that learning generalises to new objects); see :mod:`grasp_cell.report.generalize`."""
 
 from __future__ import annotations
 
@@ -12,9 +12,8 @@ from grasp_cell.experiments.registry import WORLDS
 
 def cmd_generalize(args: argparse.Namespace) -> int:
     """Run (or resume) the train and test runs, print the table."""
-    from grasp_cell.experiments.executors import make_executor  # noqa: PLC0415 (keep --help fast)
-    from grasp_cell.experiments.generalize import generalize_markdown, run_generalize  # noqa: PLC0415
-    from grasp_cell.report.reproduce import single_threaded_workers  # noqa: PLC0415
+    from grasp_cell.experiments.executors import make_executor, single_threaded_workers  # noqa: PLC0415 (keep --help fast)
+    from grasp_cell.report.generalize import generalize_markdown, run_generalize  # noqa: PLC0415
 
     check_output_dir(args.out)
     policies = [p.strip() for p in args.policies.split(",") if p.strip()]

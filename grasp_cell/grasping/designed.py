@@ -3,14 +3,15 @@
 The paper ends with a design it never built:
 
 * **embedded knowledge** - acceptable ranges of (a1, a2, d9) known before the first trial,
-  derived here from the section 2 study (:func:`embedded_ranges`): the central
+  given to the policy (derived from the section 2 study by
+  :func:`grasp_cell.study.knowledge.embedded_ranges`): the central
   ``coverage`` of the quality parameters of the study's "very good" grasps (Appendix A grade
   >= ``LearningConfig.store_grade``) over every strategy s1..s5 on the study's cones;
 * **structured search** - the canonical grasp first (the grasping line through the centre of
   mass perpendicular to the main axis), then lines through the centre of mass at increasing
   angles from it, then lines parallel to it at increasing distance (:func:`search_lines`); each
   candidate must be located, safe (Appendix B) and inside the ranges;
-* **stored grasps** - section 3.7's memory (:class:`grasp_cell.learning.Memory`): grasps graded
+* **stored grasps** - section 3.7's memory (:class:`grasp_cell.grasping.learner.memory.Memory`): grasps graded
   >= 95 are stored and tried first; their quality parameters extend the embedded ranges; a
   grasp that failed (grade < ``success_grade``) on an object is not tried on it again;
 * **object recognition** - a rotation-invariant boundary signature (:func:`descriptor`, the
@@ -20,38 +21,33 @@ The paper ends with a design it never built:
 
 ``DesignedPolicy(knowledge=False, ...)`` switches a part off for the ablation; the registry names
 ``designed-no-knowledge``, ``designed-no-search``, ``designed-no-memory`` and
-``designed-no-recognition`` (:func:`designed_policy`) do the same from the CLI. Without search the
+``designed-no-recognition`` (:func:`designed_parts`) do the same from the CLI. Without search the
 candidates are s5 draws; without knowledge the ranges are section 3.7.3's; without memory nothing
 is stored or remembered as failed; without recognition all objects share one memory.
 
 The policy's :meth:`~DesignedPolicy.propose` changes nothing; :meth:`~DesignedPolicy.update`
 recognises the observed object again (the same state gives the same answer) and learns. It needs
-the observation to learn (``replay_needs_observation``): a resumed experiment observes the logged
-trials again from their seeds (:func:`grasp_cell.experiments.runner.replay_policy`).
+the observation to learn (``replay = "observations"``): a resumed experiment observes the logged
+trials again from their seeds (:func:`grasp_cell.experiments.units.replay_policy`).
 """
 
 from __future__ import annotations
 
-import functools
-import io
-import json
 import math
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from grasp_cell import learning, vision
-from grasp_cell._io import write_atomic
-from grasp_cell.config import DesignedConfig, LearningConfig, StudyConfig
+from grasp_cell import vision
+from grasp_cell.grasping.learner import memory as learning
+from grasp_cell.grasping.learner import selection
+from grasp_cell.config import DesignedConfig, LearningConfig
 from grasp_cell.errors import ConfigError, MemoryFileError
 from grasp_cell.grasping import features, strategies
-from grasp_cell.grasping.interface import GraspPolicy, outcome_values
-from grasp_cell.learning import Ranges
-from grasp_cell.study import tables as study
-from grasp_cell.trial import GraspProposal, Observation, TrialRecord
+from grasp_cell.grasping.learner.memory import Ranges
+from grasp_cell.trial import REPLAY_OBSERVATIONS, GraspPolicy, GraspProposal, Learned, Observation, TrialRecord, outcome_values
 
 __all__ = [
     "DESIGNED_FORMAT",
@@ -61,8 +57,7 @@ __all__ = [
     "ObjectModel",
     "descriptor",
     "descriptor_distance",
-    "designed_policy",
-    "embedded_ranges",
+    "designed_parts",
     "search_lines",
 ]
 
@@ -76,34 +71,6 @@ PATH_STORED, PATH_S5, PATH_FALLBACK = "stored", "s5-search", "fallback"
 
 
 # ---- embedded knowledge ---------------------------------------------------------------------------
-
-
-@functools.lru_cache(maxsize=8)
-def embedded_ranges(
-    study_config: StudyConfig = StudyConfig(),
-    learning_config: LearningConfig = LearningConfig(),
-    coverage: float = 0.9,
-) -> Ranges:
-    """Acceptable (a1, a2, d9) ranges from the section 2 study: per parameter, the central
-    ``coverage`` quantile range of the study's grasps graded >= ``store_grade`` by Appendix A,
-    over all five strategies (so the ranges are not just s5's sampling spread). Cached per
-    process: about 2 s for the default study's 10,000 grasps."""
-    if not 0.0 < coverage <= 1.0:
-        raise ConfigError(f"DesignedConfig.coverage {coverage}: must be in (0, 1]")
-    objects = study.prepare_objects(study_config)
-    cols = [features.FEATURE_NAMES.index(n) for n in ("a1", "a2", "d9")]
-    good = []
-    for name in strategies.STRATEGIES:
-        s = study.run_strategy(objects, name, study_config)
-        q = s.features[:, cols]
-        keep = np.isfinite(q).all(axis=1) & (s.grade >= learning_config.store_grade)
-        good.append(q[keep])
-    q = np.vstack(good)
-    if len(q) == 0:
-        raise ConfigError("the section 2 study has no grasp graded >= store_grade: no embedded ranges")
-    tail = (1.0 - coverage) / 2.0
-    lo, hi = np.quantile(q, tail, axis=0), np.quantile(q, 1.0 - tail, axis=0)
-    return Ranges(tuple(float(v) for v in lo), tuple(float(v) for v in hi))
 
 
 def _union(a: Ranges, qs: list[tuple[float, float, float]]) -> Ranges:
@@ -222,7 +189,7 @@ def line_grasp(
 class DesignedPolicy(GraspPolicy):
     """Section 5.4's grasping system; each of :data:`PARTS` can be switched off."""
 
-    replay_needs_observation = True
+    replay = REPLAY_OBSERVATIONS
 
     def __init__(
         self,
@@ -233,7 +200,7 @@ class DesignedPolicy(GraspPolicy):
         memory: bool = True,
         recognition: bool = True,
         design: DesignedConfig = DesignedConfig(),
-        study_config: StudyConfig = StudyConfig(),
+        embedded: Ranges | None = None,
     ) -> None:
         self.config, self.design = config, design
         self.parts = {
@@ -244,7 +211,10 @@ class DesignedPolicy(GraspPolicy):
         }
         off = [p for p in PARTS if not self.parts[p]]
         self.name = "designed" + "".join(f"-no-{p}" for p in off)
-        self.embedded = embedded_ranges(study_config, config, design.coverage) if knowledge else None
+        if knowledge and embedded is None:
+            raise ConfigError("DesignedPolicy(knowledge=True) needs its embedded ranges "
+                              "(grasp_cell.study.knowledge.embedded_ranges)")
+        self.embedded = embedded if knowledge else None
         self.objects: list[ObjectModel] = []
 
     # -- knowledge --
@@ -367,7 +337,7 @@ class DesignedPolicy(GraspPolicy):
         if first is not None:
             return first
         kit = obs.kit
-        return learning.heuristic_grasp(
+        return selection.heuristic_grasp(
             obs.silhouette,
             kit.locate,
             kit.quality,
@@ -381,13 +351,13 @@ class DesignedPolicy(GraspPolicy):
 
     # -- learning --
 
-    def update(self, obs: Observation | None, proposal: GraspProposal, record: TrialRecord) -> dict[str, Any]:
+    def update(self, obs: Observation | None, proposal: GraspProposal, record: TrialRecord) -> Learned:
         """Attach the outcome to the recognised object (a new model for a new object)."""
         if obs is None or obs.silhouette is None:
             if obs is None:
                 raise ConfigError(
                     f"policy {self.name!r} learns from observations: replay it with "
-                    "observe= (grasp_cell.experiments.runner.replay_policy)"
+                    "observe= (grasp_cell.experiments.units.replay_policy)"
                 )
             return {"n_examples": len(self._examples())}
         k, sig = self.recognise(obs)
@@ -431,30 +401,20 @@ class DesignedPolicy(GraspPolicy):
             "objects": [o.to_dict() for o in self.objects],
         }
 
-    def save(self, path: str | Path) -> None:
-        buf = io.StringIO()
-        json.dump(self.state(), buf, indent=1)
-        buf.write("\n")
-        write_atomic(path, buf.getvalue())
-
-    def load(self, path: str | Path) -> None:
+    def set_state(self, state: dict[str, Any], source: str = "state") -> None:
+        if state.get("format") != DESIGNED_FORMAT:
+            raise MemoryFileError(f"{source}: not a designed policy state file (format field)")
         try:
-            data = json.loads(Path(path).read_text(encoding="utf-8"))
-        except (OSError, ValueError) as exc:
-            raise MemoryFileError(f"{path}: cannot read the designed policy's state ({exc})") from None
-        if not isinstance(data, dict) or data.get("format") != DESIGNED_FORMAT:
-            raise MemoryFileError(f"{path}: not a designed policy state file (format field)")
-        try:
-            self.objects = [ObjectModel.from_dict(o, str(path)) for o in data["objects"]]
+            self.objects = [ObjectModel.from_dict(o, source) for o in state["objects"]]
         except (KeyError, TypeError, ValueError) as exc:
-            raise MemoryFileError(f"{path}: missing or invalid field ({exc!s})") from None
+            raise MemoryFileError(f"{source}: missing or invalid field ({exc!s})") from None
 
 
-def designed_policy(variant: str = "designed", config: LearningConfig = LearningConfig()) -> DesignedPolicy:
-    """The policy a registry name gives: ``designed`` with every part, ``designed-no-PART[-no-PART]``
-    with those parts switched off (PART one of :data:`PARTS`)."""
+def designed_parts(variant: str) -> dict[str, bool]:
+    """The parts a registry name switches on: ``designed`` every part, ``designed-no-PART[-no-PART]``
+    all but those (PART one of :data:`PARTS`)."""
     rest = variant.removeprefix("designed")
     off = [p for p in rest.split("-no-") if p] if rest.startswith("-no-") or not rest else None
     if off is None or any(p not in PARTS for p in off):
         raise ConfigError(f"policy {variant!r}: designed[-no-PART...], PART one of {', '.join(PARTS)}")
-    return DesignedPolicy(config, **{p: p not in off for p in PARTS})
+    return {p: p not in off for p in PARTS}

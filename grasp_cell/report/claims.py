@@ -33,8 +33,8 @@ from grasp_cell.config import LearningConfig, StudyConfig
 from grasp_cell.experiments.results import read_trials
 from grasp_cell.experiments.summary import KIND_BASELINE, KIND_LEARN, PAPER_TABLE2, ci95
 from grasp_cell.grasping import features as feat
-from grasp_cell.grasping.designed import embedded_ranges
-from grasp_cell.learning import Memory
+from grasp_cell.study.knowledge import embedded_ranges
+from grasp_cell.grasping.learner.memory import Memory
 from grasp_cell.study import compare, tables as study
 
 __all__ = [
@@ -347,7 +347,7 @@ def experiment_claims(folder: Path, key: str, learning: LearningConfig = Learnin
 def generalize_claims(folder: Path) -> list[Claim]:
     """Section 4.2's "the system successfully grasped new objects": the test-set success gain
     over s5 [points] of the learner with its memory frozen after the train set (``generalize.json``
-    of :mod:`grasp_cell.experiments.generalize`), paired per seed; target: > 0 (>= 0 here)."""
+    of :mod:`grasp_cell.report.generalize`), paired per seed; target: > 0 (>= 0 here)."""
     path = folder / "generalize.json"
     if not path.exists():
         return []

@@ -10,7 +10,7 @@ tables45       sections 2.2-2.3, Tables 4 and 5     ``study/table4.*``, ``study/
 experimentK    each registry experiment (4.1, 4.2)  ``experimentK/`` (:mod:`grasp_cell.experiments`)
 table3         section 5.3, Experiment 2's memory   ``table3/table3.csv``, ``.md``
 comparison     section 5.4's policy, the ablation   ``comparison/`` (on the mechanical model)
-generalize     section 4.2: new objects             ``generalize/`` (:mod:`grasp_cell.experiments.generalize`)
+generalize     section 4.2: new objects             ``generalize/`` (:mod:`grasp_cell.report.generalize`)
 report         everything beside the paper          ``report.md``, ``reproduce.json``
 =============  ===================================  =============================================
 
@@ -29,14 +29,13 @@ for ``reproduce``; the report is :mod:`grasp_cell.report.markdown`.
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import importlib.metadata
 import json
 import os
 import platform
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, replace
 from datetime import datetime, timezone
 from pathlib import Path
@@ -44,7 +43,6 @@ from typing import Any
 
 from grasp_cell import __version__
 from grasp_cell._io import write_atomic
-from grasp_cell.cell.object_sets import ObjectRef
 from grasp_cell.config import (
     REPRODUCE_FULL,
     REPRODUCE_QUICK,
@@ -55,13 +53,14 @@ from grasp_cell.config import (
 )
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments import registry
-from grasp_cell.experiments.executors import Executor, make_executor
-from grasp_cell.experiments.runner import RunResult, WorldFactory, plan_units, run_experiment
+from grasp_cell.experiments.executors import Executor, make_executor, single_threaded_workers
+from grasp_cell.experiments.runner import run_experiment
+from grasp_cell.experiments.units import WorldFactory, plan_units
 from grasp_cell.experiments.worlds import WORLDS, world_factory
-from grasp_cell.learning import Memory
+from grasp_cell.grasping.learner.memory import Memory
 from grasp_cell.progress import PartsProgress
 from grasp_cell.report import claims, comparison
-from grasp_cell.report.markdown import experiment_table, part_names, targets_met, write_report
+from grasp_cell.report.markdown import part_names, write_report
 from grasp_cell.study import compare, cones, tables as study
 
 BACKENDS = WORLDS
@@ -79,46 +78,6 @@ GENERALIZE_TEST = {"cell": "random-test", "mechanical": "held-out-cones"}
 GENERALIZE_POLICIES = ("learner", "s5")
 #: (test objects, test iterations): default and --quick
 GENERALIZE_SIZES = {False: (10, 2), True: (3, 1)}
-
-
-#: Thread pools each worker process should keep to one thread: Mesa's llvmpipe renders with a
-#: thread per CPU (EGL/OSMesa here), and BLAS likewise, so N workers would oversubscribe the
-#: cores. Measured on the 2-core machine: --workers 2 took 39.5 s with llvmpipe's default
-#: threads against 31.9 s with one (Experiment 1, one seed; --workers 1: 52 s either way).
-WORKER_THREAD_VARS = ("LP_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
-                      "MKL_NUM_THREADS")
-
-
-@contextlib.contextmanager
-def single_threaded_workers(workers: int) -> Iterator[None]:
-    """While spawning more than one worker, give them one render/BLAS thread each (a value
-    the user set wins); the environment is restored afterwards."""
-    if workers <= 1:
-        yield
-        return
-    saved = {k: os.environ.get(k) for k in WORKER_THREAD_VARS}
-    for k in WORKER_THREAD_VARS:
-        os.environ.setdefault(k, "1")
-    try:
-        yield
-    finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
-
-
-def parse_iterations(text: str) -> tuple[int, ...]:
-    """``"20,20,25"`` -> (20, 20, 25); each a positive integer."""
-    try:
-        values = tuple(int(v) for v in text.split(","))
-    except ValueError:
-        raise ConfigError(f"--iterations {text!r}: expected comma-separated integers, "
-                          "e.g. 20,20,25") from None
-    if not values or min(values) < 1:
-        raise ConfigError(f"--iterations {text!r}: every session needs >= 1 iteration")
-    return values
 
 
 @dataclass(frozen=True)
@@ -389,7 +348,7 @@ def reproduce(
 
 def _comparison_part(out: Path, exps: dict[str, ExperimentConfig], parts: _Parts, *, seeds: int, seed: int,
                      workers: int, progress: bool, executor: Executor) -> list[tuple[str, Path]]:
-    """Section 5.4's designed policy against the learner and s5, and its ablation (issue 13), on
+    """Section 5.4's designed policy against the learner and s5, and its ablation, on
     :data:`COMPARISON_BACKEND`; the (title, comparison.md) sections for the report."""
     t = time.perf_counter()
     sections, ran = comparison.reproduce_comparisons(
@@ -403,7 +362,7 @@ def _comparison_part(out: Path, exps: dict[str, ExperimentConfig], parts: _Parts
 
 
 def generalize_sizes(train: ExperimentConfig, backend: str, quick: bool) -> dict[str, Any]:
-    """The generalisation part's arguments of :func:`~grasp_cell.experiments.generalize.run_generalize`."""
+    """The generalisation part's arguments of :func:`~grasp_cell.report.generalize.run_generalize`."""
     test_objects, test_iterations = GENERALIZE_SIZES[quick]
     return {"train": ",".join(train.objects), "test": GENERALIZE_TEST[backend], "train_iterations": train.iterations[0],
             "test_iterations": test_iterations, "test_objects": test_objects, "policies": GENERALIZE_POLICIES}
@@ -414,7 +373,7 @@ def _generalize_part(out: Path, train: ExperimentConfig, parts: _Parts, *, seeds
                      learning: LearningConfig) -> list[tuple[str, Path]]:
     """Section 4.2's "grasped new objects": :func:`generalize_sizes` into ``out/generalize``,
     the learner's train run being Experiment 2's (``out/experiment2``)."""
-    from grasp_cell.experiments.generalize import run_generalize  # noqa: PLC0415
+    from grasp_cell.report.generalize import run_generalize  # noqa: PLC0415
 
     t = time.perf_counter()
     with single_threaded_workers(workers):
@@ -447,59 +406,6 @@ def _experiment_part(out: Path, key: str, cfg: ExperimentConfig, factory: WorldF
         parts.reused(name)
 
 
-def run_experiment_command(
-    number: str,
-    *,
-    sessions: int | None = None,
-    iterations: Sequence[int] | None = None,
-    baseline_iterations: int | None = None,
-    seeds: int = 1,
-    seed: int = 0,
-    out: str | os.PathLike[str] | None = None,
-    workers: int = 1,
-    backend: str = "cell",
-    progress: bool = True,
-    objects: Sequence[ObjectRef] | None = None,
-    policy: str | None = None,
-    baseline_policy: str | None = None,
-    echo: Callable[[str], None] = print,
-    executor: str = "local",
-    address: str | None = None,
-    max_cells: int | None = None,
-) -> RunResult:
-    """``grasp-cell experiment N``: run (or resume) one experiment and print its summary.
-
-    The same entry point serves ``scripts/experiment1.py`` and ``scripts/experiment2.py``.
-    ``out`` defaults to ``out/experiment<N>`` (``-mechanical`` appended on that backend).
-    ``objects`` (an object set) replaces the experiment's objects on the cell; ``executor`` and
-    ``address`` choose where the units run (:func:`~grasp_cell.experiments.executors.make_executor`),
-    ``max_cells`` bounds the compiled cells a worker keeps.
-    """
-    cfg = registry.experiment_config(number, backend, sessions=sessions, iterations=iterations,
-                                     baseline_iterations=baseline_iterations,
-                                     objects=None if objects is None else [r.name for r in objects],
-                                     policy=policy, baseline_policy=baseline_policy)
-    factory = world_factory(backend, objects or (), max_cells=max_cells)
-    units_executor = make_executor(executor, workers=workers, address=address)
-    if out is None:
-        out = Path("out") / (f"experiment{number}" + ("-mechanical" if backend == "mechanical" else ""))
-    t = time.perf_counter()
-    # connected (to Ray) before the run's folder is written: a bad --address leaves nothing behind
-    with single_threaded_workers(workers), units_executor:
-        res = run_experiment(cfg, factory, out, seeds=seeds, run_seed=seed, workers=workers,
-                             backend_name=backend, progress=progress, executor=units_executor,
-                             objects=objects or ())
-    wall = time.perf_counter() - t
-    echo(experiment_table(res.summary))
-    met = targets_met(res.summary)
-    echo("targets: " + ", ".join(f"{k}: {'yes' if v else 'NO'}" for k, v in met.items()))
-    echo(f"{res.trials} trial(s) run now, {res.summary['trials']} in all, in {wall:.1f} s "
-         f"({workers} worker(s)); wrote {Path(out) / 'trials.csv'}, summary.json, memory.json, "
-         "table2.md, grades.png, success_examples.png")
-    return res
-
-
 __all__ = [
-    "BACKENDS", "ReproduceResult", "experiment_configs", "parse_iterations", "reproduce",
-    "run_experiment_command", "study_config", "versions",
+    "BACKENDS", "ReproduceResult", "experiment_configs", "reproduce", "study_config", "versions",
 ]

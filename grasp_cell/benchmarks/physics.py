@@ -6,7 +6,7 @@ keeps what the tables and the predictors need, so they never rerun a trial: the 
 the grasp on the top image, the Appendix A model's grade of the same grasp (mass properties from
 the silhouette), the object's pose when the grasp was chosen and the grasping line in robot
 coordinates with the pads' contact height (for the analytic measures of
-:mod:`grasp_cell.study.quality`).
+:mod:`grasp_cell.benchmarks.quality`).
 
 Seeds: grasp ``i`` of (seed index ``k``, strategy ``s``, object ``o``) draws from a
 :class:`numpy.random.SeedSequence` of the run seed with spawn key (k, strategy number, CRC-32 of
@@ -20,6 +20,7 @@ the grasps already there.
 from __future__ import annotations
 
 import csv
+import functools
 import io
 import math
 import zlib
@@ -38,12 +39,13 @@ from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.executors import Executor, LocalExecutor
 from grasp_cell.experiments.results import CsvSink
 from grasp_cell.experiments.runner import check_params
+from grasp_cell.experiments.units import process_world, release_process_world
 from grasp_cell.grasping import features as feat
 from grasp_cell.grasping.policies import make_policy
 from grasp_cell.grasping.strategies import STRATEGIES
 from grasp_cell.study import mechanics
 from grasp_cell.progress import progress_bar
-from grasp_cell.trial import ask_policy
+from grasp_cell.trial import complete_trial
 
 __all__ = ["GRASP_FIELDS", "Chunk", "grade_chunk", "grasp_seed", "plan_chunks", "read_grasps",
            "run_physics", "PhysicsRun"]
@@ -83,20 +85,6 @@ class Chunk:
     mechanics: MechanicsConfig = MechanicsConfig()
 
 
-_WORLDS: dict[tuple[Any, ...], CellWorld] = {}  # one cell world per process and configuration
-
-
-def _world(chunk: Chunk) -> CellWorld:
-    key = (chunk.trial, chunk.obj)
-    w = _WORLDS.get(key)
-    if w is None:
-        for old in _WORLDS.values():  # one compiled object at a time keeps a worker's memory small
-            old.close()
-        _WORLDS.clear()
-        w = _WORLDS[key] = CellWorld(chunk.trial, objects=(chunk.obj,), max_cells=1)
-    return w
-
-
 def _contact_line(t: Trial, p1: np.ndarray, p2: np.ndarray) -> dict[str, float]:
     """The grasping line in robot (x, y) [m] and the height [m] where the pads meet the object:
     the middle of the overlap of the pads' span at the grasping height and the object's."""
@@ -117,23 +105,27 @@ def _one(t: Trial, chunk: Chunk, policy: Any, i: int) -> dict[str, Any]:
     """One graded grasp as a grasps.csv row."""
     seed = grasp_seed(chunk.run_seed, chunk.seed_index, chunk.strategy, chunk.obj.name, i)
     obs = t.observe(np.random.default_rng(seed), seed=seed)
-    proposal = ask_policy(policy, obs, np.random.default_rng((seed, 1)))
-    pos, quat = t.cell.object_pose()  # at rest where the grasp was chosen (act moves it)
     row: dict[str, Any] = dict.fromkeys(GRASP_FIELDS, None)
-    row.update(zip(_POSE, map(float, (*pos, *quat))))
-    sil = obs.silhouette
-    if sil is not None and proposal.located:
-        f = feat.features(sil, proposal.p1, proposal.p2)
-        row.update(f)
-        pts = sil.boundary.astype(float)
-        p1, p2 = pts[proposal.p1], pts[proposal.p2]
-        row.update(p1_x=float(p1[0]), p1_y=float(p1[1]), p2_x=float(p2[0]), p2_y=float(p2[1]))
-        props = mechanics.mass_properties(sil.mask, sil.center, sil.axis, t.m_per_px, chunk.mechanics)
-        torque = float(mechanics.rotation_torque(props, p1, p2, t.m_per_px, chunk.mechanics)[0])
-        row["model_torque"] = torque
-        row["model_grade"] = float(mechanics.grade(f["a1"], f["a2"], torque, chunk.mechanics))
-        row.update(_contact_line(t, p1, p2))
-    rec = t.act(obs, proposal)
+
+    def chosen(obs: Any, proposal: Any) -> None:
+        """What the tables need of the grasp, read before ``act`` moves the object."""
+        pos, quat = t.cell.object_pose()  # at rest where the grasp was chosen
+        row.update(zip(_POSE, map(float, (*pos, *quat))))
+        sil = obs.silhouette
+        if sil is not None and proposal.located:
+            f = feat.features(sil, proposal.p1, proposal.p2)
+            row.update(f)
+            pts = sil.boundary.astype(float)
+            p1, p2 = pts[proposal.p1], pts[proposal.p2]
+            row.update(p1_x=float(p1[0]), p1_y=float(p1[1]), p2_x=float(p2[0]), p2_y=float(p2[1]))
+            props = mechanics.mass_properties(sil.mask, sil.center, sil.axis, t.m_per_px, chunk.mechanics)
+            torque = float(mechanics.rotation_torque(props, p1, p2, t.m_per_px, chunk.mechanics)[0])
+            row["model_torque"] = torque
+            row["model_grade"] = float(mechanics.grade(f["a1"], f["a2"], torque, chunk.mechanics))
+            row.update(_contact_line(t, p1, p2))
+
+    result = complete_trial(obs, policy, np.random.default_rng((seed, 1)), t.act, before_act=chosen)
+    proposal, rec = result.proposal, result.record
     row.update(seed_index=chunk.seed_index, strategy=chunk.strategy, object=chunk.obj.name,
                grasp=i, trial_seed=seed, mass_kg=float(t.obj.mass), grade=float(rec.grade),
                reason=rec.reason, grading_reason=rec.grading_reason or None, held=rec.held,
@@ -144,17 +136,12 @@ def _one(t: Trial, chunk: Chunk, policy: Any, i: int) -> dict[str, Any]:
 
 def grade_chunk(chunk: Chunk) -> list[dict[str, Any]]:
     """Grade the chunk's grasps in the cell; one grasps.csv row per grasp, in grasp order."""
-    world = _world(chunk)
+    # one compiled object at a time per process keeps a worker's memory small
+    world = process_world((chunk.trial, chunk.obj),
+                          functools.partial(CellWorld, chunk.trial, objects=(chunk.obj,), max_cells=1))
     t = world.trial(chunk.obj.name)
     policy = make_policy(chunk.strategy)
     return [_one(t, chunk, policy, i) for i in chunk.grasps]
-
-
-def close_worlds() -> None:
-    """Free the renderers of this process's cell worlds."""
-    for w in _WORLDS.values():
-        w.close()
-    _WORLDS.clear()
 
 
 # ---- grasps.csv ---------------------------------------------------------------------------------
@@ -271,7 +258,7 @@ def run_physics(objects: Sequence[ObjectRef], out: str | Path,
     bar = progress_bar(total, "physics study", initial=len(done), enabled=progress, unit="grasp")
     sink = _Sink(csv_path, bar)
     try:
-        (executor or LocalExecutor(workers)).map(grade_chunk, chunks, sink.write, cleanup=close_worlds)
+        (executor or LocalExecutor(workers)).map(grade_chunk, chunks, sink.write, cleanup=release_process_world)
     finally:
         bar.close()
         sink.close()

@@ -242,7 +242,7 @@ def summarize_generalize(arms: dict[str, Path], out: Path, success_grade: float,
                          meta: dict[str, Any] | None = None) -> dict[str, Any]:
     """The table of the test runs in ``arms`` (label -> run folder) against ``baseline``'s:
     generalize.json/.md/.csv/.png in ``out``."""
-    from grasp_cell.report.comparison import tests_against  # noqa: PLC0415 (report imports the runner)
+    from grasp_cell.report.comparison import tests_against  # noqa: PLC0415
 
     rows = {a: read_trials(d / "trials.csv") for a, d in arms.items()}
     values = {a: _per_seed(r, success_grade) for a, r in rows.items()}
