@@ -9,6 +9,7 @@ import functools
 import os
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import tempfile
@@ -54,9 +55,27 @@ def local_tiny(tmp_path_factory):
     return out
 
 
-def test_local_executor_is_the_pool(tmp_path, local_tiny):
-    run(TINY, tmp_path, LocalExecutor(1))
-    same_bytes(local_tiny, tmp_path)
+def test_local_executor_is_the_pool(tmp_path, local_tiny, monkeypatch):
+    # LocalExecutor(2) must run its units in a pool of 2 spawned workers (not in the driver) and
+    # give the bytes of the in-process run: comparing LocalExecutor(1) with the default would
+    # compare one code path with itself
+    from grasp_cell.experiments import executors
+
+    seen = []
+    pool = executors.ProcessPoolExecutor
+
+    def spy(*args, **kwargs):
+        seen.append(kwargs.get("max_workers"))
+        return pool(*args, **kwargs)
+
+    monkeypatch.setattr(executors, "ProcessPoolExecutor", spy)
+    run(TINY, tmp_path, LocalExecutor(2))
+    assert seen == [2]
+    same_bytes(local_tiny, tmp_path, [n for n in OUTPUTS if n != "trials.csv"])
+    # the pool's rows arrive as trials end: the same rows, in another order
+    rows = (tmp_path / "trials.csv").read_text().splitlines()
+    assert sorted(rows) == sorted((local_tiny / "trials.csv").read_text().splitlines())
+    assert {r.split(",")[0] for r in rows[1:]} == {"0", "1"}, "both seeds ran"
 
 
 def test_bad_executor_options():
@@ -143,6 +162,61 @@ def foreign_ray_cluster(cpus: int = 1):
 
 
 @needs_ray
+def test_address_with_nothing_there_is_one_line_before_ray_init(tmp_path, monkeypatch, capsys):
+    """Issue 20: ``--address 127.0.0.1:1`` made Ray retry the GCS for minutes; a TCP probe of the
+    head says in one line that nothing is there, before ray.init, and writes no folder."""
+    from grasp_cell.cli import main
+    from grasp_cell.experiments.ray_executor import probe_head
+
+    def no_init(*a, **k):
+        raise AssertionError("ray.init called")
+
+    monkeypatch.setattr(ray, "init", no_init)
+    with pytest.raises(ConfigError, match=r"^--address 127.0.0.1:1: no Ray cluster there: connection refused$"):
+        with make_executor("ray", address="127.0.0.1:1"):
+            pass
+    out = tmp_path / "run"
+    assert main(["experiment", "1", "--backend", "mechanical", "--executor", "ray", "--address", "127.0.0.1:1",
+                 "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no Ray cluster there" in err and not out.exists()
+    monkeypatch.setenv("RAY_ADDRESS", "127.0.0.1:1")  # auto finds that address: probed too
+    with pytest.raises(ConfigError, match=r"^--address auto: no Ray cluster there \(the head 127.0.0.1:1\)"):
+        probe_head("auto")
+    with pytest.raises(ConfigError, match="not 'auto' or HOST:PORT"):
+        probe_head("localhost")
+
+
+@needs_ray
+def test_ctrl_c_ends_a_hanging_ray_connect(tmp_path):
+    """Issue 20: while ray.init retries a GCS that never answers (a port that accepts but is not
+    Ray), SIGINT used to be ignored until kill -9; now it ends the process at once."""
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(8)
+    port = srv.getsockname()[1]
+    proc = subprocess.Popen([sys.executable, "-m", "grasp_cell", "experiment", "1", "--backend", "mechanical",
+                             "--executor", "ray", "--address", f"127.0.0.1:{port}", "--out", str(tmp_path / "run"),
+                             "--no-progress"], stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 180
+        lines = []
+        for line in proc.stderr:  # Ray logs this line when it starts to connect
+            lines.append(line)
+            if "Connecting to existing Ray cluster" in line or time.monotonic() > deadline:
+                break
+        assert any("Connecting to existing Ray cluster" in x for x in lines), lines
+        time.sleep(2)  # inside ray.init's retries
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=15) != 0
+        assert not (tmp_path / "run").exists()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        srv.close()
+
+
+@needs_ray
 def test_no_address_starts_a_private_instance_beside_a_foreign_one(tmp_path, capsys):
     """Issue 20: with another Ray instance named by RAY_ADDRESS (and so found by a bare
     ``ray.init()``), ``--executor ray`` without ``--address`` starts its own instance of
@@ -163,7 +237,7 @@ def test_no_address_starts_a_private_instance_beside_a_foreign_one(tmp_path, cap
                 "--baseline-iterations", "2", "--seeds", "2", "--no-progress"]
         assert main([*args, "--out", str(tmp_path / "local")]) == 0
         assert main([*args, "--executor", "ray", "--workers", "2", "--out", str(tmp_path / "ray")]) == 0
-        assert "(2 worker(s))" in capsys.readouterr().out
+        assert "(Ray, a local instance: 2 CPU(s))" in capsys.readouterr().out
     same_bytes(tmp_path / "local", tmp_path / "ray", ("trials.csv", "summary.json"))
 
 

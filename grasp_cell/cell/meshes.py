@@ -149,6 +149,8 @@ def _obj_convex_parts(data: bytes, scale: float, ratio: float) -> list[Piece] | 
 def _file_pieces(p: Path, scale: float, config: ObjectsConfig) -> tuple[list[Piece], str, bytes]:
     """One mesh file's convex pieces in the file's frame (scaled), how they were made, its bytes."""
     ext = p.suffix.lower()
+    if p.is_dir():
+        raise MeshError(f"{p}: a folder, not a mesh file (give an .stl, .obj or .ply file)")
     if ext not in MESH_EXTENSIONS:
         raise MeshError(f"{p}: unsupported mesh extension {p.suffix!r} (expected one of {', '.join(MESH_EXTENSIONS)})")
     try:

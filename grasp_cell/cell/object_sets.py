@@ -103,7 +103,9 @@ def _entry(raw: Any, index: int, base: Path, source: str) -> ObjectRef:
     src: str | tuple[str, ...]
     if mesh is not None:
         paths = [Path(m) if Path(m).is_absolute() else base / m for m in meshes]
-        for path in paths:
+        for m, path in zip(meshes, paths):
+            if path.is_dir():
+                raise ConfigError(f"{where}: mesh = {m!r} is a folder ({path}), not a mesh file")
             if not path.is_file():
                 raise ConfigError(f"{where}: mesh file {path} not found")
         label = name or paths[0].stem
@@ -115,8 +117,7 @@ def _entry(raw: Any, index: int, base: Path, source: str) -> ObjectRef:
         src = str(paths[0]) if len(paths) == 1 else tuple(str(p) for p in paths)
     else:
         if name not in objects.object_names():
-            raise ConfigError(f"{where}: unknown object {name!r} (known: {', '.join(objects.object_names())}; "
-                              "or give mesh = \"file.stl\")")
+            raise ConfigError(f"{where}: {objects.REGISTRY.unknown(name)}")
         src, label = name, name
     try:
         objects.get_object(src, mass=mass, scale=scale)

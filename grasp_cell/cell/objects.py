@@ -87,9 +87,9 @@ def get_object(name_or_path: str | os.PathLike[str] | Sequence[str], *, mass: fl
             spec = _scaled(spec, float(scale))
             check_fits(spec, config, key)
         spec = spec if mass is None else replace(spec, mass=float(mass))
-    elif Path(key).suffix.lower() in MESH_EXTENSIONS or os.sep in key or Path(key).exists():
+    elif Path(key).suffix.lower() in MESH_EXTENSIONS or os.sep in key:
         spec = load_mesh(key, mass=mass, scale=scale, config=config)
-    else:
+    else:  # a bare word is a name, even where a file or folder of that name happens to exist
         raise ConfigError(REGISTRY.unknown(key))
     check_mass(spec)
     return spec

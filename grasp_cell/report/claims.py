@@ -6,7 +6,7 @@ Table 4's first step and full model, Table 5's (a2, d9) pair and (a1, a2, d9) tr
 ``memories/seedK-session0.json``: Table 2's ranges, the stored examples, Table 3's rows).
 
 A claim *differs* when the paper's value lies outside our 95 % CI (a target such as "gain >= 20":
-when our mean misses it). Four differences get a diagnosis measured here, not argued:
+when our mean misses it); from one seed there is no interval and no claim differs. Four differences get a diagnosis measured here, not argued:
 
 * Table 4's first R^2 - the same a2 explained by its 10-degree bins' mean grade (a step, like
   Appendix A's friction cone) against the cubic polynomial terms the regression may use;
@@ -30,8 +30,17 @@ import numpy as np
 
 from grasp_cell._io import write_atomic
 from grasp_cell.config import LearningConfig, StudyConfig
+from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.results import read_trials
-from grasp_cell.experiments.summary import KIND_BASELINE, KIND_LEARN, PAPER_TABLE2, ci95
+from grasp_cell.experiments.summary import (
+    GAIN_DEFINITION,
+    KIND_BASELINE,
+    KIND_LEARN,
+    PAPER_TABLE2,
+    ci95,
+    iteration_stats,
+    last5_gains,
+)
 from grasp_cell.grasping import features as feat
 from grasp_cell.study.knowledge import embedded_ranges
 from grasp_cell.grasping.learner.memory import Memory
@@ -67,7 +76,8 @@ class Claim:
 
     @property
     def differs(self) -> bool:
-        if not math.isfinite(self.mean):
+        """Outside our CI (or short of a target); never from fewer than 2 seeds (no interval)."""
+        if not math.isfinite(self.mean) or self.n < 2:
             return False
         if self.target:
             return self.mean < self.paper
@@ -163,13 +173,12 @@ def _unit_stats(rows: list[dict[str, Any]]) -> dict[tuple[int, str], dict[str, A
     return by
 
 
-def _gains(
+def _object_gains(
     rows: list[dict[str, Any]], success_grade: float
-) -> tuple[list[float], list[float], dict[str, list[float]], dict[str, list[float]]]:
-    """Per seed: last-five grade and success gains over the baseline (first session); per object:
-    the success gain and the baseline's success."""
+) -> tuple[dict[str, list[float]], dict[str, list[float]]]:
+    """Per object, one value per seed (first session): the success gain of the last five
+    iterations over the baseline, and the baseline's success."""
     st = _unit_stats(rows)
-    g_grade, g_succ = [], []
     obj_gain: dict[str, list[float]] = defaultdict(list)
     obj_base: dict[str, list[float]] = defaultdict(list)
     for k in sorted({k for k, _ in st}):
@@ -177,10 +186,6 @@ def _gains(
         if learn is None or base is None:
             continue
         its = sorted(learn["its"])[-5:]
-        lg = np.concatenate([learn["its"][i] for i in its])
-        bg = np.concatenate(list(base["its"].values()))
-        g_grade.append(float(lg.mean() - bg.mean()))
-        g_succ.append(float(100.0 * (np.mean(lg >= success_grade) - np.mean(bg >= success_grade))))
         for o, vals in learn["obj"].items():
             last = [g for i, g in vals if i in its]
             b = [g for _, g in base["obj"].get(o, [])]
@@ -188,7 +193,7 @@ def _gains(
                 bs = 100.0 * np.mean(np.asarray(b) >= success_grade)
                 obj_gain[o].append(100.0 * float(np.mean(np.asarray(last) >= success_grade)) - bs)
                 obj_base[o].append(bs)
-    return g_grade, g_succ, obj_gain, obj_base
+    return obj_gain, obj_base
 
 
 def _memories(folder: Path) -> list[Memory]:
@@ -319,7 +324,12 @@ def experiment_claims(folder: Path, key: str, learning: LearningConfig = Learnin
     if not csv.exists():
         return []
     rows = read_trials(csv)
-    g, s, obj_gain, obj_base = _gains(rows, learning.success_grade)
+    obj_gain, obj_base = _object_gains(rows, learning.success_grade)
+    # the gains as summary.json and report.md define them (GAIN_DEFINITION): one value, everywhere
+    seeds = 1 + max(r["seed_index"] for r in rows)
+    sessions = 1 + max(r["session"] for r in rows if r["kind"] == KIND_LEARN)
+    gains = last5_gains(iteration_stats(rows, learning.success_grade), seeds, sessions)
+    g, s = gains["average"], gains["success"]
     room = sorted(
         ((o, float(np.mean(v)), float(np.mean(obj_base[o]))) for o, v in obj_gain.items()), key=lambda t: t[1]
     )
@@ -332,10 +342,10 @@ def experiment_claims(folder: Path, key: str, learning: LearningConfig = Learnin
     )
     where = f"Experiment {key}"
     return [
-        _claim(where, "grade gain over the baseline (last 5 iterations)", 10.0, g, target=True),
+        _claim(where, "grade gain over the baseline (last 5 iterations of each session)", 10.0, g, target=True),
         _claim(
             where,
-            "success gain over the baseline [points]",
+            "success gain over the baseline [points] (last 5 iterations of each session)",
             20.0,
             s,
             target=True,
@@ -379,18 +389,23 @@ def generalize_claims(folder: Path) -> list[Claim]:
 
 def claims_markdown(claims: list[Claim]) -> str:
     """The claims as a table, then each measured reason for a difference."""
-    lines = ["| where | claim | paper | ours (95 % CI) | seeds | differs |", "|---|---|---|---|---|---|"]
+    lines = ["| where | claim | paper | ours (mean ± 95 % CI) | n | differs |", "|---|---|---|---|---|---|"]
     for c in claims:
-        ours = "–" if not math.isfinite(c.mean) else f"{c.mean:.3g} ± {c.ci:.2g}"
+        if not math.isfinite(c.mean):
+            ours = "–"
+        else:
+            ours = f"{c.mean:.3g} ± {c.ci:.2g}" if c.n >= 2 else f"{c.mean:.3g} (no CI)"
         paper = f"≥ {c.paper:g}" if c.target else f"{c.paper:g}"
-        lines.append(
-            f"| {c.where} | {c.what} | {paper} | {ours} | {c.n} | {'**yes**' if c.differs else 'no'} |"
-        )
+        verdict = "**yes**" if c.differs else ("no" if c.n >= 2 else "– (one seed)")
+        lines.append(f"| {c.where} | {c.what} | {paper} | {ours} | {c.n} | {verdict} |")
+    lines += ["", f"n: the values the CI is over, one per seed; for the experiments' gains one per seed and "
+              f"session ({GAIN_DEFINITION}, as in report.md)."]
     why = [c for c in claims if c.reason]
     if why:
         lines += ["", "Measured diagnoses (given whether or not the claim differs at these seeds):", ""]
         lines += [
-            f"- **{c.where}, {c.what}** ({'differs' if c.differs else 'within our CI'}): {c.reason}"
+            f"- **{c.where}, {c.what}** ({'differs' if c.differs else 'within our CI' if c.n >= 2 else 'one seed: no CI'}): "
+            f"{c.reason}"
             for c in why
         ]
     rest = [c for c in claims if c.differs and not c.reason]
@@ -404,11 +419,29 @@ def claims_markdown(claims: list[Claim]) -> str:
     return "\n".join(lines)
 
 
+def check_claims_folder(folder: Path) -> None:
+    """Refuse, in one line, a folder ``write_claims`` cannot use; nothing is created."""
+    if not folder.exists():
+        raise ConfigError(f"{folder}: no such folder (give a grasp-cell reproduce output folder)")
+    if not folder.is_dir():
+        raise ConfigError(f"{folder}: not a folder (give a grasp-cell reproduce output folder)")
+    if any((folder / f"experiment{k}" / "trials.csv").is_file() for k in ("1", "2")):
+        return
+    if (folder / "trials.csv").is_file():
+        raise ConfigError(f"{folder}: one experiment's folder; give the folder that holds experiment1/ "
+                          "and experiment2/ (a grasp-cell reproduce output folder)")
+    raise ConfigError(f"{folder}: no experiment1/trials.csv or experiment2/trials.csv "
+                      "(not a grasp-cell reproduce output folder)")
+
+
 def write_claims(
     folder: str | Path, *, study_seeds: int | None = None, study_config: StudyConfig | None = None
 ) -> str:
-    """claims.md and claims.json for a reproduce folder; returns the Markdown."""
+    """claims.md and claims.json for a reproduce folder; returns the Markdown. A folder that holds
+    no experiment run (missing, a file, empty, a bare experiment folder) is a one-line
+    :class:`ConfigError`, before anything is written."""
     folder = Path(folder)
+    check_claims_folder(folder)
     state_file = folder / "reproduce.json"
     # a folder of experiment runs (experiment1/, experiment2/) without reproduce.json works too
     params = json.loads(state_file.read_text(encoding="utf-8"))["params"] if state_file.exists() else {}
