@@ -164,7 +164,7 @@ def run_experiment_command(
     with single_threaded_workers(workers), units_executor:
         res = run_experiment(cfg, factory, out, seeds=seeds, run_seed=seed, workers=workers,
                              backend_name=backend_name, progress=progress, executor=units_executor,
-                             realism=None if realism is None else realism.to_dict())
+                             realism=None if realism is None else realism.to_dict(), objects=objects or ())
     wall = time.perf_counter() - t
     echo(experiment_table(res.summary))
     met = targets_met(res.summary)

@@ -14,9 +14,11 @@ Outputs in the run folder: ``run.json`` (the parameters, checked on resume), ``t
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 from collections import defaultdict
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -42,6 +44,18 @@ class RunResult:
     out: Path
     summary: dict[str, Any]
     trials: int  # trials run now (not replayed)
+    #: each unit's final policy state, by (seed index, kind, session)
+    states: dict[tuple[int, str, int], dict[str, Any] | None] | None = None
+
+
+def _read_json(path: Path) -> Any:
+    """A JSON file's data; None when it does not exist."""
+    if not path.exists():
+        return None
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise ConfigError(f"{path}: cannot read ({exc})") from None
 
 
 def _write_json(path: Path, data: Any) -> None:
@@ -91,12 +105,22 @@ def run_experiment(
     figures: bool = True,
     executor: Executor | None = None,
     realism: dict[str, Any] | None = None,
+    objects: Sequence[Any] = (),
+    start_states: dict[int, str] | None = None,
+    frozen: bool = False,
 ) -> RunResult:
     """Run (or resume) an experiment into ``out``; see the module docstring for the outputs.
 
     ``executor`` (:mod:`.executors`) runs the units: by default the local pool of ``workers``
     processes. ``realism``: the world's realism profile (:meth:`RealismProfile.to_dict`), recorded
-    in run.json so that a run is never resumed under another profile (None: clean, not recorded)."""
+    in run.json so that a run is never resumed under another profile (None: clean, not recorded).
+    ``objects`` (:class:`~grasp_cell.cell.object_sets.ObjectRef`) say how the world
+    loads the experiment's names: run.json records every object's source, sha256, mass and scale
+    (:mod:`.provenance`) and a resume with a changed object is refused. ``start_states`` (by seed
+    index: a policy state file's text) start each seed's learning units from a learned state;
+    ``frozen`` keeps it (the policy learns nothing)."""
+    from grasp_cell.experiments.provenance import check_objects, object_records  # noqa: PLC0415 (cell imports)
+
     if seeds < 1 or workers < 1:
         raise ConfigError(f"seeds ({seeds}) and workers ({workers}) must be >= 1")
     for name in (experiment.policy, experiment.baseline_policy):
@@ -104,9 +128,18 @@ def run_experiment(
     learning = learning or LearningConfig()
     executor = executor or LocalExecutor(workers)
     out = Path(out)
+    records = object_records(experiment.objects, objects)
+    old = _read_json(out / "run.json")
+    if old is not None and "objects" in old:
+        check_objects(out / "run.json", old["objects"], records)
     out.mkdir(parents=True, exist_ok=True)
-    params = {"experiment": asdict(experiment), "seeds": seeds, "run_seed": run_seed,
-              "baseline": baseline, "backend": backend_name, "learning": asdict(learning)}
+    params: dict[str, Any] = {"experiment": asdict(experiment), "seeds": seeds, "run_seed": run_seed,
+                              "baseline": baseline, "backend": backend_name, "learning": asdict(learning)}
+    if start_states is not None or frozen:
+        params["start"] = {"frozen": frozen, "states_sha256": {
+            str(k): hashlib.sha256(v.encode()).hexdigest() for k, v in sorted((start_states or {}).items())}}
+    if old is None or "objects" in old:  # a run.json written before provenance was recorded resumes
+        params["objects"] = records
     if realism is not None:
         params["realism"] = realism
     check_params(out, params)
@@ -116,7 +149,10 @@ def run_experiment(
     by_unit: dict[tuple[int, str, int], list[dict[str, Any]]] = defaultdict(list)
     for r in done_rows:
         by_unit[(r["seed_index"], r["kind"], r["session"])].append(r)
-    jobs = [UnitJob(u, experiment, run_seed, learning, tuple(by_unit.get(u.key, ()))) for u in units]
+    starts = start_states or {}
+    jobs = [UnitJob(u, experiment, run_seed, learning, tuple(by_unit.get(u.key, ())),
+                    starts.get(u.seed_index) if u.kind == KIND_LEARN else None, frozen and u.kind == KIND_LEARN)
+            for u in units]
     total = sum(u.iterations for u in units) * len(experiment.objects)
     sink = CsvSink(csv_path)
     # the policy in the label: a comparison runs the same experiment once per policy
@@ -138,7 +174,7 @@ def run_experiment(
         bar.close()
         sink.close()
     summary = _finish(out, experiment, seeds, learning, states, figures)
-    return RunResult(out=out, summary=summary, trials=ran)
+    return RunResult(out=out, summary=summary, trials=ran, states=states)
 
 
 def _finish(out: Path, experiment: ExperimentConfig, seeds: int, learning: LearningConfig,

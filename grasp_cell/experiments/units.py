@@ -13,8 +13,11 @@ already in ``trials.csv`` into the policy and runs the rest. A worker process ke
 from __future__ import annotations
 
 import atexit
+import json
+import tempfile
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -26,7 +29,7 @@ from grasp_cell.grasping.policies import GraspPolicy, PaperLearner, make_policy,
 from grasp_cell.grasping.learner.memory import Memory
 from grasp_cell.trial import REPLAY_OBSERVATIONS, GraspProposal, TrialRecord, World, run_trial
 
-__all__ = ["Unit", "UnitJob", "WorldFactory", "close_world", "object_order", "plan_units",
+__all__ = ["FrozenPolicy", "state_examples", "Unit", "UnitJob", "WorldFactory", "close_world", "object_order", "plan_units",
            "process_world", "release_process_world", "replay", "replay_policy", "run_unit", "trial_seed"]
 
 _KIND_CODE = {KIND_LEARN: 0, KIND_BASELINE: 1}
@@ -87,6 +90,10 @@ class UnitJob:
     run_seed: int
     learning: LearningConfig
     done: tuple[dict[str, Any], ...]  # this unit's rows already in trials.csv
+    #: the policy's state to start from (what its save() wrote, as text; None: a fresh policy)
+    start_state: str | None = None
+    #: the policy does not learn (its memory frozen at start_state): generalisation tests
+    frozen: bool = False
 
     @property
     def policy_name(self) -> str:
@@ -153,6 +160,50 @@ def _row(job: UnitJob, it: int, pos: int, oi: int, seed: int, proposal: GraspPro
     }
 
 
+class FrozenPolicy(GraspPolicy):
+    """A policy whose memory does not change: it proposes as ``inner`` does and learns nothing;
+    ``n_examples`` (what it started with) goes to the trial log."""
+
+    def __init__(self, inner: GraspPolicy, n_examples: int) -> None:
+        self.inner, self.n_examples = inner, int(n_examples)
+        self.name = f"{inner.name} (frozen)"
+
+    def propose(self, obs: Any, rng: np.random.Generator) -> GraspProposal:
+        return self.inner.propose(obs, rng)
+
+    def update(self, obs: Any, proposal: GraspProposal, record: TrialRecord) -> dict[str, Any]:
+        return {"n_examples": self.n_examples}
+
+    def state(self) -> dict[str, Any] | None:
+        return self.inner.state()
+
+
+def state_examples(state: dict[str, Any] | None) -> int:
+    """Stored examples of a learner's state (the paper's memory, or the designed policy's
+    per-object memories); 0 for anything else."""
+    if not isinstance(state, dict):
+        return 0
+    if isinstance(state.get("examples"), list):
+        return len(state["examples"])
+    return sum(len(o.get("memory", {}).get("examples", [])) for o in state.get("objects", [])
+               if isinstance(o, dict))
+
+
+def _start_policy(job: UnitJob) -> GraspPolicy:
+    """The unit's fresh policy, loaded from ``job.start_state`` through its own load()."""
+    policy = make_policy(job.policy_name, learning_config=job.learning)
+    if job.start_state is not None:
+        # a file in the worker's own temp folder: the state travels in the job (Ray workers may
+        # not see the driver's disk) and goes in through the policy's load(), as a user's would
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / "state.json"
+            path.write_text(job.start_state, encoding="utf-8")
+            policy.load(path)
+    if job.frozen:
+        policy = FrozenPolicy(policy, state_examples(json.loads(job.start_state or "null")))
+    return policy
+
+
 def run_unit(job: UnitJob, world: World, sink: Callable[[dict[str, Any]], None]) -> dict[str, Any] | None:
     """Replay the unit's finished rows into a fresh policy, run the rest (each row goes to
     ``sink`` as it ends) and return the policy's final state."""
@@ -163,7 +214,7 @@ def run_unit(job: UnitJob, world: World, sink: Callable[[dict[str, Any]], None])
         # Rows are written in trial order, so a gap means the file was edited or mixed up.
         raise ConfigError(f"trials.csv: seed {u.seed_index} {u.kind} session {u.session}: the "
                           "finished trials are not the first ones of the unit; cannot resume")
-    policy = make_policy(job.policy_name, learning_config=job.learning)
+    policy = _start_policy(job)
     observe = ((lambda r: world.observe(r["object"], np.random.default_rng(r["trial_seed"])))
                if policy.replay == REPLAY_OBSERVATIONS else None)
     policy = replay_policy(policy, done, observe)
