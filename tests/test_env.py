@@ -18,6 +18,7 @@ from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 import grasp_cell.env  # noqa: E402
 from grasp_cell.cell.control import CellWorld  # noqa: E402
+from grasp_cell.cell.batch import BatchConfig  # noqa: E402
 from grasp_cell.env import ENV_ID, GraspCellEnv  # noqa: E402
 from grasp_cell.errors import ConfigError  # noqa: E402
 
@@ -332,3 +333,36 @@ def test_overview_frame_is_lit_and_the_trial_images_are_not_changed():
         assert np.array_equal(cell.render("overview"), dark)  # the model's light is put back
     finally:
         e.close()
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"engine": "bullet"}, "engine='bullet': choose one of mujoco, warp"),
+    ({"engine": "warp", "render_mode": "rgb_array"}, "render_mode='rgb_array': not with engine='warp'"),
+    ({"engine": "warp", "realism": "paper"}, "realism="),
+    ({"engine": "warp", "max_cells": 2}, "max_cells=2: not with engine='warp'"),
+    ({"batch": BatchConfig()}, "batch=: only with engine='warp'"),
+    ({"engine": "warp", "batch": BatchConfig(worlds=0)}, "--worlds 0: must be >= 1"),
+])
+def test_engine_arguments_are_checked(kwargs, message):
+    with pytest.raises(ConfigError) as err:
+        GraspCellEnv(objects=["o2"], **kwargs)
+    assert message in str(err.value) and "\n" not in str(err.value)
+
+
+@pytest.mark.slow
+def test_warp_engine_env_steps_like_the_c_path():
+    """The env on MuJoCo Warp (Warp's CPU device): the same placement and image-derived
+    observation as the C path within the agreement tolerances, and a graded grasp."""
+    pytest.importorskip("mujoco_warp", reason='the warp engine needs pip install -e ".[warp]"')
+    c, w = GraspCellEnv(objects=["o2"]), GraspCellEnv(objects=["o2"], engine="warp")
+    try:
+        oc, _ = c.reset(seed=3)
+        ow, _ = w.reset(seed=3)
+        assert np.allclose(ow["vector"], oc["vector"], rtol=0.05, atol=2.0)
+        action = np.array([0.0, 0.0], np.float32)
+        _, rc, *_ , ic = c.step(action)
+        _, rw, *_ , iw = w.step(action)
+        assert iw["success"] == ic["success"] and iw["reason"] == ic["reason"] and abs(rw - rc) <= 0.1
+    finally:
+        c.close()
+        w.close()

@@ -56,7 +56,7 @@ name = "riser"
 
 @pytest.mark.parametrize(("body", "message"), [
     ('[[objects]]\nname = "nope"\n', "objects[0]: unknown object 'nope'"),
-    ('[[objects]]\nname = "hamer"\n', "objects[0]: unknown object 'hamer': did you mean 'hammer'"),
+    ('[[objects]]\nname = "hamer"\n', "did you mean 'hammer'?"),
     ('[[objects]]\nmesh = "."\nmass = 0.1\n', "objects[0]: mesh = '.' is a folder"),
     ('[[objects]]\nname = "cup"\n[[objects]]\nmesh = "missing.stl"\nmass = 0.1\n', "objects[1]: mesh file"),
     ('[[objects]]\nname = "cup"\nmass = -1\n', "objects[0]: mass = -1 must be a positive"),

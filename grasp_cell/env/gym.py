@@ -36,6 +36,7 @@ import numpy as np
 from gymnasium import spaces
 
 from grasp_cell._gl import claim_render_process
+from grasp_cell.cell.batch import BatchConfig, BatchWorld
 from grasp_cell.cell.control import CellWorld
 from grasp_cell.cell.object_sets import ObjectRef, load_object_set
 from grasp_cell.cell.objects import get_object
@@ -51,6 +52,8 @@ __all__ = ["ACTION_FIELDS", "ACTION_MODES", "OBSERVATION_MODES", "VECTOR_FIELDS"
 #: the action's components, by action mode
 ACTION_FIELDS = {"params": ("f1", "f2"), "points": ("x1", "y1", "x2", "y2")}
 ACTION_MODES = tuple(ACTION_FIELDS)
+#: the simulators an env can run on: MuJoCo's C library, or MuJoCo Warp (the [warp] extra)
+ENGINES = ("mujoco", "warp")
 OBSERVATION_MODES = ("dict", "vector")
 #: the silhouette summary, in pixels of the top image (angle in rad, area in px^2)
 VECTOR_FIELDS = ("center_x", "center_y", "axis_angle", "h1", "h2", "area")
@@ -100,6 +103,10 @@ class GraspCellEnv(gymnasium.Env):
     {"image": the grey top image, "vector": :data:`VECTOR_FIELDS`}; ``"vector"``: only the vector.
     ``realism``: a realism profile (``"clean"`` default, ``"paper"``, ``"harsh"``, a TOML file or a
     :class:`~grasp_cell.cell.realism.RealismProfile`): noisy cameras, varied lights and colours.
+    ``engine="warp"`` runs the trials on MuJoCo Warp (``batch``: a
+    :class:`~grasp_cell.cell.batch.BatchConfig`, default one world on Warp's CPU device; the
+    ``[warp]`` extra), the same observations and records as the C path within the agreement of
+    ``scripts/warp_agreement.py``; not with ``render_mode``, ``realism`` or ``max_cells``.
 
     For learners: ``normalize=True`` maps every action component and the vector to [-1, 1]
     (:meth:`to_native` gives the action in the units above); ``channel_axis=True`` gives the
@@ -118,7 +125,8 @@ class GraspCellEnv(gymnasium.Env):
                  config: TrialConfig = TrialConfig(), strategy_config: StrategyConfig = StrategyConfig(),
                  max_cells: int | None = None, normalize: bool = False, channel_axis: bool = False,
                  image_size: tuple[int, int] | None = None,
-                 realism: str | os.PathLike[str] | RealismProfile | None = None) -> None:
+                 realism: str | os.PathLike[str] | RealismProfile | None = None,
+                 engine: str = "mujoco", batch: BatchConfig | None = None) -> None:
         for field, value, valid in (("action", action, ACTION_MODES),
                                     ("observation", observation, OBSERVATION_MODES),
                                     ("render_mode", render_mode, (None, *self.metadata["render_modes"]))):
@@ -132,6 +140,19 @@ class GraspCellEnv(gymnasium.Env):
         if image_size is not None and (len(image_size) != 2 or not all(
                 isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 8 for v in image_size)):
             raise ConfigError(f"GraspCellEnv image_size={image_size!r}: give (height, width), integers >= 8")
+        if engine not in ENGINES:
+            raise ConfigError(f"GraspCellEnv engine={engine!r}: choose one of {', '.join(ENGINES)}")
+        if engine == "warp":
+            # the warp engine batches the cell's trial script: no overview frames, no realism
+            # post-process and one batch per object (grasp_cell.cell.batch)
+            for field, value in (("render_mode", render_mode), ("realism", active(load_profile(realism))),
+                                 ("max_cells", max_cells)):
+                if value is not None:
+                    raise ConfigError(f"GraspCellEnv {field}={value!r}: not with engine='warp' (use engine='mujoco')")
+            (batch or BatchConfig(worlds=1)).check()
+        elif batch is not None:
+            raise ConfigError("GraspCellEnv batch=: only with engine='warp'")
+        self.engine, self._batch = engine, batch or BatchConfig(worlds=1)
         self.normalize, self.channel_axis = bool(normalize), bool(channel_axis)
         self.image_size = None if image_size is None else (int(image_size[0]), int(image_size[1]))
         self.refs = _object_refs(objects)
@@ -163,7 +184,7 @@ class GraspCellEnv(gymnasium.Env):
         n = len(ACTION_FIELDS[action])
         self.action_space = spaces.Box(-np.ones(n, np.float32), np.ones(n, np.float32), dtype=np.float32) \
             if self.normalize else native
-        self._world: CellWorld | None = None
+        self._world: CellWorld | BatchWorld | None = None
         self._obs: Observation | None = None
         self._object: str | None = None
         self._place_state: dict[str, Any] | None = None
@@ -233,10 +254,13 @@ class GraspCellEnv(gymnasium.Env):
         super().close()
 
     # ---- helpers --------------------------------------------------------------------------------
-    def _world_now(self) -> CellWorld:
+    def _world_now(self) -> CellWorld | BatchWorld:
         if self._world is None:
             _claim_renderer()
             config, strategy_config, max_cells = self._world_args
+            if self.engine == "warp":  # one episode at a time: a batch of one world per call
+                self._world = BatchWorld(config, strategy_config, objects=self.refs, batch=self._batch)
+                return self._world
             # step 8 (put back, retreat) only where render() can show it
             self._world = CellWorld(config, strategy_config, objects=self.refs, max_cells=max_cells,
                                     realism=active(self.realism), put_back=self.render_mode is not None)
