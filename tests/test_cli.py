@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -153,10 +154,13 @@ def _parsers(parser):
 
 
 def test_no_help_prints_a_doubled_percent():
-    """Issue 20: descriptions are not %-formatted by argparse (help strings are): `95%%` showed."""
+    """Descriptions are not %-formatted by argparse (help strings are): `95%%` showed. The
+    --max-cells help gives the memory a cell costs as the README does."""
     parsers = list(_parsers(build_parser()))
     assert len(parsers) > 20
     bad = [p.prog for p in parsers if "%%" in p.format_help()]
     assert bad == []
     experiment = next(p for p in parsers if p.prog.endswith("experiment 2"))
-    assert "about 80 MB each" in " ".join(experiment.format_help().split())  # as the README says
+    assert "~1 MB each" in " ".join(experiment.format_help().split())
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    assert "keeps every cell, ~1 MB each" in readme

@@ -178,11 +178,11 @@ def test_unknown_names_and_folders_say_so(tmp_path: Path, monkeypatch: pytest.Mo
     monkeypatch.chdir(tmp_path)
     (tmp_path / "nope").mkdir()
     (tmp_path / "box.stl").mkdir()
-    with pytest.raises(ConfigError, match=r"^unknown object 'nope': not a mesh path"):
+    with pytest.raises(ConfigError, match=r"^unknown object 'nope': choose one of .*or give a mesh path"):
         objects.get_object("nope")
-    with pytest.raises(ConfigError, match=r"^unknown object 'hamer': did you mean 'hammer'\? "):
+    with pytest.raises(ConfigError, match=r"^unknown object 'hamer': choose one of .*; did you mean 'hammer'\?$"):
         objects.get_object("hamer")
-    with pytest.raises(ConfigError, match=r"did you mean 'o\d' or 'o\d' or 'o\d'\? "):
+    with pytest.raises(ConfigError, match=r"did you mean 'o\d' or 'o\d' or 'o\d'\?$"):
         objects.get_object("o9")
     for folder in (tmp_path / "nope", tmp_path / "box.stl"):
         with pytest.raises(MeshError, match=r"a folder, not a mesh file"):
