@@ -4,18 +4,11 @@ local executor's bytes, also when a worker dies mid-unit and when a killed drive
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import os
-import shutil
-import signal
-import socket
 import subprocess
 import sys
-import tempfile
-import time
 from dataclasses import replace
-from pathlib import Path
 
 import pytest
 
@@ -25,6 +18,8 @@ from grasp_cell.experiments import runner as E
 from grasp_cell.experiments.executors import RAY_MISSING, LocalExecutor, make_executor
 from grasp_cell.experiments.registry import experiment_config
 from grasp_cell.study.world import MechanicalWorld
+
+from _ray_helpers import foreign_ray_cluster
 
 try:
     import ray
@@ -132,115 +127,6 @@ class DyingWorld:
         return record
 
 
-@contextlib.contextmanager
-def foreign_ray_cluster(cpus: int = 1):
-    """Another Ray instance on this machine (``ray start --head``) that ``RAY_ADDRESS`` points at,
-    as a user's own cluster would be: ours must not join it unless ``--address`` says so. Started
-    with ``--block`` in its own temp dir so that stopping it stops its processes only (``ray stop``
-    would stop every Ray instance on the machine)."""
-    temp = Path(tempfile.mkdtemp(prefix="rayf", dir="/tmp"))  # short: Ray's socket paths are limited
-    ray_cli = Path(sys.executable).with_name("ray")
-    proc = subprocess.Popen([str(ray_cli), "start", "--head", "--block", "--port", "0",
-                             f"--num-cpus={cpus}", "--include-dashboard=false", "--disable-usage-stats",
-                             f"--temp-dir={temp}"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            start_new_session=True)
-    address_file = temp / "ray_current_cluster"
-    try:
-        deadline = time.monotonic() + 300  # a loaded 2-core machine takes minutes
-        while not address_file.exists() or not address_file.read_text().strip():
-            if proc.poll() is not None or time.monotonic() > deadline:
-                pytest.fail(f"ray start --head did not start (exit {proc.poll()})")
-            time.sleep(0.5)
-        yield address_file.read_text().strip()
-    finally:
-        os.killpg(proc.pid, signal.SIGTERM)  # the head and the processes it started, nothing else
-        try:
-            proc.wait(timeout=60)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-        shutil.rmtree(temp, ignore_errors=True)
-
-
-@needs_ray
-def test_address_with_nothing_there_is_one_line_before_ray_init(tmp_path, monkeypatch, capsys):
-    """Issue 20: ``--address 127.0.0.1:1`` made Ray retry the GCS for minutes; a TCP probe of the
-    head says in one line that nothing is there, before ray.init, and writes no folder."""
-    from grasp_cell.cli import main
-    from grasp_cell.experiments.ray_executor import probe_head
-
-    def no_init(*a, **k):
-        raise AssertionError("ray.init called")
-
-    monkeypatch.setattr(ray, "init", no_init)
-    with pytest.raises(ConfigError, match=r"^--address 127.0.0.1:1: no Ray cluster there: connection refused$"):
-        with make_executor("ray", address="127.0.0.1:1"):
-            pass
-    out = tmp_path / "run"
-    assert main(["experiment", "1", "--backend", "mechanical", "--executor", "ray", "--address", "127.0.0.1:1",
-                 "--out", str(out), "--no-progress"]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "no Ray cluster there" in err and not out.exists()
-    monkeypatch.setenv("RAY_ADDRESS", "127.0.0.1:1")  # auto finds that address: probed too
-    with pytest.raises(ConfigError, match=r"^--address auto: no Ray cluster there \(the head 127.0.0.1:1\)"):
-        probe_head("auto")
-    with pytest.raises(ConfigError, match="not 'auto' or HOST:PORT"):
-        probe_head("localhost")
-
-
-@needs_ray
-def test_ctrl_c_ends_a_hanging_ray_connect(tmp_path):
-    """Issue 20: while ray.init retries a GCS that never answers (a port that accepts but is not
-    Ray), SIGINT used to be ignored until kill -9; now it ends the process at once."""
-    srv = socket.socket()
-    srv.bind(("127.0.0.1", 0))
-    srv.listen(8)
-    port = srv.getsockname()[1]
-    proc = subprocess.Popen([sys.executable, "-m", "grasp_cell", "experiment", "1", "--backend", "mechanical",
-                             "--executor", "ray", "--address", f"127.0.0.1:{port}", "--out", str(tmp_path / "run"),
-                             "--no-progress"], stderr=subprocess.PIPE, text=True)
-    try:
-        deadline = time.monotonic() + 180
-        lines = []
-        for line in proc.stderr:  # Ray logs this line when it starts to connect
-            lines.append(line)
-            if "Connecting to existing Ray cluster" in line or time.monotonic() > deadline:
-                break
-        assert any("Connecting to existing Ray cluster" in x for x in lines), lines
-        time.sleep(2)  # inside ray.init's retries
-        proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=15) != 0
-        assert not (tmp_path / "run").exists()
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-        srv.close()
-
-
-@needs_ray
-def test_no_address_starts_a_private_instance_beside_a_foreign_one(tmp_path, capsys):
-    """Issue 20: with another Ray instance named by RAY_ADDRESS (and so found by a bare
-    ``ray.init()``), ``--executor ray`` without ``--address`` starts its own instance of
-    ``--workers`` CPUs instead of joining it (or failing on ``num_cpus``)."""
-    from grasp_cell.cli import main
-
-    assert not ray.is_initialized()
-    with foreign_ray_cluster(cpus=1) as foreign, pytest.MonkeyPatch.context() as mp:
-        mp.setenv("RAY_ADDRESS", foreign)
-        seen = {}
-        executor = make_executor("ray", workers=2)
-        with executor:
-            seen["cpus"] = ray.cluster_resources()["CPU"]
-            seen["gcs"] = ray.get_runtime_context().gcs_address
-        assert seen["cpus"] == 2 and seen["gcs"] != foreign, seen
-        assert not ray.is_initialized()
-        args = ["experiment", "1", "--backend", "mechanical", "--sessions", "1", "--iterations", "3",
-                "--baseline-iterations", "2", "--seeds", "2", "--no-progress"]
-        assert main([*args, "--out", str(tmp_path / "local")]) == 0
-        assert main([*args, "--executor", "ray", "--workers", "2", "--out", str(tmp_path / "ray")]) == 0
-        assert "(Ray, a local instance: 2 CPU(s))" in capsys.readouterr().out
-    same_bytes(tmp_path / "local", tmp_path / "ray", ("trials.csv", "summary.json"))
-
-
 @pytest.fixture(scope="module")
 def ray_instance(tmp_path_factory):
     """One private local Ray instance of 2 CPUs for the module, started while a foreign one (1 CPU)
@@ -315,7 +201,6 @@ def test_ray_sweep_equals_local(tmp_path, ray_instance):
 
 
 def test_ray_is_imported_only_when_chosen():
-    import subprocess
 
     code = ("import sys, grasp_cell.cli, grasp_cell.experiments.sweep, grasp_cell.report.reproduce; "
             "grasp_cell.cli.build_parser(); print('ray' in sys.modules)")

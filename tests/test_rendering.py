@@ -55,6 +55,7 @@ def test_one_context_per_thread_and_close(cells) -> None:
     extra = Workcell(get_object("o1"))
     try:
         extra.render("top")
+        cells[0].render("top")  # its render context exists whatever ran before (random order)
         assert extra._renderer._ctx is cells[0]._renderer._ctx  # one GL context for the thread
     finally:
         extra.close()
@@ -77,5 +78,6 @@ def test_evicted_render_contexts_are_made_again(cells, monkeypatch) -> None:
 
 
 def test_image_larger_than_the_offscreen_buffer_is_refused(cells) -> None:
+    cells[0].render("top")  # the render context exists whatever ran before (random order)
     with pytest.raises(GraspCellError, match="off-screen buffer"):
         cells[0]._renderer.render(cells[0].data, 0, 2000, 100)

@@ -1,0 +1,111 @@
+"""Connecting to Ray: a private instance unless --address names a cluster, a one-line error when
+nothing is there, Ctrl-C while ray.init hangs. These tests need no Ray instance of this process
+running, so they live apart from tests/test_executors.py's module-scoped instance (whatever the
+order the tests run in: pytest -p randomly, -n 2)."""
+
+from __future__ import annotations
+
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+import pytest
+
+from grasp_cell.errors import ConfigError
+from grasp_cell.experiments.executors import make_executor
+
+from _ray_helpers import foreign_ray_cluster
+
+try:
+    import ray
+except ImportError:  # the [ray] extra is not installed
+    ray = None
+
+needs_ray = pytest.mark.skipif(ray is None, reason='Ray is not installed (pip install -e ".[ray]")')
+
+
+def same_bytes(a, b, names):
+    for name in names:
+        assert (a / name).read_bytes() == (b / name).read_bytes(), name
+
+
+@needs_ray
+def test_address_with_nothing_there_is_one_line_before_ray_init(tmp_path, monkeypatch, capsys):
+    """Issue 20: ``--address 127.0.0.1:1`` made Ray retry the GCS for minutes; a TCP probe of the
+    head says in one line that nothing is there, before ray.init, and writes no folder."""
+    from grasp_cell.cli import main
+    from grasp_cell.experiments.ray_executor import probe_head
+
+    def no_init(*a, **k):
+        raise AssertionError("ray.init called")
+
+    monkeypatch.setattr(ray, "init", no_init)
+    with pytest.raises(ConfigError, match=r"^--address 127.0.0.1:1: no Ray cluster there: connection refused$"):
+        with make_executor("ray", address="127.0.0.1:1"):
+            pass
+    out = tmp_path / "run"
+    assert main(["experiment", "1", "--backend", "mechanical", "--executor", "ray", "--address", "127.0.0.1:1",
+                 "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no Ray cluster there" in err and not out.exists()
+    monkeypatch.setenv("RAY_ADDRESS", "127.0.0.1:1")  # auto finds that address: probed too
+    with pytest.raises(ConfigError, match=r"^--address auto: no Ray cluster there \(the head 127.0.0.1:1\)"):
+        probe_head("auto")
+    with pytest.raises(ConfigError, match="not 'auto' or HOST:PORT"):
+        probe_head("localhost")
+
+
+@needs_ray
+def test_ctrl_c_ends_a_hanging_ray_connect(tmp_path):
+    """Issue 20: while ray.init retries a GCS that never answers (a port that accepts but is not
+    Ray), SIGINT used to be ignored until kill -9; now it ends the process at once."""
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(8)
+    port = srv.getsockname()[1]
+    proc = subprocess.Popen([sys.executable, "-m", "grasp_cell", "experiment", "1", "--backend", "mechanical",
+                             "--executor", "ray", "--address", f"127.0.0.1:{port}", "--out", str(tmp_path / "run"),
+                             "--no-progress"], stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 180
+        lines = []
+        for line in proc.stderr:  # Ray logs this line when it starts to connect
+            lines.append(line)
+            if "Connecting to existing Ray cluster" in line or time.monotonic() > deadline:
+                break
+        assert any("Connecting to existing Ray cluster" in x for x in lines), lines
+        time.sleep(2)  # inside ray.init's retries
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=15) != 0
+        assert not (tmp_path / "run").exists()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        srv.close()
+
+
+@needs_ray
+def test_no_address_starts_a_private_instance_beside_a_foreign_one(tmp_path, capsys):
+    """Issue 20: with another Ray instance named by RAY_ADDRESS (and so found by a bare
+    ``ray.init()``), ``--executor ray`` without ``--address`` starts its own instance of
+    ``--workers`` CPUs instead of joining it (or failing on ``num_cpus``)."""
+    from grasp_cell.cli import main
+
+    assert not ray.is_initialized()
+    with foreign_ray_cluster(cpus=1) as foreign, pytest.MonkeyPatch.context() as mp:
+        mp.setenv("RAY_ADDRESS", foreign)
+        seen = {}
+        executor = make_executor("ray", workers=2)
+        with executor:
+            seen["cpus"] = ray.cluster_resources()["CPU"]
+            seen["gcs"] = ray.get_runtime_context().gcs_address
+        assert seen["cpus"] == 2 and seen["gcs"] != foreign, seen
+        assert not ray.is_initialized()
+        args = ["experiment", "1", "--backend", "mechanical", "--sessions", "1", "--iterations", "3",
+                "--baseline-iterations", "2", "--seeds", "2", "--no-progress"]
+        assert main([*args, "--out", str(tmp_path / "local")]) == 0
+        assert main([*args, "--executor", "ray", "--workers", "2", "--out", str(tmp_path / "ray")]) == 0
+        assert "(Ray, a local instance: 2 CPU(s))" in capsys.readouterr().out
+    same_bytes(tmp_path / "local", tmp_path / "ray", ("trials.csv", "summary.json"))
