@@ -1,4 +1,5 @@
-"""Atomic file writes for everything written for users (memory, calibration, tables, reports).
+"""Atomic file writes for everything written for users (memory, calibration, tables, reports),
+and the one reader of the TOML files users write (object sets, realism profiles).
 
 Resumed runs treat an existing file as done, so a crash must never leave a half-written one:
 the data goes to a temporary file in the same folder (same file system), is fsynced, and is
@@ -11,11 +12,27 @@ import csv
 import io
 import os
 import tempfile
+import tomllib
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-__all__ = ["write_atomic", "csv_text", "figure_png"]
+from grasp_cell.errors import ConfigError
+
+__all__ = ["write_atomic", "csv_text", "figure_png", "read_toml"]
+
+
+def read_toml(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """The tables of a user's TOML file; an unreadable, binary or malformed file is a one-line
+    :class:`~grasp_cell.errors.ConfigError` naming it (TOML's own message folded onto that line)."""
+    try:
+        return tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{path}: not a text (UTF-8) TOML file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML ({' '.join(str(exc).split())})") from None
 
 
 def _umask() -> int:

@@ -174,8 +174,6 @@ def summarize(dirs: list[Path], out: Path) -> None:
         rate = len(walls) / sum(walls)
         base_walls = [float(b["wall_s"]) for _, b in pairs]
         base_rate_pairs = len(base_walls) / sum(base_walls)
-        if s == "default":
-            base_rate = rate
         same_out = [r["held"] == b["held"] and r["success"] == b["success"] for r, b in pairs]
         same_reason = [r["reason"] == b["reason"] for r, b in pairs]
         diffs = [abs(float(r["grade"]) - float(b["grade"])) for r, b in pairs]

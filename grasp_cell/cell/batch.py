@@ -30,7 +30,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Generator, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import cv2
@@ -38,10 +38,10 @@ import mujoco
 import numpy as np
 
 from grasp_cell import vision
-from grasp_cell.cell import grading, objects
+from grasp_cell.cell import grading
 from grasp_cell.cell.action import GripperState, MoveResult, wrap_angle
 from grasp_cell.cell.control import Trial, _Log, _TrialEnd
-from grasp_cell.cell.object_sets import ObjectRef
+from grasp_cell.cell.object_sets import ObjectRef, load_ref
 from grasp_cell.config import TrialConfig, StrategyConfig, WorkcellConfig
 from grasp_cell.errors import ConfigError, GraspCellError, UnreachableError, VisionError
 from grasp_cell.trial import GraspProposal, Observation, TrialRecord
@@ -601,11 +601,7 @@ class BatchWorld:
         """The (cached) batch of an object."""
         t = self._trials.get(object_name)
         if t is None:
-            ref = self.refs.get(object_name)
-            source, mass, scale = (object_name, None, None) if ref is None else (ref.source, ref.mass, ref.scale)
-            obj = objects.get_object(source, mass=mass, scale=scale)
-            if ref is not None:
-                obj = replace(obj, name=ref.name)
+            obj = load_ref(object_name, self.refs)
             c = Trial(obj, config=self.config, strategy_config=self.strategy_config, calib=self._calib,
                       cell_config=self.cell_config)
             self._calib = c.calib

@@ -38,7 +38,7 @@ import numpy as np
 from grasp_cell import vision
 from grasp_cell.cell import calibration, grading, objects
 from grasp_cell.cell.action import Arm, GripperState
-from grasp_cell.cell.object_sets import ObjectRef
+from grasp_cell.cell.object_sets import ObjectRef, load_ref
 from grasp_cell.cell.realism import RealismProfile
 from grasp_cell.cell.video import VideoRecorder, check_video_path
 from grasp_cell.cell.workcell import Workcell
@@ -414,11 +414,7 @@ class CellWorld:
         if t is not None:
             self._trials.move_to_end(object_name)
             return t
-        ref = self.refs.get(object_name)
-        source, mass, scale = (object_name, None, None) if ref is None else (ref.source, ref.mass, ref.scale)
-        obj = objects.get_object(source, mass=mass, scale=scale)
-        if ref is not None:
-            obj = replace(obj, name=ref.name)
+        obj = load_ref(object_name, self.refs)
         t = Trial(obj, config=self.config, strategy_config=self.strategy_config, calib=self._calib,
                   cell_config=self.cell_config, realism=self.realism, put_back=self.put_back)
         self._calib = t.calib

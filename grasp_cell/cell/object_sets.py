@@ -27,13 +27,14 @@ one-line error naming it before any trial runs.
 from __future__ import annotations
 
 import math
-import tomllib
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 from grasp_cell.cell import objects
 from grasp_cell.config import OBJECTS_DIR
+from grasp_cell._io import read_toml
 from grasp_cell.errors import ConfigError, GraspCellError
 
 __all__ = ["SHIPPED_SETS", "ObjectRef", "load_object_set", "refs_for_names", "set_names"]
@@ -63,6 +64,15 @@ class ObjectRef:
     scale: float | None = None
     sha256: str | None = None  # of the mesh bytes, as the set file gives it (checked when read)
     origin: str | None = None  # the file it was imported from (the set file's ``source``)
+
+
+def load_ref(name: str, refs: Mapping[str, ObjectRef]) -> objects.ObjectSpec:
+    """The object ``name`` of a world: its set entry in ``refs`` (source, mass, scale; named as
+    the entry) or, not there, the registry object or mesh path ``name`` itself."""
+    ref = refs.get(name)
+    if ref is None:
+        return objects.get_object(name)
+    return replace(objects.get_object(ref.source, mass=ref.mass, scale=ref.scale), name=ref.name)
 
 
 def refs_for_names(names: tuple[str, ...] | list[str]) -> tuple[ObjectRef, ...]:
@@ -135,14 +145,7 @@ def load_object_set(spec: str | Path, limit: int | None = None) -> tuple[ObjectR
     if path.suffix.lower() != ".toml":
         raise ConfigError(f"--objects {spec}: give an object set ({', '.join(set_names())}) "
                           "or a .toml file")
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read ({exc.strerror or exc})") from None
-    except UnicodeDecodeError:
-        raise ConfigError(f"{path}: not a text (UTF-8) TOML file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML ({exc})") from None
+    data = read_toml(path)
     entries = data.get("objects")
     if not isinstance(entries, list) or not entries:
         raise ConfigError(f"{path}: expected one or more [[objects]] tables")

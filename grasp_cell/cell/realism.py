@@ -31,7 +31,6 @@ import hashlib
 import json
 import math
 import statistics
-import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -40,6 +39,7 @@ from typing import Any
 import cv2
 import numpy as np
 
+from grasp_cell._io import read_toml
 from grasp_cell.errors import ConfigError
 
 __all__ = ["AppearanceConfig", "GeometryConfig", "LightingConfig", "PROFILES", "RealismProfile",
@@ -310,14 +310,7 @@ def load_profile(spec: str | Path | RealismProfile | None) -> RealismProfile:
     path = Path(spec)
     if path.suffix.lower() != ".toml":
         raise ConfigError(f"--realism {spec}: give a profile ({', '.join(PROFILES)}) or a .toml file")
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read ({exc.strerror or exc})") from None
-    except UnicodeDecodeError:
-        raise ConfigError(f"{path}: not a text (UTF-8) TOML file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML ({' '.join(str(exc).split())})") from None
+    data = read_toml(path)
     return profile_from_dict(data, str(path), name=path.stem)
 
 

@@ -29,7 +29,7 @@ from grasp_cell.cell.realism import RealismProfile
 from grasp_cell.cell.rendering import CellRenderer
 from grasp_cell.config import WorkcellConfig
 from grasp_cell.cell.solids import ObjectSpec
-from grasp_cell.errors import ConfigError, GraspCellError, MeshError, SceneError
+from grasp_cell.errors import ConfigError, MeshError, SceneError
 
 #: Names of the cell, looked up in the compiled model (never indices).
 ARM_JOINTS = ("shoulder", "elbow", "quill", "wrist")
