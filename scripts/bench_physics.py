@@ -165,7 +165,6 @@ def summarize(dirs: list[Path], out: Path) -> None:
     base = {(o, k): r for (s, o, k), r in rows.items() if s == "default"}
     names = [s for s in SETTINGS if any(key[0] == s for key in rows)]
     table = []
-    base_rate = None
     for s in names:
         pairs = [(r, base[(o, k)]) for (ss, o, k), r in rows.items() if ss == s and (o, k) in base]
         if not pairs:
