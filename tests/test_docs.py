@@ -38,7 +38,7 @@ def test_ci_runs_the_readmes_test_command():
 
 
 def test_tests_need_nothing_beside_the_repository():
-    """A clone runs every test: no test reads ../shared (its meshes are in tests/fixtures/meshes)."""
+    """A clone runs every test: no test reads the shared folder beside the clone (its meshes are in tests/fixtures/meshes)."""
     offenders = [p.name for p in (ROOT / "tests").glob("*.py")
                  if re.search(r"""parents\[2\]|parent\.parent\.parent|["']\.\./shared|["']shared["']""",
                               p.read_text(encoding="utf-8"))]
