@@ -113,13 +113,7 @@ class LocalExecutor:
             take: Callable[[dict[str, Any]], None], cleanup: Callable[[], None] | None = None) -> None:
         """``fn`` over ``items`` here (1 worker) or in a spawn pool (a forked renderer hangs)."""
         if self.workers == 1:
-            try:
-                for item in items:
-                    for row in fn(item):
-                        take(row)
-            finally:
-                if cleanup is not None:
-                    cleanup()
+            map_here(fn, items, take, cleanup)
             return
         ctx = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx, initializer=_at_exit,
@@ -148,6 +142,19 @@ class LocalExecutor:
 
 #: the row queue of this pool worker process (set by its initializer)
 _ROWS: dict[str, Any] = {}
+
+
+def map_here(fn: Callable[[Any], list[dict[str, Any]]], items: Sequence[Any],
+             take: Callable[[dict[str, Any]], None], cleanup: Callable[[], None] | None = None) -> None:
+    """:meth:`Executor.map` in this process: ``fn`` over ``items`` in order, every row to
+    ``take``, then ``cleanup`` (also after an error)."""
+    try:
+        for item in items:
+            for row in fn(item):
+                take(row)
+    finally:
+        if cleanup is not None:
+            cleanup()
 
 
 def _unit_worker_init(rows: Any) -> None:

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from grasp_cell.errors import ConfigError
+from grasp_cell.experiments.executors import map_here
 from grasp_cell.experiments.units import UnitJob, WorldFactory, close_world, run_unit
 from grasp_cell.trial import GraspProposal, Observation, TrialRecord
 
@@ -186,13 +187,7 @@ class LockstepExecutor:
     def map(self, fn: Callable[[Any], list[dict[str, Any]]], items: Sequence[Any],
             take: Callable[[dict[str, Any]], None], cleanup: Callable[[], None] | None = None) -> None:
         """Not a batch operation: ``fn`` over ``items`` in this process."""
-        try:
-            for item in items:
-                for row in fn(item):
-                    take(row)
-        finally:
-            if cleanup is not None:
-                cleanup()
+        map_here(fn, items, take, cleanup)
 
     def __enter__(self) -> LockstepExecutor:
         return self
