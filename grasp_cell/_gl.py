@@ -6,6 +6,13 @@ value the user already set wins, e.g. ``MUJOCO_GL=osmesa`` in CI.
 
 Importing :mod:`grasp_cell` changes no environment variable. The subsystems that render (the
 package :mod:`grasp_cell.cell`) call :func:`select_backend` before they import mujoco.
+
+Mesa's CPU rasteriser (llvmpipe, behind both EGL and OSMesa without a GPU) starts a thread per
+core and hands every frame to them: for the cell's small frames the hand-over costs more than it
+saves, and the waiting threads take the core from MuJoCo's physics and from the other workers.
+``LP_NUM_THREADS=0`` (rasterise in the calling thread) is therefore the default too, unless set:
+a trial ran 1.25x faster on the 2-core machine of the README with one process, and the same
+pinned to one core (``scripts/bench_trial.py``). A GPU driver ignores it.
 """
 
 from __future__ import annotations
@@ -17,6 +24,8 @@ import os
 from grasp_cell.errors import ConfigError
 
 DEFAULT_BACKEND = "egl"
+#: llvmpipe's rasteriser threads (module docstring); a value the user set wins
+DEFAULT_LP_THREADS = "0"
 #: The values this project runs with headless on Linux (glfw needs a display).
 BACKENDS = ("egl", "osmesa", "glfw")
 
@@ -31,6 +40,7 @@ def select_backend() -> str:
         raise ConfigError(f"MUJOCO_GL={os.environ['MUJOCO_GL']!r}: use one of {', '.join(BACKENDS)} "
                           f"(default {DEFAULT_BACKEND}; osmesa needs Debian's libosmesa6)")
     backend = os.environ.setdefault("MUJOCO_GL", DEFAULT_BACKEND)
+    os.environ.setdefault("LP_NUM_THREADS", DEFAULT_LP_THREADS)  # read when the first context is made
     if backend != "glfw":
         os.environ.setdefault("PYOPENGL_PLATFORM", backend)
     return backend

@@ -17,8 +17,8 @@ the other (old, new), so both see the same load; the figures to compare are the 
 3. Resident memory per worker: a fresh process builds a ``CellWorld`` over 15 objects
    (Experiment 2's) and over 50 (those at scales 1, 0.9, 0.8 and 0.7), runs one trial on each,
    and reports its peak and final RSS, by default (``max_cells`` unset) and with ``--max-cells``.
-   On this tree, the default and every cell's render context kept (``rendering.MAX_CONTEXTS`` >=
-   the objects) also run ``--memory-rounds`` more rounds over every object in a random order (as
+   On this tree, the default and every cell keeping a render context of its own (none shared,
+   ``rendering.MAX_CONTEXTS`` >= the objects) also run ``--memory-rounds`` more rounds over every object in a random order (as
    an experiment presents them), both at the same time: the rate the default keeps (>= 0.9x).
 
     python scripts/bench_scale.py [--workers 2] [--max-cells 2] [--iterations 2] [--baseline-iterations 1]
@@ -79,9 +79,11 @@ def _memory_probe(n: int, max_cells: int | None, rounds: int, keep_contexts: boo
     """In this fresh process: one trial on every object (the cells are built), then ``rounds``
     rounds over every object in a random order; RSS at the start, the peak and the end."""
     refs = object_refs(n)
-    if keep_contexts:
+    if keep_contexts:  # every cell keeps a render context of its own: none shared, none evicted
         from grasp_cell.cell import rendering
         rendering.MAX_CONTEXTS = max(rendering.MAX_CONTEXTS, n)
+        if hasattr(rendering, "scene_key"):
+            rendering.scene_key = lambda model: None
     start = _rss_mb()
     world = CellWorld(objects=refs, max_cells=max_cells)
     policy = make_policy("s5")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import ctypes.util
 
 import pytest
@@ -34,6 +36,16 @@ def test_a_bogus_backend_lists_the_valid_ones(monkeypatch: pytest.MonkeyPatch) -
     monkeypatch.setenv("MUJOCO_GL", "bogus")
     with pytest.raises(ConfigError, match="use one of egl, osmesa, glfw"):
         _gl.select_backend()
+
+
+def test_llvmpipe_rasterises_in_the_calling_thread_unless_told_otherwise(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("MUJOCO_GL", "egl")
+    monkeypatch.delenv("LP_NUM_THREADS", raising=False)
+    _gl.select_backend()
+    assert os.environ["LP_NUM_THREADS"] == "0"
+    monkeypatch.setenv("LP_NUM_THREADS", "4")  # the user's value wins
+    _gl.select_backend()
+    assert os.environ["LP_NUM_THREADS"] == "4"
 
 
 # The check run in a fresh interpreter with no MUJOCO_GL / PYOPENGL_PLATFORM: for each public module,

@@ -51,6 +51,14 @@ def test_shared_context_gives_the_separate_renderers_images(cells) -> None:
         assert np.array_equal(cells[1].render(cam), shared[(1, cam)])
 
 
+def test_grey_is_opencvs_grey_of_the_rgb_bytes(cells) -> None:
+    import cv2
+    for c in cells:
+        for cam in ("top", "side"):
+            assert np.array_equal(c.render(cam, grey=True), cv2.cvtColor(c.render(cam), cv2.COLOR_RGB2GRAY))
+        assert np.array_equal(c.render_top(), cv2.cvtColor(_separate(c, "top"), cv2.COLOR_RGB2GRAY))
+
+
 def test_one_context_per_thread_and_close(cells) -> None:
     extra = Workcell(get_object("o1"))
     try:
@@ -69,12 +77,47 @@ def test_one_context_per_thread_and_close(cells) -> None:
     assert cells[0].model.vis.quality.shadowsize == 1024
 
 
-def test_evicted_render_contexts_are_made_again(cells, monkeypatch) -> None:
-    monkeypatch.setattr(rendering, "MAX_CONTEXTS", 1)
+def test_cells_of_one_scene_share_a_render_context_holding_each_ones_meshes(cells) -> None:
+    small, large = sorted(cells, key=lambda c: c.model.nmesh)
+    assert small.model.nmesh < large.model.nmesh  # the shared context grows for the larger one
     for _ in range(2):
-        for c in cells:  # each render evicts the other cell's context
-            assert np.array_equal(c.render("top"), _separate(c, "top"))
-    assert sum(c._renderer._con is not None for c in cells) == 1
+        for c in (small, large, small):  # each render after the other cell's uploads its meshes
+            for cam in ("top", "overview"):
+                assert np.array_equal(c.render(cam), _separate(c, cam)), (c.object.name, cam)
+    scenes = rendering._scene_contexts()
+    assert len(scenes) == 1
+    (shared,) = scenes.values()
+    assert shared.capacity >= large.model.nmesh and shared.owner == small._renderer.token
+    assert small._renderer._con is None and large._renderer._con is None  # none of their own
+
+
+def test_evicted_render_contexts_are_made_again(cells, monkeypatch) -> None:
+    # cells that cannot share their scene's render context (textures, shadows) keep their own
+    monkeypatch.setattr(rendering, "MAX_CONTEXTS", 1)
+    monkeypatch.setattr(rendering, "scene_key", lambda model: None)
+    own = [Workcell(get_object(name)) for name in ("o2", "cup")]
+    try:
+        for i, c in enumerate(own):
+            c.reset(np.random.default_rng(i))
+        for _ in range(2):
+            for c in own:  # each render evicts the other cell's context
+                assert np.array_equal(c.render("top"), _separate(c, "top"))
+        assert sum(c._renderer._con is not None for c in own) == 1
+    finally:
+        for c in own:
+            c.close()
+
+
+def test_a_shadow_casting_light_gets_a_context_of_its_own(cells) -> None:
+    c = cells[0]
+    c.model.light_castshadow[:] = 1
+    try:
+        assert np.array_equal(c.render("top"), _separate(c, "top"))
+        assert c._renderer._con is not None  # the shadow map depends on the model's extent
+    finally:
+        c.model.light_castshadow[:] = 0
+    assert np.array_equal(c.render("top"), _separate(c, "top"))
+    assert c._renderer._con is None
 
 
 def test_image_larger_than_the_offscreen_buffer_is_refused(cells) -> None:

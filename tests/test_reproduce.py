@@ -203,7 +203,8 @@ def test_workers_get_single_threaded_renderers(monkeypatch):
     with X.single_threaded_workers(1):
         assert "LP_NUM_THREADS" not in os.environ
     with X.single_threaded_workers(2):
-        assert os.environ["LP_NUM_THREADS"] == "1" and os.environ["OMP_NUM_THREADS"] == "3"
+        assert os.environ["LP_NUM_THREADS"] == "0" and os.environ["OMP_NUM_THREADS"] == "3"
+        assert os.environ["OPENBLAS_NUM_THREADS"] == "1"
     assert "LP_NUM_THREADS" not in os.environ and os.environ["OMP_NUM_THREADS"] == "3"
 
 

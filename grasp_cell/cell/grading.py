@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import cv2
@@ -119,7 +119,15 @@ class SideMeasurement:
     height: float | None  #: m, the object's lowest point; None: no object seen
     lowest_px: tuple[float, float] | None  #: (x, y) of the lowest object pixel row's mean column
     object_px: int  #: object pixels found
-    labels: np.ndarray  #: (H, W) uint8: BACKGROUND, GRIPPER, OBJECT, IGNORED
+    image: np.ndarray = field(repr=False, compare=False)  #: the side frame measured
+    view: SideView = field(repr=False, compare=False)
+    config: GradingConfig = field(default=GradingConfig(), repr=False, compare=False)
+
+    @property
+    def labels(self) -> np.ndarray:
+        """(H, W) uint8: BACKGROUND, GRIPPER, OBJECT, IGNORED of the whole frame
+        (:func:`segment_side`, made when asked: the measurement labels only what it needs)."""
+        return segment_side(self.image, self.view, self.config)
 
 
 @dataclass(frozen=True)
@@ -160,19 +168,23 @@ def segment_side(image: np.ndarray, view: SideView, config: GradingConfig = Grad
     return labels
 
 
-def _segment_box(image: np.ndarray, view: SideView, config: GradingConfig
+def _segment_box(image: np.ndarray, view: SideView, config: GradingConfig, first_row: int = 0
                  ) -> tuple[tuple[int, int] | None, np.ndarray]:
     """:func:`segment_side` on the bounding box of the bright pixels (every pixel outside it is
-    dark: BACKGROUND): ``((x0, y0), labels of the box)``, or ``(None, empty)`` when all is dark.
-    The side frames are mostly black backdrop, so this is 3-10x less work per frame."""
+    dark: BACKGROUND) from row ``first_row`` down: ``((x0, y0), labels of the box)``, or
+    ``(None, empty)`` when all is dark. The side frames are mostly black backdrop, so this is
+    3-10x less work per frame."""
     if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
         raise ConfigError(f"side image: expected (H, W, 3) uint8 RGB, got {image.shape} {image.dtype}")
     v_min = config.dark_value + 1
+    first_row = min(max(0, first_row), image.shape[0])
+    part = image[first_row:]
     # OpenCV's HSV value of a uint8 pixel is max(R, G, B): bright = some channel >= v_min
-    dark = cv2.inRange(image, (0, 0, 0), (v_min - 1,) * 3)
+    dark = cv2.inRange(part, (0, 0, 0), (v_min - 1,) * 3)
     x0, y0, w, h = cv2.boundingRect(cv2.bitwise_not(dark))
     if w == 0:
         return None, np.zeros((0, 0), np.uint8)
+    y0 += first_row
     hsv = cv2.cvtColor(np.ascontiguousarray(image[y0:y0 + h, x0:x0 + w]), cv2.COLOR_RGB2HSV)
     # the gripper's hues widened by the margin, wrapping around red (OpenCV hue is 0..179)
     lo, hi = view.gripper_hues[0] - config.gripper_hue_margin, view.gripper_hues[1] + config.gripper_hue_margin
@@ -183,11 +195,21 @@ def _segment_box(image: np.ndarray, view: SideView, config: GradingConfig
             gripper |= cv2.inRange(hsv, (a, config.gripper_saturation_min, v_min), (b, 255, 255))
     bright = hsv[:, :, 2] >= v_min
     labels = np.where(bright, OBJECT, BACKGROUND).astype(np.uint8)
-    cut = int(math.floor(view.palm_row())) + 1 - y0  # rows above the palm's underside, in the box
+    cut = _cut_row(view) - y0  # rows above the palm's underside, in the box
     if cut > 0:
         labels[: min(cut, labels.shape[0])][bright[: min(cut, labels.shape[0])]] = IGNORED
     labels[gripper > 0] = GRIPPER
     return (x0, y0), labels
+
+
+def _cut_row(view: SideView) -> int:
+    """The first image row below the palm's underside: bright pixels above it are the arm."""
+    return int(math.floor(view.palm_row())) + 1
+
+
+#: rows above the cut that :func:`measure_height` still labels: its touch test dilates the
+#: gripper by a 5 x 5 square, so gripper pixels up to 2 rows above an object pixel count
+_TOUCH_ROWS = 2
 
 
 @dataclass(frozen=True)
@@ -238,12 +260,13 @@ def measure_height(image: np.ndarray, view: SideView, near: NearProfile | None =
     ``near``: the object's near-side profile from the top image (:func:`near_profile`); None
     measures in the tool point's own vertical plane (module docstring).
     """
-    box, crop = _segment_box(image, view, config)
-    labels = np.zeros(image.shape[:2], np.uint8)
+    # Object pixels lie below the cut (the bright ones above are the arm), and only gripper
+    # pixels within the touch test's reach of them matter: the rows above are never labelled
+    # (the same result as labelling the whole frame, in half the pixels: the arm fills the top).
+    box, crop = _segment_box(image, view, config, first_row=_cut_row(view) - _TOUCH_ROWS)
     if box is None:
-        return SideMeasurement(None, None, 0, labels)
+        return SideMeasurement(None, None, 0, image, view, config)
     x0, y0 = box
-    labels[y0:y0 + crop.shape[0], x0:x0 + crop.shape[1]] = crop
     # components, touch and stats on the bright box: every object and gripper pixel lies in it
     obj = (crop == OBJECT).astype(np.uint8)
     n, lab, stats, _ = cv2.connectedComponentsWithStats(obj, connectivity=8)
@@ -256,7 +279,7 @@ def measure_height(image: np.ndarray, view: SideView, near: NearProfile | None =
     keep = np.flatnonzero(touching & (stats[:, cv2.CC_STAT_AREA] >= 3))
     total = int(stats[keep, cv2.CC_STAT_AREA].sum()) if len(keep) else 0
     if total < config.min_object_px:
-        return SideMeasurement(None, None, total, labels)
+        return SideMeasurement(None, None, total, image, view, config)
     bottoms = stats[keep, cv2.CC_STAT_TOP] + stats[keep, cv2.CC_STAT_HEIGHT] - 1
     row_box = int(bottoms.max())
     cols = np.flatnonzero(np.isin(lab[row_box], keep[bottoms == row_box])) + x0
@@ -270,7 +293,7 @@ def measure_height(image: np.ndarray, view: SideView, near: NearProfile | None =
         lateral = -(col - float(view.camera.project(view.tcp)[0, 0])) * depth / view.camera.focal_px
         depth -= config.depth_fraction * near.at(lateral, config.profile_window)
     point = view.camera.position + depth * view.camera.rays(px)[0]
-    return SideMeasurement(float(point[2]), (col, float(row)), total, labels)
+    return SideMeasurement(float(point[2]), (col, float(row)), total, image, view, config)
 
 
 def optimal_height(tcp_z_close: float, tcp_z_present: float, table_z: float = 0.0) -> float:

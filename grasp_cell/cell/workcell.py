@@ -18,7 +18,6 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-import cv2
 import mujoco
 import numpy as np
 import trimesh
@@ -429,8 +428,9 @@ class Workcell:
         finally:
             light.ambient[:], light.diffuse[:] = saved
 
-    def render(self, camera: str) -> np.ndarray:
-        """RGB uint8 (H, W, 3) image of a named camera at its MJCF resolution (row 0 at the top)."""
+    def render(self, camera: str, grey: bool = False) -> np.ndarray:
+        """RGB uint8 (H, W, 3) image of a named camera at its MJCF resolution (row 0 at the top);
+        ``grey``: its 8-bit grey (H, W) instead (OpenCV's RGB-to-grey of the same bytes)."""
         if camera not in self.names.cameras:
             raise SceneError(f"no camera named {camera!r}; cameras are {', '.join(CAMERAS)}")
         if self._renderer is None:
@@ -440,12 +440,12 @@ class Workcell:
         # kinematics of the current state (cheap), so the image shows exactly qpos.
         mujoco.mj_kinematics(self.model, self.data)
         mujoco.mj_camlight(self.model, self.data)
-        return self._renderer.render(self.data, self.names.cameras[camera], int(width), int(height))
+        return self._renderer.render(self.data, self.names.cameras[camera], int(width), int(height), grey)
 
     def render_top(self) -> np.ndarray:
         """The top camera's 8-bit grey image, (576, 768) uint8: what vision sees (through the
         realism profile's lens and sensor, if any)."""
-        grey = cv2.cvtColor(self.render("top"), cv2.COLOR_RGB2GRAY)
+        grey = self.render("top", grey=True)
         return grey if self._scene_realism is None else self._scene_realism.frame("top", grey)
 
     def render_side(self) -> np.ndarray:

@@ -221,20 +221,23 @@ def make_executor(name: str = "local", *, workers: int = 1, address: str | None 
 #: thread per CPU (EGL/OSMesa here), and BLAS likewise, so N workers would oversubscribe the
 #: cores. Measured on the 2-core machine: --workers 2 took 39.5 s with llvmpipe's default
 #: threads against 31.9 s with one (Experiment 1, one seed; --workers 1: 52 s either way).
+#: llvmpipe gets 0, no rasteriser thread at all (the frame is drawn in the calling thread), as in
+#: every process that imports :mod:`grasp_cell.cell` (:mod:`grasp_cell._gl`).
 WORKER_THREAD_VARS = ("LP_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
                       "MKL_NUM_THREADS")
+_WORKER_THREADS = {"LP_NUM_THREADS": "0"}  # the others: "1"
 
 
 @contextlib.contextmanager
 def single_threaded_workers(workers: int) -> Iterator[None]:
-    """While spawning more than one worker, give them one render/BLAS thread each (a value
-    the user set wins); the environment is restored afterwards."""
+    """While spawning more than one worker, give them one BLAS thread each and no rasteriser
+    thread (a value the user set wins); the environment is restored afterwards."""
     if workers <= 1:
         yield
         return
     saved = {k: os.environ.get(k) for k in WORKER_THREAD_VARS}
     for k in WORKER_THREAD_VARS:
-        os.environ.setdefault(k, "1")
+        os.environ.setdefault(k, _WORKER_THREADS.get(k, "1"))
     try:
         yield
     finally:
