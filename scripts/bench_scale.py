@@ -22,7 +22,7 @@ the other (old, new), so both see the same load; the figures to compare are the 
    an experiment presents them), both at the same time: the rate the default keeps (>= 0.9x).
 
     python scripts/bench_scale.py [--workers 2] [--max-cells 2] [--iterations 2] [--baseline-iterations 1]
-                                  [--seeds 2] [--skip-throughput] [--skip-memory] [--loop]
+                                  [--seeds 2] [--repeats 1] [--skip-throughput] [--skip-memory] [--loop]
                                   [--baseline 2ca7e30 | --baseline-tree DIR] [--memory-rounds 2]
 """
 
@@ -223,6 +223,7 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=2)
     ap.add_argument("--max-cells", type=int, default=2)
     ap.add_argument("--memory-rounds", type=int, default=2)
+    ap.add_argument("--repeats", type=int, default=1, help="throughput runs per configuration (medians reported)")
     ap.add_argument("--skip-throughput", action="store_true")
     ap.add_argument("--skip-memory", action="store_true")
     ap.add_argument("--loop", action="store_true", help="also measure the experiment loop's overhead")
@@ -252,30 +253,44 @@ def main() -> None:
 def _throughput_table(args: argparse.Namespace, trees: dict[str, Path]) -> None:
     w = args.workers
     kw = {"seeds": args.seeds, "iterations": args.iterations, "baseline_iterations": args.baseline_iterations}
-    runs: dict[tuple[str, str], dict] = {}
-    for label, workers, executor, mc in (("local x1", 1, "local", None), (f"local x{w}", w, "local", None),
-                                         (f"ray x{w}", w, "ray", None),
-                                         (f"local x1 max_cells={args.max_cells}", 1, "local", args.max_cells)):
-        for tree in args.throughput_trees.split(","):
-            r = runs[(tree, label)] = _measure(trees[tree], "throughput", workers=workers, executor=executor,
-                                               max_cells=mc, **kw)
-            extra = f" (+{r['connect']:.1f} s Ray start-up, not counted)" if executor == "ray" else ""
-            print(f"{tree} {label:>22}: {r['trials']} trials in {r['wall']:.1f} s = {r['trials'] / r['wall']:.2f} "
-                  f"trials/s{extra} (load {os.getloadavg()[0]:.1f})", flush=True)
-    rate = {k: r["trials"] / r["wall"] for k, r in runs.items()}
+    runs: dict[tuple[str, str], list[dict]] = {}
+    configs = [("local x1", 1, "local", None), (f"local x{w}", w, "local", None), (f"ray x{w}", w, "ray", None),
+               (f"local x1 max_cells={args.max_cells}", 1, "local", args.max_cells)]
+    for rep in range(args.repeats):  # every other repeat in reverse order: the load drifts alike
+        for label, workers, executor, mc in (configs if rep % 2 == 0 else configs[::-1]):
+            for tree in args.throughput_trees.split(","):
+                r = _measure(trees[tree], "throughput", workers=workers, executor=executor, max_cells=mc, **kw)
+                runs.setdefault((tree, label), []).append(r)
+                extra = f" (+{r['connect']:.1f} s Ray start-up, not counted)" if executor == "ray" else ""
+                print(f"{tree} {label:>22}: {r['trials']} trials in {r['wall']:.1f} s = {r['trials'] / r['wall']:.2f} "
+                      f"trials/s{extra} (load {os.getloadavg()[0]:.1f})", flush=True)
+    # ratios within each repeat (its runs are minutes apart, not tens of minutes), then their median
+    reps = {k: [r["trials"] / r["wall"] for r in rs] for k, rs in runs.items()}
     one, pool, ray_ = "local x1", f"local x{w}", f"ray x{w}"
     lru = f"local x1 max_cells={args.max_cells}"
     measured = args.throughput_trees.split(",")
+
+    def ratio(a: tuple[str, str], b: tuple[str, str]) -> float:
+        per = [x / y for x, y in zip(reps[a], reps[b], strict=True)]
+        if len(per) > 1:
+            print(f"  {a[0]} {a[1]} / {b[1]} per repeat: {', '.join(f'{v:.2f}' for v in per)}")
+        return statistics.median(per)
+
+    if args.repeats > 1:
+        print(f"(ratios below: the median over {args.repeats} repeats of the ratio within each repeat)")
     if len(measured) == 2:
-        print(f"\none worker, new / old: {rate[('new', one)] / rate[('old', one)]:.2f}x (target >= 2x)")
+        print(f"\none worker, new / old: {ratio(('new', one), ('old', one)):.2f}x (target >= 2x)")
     for t in measured:
-        print(f"{t}: {pool} {rate[(t, pool)] / rate[(t, one)]:.2f}x of 1 worker; Ray {rate[(t, ray_)] / rate[(t, one)]:.2f}x "
-              f"of 1 worker (target >= 1.8x), overhead against the pool {100 * (rate[(t, pool)] / rate[(t, ray_)] - 1):+.1f}% "
-              f"(target <= 5%); max_cells={args.max_cells}: {rate[(t, lru)] / rate[(t, one)]:.2f}x of every cell kept")
-    csvs = {k: r["csv"] for k, r in runs.items()}
-    rows = {k: r["rows"] for k, r in runs.items()}
-    print(f"trials.csv: every run's rows (sorted) equal: {len(set(rows.values())) == 1}; Ray's bytes equal 1 "
-          f"worker's: {all(csvs[(t, ray_)] == csvs[(t, one)] for t in measured)}"
+        sp_pool, sp_ray = ratio((t, pool), (t, one)), ratio((t, ray_), (t, one))
+        over, kept = ratio((t, pool), (t, ray_)), ratio((t, lru), (t, one))
+        print(f"{t}: {pool} {sp_pool:.2f}x of 1 worker; Ray {sp_ray:.2f}x "
+              f"of 1 worker (target >= 1.8x), overhead against the pool {100 * (over - 1):+.1f}% "
+              f"(target <= 5%); max_cells={args.max_cells}: {kept:.2f}x of every cell kept")
+    csvs = {k: rs[0]["csv"] for k, rs in runs.items()}
+    rows = {r["rows"] for rs in runs.values() for r in rs}
+    same_bytes = all(r["csv"] == csvs[(t, one)] for t in measured for r in runs[(t, ray_)] + runs[(t, one)])
+    print(f"trials.csv: every run's rows (sorted) equal: {len(rows) == 1}; Ray's bytes equal 1 "
+          f"worker's: {same_bytes}"
           + (f"; new bytes equal old: {csvs[('new', one)] == csvs[('old', one)]}" if len(measured) == 2 else ""))
 
 
