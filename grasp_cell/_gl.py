@@ -11,8 +11,8 @@ Mesa's CPU rasteriser (llvmpipe, behind both EGL and OSMesa without a GPU) start
 core and hands every frame to them: for the cell's small frames the hand-over costs more than it
 saves, and the waiting threads take the core from MuJoCo's physics and from the other workers.
 ``LP_NUM_THREADS=0`` (rasterise in the calling thread) is therefore the default too, unless set:
-a trial ran 1.25x faster on the 2-core machine of the README with one process, and the same
-pinned to one core (``scripts/bench_trial.py``). A GPU driver ignores it.
+on the README's 2-core AMD VM, one process running 30-trial loops took 0.098-0.100 s per trial
+with llvmpipe's threads and 0.072-0.083 s without (runs alternated). A GPU driver ignores it.
 """
 
 from __future__ import annotations

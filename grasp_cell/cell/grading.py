@@ -207,9 +207,10 @@ def _cut_row(view: SideView) -> int:
     return int(math.floor(view.palm_row())) + 1
 
 
-#: rows above the cut that :func:`measure_height` still labels: its touch test dilates the
-#: gripper by a 5 x 5 square, so gripper pixels up to 2 rows above an object pixel count
-_TOUCH_ROWS = 2
+#: :func:`measure_height`'s touch test dilates the gripper by this square [px]; so it still
+#: labels half of it (2 rows) above the cut: gripper pixels that far above an object pixel count
+_TOUCH_KERNEL_PX = 5
+_TOUCH_ROWS = _TOUCH_KERNEL_PX // 2
 
 
 @dataclass(frozen=True)
@@ -272,7 +273,7 @@ def measure_height(image: np.ndarray, view: SideView, near: NearProfile | None =
     n, lab, stats, _ = cv2.connectedComponentsWithStats(obj, connectivity=8)
     # Only parts touching the gripper are held (a fallen object lies apart, on the table);
     # specks where a dark face grazes the threshold are not the object either.
-    touch = cv2.dilate((crop == GRIPPER).astype(np.uint8), np.ones((5, 5), np.uint8))
+    touch = cv2.dilate((crop == GRIPPER).astype(np.uint8), np.ones((_TOUCH_KERNEL_PX,) * 2, np.uint8))
     touching = np.zeros(n, bool)
     touching[np.unique(lab[(touch > 0) & (obj > 0)])] = True
     touching[0] = False

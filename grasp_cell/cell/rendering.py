@@ -6,7 +6,7 @@ an experiment on 15 objects held 1.1 GB in one worker. Here a thread's cells sha
 (:func:`shared_context`, sized once, freed at exit) and, where they can, one MuJoCo render
 context too: cells compiled from the same scene differ only in the object's meshes, so a thread
 keeps one render context per scene (the off-screen buffer, fonts, builtin shapes, materials) and
-uploads a cell's meshes into it (``mjr_uploadMesh``, ~0.1 ms) when that cell renders after
+uploads a cell's meshes into it (``mjr_uploadMesh``, 0.1-1.3 ms) when that cell renders after
 another. Making a render context costs ~5 ms, and an experiment presents its objects in turn,
 so a context per cell had to be made again at nearly every trial once the cells outnumbered
 those kept. A cell whose model has what a render context holds per model (textures, height
@@ -80,12 +80,17 @@ def shared_context(width: int, height: int) -> Any:
     return ctx
 
 
+def _casts_shadow(model: mujoco.MjModel) -> bool:
+    """Whether a light of ``model`` casts a shadow now (a realism profile turns them on per trial)."""
+    return bool(model.nlight and np.any(model.light_castshadow))
+
+
 def _make_context(ctx: Any, model: mujoco.MjModel) -> mujoco.MjrContext:
     """A MuJoCo render context of ``model`` in GL context ``ctx`` (no shadow map where no light
     casts a shadow), reading RGBA."""
     ctx.make_current()
     shadowsize = int(model.vis.quality.shadowsize)
-    if model.nlight == 0 or not np.any(model.light_castshadow):
+    if not _casts_shadow(model):
         # no light casts a shadow: the shadow map (1024^2 depth, ~4 MB) would never be drawn
         model.vis.quality.shadowsize = 0
     try:
@@ -100,7 +105,7 @@ def _make_context(ctx: Any, model: mujoco.MjModel) -> mujoco.MjrContext:
 
 
 def _free_context(ctx: Any, con: mujoco.MjrContext | None) -> None:
-    """Free ``con``'s GL objects (in their GL context ``ctx``); returns None, the freed value."""
+    """Free ``con``'s GL objects (in their GL context ``ctx``), if there is one."""
     if con is not None:
         ctx.make_current()
         con.free()
@@ -144,8 +149,8 @@ class _SceneContext:
         return self.con
 
     def free(self) -> None:
-        self.con = _free_context(self.ctx, self.con)
-        self.capacity, self.owner = 0, None
+        _free_context(self.ctx, self.con)
+        self.con, self.capacity, self.owner = None, 0, None
 
 
 class CellRenderer:
@@ -178,7 +183,7 @@ class CellRenderer:
         """The render context to draw with: the thread's one for this scene, holding this model's
         meshes, where it can be shared; else one of its own, made (again) if it was never made or
         was evicted."""
-        if self._key is not None and not (self.model.nlight and np.any(self.model.light_castshadow)):
+        if self._key is not None and not _casts_shadow(self.model):
             if self._con is not None:  # shadows were on before: the context of its own goes
                 self._free()
             scenes = _scene_contexts()
@@ -197,7 +202,8 @@ class CellRenderer:
         return self._con
 
     def _free(self) -> None:
-        self._con = _free_context(self._ctx, self._con)
+        _free_context(self._ctx, self._con)
+        self._con = None
         self._live.pop(id(self), None)
 
     def render(self, data: mujoco.MjData, camera: int, width: int, height: int, grey: bool = False) -> np.ndarray:

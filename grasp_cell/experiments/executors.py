@@ -25,6 +25,7 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, as_complete
 from dataclasses import dataclass
 from typing import Any, Protocol
 
+from grasp_cell._gl import DEFAULT_LP_THREADS
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments import EXECUTORS
 from grasp_cell.experiments.units import UnitJob, WorldFactory, close_world, process_world, run_unit
@@ -225,7 +226,7 @@ def make_executor(name: str = "local", *, workers: int = 1, address: str | None 
 #: every process that imports :mod:`grasp_cell.cell` (:mod:`grasp_cell._gl`).
 WORKER_THREAD_VARS = ("LP_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
                       "MKL_NUM_THREADS")
-_WORKER_THREADS = {"LP_NUM_THREADS": "0"}  # the others: "1"
+_WORKER_THREADS = {"LP_NUM_THREADS": DEFAULT_LP_THREADS}  # the others: "1"
 
 
 @contextlib.contextmanager
