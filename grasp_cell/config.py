@@ -25,6 +25,9 @@ import math
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
+from grasp_cell.errors import ConfigError
+from grasp_cell.registry import Registry
+
 #: Repository root when run from a checkout, else the installed package's parent.
 PACKAGE_DIR = Path(__file__).resolve().parent
 ROOT_DIR = PACKAGE_DIR.parent
@@ -69,9 +72,47 @@ class PhysicsProfile:
 #: The named profiles (grasp_cell.cell.profiles applies them). No faster setting met the bar for a
 #: named profile (>= 99 % outcome agreement, p95 grade difference <= 2): README's accuracy/speed
 #: table (scripts/bench_physics.py).
-PHYSICS_PROFILES: dict[str, PhysicsProfile] = {
+PHYSICS_PROFILES: Registry[PhysicsProfile] = Registry("physics profile", {
     "default": PhysicsProfile("default"),
-}
+}, hint=" or give a PhysicsProfile")
+
+
+# ---- section: the warp engine ----------------------------------------------------------------------
+
+#: the physics engines ``--engine`` accepts
+ENGINES: Registry[str] = Registry("--engine", {
+    "mujoco": "MuJoCo's C library, one world per call",
+    "warp": "MuJoCo Warp, --worlds units in lock-step per call (pip install -e \".[warp]\")",
+})
+#: where a batch world's images come from
+RENDERERS: Registry[str] = Registry("renderer", {
+    "warp": "Warp's batch ray tracer",
+    "mujoco": "MuJoCo's OpenGL renderer",
+})
+
+
+@dataclass(frozen=True)
+class BatchConfig:
+    """The warp engine: how many worlds per call, on which Warp device, with which renderer."""
+
+    worlds: int = 8  #: worlds per call (a batch of fewer trials leaves the rest idle)
+    device: str = "cpu"  #: Warp device: "cpu" (single-threaded, development) or "cuda[:i]"
+    renderer: str = "warp"  #: RENDERERS: Warp's batch ray tracer, or MuJoCo's OpenGL renderer
+    #: contacts per world to allocate (MuJoCo Warp's arrays are fixed size); the cell makes
+    #: ~10-40 (pads on the object's hull pieces, object on the table)
+    nconmax: int = 96
+    njmax: int = 400  #: constraint rows per world (contacts x cone dimensions, limits, equality)
+    #: the solver's tolerance; None: MuJoCo Warp's, the model's 1e-8 raised to 1e-6 for float32
+    #: (``put_model``): a lower one only makes the float32 Newton solver run more iterations
+    solver_tolerance: float | None = None
+
+    def check(self) -> None:
+        """Raise ConfigError on a bad field."""
+        if self.worlds < 1:
+            raise ConfigError(f"--worlds {self.worlds}: must be >= 1")
+        RENDERERS[self.renderer]  # an unknown one lists the valid ones
+        if not (self.device == "cpu" or self.device.startswith("cuda")):
+            raise ConfigError(f"--device {self.device!r}: choose cpu or cuda")
 
 
 @dataclass(frozen=True)

@@ -22,8 +22,8 @@ import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from pathlib import Path
-from collections.abc import Callable
-from typing import TYPE_CHECKING, Any, ClassVar, Protocol, TypedDict
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Any, ClassVar, Protocol, TypedDict, runtime_checkable
 
 import numpy as np
 
@@ -34,7 +34,7 @@ from grasp_cell.grasping.kit import GraspKit, Quality
 if TYPE_CHECKING:
     from grasp_cell.vision import Silhouette
 
-__all__ = ["REPLAYS", "REPLAY_OBSERVATIONS", "REPLAY_OUTCOMES", "GraspKit", "GraspPolicy", "GraspProposal",
+__all__ = ["REPLAYS", "REPLAY_OBSERVATIONS", "REPLAY_OUTCOMES", "BatchWorld", "FrozenPolicy", "GraspKit", "GraspPolicy", "GraspProposal",
            "Learned", "Observation", "TrialRecord", "TrialResult", "World", "ask_policy", "check_policy", "complete_trial",
            "outcome_values", "run_trial"]
 
@@ -153,11 +153,26 @@ class TrialRecord:
 
 
 class World(Protocol):
-    """Where grasps are tried: observe a placed object, then act on one proposal."""
+    """Where grasps are tried: observe a placed object, then act on one proposal; ``close``
+    frees what the world holds (the cell's renderers), once it is no longer needed."""
 
     def observe(self, object_name: str, rng: np.random.Generator) -> Observation: ...
 
     def act(self, obs: Observation, proposal: GraspProposal) -> TrialRecord: ...
+
+    def close(self) -> None: ...
+
+
+@runtime_checkable
+class BatchWorld(Protocol):
+    """A world that serves many trials per call (the warp engine): every pending observation in
+    one call, every pending act in one call, results in the order asked."""
+
+    def close(self) -> None: ...
+
+    def observe_many(self, requests: Sequence[tuple[str, np.random.Generator]]) -> list[Observation]: ...
+
+    def act_many(self, pairs: Sequence[tuple[Observation, GraspProposal]]) -> list[TrialRecord]: ...
 
 
 def outcome_values(proposal: GraspProposal, record: TrialRecord
@@ -236,6 +251,14 @@ class GraspPolicy(ABC):
         this policy, if it keeps one; else None."""
         return None
 
+    def n_examples(self) -> int:
+        """Stored examples the policy holds now (the trial log's ``n_examples``; 0: it keeps none)."""
+        return 0
+
+    def frozen(self) -> GraspPolicy:
+        """This policy with its memory frozen: it proposes as it does now and learns nothing."""
+        return FrozenPolicy(self)
+
     def save(self, path: str | Path) -> None:
         """Write :meth:`state` as JSON atomically."""
         state = self.state()
@@ -252,6 +275,28 @@ class GraspPolicy(ABC):
         if not isinstance(data, dict):
             raise MemoryFileError(f"{path}: not a policy state file (expected a JSON object)")
         self.set_state(data, str(path))
+
+
+class FrozenPolicy(GraspPolicy):
+    """A policy whose memory does not change (:meth:`GraspPolicy.frozen`): it proposes as
+    ``inner`` does and learns nothing; ``n_examples`` (what it started with) goes to the trial log."""
+
+    def __init__(self, inner: GraspPolicy) -> None:
+        self.inner, self._n = inner, int(inner.n_examples())
+        self.name = f"{inner.name} (frozen)"
+        self.replay = inner.replay  # type: ignore[misc]
+
+    def propose(self, obs: Observation, rng: np.random.Generator) -> GraspProposal:
+        return self.inner.propose(obs, rng)
+
+    def update(self, obs: Observation | None, proposal: GraspProposal, record: TrialRecord) -> Learned:
+        return {"n_examples": self._n}
+
+    def n_examples(self) -> int:
+        return self._n
+
+    def state(self) -> dict[str, Any] | None:
+        return self.inner.state()
 
 
 def check_policy(policy: Any, name: str) -> GraspPolicy:

@@ -120,6 +120,19 @@ def object_refs(n: int) -> tuple[ObjectRef, ...]:
     return tuple(refs)
 
 
+def _run(exp, out: Path, *, seeds: int = 1, workers: int = 1, executor=None, max_cells: int | None = None,
+         factory=None):
+    """``run_experiment`` on the cell, without figures or progress, through the API of the tree
+    this process runs (a run description, or the keywords of trees before it)."""
+    try:
+        from grasp_cell.experiments.spec import Execution, RunSpec  # noqa: PLC0415
+    except ImportError:  # an older tree: the run's options as keywords
+        return run_experiment(exp, factory or world_factory("cell", max_cells=max_cells), out, seeds=seeds,
+                              workers=workers, executor=executor, progress=False, figures=False)
+    execution = Execution(workers=workers, max_cells=max_cells, progress=False)
+    return run_experiment(RunSpec(exp, seeds=seeds), out, execution=execution, executor=executor, factory=factory, figures=False)
+
+
 def throughput(workers: int, executor: str, seeds: int, iterations: int, baseline_iterations: int,
                max_cells: int | None = None) -> dict:
     """One run of Experiment 2 in a temporary folder: wall seconds, trials, Ray's connect seconds,
@@ -131,8 +144,8 @@ def throughput(workers: int, executor: str, seeds: int, iterations: int, baselin
         with ex:
             connect = time.perf_counter() - t
             t = time.perf_counter()
-            res = run_experiment(exp, world_factory("cell", max_cells=max_cells), Path(tmp), seeds=seeds,
-                                 workers=workers, executor=ex, progress=False, figures=False)
+            res = _run(exp, Path(tmp), workers=workers, executor=ex,
+                       max_cells=max_cells, seeds=seeds)
             wall = time.perf_counter() - t
         data = (Path(tmp) / "trials.csv").read_bytes()
     return {"wall": wall, "trials": res.trials, "connect": connect,
@@ -204,8 +217,7 @@ def loop_overhead(out: Path) -> None:
         bare = statistics.median(min(trial.run(s).wall_s for _ in range(2)) for s in range(20))
     spent = [0.0]
     t = time.perf_counter()
-    res = run_experiment(experiment_config("1"), lambda: _TimedWorld(world_factory("cell")(), spent), out,
-                         progress=False, figures=False)
+    res = _run(experiment_config("1"), out, factory=lambda: _TimedWorld(world_factory("cell")(), spent))
     wall = time.perf_counter() - t
     per = wall / res.trials
     print(f"loop: Experiment 1, {res.trials} trials in {wall:.1f} s = {per:.4f} s per trial; inside the "

@@ -8,7 +8,7 @@ success_examples.png) and resume rule (rerun with the same --out)::
     python scripts/experiment1.py --seeds 5 --workers 2 --out out/experiment1
     python scripts/experiment1.py --backend mechanical --iterations 3   # no MuJoCo, seconds
 
-From Python: ``grasp_cell.cli.experiment.run_experiment_command("1", seeds=5, workers=2)``.
+From Python: ``run_experiment_command("1", RunSpec(experiment_config("1"), seeds=5), Execution(workers=2))`` (grasp_cell.cli.experiment, grasp_cell.experiments.spec).
 """
 
 from __future__ import annotations

@@ -168,3 +168,45 @@ def test_lazy_and_relative_imports_count(tmp_path: Path) -> None:
     assert g["grasp_cell.sub.a"] == {"grasp_cell.sub.b", "grasp_cell.top"}
     assert g["grasp_cell.top"] == {"grasp_cell.sub.a"}
     assert cycles(g) == [["grasp_cell.sub.a", "grasp_cell.top"]]
+
+
+def _layout_modules(text: str) -> set[str]:
+    """The modules docs/architecture.md's layout block names, as paths under grasp_cell/: a
+    line's names (before the two spaces that start its description), in the folder its indent
+    puts it in."""
+    block = text.split("## Layout", 1)[1].split("```", 2)[1]
+    named: set[str] = set()
+    folders: list[tuple[int, str]] = []
+    for line in block.splitlines():
+        if not line.strip():
+            continue
+        indent = len(line) - len(line.lstrip())
+        names = re.split(r"\s{2,}", line.strip(), maxsplit=1)[0]
+        folders = [(i, f) for i, f in folders if i < indent]
+        if names.endswith("/"):
+            folders.append((indent, names))
+            continue
+        where = "".join(f for _, f in folders)
+        for name in re.split(r",\s*", names):
+            if name.endswith(".py"):
+                named.add(where + name)
+    return named
+
+
+def test_the_layout_lists_every_module() -> None:
+    doc = (ROOT / "docs" / "architecture.md").read_text(encoding="utf-8")
+    named = _layout_modules(doc)
+    modules = {str(p.relative_to(ROOT)) for p in (ROOT / "grasp_cell").rglob("*.py")
+               if p.name != "__init__.py" or p.parent.name == "cli"}
+    assert not sorted(modules - named), "modules missing from docs/architecture.md's layout"
+    assert not sorted(named - modules), "the layout names modules that do not exist"
+
+
+def test_the_architecture_pages_code_runs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every python block of docs/architecture.md runs as written (in a temporary folder)."""
+    doc = (ROOT / "docs" / "architecture.md").read_text(encoding="utf-8")
+    blocks = re.findall(r"```python\n(.*?)```", doc, flags=re.S)
+    assert blocks
+    monkeypatch.chdir(tmp_path)
+    for code in blocks:
+        exec(compile(code, "docs/architecture.md", "exec"), {"__name__": "__docs__"})  # noqa: S102

@@ -12,6 +12,9 @@ import pytest
 
 from grasp_cell.cell.batch import WARP_MISSING, BatchConfig, import_warp
 from grasp_cell.errors import ConfigError
+from grasp_cell.experiments.registry import experiment_config
+from grasp_cell.experiments.spec import Execution, RunSpec
+from _runs import PoolBatchWorld
 
 try:
     import mujoco_warp  # noqa: F401
@@ -41,14 +44,17 @@ def test_missing_warp_is_one_line(monkeypatch):
 
 
 def test_engine_warp_refuses_workers_and_mechanical(tmp_path):
-    from grasp_cell.cli.experiment import run_experiment_command
+    from grasp_cell.cli import main
 
-    with pytest.raises(ConfigError, match="--worlds, not --workers"):
-        run_experiment_command("1", engine="warp", workers=2, out=tmp_path / "a", echo=lambda s: None)
+    base = ["experiment", "1", "--engine", "warp", "--no-progress"]
+    with pytest.raises(ConfigError, match="--engine warp with --workers / --executor ray: .* use --worlds"):
+        RunSpec(experiment_config("1"), engine="warp").check(Execution(workers=2))
     with pytest.raises(ConfigError, match="--backend cell"):
-        run_experiment_command("1", engine="warp", backend="mechanical", out=tmp_path / "b", echo=lambda s: None)
+        RunSpec(experiment_config("1", "mechanical"), world="mechanical", engine="warp").check()
     with pytest.raises(ConfigError, match="--engine 'jax'"):
-        run_experiment_command("1", engine="jax", out=tmp_path / "c", echo=lambda s: None)
+        RunSpec(experiment_config("1"), engine="jax").check()
+    assert main([*base, "--workers", "2", "--out", str(tmp_path / "a")]) == 2
+    assert not (tmp_path / "a").exists()
 
 
 def _batch_records(obj: str, seeds: list[int], renderer: str = "warp"):
@@ -91,3 +97,31 @@ def test_batch_is_deterministic_and_agrees_with_the_c_path():
         assert abs(w.a1 - c.a1) <= one_px and abs(w.a2 - c.a2) <= one_px
         assert abs(w.d9 - c.d9) <= 1.0 / math.dist(c.p1_px, c.p2_px)
         assert w.put_back is None and w.sim_s > 2.0 and w.renders == 1 + t.config.side_frames
+
+
+class CellsInTurn(PoolBatchWorld):
+    """The test suite's stand-in batch world on the MuJoCo C cell: one
+    :class:`~grasp_cell.cell.control.CellWorld` per pending trial, served in turn (what
+    :class:`~grasp_cell.cell.batch.BatchWorld` does on Warp, without Warp)."""
+
+    def __init__(self, objects=(), batch=None, cell_config=None):
+        from grasp_cell.cell.control import CellWorld
+
+        super().__init__(lambda: CellWorld(objects=objects))
+
+
+def test_experiment_command_on_the_warp_engine_runs_to_the_end(tmp_path, monkeypatch, capsys):
+    """``experiment 1 --engine warp`` through the lock-step executor to its summary line, on the
+    stand-in batch world; trials.csv has the bytes of the C engine's run of the same cells."""
+    from grasp_cell.cell import batch
+    from grasp_cell.cli import main
+
+    monkeypatch.setattr(batch, "BatchWorld", CellsInTurn)
+    args = ["experiment", "1", "--sessions", "1", "--iterations", "1", "--baseline-iterations", "1",
+            "--no-progress"]
+    assert main([*args, "--engine", "warp", "--worlds", "2", "--out", str(tmp_path / "warp")]) == 0
+    out = capsys.readouterr().out
+    assert "2 world(s) in lock-step" in out and "wrote" in out
+    assert main([*args, "--workers", "1", "--out", str(tmp_path / "c")]) == 0
+    assert (tmp_path / "warp" / "trials.csv").read_bytes() == (tmp_path / "c" / "trials.csv").read_bytes()
+    assert '"backend": "cell+warp"' in (tmp_path / "warp" / "run.json").read_text()

@@ -11,7 +11,9 @@ import pytest
 from grasp_cell.cli import main
 from grasp_cell.config import ExperimentSizes, ReproduceConfig, StudyConfig
 from grasp_cell.report import claims as K
+from grasp_cell.experiments.spec import Execution, RunSpec
 from grasp_cell.report import reproduce as R
+from _runs import run as run_kw
 
 
 def test_differs_uses_the_ci_or_the_target():
@@ -77,7 +79,8 @@ TINY10 = ReproduceConfig(
 
 
 def test_reproduce_ten_seeds_writes_comparison_ablation_and_claims(tmp_path):
-    res = R.reproduce(tmp_path, seeds=10, backend="mechanical", progress=False, sizes=TINY10)
+    res = R.reproduce(tmp_path, spec=RunSpec(world="mechanical", seeds=10), execution=Execution(progress=False),
+                      sizes=TINY10)
     report = res.report.read_text()
     for title in (
         "Comparison, Experiment 1",
@@ -108,7 +111,7 @@ def test_experiment_gain_is_one_definition_in_summary_report_and_claims(tmp_path
     from grasp_cell.study.world import MechanicalWorld
 
     exp = replace(experiment_config("1", "mechanical"), iterations=(6, 6), baseline_iterations=2)
-    res = run_experiment(exp, MechanicalWorld, tmp_path / "experiment1", seeds=2, progress=False, figures=False)
+    res = run_kw(exp, MechanicalWorld, tmp_path / "experiment1", seeds=2, progress=False, figures=False)
     grade, success = K.experiment_claims(tmp_path / "experiment1", "1")
     g = res.summary["gain_last5"]
     assert grade.n == success.n == 2 * 2  # seeds x sessions

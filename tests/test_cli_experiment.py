@@ -37,7 +37,7 @@ def rows(path: Path) -> list[dict[str, str]]:
 def test_parser_defaults_are_the_papers():
     args = build_parser().parse_args(["experiment", "1"])
     got = (args.number, args.backend, args.seeds, args.seed, args.workers)
-    assert got == ("1", "cell", 1, 0, 1)
+    assert got == ("1", "cell", 1, 0, None)  # --workers: every core, resolved when the command runs
     assert args.sessions is None and args.iterations is None and args.out is None
     cfg = registry.experiment_config("1", "cell")
     assert cfg == EXPERIMENT1

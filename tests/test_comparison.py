@@ -14,6 +14,7 @@ from grasp_cell.experiments.registry import experiment_config
 from grasp_cell.experiments.results import read_trials
 from grasp_cell.experiments.worlds import world_factory
 from grasp_cell.report import comparison as C
+from grasp_cell.experiments.spec import Execution, RunSpec
 
 EXP = ExperimentConfig(
     name="fixture", objects=("a", "b", "c"), iterations=(6,), baseline_iterations=0, random_order=False
@@ -70,15 +71,8 @@ def test_tests_against():
 
 def test_compare_policies_at_ten_seeds_tiny(tmp_path):
     cfg = experiment_config("2", "mechanical", iterations=[2], object_indices=[0, 5])
-    res = C.compare_policies(
-        cfg,
-        world_factory("mechanical"),
-        tmp_path,
-        C.COMPARED,
-        seeds=10,
-        backend_name="mechanical",
-        progress=False,
-    )
+    res = C.compare_policies(RunSpec(cfg, world="mechanical", seeds=10), tmp_path, C.COMPARED,
+                             execution=Execution(progress=False))
     assert set(res["policies"]) == set(C.COMPARED) and res["seeds"] == 10
     assert all(len(res["per_seed"][p]["last5_grade"]) == 10 for p in C.COMPARED)
     assert set(res["tests"]) == {"designed vs learner", "designed vs heuristic"}

@@ -19,6 +19,7 @@ from grasp_cell.errors import ConfigError
 from grasp_cell.grasping.policies import ExplicitParams, ExplicitPoints, GraspPolicy, make_policy
 from grasp_cell.grasping.strategies import CellS5, get_strategy
 from grasp_cell.trial import GraspProposal, run_trial
+from _runs import run as run_kw
 
 ISSUE_KEYS = {"object", "seed", "p1_px", "p2_px", "f1_mm", "f2_deg", "a1_deg", "a2_deg", "d9", "safe",
               "grade", "min_height_mm", "optimal_height_mm", "sag_true_mm", "reason", "wall_s"}
@@ -375,7 +376,7 @@ def test_put_back_changes_no_result(tmp_path: Path) -> None:
     csv = {}
     for put_back in (True, False):
         factory = functools.partial(control.CellWorld, put_back=put_back)
-        run_experiment(exp, factory, tmp_path / str(put_back), run_seed=3, progress=False, figures=False)
+        run_kw(exp, factory, tmp_path / str(put_back), run_seed=3, progress=False, figures=False)
         csv[put_back] = (tmp_path / str(put_back) / "trials.csv").read_bytes()
     assert csv[True] == csv[False] and csv[True].count(b"\n") == 7
 

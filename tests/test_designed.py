@@ -20,6 +20,7 @@ from grasp_cell.grasping.policies import designed_policy, make_policy
 from grasp_cell.study import knowledge as K
 from grasp_cell.study.world import MechanicalWorld
 from grasp_cell.trial import GraspKit, Observation, TrialRecord
+from _runs import run as run_kw
 
 KIT = GraspKit(m_per_px=StudyConfig().cones.m_per_px, safety=SafetyConfig())
 
@@ -200,11 +201,11 @@ def test_interrupted_designed_run_resumes_exactly(tmp_path):
     cfg = experiment_config(
         "2", "mechanical", iterations=[3], baseline_iterations=0, object_indices=[0, 5, 9], policy="designed"
     )
-    run_experiment(cfg, world_factory("mechanical"), tmp_path / "a", progress=False, figures=False)
+    run_kw(cfg, world_factory("mechanical"), tmp_path / "a", progress=False, figures=False)
     lines = (tmp_path / "a" / "trials.csv").read_text().splitlines(keepends=True)
     (tmp_path / "b").mkdir()
     (tmp_path / "b" / "trials.csv").write_text("".join(lines[:6]))  # header + 5 trials
-    res = run_experiment(cfg, world_factory("mechanical"), tmp_path / "b", progress=False, figures=False)
+    res = run_kw(cfg, world_factory("mechanical"), tmp_path / "b", progress=False, figures=False)
     assert res.trials == len(lines) - 6
     assert (tmp_path / "b" / "trials.csv").read_text() == "".join(lines)
     assert res.summary["paths"] and all(not p.startswith("heuristic") for p in res.summary["paths"])

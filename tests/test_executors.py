@@ -18,6 +18,7 @@ from grasp_cell.experiments import runner as E
 from grasp_cell.experiments.executors import RAY_MISSING, LocalExecutor, make_executor
 from grasp_cell.experiments.registry import experiment_config
 from grasp_cell.study.world import MechanicalWorld
+from _runs import run as run_kw
 
 from _ray_helpers import foreign_ray_cluster
 
@@ -34,7 +35,7 @@ OUTPUTS = ("trials.csv", "summary.json", "memory.json", "table2.csv")
 
 
 def run(exp: ExperimentConfig, out, executor=None, world=MechanicalWorld, seeds=2):
-    return E.run_experiment(exp, world, out, seeds=seeds, progress=False, figures=False,
+    return run_kw(exp, world, out, seeds=seeds, progress=False, figures=False,
                             executor=executor)
 
 
@@ -115,6 +116,9 @@ class DyingWorld:
     def observe(self, object_name, rng):
         return self.world.observe(object_name, rng)
 
+    def close(self):
+        self.world.close()
+
     def act(self, obs, proposal):
         record = self.world.act(obs, proposal)
         self.trials += 1
@@ -187,12 +191,14 @@ def test_ray_cell_run_equals_local(tmp_path, ray_instance):
 
 @needs_ray
 def test_ray_sweep_equals_local(tmp_path, ray_instance):
+    from grasp_cell.experiments.spec import Execution, RunSpec
     from grasp_cell.experiments.sweep import run_sweep
 
     sets = [("learning.store_grade", (90.0, 95.0)), ("learning.portion_trials", (5.0, 10.0))]
     exp = replace(TINY, iterations=(3,), baseline_iterations=1)
-    run_sweep(exp, sets, tmp_path / "local", seeds=2, backend="mechanical", progress=False)
-    run_sweep(exp, sets, tmp_path / "ray", seeds=2, backend="mechanical", progress=False,
+    spec = RunSpec(exp, world="mechanical", seeds=2)
+    run_sweep(spec, sets, tmp_path / "local", execution=Execution(progress=False))
+    run_sweep(spec, sets, tmp_path / "ray", execution=Execution(progress=False),
               executor=make_executor("ray", workers=2))
     same_bytes(tmp_path / "local", tmp_path / "ray", ("sweep.csv", "sweep.md"))
     for p in range(4):

@@ -22,6 +22,7 @@ from grasp_cell.trial import run_trial
 EXPERIMENT2 = EXPERIMENTS["2"].config
 from grasp_cell.errors import ConfigError
 from grasp_cell.grasping.learner.memory import Memory
+from _runs import run as run_kw
 
 SMALL = ExperimentConfig(name="small", objects=("cone04", "cone02", "cone03", "cone00"),
                          iterations=(6, 4), baseline_iterations=3, random_order=True)
@@ -30,7 +31,7 @@ SMALL = ExperimentConfig(name="small", objects=("cone04", "cone02", "cone03", "c
 def run(out, **kw):
     kw.setdefault("progress", False)
     kw.setdefault("figures", False)
-    return E.run_experiment(SMALL, MechanicalWorld, out, **kw)
+    return run_kw(SMALL, MechanicalWorld, out, **kw)
 
 
 def sorted_rows(path):
@@ -95,7 +96,7 @@ class _Interrupting:
 def test_resume_equals_uninterrupted(tmp_path):
     full = run(tmp_path / "full")
     with pytest.raises(KeyboardInterrupt):
-        E.run_experiment(SMALL, _Interrupting(17), tmp_path / "cut", progress=False,
+        run_kw(SMALL, _Interrupting(17), tmp_path / "cut", progress=False,
                          figures=False)
     # A torn last line, as a kill during a write would leave.
     with open(tmp_path / "cut" / "trials.csv", "a") as f:
@@ -130,7 +131,7 @@ def test_workers_do_not_change_results(tmp_path):
 
 def test_learning_beats_the_heuristic_and_writes_outputs(tmp_path):
     exp = replace(experiment_config("1", "mechanical"), iterations=(12,), baseline_iterations=4)
-    r = E.run_experiment(exp, MechanicalWorld, tmp_path, progress=False, seeds=2)
+    r = run_kw(exp, MechanicalWorld, tmp_path, progress=False, seeds=2)
     s = r.summary
     assert s["gain_last5"]["average"]["mean"] >= 10
     assert s["gain_last5"]["success"]["mean"] >= 20

@@ -10,15 +10,16 @@ import pytest
 
 from grasp_cell.cli import main
 from grasp_cell.errors import ConfigError
-from grasp_cell.report.generalize import held_out_seed, resolve_set, run_generalize
+from grasp_cell.experiments.spec import Execution, RunSpec
+from grasp_cell.report.generalize import GeneralizeProtocol, held_out_seed, resolve_set, run_generalize
 from grasp_cell.experiments.results import read_trials
 from grasp_cell.report.claims import generalize_claims
 
 
-def tiny(out, **kw):
-    kw = {"train_iterations": 2, "test_iterations": 2, "policies": ("learner", "designed"), "seeds": 2,
-          "backend": "mechanical", "progress": False, **kw}
-    return run_generalize("cone00,cone01,cone02", "cone15,cone16", out, **kw)
+def tiny(out, *, seeds=2, **kw):
+    kw = {"train_iterations": 2, "test_iterations": 2, "policies": ("learner", "designed"), **kw}
+    return run_generalize(GeneralizeProtocol("cone00,cone01,cone02", "cone15,cone16", **kw), out,
+                          RunSpec(world="mechanical", seeds=seeds), execution=Execution(progress=False))
 
 
 def test_tiny_generalize_on_the_mechanical_model(tmp_path):
@@ -63,7 +64,8 @@ def test_tiny_generalize_on_the_mechanical_model(tmp_path):
 
 def test_generalize_refuses_shared_objects_and_changed_parameters(tmp_path):
     with pytest.raises(ConfigError, match="share object"):
-        run_generalize("cone00,cone01", "cone01", tmp_path / "a", backend="mechanical", progress=False)
+        run_generalize(GeneralizeProtocol("cone00,cone01", "cone01"), tmp_path / "a", RunSpec(world="mechanical"),
+                       execution=Execution(progress=False))
     tiny(tmp_path / "b", seeds=1, policies=("s5",))
     with pytest.raises(ConfigError, match="test_iterations"):
         tiny(tmp_path / "b", seeds=1, policies=("s5",), test_iterations=3)

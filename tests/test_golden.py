@@ -43,6 +43,7 @@ from grasp_cell.cli import main
 from grasp_cell.experiments.registry import experiment_config
 from grasp_cell.experiments.runner import run_experiment
 from grasp_cell.experiments.worlds import world_factory
+from _runs import run as run_kw
 
 ROOT = Path(__file__).resolve().parents[1]
 GOLDEN = ROOT / "tests" / "fixtures" / "golden"
@@ -206,7 +207,7 @@ def test_cell_trials_match_the_fixtures(capsys, fname, args):
 
 def test_cell_experiment_matches_the_fixture(tmp_path):
     cfg = experiment_config(*MAKE_GOLDEN.CELL_EXPERIMENT_ARGS, **MAKE_GOLDEN.CELL_EXPERIMENT_KWARGS)
-    run_experiment(cfg, world_factory("cell"), tmp_path, seeds=1, run_seed=MAKE_GOLDEN.CELL_EXPERIMENT_SEED,
+    run_kw(cfg, world_factory("cell"), tmp_path, seeds=1, run_seed=MAKE_GOLDEN.CELL_EXPERIMENT_SEED,
                    progress=False, figures=False)
     assert_same_results(GOLDEN / "cell_exp1", tmp_path)
 

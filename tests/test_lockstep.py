@@ -12,6 +12,8 @@ from grasp_cell.experiments import runner as E
 from grasp_cell.experiments.lockstep import LockstepExecutor
 from grasp_cell.experiments.registry import experiment_config
 from grasp_cell.study.world import MechanicalWorld
+from _runs import PoolBatchWorld
+from _runs import run as run_kw
 
 #: 2 seeds x (2 sessions + baseline) = 6 units of unequal length
 TINY = replace(experiment_config("1", "mechanical"), iterations=(4, 3), baseline_iterations=2)
@@ -19,34 +21,15 @@ OUTPUTS = ("trials.csv", "summary.json", "memory.json", "table2.csv")
 CALLS: list[tuple[str, int]] = []
 
 
-class BatchedMechanical:
+class BatchedMechanical(PoolBatchWorld):
     """The batch world's calls on one mechanical model per pending trial, logging the batch sizes."""
 
     def __init__(self):
-        self.free: list[MechanicalWorld] = []
-        self.owner: dict[int, MechanicalWorld] = {}
-
-    def observe_many(self, requests):
-        CALLS.append(("observe", len(requests)))
-        out = []
-        for name, rng in requests:
-            w = self.free.pop() if self.free else MechanicalWorld()
-            out.append(w.observe(name, rng))
-            self.owner[id(out[-1])] = w
-        return out
-
-    def act_many(self, pairs):
-        CALLS.append(("act", len(pairs)))
-        out = []
-        for obs, prop in pairs:
-            w = self.owner.pop(id(obs))
-            out.append(w.act(obs, prop))
-            self.free.append(w)
-        return out
+        super().__init__(MechanicalWorld, CALLS)
 
 
 def run(out, executor=None, world=MechanicalWorld):
-    return E.run_experiment(TINY, world, out, seeds=2, progress=False, figures=False, executor=executor)
+    return run_kw(TINY, world, out, seeds=2, progress=False, figures=False, executor=executor)
 
 
 @pytest.mark.parametrize("worlds", [1, 4, 8])

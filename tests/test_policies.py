@@ -22,6 +22,7 @@ from grasp_cell.experiments.worlds import world_factory
 from grasp_cell.grasping.policies import DESIGNED, POLICIES, GraspPolicy, PaperLearner, make_policy
 from grasp_cell.study.world import MechanicalWorld
 from grasp_cell.trial import GraspProposal, Observation, TrialRecord, run_trial
+from _runs import run as run_kw
 
 EXPLICIT = {"f1f2": {"f1": 0.0, "f2": 0.0}, "points": {"p1": (300.0, 250.0), "p2": (420.0, 330.0)}}
 
@@ -239,12 +240,12 @@ def test_adding_an_experiment_is_one_registry_entry(monkeypatch, tmp_path, capsy
 
 def test_experiment_policies_are_recorded_and_checked_on_resume(tmp_path):
     cfg = registry.experiment_config("1", "mechanical", iterations=(2,), baseline_iterations=1)
-    run_experiment(cfg, world_factory("mechanical"), tmp_path, progress=False, figures=False)
+    run_kw(cfg, world_factory("mechanical"), tmp_path, progress=False, figures=False)
     run_json = json.loads((tmp_path / "run.json").read_text())
     assert run_json["experiment"]["policy"] == "learner"
     other = replace(cfg, baseline_policy="s3")
     with pytest.raises(ConfigError, match="other parameters"):
-        run_experiment(other, world_factory("mechanical"), tmp_path, progress=False, figures=False)
+        run_kw(other, world_factory("mechanical"), tmp_path, progress=False, figures=False)
 
 
 def test_observation_type_is_what_policies_get():

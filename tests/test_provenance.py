@@ -13,6 +13,7 @@ from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.provenance import object_records
 from grasp_cell.experiments.registry import experiment_config
 from grasp_cell.experiments.runner import run_experiment
+from _runs import run as run_kw
 
 
 class _Stop(Exception):
@@ -25,7 +26,7 @@ def _no_world():
 
 def start(cfg, out, refs):
     with pytest.raises(_Stop):
-        run_experiment(cfg, _no_world, out, progress=False, figures=False, objects=refs)
+        run_kw(cfg, _no_world, out, progress=False, figures=False, objects=refs)
 
 
 def test_run_json_records_objects_and_a_changed_set_is_refused(tmp_path):

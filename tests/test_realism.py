@@ -177,8 +177,9 @@ def test_cli_lists_every_parameter_with_units(capsys: pytest.CaptureFixture[str]
 
 
 def test_mechanical_world_refuses_a_profile() -> None:
+    from grasp_cell.experiments.spec import RunSpec  # noqa: PLC0415
     from grasp_cell.experiments.worlds import world_factory  # noqa: PLC0415
 
-    with pytest.raises(ConfigError, match="mechanical"):
-        world_factory("mechanical", realism=PAPER)
+    with pytest.raises(ConfigError, match="the mechanical model has no cameras"):
+        RunSpec(world="mechanical", realism=PAPER).check()
     assert world_factory("cell", realism=PROFILES["clean"]).__name__ == "CellWorld"

@@ -14,6 +14,7 @@ import pytest
 
 from grasp_cell.experiments import executors as X
 from grasp_cell.report import comparison
+from grasp_cell.experiments.spec import Execution, RunSpec
 from grasp_cell.report import reproduce as R
 from grasp_cell.cli import main
 from grasp_cell.config import REPRODUCE_QUICK, ExperimentSizes, ReproduceConfig
@@ -27,12 +28,10 @@ TINY = ReproduceConfig(study_objects=4, study_grasps_per_object=20, experiments=
 PARTS = part_names(R.experiment_configs(TINY, "mechanical"))
 
 
-def run(out: Path, **kw) -> R.ReproduceResult:
-    kw.setdefault("backend", "mechanical")
-    kw.setdefault("progress", False)
+def run(out: Path, *, seed: int = 0, progress: bool = False, workers: int = 1, **kw) -> R.ReproduceResult:
     kw.setdefault("sizes", TINY)
-    kw.setdefault("seeds", 1)
-    return R.reproduce(out, **kw)
+    return R.reproduce(out, spec=RunSpec(world="mechanical", seeds=1, run_seed=seed),
+                       execution=Execution(workers=workers, progress=progress), **kw)
 
 
 def trials(path: Path) -> list[list[str]]:
@@ -196,6 +195,20 @@ def test_reproduce_quick_on_the_cell(tmp_path):
         assert (out / link).is_file()
 
 
+@pytest.mark.slow
+@pytest.mark.smoke
+def test_reproduce_quick_under_the_paper_profile(tmp_path):
+    """``reproduce --quick --realism paper`` end to end: every cell part runs under the profile and
+    records it, the generalisation part included (it replays Experiment 2 under the same one)."""
+    out = tmp_path / "paper"
+    assert main(["reproduce", "--out", str(out), "--quick", "--realism", "paper", "--no-progress"]) == 0
+    assert (out / "report.md").is_file() and (out / "claims.md").is_file()
+    for run_json in ("experiment1/run.json", "experiment2/run.json", "generalize/run.json",
+                     "generalize/test/s5/run.json"):
+        assert json.loads((out / run_json).read_text())["realism"]["name"] == "paper", run_json
+    assert "realism" not in json.loads((out / "comparison/experiment1/designed/run.json").read_text())
+
+
 def test_workers_get_single_threaded_renderers(monkeypatch):
     for k in X.WORKER_THREAD_VARS:
         monkeypatch.delenv(k, raising=False)
@@ -209,7 +222,7 @@ def test_workers_get_single_threaded_renderers(monkeypatch):
 
 
 def test_full_run_defaults_to_five_seeds(tmp_path):
-    res = R.reproduce(tmp_path, backend="mechanical", progress=False, seeds=None,
+    res = R.reproduce(tmp_path, spec=RunSpec(world="mechanical", seeds=R.FULL_SEEDS), execution=Execution(progress=False),
                       sizes=ReproduceConfig(study_objects=3, study_grasps_per_object=20, experiments=(
                           ("1", ExperimentSizes(iterations=(2,), baseline=1)),
                           ("2", ExperimentSizes(iterations=(2,), baseline=1, objects=(1,))))))

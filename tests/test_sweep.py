@@ -15,6 +15,9 @@ from grasp_cell.config import WorkcellConfig
 from grasp_cell.errors import ConfigError, SceneError
 from grasp_cell.experiments import sweep as S
 from grasp_cell.experiments.registry import experiment_config
+from grasp_cell.experiments.spec import Execution, RunSpec
+
+QUIET = Execution(progress=False)
 
 TINY = replace(experiment_config("1", "mechanical"), iterations=(4,), baseline_iterations=2)
 SETS = [("learning.store_grade", (90.0, 95.0)), ("learning.max_heuristic_tries", (5.0, 20.0))]
@@ -61,7 +64,7 @@ def test_physical_parameters_reach_the_compiled_model():
 
 
 def test_two_by_two_sweep_writes_and_resumes(tmp_path):
-    res = S.run_sweep(TINY, SETS, tmp_path, seeds=2, backend="mechanical", progress=False)
+    res = S.run_sweep(RunSpec(TINY, world="mechanical", seeds=2), SETS, tmp_path, execution=QUIET)
     assert len(res.rows) == 8 and res.trials == 4 * 2 * (4 + 2) * len(TINY.objects)
     with open(tmp_path / "sweep.csv", newline="") as f:
         rows = list(csv.DictReader(f))
@@ -72,15 +75,15 @@ def test_two_by_two_sweep_writes_and_resumes(tmp_path):
     assert md.count("\n| ") == 5 and "±" in md  # header + 4 grid points
     assert (tmp_path / "sweep.png").read_bytes()[:4] == b"\x89PNG"
     csv_before = (tmp_path / "sweep.csv").read_bytes()
-    again = S.run_sweep(TINY, SETS, tmp_path, seeds=2, backend="mechanical", progress=False)
+    again = S.run_sweep(RunSpec(TINY, world="mechanical", seeds=2), SETS, tmp_path, execution=QUIET)
     assert again.trials == 0 and (tmp_path / "sweep.csv").read_bytes() == csv_before
     with pytest.raises(ConfigError, match="sweep.json: .* another sweep \\(seeds\\)"):
-        S.run_sweep(TINY, SETS, tmp_path, seeds=3, backend="mechanical", progress=False)
+        S.run_sweep(RunSpec(TINY, world="mechanical", seeds=3), SETS, tmp_path, execution=QUIET)
 
 
 def test_learning_parameter_changes_what_is_learned(tmp_path):
     sets = [("learning.store_grade", (50.0, 100.0))]
-    res = S.run_sweep(TINY, sets, tmp_path, seeds=1, backend="mechanical", progress=False)
+    res = S.run_sweep(RunSpec(TINY, world="mechanical", seeds=1), sets, tmp_path, execution=QUIET)
     low, high = res.rows
     assert low["examples"] > high["examples"]
     # one seed: no interval can be estimated; "± 0" would read as certainty (issue 20)
@@ -92,7 +95,7 @@ def test_a_grip_too_weak_for_an_object_is_refused_before_any_trial(tmp_path):
     exp = replace(experiment_config("2"), objects=("soda_can", "o1"))
     with pytest.raises(ConfigError, match=r"--set gripper.force=2: object 'o1': mass 0.45 kg is more "
                        r"than the gripper can lift: 0.41 kg \(2 pads x 2 N x friction 1 / g\)$"):
-        S.run_sweep(exp, [("gripper.force", (10.0, 2.0))], tmp_path, progress=False)
+        S.run_sweep(RunSpec(exp), [("gripper.force", (10.0, 2.0))], tmp_path, execution=QUIET)
     assert not (tmp_path / "point00").exists()
 
 
@@ -118,7 +121,7 @@ def test_cli_sweep_runs(capsys, tmp_path):
 @pytest.mark.slow
 def test_cell_sweep_of_the_grip_force(tmp_path):
     exp = replace(experiment_config("2"), objects=("o1", "soda_can"), iterations=(2,), baseline_iterations=1)
-    res = S.run_sweep(exp, [("gripper.force", (3.0, 10.0))], tmp_path, seeds=1, progress=False)
+    res = S.run_sweep(RunSpec(exp), [("gripper.force", (3.0, 10.0))], tmp_path, execution=QUIET)
     assert res.trials == 2 * 3 * 2
     run = (tmp_path / "point00" / "run.json").read_text()
     assert '"backend": "cell[gripper.force=3]"' in run  # the physics are part of what resumes

@@ -30,7 +30,7 @@ from grasp_cell.experiments.registry import experiment_config
 from grasp_cell.experiments.results import read_trials
 from grasp_cell.experiments.runner import run_experiment
 from grasp_cell.experiments.summary import KIND_LEARN, ci95, iteration_stats
-from grasp_cell.experiments.worlds import world_factory
+from grasp_cell.experiments.spec import Execution, RunSpec
 
 __all__ = ["ARMS", "Comparison", "comparison_config", "compare_learners", "comparison_table"]
 
@@ -122,11 +122,12 @@ def compare_learners(experiment: ExperimentConfig, out: str | Path, *, seeds: in
     if len(experiment.iterations) != 1:
         raise ConfigError("comparison: give a one-session experiment (comparison_config)")
     out = Path(out)
-    factory = world_factory("cell", objects)
+    spec = RunSpec(experiment, seeds=seeds, run_seed=run_seed, learning=learning, baseline=False,
+                   objects=tuple(objects))
+    execution = Execution(workers=workers, progress=progress)
     for arm in ("learner", "s5"):
-        run_experiment(replace(experiment, policy=arm), factory, out / arm, seeds=seeds, run_seed=run_seed,
-                       workers=workers, learning=learning, baseline=False, backend_name="cell",
-                       progress=progress, figures=False, objects=objects)
+        run_experiment(spec.replace(experiment=replace(experiment, policy=arm)), out / arm, execution=execution,
+                       figures=False)
     env_kwargs = {"objects": tuple(objects)} if objects else None
     train_bandit(experiment, out / "knn", seeds=seeds, run_seed=run_seed, config=bandit,
                  progress=progress, env_kwargs=env_kwargs)

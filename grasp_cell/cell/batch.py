@@ -42,15 +42,13 @@ from grasp_cell.cell import grading
 from grasp_cell.cell.action import GripperState, MoveResult, wrap_angle
 from grasp_cell.cell.control import Trial, _Log, _TrialEnd
 from grasp_cell.cell.object_sets import ObjectRef, load_ref
-from grasp_cell.config import TrialConfig, StrategyConfig, WorkcellConfig
+from grasp_cell.config import RENDERERS, BatchConfig, StrategyConfig, TrialConfig, WorkcellConfig
 from grasp_cell.errors import ConfigError, GraspCellError, UnreachableError, VisionError
 from grasp_cell.trial import GraspProposal, Observation, TrialRecord
 
-__all__ = ["ENGINES", "RENDERERS", "WARP_MISSING", "BatchCell", "BatchConfig", "BatchTrial", "BatchWorld",
+__all__ = ["RENDERERS", "WARP_MISSING", "BatchCell", "BatchConfig", "BatchTrial", "BatchWorld",
            "Image", "Steps", "import_warp"]
 
-ENGINES = ("mujoco", "warp")  #: --engine: MuJoCo's C library (one world per call) or MuJoCo Warp
-RENDERERS = ("warp", "mujoco")  #: where a batch world's images come from
 WARP_MISSING = 'the warp engine needs MuJoCo Warp: pip install -e ".[warp]"'
 
 
@@ -64,31 +62,6 @@ def import_warp() -> tuple[Any, Any]:
     wp.config.quiet = True  # no banner; and no line per kernel module loaded (hundreds, first use)
     wp.config.log_level = max(wp.config.log_level, wp.LOG_WARNING)
     return wp, mjw
-
-
-@dataclass(frozen=True)
-class BatchConfig:
-    """The warp engine: how many worlds per call, on which Warp device, with which renderer."""
-
-    worlds: int = 8  #: worlds per call (a batch of fewer trials leaves the rest idle)
-    device: str = "cpu"  #: Warp device: "cpu" (single-threaded, development) or "cuda[:i]"
-    renderer: str = "warp"  #: RENDERERS: Warp's batch ray tracer, or MuJoCo's OpenGL renderer
-    #: contacts per world to allocate (MuJoCo Warp's arrays are fixed size); the cell makes
-    #: ~10-40 (pads on the object's hull pieces, object on the table)
-    nconmax: int = 96
-    njmax: int = 400  #: constraint rows per world (contacts x cone dimensions, limits, equality)
-    #: the solver's tolerance; None: MuJoCo Warp's, the model's 1e-8 raised to 1e-6 for float32
-    #: (``put_model``): a lower one only makes the float32 Newton solver run more iterations
-    solver_tolerance: float | None = None
-
-    def check(self) -> None:
-        """Raise ConfigError on a bad field."""
-        if self.worlds < 1:
-            raise ConfigError(f"--worlds {self.worlds}: must be >= 1")
-        if self.renderer not in RENDERERS:
-            raise ConfigError(f"renderer {self.renderer!r}: choose one of {', '.join(RENDERERS)}")
-        if not (self.device == "cpu" or self.device.startswith("cuda")):
-            raise ConfigError(f"--device {self.device!r}: choose cpu or cuda")
 
 
 @dataclass(frozen=True)

@@ -35,6 +35,7 @@ from typing import Any
 from grasp_cell.cell import objects
 from grasp_cell.config import OBJECTS_DIR
 from grasp_cell._io import read_toml
+from grasp_cell.registry import Registry
 from grasp_cell.errors import ConfigError, GraspCellError
 
 __all__ = ["SHIPPED_SETS", "ObjectRef", "load_object_set", "refs_for_names", "set_names"]
@@ -42,10 +43,10 @@ __all__ = ["SHIPPED_SETS", "ObjectRef", "load_object_set", "refs_for_names", "se
 _KEYS = {"name", "mesh", "mass", "scale", "sha256", "source"}
 
 #: object sets shipped as TOML files with the package (their meshes beside them, offline)
-SHIPPED_SETS: dict[str, Path] = {
+SHIPPED_SETS: Registry[Path] = Registry("object set", {
     "random-train": OBJECTS_DIR / "random-train.toml",
     "random-test": OBJECTS_DIR / "random-test.toml",
-}
+})
 
 
 def set_names() -> tuple[str, ...]:

@@ -35,11 +35,7 @@ def get_profile(profile: str | PhysicsProfile) -> PhysicsProfile:
     """The profile named ``profile`` (or ``profile`` itself); ConfigError naming the choices."""
     if isinstance(profile, PhysicsProfile):
         return profile
-    try:
-        return PHYSICS_PROFILES[profile]
-    except KeyError:
-        raise ConfigError(f"physics profile {profile!r}: choose one of {', '.join(PHYSICS_PROFILES)} "
-                          "or give a PhysicsProfile") from None
+    return PHYSICS_PROFILES[profile]
 
 
 def apply_profile(model: mujoco.MjModel, profile: str | PhysicsProfile,

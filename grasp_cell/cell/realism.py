@@ -41,6 +41,7 @@ import numpy as np
 
 from grasp_cell._io import read_toml
 from grasp_cell.errors import ConfigError
+from grasp_cell.registry import Registry
 
 __all__ = ["AppearanceConfig", "GeometryConfig", "LightingConfig", "PROFILES", "RealismProfile",
            "SensorConfig", "Sensor", "active", "describe", "distortion_maps", "load_profile",
@@ -160,7 +161,7 @@ class RealismProfile:
 #: The shipped profiles. ``paper``: an early-1990s monochrome 8-bit CCD camera of the Sony XC-77
 #: class with a C-mount f/1.4-2 lens under lab lighting; ``harsh``: robosuite-scale randomisation.
 #: docs/realism.md gives the source and the assumption behind every number.
-PROFILES: dict[str, RealismProfile] = {
+PROFILES: Registry[RealismProfile] = Registry("--realism", {
     "clean": RealismProfile(),
     "paper": RealismProfile(
         name="paper",
@@ -185,7 +186,7 @@ PROFILES: dict[str, RealismProfile] = {
         appearance=AppearanceConfig(object_grey=(0.15, 0.95), object_tint=0.35, table_grey=(0.02, 0.12)),
         geometry=GeometryConfig(distortion=-0.03, bump_m=0.01, bump_rad=0.087),
     ),
-}
+}, hint=" or a TOML profile file")
 
 #: units of each parameter, for ``grasp-cell realism --list``
 UNITS: dict[str, str] = {

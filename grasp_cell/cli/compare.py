@@ -7,16 +7,15 @@ from __future__ import annotations
 import argparse
 
 from grasp_cell.cli._args import add_realism_argument, check_output_dir, parse_iterations, positive, realism_from_args, seed_arg
-from grasp_cell.cli._executor import add_executor_arguments
+from grasp_cell.cli._executor import add_executor_arguments, add_workers_argument, execution_from_args
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.registry import EXPERIMENTS, WORLDS
+from grasp_cell.experiments.spec import RunSpec
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
     """Run (or resume) the comparison and print its table."""
-    from grasp_cell.experiments.executors import make_executor  # noqa: PLC0415 (keep --help fast)
     from grasp_cell.experiments.registry import experiment_config  # noqa: PLC0415
-    from grasp_cell.experiments.worlds import world_factory  # noqa: PLC0415
     from grasp_cell.report import comparison  # noqa: PLC0415
     from grasp_cell.experiments.executors import single_threaded_workers  # noqa: PLC0415
 
@@ -38,22 +37,12 @@ def cmd_compare(args: argparse.Namespace) -> int:
     if args.out is None:
         args.out = f"out/compare{args.number}{'-ablation' if args.ablation else ''}-{args.backend}"
     out = str(check_output_dir(args.out))
-    realism = realism_from_args(args)
-    executor = make_executor(args.executor, workers=args.workers, address=args.address)
-    with single_threaded_workers(args.workers), executor:  # one Ray connection for every policy
-        res = comparison.compare_policies(
-            cfg,
-            world_factory(args.backend, realism=realism),
-            out,
-            policies,
-            seeds=args.seeds,
-            run_seed=args.seed,
-            workers=args.workers,
-            backend_name=args.backend,
-            progress=not args.no_progress,
-            executor=executor,
-            realism=None if realism is None else realism.to_dict(),
-        )
+    execution = execution_from_args(args)
+    spec = RunSpec(cfg, world=args.backend, seeds=args.seeds, run_seed=args.seed,
+                   realism=realism_from_args(args)).check(execution)
+    executor = execution.make_executor()
+    with single_threaded_workers(execution.workers), executor:  # one Ray connection for every policy
+        res = comparison.compare_policies(spec, out, policies, execution=execution, executor=executor)
     print(comparison.comparison_markdown(res))
     print(f"wrote {out}/comparison.md, .json, .csv, .png")
     return 0
@@ -106,7 +95,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default="mechanical",
         help="mechanical: the Appendix A model (default, fast); cell: the MuJoCo workcell",
     )
-    p.add_argument("--workers", metavar="N", type=positive, default=1, help="worker processes (default 1)")
+    add_workers_argument(p)
     add_executor_arguments(p)
     p.add_argument("--out", metavar="DIR", default=None, help="output folder; rerun to resume")
     add_realism_argument(p)

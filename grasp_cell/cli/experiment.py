@@ -25,13 +25,18 @@ from grasp_cell.cli._args import (
     realism_from_args,
     seed_arg,
 )
-from grasp_cell.cli._executor import add_executor_arguments
-from grasp_cell.errors import ConfigError, GraspCellError
+from grasp_cell.cli._executor import (
+    add_engine_arguments,
+    add_executor_arguments,
+    add_workers_argument,
+    batch_from_args,
+    execution_from_args,
+)
+from grasp_cell.errors import GraspCellError
 from grasp_cell.experiments.registry import EXPERIMENTS, WORLDS
+from grasp_cell.experiments.spec import Execution, RunSpec
 
 if TYPE_CHECKING:
-    from grasp_cell.cell.object_sets import ObjectRef
-    from grasp_cell.cell.realism import RealismProfile
     from grasp_cell.experiments.runner import RunResult
 
 
@@ -54,8 +59,7 @@ def add_arguments(parser: argparse.ArgumentParser, number: str) -> None:
     parser.add_argument("--out", metavar="DIR", default=None,
                         help=f"output folder; rerun with the same one to resume "
                         f"(default out/experiment{number}[-mechanical])")
-    parser.add_argument("--workers", metavar="N", type=positive, default=1,
-                        help="worker processes over sessions and seeds (default 1)")
+    add_workers_argument(parser)
     add_executor_arguments(parser)
     parser.add_argument("--max-cells", metavar="N", type=positive, default=None,
                         help="compiled cells (one per object, ~1 MB each and a 6.5 MB render context "
@@ -72,17 +76,7 @@ def add_arguments(parser: argparse.ArgumentParser, number: str) -> None:
     parser.add_argument("--backend", choices=WORLDS, default="cell",
                         help="cell: the MuJoCo workcell (default); mechanical: the Appendix A "
                         "model on the section 2 cones")
-    parser.add_argument("--engine", choices=("mujoco", "warp"), default="mujoco",
-                        help="mujoco: MuJoCo's C library, one world per call (default); warp: "
-                        "MuJoCo Warp, --worlds units in lock-step per call (pip install -e \".[warp]\")")
-    parser.add_argument("--worlds", metavar="N", type=positive, default=8,
-                        help="with --engine warp: worlds per call = units run side by side (default 8)")
-    parser.add_argument("--device", default="cpu", metavar="cpu|cuda",
-                        help="with --engine warp: Warp's device (default cpu: single-threaded, for "
-                        "development; cuda for speed)")
-    parser.add_argument("--renderer", choices=("warp", "mujoco"), default="warp",
-                        help="with --engine warp: images from Warp's batch ray tracer (default) or "
-                        "MuJoCo's OpenGL renderer")
+    add_engine_arguments(parser)
     add_realism_argument(parser)
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -91,109 +85,69 @@ def add_arguments(parser: argparse.ArgumentParser, number: str) -> None:
 RUN_FILES = ("trials.csv", "summary.json", "memory.json", "table2.md", "grades.png", "success_examples.png")
 
 
-def run_experiment_command(
-    number: str,
-    *,
-    sessions: int | None = None,
-    iterations: Sequence[int] | None = None,
-    baseline_iterations: int | None = None,
-    seeds: int = 1,
-    seed: int = 0,
-    out: str | os.PathLike[str] | None = None,
-    workers: int = 1,
-    backend: str = "cell",
-    progress: bool = True,
-    objects: Sequence[ObjectRef] | None = None,
-    policy: str | None = None,
-    baseline_policy: str | None = None,
-    echo: Callable[[str], None] = print,
-    executor: str = "local",
-    address: str | None = None,
-    max_cells: int | None = None,
-    engine: str = "mujoco",
-    worlds: int = 1,
-    device: str = "cpu",
-    renderer: str = "warp",
-    realism: RealismProfile | None = None,
-) -> RunResult:
-    """``grasp-cell experiment N``: run (or resume) one experiment and print its summary.
+def spec_from_args(args: argparse.Namespace) -> RunSpec:
+    """The run the parsed ``experiment`` command describes (``args.number``: a registry key)."""
+    from grasp_cell.cell.object_sets import load_object_set  # noqa: PLC0415 (keep --help fast)
+    from grasp_cell.experiments import registry  # noqa: PLC0415
+
+    objects = None if args.objects is None else load_object_set(args.objects)
+    cfg = registry.experiment_config(
+        args.number, args.backend, sessions=args.sessions,
+        iterations=None if args.iterations is None else parse_iterations(args.iterations),
+        baseline_iterations=args.baseline_iterations,
+        objects=None if objects is None else [r.name for r in objects],
+        policy=args.policy, baseline_policy=args.baseline_policy)
+    return RunSpec(cfg, world=args.backend, seeds=args.seeds, run_seed=args.seed, objects=tuple(objects or ()),
+                   realism=realism_from_args(args), engine=args.engine, batch=batch_from_args(args))
+
+
+def default_out(number: str, spec: RunSpec) -> Path:
+    """``out/experiment<N>``, ``-mechanical`` appended on that world."""
+    return Path("out") / (f"experiment{number}" + ("-mechanical" if spec.world == "mechanical" else ""))
+
+
+def run_experiment_command(number: str, spec: RunSpec, execution: Execution | None = None, *,
+                           out: str | os.PathLike[str] | None = None,
+                           echo: Callable[[str], None] = print) -> RunResult:
+    """``grasp-cell experiment N``: run (or resume) the run ``spec`` describes and print its summary.
 
     The same entry point serves ``scripts/experiment1.py`` and ``scripts/experiment2.py``.
-    ``out`` defaults to ``out/experiment<N>`` (``-mechanical`` appended on that backend).
-    ``objects`` (an object set) replaces the experiment's objects on the cell; ``executor`` and
-    ``address`` choose where the units run (:func:`~grasp_cell.experiments.executors.make_executor`),
-    ``max_cells`` bounds the compiled cells a worker keeps, ``realism`` (not clean) the cell's
-    cameras and lights (recorded in run.json). ``engine="warp"`` runs ``worlds``
-    units in lock-step on MuJoCo Warp (``device``, images from ``renderer``;
+    ``out`` defaults to :func:`default_out`; ``execution`` says where the units run (the warp
+    engine runs ``spec.batch.worlds`` units in lock-step instead:
     :mod:`grasp_cell.cell.batch`, :mod:`grasp_cell.experiments.lockstep`).
     """
     # imported here so that --help stays fast
-    from grasp_cell.experiments import registry  # noqa: PLC0415
-    from grasp_cell.experiments.executors import make_executor, single_threaded_workers  # noqa: PLC0415
+    from grasp_cell.experiments.executors import single_threaded_workers  # noqa: PLC0415
     from grasp_cell.experiments.runner import run_experiment  # noqa: PLC0415
-    from grasp_cell.experiments.worlds import world_factory  # noqa: PLC0415
     from grasp_cell.report.markdown import experiment_table, targets_met  # noqa: PLC0415
 
-    cfg = registry.experiment_config(number, backend, sessions=sessions, iterations=iterations,
-                                     baseline_iterations=baseline_iterations,
-                                     objects=None if objects is None else [r.name for r in objects],
-                                     policy=policy, baseline_policy=baseline_policy)
-    backend_name = backend
-    if engine == "mujoco":
-        factory = world_factory(backend, objects or (), max_cells=max_cells, realism=realism)
-        units_executor = make_executor(executor, workers=workers, address=address)
-    elif engine == "warp":
-        from grasp_cell.cell.batch import BatchConfig  # noqa: PLC0415 (the [warp] extra)
-        from grasp_cell.experiments.lockstep import LockstepExecutor  # noqa: PLC0415
-
-        if executor != "local" or workers != 1:
-            raise ConfigError("--engine warp batches the units in one process: use --worlds, not "
-                              "--workers / --executor")
-        batch = BatchConfig(worlds=worlds, device=device, renderer=renderer)
-        batch.check()
-        factory = world_factory(backend, objects or (), max_cells=max_cells, realism=realism,
-                                batch=batch)
-        units_executor = LockstepExecutor(worlds)
-        backend_name = f"{backend}+warp"
-    else:
-        raise ConfigError(f"--engine {engine!r}: choose mujoco or warp")
-    if out is None:
-        out = Path("out") / (f"experiment{number}" + ("-mechanical" if backend == "mechanical" else ""))
+    execution = execution or Execution()
+    spec = spec.check(execution)
+    units_executor = spec.make_executor(execution)
+    out = default_out(number, spec) if out is None else Path(out)
     t = time.perf_counter()
     # connected (to Ray) before the run's folder is written: a bad --address leaves nothing behind
-    with single_threaded_workers(workers), units_executor:
-        res = run_experiment(cfg, factory, out, seeds=seeds, run_seed=seed, workers=workers,
-                             backend_name=backend_name, progress=progress, executor=units_executor,
-                             realism=None if realism is None else realism.to_dict(), objects=objects or ())
+    with single_threaded_workers(execution.workers), units_executor:
+        res = run_experiment(spec, out, execution=execution, executor=units_executor)
     wall = time.perf_counter() - t
     echo(experiment_table(res.summary))
     met = targets_met(res.summary)
     echo("targets: " + ", ".join(f"{k}: {'yes' if v else 'NO'}" for k, v in met.items()))
     # only the files this run has: a policy without a memory writes no memory.json nor table2.md
-    written = [f for f in RUN_FILES if (Path(out) / f).exists()]
+    written = [f for f in RUN_FILES if (out / f).exists()]
     echo(f"{res.trials} trial(s) run now, {res.summary['trials']} in all, in {wall:.1f} s "
-         f"({units_executor.describe()}); wrote {Path(out) / written[0]}"
+         f"({units_executor.describe()}); wrote {out / written[0]}"
          + "".join(f", {f}" for f in written[1:]))
     return res
 
 
 def run_from_args(args: argparse.Namespace) -> int:
     """Run the experiment the parsed ``args`` describe (``args.number`` is a registry key)."""
-    from grasp_cell.cell.object_sets import load_object_set  # noqa: PLC0415 (keep --help fast)
-
     if args.out is not None:
         check_output_dir(args.out)
-    objects = None if args.objects is None else load_object_set(args.objects)
-    realism = realism_from_args(args)
-    run_experiment_command(
-        args.number, sessions=args.sessions,
-        iterations=None if args.iterations is None else parse_iterations(args.iterations),
-        baseline_iterations=args.baseline_iterations, seeds=args.seeds, seed=args.seed,
-        out=args.out, workers=args.workers, backend=args.backend,
-        progress=not args.no_progress, objects=objects, policy=args.policy,
-        baseline_policy=args.baseline_policy, executor=args.executor, address=args.address,
-        max_cells=args.max_cells, engine=args.engine, worlds=args.worlds, device=args.device,
-        renderer=args.renderer, realism=realism)
+    execution = execution_from_args(args)
+    spec = spec_from_args(args).check(execution)  # every bad combination before any file is written
+    run_experiment_command(args.number, spec, execution, out=args.out)
     return 0
 
 

@@ -5,25 +5,28 @@ from __future__ import annotations
 
 import argparse
 
-from grasp_cell.cli._args import check_output_dir, positive, seed_arg
-from grasp_cell.cli._executor import add_executor_arguments
+from grasp_cell.cli._args import add_realism_argument, check_output_dir, positive, realism_from_args, seed_arg
+from grasp_cell.cli._executor import add_executor_arguments, add_workers_argument, execution_from_args
 from grasp_cell.experiments.registry import WORLDS
+from grasp_cell.experiments.spec import RunSpec
 
 
 def cmd_generalize(args: argparse.Namespace) -> int:
     """Run (or resume) the train and test runs, print the table."""
-    from grasp_cell.experiments.executors import make_executor, single_threaded_workers  # noqa: PLC0415 (keep --help fast)
-    from grasp_cell.report.generalize import generalize_markdown, run_generalize  # noqa: PLC0415
+    from grasp_cell.experiments.executors import single_threaded_workers  # noqa: PLC0415 (keep --help fast)
+    from grasp_cell.report.generalize import GeneralizeProtocol, generalize_markdown, run_generalize  # noqa: PLC0415
 
     check_output_dir(args.out)
-    policies = [p.strip() for p in args.policies.split(",") if p.strip()]
-    executor = make_executor(args.executor, workers=args.workers, address=args.address)
-    with single_threaded_workers(args.workers), executor:
-        result = run_generalize(args.train, args.test, args.out, train_iterations=args.train_iterations,
-                                test_iterations=args.test_iterations, policies=policies, seeds=args.seeds,
-                                run_seed=args.seed, backend=args.backend, workers=args.workers,
-                                executor=executor, progress=not args.no_progress, max_cells=args.max_cells,
-                                test_objects=args.test_objects, train_objects=args.train_objects)
+    protocol = GeneralizeProtocol(
+        args.train, args.test, train_iterations=args.train_iterations, test_iterations=args.test_iterations,
+        policies=tuple(p.strip() for p in args.policies.split(",") if p.strip()),
+        train_objects=args.train_objects, test_objects=args.test_objects)
+    execution = execution_from_args(args)
+    spec = RunSpec(world=args.backend, seeds=args.seeds, run_seed=args.seed,
+                   realism=realism_from_args(args)).check(execution)
+    executor = execution.make_executor()
+    with single_threaded_workers(execution.workers), executor:
+        result = run_generalize(protocol, args.out, spec, execution=execution, executor=executor)
     print(generalize_markdown(result))
     print(f"{result['trials_run_now']} trial(s) run now; wrote {args.out}/generalize.md, .json, .csv, .png")
     return 0
@@ -54,8 +57,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", metavar="S", type=seed_arg, default=0, help="the run's seed (default 0)")
     p.add_argument("--backend", choices=WORLDS, default="cell",
                    help="cell: the MuJoCo workcell (default); mechanical: the Appendix A model on the section 2 cones")
-    p.add_argument("--workers", metavar="N", type=positive, default=1, help="worker processes (default 1)")
+    add_workers_argument(p)
     add_executor_arguments(p)
+    add_realism_argument(p)
     p.add_argument("--max-cells", metavar="N", type=positive, default=None,
                    help="compiled cells a worker keeps (large object sets: bounded memory; cell only)")
     p.add_argument("--out", metavar="DIR", default="out/generalize", help="output folder (default out/generalize)")

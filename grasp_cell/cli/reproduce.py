@@ -8,19 +8,20 @@ from __future__ import annotations
 import argparse
 
 from grasp_cell.cli._args import add_realism_argument, check_output_dir, positive, realism_from_args, seed_arg
-from grasp_cell.cli._executor import add_executor_arguments
+from grasp_cell.cli._executor import add_executor_arguments, add_workers_argument, execution_from_args
 from grasp_cell.experiments.registry import WORLDS
+from grasp_cell.experiments.spec import RunSpec
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """Run (or resume) the whole reproduction and print where the report is."""
-    from grasp_cell.report.reproduce import reproduce
+    from grasp_cell.report.reproduce import FULL_SEEDS, reproduce  # noqa: PLC0415 (keep --help fast)
 
     check_output_dir(args.out)
-    realism = realism_from_args(args)
-    res = reproduce(args.out, quick=args.quick, workers=args.workers, seed=args.seed,
-                    seeds=args.seeds, backend=args.backend, progress=not args.no_progress,
-                    executor=args.executor, address=args.address, realism=realism)
+    execution = execution_from_args(args)
+    seeds = args.seeds if args.seeds is not None else (1 if args.quick else FULL_SEEDS)
+    spec = RunSpec(world=args.backend, seeds=seeds, run_seed=args.seed, realism=realism_from_args(args))
+    res = reproduce(args.out, quick=args.quick, spec=spec.check(execution), execution=execution)
     ran = [name for name, p in res.parts.items() if p.get("ran")]
     kept = [name for name, p in res.parts.items() if not p.get("ran")]
     print(f"wrote {res.report} in {res.seconds:.1f} s (computed: {', '.join(ran) or 'nothing'}"
@@ -37,8 +38,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--out", metavar="DIR", default="report", help="output folder (default report/)")
     p.add_argument("--quick", action="store_true",
                    help="a small version (10 cones, short experiments, one seed) for CI")
-    p.add_argument("--workers", metavar="N", type=positive, default=1,
-                   help="worker processes for the experiments (default 1)")
+    add_workers_argument(p)
     add_executor_arguments(p)
     p.add_argument("--seed", metavar="S", type=seed_arg, default=0, help="the run's seed (default 0)")
     p.add_argument("--seeds", metavar="N", type=positive, default=None,

@@ -18,7 +18,7 @@ from grasp_cell.cli._args import (
     realism_from_args,
     seed_arg,
 )
-from grasp_cell.cli._executor import add_executor_arguments
+from grasp_cell.cli._executor import add_executor_arguments, add_workers_argument, execution_from_args
 from grasp_cell.experiments.registry import EXPERIMENTS, WORLDS
 
 
@@ -39,7 +39,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     """Run (or resume) the sweep and print its table."""
     from grasp_cell.errors import ConfigError  # noqa: PLC0415 (keep --help fast)
     from grasp_cell.experiments import registry  # noqa: PLC0415
-    from grasp_cell.experiments.executors import make_executor  # noqa: PLC0415
+    from grasp_cell.experiments.spec import RunSpec  # noqa: PLC0415
     from grasp_cell.experiments.sweep import grid, parse_set, run_sweep  # noqa: PLC0415
     from grasp_cell.experiments.executors import single_threaded_workers  # noqa: PLC0415
 
@@ -56,11 +56,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         args.experiment, args.backend, sessions=args.sessions,
         iterations=None if args.iterations is None else parse_iterations(args.iterations),
         baseline_iterations=args.baseline_iterations)
-    executor = make_executor(args.executor, workers=args.workers, address=args.address)
-    with single_threaded_workers(args.workers):
-        res = run_sweep(cfg, sets, args.out, seeds=args.seeds, run_seed=args.seed,
-                        backend=args.backend, executor=executor, max_cells=args.max_cells,
-                        progress=not args.no_progress, realism=realism_from_args(args))
+    execution = execution_from_args(args)
+    spec = RunSpec(cfg, world=args.backend, seeds=args.seeds, run_seed=args.seed,
+                   realism=realism_from_args(args)).check(execution)
+    with single_threaded_workers(execution.workers):
+        res = run_sweep(spec, sets, args.out, execution=execution)
     print((res.out / "sweep.md").read_text(encoding="utf-8"), end="")
     print(f"{res.trials} trial(s) run now; wrote {res.out / 'sweep.csv'}, sweep.md, sweep.png")
     return 0
@@ -90,8 +90,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="baseline iterations (default: the experiment's; the gains need >= 1)")
     p.add_argument("--backend", choices=WORLDS, default="cell",
                    help="cell (default; gripper.* parameters need it) or mechanical")
-    p.add_argument("--workers", metavar="N", type=positive, default=1,
-                   help="worker processes, or Ray CPUs of a local instance (default 1)")
+    add_workers_argument(p)
     add_executor_arguments(p)
     p.add_argument("--max-cells", metavar="N", type=positive, default=None,
                    help="compiled cells a worker keeps (least recently used out; default: all)")

@@ -42,7 +42,7 @@ from grasp_cell.cell.object_sets import ObjectRef, load_object_set
 from grasp_cell.cell.objects import get_object
 from grasp_cell.cell.realism import RealismProfile, active, load_profile
 from grasp_cell.cell.workcell import compile_cell
-from grasp_cell.config import LearningConfig, StrategyConfig, TrialConfig, WorkcellConfig
+from grasp_cell.config import ENGINES, LearningConfig, StrategyConfig, TrialConfig, WorkcellConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.grasping.simple import ExplicitParams, ExplicitPoints
 from grasp_cell.trial import GraspPolicy, GraspProposal, Observation, TrialRecord, ask_policy
@@ -53,7 +53,6 @@ __all__ = ["ACTION_FIELDS", "ACTION_MODES", "OBSERVATION_MODES", "VECTOR_FIELDS"
 ACTION_FIELDS = {"params": ("f1", "f2"), "points": ("x1", "y1", "x2", "y2")}
 ACTION_MODES = tuple(ACTION_FIELDS)
 #: the simulators an env can run on: MuJoCo's C library, or MuJoCo Warp (the [warp] extra)
-ENGINES = ("mujoco", "warp")
 OBSERVATION_MODES = ("dict", "vector")
 #: the silhouette summary, in pixels of the top image (angle in rad, area in px^2)
 VECTOR_FIELDS = ("center_x", "center_y", "axis_angle", "h1", "h2", "area")

@@ -14,5 +14,6 @@ from grasp_cell.registry import Registry
 EXECUTORS: Registry[str] = Registry("--executor", {
     "local": "spawned processes on this machine (--workers N)",
     "ray": "one Ray task per unit, on a local Ray instance or the cluster at --address",
+    "lockstep": "units side by side on one batch world, one thread each (the warp engine's; --worlds N)",
 })
 

@@ -5,7 +5,8 @@ finished trial's row to the driver's ``take`` (which alone writes ``trials.csv``
 unit's final policy state. Results do not depend on the executor: every trial's seeds are a
 function of its coordinates (:func:`~grasp_cell.experiments.units.trial_seed`).
 
-- :class:`LocalExecutor`: today's spawn pool (``--workers N``); rows stream as trials end.
+- :class:`LocalExecutor`: the spawn pool (``--workers N``); rows reach the driver as trials end
+  and are written in the plan's order (:class:`PlanOrder`).
 - ``RayExecutor`` (:mod:`grasp_cell.experiments.ray_executor`, imported only when chosen so that
   Ray stays an optional extra): one Ray task per unit, retried when its worker dies; a unit's rows
   reach the driver when it ends, in the order of the plan.
@@ -28,10 +29,18 @@ from typing import Any, Protocol
 from grasp_cell._gl import DEFAULT_LP_THREADS
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments import EXECUTORS
-from grasp_cell.experiments.units import UnitJob, WorldFactory, close_world, process_world, run_unit
+from grasp_cell.experiments.units import (
+    PlanOrder,
+    UnitJob,
+    WorldFactory,
+    close_world,
+    map_here,
+    process_world,
+    run_unit,
+)
 from grasp_cell.registry import Registry
 
-__all__ = ["EXECUTORS", "WORKER_THREAD_VARS", "Executor", "LocalExecutor", "UnitStates", "make_executor",
+__all__ = ["EXECUTORS", "WORKER_THREAD_VARS", "Executor", "LocalExecutor", "PlanOrder", "UnitStates", "make_executor", "map_here",
            "single_threaded_workers"]
 
 
@@ -76,7 +85,7 @@ class LocalExecutor:
 
     def run(self, jobs: list[UnitJob], factory: WorldFactory, take: Callable[[dict[str, Any]], None],
             expected: Callable[[], bool]) -> UnitStates:
-        """Every job's final policy state; rows go to ``take`` as trials end, in any order."""
+        """Every job's final policy state; rows go to ``take`` in the plan's order (:class:`PlanOrder`)."""
         states: UnitStates = {}
         if self.workers == 1:
             world = factory()
@@ -88,6 +97,7 @@ class LocalExecutor:
             return states
         ctx = multiprocessing.get_context("spawn")  # a renderer in a forked process hangs
         rows_q = ctx.Queue()
+        ordered_take = PlanOrder(jobs, take).put
         # Longest units first so the last worker is not left with a long tail.
         ordered = sorted(jobs, key=lambda j: -(j.unit.iterations - len(j.done)))
         token = uuid.uuid4().hex
@@ -96,14 +106,14 @@ class LocalExecutor:
         try:
             pending = {pool.submit(_unit_worker_run, token, factory, j) for j in ordered}
             while pending:
-                _drain(rows_q, take, timeout=0.2)
+                _drain(rows_q, ordered_take, timeout=0.2)
                 finished, pending = wait(pending, timeout=0, return_when=FIRST_COMPLETED)
                 for fut in finished:
                     key, state = fut.result()
                     states[key] = state
             # Rows put just before a worker returned may still be in the pipe.
             while expected():
-                if not _drain(rows_q, take, timeout=5.0):
+                if not _drain(rows_q, ordered_take, timeout=5.0):
                     break
         finally:
             # On an error or Ctrl-C do not wait for the queued units: resume redoes them.
@@ -143,19 +153,6 @@ class LocalExecutor:
 
 #: the row queue of this pool worker process (set by its initializer)
 _ROWS: dict[str, Any] = {}
-
-
-def map_here(fn: Callable[[Any], list[dict[str, Any]]], items: Sequence[Any],
-             take: Callable[[dict[str, Any]], None], cleanup: Callable[[], None] | None = None) -> None:
-    """:meth:`Executor.map` in this process: ``fn`` over ``items`` in order, every row to
-    ``take``, then ``cleanup`` (also after an error)."""
-    try:
-        for item in items:
-            for row in fn(item):
-                take(row)
-    finally:
-        if cleanup is not None:
-            cleanup()
 
 
 def _unit_worker_init(rows: Any) -> None:
@@ -205,13 +202,23 @@ def _ray(workers: int, address: str | None) -> Executor:
     return module.RayExecutor(workers=workers, address=address)
 
 
+def _lockstep(workers: int, address: str | None) -> Executor:
+    if address is not None:
+        raise ConfigError(f"--address {address}: only with --executor ray")
+    from grasp_cell.experiments.lockstep import LockstepExecutor  # noqa: PLC0415 (lockstep imports this module)
+
+    return LockstepExecutor(workers)
+
+
 #: the builder of each executor of :data:`~grasp_cell.experiments.EXECUTORS`
-_BUILDERS: Registry[Callable[[int, str | None], Executor]] = Registry(EXECUTORS.what, {"local": _local, "ray": _ray})
+_BUILDERS: Registry[Callable[[int, str | None], Executor]] = Registry(
+    EXECUTORS.what, {"local": _local, "ray": _ray, "lockstep": _lockstep})
 
 
 def make_executor(name: str = "local", *, workers: int = 1, address: str | None = None) -> Executor:
-    """The executor ``name``: ``local`` (``workers`` processes) or ``ray`` (``address``: join a
-    cluster, ``auto`` or ``host:port``; None: start a local Ray instance with ``workers`` CPUs).
+    """The executor ``name``: ``local`` (``workers`` processes), ``ray`` (``address``: join a
+    cluster, ``auto`` or ``host:port``; None: start a local Ray instance with ``workers`` CPUs) or
+    ``lockstep`` (``workers`` units side by side on one batch world: the warp engine).
     Without Ray installed, ``ray`` is a one-line :class:`ConfigError` saying what to install."""
     if workers < 1:
         raise ConfigError(f"--workers {workers}: must be >= 1")

@@ -23,9 +23,8 @@ from typing import Any
 import numpy as np
 
 from grasp_cell.errors import ConfigError
-from grasp_cell.experiments.executors import map_here
-from grasp_cell.experiments.units import UnitJob, WorldFactory, close_world, run_unit
-from grasp_cell.trial import GraspProposal, Observation, TrialRecord
+from grasp_cell.experiments.units import PlanOrder, UnitJob, WorldFactory, close_world, map_here, run_unit
+from grasp_cell.trial import BatchWorld, GraspProposal, Observation, TrialRecord
 
 __all__ = ["LockstepExecutor"]
 
@@ -71,6 +70,9 @@ class _UnitWorld:
     def act(self, obs: Observation, proposal: GraspProposal) -> TrialRecord:
         return self.rounds.call("act", obs, proposal)
 
+    def close(self) -> None:
+        """Nothing: the driver closes the batch world."""
+
 
 def _serve(world: Any, reqs: Sequence[_Request]) -> None:
     """One round: every act first (it frees the worlds its observations hold), then every observe."""
@@ -90,8 +92,8 @@ def _serve(world: Any, reqs: Sequence[_Request]) -> None:
 
 @dataclass(frozen=True)
 class LockstepExecutor:
-    """Up to ``worlds`` units at once on one batch world (``factory()`` must give a world with
-    ``observe_many`` / ``act_many``, e.g. :class:`~grasp_cell.cell.batch.BatchWorld`)."""
+    """Up to ``worlds`` units at once on one batch world (``factory()`` must give a
+    :class:`~grasp_cell.trial.BatchWorld`, e.g. :class:`grasp_cell.cell.batch.BatchWorld`)."""
 
     worlds: int
 
@@ -101,7 +103,7 @@ class LockstepExecutor:
         if self.worlds < 1:
             raise ConfigError(f"--worlds {self.worlds}: must be >= 1")
         world = factory()
-        if not hasattr(world, "observe_many"):
+        if not isinstance(world, BatchWorld):
             close_world(world)
             raise ConfigError("lock-step units need a batch world (--engine warp)")
         rounds = _Rounds()
@@ -110,30 +112,13 @@ class LockstepExecutor:
             todo.put(j)
         states: dict[tuple[int, str, int], dict[str, Any] | None] = {}
         errors: list[BaseException] = []
-        # rows reach ``take`` in the plan's order (trials.csv as one local worker writes it): the
-        # first unfinished unit's rows at once, the others' when every unit before them is done
-        order = [j.unit.key for j in jobs]
-        held: dict[tuple[int, str, int], list[dict[str, Any]]] = {k: [] for k in order}
-        finished: set[tuple[int, str, int]] = set()
-        head = [0]
+        # rows reach ``take`` in the plan's order (trials.csv as one local worker writes it)
+        plan = PlanOrder(jobs, take)
         take_lock = threading.Lock()
 
-        def flush() -> None:
-            while head[0] < len(order):
-                key = order[head[0]]
-                for row in held[key]:
-                    take(row)
-                held[key].clear()
-                if key not in finished:
-                    return
-                head[0] += 1
-
-        def unit_take(key: tuple[int, str, int]) -> Callable[[dict[str, Any]], None]:
-            def put(row: dict[str, Any]) -> None:
-                with take_lock:
-                    held[key].append(row)
-                    flush()
-            return put
+        def unit_take(row: dict[str, Any]) -> None:
+            with take_lock:
+                plan.put(row)
 
         def unit_thread() -> None:
             proxy = _UnitWorld(rounds)
@@ -145,10 +130,7 @@ class LockstepExecutor:
                 with rounds.cv:
                     rounds.active += 1
                 try:
-                    states[job.unit.key] = run_unit(job, proxy, unit_take(job.unit.key))  # type: ignore[arg-type]
-                    with take_lock:
-                        finished.add(job.unit.key)
-                        flush()
+                    states[job.unit.key] = run_unit(job, proxy, unit_take)  # type: ignore[arg-type]
                 except BaseException as exc:  # noqa: BLE001 - re-raised by the driver
                     errors.append(exc)
                 finally:
@@ -190,7 +172,12 @@ class LockstepExecutor:
         map_here(fn, items, take, cleanup)
 
     def __enter__(self) -> LockstepExecutor:
+        """Nothing to hold: each run builds its batch world."""
         return self
+
+    def describe(self) -> str:
+        """``N world(s) in lock-step``."""
+        return f"{self.worlds} world(s) in lock-step"
 
     def __exit__(self, *exc: object) -> None:
         """Nothing to release."""

@@ -14,21 +14,20 @@ Outputs in the run folder: ``run.json`` (the parameters, checked on resume), ``t
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 from collections import defaultdict
-from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from grasp_cell._io import write_atomic
 from grasp_cell.config import ExperimentConfig, LearningConfig
 from grasp_cell.errors import ConfigError
-from grasp_cell.experiments.executors import Executor, LocalExecutor
+from grasp_cell.experiments.executors import Executor
 from grasp_cell.experiments.results import CsvSink, read_trials
 from grasp_cell.experiments.summary import KIND_LEARN, plot_figures, summarize, write_table2
+from grasp_cell.experiments.spec import Execution, RunSpec
 from grasp_cell.experiments.units import UnitJob, WorldFactory, plan_units
 from grasp_cell.grasping.policies import make_policy
 from grasp_cell.grasping.learner.memory import Memory
@@ -91,72 +90,59 @@ def _memories(states: dict[tuple[int, str, int], dict[str, Any] | None], policy:
 
 
 def run_experiment(
-    experiment: ExperimentConfig,
-    world_factory: WorldFactory,
+    spec: RunSpec,
     out: str | os.PathLike[str],
     *,
-    seeds: int = 1,
-    run_seed: int = 0,
-    workers: int = 1,
-    learning: LearningConfig | None = None,
-    baseline: bool = True,
-    backend_name: str = "",
-    progress: bool = True,
-    figures: bool = True,
+    execution: Execution | None = None,
     executor: Executor | None = None,
-    realism: dict[str, Any] | None = None,
-    objects: Sequence[Any] = (),
-    start_states: dict[int, str] | None = None,
-    frozen: bool = False,
+    factory: WorldFactory | None = None,
+    figures: bool = True,
 ) -> RunResult:
-    """Run (or resume) an experiment into ``out``; see the module docstring for the outputs.
+    """Run (or resume) the run ``spec`` describes into ``out``; see the module docstring for the
+    outputs.
 
-    ``executor`` (:mod:`.executors`) runs the units: by default the local pool of ``workers``
-    processes. ``realism``: the world's realism profile (:meth:`RealismProfile.to_dict`), recorded
-    in run.json so that a run is never resumed under another profile (None: clean, not recorded).
-    ``objects`` (:class:`~grasp_cell.cell.object_sets.ObjectRef`) say how the world
-    loads the experiment's names: run.json records every object's source, sha256, mass and scale
-    (:mod:`.provenance`) and a resume with a changed object is refused. ``start_states`` (by seed
-    index: a policy state file's text) start each seed's learning units from a learned state;
-    ``frozen`` keeps it (the policy learns nothing)."""
+    ``spec`` (:class:`~grasp_cell.experiments.spec.RunSpec`) is checked once and written to
+    run.json: a resume with another spec is refused, and a changed object (its sha256, mass or
+    scale, :mod:`.provenance`) too. ``execution`` says how the units run (by default here, in this
+    process); ``executor`` an executor already entered (a Ray connection kept over several runs)
+    instead of the one ``execution`` names; ``factory`` a world other than the spec's (a test's
+    stand-in)."""
     from grasp_cell.experiments.provenance import check_objects, object_records  # noqa: PLC0415 (cell imports)
 
-    if seeds < 1 or workers < 1:
-        raise ConfigError(f"seeds ({seeds}) and workers ({workers}) must be >= 1")
+    execution = execution or Execution()
+    spec = spec.check(execution)
+    experiment = spec.experiment
+    if experiment is None:
+        raise ConfigError("run_experiment: the spec has no experiment (RunSpec.experiment)")
     for name in (experiment.policy, experiment.baseline_policy):
         make_policy(name)  # an unknown or broken policy fails before any trial runs
-    learning = learning or LearningConfig()
-    executor = executor or LocalExecutor(workers)
+    learning = spec.learning
+    executor = executor or execution.make_executor()
+    factory = factory or spec.world_factory(execution)
     out = Path(out)
-    records = object_records(experiment.objects, objects)
+    records = object_records(experiment.objects, spec.objects)
     old = _read_json(out / "run.json")
     if old is not None and "objects" in old:
         check_objects(out / "run.json", old["objects"], records)
     out.mkdir(parents=True, exist_ok=True)
-    params: dict[str, Any] = {"experiment": asdict(experiment), "seeds": seeds, "run_seed": run_seed,
-                              "baseline": baseline, "backend": backend_name, "learning": asdict(learning)}
-    if start_states is not None or frozen:
-        params["start"] = {"frozen": frozen, "states_sha256": {
-            str(k): hashlib.sha256(v.encode()).hexdigest() for k, v in sorted((start_states or {}).items())}}
-    if old is None or "objects" in old:  # a run.json written before provenance was recorded resumes
-        params["objects"] = records
-    if realism is not None:
-        params["realism"] = realism
+    # a run.json written before provenance was recorded resumes
+    params = spec.params(records if old is None or "objects" in old else None)
     check_params(out, params)
     csv_path = out / "trials.csv"
     done_rows = read_trials(csv_path)
-    units = plan_units(experiment, seeds, baseline)
+    units = plan_units(experiment, spec.seeds, spec.baseline)
     by_unit: dict[tuple[int, str, int], list[dict[str, Any]]] = defaultdict(list)
     for r in done_rows:
         by_unit[(r["seed_index"], r["kind"], r["session"])].append(r)
-    starts = start_states or {}
-    jobs = [UnitJob(u, experiment, run_seed, learning, tuple(by_unit.get(u.key, ())),
-                    starts.get(u.seed_index) if u.kind == KIND_LEARN else None, frozen and u.kind == KIND_LEARN)
+    starts = spec.start_by_seed()
+    jobs = [UnitJob(u, experiment, spec.run_seed, learning, tuple(by_unit.get(u.key, ())),
+                    starts.get(u.seed_index) if u.kind == KIND_LEARN else None, spec.frozen and u.kind == KIND_LEARN)
             for u in units]
     total = sum(u.iterations for u in units) * len(experiment.objects)
     sink = CsvSink(csv_path)
     # the policy in the label: a comparison runs the same experiment once per policy
-    bar = progress_bar(total, f"{experiment.name} [{experiment.policy}]", initial=len(done_rows), enabled=progress)
+    bar = progress_bar(total, f"{experiment.name} [{experiment.policy}]", initial=len(done_rows),
+                       enabled=execution.progress)
     ran = 0
 
     def take(row: dict[str, Any]) -> None:
@@ -169,11 +155,11 @@ def run_experiment(
         def expected() -> bool:
             return ran < total - len(done_rows)
 
-        states = executor.run(jobs, world_factory, take, expected)
+        states = executor.run(jobs, factory, take, expected)
     finally:
         bar.close()
         sink.close()
-    summary = _finish(out, experiment, seeds, learning, states, figures)
+    summary = _finish(out, experiment, spec.seeds, learning, states, figures)
     return RunResult(out=out, summary=summary, trials=ran, states=states)
 
 

@@ -34,15 +34,14 @@ from matplotlib.figure import Figure
 from grasp_cell._io import csv_text, figure_png, write_atomic
 from grasp_cell.cell.objects import get_object
 from grasp_cell.cell.fit import cell_limits
-from grasp_cell.cell.realism import RealismProfile, active
 from grasp_cell.cell.workcell import PAD_GEOMS, CellGeometry, CellNames, check_liftable, compile_cell
 from grasp_cell.config import ExperimentConfig, LearningConfig, ObjectsConfig, WorkcellConfig
 from grasp_cell.errors import ConfigError
-from grasp_cell.experiments.executors import Executor, LocalExecutor
+from grasp_cell.experiments.executors import Executor
 from grasp_cell.experiments.results import read_trials
 from grasp_cell.experiments.runner import check_params, run_experiment
 from grasp_cell.experiments.summary import KIND_BASELINE, KIND_LEARN, ci95, iteration_stats, mean_ci_text
-from grasp_cell.experiments.worlds import world_factory
+from grasp_cell.experiments.spec import Execution, RunSpec
 from grasp_cell.progress import PartsProgress
 from grasp_cell.registry import Registry
 
@@ -215,72 +214,63 @@ def _point_label(point: dict[str, float]) -> str:
 
 
 def run_sweep(
-    experiment: ExperimentConfig,
+    spec: RunSpec,
     sets: Sequence[tuple[str, Sequence[float]]],
     out: str | os.PathLike[str],
     *,
-    seeds: int = 1,
-    run_seed: int = 0,
-    backend: str = "cell",
-    workers: int = 1,
+    execution: Execution | None = None,
     executor: Executor | None = None,
-    max_cells: int | None = None,
-    learning: LearningConfig | None = None,
-    progress: bool = True,
-    realism: RealismProfile | None = None,
 ) -> SweepResult:
-    """Run (or resume) ``experiment`` at every grid point of ``sets`` with ``seeds`` seeds each
-    into ``out``; see the module docstring for the files. ``realism``: the cell's cameras and
-    lights at every point (recorded in sweep.json and each point's run.json)."""
-    realism = active(realism)
+    """Run (or resume) ``spec``'s experiment at every grid point of ``sets`` with its seeds into
+    ``out``; see the module docstring for the files. Its realism is the cell's cameras and lights
+    at every point (recorded in sweep.json and each point's run.json); its learning parameters
+    are those a point does not set."""
+    execution = execution or Execution()
+    spec = spec.check(execution)
+    experiment, backend, learning, realism = spec.experiment, spec.world, spec.learning, spec.realism
+    if experiment is None:
+        raise ConfigError("sweep: the spec has no experiment (RunSpec.experiment)")
     points = grid(sets, backend)
     if experiment.baseline_iterations < 1:
         raise ConfigError("sweep: the gains are against the baseline; give --baseline-iterations >= 1")
-    learning = learning or LearningConfig()
     point_configs = [configs(p, learning) for p in points]  # every value checked before a trial
     if backend == "cell":
         check_objects_liftable(experiment, points, point_configs)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    params = {"experiment": asdict(experiment), "grid": points, "seeds": seeds,
-              "run_seed": run_seed, "backend": backend, "learning": asdict(learning)}
+    params = {"experiment": asdict(experiment), "grid": points, "seeds": spec.seeds,
+              "run_seed": spec.run_seed, "backend": backend, "learning": asdict(learning)}
     if realism is not None:
         params["realism"] = realism.to_dict()
     check_params(out, params, "sweep.json", "another sweep")
     trials = sum(experiment.iterations) + experiment.baseline_iterations
-    bar = PartsProgress({f"point {i}": seeds * trials * len(experiment.objects) for i in range(len(points))},
-                        "sweep", enabled=progress)
-    executor = executor if executor is not None else LocalExecutor(workers)
+    bar = PartsProgress({f"point {i}": spec.seeds * trials * len(experiment.objects) for i in range(len(points))},
+                        "sweep", enabled=execution.progress)
+    executor = executor if executor is not None else execution.make_executor()
     with bar, executor:
-        rows, ran = _run_points(experiment, points, point_configs, out, bar, executor, seeds=seeds,
-                                run_seed=run_seed, backend=backend, max_cells=max_cells,
-                                progress=progress, realism=realism)
-    write_outputs(out, points, rows, seeds)
+        rows, ran = _run_points(spec, points, point_configs, out, bar, execution, executor)
+    write_outputs(out, points, rows, spec.seeds)
     return SweepResult(out=out, rows=rows, trials=ran)
 
 
-def _run_points(experiment: ExperimentConfig, points: list[dict[str, float]],
+def _run_points(spec: RunSpec, points: list[dict[str, float]],
                 point_configs: list[tuple[WorkcellConfig | None, LearningConfig]], out: Path,
-                bar: PartsProgress, executor: Executor, *, seeds: int, run_seed: int, backend: str,
-                max_cells: int | None, progress: bool, realism: RealismProfile | None = None
-                ) -> tuple[list[dict[str, Any]], int]:
+                bar: PartsProgress, execution: Execution, executor: Executor) -> tuple[list[dict[str, Any]], int]:
     """Each grid point's experiment (resumed from its folder); its rows per seed."""
+    assert spec.experiment is not None
     rows: list[dict[str, Any]] = []
     ran = 0
     for i, (point, (cell, learn)) in enumerate(zip(points, point_configs)):
         bar.set_postfix_str(f"point {i}: {_point_label(point)}")
-        factory = world_factory(backend, max_cells=max_cells, cell_config=cell, realism=realism)
-        # the physics go into run.json through the backend's name: a resume checks them too
-        name = backend + (f"[{_point_label({k: v for k, v in point.items() if PARAMETERS[k].physical})}]"
-                          if cell is not None else "")
-        res = run_experiment(replace(experiment, name=f"{experiment.name} [{_point_label(point)}]"),
-                             factory, out / f"point{i:02d}", seeds=seeds, run_seed=run_seed,
-                             learning=learn, backend_name=name, progress=progress, figures=False,
-                             executor=executor, realism=None if realism is None else realism.to_dict())
+        # the physics go into run.json through the variant: a resume checks them too
+        variant = _point_label({k: v for k, v in point.items() if PARAMETERS[k].physical}) if cell is not None else ""
+        point_spec = spec.replace(experiment=replace(spec.experiment, name=f"{spec.experiment.name} [{_point_label(point)}]"),
+                                  learning=learn, cell=cell, variant=variant)
+        res = run_experiment(point_spec, out / f"point{i:02d}", execution=execution, executor=executor, figures=False)
         bar.update(1)
         ran += res.trials
         trial_rows = read_trials(out / f"point{i:02d}" / "trials.csv")
-        for k, m in enumerate(seed_measures(trial_rows, experiment, seeds, learn)):
+        for k, m in enumerate(seed_measures(trial_rows, spec.experiment, spec.seeds, learn)):
             rows.append({"point": i, **point, "seed": k, **m})
     return rows, ran
 

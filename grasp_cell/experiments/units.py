@@ -14,10 +14,8 @@ from __future__ import annotations
 
 import atexit
 import json
-import tempfile
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -29,7 +27,7 @@ from grasp_cell.grasping.policies import GraspPolicy, PaperLearner, make_policy,
 from grasp_cell.grasping.learner.memory import Memory
 from grasp_cell.trial import REPLAY_OBSERVATIONS, GraspProposal, TrialRecord, World, run_trial
 
-__all__ = ["FrozenPolicy", "state_examples", "Unit", "UnitJob", "WorldFactory", "close_world", "object_order", "plan_units",
+__all__ = ["PlanOrder", "Unit", "UnitJob", "WorldFactory", "close_world", "map_here", "object_order", "plan_units",
            "process_world", "release_process_world", "replay", "replay_policy", "run_unit", "trial_seed"]
 
 _KIND_CODE = {KIND_LEARN: 0, KIND_BASELINE: 1}
@@ -160,48 +158,20 @@ def _row(job: UnitJob, it: int, pos: int, oi: int, seed: int, proposal: GraspPro
     }
 
 
-class FrozenPolicy(GraspPolicy):
-    """A policy whose memory does not change: it proposes as ``inner`` does and learns nothing;
-    ``n_examples`` (what it started with) goes to the trial log."""
-
-    def __init__(self, inner: GraspPolicy, n_examples: int) -> None:
-        self.inner, self.n_examples = inner, int(n_examples)
-        self.name = f"{inner.name} (frozen)"
-
-    def propose(self, obs: Any, rng: np.random.Generator) -> GraspProposal:
-        return self.inner.propose(obs, rng)
-
-    def update(self, obs: Any, proposal: GraspProposal, record: TrialRecord) -> dict[str, Any]:
-        return {"n_examples": self.n_examples}
-
-    def state(self) -> dict[str, Any] | None:
-        return self.inner.state()
-
-
-def state_examples(state: dict[str, Any] | None) -> int:
-    """Stored examples of a learner's state (the paper's memory, or the designed policy's
-    per-object memories); 0 for anything else."""
-    if not isinstance(state, dict):
-        return 0
-    if isinstance(state.get("examples"), list):
-        return len(state["examples"])
-    return sum(len(o.get("memory", {}).get("examples", [])) for o in state.get("objects", [])
-               if isinstance(o, dict))
-
-
 def _start_policy(job: UnitJob) -> GraspPolicy:
-    """The unit's fresh policy, loaded from ``job.start_state`` through its own load()."""
+    """The unit's fresh policy, from ``job.start_state`` (a state's JSON text, as its save()
+    writes it: it travels in the job, since Ray workers may not see the driver's disk), frozen
+    where the job says so."""
     policy = make_policy(job.policy_name, learning_config=job.learning)
     if job.start_state is not None:
-        # a file in the worker's own temp folder: the state travels in the job (Ray workers may
-        # not see the driver's disk) and goes in through the policy's load(), as a user's would
-        with tempfile.TemporaryDirectory() as tmp:
-            path = Path(tmp) / "state.json"
-            path.write_text(job.start_state, encoding="utf-8")
-            policy.load(path)
-    if job.frozen:
-        policy = FrozenPolicy(policy, state_examples(json.loads(job.start_state or "null")))
-    return policy
+        try:
+            state = json.loads(job.start_state)
+        except ValueError as exc:
+            raise ConfigError(f"{job.policy_name}: the start state is not JSON ({exc})") from None
+        if not isinstance(state, dict):
+            raise ConfigError(f"{job.policy_name}: the start state is not a JSON object")
+        policy.set_state(state, f"start state of seed {job.unit.seed_index}")
+    return policy.frozen() if job.frozen else policy
 
 
 def run_unit(job: UnitJob, world: World, sink: Callable[[dict[str, Any]], None]) -> dict[str, Any] | None:
@@ -226,17 +196,65 @@ def run_unit(job: UnitJob, world: World, sink: Callable[[dict[str, Any]], None])
     return policy.state()
 
 
+# ---- rows in the plan's order, items in this process ---------------------------------------------
+
+
+class PlanOrder:
+    """Rows to ``take`` in the plan's order, whatever order the units finish in: the first
+    unfinished unit's rows at once, a later unit's when every unit planned before it is done (a
+    unit is done when all its rows arrived). So ``trials.csv`` has the bytes of one worker's run
+    on every executor; rows held at an interrupt are lost, and the resume reruns them."""
+
+    def __init__(self, jobs: Sequence[UnitJob], take: Callable[[dict[str, Any]], None]) -> None:
+        self.take = take
+        self.order = [j.unit.key for j in jobs]
+        self.left = {j.unit.key: j.unit.iterations * len(j.experiment.objects) - len(j.done) for j in jobs}
+        self.held: dict[tuple[int, str, int], list[dict[str, Any]]] = {k: [] for k in self.order}
+        self.head = 0
+
+    def put(self, row: dict[str, Any]) -> None:
+        """Hold ``row`` (of the unit its seed index, kind and session name), then release what
+        the plan's order allows."""
+        key = (row["seed_index"], row["kind"], row["session"])
+        self.held[key].append(row)
+        self.left[key] -= 1
+        self.flush()
+
+    def flush(self) -> None:
+        """Release the head unit's rows, and move on past every finished unit."""
+        while self.head < len(self.order):
+            key = self.order[self.head]
+            for row in self.held[key]:
+                self.take(row)
+            self.held[key].clear()
+            if self.left[key] > 0:
+                return
+            self.head += 1
+
+
+def map_here(fn: Callable[[Any], list[dict[str, Any]]], items: Sequence[Any],
+             take: Callable[[dict[str, Any]], None], cleanup: Callable[[], None] | None = None) -> None:
+    """:meth:`Executor.map` in this process: ``fn`` over ``items`` in order, every row to
+    ``take``, then ``cleanup`` (also after an error)."""
+    try:
+        for item in items:
+            for row in fn(item):
+                take(row)
+    finally:
+        if cleanup is not None:
+            cleanup()
+
+
 # ---- the world of a worker process --------------------------------------------------------------
 
 #: the world this process keeps for the units it runs: {"key": ..., "world": ...}
 _PROCESS_WORLD: dict[str, Any] = {}
 
 
-def close_world(world: Any) -> None:
-    """Close a world that holds resources (the cell's renderers); others have no close()."""
-    close = getattr(world, "close", None)
-    if callable(close):
-        close()
+def close_world(world: World | None) -> None:
+    """Close a world (:meth:`~grasp_cell.trial.World.close`: the cell's renderers); None: nothing."""
+    if world is not None:
+        world.close()
 
 
 def process_world(key: Any, factory: Callable[[], Any]) -> Any:

@@ -1,4 +1,8 @@
-"""The worlds an experiment can run on, by name: picklable factories for worker processes."""
+"""The worlds an experiment can run on, by name: picklable factories for worker processes.
+
+The factories assume a checked run (:meth:`grasp_cell.experiments.spec.RunSpec.check`): which
+settings combine with which world or engine is decided there, once.
+"""
 
 from __future__ import annotations
 
@@ -9,8 +13,7 @@ from typing import Any
 from grasp_cell.cell.control import CellWorld
 from grasp_cell.cell.object_sets import ObjectRef
 from grasp_cell.cell.realism import RealismProfile, active
-from grasp_cell.config import WorkcellConfig
-from grasp_cell.errors import ConfigError
+from grasp_cell.config import BatchConfig, WorkcellConfig
 from grasp_cell.experiments.registry import WORLDS
 from grasp_cell.experiments.units import WorldFactory
 from grasp_cell.registry import Registry
@@ -20,21 +23,23 @@ __all__ = ["WORLDS", "world_factory"]
 
 
 def _cell(objects: Sequence[ObjectRef], max_cells: int | None, cell_config: WorkcellConfig | None,
-          realism: RealismProfile | None = None) -> WorldFactory:
+          realism: RealismProfile | None, batch: BatchConfig | None) -> WorldFactory:
     kw: dict[str, Any] = {"objects": tuple(objects)} if objects else {}
+    if cell_config is not None:
+        kw["cell_config"] = cell_config
+    if batch is not None:
+        from grasp_cell.cell.batch import BatchWorld  # noqa: PLC0415 (the [warp] extra)
+
+        return functools.partial(BatchWorld, **{"objects": tuple(objects), **kw, "batch": batch})
     if realism is not None:
         kw["realism"] = realism
     if max_cells is not None:
         kw["max_cells"] = max_cells
-    if cell_config is not None:
-        kw["cell_config"] = cell_config
     return functools.partial(CellWorld, **kw) if kw else CellWorld
 
 
-def _mechanical(objects: Sequence[ObjectRef], max_cells: int | None, cell_config: WorkcellConfig | None
-                ) -> WorldFactory:
-    if max_cells is not None or cell_config is not None:
-        raise ConfigError("--max-cells and gripper parameters: the mechanical model has no cells; use --backend cell")
+def _mechanical(objects: Sequence[ObjectRef], max_cells: int | None, cell_config: WorkcellConfig | None,
+                realism: RealismProfile | None, batch: BatchConfig | None) -> WorldFactory:
     return MechanicalWorld
 
 
@@ -44,29 +49,10 @@ _BUILDERS: Registry[Callable[..., WorldFactory]] = Registry(WORLDS.what, {"cell"
 
 def world_factory(name: str, objects: Sequence[ObjectRef] = (), *, max_cells: int | None = None,
                   cell_config: WorkcellConfig | None = None,
-                  realism: RealismProfile | None = None, batch: Any = None) -> WorldFactory:
+                  realism: RealismProfile | None = None, batch: BatchConfig | None = None) -> WorldFactory:
     """The zero-argument factory of world ``name``: ``"cell"`` (the MuJoCo workcell; ``objects``
     tells it how to load the names of an object set, ``max_cells`` bounds the compiled cells a
-    worker keeps, ``cell_config`` its physics, ``realism`` its cameras and lights) or
-    ``"mechanical"`` (the section 2 model).
-    ``batch`` (a :class:`~grasp_cell.cell.batch.BatchConfig`): the cell on MuJoCo Warp, that many
-    worlds per call (:class:`~grasp_cell.cell.batch.BatchWorld`)."""
-    realism = active(realism)
-    if batch is not None:
-        if name != "cell":
-            raise ConfigError("--engine warp runs the cell: use --backend cell")
-        if max_cells is not None:
-            raise ConfigError("--max-cells: the warp engine keeps one batch per object")
-        if realism is not None:
-            raise ConfigError("--realism: the warp engine renders the clean cell only; use --engine mujoco")
-        from grasp_cell.cell.batch import BatchWorld  # noqa: PLC0415 (the [warp] extra)
-
-        kw: dict[str, Any] = {"objects": tuple(objects), "batch": batch}
-        if cell_config is not None:
-            kw["cell_config"] = cell_config
-        return functools.partial(BatchWorld, **kw)
-    if realism is not None:
-        if name == "mechanical":
-            raise ConfigError("--realism: the mechanical model has no cameras; use --backend cell")
-        return _BUILDERS[name](objects, max_cells, cell_config, realism)
-    return _BUILDERS[name](objects, max_cells, cell_config)
+    worker keeps, ``cell_config`` its physics, ``realism`` its cameras and lights; ``batch``: on
+    MuJoCo Warp, that many worlds per call, :class:`~grasp_cell.cell.batch.BatchWorld`) or
+    ``"mechanical"`` (the section 2 model)."""
+    return _BUILDERS[name](objects, max_cells, cell_config, active(realism), batch)

@@ -391,6 +391,9 @@ class DesignedPolicy(GraspPolicy):
 
     # -- state --
 
+    def n_examples(self) -> int:
+        return len(self._examples())
+
     def state(self) -> dict[str, Any] | None:
         return {
             "format": DESIGNED_FORMAT,

@@ -218,7 +218,8 @@ def _d9_origins(rows: list[dict[str, Any]], limit: float) -> dict[str, int]:
             and r["d9"] > limit
         ):
             out[r["object"]] += 1
-    return dict(sorted(out.items(), key=lambda kv: -kv[1]))
+    # ties by name: the same words whatever order the trials were logged in
+    return dict(sorted(out.items(), key=lambda kv: (-kv[1], kv[0])))
 
 
 def _d9_reason(mems: list[Memory], rows: list[dict[str, Any]], d9_max: list[float]) -> str:
@@ -332,7 +333,7 @@ def experiment_claims(folder: Path, key: str, learning: LearningConfig = Learnin
     gains = last5_gains(iteration_stats(rows, learning.success_grade), seeds, sessions)
     g, s = gains["average"], gains["success"]
     room = sorted(
-        ((o, float(np.mean(v)), float(np.mean(obj_base[o]))) for o, v in obj_gain.items()), key=lambda t: t[1]
+        ((o, float(np.mean(v)), float(np.mean(obj_base[o]))) for o, v in obj_gain.items()), key=lambda t: (t[1], t[0])
     )
     low = ", ".join(f"{o} {gain:+.0f} (baseline {b:.0f} %)" for o, gain, b in room[:4])
     near = [o for o, _, b in room if b >= 80.0]

@@ -36,7 +36,7 @@ from grasp_cell.config import ExperimentConfig, LearningConfig
 from grasp_cell.experiments.executors import Executor
 from grasp_cell.experiments.results import read_trials
 from grasp_cell.experiments.runner import run_experiment
-from grasp_cell.experiments.units import WorldFactory
+from grasp_cell.experiments.spec import Execution, RunSpec
 from grasp_cell.experiments.summary import KIND_LEARN, ci95, mean_ci_text
 from grasp_cell.errors import ConfigError
 from grasp_cell.grasping.policies import policy_factory
@@ -145,70 +145,46 @@ def tests_against(a: Sequence[float], b: Sequence[float]) -> dict[str, float]:
 
 
 def run_policies(
-    experiment: ExperimentConfig,
-    factory: WorldFactory,
+    spec: RunSpec,
     out: str | Path,
     policies: Sequence[str],
     *,
-    seeds: int = 1,
-    run_seed: int = 0,
-    workers: int = 1,
-    learning: LearningConfig | None = None,
-    backend_name: str = "",
-    progress: bool = True,
+    execution: Execution | None = None,
     executor: Executor | None = None,
-    realism: dict[str, Any] | None = None,
 ) -> tuple[dict[str, list[dict[str, Any]]], int]:
-    """Run (or resume) each policy's learning sessions into ``out/<policy>/``: the rows by
-    policy and the number of trials run now (``realism``: recorded in each run.json). Every name
-    is checked (known, given once) before the first trial."""
+    """Run (or resume) each policy's learning sessions of ``spec``'s experiment into
+    ``out/<policy>/``: the rows by policy and the number of trials run now. Every name is checked
+    (known, given once) before the first trial."""
     twice = sorted({p for p in policies if list(policies).count(p) > 1})
     if twice:
         raise ConfigError(f"policies: {', '.join(map(repr, twice))} given twice (each policy is compared once)")
     for p in policies:
         policy_factory(p)  # an unknown name fails now, not after the policies before it have run
+    if spec.experiment is None:
+        raise ConfigError("run_policies: the spec has no experiment (RunSpec.experiment)")
     out, ran = Path(out), 0
     for p in policies:
-        cfg = replace(experiment, policy=p, baseline_iterations=0)
-        ran += run_experiment(
-            cfg,
-            factory,
-            out / p,
-            seeds=seeds,
-            run_seed=run_seed,
-            workers=workers,
-            learning=learning,
-            baseline=False,
-            backend_name=backend_name,
-            progress=progress,
-            figures=False,
-            executor=executor,
-            realism=realism,
-        ).trials
+        cfg = replace(spec.experiment, policy=p, baseline_iterations=0)
+        ran += run_experiment(spec.replace(experiment=cfg, baseline=False), out / p, execution=execution,
+                              executor=executor, figures=False).trials
     return {p: read_trials(out / p / "trials.csv") for p in policies}, ran
 
 
 def compare_policies(
-    experiment: ExperimentConfig,
-    factory: WorldFactory,
+    spec: RunSpec,
     out: str | Path,
     policies: Sequence[str] = COMPARED,
     *,
     title: str = "",
-    **run: Any,
+    execution: Execution | None = None,
+    executor: Executor | None = None,
 ) -> dict[str, Any]:
-    """Run (or resume) every policy on ``experiment`` (``run``: :func:`run_policies`' options) and
-    write the comparison into ``out``."""
-    runs, ran = run_policies(experiment, factory, out, policies, **run)
-    result = compare_runs(
-        runs,
-        experiment,
-        out,
-        learning=run.get("learning"),
-        backend_name=run.get("backend_name", ""),
-        run_seed=run.get("run_seed", 0),
-        title=title,
-    )
+    """Run (or resume) every policy on ``spec``'s experiment (:func:`run_policies`) and write the
+    comparison into ``out``."""
+    runs, ran = run_policies(spec, out, policies, execution=execution, executor=executor)
+    assert spec.experiment is not None  # run_policies refused a spec without one
+    result = compare_runs(runs, spec.experiment, out, learning=spec.learning, backend_name=spec.backend,
+                          run_seed=spec.run_seed, title=title)
     return {**result, "trials_run_now": ran}
 
 
@@ -356,43 +332,29 @@ def policies_for(key: str, ablation_key: str | None = "2") -> list[str]:
 def reproduce_comparisons(
     out: str | Path,
     experiments: dict[str, ExperimentConfig],
-    factory: WorldFactory,
+    spec: RunSpec,
     *,
-    seeds: int,
-    run_seed: int,
-    workers: int,
-    backend_name: str,
-    progress: bool,
-    ablation_key: str | None = "2",
+    execution: Execution | None = None,
     executor: Executor | None = None,
+    ablation_key: str | None = "2",
 ) -> tuple[list[tuple[str, Path]], int]:
     """``reproduce``'s comparison part: :data:`COMPARED` on every experiment, the :data:`ABLATION`
-    on ``ablation_key``; (title, comparison.md) of each, for the report, and the trials run now."""
+    on ``ablation_key``, each run as ``spec`` (its world, seeds, run seed) says; (title,
+    comparison.md) of each, for the report, and the trials run now."""
     out = Path(out)
     done, ran = [], 0
     for key, cfg in experiments.items():
         d = out / f"experiment{key}"
         wanted = policies_for(key, ablation_key)
         # one run per policy: the ablation's "designed" is the comparison's
-        runs, n = run_policies(
-            cfg,
-            factory,
-            d,
-            wanted,
-            seeds=seeds,
-            run_seed=run_seed,
-            workers=workers,
-            backend_name=backend_name,
-            progress=progress,
-            executor=executor,
-        )
+        runs, n = run_policies(spec.replace(experiment=cfg), d, wanted, execution=execution, executor=executor)
         ran += n
         compare_runs(
             {p: runs[p] for p in COMPARED},
             cfg,
             d,
-            backend_name=backend_name,
-            run_seed=run_seed,
+            backend_name=spec.backend,
+            run_seed=spec.run_seed,
             title=f"Experiment {key}: the designed policy (section 5.4), the paper's learner, s5",
         )
         done.append((f"Comparison, Experiment {key}", d / "comparison.md"))
@@ -401,8 +363,8 @@ def reproduce_comparisons(
                 {p: runs[p] for p in ABLATION},
                 cfg,
                 d / "ablation",
-                backend_name=backend_name,
-                run_seed=run_seed,
+                backend_name=spec.backend,
+                run_seed=spec.run_seed,
                 title=f"Experiment {key}: ablation of the designed policy's four parts",
             )
             done.append((f"Ablation, Experiment {key}", d / "ablation" / "comparison.md"))

@@ -39,16 +39,17 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from grasp_cell._io import csv_text, figure_png, write_atomic
-from grasp_cell.config import ExperimentConfig, LearningConfig
+from grasp_cell.config import ExperimentConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.executors import Executor
 from grasp_cell.experiments.registry import EXPERIMENTS, WORLDS
 from grasp_cell.experiments.results import read_trials
 from grasp_cell.experiments.runner import check_params, run_experiment
+from grasp_cell.experiments.spec import Execution, RunSpec
 from grasp_cell.experiments.summary import KIND_LEARN, ci95
 from grasp_cell.grasping.policies import make_policy
 
-__all__ = ["BASELINE", "DEFAULT_POLICIES", "HELD_OUT_CONES", "MODES", "generalize_markdown",
+__all__ = ["BASELINE", "DEFAULT_POLICIES", "HELD_OUT_CONES", "MODES", "GeneralizeProtocol", "generalize_markdown",
            "held_out_seed", "resolve_set", "run_generalize", "summarize_generalize"]
 
 BASELINE = "s5"
@@ -118,79 +119,85 @@ def _state_text(state: dict[str, Any]) -> str:
     return json.dumps(state, indent=1) + "\n"
 
 
+@dataclass(frozen=True)
+class GeneralizeProtocol:
+    """The generalisation test's sizes: the ``train`` and ``test`` sets (:func:`resolve_set`), each
+    one's iterations and first objects (None: all), and the ``policies`` (s5 is always added as
+    the baseline)."""
+
+    train: str
+    test: str
+    train_iterations: int = 15
+    test_iterations: int = 5
+    policies: tuple[str, ...] = DEFAULT_POLICIES
+    train_objects: int | None = None
+    test_objects: int | None = None
+
+
 def run_generalize(
-    train: str,
-    test: str,
+    protocol: GeneralizeProtocol,
     out: str | os.PathLike[str],
+    spec: RunSpec | None = None,
     *,
-    train_iterations: int = 15,
-    test_iterations: int = 5,
-    policies: Sequence[str] = DEFAULT_POLICIES,
-    seeds: int = 10,
-    run_seed: int = 0,
-    backend: str = "cell",
-    workers: int = 1,
+    execution: Execution | None = None,
     executor: Executor | None = None,
-    learning: LearningConfig | None = None,
-    progress: bool = True,
-    max_cells: int | None = None,
-    test_objects: int | None = None,
-    train_objects: int | None = None,
     train_runs: dict[str, tuple[ExperimentConfig, Path]] | None = None,
 ) -> dict[str, Any]:
-    """Run (or resume) the generalisation test into ``out`` (see the module docstring) and
-    return its summary (``generalize.json``). ``train_objects`` / ``test_objects``: the sets'
-    first objects only (a subset of a large set). ``train_runs`` (policy -> (experiment, folder))
-    take a policy's train run from a finished experiment of the same protocol instead (``reproduce``:
-    Experiment 2's own learning sessions, whose trials are the train run's, seed for seed): its
-    states are replayed from that folder's ``trials.csv``, no trial runs again."""
-    from grasp_cell.experiments.worlds import world_factory  # noqa: PLC0415 (the cell's imports)
-
-    if train_iterations < 1 or test_iterations < 1 or seeds < 1:
-        raise ConfigError(f"--train-iterations {train_iterations}, --test-iterations {test_iterations}, "
-                          f"--seeds {seeds}: each must be >= 1")
-    policies = list(dict.fromkeys([*policies, BASELINE]))  # s5 is always the baseline
+    """Run (or resume) the generalisation test ``protocol`` into ``out`` (see the module docstring)
+    and return its summary (``generalize.json``). ``spec`` gives what the runs share: world,
+    seeds (default 10), run seed, learning, realism (its experiment is made here). ``train_runs``
+    (policy -> (experiment, folder)) take a policy's train run from a finished experiment of the
+    same protocol instead (``reproduce``: Experiment 2's own learning sessions, whose trials are the
+    train run's, seed for seed): its states are replayed from that folder's ``trials.csv``, no
+    trial runs again."""
+    pr = protocol
+    execution = execution or Execution()
+    spec = (spec or RunSpec(seeds=10)).check(execution)
+    backend, seeds, run_seed, learning = spec.world, spec.seeds, spec.run_seed, spec.learning
+    if pr.train_iterations < 1 or pr.test_iterations < 1:
+        raise ConfigError(f"--train-iterations {pr.train_iterations}, --test-iterations {pr.test_iterations}: "
+                          "each must be >= 1")
+    policies = list(dict.fromkeys([*pr.policies, BASELINE]))  # s5 is always the baseline
     for p in policies:
         make_policy(p)  # an unknown policy fails before any trial runs
-    learning = learning or LearningConfig()
-    tr, te = resolve_set(train, backend, train_objects), resolve_set(test, backend, test_objects)
+    tr, te = resolve_set(pr.train, backend, pr.train_objects), resolve_set(pr.test, backend, pr.test_objects)
     both = sorted(set(tr.names) & set(te.names))
     if both:
-        raise ConfigError(f"--train {train} and --test {test} share object(s) {', '.join(both)}: "
+        raise ConfigError(f"--train {pr.train} and --test {pr.test} share object(s) {', '.join(both)}: "
                           "the test set must be objects the policies never saw")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     base = EXPERIMENTS["2"].config  # Experiment 2's protocol: one session, random order
-    train_cfg = replace(base, name="generalize-train", objects=tr.names, iterations=(train_iterations,),
+    train_cfg = replace(base, name="generalize-train", objects=tr.names, iterations=(pr.train_iterations,),
                         baseline_iterations=0)
-    test_cfg = replace(base, name="generalize-test", objects=te.names, iterations=(test_iterations,),
+    test_cfg = replace(base, name="generalize-test", objects=te.names, iterations=(pr.test_iterations,),
                        baseline_iterations=0)
     tseed = held_out_seed(run_seed)
-    params = {"train": train, "test": test, "train_objects": list(tr.names),
-              "test_objects": list(te.names), "train_iterations": train_iterations,
-              "test_iterations": test_iterations, "policies": policies, "seeds": seeds,
+    params = {"train": pr.train, "test": pr.test, "train_objects": list(tr.names),
+              "test_objects": list(te.names), "train_iterations": pr.train_iterations,
+              "test_iterations": pr.test_iterations, "policies": policies, "seeds": seeds,
               "run_seed": run_seed, "test_seed": tseed, "backend": backend, "learning": asdict(learning)}
+    if spec.realism is not None:
+        params["realism"] = spec.realism.to_dict()
     for p, (cfg, folder) in (train_runs or {}).items():
-        if cfg.objects != tr.names or cfg.iterations != (train_iterations,) or cfg.policy != p:
+        if cfg.objects != tr.names or cfg.iterations != (pr.train_iterations,) or cfg.policy != p:
             raise ConfigError(f"train run {folder} of {p}: its experiment ({cfg.policy} on {len(cfg.objects)} objects, "
                               f"iterations {cfg.iterations}) is not this train run's")
         params.setdefault("train_runs", {})[p] = str(folder)
     check_params(out, params)
-    train_factory = world_factory(backend, tr.refs, max_cells=max_cells)
-    test_factory = world_factory(backend, te.refs, max_cells=max_cells)
-    common = {"seeds": seeds, "workers": workers, "learning": learning, "baseline": False,
-              "backend_name": backend, "progress": progress, "figures": False, "executor": executor}
+    train_spec = spec.replace(objects=tuple(tr.refs), baseline=False)
+    test_spec = spec.replace(objects=tuple(te.refs), baseline=False, run_seed=tseed)
+    run = {"execution": execution, "executor": executor, "figures": False}
     arms: dict[str, Path] = {}
     ran = 0
     for p in policies:
         if p != BASELINE:
             if train_runs and p in train_runs:  # a finished experiment's learning sessions, replayed
                 cfg, folder = train_runs[p]
-                res = run_experiment(cfg, train_factory, folder, run_seed=run_seed, objects=tr.refs,
-                                     **{**common, "baseline": True})
+                res = run_experiment(train_spec.replace(experiment=cfg, baseline=True), folder, **run)
             else:
-                res = run_experiment(replace(train_cfg, policy=p), train_factory, out / "train" / p,
-                                     run_seed=run_seed, objects=tr.refs, **common)
+                res = run_experiment(train_spec.replace(experiment=replace(train_cfg, policy=p)),
+                                     out / "train" / p, **run)
             ran += res.trials
             states = {k: st for (k, kind, _), st in (res.states or {}).items() if kind == KIND_LEARN and st}
             if states:
@@ -199,19 +206,18 @@ def run_generalize(
                     write_atomic(out / "train" / p / "policies" / f"seed{k}.json", text)
                 for mode in MODES:
                     d = out / "test" / f"{p}-{mode}"
-                    ran += run_experiment(replace(test_cfg, policy=p), test_factory, d, run_seed=tseed,
-                                          objects=te.refs, start_states=texts, frozen=mode == "frozen",
-                                          **common).trials
+                    ran += run_experiment(test_spec.replace(experiment=replace(test_cfg, policy=p),
+                                                            start_states=tuple(texts.items()), frozen=mode == "frozen"),
+                                          d, **run).trials
                     arms[f"{p} ({mode})"] = d
                 continue
         d = out / "test" / p  # learns nothing: the test trials only
-        ran += run_experiment(replace(test_cfg, policy=p), test_factory, d, run_seed=tseed, objects=te.refs,
-                              **common).trials
+        ran += run_experiment(test_spec.replace(experiment=replace(test_cfg, policy=p)), d, **run).trials
         arms[p] = d
     summary = summarize_generalize(arms, out, learning.success_grade, baseline=BASELINE,
-                                   meta={"train": train, "test": test, "train_objects": len(tr.names),
-                                         "test_objects": len(te.names), "train_iterations": train_iterations,
-                                         "test_iterations": test_iterations, "seeds": seeds,
+                                   meta={"train": pr.train, "test": pr.test, "train_objects": len(tr.names),
+                                         "test_objects": len(te.names), "train_iterations": pr.train_iterations,
+                                         "test_iterations": pr.test_iterations, "seeds": seeds,
                                          "run_seed": run_seed, "backend": backend})
     summary["trials_run_now"] = ran
     return summary

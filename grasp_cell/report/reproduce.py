@@ -43,21 +43,20 @@ from typing import Any
 
 from grasp_cell import __version__
 from grasp_cell._io import write_atomic
-from grasp_cell.cell.realism import RealismProfile, active
 from grasp_cell.config import (
     REPRODUCE_FULL,
     REPRODUCE_QUICK,
     ExperimentConfig,
-    LearningConfig,
     ReproduceConfig,
     StudyConfig,
 )
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments import registry
-from grasp_cell.experiments.executors import Executor, make_executor, single_threaded_workers
+from grasp_cell.experiments.executors import Executor, single_threaded_workers
 from grasp_cell.experiments.runner import run_experiment
-from grasp_cell.experiments.units import WorldFactory, plan_units
-from grasp_cell.experiments.worlds import WORLDS, world_factory
+from grasp_cell.experiments.spec import Execution, RunSpec
+from grasp_cell.experiments.units import plan_units
+from grasp_cell.experiments.worlds import WORLDS
 from grasp_cell.grasping.learner.memory import Memory
 from grasp_cell.progress import PartsProgress
 from grasp_cell.report import claims, comparison
@@ -270,33 +269,25 @@ def reproduce(
     out: str | os.PathLike[str] = "report",
     *,
     quick: bool = False,
-    workers: int = 1,
-    seed: int = 0,
-    seeds: int | None = None,
-    backend: str = "cell",
-    progress: bool = True,
+    spec: RunSpec | None = None,
     sizes: ReproduceConfig | None = None,
-    learning: LearningConfig | None = None,
-    executor: str = "local",
-    address: str | None = None,
-    realism: RealismProfile | None = None,
+    execution: Execution | None = None,
 ) -> ReproduceResult:
     """Run (or resume) every part into ``out`` and write ``report.md``; see the module doc.
 
     ``quick`` uses :data:`grasp_cell.config.REPRODUCE_QUICK` (``sizes`` overrides both presets).
-    ``seeds`` defaults to :data:`FULL_SEEDS` (the issue's targets are over >= 5 seeds), or 1
-    with ``quick``. ``executor``/``address`` choose where the experiments' units run
-    (:func:`grasp_cell.experiments.executors.make_executor`). ``realism``: the cell's cameras and
-    lights (:mod:`grasp_cell.cell.realism`; the mechanical comparison has none).
+    ``spec`` gives what every part shares: the world of the experiments, seeds, run seed,
+    learning and realism (:mod:`grasp_cell.cell.realism`; the mechanical comparison has none);
+    None: the cell, :data:`FULL_SEEDS` seeds (1 with ``quick``), run seed 0. ``execution``: where
+    the experiments' units run (:class:`~grasp_cell.experiments.spec.Execution`).
     """
     t_start = time.perf_counter()
-    realism = active(realism)
-    seeds = (1 if quick else FULL_SEEDS) if seeds is None else seeds
-    if workers < 1 or seeds < 1:
-        raise ConfigError(f"--workers {workers} / --seeds {seeds}: must be >= 1")
+    execution = execution or Execution()
+    spec = (spec or RunSpec(seeds=1 if quick else FULL_SEEDS)).check(execution)
+    seeds, seed, backend, realism = spec.seeds, spec.run_seed, spec.world, spec.realism
+    workers, progress = execution.workers, execution.progress
     sizes = sizes if sizes is not None else (REPRODUCE_QUICK if quick else REPRODUCE_FULL)
-    factory = world_factory(backend, realism=realism)
-    units_executor = make_executor(executor, workers=workers, address=address)
+    units_executor = execution.make_executor()
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out {out}: exists and is not a directory")
@@ -314,6 +305,7 @@ def reproduce(
     comparison_exps = experiment_configs(sizes, COMPARISON_BACKEND)
     bar = PartsProgress(reproduce_weights(part_names(exps), exps, seeds, study_cfg, backend,
                                           comparison_exps, quick=quick), enabled=progress)
+    run = {"execution": execution, "executor": units_executor}
     try:
         bar.set_postfix_str("Table 1")
 
@@ -324,13 +316,10 @@ def reproduce(
         _study_parts(out, study_cfg, parts, between=tables45)
         bar.update(1)
         trial_weight = 1.0 if backend == "cell" else MECHANICAL_TRIAL_IN_TRIALS
-        with units_executor:  # one Ray connection for every experiment
+        with single_threaded_workers(workers), units_executor:  # one Ray connection for every experiment
             for key, cfg in exps.items():
                 bar.start_part(f"Experiment {key}", unit_weight=trial_weight)
-                _experiment_part(out, key, cfg, factory, parts, workers=workers, seeds=seeds, seed=seed,
-                                 learning=learning or LearningConfig(), backend=backend,
-                                 progress=progress, executor=units_executor,
-                                 realism=None if realism is None else realism.to_dict())
+                _experiment_part(out, key, spec.replace(experiment=cfg), parts, **run)
                 bar.update(1)
             bar.set_postfix_str("Table 3")
             t2 = [k for k in exps if registry.EXPERIMENTS[k].table2]
@@ -338,14 +327,12 @@ def reproduce(
                 _table3_part(out, f"experiment{t2[0]}", study_cfg, parts)
             bar.update(1)
             bar.start_part("comparison", unit_weight=MECHANICAL_TRIAL_IN_TRIALS)
-            sections = _comparison_part(out, comparison_exps, parts, seeds=seeds, seed=seed, workers=workers,
-                                        progress=progress, executor=units_executor)
+            sections = _comparison_part(out, comparison_exps, parts, spec.replace(world=COMPARISON_BACKEND, realism=None),
+                                        **run)
             bar.update(1)
             if "2" in exps:
                 bar.set_postfix_str("generalize")
-                sections += _generalize_part(out, exps["2"], parts, seeds=seeds, seed=seed, workers=workers,
-                                             backend=backend, progress=progress, executor=units_executor,
-                                             quick=quick, learning=learning or LearningConfig())
+                sections += _generalize_part(out, exps["2"], parts, spec, quick=quick, **run)
             bar.update(1)
         bar.set_postfix_str("report")
         state["last_run"] = {"seconds": round(time.perf_counter() - t_start, 2), "workers": workers,
@@ -362,14 +349,13 @@ def reproduce(
                            parts=dict(parts.parts))
 
 
-def _comparison_part(out: Path, exps: dict[str, ExperimentConfig], parts: _Parts, *, seeds: int, seed: int,
-                     workers: int, progress: bool, executor: Executor) -> list[tuple[str, Path]]:
+def _comparison_part(out: Path, exps: dict[str, ExperimentConfig], parts: _Parts, spec: RunSpec, *,
+                     execution: Execution, executor: Executor) -> list[tuple[str, Path]]:
     """Section 5.4's designed policy against the learner and s5, and its ablation, on
-    :data:`COMPARISON_BACKEND`; the (title, comparison.md) sections for the report."""
+    :data:`COMPARISON_BACKEND` (``spec``'s world); the (title, comparison.md) sections for the report."""
     t = time.perf_counter()
-    sections, ran = comparison.reproduce_comparisons(
-        out / "comparison", exps, world_factory(COMPARISON_BACKEND), seeds=seeds, run_seed=seed,
-        workers=workers, backend_name=COMPARISON_BACKEND, progress=progress, executor=executor)
+    sections, ran = comparison.reproduce_comparisons(out / "comparison", exps, spec, execution=execution,
+                                                     executor=executor)
     if ran or "seconds" not in parts.parts.get("comparison", {}):
         parts.done("comparison", time.perf_counter() - t)
     else:
@@ -384,19 +370,16 @@ def generalize_sizes(train: ExperimentConfig, backend: str, quick: bool) -> dict
             "test_iterations": test_iterations, "test_objects": test_objects, "policies": GENERALIZE_POLICIES}
 
 
-def _generalize_part(out: Path, train: ExperimentConfig, parts: _Parts, *, seeds: int, seed: int, workers: int,
-                     backend: str, progress: bool, executor: Executor, quick: bool,
-                     learning: LearningConfig) -> list[tuple[str, Path]]:
+def _generalize_part(out: Path, train: ExperimentConfig, parts: _Parts, spec: RunSpec, *, quick: bool,
+                     execution: Execution, executor: Executor) -> list[tuple[str, Path]]:
     """Section 4.2's "grasped new objects": :func:`generalize_sizes` into ``out/generalize``,
     the learner's train run being Experiment 2's (``out/experiment2``)."""
-    from grasp_cell.report.generalize import run_generalize  # noqa: PLC0415
+    from grasp_cell.report.generalize import GeneralizeProtocol, run_generalize  # noqa: PLC0415
 
     t = time.perf_counter()
-    with single_threaded_workers(workers):
-        result = run_generalize(out=out / "generalize", seeds=seeds, run_seed=seed, backend=backend, workers=workers,
-                                executor=executor, progress=progress, learning=learning,
-                                train_runs={"learner": (train, out / "experiment2")},
-                                **generalize_sizes(train, backend, quick))
+    protocol = GeneralizeProtocol(**generalize_sizes(train, spec.world, quick))
+    result = run_generalize(protocol, out / "generalize", spec, execution=execution, executor=executor,
+                            train_runs={"learner": (train, out / "experiment2")})
     if result["trials_run_now"] or "seconds" not in parts.parts.get("generalize", {}):
         prev = parts.parts.get("generalize", {}).get("seconds", 0.0) if result["trials_run_now"] else 0.0
         parts.done("generalize", prev + time.perf_counter() - t)
@@ -405,17 +388,12 @@ def _generalize_part(out: Path, train: ExperimentConfig, parts: _Parts, *, seeds
     return [("Generalisation to new objects (section 4.2)", out / "generalize" / "generalize.md")]
 
 
-def _experiment_part(out: Path, key: str, cfg: ExperimentConfig, factory: WorldFactory, parts: _Parts, *,
-                     workers: int, seeds: int, seed: int, learning: LearningConfig, backend: str,
-                     progress: bool, executor: Executor | None = None,
-                     realism: dict[str, Any] | None = None) -> None:
+def _experiment_part(out: Path, key: str, spec: RunSpec, parts: _Parts, *, execution: Execution,
+                     executor: Executor) -> None:
     """One experiment, resumed from its own trials.csv; its time sums the invocations that ran."""
     name = f"experiment{key}"
     t = time.perf_counter()
-    with single_threaded_workers(workers):
-        res = run_experiment(cfg, factory, out / name, seeds=seeds, run_seed=seed, workers=workers,
-                             learning=learning, backend_name=backend, progress=progress,
-                             executor=executor, realism=realism)
+    res = run_experiment(spec, out / name, execution=execution, executor=executor)
     if res.trials or "seconds" not in parts.parts.get(name, {}):
         prev = parts.parts.get(name, {}).get("seconds", 0.0) if res.trials else 0.0
         parts.done(name, prev + time.perf_counter() - t, trials=res.summary["trials"])

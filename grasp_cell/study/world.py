@@ -113,3 +113,6 @@ class MechanicalWorld:
         g = float(mechanics.grade_grasps(props, p1, p2, np.array([a1]), np.array([a2]), m_per_px,
                                          self.config.mechanics)[0])
         return TrialRecord(**base, grade=g)
+
+    def close(self) -> None:
+        """Nothing to free: the model holds no renderer."""

@@ -55,6 +55,9 @@ class PaperLearner(GraspPolicy):
     def state(self) -> dict[str, Any] | None:
         return self.memory.to_dict() if self.learn else None
 
+    def n_examples(self) -> int:
+        return len(self.memory.examples) if self.learn else 0
+
     def set_state(self, state: dict[str, Any], source: str = "state") -> None:
         self.memory = learning.Memory.from_dict(state, source)
 
