@@ -228,7 +228,8 @@ class CalibrationConfig:
     #: held-out points measured after the fit (reported, never fitted)
     check_xy: tuple[tuple[float, float], ...] = (
         (0.55, 0.0), (0.48, 0.09), (0.62, -0.11), (0.50, -0.05), (0.64, 0.06))
-    upper_z: float = 0.10  #: m, height of the second calibration plane (above the grasp height; 10 cm apart keeps the rays well conditioned)
+    #: m, height of the second calibration plane (above the grasp height; 10 cm apart keeps the rays well conditioned)
+    upper_z: float = 0.10
     marker_threshold: int = 128  #: grey level of the white marker on the black table
     home_key: str = "home"  #: keyframe of the calibration renders: the arm out of the top view
 

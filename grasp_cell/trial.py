@@ -20,9 +20,9 @@ from __future__ import annotations
 import json
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, ClassVar, Protocol, TypedDict
 
 import numpy as np
@@ -35,7 +35,8 @@ if TYPE_CHECKING:
     from grasp_cell.vision import Silhouette
 
 __all__ = ["REPLAYS", "REPLAY_OBSERVATIONS", "REPLAY_OUTCOMES", "GraspKit", "GraspPolicy", "GraspProposal",
-           "Learned", "Observation", "TrialRecord", "TrialResult", "World", "ask_policy", "check_policy", "complete_trial",
+           "Learned", "Observation", "TrialRecord", "TrialResult", "World", "ask_policy", "check_policy",
+           "complete_trial",
            "outcome_values", "run_trial"]
 
 @dataclass(frozen=True, eq=False)

@@ -13,6 +13,8 @@ import math
 import time
 
 import grasp_cell.cell  # noqa: F401  (selects the OpenGL backend before mujoco is imported)
+
+# isort: split
 import mujoco
 import numpy as np
 from mujoco import rollout

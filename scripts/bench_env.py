@@ -27,8 +27,8 @@ import numpy as np
 import grasp_cell.env
 from grasp_cell.cell.control import Trial
 from grasp_cell.env import ENV_ID, GraspCellEnv
-from grasp_cell.grasping.policies import ExplicitParams
 from grasp_cell.experiments.executors import single_threaded_workers
+from grasp_cell.grasping.policies import ExplicitParams
 from grasp_cell.trial import ask_policy
 
 ACTION = np.array([0.0, 0.0], np.float32)  # mid-way along the main axis, along the normal: a grasp

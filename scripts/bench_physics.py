@@ -34,9 +34,9 @@ import statistics
 import time
 from pathlib import Path
 
-import grasp_cell.cell  # noqa: F401  (selects the OpenGL backend before mujoco is imported)
 import numpy as np
 
+import grasp_cell.cell  # noqa: F401  (selects the OpenGL backend before mujoco is imported)
 from grasp_cell.cell import grading
 from grasp_cell.cell.control import CellWorld
 from grasp_cell.cell.profiles import PHYSICS_PROFILES, PhysicsProfile

@@ -40,9 +40,9 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-import grasp_cell.cell  # noqa: F401  (selects the OpenGL backend before mujoco is imported)
 import numpy as np
 
+import grasp_cell.cell  # noqa: F401  (selects the OpenGL backend before mujoco is imported)
 from grasp_cell.cell import control
 from grasp_cell.cell.control import CellWorld
 from grasp_cell.cell.object_sets import ObjectRef

@@ -19,8 +19,8 @@ import argparse  # noqa: E402
 import time  # noqa: E402
 from dataclasses import replace  # noqa: E402
 
-from grasp_cell.study import tables as study  # noqa: E402
 from grasp_cell.config import StudyConfig  # noqa: E402
+from grasp_cell.study import tables as study  # noqa: E402
 
 
 def main() -> int:

@@ -87,10 +87,10 @@ class _Timers:
 
 def worker(objects: list[str]) -> None:
     """Serve "run" requests on stdin (JSON lines) with this tree's grasp_cell; answers on stdout."""
-    import grasp_cell.cell  # noqa: F401  (selects the OpenGL backend before mujoco is imported)
     import mujoco
     import numpy as np
 
+    import grasp_cell.cell
     from grasp_cell.cell.control import CellWorld
     from grasp_cell.grasping.policies import make_policy
     from grasp_cell.trial import run_trial

@@ -16,8 +16,8 @@ import time
 import numpy as np
 
 import grasp_cell.cell  # noqa: F401  (picks MUJOCO_GL before mujoco is imported)
-from grasp_cell.cell import calibration, grading
 from grasp_cell import vision
+from grasp_cell.cell import calibration, grading
 
 
 def _time_ms(fn, repeat: int) -> tuple[float, float]:

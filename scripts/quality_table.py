@@ -33,16 +33,17 @@ import statistics
 from pathlib import Path
 
 import grasp_cell.cell  # noqa: F401  (selects the OpenGL backend before mujoco is imported)
+
+# isort: split
+import mujoco
 import numpy as np
 import trimesh
 
-import mujoco
 from grasp_cell.cell import calibration, control, objects
 from grasp_cell.cell.workcell import PAD_GEOMS
 from grasp_cell.config import TrialConfig, WorkcellConfig
 from grasp_cell.grasping.policies import ExplicitParams, ExplicitPoints
 from grasp_cell.trial import TrialRecord
-
 
 FIELDS = ("object", "mass_kg", "sweep", "value", "safety", "n", "mean_grade", "min_grade", "max_grade",
           "mean_sag_true_mm", "dropped", "not_performed", "mean_a1_deg", "mean_a2_deg", "reasons")

@@ -13,7 +13,7 @@ from pathlib import Path
 
 os.environ.setdefault("GRASP_CELL_CACHE", str(Path(__file__).resolve().parents[1] / ".cache" / "grasp_cell-tests"))
 
-from grasp_cell import _gl  # noqa: E402  (imports no mujoco)
+from grasp_cell import _gl
 
 _GL_NOTE = _gl.fall_back_without_osmesa()
 

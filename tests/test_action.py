@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import math
 
-import grasp_cell  # noqa: F401  (selects the OpenGL backend before mujoco is imported)
 import mujoco
 import numpy as np
 import pytest
 
+import grasp_cell  # noqa: F401  (selects the OpenGL backend before mujoco is imported)
 from grasp_cell.cell.action import Arm, GripperState, ScaraKinematics, wrap_angle
-from grasp_cell.errors import UnreachableError
 from grasp_cell.cell.workcell import Workcell
+from grasp_cell.errors import UnreachableError
 
 
 @pytest.fixture(scope="module")

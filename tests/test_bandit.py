@@ -13,11 +13,11 @@ import pytest
 
 pytest.importorskip("gymnasium")
 
-from grasp_cell.config import BanditConfig  # noqa: E402
-from grasp_cell.benchmarks.bandit import KnnBandit, train_bandit  # noqa: E402
-from grasp_cell.benchmarks.bandit_baseline import ARMS, compare_learners, comparison_config  # noqa: E402
-from grasp_cell.errors import ConfigError  # noqa: E402
-from grasp_cell.experiments.results import read_trials  # noqa: E402
+from grasp_cell.benchmarks.bandit import KnnBandit, train_bandit
+from grasp_cell.benchmarks.bandit_baseline import ARMS, compare_learners, comparison_config
+from grasp_cell.config import BanditConfig
+from grasp_cell.errors import ConfigError
+from grasp_cell.experiments.results import read_trials
 
 ROOT = Path(__file__).resolve().parents[1]
 LOW, HIGH = np.array([-1.0, -np.pi / 2]), np.array([1.0, np.pi / 2])

@@ -12,8 +12,8 @@ import cv2
 import numpy as np
 import pytest
 
-from grasp_cell.cell import calibration as cal
 from grasp_cell import vision
+from grasp_cell.cell import calibration as cal
 from grasp_cell.cli import main as cli_main
 from grasp_cell.config import CalibrationConfig
 from grasp_cell.errors import CalibrationError
@@ -47,8 +47,9 @@ def test_accuracy_on_25_random_table_points_and_parallax(calib):
 
 
 def test_two_planes_agree_with_the_camera_model(calib):
-    import grasp_cell.cell  # noqa: F401
     import mujoco
+
+    import grasp_cell.cell  # noqa: F401
 
     model = mujoco.MjModel.from_xml_path(str(cal.DEFAULT_SCENE))
     data = mujoco.MjData(model)

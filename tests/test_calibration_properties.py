@@ -19,6 +19,8 @@ from hypothesis import given  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 import grasp_cell.cell  # noqa: E402,F401  (the OpenGL backend before mujoco)
+
+# isort: split
 import mujoco  # noqa: E402
 
 from grasp_cell.cell import calibration as cal  # noqa: E402

@@ -12,14 +12,14 @@ from pathlib import Path
 
 import pytest
 
-from grasp_cell.cli._args import parse_iterations
 from grasp_cell.cli import build_parser, main
+from grasp_cell.cli._args import parse_iterations
+from grasp_cell.errors import ConfigError
 from grasp_cell.experiments import registry
 from grasp_cell.experiments.registry import EXPERIMENTS
 from grasp_cell.experiments.worlds import world_factory
 
 EXPERIMENT1, EXPERIMENT2 = EXPERIMENTS["1"].config, EXPERIMENTS["2"].config
-from grasp_cell.errors import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from grasp_cell.study.compare import compare, judge, table3_rows
 from grasp_cell.errors import MemoryFileError
 from grasp_cell.grasping.learner.memory import Memory
+from grasp_cell.study.compare import compare, judge, table3_rows
 
 D = math.radians
 

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from grasp_cell.study import cones, mechanics
 from grasp_cell import vision
 from grasp_cell.config import ConeConfig, MechanicsConfig
+from grasp_cell.study import cones, mechanics
 
 
 def test_seeded_and_deterministic():

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
-
-from dataclasses import replace
 
 from grasp_cell.cell.fit import cell_limits
 from grasp_cell.cell.workcell import Workcell

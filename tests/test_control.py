@@ -5,8 +5,8 @@ from __future__ import annotations
 import importlib.util
 import json
 import math
-from pathlib import Path
 from dataclasses import replace
+from pathlib import Path
 
 import mujoco
 import numpy as np

@@ -11,6 +11,7 @@ import sys
 from dataclasses import replace
 
 import pytest
+from _ray_helpers import foreign_ray_cluster
 
 from grasp_cell.config import ExperimentConfig
 from grasp_cell.errors import ConfigError
@@ -18,8 +19,6 @@ from grasp_cell.experiments import runner as E
 from grasp_cell.experiments.executors import RAY_MISSING, LocalExecutor, make_executor
 from grasp_cell.experiments.registry import experiment_config
 from grasp_cell.study.world import MechanicalWorld
-
-from _ray_helpers import foreign_ray_cluster
 
 try:
     import ray
@@ -221,9 +220,9 @@ def test_user_error_in_a_task_is_one_line(tmp_path, ray_instance):
 
 @needs_ray
 def test_physics_study_on_ray_equals_local(tmp_path, ray_instance):
+    from grasp_cell.benchmarks import physics
     from grasp_cell.cell.object_sets import refs_for_names
     from grasp_cell.config import PhysicsStudyConfig
-    from grasp_cell.benchmarks import physics
 
     refs = refs_for_names(["o2", "soda_can"])
     cfg = PhysicsStudyConfig(grasps=2, table1_grasps=0, strategies=("s5",), chunk=1)

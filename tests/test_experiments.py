@@ -12,16 +12,17 @@ import numpy as np
 import pytest
 
 from grasp_cell.config import ExperimentConfig
-from grasp_cell.experiments import runner as E, units as U
+from grasp_cell.errors import ConfigError
+from grasp_cell.experiments import runner as E
+from grasp_cell.experiments import units as U
 from grasp_cell.experiments.registry import EXPERIMENTS, experiment_config
 from grasp_cell.experiments.results import read_trials
+from grasp_cell.grasping.learner.memory import Memory
 from grasp_cell.grasping.policies import make_policy
 from grasp_cell.study.world import MechanicalWorld
 from grasp_cell.trial import run_trial
 
 EXPERIMENT2 = EXPERIMENTS["2"].config
-from grasp_cell.errors import ConfigError
-from grasp_cell.grasping.learner.memory import Memory
 
 SMALL = ExperimentConfig(name="small", objects=("cone04", "cone02", "cone03", "cone00"),
                          iterations=(6, 4), baseline_iterations=3, random_order=True)

@@ -6,8 +6,8 @@ import cv2
 import numpy as np
 import pytest
 
-from grasp_cell.grasping import features as F
 from grasp_cell import vision
+from grasp_cell.grasping import features as F
 
 
 def one(p1, p2, n1, n2, center=(0.0, 0.0), axis=(1.0, 0.0), h1=40.0, h2=60.0):

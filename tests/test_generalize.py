@@ -10,9 +10,9 @@ import pytest
 
 from grasp_cell.cli import main
 from grasp_cell.errors import ConfigError
-from grasp_cell.report.generalize import held_out_seed, resolve_set, run_generalize
 from grasp_cell.experiments.results import read_trials
 from grasp_cell.report.claims import generalize_claims
+from grasp_cell.report.generalize import held_out_seed, resolve_set, run_generalize
 
 
 def tiny(out, **kw):
@@ -44,7 +44,7 @@ def test_tiny_generalize_on_the_mechanical_model(tmp_path):
     state = json.loads((tmp_path / "train" / "learner" / "policies" / "seed0.json").read_text())
     assert len(state["examples"]) == learned[0]
     # every arm ran the same test trials (objects in the same poses), not the train's
-    key = lambda rows: sorted((r["seed_index"], r["iteration"], r["position"], r["object"], r["trial_seed"]) for r in rows)
+    key = lambda rows: sorted((r["seed_index"], r["iteration"], r["position"], r["object"], r["trial_seed"]) for r in rows)  # noqa: E731
     assert key(frozen) == key(live) == key(s5)
     assert not {r["trial_seed"] for r in s5} & {r["trial_seed"] for r in train}
     assert {r["object"] for r in s5} == {"cone15", "cone16"}

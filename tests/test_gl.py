@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-import os
-
 import ctypes.util
+import os
 
 import pytest
 

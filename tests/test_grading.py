@@ -10,12 +10,14 @@ import numpy as np
 import pytest
 
 import grasp_cell.cell  # noqa: F401  (picks MUJOCO_GL)
+
+# isort: split
+import mujoco
+
+from grasp_cell import vision
 from grasp_cell.cell import calibration as cal
 from grasp_cell.cell import grading as gr
-from grasp_cell import vision
 from grasp_cell.config import GradingConfig
-
-import mujoco  # noqa: E402
 
 CFG = GradingConfig()
 

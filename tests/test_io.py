@@ -11,7 +11,7 @@ from grasp_cell import _io
 
 def test_write_atomic_text_and_bytes(tmp_path):
     p = _io.write_atomic(tmp_path / "sub" / "a.txt", "héllo\n")
-    assert p.read_bytes() == "héllo\n".encode("utf-8")
+    assert p.read_bytes() == "héllo\n".encode()
     _io.write_atomic(p, b"\x00\x01")
     assert p.read_bytes() == b"\x00\x01"
     assert sorted(f.name for f in p.parent.iterdir()) == ["a.txt"]

@@ -20,9 +20,9 @@ hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import given  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-from grasp_cell.grasping.learner import memory as L  # noqa: E402
 from grasp_cell.config import LearningConfig  # noqa: E402
 from grasp_cell.errors import MemoryFileError  # noqa: E402
+from grasp_cell.grasping.learner import memory as L  # noqa: E402
 
 CFG = LearningConfig()
 ang = st.floats(-0.5, 0.5, allow_nan=False)  # rad

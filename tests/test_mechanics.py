@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from grasp_cell.study import mechanics
 from grasp_cell.config import MechanicsConfig
+from grasp_cell.study import mechanics
 
 M_PER_PX = 0.0005
 

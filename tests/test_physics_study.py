@@ -9,13 +9,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from grasp_cell.benchmarks import physics
+from grasp_cell.benchmarks import physics_tables as pt
 from grasp_cell.cell.object_sets import refs_for_names
 from grasp_cell.cli import main
 from grasp_cell.config import PhysicsStudyConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.grasping import features as feat
-from grasp_cell.benchmarks import physics
-from grasp_cell.benchmarks import physics_tables as pt
 from grasp_cell.study import tables
 
 FIXTURE = Path(__file__).parent / "fixtures" / "physics_study" / "grasps.csv"

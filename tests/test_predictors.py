@@ -10,11 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from grasp_cell.benchmarks import physics
+from grasp_cell.benchmarks import predictors as pr
 from grasp_cell.config import QualityConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.grasping.learner.memory import Memory
-from grasp_cell.benchmarks import physics
-from grasp_cell.benchmarks import predictors as pr
 from grasp_cell.study.compare import judge
 
 FIXTURE = Path(__file__).parent / "fixtures" / "physics_study"

@@ -5,13 +5,15 @@ from __future__ import annotations
 import pytest
 
 import grasp_cell.cell  # noqa: F401  (picks MUJOCO_GL)
+
+# isort: split
+import mujoco
+
 from grasp_cell.cell.objects import get_object
 from grasp_cell.cell.profiles import PHYSICS_PROFILES, PhysicsProfile, apply_profile, get_profile
 from grasp_cell.cell.workcell import Workcell, compile_cell
 from grasp_cell.config import WorkcellConfig
 from grasp_cell.errors import ConfigError
-
-import mujoco  # noqa: E402
 
 OPTS = ("timestep", "integrator", "solver", "iterations", "ls_iterations", "tolerance", "noslip_iterations")
 

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
+from grasp_cell.benchmarks import quality as q
 from grasp_cell.cell import objects
 from grasp_cell.cell.workcell import Workcell
-from grasp_cell.benchmarks import quality as q
 
 R = 0.03  # half the grasp width [m]
 ANTIPODAL = (np.array([[-R, 0.0, 0.0], [R, 0.0, 0.0]]), np.array([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]]))

@@ -12,11 +12,10 @@ import sys
 import time
 
 import pytest
+from _ray_helpers import foreign_ray_cluster
 
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.executors import make_executor
-
-from _ray_helpers import foreign_ray_cluster
 
 try:
     import ray

@@ -7,13 +7,15 @@ import numpy as np
 import pytest
 
 import grasp_cell.cell  # noqa: F401  (picks MUJOCO_GL)
+
+# isort: split
+import mujoco
+
 from grasp_cell.cell import rendering
 from grasp_cell.cell.action import Arm
 from grasp_cell.cell.objects import get_object
 from grasp_cell.cell.workcell import Workcell
 from grasp_cell.errors import GraspCellError
-
-import mujoco  # noqa: E402
 
 
 def _separate(cell: Workcell, camera: str) -> np.ndarray:

@@ -12,13 +12,13 @@ from pathlib import Path
 
 import pytest
 
+from grasp_cell.cli import main
+from grasp_cell.config import REPRODUCE_QUICK, ExperimentSizes, ReproduceConfig
+from grasp_cell.errors import ConfigError
 from grasp_cell.experiments import executors as X
 from grasp_cell.report import comparison
 from grasp_cell.report import reproduce as R
-from grasp_cell.cli import main
-from grasp_cell.config import REPRODUCE_QUICK, ExperimentSizes, ReproduceConfig
 from grasp_cell.report.markdown import examples_growth, part_names, targets_met
-from grasp_cell.errors import ConfigError
 
 #: Smaller than --quick so the default test run stays fast (mechanical backend: no rendering).
 TINY = ReproduceConfig(study_objects=4, study_grasps_per_object=20, experiments=(

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from grasp_cell.grasping import safety
 from grasp_cell.config import SafetyConfig
+from grasp_cell.grasping import safety
 
 M_PER_PX = 0.0005  # 2 px per mm
 

@@ -7,7 +7,6 @@ import math
 import numpy as np
 
 from grasp_cell.config import LearningConfig
-from grasp_cell.grasping.learner.selection import select_grasp
 from grasp_cell.grasping.learner.memory import (
     PATH_FALLBACK,
     PATH_HEURISTIC,
@@ -15,6 +14,7 @@ from grasp_cell.grasping.learner.memory import (
     PATH_STORED,
     Memory,
 )
+from grasp_cell.grasping.learner.selection import select_grasp
 
 D = math.radians
 

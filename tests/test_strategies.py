@@ -5,11 +5,11 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from grasp_cell.grasping import features as F
-from grasp_cell.grasping import strategies as S
 from grasp_cell import vision
 from grasp_cell.config import StrategyConfig
 from grasp_cell.errors import ConfigError
+from grasp_cell.grasping import features as F
+from grasp_cell.grasping import strategies as S
 
 
 @pytest.fixture(scope="module")

@@ -5,9 +5,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from grasp_cell.study import tables as study
 from grasp_cell.cli import main
 from grasp_cell.config import StudyConfig
+from grasp_cell.study import tables as study
 
 SMALL = replace(StudyConfig(), objects=4, grasps_per_object=25, seed=3)
 

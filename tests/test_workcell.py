@@ -7,16 +7,16 @@ import os
 import shutil
 from dataclasses import dataclass
 
-import grasp_cell  # noqa: F401  (selects the OpenGL backend before mujoco is imported)
 import mujoco
 import numpy as np
 import pytest
 import trimesh
 
+import grasp_cell  # noqa: F401  (selects the OpenGL backend before mujoco is imported)
 from grasp_cell.cell.action import Arm, GripperState
+from grasp_cell.cell.workcell import Workcell
 from grasp_cell.config import WorkcellConfig
 from grasp_cell.errors import MeshError, SceneError
-from grasp_cell.cell.workcell import Workcell
 
 
 @dataclass(frozen=True)

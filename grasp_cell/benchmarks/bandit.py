@@ -29,8 +29,8 @@ from grasp_cell.env.gym import GraspCellEnv
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.results import CsvSink, read_trials
 from grasp_cell.experiments.runner import check_params
-from grasp_cell.experiments.units import Unit, object_order, plan_units, trial_seed
 from grasp_cell.experiments.summary import KIND_LEARN
+from grasp_cell.experiments.units import Unit, object_order, plan_units, trial_seed
 from grasp_cell.progress import progress_bar
 
 __all__ = ["BANDIT_PATH", "KnnBandit", "train_bandit"]

@@ -22,9 +22,9 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from grasp_cell._io import figure_png, write_atomic
+from grasp_cell.benchmarks.bandit import train_bandit
 from grasp_cell.cell.object_sets import ObjectRef
 from grasp_cell.config import BanditConfig, ExperimentConfig, LearningConfig
-from grasp_cell.benchmarks.bandit import train_bandit
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.registry import experiment_config
 from grasp_cell.experiments.results import read_trials

@@ -33,7 +33,7 @@ import numpy as np
 
 # grasp_cell.cell chooses MUJOCO_GL (a user's value wins) before anything imports mujoco: first
 from grasp_cell.cell.control import CellWorld, Trial  # isort: skip
-import mujoco  # noqa: E402,I001  (after the backend choice above)
+import mujoco  # noqa: I001  (after the backend choice above)
 
 from grasp_cell.cell.object_sets import ObjectRef
 from grasp_cell.cell.realism import RealismProfile, active

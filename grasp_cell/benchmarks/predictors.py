@@ -34,15 +34,15 @@ from scipy import stats
 from scipy.spatial import cKDTree
 
 from grasp_cell._io import csv_text, figure_png, write_atomic
+from grasp_cell.benchmarks import quality
+from grasp_cell.benchmarks.physics import read_grasps
 from grasp_cell.cell import objects as objects_mod
 from grasp_cell.cell.object_sets import ObjectRef
 from grasp_cell.cell.workcell import Workcell
 from grasp_cell.config import MechanicsConfig, PhysicsStudyConfig, QualityConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.grasping.learner.memory import Memory
-from grasp_cell.benchmarks import quality
 from grasp_cell.study.compare import judge
-from grasp_cell.benchmarks.physics import read_grasps
 
 __all__ = ["PREDICTORS", "Metrics", "analytic_scores", "evaluate", "knn_cv", "learned_scores",
            "run_predictors", "scored_rows", "top_precision"]

@@ -18,9 +18,9 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
+from grasp_cell.cell.workcell import CellGeometry, Workcell
 from grasp_cell.config import ActionConfig
 from grasp_cell.errors import ConfigError, SceneError, UnreachableError
-from grasp_cell.cell.workcell import CellGeometry, Workcell
 
 _JOINT_LABELS = ("shoulder", "elbow", "quill", "wrist")
 

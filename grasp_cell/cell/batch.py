@@ -42,7 +42,7 @@ from grasp_cell.cell import grading
 from grasp_cell.cell.action import GripperState, MoveResult, wrap_angle
 from grasp_cell.cell.control import Trial, _Log, _TrialEnd
 from grasp_cell.cell.object_sets import ObjectRef, load_ref
-from grasp_cell.config import TrialConfig, StrategyConfig, WorkcellConfig
+from grasp_cell.config import StrategyConfig, TrialConfig, WorkcellConfig
 from grasp_cell.errors import ConfigError, GraspCellError, UnreachableError, VisionError
 from grasp_cell.trial import GraspProposal, Observation, TrialRecord
 
@@ -57,8 +57,8 @@ WARP_MISSING = 'the warp engine needs MuJoCo Warp: pip install -e ".[warp]"'
 def import_warp() -> tuple[Any, Any]:
     """``(warp, mujoco_warp)``, or a one-line ConfigError saying what to install."""
     try:
-        import warp as wp
         import mujoco_warp as mjw
+        import warp as wp
     except ImportError as exc:
         raise ConfigError(f"{WARP_MISSING} ({exc})") from None
     wp.config.quiet = True  # no banner; and no line per kernel module loaded (hundreds, first use)
@@ -586,7 +586,8 @@ class BatchWorld:
                  batch: BatchConfig = BatchConfig()) -> None:
         batch.check()
         import_warp()  # fail here, before any cell is built
-        self.config, self.strategy_config, self.cell_config, self.batch_config = config, strategy_config, cell_config, batch
+        self.config, self.strategy_config = config, strategy_config
+        self.cell_config, self.batch_config = cell_config, batch
         self.refs = {r.name: r for r in objects}
         self._trials: dict[str, BatchTrial] = {}
         self._calib = None

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
+import mujoco
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -37,8 +38,6 @@ from grasp_cell.cell import realism as _realism
 from grasp_cell.cell.realism import RealismProfile
 from grasp_cell.config import CalibrationConfig, WorkcellConfig
 from grasp_cell.errors import CalibrationError, SceneError
-
-import mujoco  # noqa: E402
 
 __all__ = [
     "PinholeCamera",
@@ -79,7 +78,7 @@ class PinholeCamera:
 
     @classmethod
     def from_model(cls, model: mujoco.MjModel, data: mujoco.MjData, name: str,
-                   width: int, height: int) -> "PinholeCamera":
+                   width: int, height: int) -> PinholeCamera:
         """Camera ``name`` at its current pose (``data`` after ``mj_forward``), rendered W x H."""
         try:
             cam = model.camera(name)
@@ -222,11 +221,11 @@ class TopCalibration:
             "check_error_mm": self.check_error_mm,
             "check_max_error_mm": self.check_max_error_mm,
             "image_points": [np.asarray(p).tolist() for p in self.image_points],
-            "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+            "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         }
 
     @classmethod
-    def from_json(cls, obj: dict, source: str = "calibration") -> "TopCalibration":
+    def from_json(cls, obj: dict, source: str = "calibration") -> TopCalibration:
         """Inverse of :meth:`to_json`; raises :class:`CalibrationError` naming the bad field."""
         if obj.get("version") != FORMAT_VERSION:
             raise CalibrationError(f"{source}: version {obj.get('version')!r}, "
@@ -345,7 +344,7 @@ class MarkerRig:
         realism = _realism.active(realism)
         self._post = None if realism is None else _realism.calibration_filter(realism, self.model, config.camera)
 
-    def __enter__(self) -> "MarkerRig":
+    def __enter__(self) -> MarkerRig:
         return self
 
     def __exit__(self, *exc) -> None:

@@ -7,14 +7,14 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import trimesh
 
-from grasp_cell.sets import OBJECT_SETS
 from grasp_cell.cell.solids import ObjectSpec, Piece, freeze, hull, piece_volume, to_object_frame
 from grasp_cell.registry import Registry
+from grasp_cell.sets import OBJECT_SETS
 
 # ------------------------------------------------------------------------------------------------
 # procedural primitives (all convex point clouds; hulls are taken by hull)
@@ -256,7 +256,7 @@ def object_names(set_name: str | None = None) -> tuple[str, ...]:
     return OBJECT_SETS[set_name]
 
 
-@lru_cache(maxsize=None)
+@cache
 def registry_object(name: str) -> ObjectSpec:
     entry = REGISTRY[name]
     pieces = to_object_frame(entry.build())

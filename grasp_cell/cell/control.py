@@ -52,8 +52,8 @@ from grasp_cell.config import (
     WorkcellConfig,
 )
 from grasp_cell.errors import CalibrationError, ConfigError, GraspCellError, UnreachableError, VisionError
-from grasp_cell.grasping.simple import StrategyPolicy
 from grasp_cell.grasping.kit import GraspKit
+from grasp_cell.grasping.simple import StrategyPolicy
 from grasp_cell.trial import GraspPolicy, GraspProposal, Observation, TrialRecord, complete_trial
 
 __all__ = ["CellWorld", "Trial"]

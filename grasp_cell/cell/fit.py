@@ -101,7 +101,8 @@ def narrowest_grasp(spec: ObjectSpec, finger_width_m: float, max_slope_rad: floa
     of mass; that is what d9 measures), but both pads must bear on the object over their whole
     width: every line of the finger-wide strip crosses the footprint, so a disc cannot "fit" by
     its rim; and the sides they close on must be within ``max_slope_rad`` of square to the
-    closing direction, so a box cannot "fit" across its corner. Computed on the footprint rasterised at ``resolution_m`` for each direction: per
+    closing direction, so a box cannot "fit" across its corner. Computed on the footprint
+    rasterised at ``resolution_m`` for each direction: per
     row (a line along the closing direction) the extent of the object, then the span of
     ``finger_width_m`` consecutive, all-occupied rows.
     """
@@ -180,7 +181,8 @@ def check_fits(spec: ObjectSpec, config: ObjectsConfig, source: str,
     height = float(spec.extents[2])
     if height > limits.max_height_m:
         raise MeshError(
-            f"{source}: too tall: {height * 1e3:.0f} mm resting > {limits.max_height_m * 1e3:.0f} mm (try a smaller --scale)"
+            f"{source}: too tall: {height * 1e3:.0f} mm resting > {limits.max_height_m * 1e3:.0f} mm"
+            " (try a smaller --scale)"
         )
 
 

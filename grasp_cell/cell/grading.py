@@ -35,19 +35,18 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import cv2
+import mujoco
 import numpy as np
 from numpy.typing import ArrayLike
 
 from grasp_cell.cell.calibration import PinholeCamera, TopCalibration, grasp_to_action, image_size
+from grasp_cell.cell.workcell import FINGER_GEOMS, PAD_GEOMS, PALM_GEOM, TCP_SITE
 from grasp_cell.config import GradingConfig
 from grasp_cell.errors import ConfigError, SceneError
-from grasp_cell.cell.workcell import FINGER_GEOMS, PAD_GEOMS, PALM_GEOM, TCP_SITE
-
-import mujoco  # noqa: E402
 
 if TYPE_CHECKING:
-    from grasp_cell.vision import Silhouette
     from grasp_cell.cell.workcell import Workcell
+    from grasp_cell.vision import Silhouette
 
 __all__ = [
     "SideView",
@@ -85,7 +84,7 @@ class SideView:
 
     @classmethod
     def from_model(cls, model: mujoco.MjModel, present_xyz: ArrayLike, config: GradingConfig = GradingConfig()
-                   ) -> "SideView":
+                   ) -> SideView:
         """Side camera and gripper geometry from a compiled cell (scratch kinematics)."""
         data = mujoco.MjData(model)
         mujoco.mj_forward(model, data)  # camera poses come from mj_camlight, part of mj_forward
@@ -226,7 +225,7 @@ class NearProfile:
     near: np.ndarray  #: (N,) m
 
     @classmethod
-    def flat(cls, near: float) -> "NearProfile":
+    def flat(cls, near: float) -> NearProfile:
         """The same near extent at every lateral position (e.g. half the grasp width)."""
         return cls(np.zeros(1), np.array([float(near)]))
 

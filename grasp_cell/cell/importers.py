@@ -39,7 +39,8 @@ from grasp_cell.config import ObjectsConfig
 from grasp_cell.errors import ConfigError, GraspCellError
 from grasp_cell.progress import progress_bar
 
-__all__ = ["ImportReport", "ImportedObject", "discover", "import_objects", "read_mjcf", "read_urdf", "set_toml", "write_set"]
+__all__ = ["ImportReport", "ImportedObject", "discover", "import_objects", "read_mjcf", "read_urdf", "set_toml",
+           "write_set"]
 
 
 @dataclass(frozen=True)
@@ -145,7 +146,8 @@ def read_mjcf(path: Path) -> list[ImportedObject]:
     try:
         spec = mujoco.MjSpec.from_file(str(path))
     except Exception as exc:  # MuJoCo's parser raises ValueError with a multi-line message
-        raise ConfigError(f"{path}: not a readable MJCF ({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})") from None
+        why = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ConfigError(f"{path}: not a readable MJCF ({why})") from None
     meshdir = path.parent / (spec.meshdir or "")
     by_name = {m.name: m for m in spec.meshes}
     named = tuple(meshdir / m.file for m in spec.meshes if m.file)
@@ -283,7 +285,8 @@ def set_toml(objects: Sequence[tuple[ImportedObject, float]], out: Path, *, desc
         meshes = [rel(m) for m in obj.meshes]
         mesh = _q(meshes[0]) if len(meshes) == 1 else "[" + ", ".join(_q(m) for m in meshes) + "]"
         lines += ["", "[[objects]]", f"name = {_q(obj.name)}", f"mesh = {mesh}", f"mass = {mass!r}",
-                  f"scale = {obj.scale!r}", f"sha256 = {_q(mesh_sha256(obj.meshes))}", f"source = {_q(rel(obj.source))}"]
+                  f"scale = {obj.scale!r}", f"sha256 = {_q(mesh_sha256(obj.meshes))}",
+                  f"source = {_q(rel(obj.source))}"]
     return "\n".join(lines) + "\n"
 
 

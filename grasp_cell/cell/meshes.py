@@ -19,7 +19,17 @@ import trimesh
 from grasp_cell._io import write_atomic
 from grasp_cell.cell.catalogue import WHITE
 from grasp_cell.cell.meshfile import check_arrays, check_mesh_file
-from grasp_cell.cell.solids import ObjectSpec, Piece, centre_of_mass, check_mass_scale, freeze, hull, piece_volume, resting_rotation, to_object_frame
+from grasp_cell.cell.solids import (
+    ObjectSpec,
+    Piece,
+    centre_of_mass,
+    check_mass_scale,
+    freeze,
+    hull,
+    piece_volume,
+    resting_rotation,
+    to_object_frame,
+)
 from grasp_cell.config import ObjectsConfig
 from grasp_cell.errors import MeshError
 
@@ -163,7 +173,8 @@ def _file_pieces(p: Path, scale: float, config: ObjectsConfig) -> tuple[list[Pie
     try:
         raw = trimesh.load(io.BytesIO(data), file_type=ext[1:], force="mesh", process=False)
     except Exception as exc:  # trimesh raises many types for malformed files
-        raise MeshError(f"{p}: not a readable {ext[1:].upper()} mesh ({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})") from None
+        why = str(exc).splitlines()[0] if str(exc) else ""
+        raise MeshError(f"{p}: not a readable {ext[1:].upper()} mesh ({type(exc).__name__}: {why})") from None
     if not isinstance(raw, trimesh.Trimesh) or len(raw.faces) == 0:
         raise MeshError(f"{p}: contains no triangles")
     check_arrays(raw.vertices, raw.faces, str(p))

@@ -300,7 +300,8 @@ def _check_ply_binary(body: bytes, elements: list, order: str, source: str) -> N
                 size = _PLY_SIZES[p[1]]
                 if len(body) < pos + size:
                     raise MeshError(f"{source}: truncated PLY: {name} {i} of {count} is missing")
-                code = codes[size] if p[1] in ("char", "int8", "short", "int16", "int", "int32") else codes[size].upper()
+                signed = p[1] in ("char", "int8", "short", "int16", "int", "int32")
+                code = codes[size] if signed else codes[size].upper()
                 (n,) = struct.unpack_from(order + code, body, pos)
                 pos += size + n * _PLY_SIZES[p[2]]
             if pos > len(body):

@@ -32,9 +32,9 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+from grasp_cell._io import read_toml
 from grasp_cell.cell import objects
 from grasp_cell.config import OBJECTS_DIR
-from grasp_cell._io import read_toml
 from grasp_cell.errors import ConfigError, GraspCellError
 
 __all__ = ["SHIPPED_SETS", "ObjectRef", "load_object_set", "refs_for_names", "set_names"]

@@ -20,9 +20,9 @@ from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 
+from grasp_cell.cell import meshes
 from grasp_cell.cell.catalogue import OBJECT_SETS, REGISTRY, object_names, registry_object
 from grasp_cell.cell.fit import GripperLimits, cell_limits, check_fits, check_mass, grasp_width, narrowest_grasp
-from grasp_cell.cell import meshes
 from grasp_cell.cell.meshes import MESH_EXTENSIONS, cache_dir, mesh_sha256
 from grasp_cell.cell.solids import ObjectSpec, check_mass_scale, freeze
 from grasp_cell.config import ObjectsConfig

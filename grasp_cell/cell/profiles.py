@@ -53,7 +53,8 @@ def apply_profile(model: mujoco.MjModel, profile: str | PhysicsProfile,
         opt.timestep = p.timestep
     if p.integrator is not None:
         if p.integrator not in _INTEGRATORS:
-            raise ConfigError(f"physics profile {p.name!r}: integrator {p.integrator!r}: one of {', '.join(_INTEGRATORS)}")
+            raise ConfigError(f"physics profile {p.name!r}: integrator {p.integrator!r}: "
+                              f"one of {', '.join(_INTEGRATORS)}")
         opt.integrator = _INTEGRATORS[p.integrator]
     if p.solver is not None:
         if p.solver not in _SOLVERS:

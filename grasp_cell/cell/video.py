@@ -12,6 +12,7 @@ from grasp_cell.cell.workcell import Workcell
 from grasp_cell.config import VIDEO_SUFFIXES, TrialConfig
 from grasp_cell.errors import ConfigError
 
+
 def check_video_path(path: str | Path) -> Path:
     """The video file name, or ConfigError for one no writer would take."""
     path = Path(path)

@@ -26,8 +26,8 @@ from grasp_cell.cell import realism as _realism
 from grasp_cell.cell.profiles import apply_profile
 from grasp_cell.cell.realism import RealismProfile
 from grasp_cell.cell.rendering import CellRenderer
-from grasp_cell.config import WorkcellConfig
 from grasp_cell.cell.solids import ObjectSpec
+from grasp_cell.config import WorkcellConfig
 from grasp_cell.errors import ConfigError, MeshError, SceneError
 
 #: Names of the cell, looked up in the compiled model (never indices).

@@ -6,7 +6,14 @@ from __future__ import annotations
 
 import argparse
 
-from grasp_cell.cli._args import add_realism_argument, check_output_dir, parse_iterations, positive, realism_from_args, seed_arg
+from grasp_cell.cli._args import (
+    add_realism_argument,
+    check_output_dir,
+    parse_iterations,
+    positive,
+    realism_from_args,
+    seed_arg,
+)
 from grasp_cell.cli._executor import add_executor_arguments
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.registry import EXPERIMENTS, WORLDS
@@ -14,11 +21,13 @@ from grasp_cell.experiments.registry import EXPERIMENTS, WORLDS
 
 def cmd_compare(args: argparse.Namespace) -> int:
     """Run (or resume) the comparison and print its table."""
-    from grasp_cell.experiments.executors import make_executor  # noqa: PLC0415 (keep --help fast)
+    from grasp_cell.experiments.executors import (
+        make_executor,  # noqa: PLC0415 (keep --help fast)
+        single_threaded_workers,  # noqa: PLC0415
+    )
     from grasp_cell.experiments.registry import experiment_config  # noqa: PLC0415
     from grasp_cell.experiments.worlds import world_factory  # noqa: PLC0415
     from grasp_cell.report import comparison  # noqa: PLC0415
-    from grasp_cell.experiments.executors import single_threaded_workers  # noqa: PLC0415
 
     policies = comparison.ABLATION if args.ablation else comparison.COMPARED
     if args.policies:

@@ -38,7 +38,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "the baseline. Writes generalize.md/.json/.csv/.png; rerun with the same --out to resume. On the "
         "mechanical backend the sets are experiment2 (its 15 cones), held-out-cones or cone names.")
     p.add_argument("--train", required=True, metavar="SET|FILE.toml",
-                   help="the train set (a registry set such as experiment2, a shipped set such as random-train, or a TOML file)")
+                   help="the train set (a registry set such as experiment2, a shipped set such as random-train, "
+                        "or a TOML file)")
     p.add_argument("--test", required=True, metavar="SET|FILE.toml", help="the test set (e.g. random-test)")
     p.add_argument("--train-iterations", metavar="N", type=positive, default=15,
                    help="iterations over the train set (default 15, Experiment 2's)")

@@ -104,7 +104,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"{'name':<14} {'mass_g':>7} {'size_mm (x y z)':>20} {'grasp_mm':>8} {'pieces':>6}  description")
     for r in rows:
         size = " ".join(f"{s:.0f}" for s in r["size_mm"])
-        print(f"{r['name']:<14} {r['mass_kg'] * 1e3:>7.0f} {size:>20} {r['grasp_width_mm']:>8.0f} {r['pieces']:>6}  {r['description']}")
+        print(f"{r['name']:<14} {r['mass_kg'] * 1e3:>7.0f} {size:>20} {r['grasp_width_mm']:>8.0f} {r['pieces']:>6}"
+              f"  {r['description']}")
     return 0
 
 

@@ -42,7 +42,7 @@ def cmd_realism(args: argparse.Namespace) -> int:
     if args.toml is not None:
         print(profile_toml(load_profile(args.toml)), end="")
         return 0
-    for name, p in PROFILES.items():
+    for p in PROFILES.values():
         print("\n".join(describe(p)))
     return 0
 

@@ -71,7 +71,8 @@ def cmd_features(args: argparse.Namespace) -> int:
 
 def cmd_cones(args: argparse.Namespace) -> int:
     """Figure 3: the study's cones as one PNG."""
-    from grasp_cell.study import cones, tables as study
+    from grasp_cell.study import cones
+    from grasp_cell.study import tables as study
 
     cfg = _config(args)
     path = cones.figure3(study.study_cones(cfg), _out(args) / "figure3.png")

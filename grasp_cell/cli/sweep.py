@@ -39,9 +39,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     """Run (or resume) the sweep and print its table."""
     from grasp_cell.errors import ConfigError  # noqa: PLC0415 (keep --help fast)
     from grasp_cell.experiments import registry  # noqa: PLC0415
-    from grasp_cell.experiments.executors import make_executor  # noqa: PLC0415
+    from grasp_cell.experiments.executors import (
+        make_executor,  # noqa: PLC0415
+        single_threaded_workers,  # noqa: PLC0415
+    )
     from grasp_cell.experiments.sweep import grid, parse_set, run_sweep  # noqa: PLC0415
-    from grasp_cell.experiments.executors import single_threaded_workers  # noqa: PLC0415
 
     if args.list:
         return cmd_list(args)

@@ -55,7 +55,8 @@ def _record(name: str, ref: ObjectRef | None) -> dict[str, Any]:
     ref = ref or ObjectRef(name, name)
     if isinstance(ref.source, str) and ref.source in REGISTRY:
         spec = objects.get_object(ref.source, mass=ref.mass, scale=ref.scale)
-        return {"name": name, "source": "registry" if ref.source == name else f"registry {ref.source}", "sha256": _pieces_sha256(spec),
+        return {"name": name, "source": "registry" if ref.source == name else f"registry {ref.source}",
+                "sha256": _pieces_sha256(spec),
                 "mass_kg": spec.mass, "scale": 1.0 if ref.scale is None else ref.scale}
     files = [ref.source] if isinstance(ref.source, str) else list(ref.source)
     mass = ref.mass if ref.mass is not None else objects.get_object(ref.source, scale=ref.scale).mass

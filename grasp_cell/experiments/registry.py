@@ -12,10 +12,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
-from grasp_cell.sets import OBJECT_SETS
 from grasp_cell.config import ExperimentConfig, ExperimentSizes
 from grasp_cell.errors import ConfigError
 from grasp_cell.registry import Registry
+from grasp_cell.sets import OBJECT_SETS
 
 __all__ = ["EXPERIMENTS", "WORLDS", "ExperimentEntry", "experiment_config", "get_entry"]
 

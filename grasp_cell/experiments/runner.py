@@ -30,8 +30,8 @@ from grasp_cell.experiments.executors import Executor, LocalExecutor
 from grasp_cell.experiments.results import CsvSink, read_trials
 from grasp_cell.experiments.summary import KIND_LEARN, plot_figures, summarize, write_table2
 from grasp_cell.experiments.units import UnitJob, WorldFactory, plan_units
-from grasp_cell.grasping.policies import make_policy
 from grasp_cell.grasping.learner.memory import Memory
+from grasp_cell.grasping.policies import make_policy
 from grasp_cell.progress import progress_bar
 
 __all__ = ["RunResult", "check_params", "run_experiment"]

@@ -25,11 +25,12 @@ import numpy as np
 from grasp_cell.config import ExperimentConfig, LearningConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.summary import KIND_BASELINE, KIND_LEARN
-from grasp_cell.grasping.policies import GraspPolicy, PaperLearner, make_policy, outcome_values
 from grasp_cell.grasping.learner.memory import Memory
+from grasp_cell.grasping.policies import GraspPolicy, PaperLearner, make_policy, outcome_values
 from grasp_cell.trial import REPLAY_OBSERVATIONS, GraspProposal, TrialRecord, World, run_trial
 
-__all__ = ["FrozenPolicy", "state_examples", "Unit", "UnitJob", "WorldFactory", "close_world", "object_order", "plan_units",
+__all__ = ["FrozenPolicy", "state_examples", "Unit", "UnitJob", "WorldFactory", "close_world", "object_order",
+           "plan_units",
            "process_world", "release_process_world", "replay", "replay_policy", "run_unit", "trial_seed"]
 
 _KIND_CODE = {KIND_LEARN: 0, KIND_BASELINE: 1}

@@ -41,13 +41,21 @@ from typing import Any
 import numpy as np
 
 from grasp_cell import vision
-from grasp_cell.grasping.learner import memory as learning
-from grasp_cell.grasping.learner import selection
 from grasp_cell.config import DesignedConfig, LearningConfig
 from grasp_cell.errors import ConfigError, MemoryFileError
 from grasp_cell.grasping import features, strategies
+from grasp_cell.grasping.learner import memory as learning
+from grasp_cell.grasping.learner import selection
 from grasp_cell.grasping.learner.memory import Ranges
-from grasp_cell.trial import REPLAY_OBSERVATIONS, GraspPolicy, GraspProposal, Learned, Observation, TrialRecord, outcome_values
+from grasp_cell.trial import (
+    REPLAY_OBSERVATIONS,
+    GraspPolicy,
+    GraspProposal,
+    Learned,
+    Observation,
+    TrialRecord,
+    outcome_values,
+)
 
 __all__ = [
     "DESIGNED_FORMAT",

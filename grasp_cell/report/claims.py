@@ -6,7 +6,8 @@ Table 4's first step and full model, Table 5's (a2, d9) pair and (a1, a2, d9) tr
 ``memories/seedK-session0.json``: Table 2's ranges, the stored examples, Table 3's rows).
 
 A claim *differs* when the paper's value lies outside our 95 % CI (a target such as "gain >= 20":
-when our mean misses it); from one seed there is no interval and no claim differs. Four differences get a diagnosis measured here, not argued:
+when our mean misses it); from one seed there is no interval and no claim differs. Four differences
+get a diagnosis measured here, not argued:
 
 * Table 4's first R^2 - the same a2 explained by its 10-degree bins' mean grade (a step, like
   Appendix A's friction cone) against the cubic polynomial terms the regression may use;
@@ -43,9 +44,10 @@ from grasp_cell.experiments.summary import (
     last5_gains,
 )
 from grasp_cell.grasping import features as feat
-from grasp_cell.study.knowledge import embedded_ranges
 from grasp_cell.grasping.learner.memory import Memory
-from grasp_cell.study import compare, tables as study
+from grasp_cell.study import compare
+from grasp_cell.study import tables as study
+from grasp_cell.study.knowledge import embedded_ranges
 
 __all__ = [
     "Claim",
@@ -405,7 +407,8 @@ def claims_markdown(claims: list[Claim]) -> str:
     if why:
         lines += ["", "Measured diagnoses (given whether or not the claim differs at these seeds):", ""]
         lines += [
-            f"- **{c.where}, {c.what}** ({'differs' if c.differs else 'within our CI' if c.n >= 2 else 'one seed: no CI'}): "
+            f"- **{c.where}, {c.what}** "
+            f"({'differs' if c.differs else 'within our CI' if c.n >= 2 else 'one seed: no CI'}): "
             f"{c.reason}"
             for c in why
         ]

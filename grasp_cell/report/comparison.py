@@ -33,12 +33,12 @@ from scipy import stats
 
 from grasp_cell._io import csv_text, figure_png, write_atomic
 from grasp_cell.config import ExperimentConfig, LearningConfig
+from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.executors import Executor
 from grasp_cell.experiments.results import read_trials
 from grasp_cell.experiments.runner import run_experiment
-from grasp_cell.experiments.units import WorldFactory
 from grasp_cell.experiments.summary import KIND_LEARN, ci95, mean_ci_text
-from grasp_cell.errors import ConfigError
+from grasp_cell.experiments.units import WorldFactory
 from grasp_cell.grasping.policies import policy_factory
 
 __all__ = [

@@ -57,7 +57,8 @@ def per_seed(rows: Sequence[dict[str, Any]], success_grade: float = LearningConf
         b = np.asarray(base[k])
         n = min(SLOPE_ITERATIONS, len(avg))
         slope = float(np.polyfit(np.arange(n), avg[:n], 1)[0]) if n >= 2 else math.nan
-        out[k] = {"curve": avg, "success_curve": [100.0 * float(np.mean(np.asarray(c) >= success_grade)) for c in curve],
+        out[k] = {"curve": avg,
+                  "success_curve": [100.0 * float(np.mean(np.asarray(c) >= success_grade)) for c in curve],
                   "baseline": float(b.mean()), "baseline_success": 100.0 * float(np.mean(b >= success_grade)),
                   "grade_gain": float(last.mean() - b.mean()),
                   "success_gain": 100.0 * float(np.mean(last >= success_grade) - np.mean(b >= success_grade)),
@@ -177,7 +178,7 @@ def write_comparison(out: str | Path, experiments: dict[str, dict[str, Path]]) -
                   "grade gain | success gain [points] | slope, first 5 it. [grade/it.] | stored grasps in it. 1 [%] |",
                   "|---|---|---|---|---|---|---|---|---|"]
         for p, v in r["profiles"].items():
-            f = lambda key, nd=1: f"{v[key]['mean']:.{nd}f} ± {v[key]['ci95']:.{nd}f}"  # noqa: E731
+            f = lambda key, nd=1: f"{v[key]['mean']:.{nd}f} ± {v[key]['ci95']:.{nd}f}"  # noqa: E731, B023 (called in this iteration)
             lines.append(f"| {p} | {v['grade_gain']['n']} | {f('baseline')} | {f('first')} | {f('last')} | "
                          f"{f('grade_gain')} | {f('success_gain')} | {f('slope', 2)} | {f('stored_first', 0)} |")
         for name, d in r["paired"].items():

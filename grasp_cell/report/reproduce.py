@@ -37,7 +37,7 @@ import platform
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field, replace
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
@@ -62,7 +62,8 @@ from grasp_cell.grasping.learner.memory import Memory
 from grasp_cell.progress import PartsProgress
 from grasp_cell.report import claims, comparison
 from grasp_cell.report.markdown import part_names, write_report
-from grasp_cell.study import compare, cones, tables as study
+from grasp_cell.study import compare, cones
+from grasp_cell.study import tables as study
 
 BACKENDS = WORLDS
 STATE_FILE = "reproduce.json"
@@ -156,7 +157,7 @@ class _Parts:
 
     def done(self, name: str, seconds: float, **extra: Any) -> None:
         self.parts[name] = {"seconds": round(seconds, 2), "ran": True,
-                            "finished": datetime.now(timezone.utc).isoformat(timespec="seconds"), **extra}
+                            "finished": datetime.now(UTC).isoformat(timespec="seconds"), **extra}
         _save_state(self.path, self.state)
 
     def reused(self, name: str) -> None:
@@ -349,7 +350,7 @@ def reproduce(
             bar.update(1)
         bar.set_postfix_str("report")
         state["last_run"] = {"seconds": round(time.perf_counter() - t_start, 2), "workers": workers,
-                             "finished": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+                             "finished": datetime.now(UTC).isoformat(timespec="seconds"),
                              "versions": versions()}
         _save_state(state_path, state)
         report = write_report(out, state, exps, study_cfg)

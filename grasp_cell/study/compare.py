@@ -67,7 +67,7 @@ def table3_rows(memory: Memory, quality: np.ndarray, model_grade: np.ndarray
     for lo, hi in GRADE_BINS:
         sel = (rounded >= lo) & (rounded <= hi)
         n = int(sel.sum())
-        pct = (lambda mask: float(100.0 * mask[sel].mean()) if n else float("nan"))
+        pct = (lambda mask: float(100.0 * mask[sel].mean()) if n else float("nan"))  # noqa: E731, B023 (called in this iteration)
         d = diff
         rows.append({
             "range": f"{lo}-{hi}", "grasps": n,

@@ -18,7 +18,6 @@ from pathlib import Path
 
 import numpy as np
 from scipy import stats
-
 from scipy.optimize import minimize
 
 from grasp_cell import vision

@@ -35,9 +35,9 @@ import cv2
 import numpy as np
 
 from grasp_cell._io import csv_text, figure_png, write_atomic
+from grasp_cell.cell import objects as objects_mod
 from grasp_cell.cell.control import Trial
 from grasp_cell.cell.object_sets import ObjectRef
-from grasp_cell.cell import objects as objects_mod
 from grasp_cell.cell.realism import RealismProfile
 from grasp_cell.config import LearningConfig
 from grasp_cell.errors import ConfigError
@@ -178,7 +178,7 @@ def summarise(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     keys.sort(key=lambda k: order[k[0]])
     for prof, obj in keys:
         rs = [r for r in rows if r["profile"] == prof and r["object"] == obj]
-        g = lambda k: [r.get(k) for r in rs]  # noqa: E731
+        g = lambda k: [r.get(k) for r in rs]  # noqa: E731, B023 (called in this iteration)
         out.append({
             "profile": prof, "object": obj, "placements": len(rs),
             "segmentation_failures": sum(not r["segmented"] for r in rs),
@@ -265,7 +265,8 @@ def _plot(path: Path, summary: list[dict[str, Any]]) -> None:
     width = 0.8 / max(len(profiles), 1)
     for ax, (col, title) in zip(axes.flat, panels):
         for k, prof in enumerate(profiles):
-            vals = [next((s[col] for s in summary if s["profile"] == prof and s["object"] == o), math.nan) for o in objs]
+            vals = [next((s[col] for s in summary if s["profile"] == prof and s["object"] == o), math.nan)
+                    for o in objs]
             ax.bar(np.arange(len(objs)) + k * width, vals, width, label=prof)
         ax.set_title(title, fontsize=10)
         ax.set_xticks(np.arange(len(objs)) + 0.4 - width / 2, objs, rotation=60, fontsize=7)

@@ -20,9 +20,9 @@ from grasp_cell import vision
 from grasp_cell.config import StudyConfig, TrialConfig
 from grasp_cell.errors import ConfigError, VisionError
 from grasp_cell.grasping import safety
+from grasp_cell.grasping.kit import GraspKit
 from grasp_cell.study import mechanics
 from grasp_cell.study import tables as study_tables
-from grasp_cell.grasping.kit import GraspKit
 from grasp_cell.trial import GraspProposal, Observation, TrialRecord
 
 __all__ = ["MechanicalWorld"]

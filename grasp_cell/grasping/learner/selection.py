@@ -13,17 +13,16 @@ from typing import Any, Protocol
 import numpy as np
 
 from grasp_cell.grasping.learner.memory import (
-    PATH_STORED,
-    PATH_MATCHED_HEURISTIC,
     PATH_FALLBACK,
     PATH_HEURISTIC,
+    PATH_MATCHED_HEURISTIC,
     PATH_NONE,
+    PATH_STORED,
     Memory,
-    Quality,
     Points,
+    Quality,
 )
 from grasp_cell.trial import GraspProposal
-
 
 # ---- protocols the selection loop is written against --------------------------------------------
 
