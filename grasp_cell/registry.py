@@ -5,7 +5,7 @@ executors, objects, object sets, strategies): a mapping whose unknown names are 
 from __future__ import annotations
 
 import difflib
-from collections.abc import Iterable, Iterator, MutableMapping
+from collections.abc import Iterable, Iterator, Mapping, MutableMapping
 from typing import Any, Generic, TypeVar
 
 from grasp_cell.errors import ConfigError
@@ -26,7 +26,7 @@ class Registry(MutableMapping[str, T], Generic[T]):
     ``setdefault`` behave as on a dict.
     """
 
-    def __init__(self, what: str, entries: Iterable[tuple[str, T]] | dict[str, T] = (), *,
+    def __init__(self, what: str, entries: Iterable[tuple[str, T]] | Mapping[str, T] = (), *,
                  hint: str = "") -> None:
         self.what, self.hint = what, hint
         self._entries: dict[str, T] = dict(entries)

@@ -57,8 +57,9 @@ class Silhouette:
     boundary: np.ndarray  #: (N, 2) int (x, y), closed, thinned, ordered, interior on the left
     n_objects: int = 1  #: objects left after cleaning; the largest was taken when > 1
     bbox: tuple[int, int, int, int] = (0, 0, 0, 0)  #: (x0, y0, x1, y1) inclusive bounds of the boundary
-    normals: np.ndarray = field(repr=False, default=None)  #: (N, 2) unit internal normals, NaN = undefined
-    index_map: np.ndarray = field(repr=False, default=None)  #: (H, W) int32 boundary index, -1 elsewhere
+    # normals, index_map: always set by silhouette(); the None default is for silhouettes built by hand
+    normals: np.ndarray = field(repr=False, default=None)  # type: ignore[arg-type]  #: (N, 2) unit internal normals, NaN = undefined
+    index_map: np.ndarray = field(repr=False, default=None)  # type: ignore[arg-type]  #: (H, W) int32 boundary index, -1 elsewhere
     config: VisionConfig = _DEFAULT
 
     @property

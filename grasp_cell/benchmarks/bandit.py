@@ -134,7 +134,7 @@ def run_bandit_unit(env: GraspCellEnv, experiment: ExperimentConfig, run_seed: i
             # the learner's draws: the trial seed's second stream, as the runner gives a policy
             action = learner.act(ctx, np.random.default_rng((seed, 1)))
             _, reward, _, _, info = env.step(action)
-            learner.update(ctx, action, reward)
+            learner.update(ctx, action, float(reward))
             row = _row(unit, it, pos, name, seed, info, learner.n)
             i = it * len(order) + pos
             if i < len(done):

@@ -25,6 +25,7 @@ import io
 import math
 import zlib
 from collections.abc import Sequence
+from collections.abc import Set as AbstractSet
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -212,7 +213,7 @@ class _Sink(CsvSink):
 
 
 def plan_chunks(objects: Sequence[ObjectRef], config: PhysicsStudyConfig,
-                done: set[tuple[int, str, str, int]] = frozenset(),
+                done: AbstractSet[tuple[int, str, str, int]] = frozenset(),
                 trial: TrialConfig = TrialConfig(), realism: RealismProfile | None = None) -> list[Chunk]:
     """The chunks still to grade: every (seed index, strategy, object), grasps not in ``done``."""
     unknown = [s for s in config.strategies if s not in STRATEGIES]

@@ -12,10 +12,10 @@ grasps the cell graded. Beyond the paper, (a1, a2, d9) is ranked among all 1140 
 from __future__ import annotations
 
 import itertools
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from scipy import stats
@@ -95,7 +95,7 @@ def within_objects(features: np.ndarray, grades: np.ndarray, objects: Sequence[s
     pairs.sort(key=lambda r: (-r[1], r[0]))
     trip = {idx: pq(tb, idx) for idx in itertools.combinations(range(len(names)), 3)}
     best = max(trip, key=lambda idx: (trip[idx], tuple(-i for i in idx)))
-    paper = tuple(feat.INDEX[n] for n in PAPER_TRIPLET)
+    paper = cast(tuple[int, int, int], tuple(feat.INDEX[n] for n in PAPER_TRIPLET))
     return WithinObjects(tables.prediction_quality(codes, grades), pairs, trip[paper],
                          (tuple(names[i] for i in best), trip[best]))
 
@@ -150,7 +150,7 @@ def model_tables(study: StudyConfig = StudyConfig()) -> PhysicsTables:
     return PhysicsTables("model", int(keep.sum()), rows, t4, t5, rank)
 
 
-def _order(t1: dict[str, tuple[float, ...]]) -> str:
+def _order(t1: Mapping[str, tuple[float, ...]]) -> str:
     return " < ".join(sorted(t1, key=lambda s: t1[s][0]))
 
 

@@ -26,7 +26,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -63,7 +63,7 @@ def learned_scores(memory: Memory, q: np.ndarray) -> np.ndarray:
     prior = float(np.mean(grades))
     out = np.empty(len(q))
     for i, row in enumerate(q):
-        j = judge(memory, tuple(map(float, row)))
+        j = judge(memory, cast(tuple[float, float, float], tuple(map(float, row))))
         out[i] = 0.0 if not j.acceptable else (prior if j.learned_grade is None else j.learned_grade)
     return out
 
@@ -166,8 +166,9 @@ def evaluate(score: np.ndarray, grade: np.ndarray, success_grade: float, rng: np
         boot_s.append(_spearman(score[i], grade[i]))
 
     def ci(v: list[float]) -> tuple[float, float]:
-        v = np.asarray(v)[np.isfinite(v)]
-        return (math.nan, math.nan) if len(v) == 0 else tuple(map(float, np.percentile(v, [2.5, 97.5])))
+        fin = np.asarray(v)[np.isfinite(v)]
+        lo, hi = (math.nan, math.nan) if len(fin) == 0 else map(float, np.percentile(fin, [2.5, 97.5]))
+        return lo, hi
 
     return Metrics(len(score), int(success.sum()), _auc(score, success), ci(boot_a),
                    _spearman(score, grade), ci(boot_s), top_precision(score, success, fraction),

@@ -40,6 +40,7 @@ import numpy as np
 from grasp_cell import vision
 from grasp_cell.cell import grading
 from grasp_cell.cell.action import GripperState, MoveResult, wrap_angle
+from grasp_cell.cell.calibration import TopCalibration
 from grasp_cell.cell.control import Trial, _Log, _TrialEnd
 from grasp_cell.cell.object_sets import ObjectRef, load_ref
 from grasp_cell.config import StrategyConfig, TrialConfig, WorkcellConfig
@@ -590,7 +591,7 @@ class BatchWorld:
         self.cell_config, self.batch_config = cell_config, batch
         self.refs = {r.name: r for r in objects}
         self._trials: dict[str, BatchTrial] = {}
-        self._calib = None
+        self._calib: TopCalibration | None = None
         self._owner: dict[int, str] = {}
 
     @property

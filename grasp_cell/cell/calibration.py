@@ -27,6 +27,7 @@ import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import cast
 
 import cv2
 import mujoco
@@ -237,7 +238,7 @@ class TopCalibration:
                 raise ValueError("homography is not 3x3")
             return cls(homography_low=hl, homography_high=hh, z_low=float(obj["z_low_m"]),
                        z_high=float(obj["z_high_m"]), scene_hash=str(obj["scene_hash"]),
-                       image_size=tuple(int(v) for v in obj["image_size"]),
+                       image_size=cast(tuple[int, int], tuple(int(v) for v in obj["image_size"])),
                        reprojection_error_mm=float(obj["reprojection_error_mm"]),
                        check_error_mm=float(obj["check_error_mm"]),
                        check_max_error_mm=float(obj["check_max_error_mm"]),
@@ -446,8 +447,9 @@ def calibration_file(config: CalibrationConfig = CalibrationConfig(),
         root = os.environ.get("GRASP_CELL_CACHE")
         base = Path(root) if root else Path.home() / ".cache" / "grasp_cell"
         path = base / "calibration_top.json"
-    if _realism.active(realism) is not None:
-        path = path.with_name(f"{path.stem}-realism-{realism.digest()}{path.suffix}")
+    profile = _realism.active(realism)
+    if profile is not None:
+        path = path.with_name(f"{path.stem}-realism-{profile.digest()}{path.suffix}")
     return path
 
 

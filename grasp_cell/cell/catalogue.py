@@ -11,6 +11,7 @@ from functools import cache
 
 import numpy as np
 import trimesh
+from numpy.typing import ArrayLike
 
 from grasp_cell.cell.solids import ObjectSpec, Piece, freeze, hull, piece_volume, to_object_frame
 from grasp_cell.registry import Registry
@@ -31,7 +32,7 @@ def _circle(n: int) -> np.ndarray:
     return np.c_[np.cos(a), np.sin(a)]
 
 
-def _cylinder_points(p0: Sequence[float], p1: Sequence[float], radius: float, n: int = 24) -> np.ndarray:
+def _cylinder_points(p0: ArrayLike, p1: ArrayLike, radius: float, n: int = 24) -> np.ndarray:
     p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
     axis = (p1 - p0) / np.linalg.norm(p1 - p0)
     e1 = np.cross(axis, [0.0, 0.0, 1.0] if abs(axis[2]) < 0.9 else [1.0, 0.0, 0.0])

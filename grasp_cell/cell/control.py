@@ -31,7 +31,7 @@ from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -249,7 +249,7 @@ class Trial:
         if policy is None or isinstance(policy, str):
             policy = StrategyPolicy(policy or self.config.strategy)
         seed = int(rng) if isinstance(rng, (int, np.integer)) else None
-        gen = np.random.default_rng(seed) if seed is not None else rng
+        gen = np.random.default_rng(seed) if seed is not None else cast(np.random.Generator, rng)  # not an int
         self._video = None if video is None else check_video_path(video)
         try:
             obs = self.observe(gen, keep_images=keep_images, seed=seed)
@@ -271,7 +271,7 @@ class Trial:
         ``log``, and the action (x, y [m], theta [rad]); a refused grasp raises _TrialEnd.
         Shared with the batch engine (:mod:`grasp_cell.cell.batch`)."""
         f = log.fields
-        if not c.located:
+        if c.p1 is None or c.p2 is None:  # not located
             raise _TrialEnd(c.failure())
         pts = sil.boundary.astype(float)
         p1, p2 = pts[c.p1], pts[c.p2]

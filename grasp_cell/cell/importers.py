@@ -171,6 +171,7 @@ def read_mjcf(path: Path) -> list[ImportedObject]:
             scales.add(_uniform_scale(" ".join(str(float(v)) for v in mesh.scale), where))
         if len(scales) > 1:
             raise ConfigError(f"{where}: its meshes have different scales")
+        mass: float | None
         if body.explicitinertial and body.mass > 0:
             mass = float(body.mass)
         else:

@@ -11,6 +11,7 @@ import zipfile
 from collections.abc import Sequence
 from dataclasses import asdict
 from pathlib import Path
+from typing import Any, cast
 
 import coacd
 import numpy as np
@@ -71,7 +72,7 @@ def _read_cache(path: Path) -> list[Piece] | None:
 
 
 def _write_cache(path: Path, pieces: Sequence[Piece]) -> None:
-    arrays = {"n": np.array(len(pieces))}
+    arrays: dict[str, Any] = {"n": np.array(len(pieces))}
     for i, (v, f) in enumerate(pieces):
         arrays[f"v{i}"], arrays[f"f{i}"] = v, f
     buf = io.BytesIO()
@@ -179,7 +180,7 @@ def _file_pieces(p: Path, scale: float, config: ObjectsConfig) -> tuple[list[Pie
         raise MeshError(f"{p}: contains no triangles")
     check_arrays(raw.vertices, raw.faces, str(p))
     # parsed again as before the checks existed, so that the same files give the same pieces
-    mesh = trimesh.load(io.BytesIO(data), file_type=ext[1:], force="mesh", process=True)
+    mesh = cast(trimesh.Trimesh, trimesh.load(io.BytesIO(data), file_type=ext[1:], force="mesh", process=True))
     mesh.apply_scale(scale)
     mesh.update_faces(mesh.nondegenerate_faces())
     mesh.remove_unreferenced_vertices()

@@ -40,7 +40,7 @@ def check_mesh_file(data: bytes, ext: str, source: str) -> None:
 def check_arrays(vertices: np.ndarray, faces: np.ndarray, source: str) -> None:
     """Raise MeshError for non-finite vertices or faces that index no vertex (parsed arrays)."""
     v = np.asarray(vertices, dtype=np.float64)
-    bad = np.flatnonzero(~np.isfinite(v).all(axis=1)) if v.ndim == 2 and len(v) else []
+    bad: np.ndarray | list[int] = np.flatnonzero(~np.isfinite(v).all(axis=1)) if v.ndim == 2 and len(v) else []
     if len(bad):
         raise MeshError(f"{source}: vertex {int(bad[0])} is not finite "
                         f"({' '.join(f'{x:g}' for x in v[bad[0]])}); {len(bad)} such vertices")

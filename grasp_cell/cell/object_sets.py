@@ -27,6 +27,7 @@ one-line error naming it before any trial runs.
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -98,7 +99,7 @@ def _entry(raw: Any, index: int, base: Path, source: str) -> ObjectRef:
         raise ConfigError(f"{where}: unknown key(s) {', '.join(unknown)} (use {', '.join(sorted(_KEYS))})")
     name, mesh = raw.get("name"), raw.get("mesh")
     sha, origin = raw.get("sha256"), raw.get("source")
-    meshes = mesh if isinstance(mesh, list) and mesh else [mesh]
+    meshes: list[Any] = mesh if isinstance(mesh, list) and mesh else [mesh]
     for key, value in (("name", name), *(("mesh", m) for m in meshes), ("source", origin)):
         if value is not None and (not isinstance(value, str) or not value.strip()):
             raise ConfigError(f"{where}: {key} = {value!r} must be a non-empty string (mesh: or a list of them)")
@@ -136,7 +137,7 @@ def _entry(raw: Any, index: int, base: Path, source: str) -> ObjectRef:
     return ObjectRef(label, src, mass, scale, sha, origin)
 
 
-def load_object_set(spec: str | Path, limit: int | None = None) -> tuple[ObjectRef, ...]:
+def load_object_set(spec: str | os.PathLike[str], limit: int | None = None) -> tuple[ObjectRef, ...]:
     """The objects of a registry set (``experiment2``), a shipped set (``random-test``) or a TOML
     set file, each checked; ``limit``: the first ones only (the others are not read)."""
     if str(spec) in objects.OBJECT_SETS:

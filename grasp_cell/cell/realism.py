@@ -30,6 +30,7 @@ import dataclasses
 import hashlib
 import json
 import math
+import os
 import statistics
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields
@@ -299,7 +300,7 @@ def profile_from_dict(data: dict[str, Any], source: str = "profile", name: str =
     return RealismProfile(**kw)
 
 
-def load_profile(spec: str | Path | RealismProfile | None) -> RealismProfile:
+def load_profile(spec: str | os.PathLike[str] | RealismProfile | None) -> RealismProfile:
     """A shipped profile by name (``clean``, ``paper``, ``harsh``) or a TOML file's; None: clean."""
     if spec is None:
         return PROFILES["clean"]

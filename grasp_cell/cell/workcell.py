@@ -344,7 +344,7 @@ class Workcell:
         """Put the object (in its resting pose) with its frame origin at (x, y) [m] and ``yaw``
         [rad] about the vertical, just above the table; optionally step until it rests."""
         a = self.names.object_qpos
-        if a is None:
+        if a is None or self.names.object_dof is None:
             raise SceneError("this cell has no object")
         d = self.data
         d.qpos[a : a + 3] = [x, y, self.geometry.table_z + self.config.drop_gap]

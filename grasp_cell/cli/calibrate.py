@@ -6,6 +6,7 @@ import argparse
 import json
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 from grasp_cell.cli._args import check_output_file, seed_arg
 from grasp_cell.errors import ConfigError
@@ -46,7 +47,7 @@ def run(args: argparse.Namespace) -> int:
     calib = calibration.calibrate(scene, config)
     path = calibration.calibration_file(config)
     calibration.save(calib, path)
-    result = {
+    result: dict[str, Any] = {
         "file": str(path),
         "scene_hash": calib.scene_hash,
         "reprojection_error_mm": calib.reprojection_error_mm,

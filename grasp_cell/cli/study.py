@@ -61,7 +61,7 @@ def cmd_features(args: argparse.Namespace) -> int:
     s5, (rows, full, rank), t5 = study.run_features(cfg)
     out = _out(args)
     n = study.located(s5)
-    paths = study.write_table4(out, rows, full, rank, n)
+    paths: tuple[Path, ...] = study.write_table4(out, rows, full, rank, n)
     paths += study.write_table5(out, t5, n, cfg.pair_bins, cfg.triplet_bins, cfg.angle_bin)
     for p in paths[1::2]:
         print(p.read_text(), end="")

@@ -9,7 +9,7 @@ stream, so a run is reproduced by its seed.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 import dm_env
 import numpy as np
@@ -59,8 +59,8 @@ class DmGraspCell(dm_env.Environment):
     def observation_spec(self) -> Any:
         space = self.env.observation_space
         if isinstance(space, spaces.Dict):
-            return {k: _box_spec(v, k) for k, v in space.spaces.items()}
-        return _box_spec(space, "vector")
+            return {k: _box_spec(cast(spaces.Box, v), k) for k, v in space.spaces.items()}
+        return _box_spec(cast(spaces.Box, space), "vector")  # the observation spaces are Boxes
 
     def action_spec(self) -> specs.BoundedArray:
         return _box_spec(self.env.action_space, "_".join(ACTION_FIELDS[self.env.action_mode]))

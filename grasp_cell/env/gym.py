@@ -27,7 +27,7 @@ import copy
 import functools
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any, SupportsFloat
 
 import cv2
@@ -37,7 +37,7 @@ from gymnasium import spaces
 
 from grasp_cell._gl import claim_render_process
 from grasp_cell.cell.batch import BatchConfig, BatchWorld
-from grasp_cell.cell.control import CellWorld
+from grasp_cell.cell.control import CellWorld, Trial
 from grasp_cell.cell.object_sets import ObjectRef, load_object_set
 from grasp_cell.cell.objects import get_object
 from grasp_cell.cell.realism import RealismProfile, active, load_profile
@@ -118,6 +118,7 @@ class GraspCellEnv(gymnasium.Env):
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": TrialConfig().video_fps}
+    action_space: spaces.Box  # a Box in every action mode
 
     def __init__(self, objects: str | os.PathLike[str] | Sequence[str | ObjectRef] = "experiment2",
                  action: str = "params", observation: str = "dict", attempts: int = 1,
@@ -127,6 +128,7 @@ class GraspCellEnv(gymnasium.Env):
                  image_size: tuple[int, int] | None = None,
                  realism: str | os.PathLike[str] | RealismProfile | None = None,
                  engine: str = "mujoco", batch: BatchConfig | None = None) -> None:
+        value: object  # the arguments checked below, of several types
         for field, value, valid in (("action", action, ACTION_MODES),
                                     ("observation", observation, OBSERVATION_MODES),
                                     ("render_mode", render_mode, (None, *self.metadata["render_modes"]))):
@@ -187,7 +189,7 @@ class GraspCellEnv(gymnasium.Env):
         self._world: CellWorld | BatchWorld | None = None
         self._obs: Observation | None = None
         self._object: str | None = None
-        self._place_state: dict[str, Any] | None = None
+        self._place_state: Mapping[str, Any] | None = None
         self._attempt = 0
 
     # ---- Gymnasium API --------------------------------------------------------------------------
@@ -229,6 +231,7 @@ class GraspCellEnv(gymnasium.Env):
             obs_out = self._observation(self._obs)
             self._obs = None
         else:
+            assert self._object is not None and self._place_state is not None  # set by reset()
             gen = np.random.Generator(np.random.PCG64())
             gen.bit_generator.state = copy.deepcopy(self._place_state)
             self._obs = self._world_now().observe(self._object, gen)
@@ -243,7 +246,9 @@ class GraspCellEnv(gymnasium.Env):
             return None
         if self._object is None:
             raise gymnasium.error.ResetNeeded("GraspCellEnv.render: call reset() first")
-        return self._world_now().trial(self._object).cell.render_lit("overview")
+        trial = self._world_now().trial(self._object)
+        assert isinstance(trial, Trial)  # render_mode is refused with engine='warp'
+        return trial.cell.render_lit("overview")
 
     def close(self) -> None:
         """Free the cells' renderers."""
@@ -308,7 +313,9 @@ class GraspCellEnv(gymnasium.Env):
         if sil is None:
             return False
         proposal = ask_policy(self._policy(self._check_action(action), obs), obs, np.random.default_rng(0))
-        return proposal.located and obs.kit.feasible(sil, int(proposal.p1), int(proposal.p2))
+        if proposal.p1 is None or proposal.p2 is None:  # not located
+            return False
+        return obs.kit.feasible(sil, int(proposal.p1), int(proposal.p2))
 
     def sample_valid_action(self, rng: np.random.Generator, tries: int = 200) -> np.ndarray | None:
         """A uniform draw from the action space (``rng``: the caller's seeded generator) that

@@ -145,7 +145,7 @@ class LockstepExecutor:
                 with rounds.cv:
                     rounds.active += 1
                 try:
-                    states[job.unit.key] = run_unit(job, proxy, unit_take(job.unit.key))  # type: ignore[arg-type]
+                    states[job.unit.key] = run_unit(job, proxy, unit_take(job.unit.key))
                     with take_lock:
                         finished.add(job.unit.key)
                         flush()
@@ -191,6 +191,10 @@ class LockstepExecutor:
 
     def __enter__(self) -> LockstepExecutor:
         return self
+
+    def describe(self) -> str:
+        """``N world(s) in lockstep``, for the summary line."""
+        return f"{self.worlds} world(s) in lockstep"
 
     def __exit__(self, *exc: object) -> None:
         """Nothing to release."""

@@ -33,7 +33,7 @@ KIND_LEARN = "learn"
 KIND_BASELINE = "baseline"
 
 
-def ci95(values: Sequence[float]) -> tuple[float, float]:
+def ci95(values: Sequence[float] | Sequence[np.floating]) -> tuple[float, float]:
     """Mean and the half-width of its 95% confidence interval (Student t; 0 for one value)."""
     v = np.asarray(values, float)
     if len(v) < 2:

@@ -158,7 +158,7 @@ def configs(point: dict[str, float], learning: LearningConfig = LearningConfig()
                     physical.get("gripper.pad_torsion", now["gripper.pad_torsion"]),
                     now["gripper.pad_rolling"])
         cell = WorkcellConfig(pad_friction=friction, grip_force=physical.get("gripper.force"))
-    changes = {k.split(".", 1)[1]: (int(v) if PARAMETERS[k].integer else v)
+    changes: dict[str, Any] = {k.split(".", 1)[1]: (int(v) if PARAMETERS[k].integer else v)
                for k, v in point.items() if k.startswith("learning.")}
     return cell, replace(learning, **changes)
 

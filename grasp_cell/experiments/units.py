@@ -27,7 +27,7 @@ from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.summary import KIND_BASELINE, KIND_LEARN
 from grasp_cell.grasping.learner.memory import Memory
 from grasp_cell.grasping.policies import GraspPolicy, PaperLearner, make_policy, outcome_values
-from grasp_cell.trial import REPLAY_OBSERVATIONS, GraspProposal, TrialRecord, World, run_trial
+from grasp_cell.trial import REPLAY_OBSERVATIONS, GraspProposal, Learned, TrialRecord, World, run_trial
 
 __all__ = ["FrozenPolicy", "state_examples", "Unit", "UnitJob", "WorldFactory", "close_world", "object_order",
            "plan_units",
@@ -146,7 +146,7 @@ def _trial_rows(job: UnitJob) -> Iterator[tuple[int, int, int, int]]:
 
 
 def _row(job: UnitJob, it: int, pos: int, oi: int, seed: int, proposal: GraspProposal,
-         record: TrialRecord, learned: dict[str, Any]) -> dict[str, Any]:
+         record: TrialRecord, learned: Learned) -> dict[str, Any]:
     u = job.unit
     a1, a2, d9, f1, f2 = outcome_values(proposal, record)
     return {
@@ -172,7 +172,7 @@ class FrozenPolicy(GraspPolicy):
     def propose(self, obs: Any, rng: np.random.Generator) -> GraspProposal:
         return self.inner.propose(obs, rng)
 
-    def update(self, obs: Any, proposal: GraspProposal, record: TrialRecord) -> dict[str, Any]:
+    def update(self, obs: Any, proposal: GraspProposal, record: TrialRecord) -> Learned:
         return {"n_examples": self.n_examples}
 
     def state(self) -> dict[str, Any] | None:

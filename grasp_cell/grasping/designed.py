@@ -36,7 +36,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -141,7 +141,7 @@ class ObjectModel:
             signature=np.asarray(data["signature"], float),
             memory=learning.Memory.from_dict(data["memory"], source),
             seen=int(data["seen"]),
-            failed=[tuple(float(v) for v in q) for q in data["failed"]],
+            failed=[cast(tuple[float, float, float], tuple(float(v) for v in q)) for q in data["failed"]],
         )
 
 
@@ -243,6 +243,7 @@ class DesignedPolicy(GraspPolicy):
 
     def recognise(self, obs: Observation) -> tuple[int | None, np.ndarray]:
         """(index of the matching object model or None for a new object, the signature)."""
+        assert obs.silhouette is not None  # policies are asked only for an observation with a silhouette
         sig = descriptor(
             obs.silhouette, obs.kit.m_per_px, self.design.signature_bins, self.design.signature_harmonics
         )
@@ -267,17 +268,20 @@ class DesignedPolicy(GraspPolicy):
         if pts is None:
             return None
         sil, kit = obs.silhouette, obs.kit
+        assert sil is not None  # policies are asked only for an observation with a silhouette
         q = kit.quality(sil, *pts)
         return q if q is not None and kit.feasible(sil, *pts) else None
 
     def _stored(self, obs: Observation, model: ObjectModel) -> GraspProposal | None:
         """The first stored grasp of this object that locates, is safe and did not fail here."""
         mem = model.memory
+        assert obs.silhouette is not None  # policies are asked only for an observation with a silhouette
         for e in mem.examples:
             pts = obs.kit.locate(obs.silhouette, e.f1, e.f2)
             q = self._candidate(obs, pts)
             if q is None or self._predicted_poor(model, q):
                 continue
+            assert pts is not None  # a quality is computed only for located points
             m = mem.match(q)
             mid, box, exp = (
                 (m.example_id, m.box, m.expected_grade)
@@ -303,6 +307,7 @@ class DesignedPolicy(GraspPolicy):
     ) -> Iterator[tuple[str, tuple[int, int] | None, float, float]]:
         """(path, points, f1 [px], f2 [rad]) in search order, or s5 draws without the search."""
         sil, kit = obs.silhouette, obs.kit
+        assert sil is not None  # policies are asked only for an observation with a silhouette
         if self.parts["search"]:
             for path, origin, direction in search_lines(sil, self.design):
                 pts = line_grasp(sil, origin, direction, kit.side)
@@ -336,6 +341,7 @@ class DesignedPolicy(GraspPolicy):
             q = self._candidate(obs, pts)
             if q is None or self._predicted_poor(model, q):
                 continue
+            assert pts is not None  # a quality is computed only for located points
             prop = GraspProposal(path=path, f1=f1, f2=f2, p1=pts[0], p2=pts[1], quality=q, candidates=n)
             if ranges.contains(q):
                 return prop
@@ -345,6 +351,7 @@ class DesignedPolicy(GraspPolicy):
         if first is not None:
             return first
         kit = obs.kit
+        assert obs.silhouette is not None  # policies are asked only for an observation with a silhouette
         return selection.heuristic_grasp(
             obs.silhouette,
             kit.locate,
@@ -380,7 +387,7 @@ class DesignedPolicy(GraspPolicy):
         upd = learning.MemoryUpdate()
         if self.parts["memory"]:
             a1, a2, d9, f1, f2 = outcome_values(proposal, record)
-            q = None if None in (a1, a2, d9) else (a1, a2, d9)
+            q = None if a1 is None or a2 is None or d9 is None else (a1, a2, d9)
             upd = model.memory.record(
                 grade=float(record.grade),
                 quality=q,

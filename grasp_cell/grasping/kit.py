@@ -18,6 +18,8 @@ from grasp_cell.config import SafetyConfig, StrategyConfig
 from grasp_cell.grasping import features, safety, strategies
 
 if TYPE_CHECKING:
+    from grasp_cell.grasping.safety import SafetyResult
+    from grasp_cell.grasping.strategies import Failure, Grasp, Strategy
     from grasp_cell.vision import Silhouette
 
 __all__ = ["GraspKit", "Quality"]
@@ -52,11 +54,11 @@ class GraspKit:
         """+1 or -1: the side of the main axis p1 is located on (``StrategyConfig.p1_side``)."""
         return -1 if self.strategies.p1_side == "-Y" else 1
 
-    def strategy(self, name: str) -> strategies.Strategy:
+    def strategy(self, name: str) -> Strategy:
         """This world's heuristic ``name`` (s1..s5; s5 with the world's f1 spread)."""
         return _strategy(name, self.strategies, self.s5_sigma_length if name == "s5" else None)
 
-    def locate_grasp(self, sil: Silhouette, f1: float, f2: float) -> strategies.Grasp | strategies.Failure:
+    def locate_grasp(self, sil: Silhouette, f1: float, f2: float) -> Grasp | Failure:
         """Figure 8: the grasp located by (f1 [px], f2 [rad]), or why not."""
         if not (math.isfinite(f1) and math.isfinite(f2)):
             return strategies.Failure(f"f1 = {f1}, f2 = {f2} are not finite")
@@ -74,7 +76,7 @@ class GraspKit:
         q = (f["a1"], f["a2"], f["d9"])
         return q if all(math.isfinite(v) for v in q) else None
 
-    def safety_check(self, sil: Silhouette, i1: int, i2: int) -> safety.SafetyResult:
+    def safety_check(self, sil: Silhouette, i1: int, i2: int) -> SafetyResult:
         """Appendix B with this world's gripper."""
         pts = sil.boundary.astype(float)
         return safety.check(sil.mask, pts[i1], pts[i2], self.m_per_px, self.safety)

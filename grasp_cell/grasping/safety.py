@@ -14,6 +14,7 @@ pixels with the image scale ``m_per_px``. The footprint is tested on a grid of
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -79,7 +80,7 @@ def check_batch(
     inside = (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
     hit = np.zeros(rows.shape, bool)
     hit[inside] = mask[rows[inside], cols[inside]]
-    hit_any = hit.any(axis=2)  # (n, 2)
+    hit_any = cast(np.ndarray, hit.any(axis=2))  # (n, 2)
     codes = np.where((codes == OK) & hit_any[:, 0], FINGER1_HITS, codes)
     codes = np.where((codes == OK) & hit_any[:, 1], FINGER2_HITS, codes)
     return codes

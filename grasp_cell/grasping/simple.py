@@ -24,6 +24,7 @@ class StrategyPolicy(GraspPolicy):
 
     def propose(self, obs: Observation, rng: np.random.Generator) -> GraspProposal:
         kit, sil = obs.kit, obs.silhouette
+        assert sil is not None  # policies are asked only for an observation with a silhouette
         strategy, last = kit.strategy(self.name), ""
         for _ in range(kit.strategy_draws):
             g = strategy.choose(sil, rng)
@@ -56,6 +57,7 @@ class ExplicitParams(GraspPolicy):
 
     def propose(self, obs: Observation, rng: np.random.Generator) -> GraspProposal:
         f1_px = self.f1 / obs.kit.m_per_px
+        assert obs.silhouette is not None  # policies are asked only for an observation with a silhouette
         g = obs.kit.locate_grasp(obs.silhouette, f1_px, self.f2)
         if isinstance(g, strategies.Failure):
             return GraspProposal(path=self.name, reason=f"no grasp located (f1f2): {g.reason}")
@@ -76,6 +78,7 @@ class ExplicitPoints(GraspPolicy):
 
     def propose(self, obs: Observation, rng: np.random.Generator) -> GraspProposal:
         sil = obs.silhouette
+        assert sil is not None  # policies are asked only for an observation with a silhouette
         pts = sil.boundary.astype(float)
         i1, i2 = (int(np.argmin(np.hypot(*(pts - np.asarray(p, float)).T))) for p in (self.p1, self.p2))
         if i1 == i2:

@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -108,7 +108,7 @@ def locate(sil: Silhouette, f1: float, f2: float, side: int = 1) -> Grasp | Fail
 
 def angle_to_center(sil: Silhouette, i1: int) -> float:
     """Signed angle [rad] from the internal normal at p1 to the direction p1 -> centre."""
-    n1 = vision.internal_normal(sil, i1)
+    n1 = cast(np.ndarray, vision.internal_normal(sil, i1))  # callers pass a p1 with a normal
     v = np.asarray(sil.center, float) - sil.boundary[i1]
     return math.atan2(n1[0] * v[1] - n1[1] * v[0], float(n1 @ v))
 

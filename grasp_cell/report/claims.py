@@ -26,7 +26,7 @@ from collections import defaultdict
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -193,7 +193,7 @@ def _object_gains(
             last = [g for i, g in vals if i in its]
             b = [g for _, g in base["obj"].get(o, [])]
             if last and b:
-                bs = 100.0 * np.mean(np.asarray(b) >= success_grade)
+                bs = cast(float, 100.0 * np.mean(np.asarray(b) >= success_grade))
                 obj_gain[o].append(100.0 * float(np.mean(np.asarray(last) >= success_grade)) - bs)
                 obj_base[o].append(bs)
     return obj_gain, obj_base
@@ -305,8 +305,8 @@ def _table3_claims(mems: list[Memory], study_cfg: StudyConfig) -> list[Claim]:
             _claim(
                 "Table 3",
                 f"{row['range']}: not acceptable [%]",
-                compare.PAPER_TABLE3[row["range"]][0],
-                [p[k]["not_acceptable"] for p in per],
+                compare.PAPER_TABLE3[str(row["range"])][0],
+                [float(p[k]["not_acceptable"]) for p in per],
                 reason=reason if row["range"] == "96-100" else "",
             )
         )
@@ -315,7 +315,7 @@ def _table3_claims(mems: list[Memory], study_cfg: StudyConfig) -> list[Claim]:
             "Table 3",
             "96-100: matched within 5 [%]",
             compare.PAPER_TABLE3["96-100"][2],
-            [p[-1]["diff5"] for p in per],
+            [float(p[-1]["diff5"]) for p in per],
         )
     )
     return out

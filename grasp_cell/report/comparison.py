@@ -22,7 +22,7 @@ from __future__ import annotations
 import json
 import math
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -80,7 +80,7 @@ def seed_curves(rows: Sequence[dict[str, Any]]) -> dict[int, list[list[float]]]:
     return {k: [[g for _, g in sorted(v[key])] for key in sorted(v)] for k, v in sorted(by.items())}
 
 
-def trials_to_rate(grades: Sequence[float], success_grade: float, window: int, rate: float = 0.9) -> int:
+def trials_to_rate(grades: Sequence[float] | np.ndarray, success_grade: float, window: int, rate: float = 0.9) -> int:
     """First trial (1-based) at which the success rate over the last ``window`` trials reaches
     ``rate``; len(grades) + 1 when it never does."""
     ok = (np.asarray(grades, float) >= success_grade).astype(float)
@@ -124,7 +124,7 @@ def policy_stats(values: dict[str, list[float]]) -> dict[str, Any]:
     return res
 
 
-def tests_against(a: Sequence[float], b: Sequence[float]) -> dict[str, float]:
+def tests_against(a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray) -> dict[str, float]:
     """Welch's t and Mann-Whitney U (both two-sided) of a against b; NaN with < 2 values each."""
     a, b = np.asarray(a, float), np.asarray(b, float)
     if len(a) < 2 or len(b) < 2:
@@ -213,7 +213,7 @@ def compare_policies(
 
 
 def compare_runs(
-    runs: dict[str, Sequence[dict[str, Any]]],
+    runs: Mapping[str, Sequence[dict[str, Any]]],
     experiment: ExperimentConfig,
     out: str | Path,
     *,

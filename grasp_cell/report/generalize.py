@@ -100,7 +100,7 @@ def resolve_set(spec: str, backend: str, limit: int | None = None) -> ObjectSetC
     from grasp_cell.cell.object_sets import load_object_set, refs_for_names, set_names  # noqa: PLC0415 (the cell's imports)
     from grasp_cell.cell.objects import object_names  # noqa: PLC0415
 
-    names = [n.strip() for n in spec.split(",") if n.strip()]
+    names = tuple(n.strip() for n in spec.split(",") if n.strip())
     if "," in spec or (names and names[0] in object_names() and spec not in set_names()):
         # registry names: a subset of a registry set (reproduce --quick's Experiment 2)
         bad = [n for n in names if n not in object_names()]
@@ -166,7 +166,7 @@ def run_generalize(
     test_cfg = replace(base, name="generalize-test", objects=te.names, iterations=(test_iterations,),
                        baseline_iterations=0)
     tseed = held_out_seed(run_seed)
-    params = {"train": train, "test": test, "train_objects": list(tr.names),
+    params: dict[str, Any] = {"train": train, "test": test, "train_objects": list(tr.names),
               "test_objects": list(te.names), "train_iterations": train_iterations,
               "test_iterations": test_iterations, "policies": policies, "seeds": seeds,
               "run_seed": run_seed, "test_seed": tseed, "backend": backend, "learning": asdict(learning)}
@@ -178,7 +178,7 @@ def run_generalize(
     check_params(out, params)
     train_factory = world_factory(backend, tr.refs, max_cells=max_cells)
     test_factory = world_factory(backend, te.refs, max_cells=max_cells)
-    common = {"seeds": seeds, "workers": workers, "learning": learning, "baseline": False,
+    common: dict[str, Any] = {"seeds": seeds, "workers": workers, "learning": learning, "baseline": False,
               "backend_name": backend, "progress": progress, "figures": False, "executor": executor}
     arms: dict[str, Path] = {}
     ran = 0
@@ -250,7 +250,7 @@ def summarize_generalize(arms: dict[str, Path], out: Path, success_grade: float,
     result: dict[str, Any] = {**(meta or {}), "success_grade": success_grade, "baseline": baseline, "arms": {}}
     for a, v in values.items():
         n = min(len(v["grade"]), len(ref["grade"]))
-        entry = {m: dict(zip(("mean", "ci95"), ci95(v[m]))) for m in ("grade", "success")}
+        entry: dict[str, Any] = {m: dict(zip(("mean", "ci95"), ci95(v[m]))) for m in ("grade", "success")}
         entry["seeds"] = len(v["grade"])
         if a != baseline and n:
             for m in ("grade", "success"):

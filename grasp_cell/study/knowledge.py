@@ -5,6 +5,7 @@ before its first trial."""
 from __future__ import annotations
 
 import functools
+from typing import cast
 
 import numpy as np
 
@@ -42,4 +43,5 @@ def embedded_ranges(
         raise ConfigError("the section 2 study has no grasp graded >= store_grade: no embedded ranges")
     tail = (1.0 - coverage) / 2.0
     lo, hi = np.quantile(q, tail, axis=0), np.quantile(q, 1.0 - tail, axis=0)
-    return Ranges(tuple(float(v) for v in lo), tuple(float(v) for v in hi))
+    three = tuple[float, float, float]  # (a1, a2, d9)
+    return Ranges(cast(three, tuple(float(v) for v in lo)), cast(three, tuple(float(v) for v in hi)))

@@ -22,6 +22,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from grasp_cell.config import MechanicsConfig
 
@@ -99,7 +100,7 @@ def rotation_torque(
 
 
 def grade(
-    a1: np.ndarray, a2: np.ndarray, torque: np.ndarray, config: MechanicsConfig = MechanicsConfig()
+    a1: ArrayLike, a2: ArrayLike, torque: ArrayLike, config: MechanicsConfig = MechanicsConfig()
 ) -> np.ndarray:
     """Appendix A grade in [0, 100] from finger angles [rad] and rotation torque [N m]."""
     a1, a2, torque = np.broadcast_arrays(*(np.asarray(v, float) for v in (a1, a2, torque)))

@@ -134,7 +134,8 @@ def run_strategy(
             np.concatenate([grade, np.zeros(nf)]),
         ))
     cols = [np.concatenate([p[c] for p in parts]) for c in range(9)]
-    return GraspSet(name, *cols, failures)
+    object_index, i1s, i2s, f1s, f2s, feats, codes_all, torques, grades = cols
+    return GraspSet(name, object_index, i1s, i2s, f1s, f2s, feats, codes_all, torques, grades, failures)
 
 
 def summarize(grades: np.ndarray) -> tuple[float, ...]:
@@ -320,11 +321,11 @@ def table5(features: np.ndarray, grades: np.ndarray, pair_bins: int = 8, triplet
              for a, b in itertools.combinations(range(len(names)), 2)]
     pairs.sort(key=lambda r: (-r[1], r[0]))
     mean = float(np.mean([q for _, q in pairs]))
-    triplets = {("a1", "a2", "d9")}
+    triplets: set[tuple[str, ...]] = {("a1", "a2", "d9")}
     for base in (pairs[0][0], ("a2", "d9")):
         for n in names:
             if n not in base:
-                triplets.add(tuple(sorted((*base, n), key=ia.get)))
+                triplets.add(tuple(sorted((*base, n), key=ia.__getitem__)))
     trip = [(t, prediction_quality(tb[:, [ia[n] for n in t]], y)) for t in triplets]
     trip.sort(key=lambda r: (-r[1], r[0]))
     qp, qt = feature_bins(F, pair_bins, None), feature_bins(F, triplet_bins, None)

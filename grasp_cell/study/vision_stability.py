@@ -41,6 +41,7 @@ from grasp_cell.cell.object_sets import ObjectRef
 from grasp_cell.cell.realism import RealismProfile
 from grasp_cell.config import LearningConfig
 from grasp_cell.errors import ConfigError
+from grasp_cell.grasping.strategies import Grasp
 from grasp_cell.progress import progress_bar
 from grasp_cell.trial import GraspProposal
 
@@ -137,7 +138,7 @@ def measure(trial: Trial, seed: int, grasp_obj: np.ndarray | None, cell_m: float
                footprint_err_mm=1e3 * float(np.hypot(*(c - true_c))), n_objects=sil.n_objects)
     if grasp_obj is None:
         g = trial.kit.locate_grasp(sil, 0.0, 0.0)
-        if hasattr(g, "i1"):
+        if isinstance(g, Grasp):
             pts = calib.image_to_robot(sil.boundary[[g.i1, g.i2]].astype(float), z)
             grasp_obj = (pts - pos) @ _rot(yaw)  # object frame: R^T (p - pos)
     proposal = GraspProposal(path="fixed", reason="no fixed grasp located")
@@ -155,19 +156,20 @@ def measure(trial: Trial, seed: int, grasp_obj: np.ndarray | None, cell_m: float
     rec = trial.act(obs, proposal)
     row.update(grade=rec.grade, reason=rec.reason or "", held=rec.held)
     if rec.held and rec.min_height is not None and rec.sag_true is not None:
+        assert rec.optimal_height is not None  # measured whenever the object was held
         true_low = rec.optimal_height - rec.sag_true
         row["grading_err_mm"] = 1e3 * (rec.min_height - true_low)
     return row, grasp_obj
 
 
-def _std(v: Sequence[float]) -> float:
-    v = [x for x in v if x is not None and math.isfinite(x)]
-    return float(np.std(v, ddof=1)) if len(v) > 1 else math.nan
+def _std(v: Sequence[float | None]) -> float:
+    finite = [x for x in v if x is not None and math.isfinite(x)]
+    return float(np.std(finite, ddof=1)) if len(finite) > 1 else math.nan
 
 
-def _mean(v: Sequence[float]) -> float:
-    v = [x for x in v if x is not None and math.isfinite(x)]
-    return float(np.mean(v)) if v else math.nan
+def _mean(v: Sequence[float | None]) -> float:
+    finite = [x for x in v if x is not None and math.isfinite(x)]
+    return float(np.mean(finite)) if finite else math.nan
 
 
 def summarise(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:

@@ -97,10 +97,12 @@ class MechanicalWorld:
         sil = obs.silhouette
         q = proposal.quality
         if proposal.located and q is None:
+            assert sil is not None and proposal.p1 is not None and proposal.p2 is not None  # located: both set
             q = self.kit.quality(sil, proposal.p1, proposal.p2)
-        base = dict(object=obs.object, seed=None, path=proposal.path, f1=proposal.f1, f2=proposal.f2)
+        base: dict[str, Any] = dict(object=obs.object, seed=None, path=proposal.path, f1=proposal.f1, f2=proposal.f2)
         if not proposal.located or q is None:
             return TrialRecord(**base, reason="no grasp located")
+        assert sil is not None  # a located grasp lies on the silhouette's boundary
         a1, a2, d9 = q
         pts = sil.boundary.astype(float)
         p1, p2 = pts[proposal.p1], pts[proposal.p2]

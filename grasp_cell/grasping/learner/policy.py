@@ -45,8 +45,8 @@ class PaperLearner(GraspPolicy):
         if not self.learn:
             return {}
         a1, a2, d9, f1, f2 = outcome_values(proposal, record)
-        q = (a1, a2, d9)
-        upd = self.memory.record(grade=float(record.grade), quality=None if None in q else q,
+        q = None if a1 is None or a2 is None or d9 is None else (a1, a2, d9)
+        upd = self.memory.record(grade=float(record.grade), quality=q,
                                  f1=f1, f2=f2, matched_id=proposal.matched_id,
                                  match_box=None if proposal.match_box is None else float(proposal.match_box))
         return {"stored_example": upd.stored, "removed_example": upd.removed,

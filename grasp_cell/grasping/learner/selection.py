@@ -34,26 +34,26 @@ class GraspLocator(Protocol):
     the backend's :class:`QualityFunction` takes.
     """
 
-    def __call__(self, silhouette: Any, f1: float, f2: float) -> Points | None: ...
+    def __call__(self, silhouette: Any, f1: float, f2: float, /) -> Points | None: ...
 
 
 class QualityFunction(Protocol):
     """The quality parameters (a1, a2, d9) of two points, or None where they are undefined."""
 
-    def __call__(self, silhouette: Any, p1: Any, p2: Any) -> Quality | None: ...
+    def __call__(self, silhouette: Any, p1: Any, p2: Any, /) -> Quality | None: ...
 
 
 class HeuristicProposer(Protocol):
     """Draws location parameters (f1, f2) of a heuristic (s5) candidate; None for a failed draw."""
 
-    def __call__(self, silhouette: Any, rng: np.random.Generator
+    def __call__(self, silhouette: Any, rng: np.random.Generator, /
                  ) -> tuple[float, float] | None: ...
 
 
 class FeasibilityCheck(Protocol):
     """True when the located grasp may be performed (e.g. the Appendix B safety checks)."""
 
-    def __call__(self, silhouette: Any, p1: Any, p2: Any) -> bool: ...
+    def __call__(self, silhouette: Any, p1: Any, p2: Any, /) -> bool: ...
 
 
 # ---- the selection loop -------------------------------------------------------------------------
