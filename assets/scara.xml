@@ -1,17 +1,20 @@
 <!--
   A 4-DOF SCARA arm with AdeptOne proportions (paper, section 3.4): shoulder and elbow hinges
   about vertical axes (inner link 425 mm, outer link 375 mm), a vertical quill (200 mm stroke)
-  and a wrist roll theta. The gripper (assets/gripper.xml) is attached to the wrist flange.
+  and a wrist roll theta. The gripper (assets/gripper.xml, declared below as the "gripper" model
+  asset) is attached to the wrist flange.
 
-  A fragment of the cell: scenes/workcell.xml includes it as written (so its names appear
-  unchanged) and declares the "gripper" model asset it attaches. (MuJoCo 4.0.1 resolves a model
-  asset's file inside an included file against a wrong base directory, so the declaration lives
-  in the scene.)
+  Compiles on its own; scenes/workcell.xml includes it as written (so its names appear unchanged).
   Coordinates: base axis at the world origin, z = 0 at the table top.
   Derivation of each constant: assets/README.md.
 -->
 <mujoco model="scara">
   <compiler angle="radian" autolimits="true"/>
+
+  <asset>
+    <!-- the gripper, attached to the wrist flange below (names prefixed gripper_). -->
+    <model name="gripper" file="gripper.xml"/>
+  </asset>
 
   <default>
     <default class="scara">

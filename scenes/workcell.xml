@@ -27,8 +27,6 @@
   </visual>
 
   <asset>
-    <!-- the gripper, attached to the arm's wrist by assets/scara.xml (names prefixed gripper_). -->
-    <model name="gripper" file="../assets/gripper.xml"/>
     <material name="black" rgba="0.03 0.03 0.03 1" specular="0" shininess="0" reflectance="0"/>
   </asset>
 

@@ -14,7 +14,7 @@ import trimesh
 
 import grasp_cell  # noqa: F401  (selects the OpenGL backend before mujoco is imported)
 from grasp_cell.cell.action import Arm, GripperState
-from grasp_cell.cell.workcell import Workcell
+from grasp_cell.cell.workcell import Workcell, compile_cell
 from grasp_cell.config import WorkcellConfig
 from grasp_cell.errors import MeshError, SceneError
 
@@ -57,12 +57,42 @@ def test_the_gripper_model_compiles_on_its_own() -> None:
     assert (m.nq, m.nu) == (2, 1) and m.geom("pad_left").priority == 1
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "MuJoCo 4.0.1 resolves a model asset declared in an included file against the wrong folder "
-    "(scenes/assets/gripper.xml), so the scene declares the gripper asset scara.xml attaches; "
-    "attaching scara.xml as a model instead needs an empty prefix, which warns on every compile"))
 def test_the_arm_model_compiles_on_its_own() -> None:
-    mujoco.MjModel.from_xml_path(str(SCENE.parents[1] / "assets" / "scara.xml"))
+    # the arm declares the gripper model it attaches, so it opens without the scene
+    m = mujoco.MjModel.from_xml_path(str(SCENE.parents[1] / "assets" / "scara.xml"))
+    assert (m.nq, m.nu) == (6, 5) and m.body("gripper_palm").parentid[0] == m.body("wrist").id
+
+
+def test_the_scene_opens_from_its_own_folder(monkeypatch: pytest.MonkeyPatch) -> None:
+    # a relative path from the scene's folder (absolute paths: every other test)
+    monkeypatch.chdir(SCENE.parent)
+    assert mujoco.MjModel.from_xml_path(SCENE.name).nbody == 9
+
+
+def test_the_cell_compiles_from_a_relative_scene_path(monkeypatch: pytest.MonkeyPatch) -> None:
+    # the composition opens the scene by its absolute path: the arm's gripper file is found
+    monkeypatch.chdir(SCENE.parents[1])
+    m = compile_cell(None, WorkcellConfig(scene=SCENE.relative_to(SCENE.parents[1])))
+    assert m.nbody == 9 and m.body("gripper_palm").parentid[0] == m.body("wrist").id
+
+
+def test_the_scene_compiles_to_the_same_model() -> None:
+    """The scene's bodies, geoms, sizes and masses, recorded when the gripper asset moved from
+    the scene into assets/scara.xml: the arm attaches the same gripper in the same place."""
+    m = mujoco.MjModel.from_xml_path(str(SCENE))
+    names = lambda kind, n: [mujoco.mj_id2name(m, kind, i) for i in range(n)]  # noqa: E731
+    assert (m.nbody, m.ngeom, m.njnt, m.nu, m.nq, m.nsite, m.ncam) == (9, 12, 6, 5, 6, 4, 3)
+    assert names(mujoco.mjtObj.mjOBJ_BODY, m.nbody) == [
+        "world", "base", "inner_link", "outer_link", "quill", "wrist",
+        "gripper_palm", "gripper_finger_left", "gripper_finger_right"]
+    assert names(mujoco.mjtObj.mjOBJ_GEOM, m.ngeom) == [
+        "table", "backdrop", "column", "inner_link", "outer_link", "quill", "flange", "gripper_palm",
+        "gripper_finger_left", "gripper_pad_left", "gripper_finger_right", "gripper_pad_right"]
+    np.testing.assert_array_equal(m.body_mass, [0.0, 20.0, 4.0, 2.5, 0.8, 0.3, 0.2, 0.042, 0.042])
+    np.testing.assert_array_equal(m.geom_size, [
+        [0.6, 0.9, 0.025], [0.01, 0.3, 0.3], [0.09, 0.2, 0.0], [0.2575, 0.05, 0.025], [0.2275, 0.04, 0.025],
+        [0.015, 0.15, 0.0], [0.03, 0.005, 0.0], [0.075, 0.02, 0.015], [0.005, 0.012, 0.046],
+        [0.002, 0.012, 0.012], [0.005, 0.012, 0.046], [0.002, 0.012, 0.012]])
 
 
 def test_visual_geoms_never_collide_and_the_gripper_does() -> None:

@@ -269,7 +269,8 @@ def grasp_to_action(calib: TopCalibration, p1_px: ArrayLike, p2_px: ArrayLike, z
 def scene_hash(scene: Path | str = DEFAULT_SCENE) -> str:
     """SHA-256 (16 hex) of the compiled scene written back as XML: any change to it changes this."""
     try:
-        spec = mujoco.MjSpec.from_file(str(scene))
+        # absolute: from a relative path MuJoCo 4.0.1 looks for the arm's gripper in the wrong folder
+        spec = mujoco.MjSpec.from_file(str(Path(scene).absolute()))
         spec.compile()
     except (ValueError, mujoco.FatalError) as exc:
         raise SceneError(f"{scene}: cannot compile ({_one_line(exc)})") from exc
@@ -289,7 +290,8 @@ def image_size(model: mujoco.MjModel, camera: str) -> tuple[int, int]:
 def _marker_model(scene: Path | str, config: CalibrationConfig) -> mujoco.MjModel:
     """The cell plus one white disc marker (mocap body), composed through MjSpec."""
     try:
-        spec = mujoco.MjSpec.from_file(str(scene))
+        # absolute: from a relative path MuJoCo 4.0.1 looks for the arm's gripper in the wrong folder
+        spec = mujoco.MjSpec.from_file(str(Path(scene).absolute()))
     except ValueError as exc:
         raise SceneError(f"{scene}: cannot load ({_one_line(exc)})") from exc
     spec.add_material(name=MARKER, rgba=[1.0, 1.0, 1.0, 1.0], emission=1.0, specular=0.0)

@@ -235,7 +235,8 @@ def compose(obj: ObjectSpec | None, scene: Path,
     grip actuator's force range (divided by its tendon's coefficient); the files stay untouched.
     """
     try:
-        spec = mujoco.MjSpec.from_file(str(scene))
+        # absolute: from a relative path MuJoCo 4.0.1 looks for the arm's gripper in the wrong folder
+        spec = mujoco.MjSpec.from_file(str(Path(scene).absolute()))
     except (ValueError, OSError) as exc:
         raise SceneError(f"{scene}: {exc}") from None
     if pad_friction is not None:
