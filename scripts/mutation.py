@@ -50,7 +50,7 @@ NO_TESTS = {5, 33}
 
 
 def _source(module: str) -> Path:
-    """The module's file in this tree: issue 21 may move it, so fall back to a search by name."""
+    """The module's file in this tree: a refactoring may move it, so fall back to a search by name."""
     rel = ROOT / MODULES[module][0]
     if rel.exists():
         return rel

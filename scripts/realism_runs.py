@@ -1,4 +1,4 @@
-"""Experiments under realism profiles side by side (issue 18): gains with 95 % CIs, the learned
+"""Experiments under realism profiles side by side: gains with 95 % CIs, the learned
 curves (figure), the slope over the first five iterations and section 4.2's claims row.
 
     python scripts/realism_runs.py --exp2 clean=out/e2-clean paper=out/e2-paper \

@@ -97,7 +97,7 @@ def test_reproduce_ten_seeds_writes_comparison_ablation_and_claims(tmp_path):
 
 
 def test_experiment_gain_is_one_definition_in_summary_report_and_claims(tmp_path):
-    """Issue 20: report.md pooled the sessions (35.2 ± 5.2), claims.md took the first session
+    """Regression: report.md pooled the sessions (35.2 ± 5.2), claims.md took the first session
     (30.8 ± 9.8), both labelled "last 5 iterations". One definition (GAIN_DEFINITION), stated."""
     from dataclasses import replace
 

@@ -48,7 +48,7 @@ def test_one_line_parser(capsys: pytest.CaptureFixture[str]) -> None:
 
 def test_an_empty_out_is_refused(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
                                  capsys: pytest.CaptureFixture[str]) -> None:
-    """Issue 20: ``--out ""`` is Path("."): the command wrote into the current folder."""
+    """Regression: ``--out ""`` is Path("."): the command wrote into the current folder."""
     from grasp_cell.cli import main
 
     with pytest.raises(ConfigError, match=r"^--out '': give a folder name"):
@@ -85,7 +85,7 @@ FAILING_AFTER_OUT = [
 @pytest.mark.parametrize(("name", "args"), FAILING_AFTER_OUT, ids=[c[0] for c in FAILING_AFTER_OUT])
 def test_an_error_leaves_no_out_folder(tmp_path: Path, capsys: pytest.CaptureFixture[str], name: str,
                                        args: list[str]) -> None:
-    """Issue 20: a command refused on its input leaves no (empty) --out folder behind, and runs
+    """A command refused on its input leaves no (empty) --out folder behind, and runs
     nothing first (compare ran every policy before an unknown one)."""
     from grasp_cell.cli import main
 

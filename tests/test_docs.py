@@ -44,3 +44,21 @@ def test_tests_need_nothing_beside_the_repository():
                               p.read_text(encoding="utf-8"))]
     assert offenders == []
     assert (ROOT / "tests" / "fixtures" / "meshes" / "LICENSE-trimesh-models.md").exists()
+
+
+# "issue" then a number (a space, "_", "-" or "#" between them, as in a test name), split so that this line does not match
+_ISSUE_CITATION = re.compile("[Ii]ssue" + r"[ _-]?#?[0-9]+")
+
+
+def test_no_comment_docstring_or_test_name_cites_an_issue_number():
+    """Comments, docstrings, test names and docs say what they mean: an issue number means
+    nothing to a reader without the tracker, and nothing once the tracker moves."""
+    found = []
+    files = [ROOT / "README.md"] + [p for folder in ("grasp_cell", "tests", "scripts", "docs", "assets", "scenes")
+                                    for p in sorted((ROOT / folder).rglob("*"))]
+    for path in files:
+        if path.suffix in (".py", ".md", ".xml", ".toml") and path.is_file():
+            for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+                if _ISSUE_CITATION.search(line):
+                    found.append(f"{path.relative_to(ROOT)}:{n}: {line.strip()}")
+    assert not found, "\n".join(found)

@@ -219,7 +219,7 @@ def test_options_and_constructor_errors(env):
     ({"objects": ["o2", 7]}, r"objects: 7 is not an object name"),
 ])
 def test_bad_constructor_values_are_one_line_errors(kwargs, message):
-    """Issue 20: these were accepted (success_grade) or a bare TypeError (objects=42)."""
+    """Regression: these were accepted (success_grade) or a bare TypeError (objects=42)."""
     with pytest.raises(ConfigError, match=r"^GraspCellEnv " + message):
         GraspCellEnv(**{"objects": ["o2"], **kwargs})
     assert GraspCellEnv(objects=["o2"], success_grade=100).success_grade == 100.0
@@ -274,7 +274,7 @@ def test_forked_workers_refuse_to_render(env):
         venv.close(terminate=True)
 
 
-# ---- what a Gymnasium user expects (issue 20) ------------------------------------------------------
+# ---- what a Gymnasium user expects ---------------------------------------------------------------
 
 
 def test_valid_actions_are_sampled_and_masked(env):

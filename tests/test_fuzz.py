@@ -272,7 +272,7 @@ def _object_sets() -> dict[str, bytes]:
 
 
 def _realism_profiles() -> dict[str, bytes]:
-    """Realism profiles (issue 18): unknown keys, wrong types, NaN, negative noise, bad ranges."""
+    """Realism profiles: unknown keys, wrong types, NaN, negative noise, bad ranges."""
     bodies = [
         "[sensor]\nread_noise_e = -1", "[sensor]\nfull_well_e = -40000", "[sensor]\nfull_well_e = nan",
         "[sensor]\nread_noise_e = inf", '[sensor]\nread_noise_e = "50"', "[sensor]\nread_noise_e = true",

@@ -95,7 +95,7 @@ sys.exit(1 if bad else 0)
 
 
 def test_every_public_module_chooses_the_gl_backend_before_mujoco() -> None:
-    """Issue 20: ``grasp_cell.study.physics`` imported mujoco first, so ``run_physics`` from Python
+    """Regression: ``grasp_cell.study.physics`` imported mujoco first, so ``run_physics`` from Python
     (no MUJOCO_GL set) got glfw and failed headless."""
     import os
     import subprocess

@@ -173,7 +173,7 @@ def test_bad_paths_are_one_line_errors(tmp_path: Path) -> None:
 
 def test_unknown_names_and_folders_say_so(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
                                           capsys: pytest.CaptureFixture[str]) -> None:
-    """Issue 20: ``trial --object nope`` (with a folder 'nope' here) said "unsupported mesh
+    """Regression: ``trial --object nope`` (with a folder 'nope' here) said "unsupported mesh
     extension ''" and a folder as mesh "not found": say what it is, with close names."""
     monkeypatch.chdir(tmp_path)
     (tmp_path / "nope").mkdir()

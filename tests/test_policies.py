@@ -154,7 +154,7 @@ def test_import_path_policy_runs_in_experiment(my_policy_module, tmp_path, capsy
     assert learn and all(",widest," in r for r in learn)
     assert not (tmp_path / "x" / "memory.json").exists()  # no memory: nothing to save
     summary = capsys.readouterr().out.strip().splitlines()[-1]
-    assert "wrote " in summary and "memory.json" not in summary and "table2.md" not in summary  # issue 20
+    assert "wrote " in summary and "memory.json" not in summary and "table2.md" not in summary  # only the files written
     assert main(["experiment", "1", "--backend", "mechanical", "--policy", "nope", "--out",
                  str(tmp_path / "y"), "--no-progress"]) == 2
     assert "policy 'nope'" in capsys.readouterr().err and not (tmp_path / "y").exists()

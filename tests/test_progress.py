@@ -88,7 +88,7 @@ def test_parts_eta_is_weighted_by_trials() -> None:
 
 
 def test_no_eta_from_a_sliver_of_the_run() -> None:
-    """Issue 20: the first ETA (from the study tables' 1 %) said 1 h 02 min when 16 min remained."""
+    """Regression: the first ETA (from the study tables' 1 %) said 1 h 02 min when 16 min remained."""
     clock = Clock()
     with PartsProgress({"table1": 10, "experiment1": 1000}, stream=io.StringIO(), clock=clock) as parts:
         parts.set_postfix_str("Table 1")

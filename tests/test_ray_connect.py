@@ -32,7 +32,7 @@ def same_bytes(a, b, names):
 
 @needs_ray
 def test_address_with_nothing_there_is_one_line_before_ray_init(tmp_path, monkeypatch, capsys):
-    """Issue 20: ``--address 127.0.0.1:1`` made Ray retry the GCS for minutes; a TCP probe of the
+    """Regression: ``--address 127.0.0.1:1`` made Ray retry the GCS for minutes; a TCP probe of the
     head says in one line that nothing is there, before ray.init, and writes no folder."""
     from grasp_cell.cli import main
     from grasp_cell.experiments.ray_executor import probe_head
@@ -58,7 +58,7 @@ def test_address_with_nothing_there_is_one_line_before_ray_init(tmp_path, monkey
 
 @needs_ray
 def test_ctrl_c_ends_a_hanging_ray_connect(tmp_path):
-    """Issue 20: while ray.init retries a GCS that never answers (a port that accepts but is not
+    """Regression: while ray.init retries a GCS that never answers (a port that accepts but is not
     Ray), SIGINT used to be ignored until kill -9; now it ends the process at once."""
     srv = socket.socket()
     srv.bind(("127.0.0.1", 0))
@@ -87,7 +87,7 @@ def test_ctrl_c_ends_a_hanging_ray_connect(tmp_path):
 
 @needs_ray
 def test_no_address_starts_a_private_instance_beside_a_foreign_one(tmp_path, capsys):
-    """Issue 20: with another Ray instance named by RAY_ADDRESS (and so found by a bare
+    """With another Ray instance named by RAY_ADDRESS (and so found by a bare
     ``ray.init()``), ``--executor ray`` without ``--address`` starts its own instance of
     ``--workers`` CPUs instead of joining it (or failing on ``num_cpus``)."""
     from grasp_cell.cli import main

@@ -1,4 +1,4 @@
-"""Realism profiles (issue 18): seeded per-trial noise, clean = today's cell, the sensor's noise
+"""Realism profiles: seeded per-trial noise, clean = today's cell, the sensor's noise
 level against its parameters, calibration under lens distortion, profile files."""
 
 from __future__ import annotations

@@ -228,7 +228,7 @@ def test_reproduce_weights_follow_the_trial_counts() -> None:
 
 
 def test_progress_numbers_every_part_and_names_the_policies(tmp_path, capsys):
-    """Issue 20: part 1/7 was followed by part 3/7, and the comparison's progress groups all
+    """Regression: part 1/7 was followed by part 3/7, and the comparison's progress groups all
     said the experiment's name, never the policy."""
     run(tmp_path, progress=True)
     err = capsys.readouterr().err

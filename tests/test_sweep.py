@@ -83,7 +83,7 @@ def test_learning_parameter_changes_what_is_learned(tmp_path):
     res = S.run_sweep(TINY, sets, tmp_path, seeds=1, backend="mechanical", progress=False)
     low, high = res.rows
     assert low["examples"] > high["examples"]
-    # one seed: no interval can be estimated; "± 0" would read as certainty (issue 20)
+    # one seed: no interval can be estimated; "± 0" would read as certainty
     md = (tmp_path / "sweep.md").read_text()
     assert "±" not in md.split("| point |", 1)[1] and "no confidence interval" in md
 

@@ -1,5 +1,5 @@
 """Camera and lighting realism: seeded, per-trial profiles that make the cell's world as hard as
-the real one (issue 18; the numbers of the shipped profiles are justified in docs/realism.md).
+the real one (the numbers of the shipped profiles are justified in docs/realism.md).
 
 A :class:`RealismProfile` is a frozen, typed configuration of four parts:
 

@@ -1,4 +1,4 @@
-"""``grasp-cell realism``: the camera and lighting realism profiles (issue 18), every parameter
+"""``grasp-cell realism``: the camera and lighting realism profiles, every parameter
 with its unit; ``--check FILE.toml`` validates a profile of your own, ``--toml NAME`` prints one
 as a TOML file to start from."""
 

@@ -1,4 +1,4 @@
-"""Experiments under two realism profiles side by side (issue 18): gains with 95 % CIs, the
+"""Experiments under two realism profiles side by side: gains with 95 % CIs, the
 learned curves, the slope of the learned average over the first five iterations, and the claims
 row of section 4.2 ("the system successfully tolerated instability of the vision subsystem").
 

@@ -1,4 +1,4 @@
-"""How stable vision and grading are under a realism profile (issue 18; paper section 4.2: "the
+"""How stable vision and grading are under a realism profile (paper section 4.2: "the
 most unstable feature was the direction of the main axis").
 
 For each object and profile, over N seeded placements (the same placements under every profile:
