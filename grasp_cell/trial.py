@@ -20,9 +20,9 @@ from __future__ import annotations
 import json
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any, ClassVar, Protocol, TypedDict, runtime_checkable
 
 import numpy as np
@@ -34,9 +34,9 @@ from grasp_cell.grasping.kit import GraspKit, Quality
 if TYPE_CHECKING:
     from grasp_cell.vision import Silhouette
 
-__all__ = ["REPLAYS", "REPLAY_OBSERVATIONS", "REPLAY_OUTCOMES", "BatchWorld", "FrozenPolicy", "GraspKit", "GraspPolicy", "GraspProposal",
-           "Learned", "Observation", "TrialRecord", "TrialResult", "World", "ask_policy", "check_policy", "complete_trial",
-           "outcome_values", "run_trial"]
+__all__ = ["REPLAYS", "REPLAY_OBSERVATIONS", "REPLAY_OUTCOMES", "BatchWorld", "FrozenPolicy", "GraspKit",
+           "GraspPolicy", "GraspProposal", "Learned", "Observation", "TrialRecord", "TrialResult", "World",
+           "ask_policy", "check_policy", "complete_trial", "outcome_values", "run_trial"]
 
 @dataclass(frozen=True, eq=False)
 class Observation:

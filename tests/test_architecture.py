@@ -209,4 +209,4 @@ def test_the_architecture_pages_code_runs(tmp_path: Path, monkeypatch: pytest.Mo
     assert blocks
     monkeypatch.chdir(tmp_path)
     for code in blocks:
-        exec(compile(code, "docs/architecture.md", "exec"), {"__name__": "__docs__"})  # noqa: S102
+        exec(compile(code, "docs/architecture.md", "exec"), {"__name__": "__docs__"})

@@ -9,12 +9,12 @@ import sys
 
 import numpy as np
 import pytest
+from _runs import PoolBatchWorld
 
 from grasp_cell.cell.batch import WARP_MISSING, BatchConfig, import_warp
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.registry import experiment_config
 from grasp_cell.experiments.spec import Execution, RunSpec
-from _runs import PoolBatchWorld
 
 try:
     import mujoco_warp  # noqa: F401

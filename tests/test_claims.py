@@ -7,13 +7,13 @@ import json
 import math
 
 import pytest
+from _runs import run as run_kw
 
 from grasp_cell.cli import main
 from grasp_cell.config import ExperimentSizes, ReproduceConfig, StudyConfig
-from grasp_cell.report import claims as K
 from grasp_cell.experiments.spec import Execution, RunSpec
+from grasp_cell.report import claims as K
 from grasp_cell.report import reproduce as R
-from _runs import run as run_kw
 
 
 def test_differs_uses_the_ci_or_the_target():
@@ -100,12 +100,11 @@ def test_reproduce_ten_seeds_writes_comparison_ablation_and_claims(tmp_path):
 
 
 def test_experiment_gain_is_one_definition_in_summary_report_and_claims(tmp_path):
-    """Issue 20: report.md pooled the sessions (35.2 ± 5.2), claims.md took the first session
+    """Regression: report.md pooled the sessions (35.2 ± 5.2), claims.md took the first session
     (30.8 ± 9.8), both labelled "last 5 iterations". One definition (GAIN_DEFINITION), stated."""
     from dataclasses import replace
 
     from grasp_cell.experiments.registry import experiment_config
-    from grasp_cell.experiments.runner import run_experiment
     from grasp_cell.experiments.summary import GAIN_DEFINITION
     from grasp_cell.report.markdown import experiment_table
     from grasp_cell.study.world import MechanicalWorld

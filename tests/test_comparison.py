@@ -12,9 +12,8 @@ from grasp_cell.cli import main
 from grasp_cell.config import ExperimentConfig
 from grasp_cell.experiments.registry import experiment_config
 from grasp_cell.experiments.results import read_trials
-from grasp_cell.experiments.worlds import world_factory
-from grasp_cell.report import comparison as C
 from grasp_cell.experiments.spec import Execution, RunSpec
+from grasp_cell.report import comparison as C
 
 EXP = ExperimentConfig(
     name="fixture", objects=("a", "b", "c"), iterations=(6,), baseline_iterations=0, random_order=False

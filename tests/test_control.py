@@ -5,12 +5,13 @@ from __future__ import annotations
 import importlib.util
 import json
 import math
-from pathlib import Path
 from dataclasses import replace
+from pathlib import Path
 
 import mujoco
 import numpy as np
 import pytest
+from _runs import run as run_kw
 
 from grasp_cell.cell import calibration, control, objects
 from grasp_cell.cli import main
@@ -19,7 +20,6 @@ from grasp_cell.errors import ConfigError
 from grasp_cell.grasping.policies import ExplicitParams, ExplicitPoints, GraspPolicy, make_policy
 from grasp_cell.grasping.strategies import CellS5, get_strategy
 from grasp_cell.trial import GraspProposal, run_trial
-from _runs import run as run_kw
 
 ISSUE_KEYS = {"object", "seed", "p1_px", "p2_px", "f1_mm", "f2_deg", "a1_deg", "a2_deg", "d9", "safe",
               "grade", "min_height_mm", "optimal_height_mm", "sag_true_mm", "reason", "wall_s"}
@@ -370,7 +370,6 @@ def test_put_back_changes_no_result(tmp_path: Path) -> None:
     import functools
 
     from grasp_cell.experiments.registry import experiment_config
-    from grasp_cell.experiments.runner import run_experiment
 
     exp = experiment_config("2", "cell", iterations=(2,), baseline_iterations=0, objects=("o1", "o4", "cup"))
     csv = {}

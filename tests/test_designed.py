@@ -8,19 +8,18 @@ import math
 import cv2
 import numpy as np
 import pytest
+from _runs import run as run_kw
 
 from grasp_cell import vision
 from grasp_cell.config import SafetyConfig, StudyConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.registry import experiment_config
-from grasp_cell.experiments.runner import run_experiment
 from grasp_cell.experiments.worlds import world_factory
 from grasp_cell.grasping import designed as D
 from grasp_cell.grasping.policies import designed_policy, make_policy
 from grasp_cell.study import knowledge as K
 from grasp_cell.study.world import MechanicalWorld
 from grasp_cell.trial import GraspKit, Observation, TrialRecord
-from _runs import run as run_kw
 
 KIT = GraspKit(m_per_px=StudyConfig().cones.m_per_px, safety=SafetyConfig())
 

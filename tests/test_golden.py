@@ -38,12 +38,11 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from _runs import run as run_kw
 
 from grasp_cell.cli import main
 from grasp_cell.experiments.registry import experiment_config
-from grasp_cell.experiments.runner import run_experiment
 from grasp_cell.experiments.worlds import world_factory
-from _runs import run as run_kw
 
 ROOT = Path(__file__).resolve().parents[1]
 GOLDEN = ROOT / "tests" / "fixtures" / "golden"

@@ -6,14 +6,13 @@ from __future__ import annotations
 from dataclasses import replace
 
 import pytest
+from _runs import PoolBatchWorld
+from _runs import run as run_kw
 
 from grasp_cell.errors import ConfigError
-from grasp_cell.experiments import runner as E
 from grasp_cell.experiments.lockstep import LockstepExecutor
 from grasp_cell.experiments.registry import experiment_config
 from grasp_cell.study.world import MechanicalWorld
-from _runs import PoolBatchWorld
-from _runs import run as run_kw
 
 #: 2 seeds x (2 sessions + baseline) = 6 units of unequal length
 TINY = replace(experiment_config("1", "mechanical"), iterations=(4, 3), baseline_iterations=2)

@@ -11,18 +11,17 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from _runs import run as run_kw
 
 from grasp_cell.cell import control
 from grasp_cell.cli import main
 from grasp_cell.config import LearningConfig
 from grasp_cell.errors import ConfigError, MemoryFileError
 from grasp_cell.experiments import registry
-from grasp_cell.experiments.runner import run_experiment
 from grasp_cell.experiments.worlds import world_factory
 from grasp_cell.grasping.policies import DESIGNED, POLICIES, GraspPolicy, PaperLearner, make_policy
 from grasp_cell.study.world import MechanicalWorld
 from grasp_cell.trial import GraspProposal, Observation, TrialRecord, run_trial
-from _runs import run as run_kw
 
 EXPLICIT = {"f1f2": {"f1": 0.0, "f2": 0.0}, "points": {"p1": (300.0, 250.0), "p2": (420.0, 330.0)}}
 
@@ -155,7 +154,7 @@ def test_import_path_policy_runs_in_experiment(my_policy_module, tmp_path, capsy
     assert learn and all(",widest," in r for r in learn)
     assert not (tmp_path / "x" / "memory.json").exists()  # no memory: nothing to save
     summary = capsys.readouterr().out.strip().splitlines()[-1]
-    assert "wrote " in summary and "memory.json" not in summary and "table2.md" not in summary  # issue 20
+    assert "wrote " in summary and "memory.json" not in summary and "table2.md" not in summary  # only the files written
     assert main(["experiment", "1", "--backend", "mechanical", "--policy", "nope", "--out",
                  str(tmp_path / "y"), "--no-progress"]) == 2
     assert "policy 'nope'" in capsys.readouterr().err and not (tmp_path / "y").exists()

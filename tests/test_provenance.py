@@ -7,13 +7,12 @@ import json
 
 import pytest
 import trimesh
+from _runs import run as run_kw
 
 from grasp_cell.cell.object_sets import load_object_set
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.provenance import object_records
 from grasp_cell.experiments.registry import experiment_config
-from grasp_cell.experiments.runner import run_experiment
-from _runs import run as run_kw
 
 
 class _Stop(Exception):

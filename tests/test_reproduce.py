@@ -12,14 +12,14 @@ from pathlib import Path
 
 import pytest
 
-from grasp_cell.experiments import executors as X
-from grasp_cell.report import comparison
-from grasp_cell.experiments.spec import Execution, RunSpec
-from grasp_cell.report import reproduce as R
 from grasp_cell.cli import main
 from grasp_cell.config import REPRODUCE_QUICK, ExperimentSizes, ReproduceConfig
-from grasp_cell.report.markdown import examples_growth, part_names, targets_met
 from grasp_cell.errors import ConfigError
+from grasp_cell.experiments import executors as X
+from grasp_cell.experiments.spec import Execution, RunSpec
+from grasp_cell.report import comparison
+from grasp_cell.report import reproduce as R
+from grasp_cell.report.markdown import examples_growth, part_names, targets_met
 
 #: Smaller than --quick so the default test run stays fast (mechanical backend: no rendering).
 TINY = ReproduceConfig(study_objects=4, study_grasps_per_object=20, experiments=(
@@ -241,7 +241,7 @@ def test_reproduce_weights_follow_the_trial_counts() -> None:
 
 
 def test_progress_numbers_every_part_and_names_the_policies(tmp_path, capsys):
-    """Issue 20: part 1/7 was followed by part 3/7, and the comparison's progress groups all
+    """Regression: part 1/7 was followed by part 3/7, and the comparison's progress groups all
     said the experiment's name, never the policy."""
     run(tmp_path, progress=True)
     err = capsys.readouterr().err

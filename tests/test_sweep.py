@@ -86,7 +86,7 @@ def test_learning_parameter_changes_what_is_learned(tmp_path):
     res = S.run_sweep(RunSpec(TINY, world="mechanical", seeds=1), sets, tmp_path, execution=QUIET)
     low, high = res.rows
     assert low["examples"] > high["examples"]
-    # one seed: no interval can be estimated; "± 0" would read as certainty (issue 20)
+    # one seed: no interval can be estimated; "± 0" would read as certainty
     md = (tmp_path / "sweep.md").read_text()
     assert "±" not in md.split("| point |", 1)[1] and "no confidence interval" in md
 

@@ -29,8 +29,8 @@ from grasp_cell.env.gym import GraspCellEnv
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.results import CsvSink, read_trials
 from grasp_cell.experiments.runner import check_params
-from grasp_cell.experiments.units import Unit, object_order, plan_units, trial_seed
 from grasp_cell.experiments.summary import KIND_LEARN
+from grasp_cell.experiments.units import Unit, object_order, plan_units, trial_seed
 from grasp_cell.progress import progress_bar
 
 __all__ = ["BANDIT_PATH", "KnnBandit", "train_bandit"]
@@ -134,7 +134,7 @@ def run_bandit_unit(env: GraspCellEnv, experiment: ExperimentConfig, run_seed: i
             # the learner's draws: the trial seed's second stream, as the runner gives a policy
             action = learner.act(ctx, np.random.default_rng((seed, 1)))
             _, reward, _, _, info = env.step(action)
-            learner.update(ctx, action, reward)
+            learner.update(ctx, action, float(reward))
             row = _row(unit, it, pos, name, seed, info, learner.n)
             i = it * len(order) + pos
             if i < len(done):

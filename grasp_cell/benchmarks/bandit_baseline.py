@@ -22,15 +22,15 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from grasp_cell._io import figure_png, write_atomic
+from grasp_cell.benchmarks.bandit import train_bandit
 from grasp_cell.cell.object_sets import ObjectRef
 from grasp_cell.config import BanditConfig, ExperimentConfig, LearningConfig
-from grasp_cell.benchmarks.bandit import train_bandit
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.registry import experiment_config
 from grasp_cell.experiments.results import read_trials
 from grasp_cell.experiments.runner import run_experiment
-from grasp_cell.experiments.summary import KIND_LEARN, ci95, iteration_stats
 from grasp_cell.experiments.spec import Execution, RunSpec
+from grasp_cell.experiments.summary import KIND_LEARN, ci95, iteration_stats
 
 __all__ = ["ARMS", "Comparison", "comparison_config", "compare_learners", "comparison_table"]
 

@@ -25,6 +25,7 @@ import io
 import math
 import zlib
 from collections.abc import Sequence
+from collections.abc import Set as AbstractSet
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -33,7 +34,7 @@ import numpy as np
 
 # grasp_cell.cell chooses MUJOCO_GL (a user's value wins) before anything imports mujoco: first
 from grasp_cell.cell.control import CellWorld, Trial  # isort: skip
-import mujoco  # noqa: E402,I001  (after the backend choice above)
+import mujoco  # noqa: I001  (after the backend choice above)
 
 from grasp_cell.cell.object_sets import ObjectRef
 from grasp_cell.cell.realism import RealismProfile, active
@@ -212,7 +213,7 @@ class _Sink(CsvSink):
 
 
 def plan_chunks(objects: Sequence[ObjectRef], config: PhysicsStudyConfig,
-                done: set[tuple[int, str, str, int]] = frozenset(),
+                done: AbstractSet[tuple[int, str, str, int]] = frozenset(),
                 trial: TrialConfig = TrialConfig(), realism: RealismProfile | None = None) -> list[Chunk]:
     """The chunks still to grade: every (seed index, strategy, object), grasps not in ``done``."""
     unknown = [s for s in config.strategies if s not in STRATEGIES]

@@ -27,8 +27,10 @@ import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import cast
 
 import cv2
+import mujoco
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -37,8 +39,6 @@ from grasp_cell.cell import realism as _realism
 from grasp_cell.cell.realism import RealismProfile
 from grasp_cell.config import CalibrationConfig, WorkcellConfig
 from grasp_cell.errors import CalibrationError, SceneError
-
-import mujoco  # noqa: E402
 
 __all__ = [
     "PinholeCamera",
@@ -79,7 +79,7 @@ class PinholeCamera:
 
     @classmethod
     def from_model(cls, model: mujoco.MjModel, data: mujoco.MjData, name: str,
-                   width: int, height: int) -> "PinholeCamera":
+                   width: int, height: int) -> PinholeCamera:
         """Camera ``name`` at its current pose (``data`` after ``mj_forward``), rendered W x H."""
         try:
             cam = model.camera(name)
@@ -222,11 +222,11 @@ class TopCalibration:
             "check_error_mm": self.check_error_mm,
             "check_max_error_mm": self.check_max_error_mm,
             "image_points": [np.asarray(p).tolist() for p in self.image_points],
-            "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+            "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         }
 
     @classmethod
-    def from_json(cls, obj: dict, source: str = "calibration") -> "TopCalibration":
+    def from_json(cls, obj: dict, source: str = "calibration") -> TopCalibration:
         """Inverse of :meth:`to_json`; raises :class:`CalibrationError` naming the bad field."""
         if obj.get("version") != FORMAT_VERSION:
             raise CalibrationError(f"{source}: version {obj.get('version')!r}, "
@@ -238,7 +238,7 @@ class TopCalibration:
                 raise ValueError("homography is not 3x3")
             return cls(homography_low=hl, homography_high=hh, z_low=float(obj["z_low_m"]),
                        z_high=float(obj["z_high_m"]), scene_hash=str(obj["scene_hash"]),
-                       image_size=tuple(int(v) for v in obj["image_size"]),
+                       image_size=cast(tuple[int, int], tuple(int(v) for v in obj["image_size"])),
                        reprojection_error_mm=float(obj["reprojection_error_mm"]),
                        check_error_mm=float(obj["check_error_mm"]),
                        check_max_error_mm=float(obj["check_max_error_mm"]),
@@ -269,7 +269,8 @@ def grasp_to_action(calib: TopCalibration, p1_px: ArrayLike, p2_px: ArrayLike, z
 def scene_hash(scene: Path | str = DEFAULT_SCENE) -> str:
     """SHA-256 (16 hex) of the compiled scene written back as XML: any change to it changes this."""
     try:
-        spec = mujoco.MjSpec.from_file(str(scene))
+        # absolute: from a relative path MuJoCo 4.0.1 looks for the arm's gripper in the wrong folder
+        spec = mujoco.MjSpec.from_file(str(Path(scene).absolute()))
         spec.compile()
     except (ValueError, mujoco.FatalError) as exc:
         raise SceneError(f"{scene}: cannot compile ({_one_line(exc)})") from exc
@@ -289,7 +290,8 @@ def image_size(model: mujoco.MjModel, camera: str) -> tuple[int, int]:
 def _marker_model(scene: Path | str, config: CalibrationConfig) -> mujoco.MjModel:
     """The cell plus one white disc marker (mocap body), composed through MjSpec."""
     try:
-        spec = mujoco.MjSpec.from_file(str(scene))
+        # absolute: from a relative path MuJoCo 4.0.1 looks for the arm's gripper in the wrong folder
+        spec = mujoco.MjSpec.from_file(str(Path(scene).absolute()))
     except ValueError as exc:
         raise SceneError(f"{scene}: cannot load ({_one_line(exc)})") from exc
     spec.add_material(name=MARKER, rgba=[1.0, 1.0, 1.0, 1.0], emission=1.0, specular=0.0)
@@ -345,7 +347,7 @@ class MarkerRig:
         realism = _realism.active(realism)
         self._post = None if realism is None else _realism.calibration_filter(realism, self.model, config.camera)
 
-    def __enter__(self) -> "MarkerRig":
+    def __enter__(self) -> MarkerRig:
         return self
 
     def __exit__(self, *exc) -> None:
@@ -447,8 +449,9 @@ def calibration_file(config: CalibrationConfig = CalibrationConfig(),
         root = os.environ.get("GRASP_CELL_CACHE")
         base = Path(root) if root else Path.home() / ".cache" / "grasp_cell"
         path = base / "calibration_top.json"
-    if _realism.active(realism) is not None:
-        path = path.with_name(f"{path.stem}-realism-{realism.digest()}{path.suffix}")
+    profile = _realism.active(realism)
+    if profile is not None:
+        path = path.with_name(f"{path.stem}-realism-{profile.digest()}{path.suffix}")
     return path
 
 

@@ -7,14 +7,15 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import trimesh
+from numpy.typing import ArrayLike
 
-from grasp_cell.sets import OBJECT_SETS
 from grasp_cell.cell.solids import ObjectSpec, Piece, freeze, hull, piece_volume, to_object_frame
 from grasp_cell.registry import Registry
+from grasp_cell.sets import OBJECT_SETS
 
 # ------------------------------------------------------------------------------------------------
 # procedural primitives (all convex point clouds; hulls are taken by hull)
@@ -31,7 +32,7 @@ def _circle(n: int) -> np.ndarray:
     return np.c_[np.cos(a), np.sin(a)]
 
 
-def _cylinder_points(p0: Sequence[float], p1: Sequence[float], radius: float, n: int = 24) -> np.ndarray:
+def _cylinder_points(p0: ArrayLike, p1: ArrayLike, radius: float, n: int = 24) -> np.ndarray:
     p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
     axis = (p1 - p0) / np.linalg.norm(p1 - p0)
     e1 = np.cross(axis, [0.0, 0.0, 1.0] if abs(axis[2]) < 0.9 else [1.0, 0.0, 0.0])
@@ -256,7 +257,7 @@ def object_names(set_name: str | None = None) -> tuple[str, ...]:
     return OBJECT_SETS[set_name]
 
 
-@lru_cache(maxsize=None)
+@cache
 def registry_object(name: str) -> ObjectSpec:
     entry = REGISTRY[name]
     pieces = to_object_frame(entry.build())

@@ -11,6 +11,7 @@ import zipfile
 from collections.abc import Sequence
 from dataclasses import asdict
 from pathlib import Path
+from typing import Any, cast
 
 import coacd
 import numpy as np
@@ -19,7 +20,17 @@ import trimesh
 from grasp_cell._io import write_atomic
 from grasp_cell.cell.catalogue import WHITE
 from grasp_cell.cell.meshfile import check_arrays, check_mesh_file
-from grasp_cell.cell.solids import ObjectSpec, Piece, centre_of_mass, check_mass_scale, freeze, hull, piece_volume, resting_rotation, to_object_frame
+from grasp_cell.cell.solids import (
+    ObjectSpec,
+    Piece,
+    centre_of_mass,
+    check_mass_scale,
+    freeze,
+    hull,
+    piece_volume,
+    resting_rotation,
+    to_object_frame,
+)
 from grasp_cell.config import ObjectsConfig
 from grasp_cell.errors import MeshError
 
@@ -61,7 +72,7 @@ def _read_cache(path: Path) -> list[Piece] | None:
 
 
 def _write_cache(path: Path, pieces: Sequence[Piece]) -> None:
-    arrays = {"n": np.array(len(pieces))}
+    arrays: dict[str, Any] = {"n": np.array(len(pieces))}
     for i, (v, f) in enumerate(pieces):
         arrays[f"v{i}"], arrays[f"f{i}"] = v, f
     buf = io.BytesIO()
@@ -163,12 +174,13 @@ def _file_pieces(p: Path, scale: float, config: ObjectsConfig) -> tuple[list[Pie
     try:
         raw = trimesh.load(io.BytesIO(data), file_type=ext[1:], force="mesh", process=False)
     except Exception as exc:  # trimesh raises many types for malformed files
-        raise MeshError(f"{p}: not a readable {ext[1:].upper()} mesh ({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})") from None
+        why = str(exc).splitlines()[0] if str(exc) else ""
+        raise MeshError(f"{p}: not a readable {ext[1:].upper()} mesh ({type(exc).__name__}: {why})") from None
     if not isinstance(raw, trimesh.Trimesh) or len(raw.faces) == 0:
         raise MeshError(f"{p}: contains no triangles")
     check_arrays(raw.vertices, raw.faces, str(p))
     # parsed again as before the checks existed, so that the same files give the same pieces
-    mesh = trimesh.load(io.BytesIO(data), file_type=ext[1:], force="mesh", process=True)
+    mesh = cast(trimesh.Trimesh, trimesh.load(io.BytesIO(data), file_type=ext[1:], force="mesh", process=True))
     mesh.apply_scale(scale)
     mesh.update_faces(mesh.nondegenerate_faces())
     mesh.remove_unreferenced_vertices()

@@ -40,7 +40,7 @@ def check_mesh_file(data: bytes, ext: str, source: str) -> None:
 def check_arrays(vertices: np.ndarray, faces: np.ndarray, source: str) -> None:
     """Raise MeshError for non-finite vertices or faces that index no vertex (parsed arrays)."""
     v = np.asarray(vertices, dtype=np.float64)
-    bad = np.flatnonzero(~np.isfinite(v).all(axis=1)) if v.ndim == 2 and len(v) else []
+    bad: np.ndarray | list[int] = np.flatnonzero(~np.isfinite(v).all(axis=1)) if v.ndim == 2 and len(v) else []
     if len(bad):
         raise MeshError(f"{source}: vertex {int(bad[0])} is not finite "
                         f"({' '.join(f'{x:g}' for x in v[bad[0]])}); {len(bad)} such vertices")
@@ -300,7 +300,8 @@ def _check_ply_binary(body: bytes, elements: list, order: str, source: str) -> N
                 size = _PLY_SIZES[p[1]]
                 if len(body) < pos + size:
                     raise MeshError(f"{source}: truncated PLY: {name} {i} of {count} is missing")
-                code = codes[size] if p[1] in ("char", "int8", "short", "int16", "int", "int32") else codes[size].upper()
+                signed = p[1] in ("char", "int8", "short", "int16", "int", "int32")
+                code = codes[size] if signed else codes[size].upper()
                 (n,) = struct.unpack_from(order + code, body, pos)
                 pos += size + n * _PLY_SIZES[p[2]]
             if pos > len(body):

@@ -1,5 +1,5 @@
 """Camera and lighting realism: seeded, per-trial profiles that make the cell's world as hard as
-the real one (issue 18; the numbers of the shipped profiles are justified in docs/realism.md).
+the real one (the numbers of the shipped profiles are justified in docs/realism.md).
 
 A :class:`RealismProfile` is a frozen, typed configuration of four parts:
 
@@ -30,6 +30,7 @@ import dataclasses
 import hashlib
 import json
 import math
+import os
 import statistics
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields
@@ -300,7 +301,7 @@ def profile_from_dict(data: dict[str, Any], source: str = "profile", name: str =
     return RealismProfile(**kw)
 
 
-def load_profile(spec: str | Path | RealismProfile | None) -> RealismProfile:
+def load_profile(spec: str | os.PathLike[str] | RealismProfile | None) -> RealismProfile:
     """A shipped profile by name (``clean``, ``paper``, ``harsh``) or a TOML file's; None: clean."""
     if spec is None:
         return PROFILES["clean"]

@@ -26,8 +26,8 @@ from grasp_cell.cell import realism as _realism
 from grasp_cell.cell.profiles import apply_profile
 from grasp_cell.cell.realism import RealismProfile
 from grasp_cell.cell.rendering import CellRenderer
-from grasp_cell.config import WorkcellConfig
 from grasp_cell.cell.solids import ObjectSpec
+from grasp_cell.config import WorkcellConfig
 from grasp_cell.errors import ConfigError, MeshError, SceneError
 
 #: Names of the cell, looked up in the compiled model (never indices).
@@ -235,7 +235,8 @@ def compose(obj: ObjectSpec | None, scene: Path,
     grip actuator's force range (divided by its tendon's coefficient); the files stay untouched.
     """
     try:
-        spec = mujoco.MjSpec.from_file(str(scene))
+        # absolute: from a relative path MuJoCo 4.0.1 looks for the arm's gripper in the wrong folder
+        spec = mujoco.MjSpec.from_file(str(Path(scene).absolute()))
     except (ValueError, OSError) as exc:
         raise SceneError(f"{scene}: {exc}") from None
     if pad_friction is not None:
@@ -344,7 +345,7 @@ class Workcell:
         """Put the object (in its resting pose) with its frame origin at (x, y) [m] and ``yaw``
         [rad] about the vertical, just above the table; optionally step until it rests."""
         a = self.names.object_qpos
-        if a is None:
+        if a is None or self.names.object_dof is None:
             raise SceneError("this cell has no object")
         d = self.data
         d.qpos[a : a + 3] = [x, y, self.geometry.table_z + self.config.drop_gap]

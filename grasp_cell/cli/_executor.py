@@ -38,7 +38,8 @@ def add_engine_arguments(parser: argparse.ArgumentParser) -> None:
                         help="mujoco: MuJoCo's C library, one world per call (default); warp: "
                         "MuJoCo Warp, --worlds units in lock-step per call (pip install -e \".[warp]\")")
     parser.add_argument("--worlds", metavar="N", type=positive, default=None,
-                        help=f"with --engine warp: worlds per call = units run side by side (default {BatchConfig.worlds})")
+                        help="with --engine warp: worlds per call = units run side by side "
+                        f"(default {BatchConfig.worlds})")
     parser.add_argument("--device", default=None, metavar="cpu|cuda",
                         help="with --engine warp: Warp's device (default cpu: single-threaded, for "
                         "development; cuda for speed)")
@@ -49,11 +50,12 @@ def add_engine_arguments(parser: argparse.ArgumentParser) -> None:
 
 def batch_from_args(args: argparse.Namespace) -> BatchConfig | None:
     """The warp engine's settings; None where no warp option was given and the engine is MuJoCo."""
-    given = {k: getattr(args, k, None) for k in ("worlds", "device", "renderer")}
-    given = {k: v for k, v in given.items() if v is not None}
-    if getattr(args, "engine", "mujoco") != "warp" and not given:
+    worlds, device, renderer = (getattr(args, k, None) for k in ("worlds", "device", "renderer"))
+    if getattr(args, "engine", "mujoco") != "warp" and (worlds, device, renderer) == (None, None, None):
         return None
-    return BatchConfig(**given)
+    d = BatchConfig()
+    return BatchConfig(worlds=d.worlds if worlds is None else worlds, device=d.device if device is None else device,
+                       renderer=d.renderer if renderer is None else renderer)
 
 
 def execution_from_args(args: argparse.Namespace) -> Execution:

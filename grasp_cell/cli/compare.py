@@ -6,7 +6,14 @@ from __future__ import annotations
 
 import argparse
 
-from grasp_cell.cli._args import add_realism_argument, check_output_dir, parse_iterations, positive, realism_from_args, seed_arg
+from grasp_cell.cli._args import (
+    add_realism_argument,
+    check_output_dir,
+    parse_iterations,
+    positive,
+    realism_from_args,
+    seed_arg,
+)
 from grasp_cell.cli._executor import add_executor_arguments, add_workers_argument, execution_from_args
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.registry import EXPERIMENTS, WORLDS
@@ -15,9 +22,9 @@ from grasp_cell.experiments.spec import RunSpec
 
 def cmd_compare(args: argparse.Namespace) -> int:
     """Run (or resume) the comparison and print its table."""
+    from grasp_cell.experiments.executors import single_threaded_workers  # noqa: PLC0415 (keep --help fast)
     from grasp_cell.experiments.registry import experiment_config  # noqa: PLC0415
     from grasp_cell.report import comparison  # noqa: PLC0415
-    from grasp_cell.experiments.executors import single_threaded_workers  # noqa: PLC0415
 
     policies = comparison.ABLATION if args.ablation else comparison.COMPARED
     if args.policies:

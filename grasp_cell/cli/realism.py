@@ -1,4 +1,4 @@
-"""``grasp-cell realism``: the camera and lighting realism profiles (issue 18), every parameter
+"""``grasp-cell realism``: the camera and lighting realism profiles, every parameter
 with its unit; ``--check FILE.toml`` validates a profile of your own, ``--toml NAME`` prints one
 as a TOML file to start from."""
 
@@ -42,7 +42,7 @@ def cmd_realism(args: argparse.Namespace) -> int:
     if args.toml is not None:
         print(profile_toml(load_profile(args.toml)), end="")
         return 0
-    for name, p in PROFILES.items():
+    for p in PROFILES.values():
         print("\n".join(describe(p)))
     return 0
 

@@ -40,8 +40,8 @@ from grasp_cell.experiments.units import (
 )
 from grasp_cell.registry import Registry
 
-__all__ = ["EXECUTORS", "WORKER_THREAD_VARS", "Executor", "LocalExecutor", "PlanOrder", "UnitStates", "make_executor", "map_here",
-           "single_threaded_workers"]
+__all__ = ["EXECUTORS", "WORKER_THREAD_VARS", "Executor", "LocalExecutor", "PlanOrder", "UnitStates", "make_executor",
+           "map_here", "single_threaded_workers"]
 
 
 #: each unit's final policy state, by unit key (seed index, kind, session)

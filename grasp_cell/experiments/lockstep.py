@@ -130,7 +130,7 @@ class LockstepExecutor:
                 with rounds.cv:
                     rounds.active += 1
                 try:
-                    states[job.unit.key] = run_unit(job, proxy, unit_take)  # type: ignore[arg-type]
+                    states[job.unit.key] = run_unit(job, proxy, unit_take)
                 except BaseException as exc:  # noqa: BLE001 - re-raised by the driver
                     errors.append(exc)
                 finally:

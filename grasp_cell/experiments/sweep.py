@@ -32,16 +32,16 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from grasp_cell._io import csv_text, figure_png, write_atomic
-from grasp_cell.cell.objects import get_object
 from grasp_cell.cell.fit import cell_limits
+from grasp_cell.cell.objects import get_object
 from grasp_cell.cell.workcell import PAD_GEOMS, CellGeometry, CellNames, check_liftable, compile_cell
 from grasp_cell.config import ExperimentConfig, LearningConfig, ObjectsConfig, WorkcellConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.executors import Executor
 from grasp_cell.experiments.results import read_trials
 from grasp_cell.experiments.runner import check_params, run_experiment
-from grasp_cell.experiments.summary import KIND_BASELINE, KIND_LEARN, ci95, iteration_stats, mean_ci_text
 from grasp_cell.experiments.spec import Execution, RunSpec
+from grasp_cell.experiments.summary import KIND_BASELINE, KIND_LEARN, ci95, iteration_stats, mean_ci_text
 from grasp_cell.progress import PartsProgress
 from grasp_cell.registry import Registry
 
@@ -157,7 +157,7 @@ def configs(point: dict[str, float], learning: LearningConfig = LearningConfig()
                     physical.get("gripper.pad_torsion", now["gripper.pad_torsion"]),
                     now["gripper.pad_rolling"])
         cell = WorkcellConfig(pad_friction=friction, grip_force=physical.get("gripper.force"))
-    changes = {k.split(".", 1)[1]: (int(v) if PARAMETERS[k].integer else v)
+    changes: dict[str, Any] = {k.split(".", 1)[1]: (int(v) if PARAMETERS[k].integer else v)
                for k, v in point.items() if k.startswith("learning.")}
     return cell, replace(learning, **changes)
 
@@ -264,7 +264,8 @@ def _run_points(spec: RunSpec, points: list[dict[str, float]],
         bar.set_postfix_str(f"point {i}: {_point_label(point)}")
         # the physics go into run.json through the variant: a resume checks them too
         variant = _point_label({k: v for k, v in point.items() if PARAMETERS[k].physical}) if cell is not None else ""
-        point_spec = spec.replace(experiment=replace(spec.experiment, name=f"{spec.experiment.name} [{_point_label(point)}]"),
+        name = f"{spec.experiment.name} [{_point_label(point)}]"
+        point_spec = spec.replace(experiment=replace(spec.experiment, name=name),
                                   learning=learn, cell=cell, variant=variant)
         res = run_experiment(point_spec, out / f"point{i:02d}", execution=execution, executor=executor, figures=False)
         bar.update(1)

@@ -23,9 +23,9 @@ import numpy as np
 from grasp_cell.config import ExperimentConfig, LearningConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.summary import KIND_BASELINE, KIND_LEARN
-from grasp_cell.grasping.policies import GraspPolicy, PaperLearner, make_policy, outcome_values
 from grasp_cell.grasping.learner.memory import Memory
-from grasp_cell.trial import REPLAY_OBSERVATIONS, GraspProposal, TrialRecord, World, run_trial
+from grasp_cell.grasping.policies import GraspPolicy, PaperLearner, make_policy, outcome_values
+from grasp_cell.trial import REPLAY_OBSERVATIONS, GraspProposal, Learned, TrialRecord, World, run_trial
 
 __all__ = ["PlanOrder", "Unit", "UnitJob", "WorldFactory", "close_world", "map_here", "object_order", "plan_units",
            "process_world", "release_process_world", "replay", "replay_policy", "run_unit", "trial_seed"]
@@ -143,7 +143,7 @@ def _trial_rows(job: UnitJob) -> Iterator[tuple[int, int, int, int]]:
 
 
 def _row(job: UnitJob, it: int, pos: int, oi: int, seed: int, proposal: GraspProposal,
-         record: TrialRecord, learned: dict[str, Any]) -> dict[str, Any]:
+         record: TrialRecord, learned: Learned) -> dict[str, Any]:
     u = job.unit
     a1, a2, d9, f1, f2 = outcome_values(proposal, record)
     return {

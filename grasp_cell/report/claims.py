@@ -6,7 +6,8 @@ Table 4's first step and full model, Table 5's (a2, d9) pair and (a1, a2, d9) tr
 ``memories/seedK-session0.json``: Table 2's ranges, the stored examples, Table 3's rows).
 
 A claim *differs* when the paper's value lies outside our 95 % CI (a target such as "gain >= 20":
-when our mean misses it); from one seed there is no interval and no claim differs. Four differences get a diagnosis measured here, not argued:
+when our mean misses it); from one seed there is no interval and no claim differs. Four differences
+get a diagnosis measured here, not argued:
 
 * Table 4's first R^2 - the same a2 explained by its 10-degree bins' mean grade (a step, like
   Appendix A's friction cone) against the cubic polynomial terms the regression may use;
@@ -25,7 +26,7 @@ from collections import defaultdict
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -43,9 +44,10 @@ from grasp_cell.experiments.summary import (
     last5_gains,
 )
 from grasp_cell.grasping import features as feat
-from grasp_cell.study.knowledge import embedded_ranges
 from grasp_cell.grasping.learner.memory import Memory
-from grasp_cell.study import compare, tables as study
+from grasp_cell.study import compare
+from grasp_cell.study import tables as study
+from grasp_cell.study.knowledge import embedded_ranges
 
 __all__ = [
     "Claim",
@@ -191,7 +193,7 @@ def _object_gains(
             last = [g for i, g in vals if i in its]
             b = [g for _, g in base["obj"].get(o, [])]
             if last and b:
-                bs = 100.0 * np.mean(np.asarray(b) >= success_grade)
+                bs = cast(float, 100.0 * np.mean(np.asarray(b) >= success_grade))
                 obj_gain[o].append(100.0 * float(np.mean(np.asarray(last) >= success_grade)) - bs)
                 obj_base[o].append(bs)
     return obj_gain, obj_base
@@ -304,8 +306,8 @@ def _table3_claims(mems: list[Memory], study_cfg: StudyConfig) -> list[Claim]:
             _claim(
                 "Table 3",
                 f"{row['range']}: not acceptable [%]",
-                compare.PAPER_TABLE3[row["range"]][0],
-                [p[k]["not_acceptable"] for p in per],
+                compare.PAPER_TABLE3[str(row["range"])][0],
+                [float(p[k]["not_acceptable"]) for p in per],
                 reason=reason if row["range"] == "96-100" else "",
             )
         )
@@ -314,7 +316,7 @@ def _table3_claims(mems: list[Memory], study_cfg: StudyConfig) -> list[Claim]:
             "Table 3",
             "96-100: matched within 5 [%]",
             compare.PAPER_TABLE3["96-100"][2],
-            [p[-1]["diff5"] for p in per],
+            [float(p[-1]["diff5"]) for p in per],
         )
     )
     return out
@@ -406,7 +408,8 @@ def claims_markdown(claims: list[Claim]) -> str:
     if why:
         lines += ["", "Measured diagnoses (given whether or not the claim differs at these seeds):", ""]
         lines += [
-            f"- **{c.where}, {c.what}** ({'differs' if c.differs else 'within our CI' if c.n >= 2 else 'one seed: no CI'}): "
+            f"- **{c.where}, {c.what}** "
+            f"({'differs' if c.differs else 'within our CI' if c.n >= 2 else 'one seed: no CI'}): "
             f"{c.reason}"
             for c in why
         ]

@@ -44,7 +44,7 @@ from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.executors import Executor
 from grasp_cell.experiments.registry import EXPERIMENTS, WORLDS
 from grasp_cell.experiments.results import read_trials
-from grasp_cell.experiments.runner import check_params, run_experiment
+from grasp_cell.experiments.runner import RunResult, check_params, run_experiment
 from grasp_cell.experiments.spec import Execution, RunSpec
 from grasp_cell.experiments.summary import KIND_LEARN, ci95
 from grasp_cell.grasping.policies import make_policy
@@ -101,7 +101,7 @@ def resolve_set(spec: str, backend: str, limit: int | None = None) -> ObjectSetC
     from grasp_cell.cell.object_sets import load_object_set, refs_for_names, set_names  # noqa: PLC0415 (the cell's imports)
     from grasp_cell.cell.objects import object_names  # noqa: PLC0415
 
-    names = [n.strip() for n in spec.split(",") if n.strip()]
+    names = tuple(n.strip() for n in spec.split(",") if n.strip())
     if "," in spec or (names and names[0] in object_names() and spec not in set_names()):
         # registry names: a subset of a registry set (reproduce --quick's Experiment 2)
         bad = [n for n in names if n not in object_names()]
@@ -173,7 +173,7 @@ def run_generalize(
     test_cfg = replace(base, name="generalize-test", objects=te.names, iterations=(pr.test_iterations,),
                        baseline_iterations=0)
     tseed = held_out_seed(run_seed)
-    params = {"train": pr.train, "test": pr.test, "train_objects": list(tr.names),
+    params: dict[str, Any] = {"train": pr.train, "test": pr.test, "train_objects": list(tr.names),
               "test_objects": list(te.names), "train_iterations": pr.train_iterations,
               "test_iterations": pr.test_iterations, "policies": policies, "seeds": seeds,
               "run_seed": run_seed, "test_seed": tseed, "backend": backend, "learning": asdict(learning)}
@@ -187,17 +187,19 @@ def run_generalize(
     check_params(out, params)
     train_spec = spec.replace(objects=tuple(tr.refs), baseline=False)
     test_spec = spec.replace(objects=tuple(te.refs), baseline=False, run_seed=tseed)
-    run = {"execution": execution, "executor": executor, "figures": False}
+
+    def run(s: RunSpec, folder: Path) -> RunResult:
+        return run_experiment(s, folder, execution=execution, executor=executor, figures=False)
+
     arms: dict[str, Path] = {}
     ran = 0
     for p in policies:
         if p != BASELINE:
             if train_runs and p in train_runs:  # a finished experiment's learning sessions, replayed
                 cfg, folder = train_runs[p]
-                res = run_experiment(train_spec.replace(experiment=cfg, baseline=True), folder, **run)
+                res = run(train_spec.replace(experiment=cfg, baseline=True), folder)
             else:
-                res = run_experiment(train_spec.replace(experiment=replace(train_cfg, policy=p)),
-                                     out / "train" / p, **run)
+                res = run(train_spec.replace(experiment=replace(train_cfg, policy=p)), out / "train" / p)
             ran += res.trials
             states = {k: st for (k, kind, _), st in (res.states or {}).items() if kind == KIND_LEARN and st}
             if states:
@@ -206,13 +208,12 @@ def run_generalize(
                     write_atomic(out / "train" / p / "policies" / f"seed{k}.json", text)
                 for mode in MODES:
                     d = out / "test" / f"{p}-{mode}"
-                    ran += run_experiment(test_spec.replace(experiment=replace(test_cfg, policy=p),
-                                                            start_states=tuple(texts.items()), frozen=mode == "frozen"),
-                                          d, **run).trials
+                    ran += run(test_spec.replace(experiment=replace(test_cfg, policy=p),
+                                                 start_states=tuple(texts.items()), frozen=mode == "frozen"), d).trials
                     arms[f"{p} ({mode})"] = d
                 continue
         d = out / "test" / p  # learns nothing: the test trials only
-        ran += run_experiment(test_spec.replace(experiment=replace(test_cfg, policy=p)), d, **run).trials
+        ran += run(test_spec.replace(experiment=replace(test_cfg, policy=p)), d).trials
         arms[p] = d
     summary = summarize_generalize(arms, out, learning.success_grade, baseline=BASELINE,
                                    meta={"train": pr.train, "test": pr.test, "train_objects": len(tr.names),
@@ -256,7 +257,7 @@ def summarize_generalize(arms: dict[str, Path], out: Path, success_grade: float,
     result: dict[str, Any] = {**(meta or {}), "success_grade": success_grade, "baseline": baseline, "arms": {}}
     for a, v in values.items():
         n = min(len(v["grade"]), len(ref["grade"]))
-        entry = {m: dict(zip(("mean", "ci95"), ci95(v[m]))) for m in ("grade", "success")}
+        entry: dict[str, Any] = {m: dict(zip(("mean", "ci95"), ci95(v[m]))) for m in ("grade", "success")}
         entry["seeds"] = len(v["grade"])
         if a != baseline and n:
             for m in ("grade", "success"):

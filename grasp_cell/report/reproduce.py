@@ -37,7 +37,7 @@ import platform
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field, replace
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
@@ -61,7 +61,8 @@ from grasp_cell.grasping.learner.memory import Memory
 from grasp_cell.progress import PartsProgress
 from grasp_cell.report import claims, comparison
 from grasp_cell.report.markdown import part_names, write_report
-from grasp_cell.study import compare, cones, tables as study
+from grasp_cell.study import compare, cones
+from grasp_cell.study import tables as study
 
 BACKENDS = WORLDS
 STATE_FILE = "reproduce.json"
@@ -155,7 +156,7 @@ class _Parts:
 
     def done(self, name: str, seconds: float, **extra: Any) -> None:
         self.parts[name] = {"seconds": round(seconds, 2), "ran": True,
-                            "finished": datetime.now(timezone.utc).isoformat(timespec="seconds"), **extra}
+                            "finished": datetime.now(UTC).isoformat(timespec="seconds"), **extra}
         _save_state(self.path, self.state)
 
     def reused(self, name: str) -> None:
@@ -287,7 +288,7 @@ def reproduce(
     seeds, seed, backend, realism = spec.seeds, spec.run_seed, spec.world, spec.realism
     workers, progress = execution.workers, execution.progress
     sizes = sizes if sizes is not None else (REPRODUCE_QUICK if quick else REPRODUCE_FULL)
-    units_executor = execution.make_executor()
+    units = execution.make_executor()
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out {out}: exists and is not a directory")
@@ -305,7 +306,6 @@ def reproduce(
     comparison_exps = experiment_configs(sizes, COMPARISON_BACKEND)
     bar = PartsProgress(reproduce_weights(part_names(exps), exps, seeds, study_cfg, backend,
                                           comparison_exps, quick=quick), enabled=progress)
-    run = {"execution": execution, "executor": units_executor}
     try:
         bar.set_postfix_str("Table 1")
 
@@ -316,10 +316,11 @@ def reproduce(
         _study_parts(out, study_cfg, parts, between=tables45)
         bar.update(1)
         trial_weight = 1.0 if backend == "cell" else MECHANICAL_TRIAL_IN_TRIALS
-        with single_threaded_workers(workers), units_executor:  # one Ray connection for every experiment
+        with single_threaded_workers(workers), units:  # one Ray connection for every experiment
             for key, cfg in exps.items():
                 bar.start_part(f"Experiment {key}", unit_weight=trial_weight)
-                _experiment_part(out, key, spec.replace(experiment=cfg), parts, **run)
+                _experiment_part(out, key, spec.replace(experiment=cfg), parts, execution=execution,
+                                 executor=units)
                 bar.update(1)
             bar.set_postfix_str("Table 3")
             t2 = [k for k in exps if registry.EXPERIMENTS[k].table2]
@@ -327,16 +328,17 @@ def reproduce(
                 _table3_part(out, f"experiment{t2[0]}", study_cfg, parts)
             bar.update(1)
             bar.start_part("comparison", unit_weight=MECHANICAL_TRIAL_IN_TRIALS)
-            sections = _comparison_part(out, comparison_exps, parts, spec.replace(world=COMPARISON_BACKEND, realism=None),
-                                        **run)
+            mechanical = spec.replace(world=COMPARISON_BACKEND, realism=None)
+            sections = _comparison_part(out, comparison_exps, parts, mechanical, execution=execution, executor=units)
             bar.update(1)
             if "2" in exps:
                 bar.set_postfix_str("generalize")
-                sections += _generalize_part(out, exps["2"], parts, spec, quick=quick, **run)
+                sections += _generalize_part(out, exps["2"], parts, spec, quick=quick, execution=execution,
+                                             executor=units)
             bar.update(1)
         bar.set_postfix_str("report")
         state["last_run"] = {"seconds": round(time.perf_counter() - t_start, 2), "workers": workers,
-                             "finished": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+                             "finished": datetime.now(UTC).isoformat(timespec="seconds"),
                              "versions": versions()}
         _save_state(state_path, state)
         report = write_report(out, state, exps, study_cfg)

@@ -20,9 +20,9 @@ from grasp_cell import vision
 from grasp_cell.config import StudyConfig, TrialConfig
 from grasp_cell.errors import ConfigError, VisionError
 from grasp_cell.grasping import safety
+from grasp_cell.grasping.kit import GraspKit
 from grasp_cell.study import mechanics
 from grasp_cell.study import tables as study_tables
-from grasp_cell.grasping.kit import GraspKit
 from grasp_cell.trial import GraspProposal, Observation, TrialRecord
 
 __all__ = ["MechanicalWorld"]
@@ -97,10 +97,12 @@ class MechanicalWorld:
         sil = obs.silhouette
         q = proposal.quality
         if proposal.located and q is None:
+            assert sil is not None and proposal.p1 is not None and proposal.p2 is not None  # located: both set
             q = self.kit.quality(sil, proposal.p1, proposal.p2)
-        base = dict(object=obs.object, seed=None, path=proposal.path, f1=proposal.f1, f2=proposal.f2)
+        base: dict[str, Any] = dict(object=obs.object, seed=None, path=proposal.path, f1=proposal.f1, f2=proposal.f2)
         if not proposal.located or q is None:
             return TrialRecord(**base, reason="no grasp located")
+        assert sil is not None  # a located grasp lies on the silhouette's boundary
         a1, a2, d9 = q
         pts = sil.boundary.astype(float)
         p1, p2 = pts[proposal.p1], pts[proposal.p2]
