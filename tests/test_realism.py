@@ -4,6 +4,7 @@ level against its parameters, calibration under lens distortion, profile files."
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import replace
 from pathlib import Path
 
@@ -182,3 +183,52 @@ def test_mechanical_world_refuses_a_profile() -> None:
     with pytest.raises(ConfigError, match="mechanical"):
         world_factory("mechanical", realism=PAPER)
     assert world_factory("cell", realism=PROFILES["clean"]).__name__ == "CellWorld"
+
+
+def test_every_parameter_has_a_unit_bounds_and_a_justification() -> None:
+    from dataclasses import fields
+
+    for cls in (realism.RealismProfile, realism.SensorConfig, realism.LightingConfig,
+                realism.AppearanceConfig, realism.GeometryConfig):
+        for f in fields(cls):
+            if f.name in ("name", "description") or f.name in realism._SECTIONS:
+                continue
+            lo, hi = f.metadata["bounds"]
+            assert lo <= hi and f.metadata["doc"] and f.name in realism.UNITS, f.name
+    for p in PROFILES.values():  # the shipped profiles are within their own bounds
+        assert realism.profile_from_dict(p.to_dict(), "x", p.name) == p
+
+
+ABSURD = [("sensor", "read_noise_e", 1e300, "[0, 1000]"), ("sensor", "blur_px", [400, 400], "[0, 10]"),
+          ("sensor", "full_well_e", 1e-300, "[1000, 1e+06]"), ("geometry", "bump_m", 5, "[0, 0.05]"),
+          ("lighting", "direction_sigma_rad", 3.0, "[0, 0.8]"), ("sensor", "exposure_sigma", 50, "[0, 1]")]
+
+
+@pytest.mark.parametrize(("section", "key", "value", "bounds"), ABSURD)
+def test_physically_absurd_values_name_the_key_value_and_range(section: str, key: str, value: object, bounds: str,
+                                                               tmp_path: Path,
+                                                               capsys: pytest.CaptureFixture[str]) -> None:
+    cls = realism._SECTIONS[section]
+    python_value = tuple(value) if isinstance(value, list) else value
+    with pytest.raises(ConfigError, match=rf"{section}\.{key} = .*{re.escape(bounds)}"):
+        cls(**{key: python_value})
+    with pytest.raises(ConfigError, match=rf"x\.toml: {section}\.{key} = .*{re.escape(bounds)}"):
+        profile_from_dict({section: {key: value}}, "x.toml")
+    f = tmp_path / "absurd.toml"
+    f.write_text(f"[{section}]\n{key} = {json.dumps(value)}\n")
+    assert main(["realism", "--check", str(f)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"{section}.{key}" in err[0] and bounds in err[0] and "absurd.toml" in err[0], err
+
+
+def test_a_renamed_copy_resumes_and_a_changed_one_names_the_parameter(tmp_path: Path) -> None:
+    check_params(tmp_path, {"seeds": 1, "realism": PAPER.to_dict()})
+    before = (tmp_path / "run.json").read_bytes()
+    renamed = replace(PAPER, name="mine", description="my copy of paper")
+    check_params(tmp_path, {"seeds": 1, "realism": renamed.to_dict()})  # the same parameters: resumes
+    assert (tmp_path / "run.json").read_bytes() == before
+    changed = replace(renamed, sensor=replace(PAPER.sensor, read_noise_e=60.0))
+    with pytest.raises(ConfigError, match=r"realism sensor\.read_noise_e: 50\.0 -> 60\.0"):
+        check_params(tmp_path, {"seeds": 1, "realism": changed.to_dict()})
+    with pytest.raises(ConfigError, match=r"realism: paper -> clean"):
+        check_params(tmp_path, {"seeds": 1})

@@ -42,15 +42,75 @@ import numpy as np
 from grasp_cell._io import read_toml
 from grasp_cell.errors import ConfigError
 
-__all__ = ["AppearanceConfig", "GeometryConfig", "LightingConfig", "PROFILES", "RealismProfile",
-           "SensorConfig", "Sensor", "active", "describe", "distortion_maps", "load_profile",
-           "object_generator", "profile_from_dict", "trial_generator"]
+__all__ = ["PROFILES", "AppearanceConfig", "GeometryConfig", "LightingConfig", "RealismProfile",
+           "Sensor", "SensorConfig", "active", "check_parameters", "describe", "distortion_maps",
+           "first_difference", "load_profile", "object_generator", "profile_from_dict", "trial_generator"]
 
 _TRIAL_TAG = 0x5EA1  # spawn-key tag of the per-trial realism generator
 _OBJECT_TAG = 0x0BC7  # ... of an object's appearance
 _CALIB_TAG = 0xCA1B  # ... of the calibration images' noise
 
 Range = tuple[float, float]
+
+#: parameter kinds: a number, an optional [min, max] range (None: the scene's own), an integer, a switch
+_NUMBER, _RANGE, _OPT_RANGE, _INT, _BOOL = "number", "range", "optional range", "integer", "switch"
+
+
+def _meta(unit: str, bounds: tuple[float, float], doc: str, kind: str = _NUMBER,
+          off: float | None = None) -> dict[str, Any]:
+    """A parameter's metadata: its unit, physical ``bounds`` (inclusive; a range's two ends each),
+    a doc with the bounds' justification, and ``off``, a neutral value allowed outside the bounds
+    (0 = no shot noise). Read by :func:`check_parameters` alone."""
+    return {"unit": unit, "bounds": bounds, "doc": doc, "kind": kind, "off": off}
+
+
+def _bounds_text(f: dataclasses.Field) -> str:
+    lo, hi = f.metadata["bounds"]
+    off = f.metadata["off"]
+    text = f"[{lo:g}, {hi:g}] {f.metadata['unit']}".rstrip()
+    return text if off is None else f"{text}, or {off:g} (off)"
+
+
+def _number(value: Any, f: dataclasses.Field, key: str, shown: Any = None) -> float:
+    """``value`` as a float within ``f``'s bounds; ``shown``: the whole value in the error (a range's)."""
+    meta, shown = f.metadata, value if shown is None else shown
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ConfigError(f"{key} = {shown!r}: must be a number in {_bounds_text(f)}")
+    v = float(value)
+    lo, hi = meta["bounds"]
+    # NaN fails both comparisons: refused with the range
+    if not (lo <= v <= hi) and not (meta["off"] is not None and v == meta["off"]):
+        raise ConfigError(f"{key} = {shown!r}: must be within {_bounds_text(f)}")
+    return v
+
+
+def check_parameters(part: Any, section: str) -> None:
+    """The one validator of realism parameters: every field of ``part`` (a profile or one of its
+    sections) with metadata against its kind and physical bounds; a ConfigError names the key
+    (``section.key``), the value and the range. Every way to make a profile (Python, a TOML file,
+    ``realism --check``, a run.json read on resume) constructs the dataclasses, which call this."""
+    for f in fields(part):
+        if not f.metadata:
+            continue
+        value, kind = getattr(part, f.name), f.metadata["kind"]
+        key = f"{section}.{f.name}" if section else f.name
+        if kind == _BOOL:
+            if not isinstance(value, (bool, np.bool_)):
+                raise ConfigError(f"{key} = {value!r}: must be true or false")
+        elif kind == _INT:
+            lo, hi = f.metadata["bounds"]
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not lo <= value <= hi:
+                raise ConfigError(f"{key} = {value!r}: must be an integer in [{lo}, {hi}]")
+        elif kind in (_RANGE, _OPT_RANGE):
+            if value is None and kind == _OPT_RANGE:
+                continue
+            if not isinstance(value, (tuple, list)) or len(value) != 2:
+                raise ConfigError(f"{key} = {value!r}: must be [min, max], each in {_bounds_text(f)}")
+            lo_v, hi_v = (_number(v, f, key, list(value)) for v in value)
+            if lo_v > hi_v:
+                raise ConfigError(f"{key} = {value!r}: min > max")
+        else:
+            _number(value, f, key)
 
 
 @dataclass(frozen=True)
@@ -64,12 +124,32 @@ class SensorConfig:
     rms) -> quantised to ``bits`` and saturated at full scale.
     """
 
-    full_well_e: float = 0.0  #: electrons at full scale (255); 0 = no shot noise
-    read_noise_e: float = 0.0  #: rms electrons of the read-out (amplifier + ADC)
-    exposure_sigma: float = 0.0  #: per-trial log-normal spread of exposure x gain (1 sigma, relative)
-    vignetting: float = 0.0  #: fraction of the light lost at the image corner [0, 1)
-    blur_px: Range = (0.0, 0.0)  #: defocus blur sigma [px], drawn uniformly per trial
-    bits: int = 8  #: ADC bits (the frame stays 0..255)
+    full_well_e: float = field(default=0.0, metadata=_meta(
+        "e-", (1e3, 1e6),
+        "electrons at full scale (255); 0 = no shot noise. CCD pixels hold from a few thousand "
+        "(small interline pixels) to a few 10^5 e- (large scientific ones)", off=0.0))
+    read_noise_e: float = field(default=0.0, metadata=_meta(
+        "e- rms", (0.0, 1000.0),
+        "rms electrons of the read-out (amplifier + ADC): 1990s video CCDs 20-100 e-; 1000 e- is "
+        "ten times the worst"))
+    exposure_sigma: float = field(default=0.0, metadata=_meta(
+        "relative (log-normal sigma)", (0.0, 1.0),
+        "per-trial log-normal spread of exposure x gain (1 sigma): 1 is a factor e per trial, "
+        "beyond what an auto-gain camera lets through"))
+    vignetting: float = field(default=0.0, metadata=_meta(
+        "fraction lost at the corner", (0.0, 0.9),
+        "fraction of the light lost at the image corner: cos^4 of a wide C-mount lens loses about "
+        "half; 0.9 leaves the corner nearly black"))
+    blur_px: Range = field(default=(0.0, 0.0), metadata=_meta(
+        "px (Gaussian sigma, min max)", (0.0, 10.0),
+        "defocus blur sigma, drawn uniformly per trial: a focused lens is under 1 px; 10 px already"
+        " smears the object's edge over a tenth of its width", kind=_RANGE))
+    bits: int = field(default=8, metadata=_meta(
+        "bits", (1, 8),
+        "ADC bits (the frame stays 0..255)", kind=_INT))
+
+    def __post_init__(self) -> None:
+        check_parameters(self, "sensor")
 
     @property
     def neutral(self) -> bool:
@@ -90,10 +170,24 @@ class SensorConfig:
 class LightingConfig:
     """The scene's lights per trial (model fields ``light_diffuse``, ``light_dir``, headlight)."""
 
-    intensity_sigma: float = 0.0  #: per-trial log-normal spread of the lights' diffuse intensity
-    direction_sigma_rad: float = 0.0  #: tilt of the key light from its MJCF direction (Rayleigh scale)
-    ambient: Range | None = None  #: headlight ambient level, drawn uniformly per trial; None: the scene's
-    shadows: bool = False  #: the lights cast shadows (about 4x the render time per frame, measured)
+    intensity_sigma: float = field(default=0.0, metadata=_meta(
+        "relative (log-normal sigma)", (0.0, 1.0),
+        "per-trial log-normal spread of the lights' diffuse intensity: 1 is a factor e, more than "
+        "lab lamps drift"))
+    direction_sigma_rad: float = field(default=0.0, metadata=_meta(
+        "rad", (0.0, 0.8),
+        "tilt of the key light from its MJCF direction (Rayleigh scale): 0.8 rad puts the mean tilt"
+        " near 1 rad, a lamp lighting the table almost sideways"))
+    ambient: Range | None = field(default=None, metadata=_meta(
+        "level 0..1 (min max)", (0.0, 1.0),
+        "headlight ambient level, drawn uniformly per trial (MuJoCo's light levels are 0..1); none:"
+        " the scene's", kind=_OPT_RANGE))
+    shadows: bool = field(default=False, metadata=_meta(
+        "on/off", (0, 1),
+        "the lights cast shadows (about 4x the render time per frame, measured)", kind=_BOOL))
+
+    def __post_init__(self) -> None:
+        check_parameters(self, "lighting")
 
     @property
     def neutral(self) -> bool:
@@ -105,9 +199,20 @@ class LightingConfig:
 class AppearanceConfig:
     """Colours: the object's per object, the work surface's per trial (``rgba`` in the model)."""
 
-    object_grey: Range | None = None  #: object reflectance [0, 1], drawn once per object; None: its own rgba
-    object_tint: float = 0.0  #: relative spread of the object's r, g, b around its grey level
-    table_grey: Range | None = None  #: reflectance of the black surface and backdrop, per trial
+    object_grey: Range | None = field(default=None, metadata=_meta(
+        "reflectance 0..1 (min max)", (0.0, 1.0),
+        "object reflectance, drawn once per object (a reflectance is a fraction); none: its own "
+        "rgba", kind=_OPT_RANGE))
+    object_tint: float = field(default=0.0, metadata=_meta(
+        "relative", (0.0, 1.0),
+        "relative spread of the object's r, g, b around its grey level (1: a channel from 0 to "
+        "twice the grey)"))
+    table_grey: Range | None = field(default=None, metadata=_meta(
+        "reflectance 0..1 (min max)", (0.0, 1.0),
+        "reflectance of the black surface and backdrop, per trial; none: the scene's", kind=_OPT_RANGE))
+
+    def __post_init__(self) -> None:
+        check_parameters(self, "appearance")
 
     @property
     def neutral(self) -> bool:
@@ -118,9 +223,22 @@ class AppearanceConfig:
 class GeometryConfig:
     """The top camera's lens and mount."""
 
-    distortion: float = 0.0  #: radial distortion at the image corner (relative; < 0 barrel)
-    bump_m: float = 0.0  #: camera shift after calibration, uniform in +-this per axis [m], per trial
-    bump_rad: float = 0.0  #: camera turn after calibration about a random axis, uniform in +-this [rad]
+    distortion: float = field(default=0.0, metadata=_meta(
+        "relative at the corner (<0 barrel)", (-0.15, 0.15),
+        "radial distortion at the image corner: C-mount lenses of the time a few percent; 15 % is a"
+        " fisheye's"))
+    bump_m: float = field(default=0.0, metadata=_meta(
+        "m (+- per axis)", (0.0, 0.05),
+        "camera shift after calibration, uniform in +-this per axis, per trial: robosuite's harsh "
+        "bound is 1 cm; 5 cm is a knocked mount, beyond it the object can leave the top camera's "
+        "view of the work area"))
+    bump_rad: float = field(default=0.0, metadata=_meta(
+        "rad (+-)", (0.0, 0.5),
+        "camera turn after calibration about a random axis, uniform in +-this: robosuite's 0.087 "
+        "rad is harsh; 0.5 rad turns the work area out of the view"))
+
+    def __post_init__(self) -> None:
+        check_parameters(self, "geometry")
 
     @property
     def neutral(self) -> bool:
@@ -133,12 +251,28 @@ class RealismProfile:
 
     name: str = "clean"
     description: str = "today's cell: a noiseless render under the scene's fixed lights"
-    seed: int = 0  #: seeds the per-object appearance and the calibration images' noise
-    calibration_error_mm: float = 1.0  #: stated bound on the calibration's mean check error [mm]
+    seed: int = field(default=0, metadata=_meta(
+        "", (0, 2**63 - 1),
+        "seeds the per-object appearance and the calibration images' noise (a SeedSequence entropy "
+        "word)", kind=_INT))
+    calibration_error_mm: float = field(default=1.0, metadata=_meta(
+        "mm", (0.0, 20.0),
+        "stated bound on the calibration's mean check error: a tenth of the jaw's 4-6 cm span is 5 "
+        "mm; 20 mm would miss most objects"))
     sensor: SensorConfig = field(default_factory=SensorConfig)
     lighting: LightingConfig = field(default_factory=LightingConfig)
     appearance: AppearanceConfig = field(default_factory=AppearanceConfig)
     geometry: GeometryConfig = field(default_factory=GeometryConfig)
+
+    def __post_init__(self) -> None:
+        for key in ("name", "description"):
+            value = getattr(self, key)
+            if not isinstance(value, str) or not value.strip():
+                raise ConfigError(f"realism {key} = {value!r}: must be a non-empty string")
+        check_parameters(self, "")
+        for section, cls in _SECTIONS.items():
+            if not isinstance(getattr(self, section), cls):
+                raise ConfigError(f"realism {section} = {getattr(self, section)!r}: must be a {cls.__name__}")
 
     @property
     def clean(self) -> bool:
@@ -150,11 +284,24 @@ class RealismProfile:
         """JSON-friendly (run.json records it)."""
         return json.loads(json.dumps(dataclasses.asdict(self)))
 
+    def parameters(self) -> dict[str, Any]:
+        """Every parameter as ``section.key`` -> value (JSON-friendly; name and description are not
+        parameters)."""
+        d = self.to_dict()
+        out = {k: d[k] for k in ("seed", "calibration_error_mm")}
+        for section in _SECTIONS:
+            out.update({f"{section}.{k}": v for k, v in d[section].items()})
+        return out
+
     def digest(self) -> str:
         """16 hex of the parameters (the name and description excluded)."""
         d = self.to_dict()
         d.pop("name"), d.pop("description")
         return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+
+
+_SECTIONS = {"sensor": SensorConfig, "lighting": LightingConfig, "appearance": AppearanceConfig,
+             "geometry": GeometryConfig}
 
 
 #: The shipped profiles. ``paper``: an early-1990s monochrome 8-bit CCD camera of the Sony XC-77
@@ -187,23 +334,9 @@ PROFILES: dict[str, RealismProfile] = {
     ),
 }
 
-#: units of each parameter, for ``grasp-cell realism --list``
-UNITS: dict[str, str] = {
-    "seed": "", "calibration_error_mm": "mm",
-    "full_well_e": "e-", "read_noise_e": "e- rms", "exposure_sigma": "relative (log-normal sigma)",
-    "vignetting": "fraction lost at the corner", "blur_px": "px (Gaussian sigma, min max)", "bits": "bits",
-    "intensity_sigma": "relative (log-normal sigma)", "direction_sigma_rad": "rad",
-    "ambient": "level 0..1 (min max)", "shadows": "on/off",
-    "object_grey": "reflectance 0..1 (min max)", "object_tint": "relative", "table_grey": "reflectance 0..1 (min max)",
-    "distortion": "relative at the corner (<0 barrel)", "bump_m": "m (+- per axis)", "bump_rad": "rad (+-)",
-}
-
-_SECTIONS = {"sensor": SensorConfig, "lighting": LightingConfig, "appearance": AppearanceConfig,
-             "geometry": GeometryConfig}
-#: parameters that may be negative (the others are noise levels, spreads, bounds: >= 0)
-_SIGNED = {"distortion"}
-#: parameters bounded to [0, 1]
-_UNIT = {"vignetting", "object_grey", "table_grey", "ambient", "object_tint"}
+#: units of each parameter, for ``grasp-cell realism --list`` (from the fields' metadata)
+UNITS: dict[str, str] = {f.name: f.metadata["unit"] for cls in (RealismProfile, *_SECTIONS.values())
+                         for f in fields(cls) if f.metadata}
 
 
 def active(profile: RealismProfile | None) -> RealismProfile | None:
@@ -228,75 +361,47 @@ def describe(profile: RealismProfile) -> list[str]:
 # ---- loading and validation ---------------------------------------------------------------------
 
 
-def _value(raw: Any, f: dataclasses.Field, where: str) -> Any:
-    key, default = f.name, f.default
-    if key == "bits":
-        if isinstance(raw, bool) or not isinstance(raw, int) or not 1 <= raw <= 8:
-            raise ConfigError(f"{where}: {key} = {raw!r} must be an integer from 1 to 8")
-        return raw
-    if key == "shadows":
-        if not isinstance(raw, bool):
-            raise ConfigError(f"{where}: {key} = {raw!r} must be true or false")
-        return raw
-    is_range = isinstance(default, tuple) or default is None
-    if is_range:
-        if not (isinstance(raw, list) and len(raw) == 2):
-            raise ConfigError(f"{where}: {key} = {raw!r} must be [min, max]")
-        vals = tuple(_number(v, key, where) for v in raw)
-        if vals[0] > vals[1]:
-            raise ConfigError(f"{where}: {key} = {raw!r}: min > max")
-        return vals
-    return _number(raw, key, where)
-
-
-def _number(raw: Any, key: str, where: str) -> float:
-    if isinstance(raw, bool) or not isinstance(raw, (int, float)):
-        raise ConfigError(f"{where}: {key} = {raw!r} must be a number")
-    v = float(raw)
-    if not math.isfinite(v):
-        raise ConfigError(f"{where}: {key} = {raw!r} must be finite")
-    if key in _SIGNED:
-        if abs(v) >= 0.2:
-            raise ConfigError(f"{where}: {key} = {raw!r} must be within (-0.2, 0.2)")
-    elif v < 0:
-        raise ConfigError(f"{where}: {key} = {raw!r} must be >= 0")
-    if key in _UNIT and v > 1 or key == "vignetting" and v >= 1:
-        raise ConfigError(f"{where}: {key} = {raw!r} must be within [0, 1)")
-    if key == "bump_rad" and v > 0.5:
-        raise ConfigError(f"{where}: {key} = {raw!r} must be <= 0.5 rad")
-    return v
+def _value(raw: Any, f: dataclasses.Field) -> Any:
+    """A TOML value as the field holds it (a list as a tuple); checked by the dataclass."""
+    if f.metadata.get("kind") in (_RANGE, _OPT_RANGE) and isinstance(raw, list):
+        return tuple(raw)
+    return raw
 
 
 def profile_from_dict(data: dict[str, Any], source: str = "profile", name: str = "custom") -> RealismProfile:
-    """A profile from a TOML-like dict; raises ConfigError naming the first bad key."""
+    """A profile from a TOML-like dict (or :meth:`RealismProfile.to_dict`'s); raises ConfigError
+    naming the source and the first bad key."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: expected a table of realism parameters, got {data!r}")
     top = {"name", "description", "seed", "calibration_error_mm", *_SECTIONS}
     unknown = sorted(set(data) - top)
     if unknown:
         raise ConfigError(f"{source}: unknown key {unknown[0]} (use {', '.join(sorted(top))})")
-    kw: dict[str, Any] = {"name": name}
-    for key in ("name", "description"):
-        if key in data:
-            if not isinstance(data[key], str) or not data[key].strip():
-                raise ConfigError(f"{source}: {key} = {data[key]!r} must be a non-empty string")
-            kw[key] = data[key]
-    if "seed" in data:
-        s = data["seed"]
-        if isinstance(s, bool) or not isinstance(s, int) or s < 0:
-            raise ConfigError(f"{source}: seed = {s!r} must be an integer >= 0")
-        kw["seed"] = s
-    if "calibration_error_mm" in data:
-        kw["calibration_error_mm"] = _number(data["calibration_error_mm"], "calibration_error_mm", source)
-    for section, cls in _SECTIONS.items():
-        raw = data.get(section, {})
-        where = f"{source}: [{section}]"
-        if not isinstance(raw, dict):
-            raise ConfigError(f"{where}: expected a table, got {raw!r}")
-        known = {f.name: f for f in fields(cls)}
-        bad = sorted(set(raw) - set(known))
-        if bad:
-            raise ConfigError(f"{where}: unknown key {bad[0]} (use {', '.join(known)})")
-        kw[section] = cls(**{k: _value(v, known[k], f"{source}: {section}") for k, v in raw.items()})
-    return RealismProfile(**kw)
+    kw: dict[str, Any] = {"name": name, **{k: data[k] for k in ("name", "description", "seed",
+                                                                "calibration_error_mm") if k in data}}
+    try:
+        for section, cls in _SECTIONS.items():
+            raw = data.get(section, {})
+            if not isinstance(raw, dict):
+                raise ConfigError(f"[{section}]: expected a table, got {raw!r}")
+            known = {f.name: f for f in fields(cls)}
+            bad = sorted(set(raw) - set(known))
+            if bad:
+                raise ConfigError(f"[{section}]: unknown key {bad[0]} (use {', '.join(known)})")
+            kw[section] = cls(**{k: _value(v, known[k]) for k, v in raw.items()})
+        return RealismProfile(**kw)
+    except ConfigError as exc:
+        raise ConfigError(f"{source}: {exc}") from None
+
+
+def first_difference(a: RealismProfile, b: RealismProfile) -> str | None:
+    """The first parameter (``section.key``) whose value differs between ``a`` and ``b``, as
+    ``key: A -> B``; None when every parameter is the same (names and descriptions aside)."""
+    pa, pb = a.parameters(), b.parameters()
+    for key in pa:
+        if pa[key] != pb[key]:
+            return f"{key}: {pa[key]!r} -> {pb[key]!r}"
+    return None
 
 
 def load_profile(spec: str | Path | RealismProfile | None) -> RealismProfile:

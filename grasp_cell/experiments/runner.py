@@ -34,7 +34,7 @@ from grasp_cell.grasping.policies import make_policy
 from grasp_cell.grasping.learner.memory import Memory
 from grasp_cell.progress import progress_bar
 
-__all__ = ["RunResult", "check_params", "run_experiment"]
+__all__ = ["RunResult", "check_params", "realism_difference", "run_experiment"]
 
 
 @dataclass(frozen=True)
@@ -62,6 +62,26 @@ def _write_json(path: Path, data: Any) -> None:
     write_atomic(path, json.dumps(data, indent=1) + "\n")
 
 
+def realism_difference(old: dict[str, Any], params: dict[str, Any], source: Path
+                       ) -> tuple[dict[str, Any], list[str]]:
+    """Compare the realism profiles recorded in ``old`` and ``params`` by their parameters: a
+    profile renamed or described anew is the same profile (``params`` then takes the recorded
+    one, so the file is unchanged); otherwise ``["realism KEY: OLD -> NEW"]``, the first parameter
+    that differs. Both records go through the profiles' validator."""
+    a, b = old.get("realism"), params.get("realism")
+    if a == b:
+        return params, []
+    if a is None or b is None:
+        was = "clean" if a is None else a.get("name", "a profile")
+        now = "clean" if b is None else b.get("name", "a profile")
+        return params, [f"realism: {was} -> {now}"]
+    from grasp_cell.cell.realism import first_difference, profile_from_dict  # noqa: PLC0415 (cv2)
+
+    recorded = profile_from_dict(a, f"{source} realism", a.get("name", "custom"))
+    first = first_difference(recorded, profile_from_dict(b, "realism", b.get("name", "custom")))
+    return ({**params, "realism": a}, []) if first is None else (params, [f"realism {first}"])
+
+
 def check_params(out: Path, params: dict[str, Any], file_name: str = "run.json",
                  holds: str = "a run with other parameters") -> None:
     """Write ``file_name`` (run.json), or check that the run in ``out`` has the same parameters;
@@ -71,8 +91,10 @@ def check_params(out: Path, params: dict[str, Any], file_name: str = "run.json",
     if run_file.exists():
         old = json.loads(run_file.read_text(encoding="utf-8"))
         if old != params:
-            diff = sorted(k for k in {*params, *old} if old.get(k) != params.get(k))
-            raise ConfigError(f"{run_file}: {out} holds {holds} ({', '.join(diff)}); use another --out")
+            params, diff = realism_difference(old, params, run_file)
+            diff += sorted(k for k in {*params, *old} if k != "realism" and old.get(k) != params.get(k))
+            if diff:
+                raise ConfigError(f"{run_file}: {out} holds {holds} ({', '.join(diff)}); use another --out")
     else:
         _write_json(run_file, params)
 

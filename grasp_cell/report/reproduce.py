@@ -55,7 +55,7 @@ from grasp_cell.config import (
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments import registry
 from grasp_cell.experiments.executors import Executor, make_executor, single_threaded_workers
-from grasp_cell.experiments.runner import run_experiment
+from grasp_cell.experiments.runner import realism_difference, run_experiment
 from grasp_cell.experiments.units import WorldFactory, plan_units
 from grasp_cell.experiments.worlds import WORLDS, world_factory
 from grasp_cell.grasping.learner.memory import Memory
@@ -136,8 +136,13 @@ def _load_state(path: Path, params: dict[str, Any]) -> dict[str, Any]:
         state.setdefault("parts", {})
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise ConfigError(f"{path}: unreadable ({exc}); remove it or use another --out") from None
+    diff: list[str] = []
+    if not isinstance(old, dict):
+        raise ConfigError(f"{path}: unreadable (params is not a table); remove it or use another --out")
     if old != params:
-        diff = sorted(k for k in set(params) | set(old) if old.get(k) != params.get(k))
+        params, diff = realism_difference(old, params, path)
+        diff += sorted(k for k in set(params) | set(old) if k != "realism" and old.get(k) != params.get(k))
+    if diff:
         raise ConfigError(f"{path}: this folder holds a reproduce run with other parameters "
                           f"({', '.join(diff)}); use another --out")
     return state
