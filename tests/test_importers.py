@@ -5,6 +5,7 @@ lift with the reason; a malformed file is one line and the rest are still import
 from __future__ import annotations
 
 import json
+import shutil
 import tomllib
 from pathlib import Path
 
@@ -46,11 +47,13 @@ def urdf_folder(root: Path) -> Path:
 
 def test_urdf_folder_imports_with_mass_scale_sha256_and_source(tmp_path):
     root = urdf_folder(tmp_path / "data")
+    for unfit in ("wide", "heavy"):
+        shutil.rmtree(root / unfit)
     out = tmp_path / "sets" / "imported.toml"
     assert main(["objects", "import", str(root), "--out", str(out), "--name-prefix", "u_", "--no-progress"]) == 0
     data = tomllib.loads(out.read_text())
     by = {e["name"]: e for e in data["objects"]}
-    assert set(by) == {"u_a", "u_b", "u_wide", "u_heavy"}  # without --fit-only every object is kept
+    assert set(by) == {"u_a", "u_b"}
     assert by["u_a"]["mass"] == 0.2 and by["u_a"]["scale"] == 0.001
     assert by["u_a"]["mesh"] == "../data/a/a.obj" and by["u_a"]["source"] == "../data/a/a.urdf"
     assert len(by["u_a"]["sha256"]) == 64
@@ -166,3 +169,53 @@ def test_an_obj_of_convex_parts_keeps_them_as_pieces(tmp_path):
     assert len(spec.pieces) == 2 and "2 convex parts of the file" in spec.description
     assert spec.volume == pytest.approx(a.volume + b.volume, rel=1e-6)
     assert np.isfinite(spec.vertices).all()
+
+
+def test_objects_that_do_not_fit_are_refused_with_the_count_not_written(tmp_path, capsys):
+    root = urdf_folder(tmp_path / "data")
+    out = tmp_path / "all.toml"
+    assert main(["objects", "import", str(root), "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "2 of 4 object(s) do not fit the cell" in err[0] and "--fit-only" in err[0], err
+    assert not out.exists()
+    # what --fit-only writes, objects and experiment load
+    assert main(["objects", "import", str(root), "--out", str(out), "--fit-only", "--no-progress"]) == 0
+    assert main(["objects", str(out), "--json"]) == 0
+
+
+@pytest.mark.parametrize("mass", ["0", "-0.5", "nan", "heavy"])
+def test_a_malformed_urdf_does_not_fall_back_to_its_bare_mesh(mass, tmp_path, capsys):
+    root = tmp_path / "data"
+    box_obj(root / "cube.obj", (400, 400, 400))  # 4 m at scale 1: the URDF's scale is 0.01
+    (root / "cube.urdf").write_text(URDF.format(name="cube", mass=mass, mesh="cube.obj", s=0.01))
+    out = tmp_path / "cube.toml"
+    assert main(["objects", "import", str(root), "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[0].startswith("malformed: ") and "cube.urdf" in err[0], err
+    assert err[-1].startswith("grasp-cell objects import: error: ") and "no object to write" in err[-1], err
+    assert not out.exists()
+    found, malformed = importers.discover([root])
+    assert found == [] and len(malformed) == 1
+
+
+def test_an_unparseable_mjcf_does_not_fall_back_to_its_meshes(tmp_path):
+    root = tmp_path / "scan"
+    box_obj(root / "meshes" / "p0.obj", (50, 40, 30))
+    (root / "model.xml").write_text('<mujoco model="scan"><compiler meshdir="meshes"/>'
+                                    '<asset><mesh name="p0" file="p0.obj" scale="0.001 0.001 0.001"/></asset>'
+                                    '<worldbody><body name="b"><geom mesh="p0" type="mesh" mass="-1"/>'
+                                    '</body></worldbody>')  # cut: no </mujoco>
+    found, malformed = importers.discover([root])
+    assert found == [] and len(malformed) == 1
+
+
+def test_out_onto_an_existing_file_needs_force(tmp_path, capsys):
+    root = urdf_folder(tmp_path / "data")
+    out = tmp_path / "mine.toml"
+    out.write_text("# my own set\n")
+    assert main(["objects", "import", str(root / "a"), "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "exists" in err[0] and "--force" in err[0] and str(out) in err[0], err
+    assert out.read_text() == "# my own set\n"
+    assert main(["objects", "import", str(root / "a"), "--out", str(out), "--force", "--no-progress"]) == 0
+    assert [r.name for r in load_object_set(out)] == ["a"]

@@ -25,6 +25,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -192,6 +193,28 @@ def _is_mjcf(path: Path) -> bool:
     return False
 
 
+_MESH_ATTRIBUTE = re.compile(r"""\b(?:filename|file)\s*=\s*["']([^"']+)["']""")
+
+
+def _named_meshes(path: Path) -> set[Path]:
+    """Every mesh file a URDF or MJCF that could not be read names (best effort, from its text:
+    the file may not parse), resolved next to it as the readers would."""
+    try:
+        text = path.read_text(encoding="utf-8", errors="replace")
+    except OSError:
+        return set()
+    out = set()
+    for name in _MESH_ATTRIBUTE.findall(text):
+        name = name.split("://", 1)[1].split("/", 1)[-1] if "://" in name else name
+        if Path(name).suffix.lower() in MESH_EXTENSIONS:
+            for candidate in (path.parent / name, path.parent / Path(name).name):
+                out.add(candidate.resolve())
+            if "meshdir" in text:  # MJCF: <compiler meshdir="...">
+                for d in re.findall(r"""meshdir\s*=\s*["']([^"']*)["']""", text):
+                    out.add((path.parent / d / name).resolve())
+    return out
+
+
 def discover(paths: Sequence[str | os.PathLike[str]]) -> tuple[list[ImportedObject], list[str]]:
     """Every object under ``paths`` (files, folders walked in name order) and one line per file
     that could not be read. Meshes that a URDF or MJCF uses are not imported again on their own."""
@@ -206,6 +229,7 @@ def discover(paths: Sequence[str | os.PathLike[str]]) -> tuple[list[ImportedObje
         else:
             malformed.append(f"{p}: no such file or folder")
     found: list[ImportedObject] = []
+    refused: set[Path] = set()
     for f in files:
         ext = f.suffix.lower()
         try:
@@ -215,7 +239,10 @@ def discover(paths: Sequence[str | os.PathLike[str]]) -> tuple[list[ImportedObje
                 found += read_mjcf(f)
         except GraspCellError as exc:
             malformed.append(str(exc))
-    used = {m.resolve() for o in found for m in (*o.meshes, *o.referenced)}
+            # its meshes without its scale and mass would be another object (a 0.01-scale cube
+            # imported at scale 1 weighs 10^6 times more): they are not imported on their own
+            refused |= _named_meshes(f)
+    used = {m.resolve() for o in found for m in (*o.meshes, *o.referenced)} | refused
     for f in files:
         if f.suffix.lower() in MESH_EXTENSIONS and f.resolve() not in used:
             found.append(ImportedObject(f.stem, (f,), None, 1.0, f))

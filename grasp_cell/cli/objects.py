@@ -12,6 +12,7 @@ from typing import Any
 
 from grasp_cell.cell import objects
 from grasp_cell.cli._args import OneLineParser, check_output_file, make_parent
+from grasp_cell.errors import ConfigError
 
 
 class _ObjectsParser(OneLineParser):
@@ -45,7 +46,9 @@ def _import_parser(prog: str) -> argparse.ArgumentParser:
     p.add_argument("--scale", type=float, default=1.0, metavar="S",
                    help="multiply the files' scales (mesh units to metres; default 1)")
     p.add_argument("--fit-only", action="store_true",
-                   help="keep only the objects the compiled cell can grasp and lift; list the others with the reason")
+                   help="keep only the objects the compiled cell can grasp and lift; list the others with the reason "
+                   "(without it, an import with an object that does not fit writes nothing)")
+    p.add_argument("--force", action="store_true", help="replace --out if it exists")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run_import, prog=f"{prog} import")
     return p
@@ -110,19 +113,26 @@ def run(args: argparse.Namespace) -> int:
 
 def run_import(args: argparse.Namespace) -> int:
     """Import, write the set, print one line per file that could not be read and per object
-    that does not fit; exit 1 when nothing could be imported."""
+    that does not fit. The set holds only objects the cell can use: an object that does not fit
+    is refused with the count unless ``--fit-only`` drops it."""
     from grasp_cell.cell.importers import import_objects, write_set  # noqa: PLC0415
 
-    check_output_file(args.out, "--out", (".toml",))
+    out = check_output_file(args.out, "--out", (".toml",))
+    if out.exists() and not args.force:
+        raise ConfigError(f"--out {out}: the file exists; give --force to replace it")
     report = import_objects(args.paths, name_prefix=args.name_prefix, mass=args.mass, density=args.density,
                             scale=args.scale, progress=not args.no_progress)
     unfit = dict(report.unfit)
-    kept = [(o, m) for o, m in report.objects if not (args.fit_only and o.name in unfit)]
     for line in report.malformed:
         print(f"malformed: {line}", file=sys.stderr)
+    if unfit and not args.fit_only:
+        name, reason = report.unfit[0]
+        raise ConfigError(f"--out {out}: {len(unfit)} of {len(report.objects)} object(s) do not fit the cell "
+                          f"(first: {name}: {reason}); nothing written: --fit-only writes the "
+                          f"{len(report.objects) - len(unfit)} that do")
+    kept = [(o, m) for o, m in report.objects if o.name not in unfit]
     for name, reason in report.unfit:
-        print(f"{'rejected' if args.fit_only else 'does not fit (kept; --fit-only drops it)'}: {name}: {reason}",
-              file=sys.stderr)
+        print(f"rejected: {name}: {reason}", file=sys.stderr)
     make_parent(args.out, "--out")
     given = [str(x) for x in args.paths]
     where = ", ".join(given) if len(given) <= 3 else f"{', '.join(given[:2])}, ... ({len(given)} paths)"
