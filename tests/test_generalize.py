@@ -5,6 +5,9 @@ claims row of section 4.2's "grasped new objects"."""
 from __future__ import annotations
 
 import json
+import math
+import shutil
+from pathlib import Path
 
 import pytest
 
@@ -91,3 +94,49 @@ def test_tiny_generalize_on_the_cell(tmp_path, capsys):
     assert obj["name"] == "random_000" and obj["mass_kg"] == 0.1 and obj["scale"] == 0.015
     assert obj["source"].endswith("random/000/000.urdf") and len(obj["sha256"]) == 64
     assert len(read_trials(out / "test" / "learner-frozen" / "trials.csv")) == 1
+
+
+def test_the_same_mesh_under_another_name_is_not_unseen(tmp_path, capsys):
+    shipped = Path(__file__).resolve().parents[1] / "objects" / "random" / "000"
+    copy = tmp_path / "mine" / "zero.obj"
+    copy.parent.mkdir()
+    shutil.copy(shipped / "000.obj", copy)
+    train = tmp_path / "train.toml"
+    train.write_text('[[objects]]\nname = "my_cube"\nmesh = "mine/zero.obj"\nmass = 0.1\nscale = 0.015\n')
+    with pytest.raises(ConfigError, match=r"share 1 object\(s\) by content .*my_cube = random_000"):
+        run_generalize(str(train), "random-test", tmp_path / "g", test_objects=1, progress=False)
+    assert not (tmp_path / "g").exists()
+
+
+@pytest.mark.parametrize("given", [",", "learner,,s5", " ", "learner,learner"])
+def test_policies_without_a_name_or_twice_are_refused(given, tmp_path, capsys):
+    code = main(["generalize", "--train", "cone00", "--test", "cone15", "--backend", "mechanical",
+                 "--policies", given, "--out", str(tmp_path / "g"), "--no-progress"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "--policies" in err[0], err
+    assert not (tmp_path / "g").exists()
+
+
+def test_a_test_undefined_on_the_data_is_printed_as_undefined():
+    from grasp_cell.report.comparison import tests_against  # noqa: PLC0415
+    from grasp_cell.report.generalize import generalize_markdown  # noqa: PLC0415
+
+    t = tests_against([100.0, 100.0], [0.0, 0.0])  # no variance in either sample
+    assert math.isnan(t["welch_p"]) and math.isnan(t["welch_t"]) and 0 < t["mannwhitney_p"] < 1
+    assert tests_against([100.0, 100.0], [100.0, 100.0])["welch_p"] == 1.0  # the same data: no difference
+    cell = {"mean": 100.0, "ci95": 0.0}
+    result = {"baseline": "s5", "success_grade": 70.0, "arms": {
+        "learner (frozen)": {"grade": cell, "success": cell, "success_gain": cell, "grade_gain": cell,
+                             "success_tests": t, "grade_tests": t},
+        "s5": {"grade": cell, "success": cell}}}
+    row = next(ln for ln in generalize_markdown(result).splitlines() if ln.startswith("| learner (frozen)"))
+    assert f"| undefined | {t['mannwhitney_p']:.3g} | undefined |" in row, row
+
+
+@pytest.mark.parametrize("flag", ["--train", "--test"])
+def test_an_unknown_set_names_its_own_flag(flag, tmp_path, capsys):
+    sets = {"--train": "box", "--test": "random-test", flag: "nosuch"}
+    code = main(["generalize", "--train", sets["--train"], "--test", sets["--test"], "--out", str(tmp_path / "g"),
+                 "--no-progress"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and f"{flag} nosuch" in err[0] and "--objects" not in err[0], err

@@ -136,14 +136,15 @@ def _entry(raw: Any, index: int, base: Path, source: str) -> ObjectRef:
     return ObjectRef(label, src, mass, scale, sha, origin)
 
 
-def load_object_set(spec: str | Path, limit: int | None = None) -> tuple[ObjectRef, ...]:
+def load_object_set(spec: str | Path, limit: int | None = None, option: str = "--objects") -> tuple[ObjectRef, ...]:
     """The objects of a registry set (``experiment2``), a shipped set (``random-test``) or a TOML
-    set file, each checked; ``limit``: the first ones only (the others are not read)."""
+    set file, each checked; ``limit``: the first ones only (the others are not read). ``option``:
+    how the caller's user gave ``spec`` (a flag, or an argument of a Python API), named in errors."""
     if str(spec) in objects.OBJECT_SETS:
         return refs_for_names(objects.object_names(str(spec)))[:limit]
     path = SHIPPED_SETS.get(str(spec), Path(spec))
     if path.suffix.lower() != ".toml":
-        raise ConfigError(f"--objects {spec}: give an object set ({', '.join(set_names())}) "
+        raise ConfigError(f"{option} {spec}: give an object set ({', '.join(set_names())}) "
                           "or a .toml file")
     data = read_toml(path)
     entries = data.get("objects")

@@ -16,7 +16,7 @@ def cmd_generalize(args: argparse.Namespace) -> int:
     from grasp_cell.report.generalize import generalize_markdown, run_generalize  # noqa: PLC0415
 
     check_output_dir(args.out)
-    policies = [p.strip() for p in args.policies.split(",") if p.strip()]
+    policies = [p.strip() for p in args.policies.split(",")]  # an empty name is refused, not dropped
     executor = make_executor(args.executor, workers=args.workers, address=args.address)
     with single_threaded_workers(args.workers), executor:
         result = run_generalize(args.train, args.test, args.out, train_iterations=args.train_iterations,

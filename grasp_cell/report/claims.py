@@ -46,6 +46,7 @@ from grasp_cell.grasping import features as feat
 from grasp_cell.study.knowledge import embedded_ranges
 from grasp_cell.grasping.learner.memory import Memory
 from grasp_cell.study import compare, tables as study
+from grasp_cell.report.comparison import stat_text
 
 __all__ = [
     "Claim",
@@ -375,7 +376,7 @@ def generalize_claims(folder: Path) -> list[Claim]:
                   f"iterations on {result['train']}: {arm} {e['success']['mean']:.1f} ± {e['success']['ci95']:.1f} % "
                   f"success, s5 {arms[result['baseline']]['success']['mean']:.1f} ± "
                   f"{arms[result['baseline']]['success']['ci95']:.1f} %; Welch p = "
-                  f"{e['success_tests']['welch_p']:.3g}")
+                  f"{stat_text(e['success_tests']['welch_p'])}")
         learning = arms.get(arm.replace("frozen", "learning"))
         if learning is not None:
             reason += (f"; still learning on the test set: {learning['success']['mean']:.1f} ± "

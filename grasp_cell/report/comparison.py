@@ -124,8 +124,15 @@ def policy_stats(values: dict[str, list[float]]) -> dict[str, Any]:
     return res
 
 
+def stat_text(value: float, spec: str = ".3g") -> str:
+    """A test statistic or p-value as printed: "undefined" where the test is undefined on the
+    data (NaN), never a number that reads as a result."""
+    return "undefined" if not math.isfinite(value) else format(value, spec)
+
+
 def tests_against(a: Sequence[float], b: Sequence[float]) -> dict[str, float]:
-    """Welch's t and Mann-Whitney U (both two-sided) of a against b; NaN with < 2 values each."""
+    """Welch's t and Mann-Whitney U (both two-sided) of a against b; NaN where a test is
+    undefined: < 2 values each, or (Welch) no variance in either sample."""
     a, b = np.asarray(a, float), np.asarray(b, float)
     if len(a) < 2 or len(b) < 2:
         return {
@@ -141,6 +148,9 @@ def tests_against(a: Sequence[float], b: Sequence[float]) -> dict[str, float]:
     same = np.ptp(np.concatenate([a, b])) == 0
     u = (math.nan, 1.0) if same else tuple(stats.mannwhitneyu(a, b, alternative="two-sided"))
     t, p = (0.0, 1.0) if same else (float(w.statistic), float(w.pvalue))
+    if not same and np.ptp(a) == 0 and np.ptp(b) == 0:
+        # no variance in either sample: Welch's t is undefined (scipy gives t = inf, p = 0)
+        t, p = math.nan, math.nan
     return {"welch_t": t, "welch_p": p, "mannwhitney_u": float(u[0]), "mannwhitney_p": float(u[1])}
 
 
@@ -296,8 +306,9 @@ def comparison_markdown(result: dict[str, Any]) -> str:
     for name, by in result["tests"].items():
         for m, t in by.items():
             lines.append(
-                f"| {name} | {m.replace('last5_', '')} | {t['welch_t']:.2f} | {t['welch_p']:.3g} | "
-                f"{t['mannwhitney_u']:.1f} | {t['mannwhitney_p']:.3g} |"
+                f"| {name} | {m.replace('last5_', '')} | {stat_text(t['welch_t'], '.2f')} | "
+                f"{stat_text(t['welch_p'])} | {stat_text(t['mannwhitney_u'], '.1f')} | "
+                f"{stat_text(t['mannwhitney_p'])} |"
             )
     lines += [
         "",

@@ -73,11 +73,12 @@ class ObjectSetChoice:
     refs: tuple[Any, ...] = ()
 
 
-def resolve_set(spec: str, backend: str, limit: int | None = None) -> ObjectSetChoice:
+def resolve_set(spec: str, backend: str, limit: int | None = None, option: str = "--objects") -> ObjectSetChoice:
     """``spec`` on ``backend``: on the cell an object set (a registry set, a shipped set or a TOML
     file, :func:`~grasp_cell.cell.object_sets.load_object_set`, or registry names with commas); on the mechanical model
     ``experiment2`` (its 15 cones), ``held-out-cones`` (the other section 2 cones) or cone names
-    (``cone15,cone16``). ``limit``: the set's first objects only."""
+    (``cone15,cone16``). ``limit``: the set's first objects only; ``option``: the flag that gave
+    ``spec``, named in errors."""
     if backend not in WORLDS:
         raise ConfigError(f"--backend {backend!r}: choose one of {', '.join(WORLDS)}")
     if limit is not None and limit < 1:
@@ -94,7 +95,7 @@ def resolve_set(spec: str, backend: str, limit: int | None = None) -> ObjectSetC
             names = tuple(n.strip() for n in spec.split(",") if n.strip())
             bad = [n for n in names if not _CONE.fullmatch(n)]
             if bad or not names:
-                raise ConfigError(f"object set {spec!r} on the mechanical model: give experiment2, {HELD_OUT_CONES} "
+                raise ConfigError(f"{option} {spec}: on the mechanical model give experiment2, {HELD_OUT_CONES} "
                                   "or cone names (cone00..cone19)")
         return ObjectSetChoice(spec, names[:limit])
     from grasp_cell.cell.object_sets import load_object_set, refs_for_names, set_names  # noqa: PLC0415 (the cell's imports)
@@ -105,12 +106,29 @@ def resolve_set(spec: str, backend: str, limit: int | None = None) -> ObjectSetC
         # registry names: a subset of a registry set (reproduce --quick's Experiment 2)
         bad = [n for n in names if n not in object_names()]
         if bad or not names:
-            raise ConfigError(f"object set {spec!r}: unknown object(s) {', '.join(bad)} (registry names, "
+            raise ConfigError(f"{option} {spec}: unknown object(s) {', '.join(bad)} (registry names, "
                               f"comma-separated, or a set: {', '.join(set_names())}, or a .toml file)")
         refs = refs_for_names(tuple(names))[:limit]
     else:
-        refs = load_object_set(spec, limit)
+        refs = load_object_set(spec, limit, option)
     return ObjectSetChoice(spec, tuple(r.name for r in refs), tuple(refs))
+
+
+def _check_unseen(tr: ObjectSetChoice, te: ObjectSetChoice, train: str, test: str) -> None:
+    """Refuse a test object the train set holds, by name or by content: the same mesh bytes (or
+    registry geometry) under another name are the same object (the sha256 run.json records)."""
+    both = sorted(set(tr.names) & set(te.names))
+    if both:
+        raise ConfigError(f"--train {train} and --test {test} share object(s) {', '.join(both)}: "
+                          "the test set must be objects the policies never saw")
+    from grasp_cell.experiments.provenance import object_records  # noqa: PLC0415 (the cell's imports)
+
+    seen = {r["sha256"]: r["name"] for r in object_records(tr.names, tr.refs)}
+    same = [(seen[r["sha256"]], r["name"]) for r in object_records(te.names, te.refs) if r["sha256"] in seen]
+    if same:
+        pairs = ", ".join(f"{a} = {b}" for a, b in same[:3]) + (f" (+{len(same) - 3} more)" if len(same) > 3 else "")
+        raise ConfigError(f"--train {train} and --test {test} share {len(same)} object(s) by content "
+                          f"(same sha256, train = test: {pairs}): the test set must be objects the policies never saw")
 
 
 def _state_text(state: dict[str, Any]) -> str:
@@ -149,15 +167,20 @@ def run_generalize(
     if train_iterations < 1 or test_iterations < 1 or seeds < 1:
         raise ConfigError(f"--train-iterations {train_iterations}, --test-iterations {test_iterations}, "
                           f"--seeds {seeds}: each must be >= 1")
-    policies = list(dict.fromkeys([*policies, BASELINE]))  # s5 is always the baseline
+    given = list(policies)
+    if not given or any(not isinstance(p, str) or not p.strip() for p in given):
+        raise ConfigError(f"--policies {','.join(map(str, given))!r}: give one or more policy names "
+                          f"(e.g. {','.join(DEFAULT_POLICIES)})")
+    twice = sorted({p for p in given if given.count(p) > 1})
+    if twice:
+        raise ConfigError(f"--policies: {', '.join(twice)} given twice")
+    policies = list(dict.fromkeys([*given, BASELINE]))  # s5 is always the baseline
     for p in policies:
         make_policy(p)  # an unknown policy fails before any trial runs
     learning = learning or LearningConfig()
-    tr, te = resolve_set(train, backend, train_objects), resolve_set(test, backend, test_objects)
-    both = sorted(set(tr.names) & set(te.names))
-    if both:
-        raise ConfigError(f"--train {train} and --test {test} share object(s) {', '.join(both)}: "
-                          "the test set must be objects the policies never saw")
+    tr = resolve_set(train, backend, train_objects, "--train")
+    te = resolve_set(test, backend, test_objects, "--test")
+    _check_unseen(tr, te, train, test)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     base = EXPERIMENTS["2"].config  # Experiment 2's protocol: one session, random order
@@ -275,8 +298,10 @@ def generalize_markdown(result: dict[str, Any]) -> str:
     def cell(s: dict[str, float] | None) -> str:
         return "–" if s is None else f"{s['mean']:.1f} ± {s['ci95']:.1f}"
 
+    from grasp_cell.report.comparison import stat_text  # noqa: PLC0415
+
     def p(t: dict[str, float] | None, key: str) -> str:
-        return "–" if t is None else f"{t[key]:.3g}"
+        return "–" if t is None else stat_text(t[key])
 
     head = (f"**Generalisation to new objects** ({result.get('backend', '')} backend): trained on "
             f"{result.get('train')} ({result.get('train_objects')} objects, {result.get('train_iterations')} "
