@@ -149,7 +149,7 @@ def test_bad_action_shape_and_points_field():
             e.step([1.0, 2.0])
         with pytest.raises(ValueError, match="action y2 = "):
             e.step([100.0, 100.0, 200.0, 576.0])
-        with pytest.raises(ValueError, match="expected 4 numbers"):
+        with pytest.raises(ValueError, match="expected 4 real numbers"):
             e.step(["a", "b", "c", "d"])
         _, reward, terminated, _, info = e.step([0.0, 0.0, 0.0, 0.0])  # both snap to one pixel
         assert terminated and reward == 0.0 and "same boundary pixel" in info["reason"]
@@ -366,3 +366,53 @@ def test_warp_engine_env_steps_like_the_c_path():
     finally:
         c.close()
         w.close()
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"normalize": "no"}, "normalize='no': must be True or False"),
+    ({"normalize": 1}, "normalize=1: must be True or False"),
+    ({"channel_axis": 2}, "channel_axis=2: must be True or False"),
+    ({"channel_axis": "no"}, "channel_axis='no': must be True or False"),
+    ({"image_size": 5}, "image_size=5: give (height, width)"),
+    ({"image_size": "96x128"}, "image_size='96x128': give (height, width)"),
+    ({"objects": "nosuch"}, "objects='nosuch': give an object set"),
+    ({"realism": "papr"}, "realism='papr': give a profile"),
+    ({"realism": 5}, "realism=5: give a profile name"),
+    ({"engine": "warp", "realism": "paper"}, "realism='paper': not with engine='warp'"),
+])
+def test_constructor_values_are_checked_and_errors_name_the_envs_arguments(kwargs, message):
+    with pytest.raises(ConfigError) as err:
+        GraspCellEnv(**{"objects": ["o2"], **kwargs})
+    text = str(err.value)
+    assert text.startswith("GraspCellEnv ") and message in text, text
+    assert "--" not in text and "RealismProfile(" not in text and "\n" not in text, text
+
+
+@pytest.mark.parametrize("action", [["0", "0"], [True, False], [1 + 1j, 0.0], np.array([1, 0], complex),
+                                    [0.0, None], "00"])
+def test_an_action_of_anything_but_real_numbers_is_refused(env, action):
+    env.reset(seed=0, options={"object": "o2"})
+    with pytest.raises(ValueError, match="expected 2 real numbers"):
+        env.step(action)
+    with pytest.raises(ValueError, match="expected 2 real numbers"):
+        env.action_valid(action)
+
+
+def test_helper_arguments_are_one_line_errors_naming_the_value():
+    e = GraspCellEnv(objects=["o2"])
+    for call, message in ((lambda: e.action_grid(-1), "action_grid n=-1"), (lambda: e.action_grid(2.5), "n=2.5"),
+                          (lambda: e.action_mask(0), "n=0"),
+                          (lambda: e.sample_valid_action(None), "sample_valid_action rng=None"),
+                          (lambda: e.sample_valid_action(np.random.default_rng(0), tries=0), "tries=0")):
+        with pytest.raises(ConfigError, match=message.replace("(", r"\(")):
+            call()
+    assert e.action_grid(1).shape == (1, 2)
+
+
+def test_make_refuses_a_render_mode_the_env_does_not_declare():
+    assert GraspCellEnv.metadata["render_modes"] == ["rgb_array"]
+    with pytest.raises(ConfigError, match="render_mode='human': choose one of None, rgb_array"):
+        gymnasium.make(ENV_ID, objects=["o2"], render_mode="human")
+    e = gymnasium.make(ENV_ID, objects=["o2"], render_mode="rgb_array_list")  # Gymnasium's frame collection
+    assert e.unwrapped.render_mode == "rgb_array" and e.render_mode == "rgb_array_list"
+    e.close()

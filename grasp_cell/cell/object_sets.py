@@ -144,7 +144,8 @@ def load_object_set(spec: str | Path, limit: int | None = None, option: str = "-
         return refs_for_names(objects.object_names(str(spec)))[:limit]
     path = SHIPPED_SETS.get(str(spec), Path(spec))
     if path.suffix.lower() != ".toml":
-        raise ConfigError(f"{option} {spec}: give an object set ({', '.join(set_names())}) "
+        given = f"{option}{str(spec)!r}" if option.endswith("=") else f"{option} {spec}"  # an argument, or a flag
+        raise ConfigError(f"{given}: give an object set ({', '.join(set_names())}) "
                           "or a .toml file")
     data = read_toml(path)
     entries = data.get("objects")

@@ -30,6 +30,7 @@ import dataclasses
 import hashlib
 import json
 import math
+import os
 import statistics
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields
@@ -404,17 +405,21 @@ def first_difference(a: RealismProfile, b: RealismProfile) -> str | None:
     return None
 
 
-def load_profile(spec: str | Path | RealismProfile | None) -> RealismProfile:
-    """A shipped profile by name (``clean``, ``paper``, ``harsh``) or a TOML file's; None: clean."""
+def load_profile(spec: str | Path | RealismProfile | None, option: str = "--realism") -> RealismProfile:
+    """A shipped profile by name (``clean``, ``paper``, ``harsh``) or a TOML file's; None: clean.
+    ``option``: how the caller's user gave ``spec`` (a flag or an argument), named in errors."""
     if spec is None:
         return PROFILES["clean"]
     if isinstance(spec, RealismProfile):
         return spec
+    given = f"{option}{spec!r}" if option.endswith("=") else f"{option} {spec}"  # an argument, or a flag
+    if not isinstance(spec, (str, os.PathLike)):
+        raise ConfigError(f"{given}: give a profile name ({', '.join(PROFILES)}), a .toml file or a RealismProfile")
     if str(spec) in PROFILES:
         return PROFILES[str(spec)]
     path = Path(spec)
     if path.suffix.lower() != ".toml":
-        raise ConfigError(f"--realism {spec}: give a profile ({', '.join(PROFILES)}) or a .toml file")
+        raise ConfigError(f"{given}: give a profile ({', '.join(PROFILES)}) or a .toml file")
     data = read_toml(path)
     return profile_from_dict(data, str(path), name=path.stem)
 

@@ -33,5 +33,6 @@ __all__ = ["ACTION_FIELDS", "ENV_ID", "VECTOR_FIELDS", "GraspCellEnv"]
 ENV_ID = "grasp_cell/GraspCell-v0"
 
 if ENV_ID not in gymnasium.registry:
-    gymnasium.register(id=ENV_ID, entry_point="grasp_cell.env.gym:GraspCellEnv",
+    # a function: gymnasium.make then hands render_mode to the env, which refuses an undeclared one
+    gymnasium.register(id=ENV_ID, entry_point="grasp_cell.env.gym:make_env",
                        disable_env_checker=False)

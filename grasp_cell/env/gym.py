@@ -47,7 +47,7 @@ from grasp_cell.errors import ConfigError
 from grasp_cell.grasping.simple import ExplicitParams, ExplicitPoints
 from grasp_cell.trial import GraspPolicy, GraspProposal, Observation, TrialRecord, ask_policy
 
-__all__ = ["ACTION_FIELDS", "ACTION_MODES", "OBSERVATION_MODES", "VECTOR_FIELDS", "GraspCellEnv"]
+__all__ = ["ACTION_FIELDS", "ACTION_MODES", "OBSERVATION_MODES", "VECTOR_FIELDS", "GraspCellEnv", "make_env"]
 
 #: the action's components, by action mode
 ACTION_FIELDS = {"params": ("f1", "f2"), "points": ("x1", "y1", "x2", "y2")}
@@ -69,7 +69,7 @@ def _claim_renderer() -> None:
 def _object_refs(objects: str | os.PathLike[str] | Sequence[str | ObjectRef]) -> tuple[ObjectRef, ...]:
     """An object set by name or TOML file, or a sequence of registry names / ObjectRefs."""
     if isinstance(objects, (str, os.PathLike)):
-        return load_object_set(objects)
+        return load_object_set(objects, option="GraspCellEnv objects=")
     if not isinstance(objects, (Sequence, set, frozenset)) or isinstance(objects, bytes):
         raise ConfigError(f"GraspCellEnv objects={objects!r}: give an object set's name, a TOML file or a "
                           "list of object names")
@@ -137,7 +137,10 @@ class GraspCellEnv(gymnasium.Env):
         if (isinstance(success_grade, bool) or not isinstance(success_grade, (int, float, np.number))
                 or not 0.0 < float(success_grade) <= 100.0):  # NaN fails the comparison too
             raise ConfigError(f"GraspCellEnv success_grade={success_grade!r}: must be a grade in (0, 100]")
-        if image_size is not None and (len(image_size) != 2 or not all(
+        for field, value in (("normalize", normalize), ("channel_axis", channel_axis)):
+            if not isinstance(value, (bool, np.bool_)):  # bool("no") is True
+                raise ConfigError(f"GraspCellEnv {field}={value!r}: must be True or False")
+        if image_size is not None and (not isinstance(image_size, (tuple, list)) or len(image_size) != 2 or not all(
                 isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 8 for v in image_size)):
             raise ConfigError(f"GraspCellEnv image_size={image_size!r}: give (height, width), integers >= 8")
         if engine not in ENGINES:
@@ -145,15 +148,17 @@ class GraspCellEnv(gymnasium.Env):
         if engine == "warp":
             # the warp engine batches the cell's trial script: no overview frames, no realism
             # post-process and one batch per object (grasp_cell.cell.batch)
-            for field, value in (("render_mode", render_mode), ("realism", active(load_profile(realism))),
-                                 ("max_cells", max_cells)):
+            profile = active(load_profile(realism, "GraspCellEnv realism="))
+            # the profile as the caller named it (its name, not the dataclass's repr)
+            shown = None if profile is None else (profile.name if isinstance(realism, RealismProfile) else str(realism))
+            for field, value in (("render_mode", render_mode), ("realism", shown), ("max_cells", max_cells)):
                 if value is not None:
                     raise ConfigError(f"GraspCellEnv {field}={value!r}: not with engine='warp' (use engine='mujoco')")
             (batch or BatchConfig(worlds=1)).check()
         elif batch is not None:
             raise ConfigError("GraspCellEnv batch=: only with engine='warp'")
         self.engine, self._batch = engine, batch or BatchConfig(worlds=1)
-        self.normalize, self.channel_axis = bool(normalize), bool(channel_axis)
+        self.normalize, self.channel_axis = bool(normalize), bool(channel_axis)  # checked above
         self.image_size = None if image_size is None else (int(image_size[0]), int(image_size[1]))
         self.refs = _object_refs(objects)
         self.object_names = tuple(r.name for r in self.refs)
@@ -161,7 +166,7 @@ class GraspCellEnv(gymnasium.Env):
         self.attempts, self.success_grade = int(attempts), float(success_grade)
         self.render_mode = render_mode
         # a profile name or TOML file (grasp_cell.cell.realism), checked now: clean by default
-        self.realism = load_profile(realism)
+        self.realism = load_profile(realism, "GraspCellEnv realism=")
         self._world_args = (config, strategy_config, max_cells)
         w, h = _top_resolution(WorkcellConfig())
         vec = spaces.Box(low=np.zeros(6, np.float32),
@@ -270,10 +275,14 @@ class GraspCellEnv(gymnasium.Env):
         """The action as float64, or a ValueError naming the field that is out of the space."""
         names = ACTION_FIELDS[self.action_mode]
         try:
-            a = np.asarray(action, dtype=np.float64)
+            raw = np.asarray(action)
         except (TypeError, ValueError):
-            raise ValueError(f"GraspCellEnv action {action!r}: expected {len(names)} numbers "
-                             f"({', '.join(names)})") from None
+            raw = np.asarray(None)
+        # real numbers only: strings ('0'), booleans and complex numbers would all convert to floats
+        if raw.dtype.kind not in "iuf":
+            raise ValueError(f"GraspCellEnv action {action!r}: expected {len(names)} real numbers "
+                             f"({', '.join(names)})")
+        a = raw.astype(np.float64)
         if a.shape != (len(names),):
             raise ValueError(f"GraspCellEnv action: shape {a.shape}, expected ({len(names)},) "
                              f"({', '.join(names)})")
@@ -313,6 +322,11 @@ class GraspCellEnv(gymnasium.Env):
     def sample_valid_action(self, rng: np.random.Generator, tries: int = 200) -> np.ndarray | None:
         """A uniform draw from the action space (``rng``: the caller's seeded generator) that
         :meth:`action_valid` accepts, or None after ``tries`` draws."""
+        if not isinstance(rng, np.random.Generator):
+            raise ConfigError(f"GraspCellEnv.sample_valid_action rng={rng!r}: give a numpy.random.Generator "
+                              "(np.random.default_rng(seed))")
+        if isinstance(tries, bool) or not isinstance(tries, (int, np.integer)) or tries < 1:
+            raise ConfigError(f"GraspCellEnv.sample_valid_action tries={tries!r}: must be an integer >= 1")
         for _ in range(tries):
             a = rng.uniform(self.action_space.low, self.action_space.high).astype(np.float32)
             if self.action_valid(a):
@@ -324,6 +338,8 @@ class GraspCellEnv(gymnasium.Env):
         (f1 slowest), in the space's own units: the actions :meth:`action_mask` masks."""
         if self.action_mode != "params":
             raise ConfigError("GraspCellEnv.action_grid: only with action='params' (points: use sample_valid_action)")
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= 1000:
+            raise ConfigError(f"GraspCellEnv.action_grid n={n!r}: must be an integer from 1 to 1000 (n x n actions)")
         lo, hi = self.action_space.low, self.action_space.high
         f1, f2 = np.meshgrid(np.linspace(lo[0], hi[0], n), np.linspace(lo[1], hi[1], n), indexing="ij")
         return np.stack([f1.ravel(), f2.ravel()], axis=1).astype(np.float32)
@@ -372,3 +388,15 @@ class GraspCellEnv(gymnasium.Env):
             "path": record.path or proposal.path,
         }
 
+
+def make_env(**kwargs: Any) -> gymnasium.Env:
+    """``gymnasium.make``'s entry point for :class:`GraspCellEnv`. A function, not the class:
+    ``make`` reads a class's ``metadata`` and wraps a ``render_mode`` it does not declare (``"human"``
+    becomes ``rgb_array`` under ``HumanRendering``, which fails at ``reset`` without pygame);
+    through this the env itself refuses every mode but :attr:`GraspCellEnv.metadata`'s at
+    construction. ``"rgb_array_list"`` is Gymnasium's collection of ``rgb_array`` frames."""
+    if kwargs.get("render_mode") == "rgb_array_list":
+        from gymnasium.wrappers import RenderCollection  # noqa: PLC0415
+
+        return RenderCollection(GraspCellEnv(**{**kwargs, "render_mode": "rgb_array"}))
+    return GraspCellEnv(**kwargs)
