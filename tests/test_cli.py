@@ -164,3 +164,26 @@ def test_no_help_prints_a_doubled_percent():
     assert "~1 MB each" in " ".join(experiment.format_help().split())
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
     assert "keeps every cell, ~1 MB each" in readme
+
+
+def test_study_vision_takes_several_profiles_after_one_flag_or_the_flag_repeated(tmp_path, monkeypatch, capsys):
+    from grasp_cell.study import vision_stability  # noqa: PLC0415
+
+    seen = []
+
+    def fake(objects, profiles, out, config, progress=True):
+        seen.append([p.name for p in profiles])
+        md = Path(out) / "v.md"
+        md.parent.mkdir(parents=True, exist_ok=True)
+        md.write_text("table\n")
+        return {"paths": {"md": md}}
+
+    monkeypatch.setattr(vision_stability, "run_vision_study", fake)
+    base = ["study", "vision", "--objects", "basic", "--out", str(tmp_path / "v"), "--no-progress"]
+    assert main([*base, "--realism", "paper", "harsh"]) == 0
+    assert main([*base, "--realism", "paper", "--realism", "harsh"]) == 0
+    assert seen == [["paper", "harsh"], ["paper", "harsh"]]
+    capsys.readouterr()
+    assert main([*base, "--realism", "paper", "paper"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--realism paper: given twice" in err[0], err

@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 
 from grasp_cell.cli._args import check_output_dir, integer_at_least, seed_arg
+from grasp_cell.errors import ConfigError
 
 
 def cmd_vision(args: argparse.Namespace) -> int:
@@ -15,7 +16,11 @@ def cmd_vision(args: argparse.Namespace) -> int:
     from grasp_cell.study.vision_stability import VisionStudyConfig, run_vision_study  # noqa: PLC0415
 
     check_output_dir(args.out)
-    profiles = [load_profile(p) for p in (args.realism or ["clean", "paper", "harsh"])]
+    given = args.realism or ["clean", "paper", "harsh"]
+    twice = sorted({g for g in given if given.count(g) > 1})
+    if twice:
+        raise ConfigError(f"--realism {twice[0]}: given twice (each profile is measured once)")
+    profiles = [load_profile(p) for p in given]
     res = run_vision_study(load_object_set(args.objects), profiles, args.out,
                            VisionStudyConfig(placements=args.placements, seed=args.seed),
                            progress=not args.no_progress)
@@ -33,8 +38,9 @@ def register(study_sub: argparse._SubParsersAction) -> None:
         "main-axis direction [deg] against MuJoCo's truth, the spread of (a1, a2, d9), segmentation "
         "failures and the side camera's grading error [mm] against object_lowest_z; a table and a figure, "
         "and the most unstable feature (the paper names the main axis).")
-    p.add_argument("--realism", metavar="NAME|FILE.toml", action="append",
-                   help="a profile to measure (repeat; default clean, paper and harsh)")
+    p.add_argument("--realism", metavar="NAME|FILE.toml", action="extend", nargs="+",
+                   help="the profiles to measure: several after one flag or the flag repeated (default clean, "
+                   "paper and harsh)")
     p.add_argument("--objects", metavar="SET|FILE.toml", default="experiment2",
                    help="object set or TOML file (default experiment2)")
     p.add_argument("--placements", metavar="N", type=integer_at_least(2), default=10,
