@@ -179,6 +179,10 @@ class ObjectsConfig:
     min_size_m: float = 0.010
     #: density [kg/m^3] used for a mesh given without a mass: hollow plastic / light wood
     default_density_kg_m3: float = 600.0
+    #: least mean density [kg/m^3] of an object (its mass over its hull's volume): air's at 20 C;
+    #: a body lighter than the air it displaces does not rest on the table (a mass in the wrong
+    #: unit, e.g. grams read as kilograms the other way round)
+    min_density_kg_m3: float = 1.2
     #: a resting face must resist tipping by at least this angle [rad] (0.1745: 10 deg rounded,
     #: kept as written so that the objects' resting faces stay the same)
     min_tip_angle_rad: float = 0.1745

@@ -9,13 +9,16 @@ fresh ``python -m grasp_cell`` to check that nothing reaches the user at interpr
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
+import shutil
 import struct
 import subprocess
 import sys
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
@@ -361,3 +364,282 @@ def test_a_few_in_a_fresh_interpreter(tmp_path: Path) -> None:
                              timeout=120, env=env)
         assert run.returncode == 2 and run.stderr.count("\n") == 1 and "Traceback" not in run.stderr, run.stderr
         assert list(out.iterdir()) == []
+
+
+# ---- what a researcher's bad input got through, and more on the same surfaces -------------------
+# Each case writes its inputs under a folder and returns the argv (CLI) or a call (Python). ISSUE:
+# the cases a review found accepted (or a traceback); MORE: further cases on the same surfaces.
+
+_URDF = """<robot name="{name}"><link name="body"><inertial><mass value="{mass}"/></inertial>
+<collision><geometry><mesh filename="{mesh}" scale="{scale}"/></geometry></collision></link>{extra}</robot>
+"""
+
+
+def _profile(folder: Path, body: str) -> Path:
+    path = folder / "profile.toml"
+    path.write_text(body + "\n")
+    return path
+
+
+def _check(folder: Path, body: str) -> list[str]:
+    return ["realism", "--check", str(_profile(folder, body))]
+
+
+def _urdf_dataset(folder: Path, mass: str = "0.1", scale: str = "0.01 0.01 0.01", extra: str = "",
+                  size: tuple[float, float, float] = (400, 400, 400)) -> Path:
+    """A cube of ``size`` mesh units and a URDF that scales it (a 4 cm cube at 0.0001 m a unit)."""
+    root = folder / "data"
+    root.mkdir()
+    trimesh.creation.box(extents=size).export(root / "cube.obj")
+    (root / "cube.urdf").write_text(_URDF.format(name="cube", mass=mass, mesh="cube.obj", scale=scale, extra=extra))
+    return root
+
+
+def _import(folder: Path, out: Path, *extra: str, **dataset: Any) -> list[str]:
+    return ["objects", "import", str(_urdf_dataset(folder, **dataset)), "--out", str(out / "set.toml"),
+            "--no-progress", *extra]
+
+
+def _set(folder: Path, entry: str) -> Path:
+    trimesh.creation.box(extents=(0.05, 0.04, 0.03)).export(folder / "box.obj")
+    (folder / "set.toml").write_text(f"[[objects]]\n{entry}\n")
+    return folder / "set.toml"
+
+
+def _import_onto(folder: Path, existing: Path) -> list[str]:
+    root = _urdf_dataset(folder)
+    existing.write_text("# a set of my own\n")
+    return ["objects", "import", str(root), "--out", str(existing), "--no-progress"]
+
+
+def _same_mesh_as_random_000(folder: Path) -> Path:
+    shutil.copy(Path(__file__).resolve().parents[1] / "objects" / "random" / "000" / "000.obj", folder / "zero.obj")
+    (folder / "train.toml").write_text('[[objects]]\nname = "mine"\nmesh = "zero.obj"\nmass = 0.1\nscale = 0.015\n')
+    return folder / "train.toml"
+
+
+def _gen(out: Path, *args: str) -> list[str]:
+    return ["generalize", *args, "--out", str(out / "g"), "--no-progress"]
+
+
+def _mech(out: Path, *args: str) -> list[str]:
+    return _gen(out, "--backend", "mechanical", "--train-iterations", "1", "--test-iterations", "1", "--seeds", "1",
+                *args)
+
+
+def _exp2(out: Path, *args: str) -> list[str]:
+    return ["experiment", "2", "--sessions", "1", "--iterations", "1", "--seeds", "1", "--out", str(out / "e"),
+            "--no-progress", *args]
+
+
+CliCase = Callable[[Path, Path], list[str]]  # (input folder, output folder) -> argv
+
+ISSUE_CLI: dict[str, CliCase] = {
+    "realism-check-read-noise-1e300": lambda f, o: _check(f, "[sensor]\nread_noise_e = 1e300"),
+    "render-read-noise-1e300": lambda f, o: ["render", "--realism", str(_profile(f, "[sensor]\nread_noise_e = 1e300")),
+                                             "--out", str(o / "x.png")],
+    "blur-400-px": lambda f, o: _check(f, "[sensor]\nblur_px = [400, 400]"),
+    "full-well-1e-300": lambda f, o: _check(f, "[sensor]\nfull_well_e = 1e-300"),
+    "bump-5-m": lambda f, o: _exp2(o, "--realism", str(_profile(f, "[geometry]\nbump_m = 5"))),
+    "import-urdf-mass-0": lambda f, o: _import(f, o, mass="0"),
+    "import-urdf-mass-negative": lambda f, o: _import(f, o, mass="-0.5"),
+    "import-unfit-without-fit-only": lambda f, o: _import(f, o, scale="1 1 1"),
+    "import-out-exists": lambda f, o: _import_onto(f, f / "mine.toml"),
+    "generalize-same-sha256": lambda f, o: _gen(o, "--train", str(_same_mesh_as_random_000(f)), "--test", "random-test",
+                                                "--test-objects", "1"),
+    "generalize-policies-comma": lambda f, o: _mech(o, "--train", "cone00", "--test", "cone15", "--policies", ","),
+    "generalize-train-nosuch": lambda f, o: _gen(o, "--train", "nosuch", "--test", "random-test"),
+}
+
+#: what an issue case's error line must say (the key, value and range; the flag the user gave)
+ISSUE_SAYS = {
+    "realism-check-read-noise-1e300": "sensor.read_noise_e = 1e+300: must be within [0, 1000] e- rms",
+    "render-read-noise-1e300": "sensor.read_noise_e = 1e+300: must be within [0, 1000] e- rms",
+    "blur-400-px": "sensor.blur_px = [400, 400]: must be within [0, 10] px",
+    "full-well-1e-300": "sensor.full_well_e = 1e-300: must be within [1000, 1e+06] e-, or 0 (off)",
+    "bump-5-m": "geometry.bump_m = 5: must be within [0, 0.05] m",
+    "import-urdf-mass-0": "no object to write", "import-urdf-mass-negative": "no object to write",
+    "import-unfit-without-fit-only": "1 of 1 object(s) do not fit the cell",
+    "import-out-exists": "the file exists; give --force", "generalize-same-sha256": "by content",
+    "generalize-policies-comma": "--policies ','", "generalize-train-nosuch": "--train nosuch",
+}
+
+MORE_CLI: dict[str, CliCase] = {
+    "realism-vignetting-0.95": lambda f, o: _check(f, "[sensor]\nvignetting = 0.95"),
+    "realism-distortion-0.18": lambda f, o: _check(f, "[geometry]\ndistortion = 0.18"),
+    "realism-exposure-sigma-5": lambda f, o: _check(f, "[sensor]\nexposure_sigma = 5"),
+    "realism-intensity-sigma-100": lambda f, o: _check(f, "[lighting]\nintensity_sigma = 100"),
+    "realism-direction-sigma-10-rad": lambda f, o: _check(f, "[lighting]\ndirection_sigma_rad = 10"),
+    "realism-calibration-error-1e6-mm": lambda f, o: _check(f, "calibration_error_mm = 1e6"),
+    "realism-blur-1e308": lambda f, o: _check(f, "[sensor]\nblur_px = [0, 1e308]"),
+    "realism-full-well-500": lambda f, o: _check(f, "[sensor]\nfull_well_e = 500"),
+    "realism-full-well-1e9": lambda f, o: _check(f, "[sensor]\nfull_well_e = 1e9"),
+    "realism-seed-2**64": lambda f, o: _check(f, "seed = 18446744073709551616"),
+    "realism-bump-rad-0.6": lambda f, o: _check(f, "[geometry]\nbump_rad = 0.6"),
+    "realism-object-tint-5": lambda f, o: _check(f, "[appearance]\nobject_tint = 5"),
+    "realism-ambient-one-value": lambda f, o: _check(f, "[lighting]\nambient = [0.2]"),
+    "realism-description-number": lambda f, o: _check(f, "description = 5"),
+    "import-urdf-scale-0": lambda f, o: _import(f, o, scale="0 0 0"),
+    "import-urdf-two-links": lambda f, o: _import(f, o, extra='<link name="b"><visual><geometry><mesh filename='
+                                                  '"cube.obj"/></geometry></visual></link>'),
+    "import-urdf-non-uniform-scale": lambda f, o: _import(f, o, scale="0.01 0.02 0.01"),
+    "import-mjcf-cut": lambda f, o: ["objects", "import", str(_cut_mjcf(f)), "--out", str(o / "set.toml"),
+                                     "--no-progress"],
+    "import-scale-0": lambda f, o: _import(f, o, "--scale", "0"),
+    "import-density-nan": lambda f, o: _import(f, o, "--density", "nan"),
+    "import-out-not-toml": lambda f, o: ["objects", "import", str(_urdf_dataset(f)), "--out", str(o / "set.txt"),
+                                         "--no-progress"],
+    "import-missing-path": lambda f, o: ["objects", "import", str(f / "nothing"), "--out", str(o / "set.toml"),
+                                         "--no-progress"],
+    "import-out-is-a-folder": lambda f, o: ["objects", "import", str(_urdf_dataset(f)), "--out", str(f),
+                                            "--no-progress"],
+    "set-mesh-is-a-folder": lambda f, o: _exp2(o, "--objects", str(_set(f, f'mesh = "{f}"\nmass = 0.1'))),
+    "set-scale-1e-9": lambda f, o: _exp2(o, "--objects", str(_set(f, 'mesh = "box.obj"\nmass = 0.1\nscale = 1e-9'))),
+    "set-mass-1e-9": lambda f, o: _exp2(o, "--objects", str(_set(f, 'mesh = "box.obj"\nmass = 1e-9'))),
+    "set-sha256-short": lambda f, o: _exp2(o, "--objects", str(_set(f, 'mesh = "box.obj"\nmass = 0.1\nsha256 = "abc"'))),
+    "generalize-policies-nosuch": lambda f, o: _mech(o, "--train", "cone00", "--test", "cone15", "--policies", "nosuch"),
+    "generalize-duplicate-train-object": lambda f, o: _mech(o, "--train", "cone00,cone00", "--test", "cone15"),
+    "generalize-same-set": lambda f, o: _gen(o, "--train", "random-test", "--test", "random-test"),
+    "generalize-mesh-set-on-mechanical": lambda f, o: _mech(o, "--train", "random-train", "--test", "cone15"),
+    "generalize-policies-twice": lambda f, o: _mech(o, "--train", "cone00", "--test", "cone15", "--policies",
+                                                    "learner,learner"),
+    "warp-device-nosuch": lambda f, o: _exp2(o, "--engine", "warp", "--device", "nosuch"),
+    "warp-worlds-0": lambda f, o: _exp2(o, "--engine", "warp", "--worlds", "0"),
+    "warp-mechanical": lambda f, o: _exp2(o, "--engine", "warp", "--backend", "mechanical"),
+    "warp-realism-paper": lambda f, o: _exp2(o, "--engine", "warp", "--realism", "paper"),
+}
+
+
+def _cut_mjcf(folder: Path) -> Path:
+    root = folder / "scan"
+    root.mkdir()
+    trimesh.creation.box(extents=(50, 40, 30)).export(root / "p0.obj")
+    (root / "model.xml").write_text('<mujoco><asset><mesh name="p0" file="p0.obj" scale="0.001 0.001 0.001"/>'
+                                    '</asset><worldbody><body name="b"><geom mesh="p0" type="mesh"/>')
+    return root
+
+
+@pytest.mark.parametrize("case", [*(f"issue:{k}" for k in ISSUE_CLI), *(f"more:{k}" for k in MORE_CLI)])
+def test_bad_command_input_is_one_line_and_writes_nothing(case: str, tmp_path: Path,
+                                                          capfd: pytest.CaptureFixture[str]) -> None:
+    kind, name = case.split(":", 1)
+    make = (ISSUE_CLI if kind == "issue" else MORE_CLI)[name]
+    given, out = tmp_path / "in", tmp_path / "out"
+    given.mkdir()
+    out.mkdir()
+    argv = make(given, out)
+    before = sorted(p for p in given.rglob("*"))
+    stamps = {p: p.stat().st_mtime_ns for p in before}
+    try:
+        code = main(argv)
+    except SystemExit as exc:  # argparse
+        code = exc.code
+    captured = capfd.readouterr()
+    lines = captured.err.strip().splitlines()
+    assert code == 2 and "Traceback" not in captured.err, f"{argv}: exit {code}: {captured.err[-600:]!r}"
+    # one line: the error (an import may list the files it could not read before it)
+    assert lines and all(ln.startswith("malformed: ") for ln in lines[:-1]), lines
+    assert ": error: " in lines[-1], lines
+    if kind == "issue":
+        assert ISSUE_SAYS[name] in lines[-1] and "--objects" not in lines[-1], lines[-1]
+    assert list(out.iterdir()) == [], f"{argv}: left {list(out.iterdir())}"
+    assert sorted(given.rglob("*")) == before and all(p.stat().st_mtime_ns == t for p, t in stamps.items())
+
+
+@pytest.fixture(scope="module")
+def fuzz_env():
+    from grasp_cell.env import GraspCellEnv  # noqa: PLC0415
+
+    e = GraspCellEnv(objects=["o2"])
+    e.reset(seed=0)
+    yield e
+    e.close()
+
+
+def _env(**kwargs: Any) -> Any:
+    from grasp_cell.env import GraspCellEnv  # noqa: PLC0415
+
+    return GraspCellEnv(**{"objects": ["o2"], **kwargs})
+
+
+def _make(**kwargs: Any) -> Any:
+    import gymnasium  # noqa: PLC0415
+
+    import grasp_cell.env  # noqa: F401, PLC0415
+
+    return gymnasium.make("grasp_cell/GraspCell-v0", objects=["o2"], **kwargs)
+
+
+def _resume_changed_profile(tmp: Path) -> None:
+    from grasp_cell.cell.realism import PROFILES  # noqa: PLC0415
+    from grasp_cell.experiments.runner import check_params  # noqa: PLC0415
+
+    paper = PROFILES["paper"]
+    check_params(tmp, {"realism": paper.to_dict()})
+    changed = dataclasses.replace(paper, name="mine", geometry=dataclasses.replace(paper.geometry, bump_m=0.002))
+    check_params(tmp, {"realism": changed.to_dict()})
+
+
+PyCase = tuple[Callable[[Any, Path], object], str]  # (call(env, tmp), a fragment of the one-line error)
+
+ISSUE_PY: dict[str, PyCase] = {
+    "normalize-no": (lambda e, t: _env(normalize="no"), "normalize='no'"),
+    "channel-axis-2": (lambda e, t: _env(channel_axis=2), "channel_axis=2"),
+    "channel-axis-no": (lambda e, t: _env(channel_axis="no"), "channel_axis='no'"),
+    "step-strings": (lambda e, t: e.step(["0", "0"]), "real numbers"),
+    "step-booleans": (lambda e, t: e.step([True, False]), "real numbers"),
+    "step-complex": (lambda e, t: e.step([0.5 + 1j, 0.0]), "real numbers"),
+    "image-size-int": (lambda e, t: _env(image_size=5), "image_size=5"),
+    "action-grid-negative": (lambda e, t: e.action_grid(-1), "n=-1"),
+    "sample-valid-action-none": (lambda e, t: e.sample_valid_action(None), "rng=None"),
+    "objects-nosuch": (lambda e, t: _env(objects="nosuch"), "GraspCellEnv objects='nosuch'"),
+    "realism-papr": (lambda e, t: _env(realism="papr"), "GraspCellEnv realism='papr'"),
+    "warp-realism-paper": (lambda e, t: _env(engine="warp", realism="paper"), "realism='paper': not with"),
+    "make-render-human": (lambda e, t: _make(render_mode="human"), "render_mode='human'"),
+    "resume-changed-profile": (lambda e, t: _resume_changed_profile(t), "realism geometry.bump_m: 0.001 -> 0.002"),
+}
+
+MORE_PY: dict[str, PyCase] = {
+    "objects-twice": (lambda e, t: _env(objects=["o2", "o2"]), "o2"),
+    "reset-options-not-a-dict": (lambda e, t: e.reset(options="o2"), "options"),
+    "warp-batch-not-a-config": (lambda e, t: _env(engine="warp", batch="x"), "batch='x'"),
+    "max-cells-0": (lambda e, t: _env(max_cells=0), "max_cells=0"),
+    "sample-valid-action-tries-negative": (lambda e, t: e.sample_valid_action(np.random.default_rng(0), tries=-1),
+                                           "tries=-1"),
+    "action-mask-bool": (lambda e, t: e.action_mask(True), "n=True"),
+    "attempts-float": (lambda e, t: _env(attempts=2.0), "attempts=2.0"),
+    "step-2d-array": (lambda e, t: e.step(np.zeros((1, 2))), "shape (1, 2)"),
+}
+
+
+@pytest.mark.parametrize("case", [*(f"issue:{k}" for k in ISSUE_PY), *(f"more:{k}" for k in MORE_PY)])
+def test_bad_env_and_python_input_is_one_line_naming_the_value(case: str, fuzz_env: Any, tmp_path: Path) -> None:
+    from grasp_cell.errors import ConfigError  # noqa: PLC0415
+
+    kind, name = case.split(":", 1)
+    call, fragment = (ISSUE_PY if kind == "issue" else MORE_PY)[name]
+    fuzz_env.reset(seed=0)
+    with pytest.raises((ConfigError, ValueError)) as err:
+        call(fuzz_env, tmp_path)
+    text = str(err.value)
+    assert fragment in text and "\n" not in text, text
+    if not name.startswith("resume"):  # the env's errors name its arguments, not the CLI's flags
+        assert "--" not in text, text
+
+
+def test_what_is_not_an_error_is_not_one() -> None:
+    """The other side of the cases: a renamed copy of a profile resumes; a test undefined on the
+    data is undefined, not 0; several profiles after one --realism are several."""
+    from grasp_cell.cell.realism import PROFILES  # noqa: PLC0415
+    from grasp_cell.experiments.runner import realism_difference  # noqa: PLC0415
+    from grasp_cell.report.comparison import stat_text, tests_against  # noqa: PLC0415
+
+    paper = PROFILES["paper"].to_dict()
+    renamed = {**paper, "name": "mine", "description": "my copy"}
+    assert realism_difference({"realism": paper}, {"realism": renamed}, Path("run.json")) == ({"realism": paper}, [])
+    t = tests_against([100.0, 100.0], [0.0, 0.0])
+    assert stat_text(t["welch_p"]) == "undefined" and stat_text(t["mannwhitney_p"]) != "undefined"
+    from grasp_cell.cli import build_parser  # noqa: PLC0415
+
+    args = build_parser().parse_args(["study", "vision", "--realism", "paper", "harsh", "--out", "x"])
+    assert args.realism == ["paper", "harsh"]

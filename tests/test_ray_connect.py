@@ -5,11 +5,13 @@ order the tests run in: pytest -p randomly, -n 2)."""
 
 from __future__ import annotations
 
+import os
 import signal
 import socket
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -109,3 +111,57 @@ def test_no_address_starts_a_private_instance_beside_a_foreign_one(tmp_path, cap
         assert main([*args, "--executor", "ray", "--workers", "2", "--out", str(tmp_path / "ray")]) == 0
         assert "(Ray, a local instance: 2 CPU(s))" in capsys.readouterr().out
     same_bytes(tmp_path / "local", tmp_path / "ray", ("trials.csv", "summary.json"))
+
+
+_CLIENT = """import sys, ray
+try:
+    ray.init(address=sys.argv[1], log_to_driver=False)
+    print("CONNECTED", ray.cluster_resources().get("CPU"))
+except Exception as exc:
+    print("REFUSED", type(exc).__name__)
+"""
+
+
+@needs_ray
+def test_a_client_without_the_token_is_refused_by_the_local_instance(tmp_path):
+    """The local instance's GCS listens on every interface: another user (another HOME, so no
+    ~/.ray/auth_token), with Ray's token authentication on or off on its side, runs nothing."""
+    assert not ray.is_initialized()
+    with make_executor("ray", workers=1):
+        gcs = ray.get_runtime_context().gcs_address
+        assert ray.get(ray.remote(lambda: 1).remote()) == 1  # the driver has the token
+        for mode in ("token", "disabled", None):
+            env = {k: v for k, v in os.environ.items() if not k.startswith("RAY_")}
+            env["HOME"] = str(tmp_path / f"other-{mode}")
+            if mode is not None:
+                env["RAY_AUTH_MODE"] = mode
+            run = subprocess.run([sys.executable, "-c", _CLIENT, gcs], env=env, capture_output=True, text=True,
+                                 check=False, timeout=300)
+            assert run.stdout.strip().splitlines()[-1] == "REFUSED AuthenticationError", (mode, run.stdout[-500:])
+
+
+@needs_ray
+def test_a_local_instance_without_token_authentication_is_refused(tmp_path):
+    """Ray reads RAY_AUTH_MODE once per process: a user's RAY_AUTH_MODE=disabled would start an
+    instance that runs any client's code, so the command refuses, one line, before any instance."""
+    env = {**os.environ, "RAY_AUTH_MODE": "disabled", "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
+    env.pop("RAY_ADDRESS", None)
+    run = subprocess.run([sys.executable, "-m", "grasp_cell", "experiment", "1", "--backend", "mechanical",
+                          "--sessions", "1", "--iterations", "1", "--baseline-iterations", "1", "--seeds", "1",
+                          "--executor", "ray", "--no-progress", "--out", str(tmp_path / "x")],
+                         env=env, capture_output=True, text=True, timeout=300, check=False)
+    err = run.stderr.strip().splitlines()
+    assert run.returncode == 2 and len(err) == 1 and "RAY_AUTH_MODE='disabled'" in err[0], run.stderr[-800:]
+    assert not (tmp_path / "x" / "trials.csv").exists()
+
+
+@needs_ray
+def test_a_ray_without_token_authentication_is_refused():
+    from grasp_cell.experiments.ray_executor import MIN_RAY, check_ray_version  # noqa: PLC0415
+
+    assert MIN_RAY == (2, 59)
+    for old in ("2.9.0", "2.58.1"):
+        with pytest.raises(ConfigError, match=rf"Ray {old} has no token authentication.*ray>=2\.59"):
+            check_ray_version(old)
+    for new in ("2.59.0", "2.61.0", "3.0.0.dev0"):
+        check_ray_version(new)

@@ -14,7 +14,7 @@ from scipy.ndimage import maximum_filter1d, minimum_filter1d
 from grasp_cell.cell.solids import ObjectSpec, footprints
 from grasp_cell.cell.workcell import CellGeometry, CellNames, check_liftable, compile_cell
 from grasp_cell.config import ObjectsConfig, WorkcellConfig
-from grasp_cell.errors import MeshError
+from grasp_cell.errors import ConfigError, MeshError
 
 
 @dataclass(frozen=True)
@@ -184,6 +184,12 @@ def check_fits(spec: ObjectSpec, config: ObjectsConfig, source: str,
         )
 
 
-def check_mass(spec: ObjectSpec, limits: GripperLimits | None = None) -> None:
-    """Raise ConfigError when ``spec`` is heavier than the pads can hold at all."""
+def check_mass(spec: ObjectSpec, limits: GripperLimits | None = None, config: ObjectsConfig | None = None) -> None:
+    """Raise ConfigError when ``spec`` is heavier than the pads can hold at all, or lighter than
+    air (:attr:`~grasp_cell.config.ObjectsConfig.min_density_kg_m3`)."""
+    least = (config or ObjectsConfig()).min_density_kg_m3
+    if spec.volume > 0 and spec.mass / spec.volume < least:
+        raise ConfigError(f"object {spec.name!r}: mass {spec.mass:g} kg in {spec.volume * 1e6:.3g} cm^3 is "
+                          f"{spec.mass / spec.volume:.3g} kg/m^3, lighter than air ({least:g} kg/m^3); give its "
+                          "real --mass")
     check_liftable(spec, (limits or cell_limits()).geometry)

@@ -346,7 +346,7 @@ def active(profile: RealismProfile | None) -> RealismProfile | None:
 
 
 def describe(profile: RealismProfile) -> list[str]:
-    """Every parameter of ``profile`` as ``section.key = value unit`` lines."""
+    """Every parameter of ``profile`` as ``section.key = value [unit] (range lo..hi)`` lines."""
     lines = [f"{profile.name}: {profile.description}"]
     for key in ("seed", "calibration_error_mm"):
         lines.append(f"  {key} = {getattr(profile, key)} {UNITS[key]}".rstrip())
@@ -355,7 +355,9 @@ def describe(profile: RealismProfile) -> list[str]:
         for f in fields(part):
             value = getattr(part, f.name)
             shown = "none" if value is None else (list(value) if isinstance(value, tuple) else value)
-            lines.append(f"  {section}.{f.name} = {shown} [{UNITS[f.name]}]")
+            (lo, hi), off = f.metadata["bounds"], f.metadata["off"]
+            span = f"{lo:g}..{hi:g}" + ("" if off is None else f", or {off:g}: off")
+            lines.append(f"  {section}.{f.name} = {shown} [{UNITS[f.name]}] (range {span})")
     return lines
 
 

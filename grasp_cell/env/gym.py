@@ -79,6 +79,10 @@ def _object_refs(objects: str | os.PathLike[str] | Sequence[str | ObjectRef]) ->
     refs = tuple(o if isinstance(o, ObjectRef) else ObjectRef(str(o), str(o)) for o in objects)
     if not refs:
         raise ConfigError("GraspCellEnv objects: give at least one object")
+    names = [r.name for r in refs]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:  # reset draws an object uniformly: a name twice would be drawn twice as often
+        raise ConfigError(f"GraspCellEnv objects: {', '.join(map(repr, twice))} given twice")
     for r in refs:
         get_object(r.source, mass=r.mass, scale=r.scale)  # a bad name fails here, not mid-run
     return refs
@@ -143,6 +147,9 @@ class GraspCellEnv(gymnasium.Env):
         if image_size is not None and (not isinstance(image_size, (tuple, list)) or len(image_size) != 2 or not all(
                 isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 8 for v in image_size)):
             raise ConfigError(f"GraspCellEnv image_size={image_size!r}: give (height, width), integers >= 8")
+        if max_cells is not None and (isinstance(max_cells, bool) or not isinstance(max_cells, (int, np.integer))
+                                      or max_cells < 1):
+            raise ConfigError(f"GraspCellEnv max_cells={max_cells!r}: must be an integer >= 1 (or None: all)")
         if engine not in ENGINES:
             raise ConfigError(f"GraspCellEnv engine={engine!r}: choose one of {', '.join(ENGINES)}")
         if engine == "warp":
@@ -154,6 +161,8 @@ class GraspCellEnv(gymnasium.Env):
             for field, value in (("render_mode", render_mode), ("realism", shown), ("max_cells", max_cells)):
                 if value is not None:
                     raise ConfigError(f"GraspCellEnv {field}={value!r}: not with engine='warp' (use engine='mujoco')")
+            if batch is not None and not isinstance(batch, BatchConfig):
+                raise ConfigError(f"GraspCellEnv batch={batch!r}: give a grasp_cell.cell.batch.BatchConfig")
             (batch or BatchConfig(worlds=1)).check()
         elif batch is not None:
             raise ConfigError("GraspCellEnv batch=: only with engine='warp'")
@@ -202,6 +211,8 @@ class GraspCellEnv(gymnasium.Env):
         every draw of the episode; ``options={"object": name}`` fixes the object (then the
         placement is the one a trial seeded with ``seed`` gets, as in the experiments)."""
         super().reset(seed=seed)
+        if options is not None and not isinstance(options, dict):
+            raise ValueError(f"GraspCellEnv.reset options={options!r}: give a dict (e.g. {{'object': name}}) or None")
         options = dict(options or {})
         unknown = sorted(set(options) - set(_OPTIONS))
         if unknown:

@@ -9,7 +9,11 @@ the rows the driver had when it was submitted, so the retried result is the same
 writes a unit's rows when that unit and every unit planned before it are done: ``trials.csv``
 then has the same bytes as a one-worker local run, whatever the number of Ray workers.
 
-On a cluster (``--address``) every node needs the same grasp_cell installed (and its OpenGL
+A local instance starts only with token authentication (``RAY_AUTH_MODE=token``, Ray >= 2.59's
+default; a user's ``RAY_AUTH_MODE=disabled`` is refused): a client without this user's
+``~/.ray/auth_token`` is refused. On a cluster (``--address``) the
+cluster's own settings decide: start it with ``RAY_AUTH_MODE=token`` on every node and give the
+driver the same token (README, "Ray and security"). Every node needs the same grasp_cell installed (and its OpenGL
 backend); a local instance's workers inherit the driver's environment (``PYTHONPATH``,
 ``MUJOCO_GL``, the one-thread render settings of
 :func:`grasp_cell.experiments.executors.single_threaded_workers`).
@@ -33,10 +37,42 @@ import ray
 from grasp_cell.errors import ConfigError, GraspCellError
 from grasp_cell.experiments.units import UnitJob, WorldFactory, process_world, run_unit
 
-__all__ = ["RayExecutor", "probe_head"]
+__all__ = ["MIN_RAY", "RayExecutor", "check_local_auth", "check_ray_version", "probe_head"]
 
 #: seconds to wait for a TCP answer from a cluster's head before saying nothing is there
 PROBE_TIMEOUT_S = 5.0
+#: the first Ray whose instances take token authentication (``RAY_AUTH_MODE=token``); before it a
+#: local instance let any client that reached its ports (every interface) run code
+MIN_RAY = (2, 59)
+#: Ray's switch of token authentication, and the value a local instance needs
+AUTH_MODE_VAR, AUTH_MODE = "RAY_AUTH_MODE", "token"
+
+
+def check_ray_version(version: str | None = None) -> None:
+    """Refuse a Ray older than :data:`MIN_RAY` (one line: what to install)."""
+    version = ray.__version__ if version is None else version
+    parts = []
+    for word in version.split(".")[:2]:
+        digits = "".join(c for c in word if c.isdigit())
+        parts.append(int(digits) if digits else 0)
+    if tuple(parts) < MIN_RAY:
+        need = ".".join(map(str, MIN_RAY))
+        raise ConfigError(f"--executor ray: Ray {version} has no token authentication (a local instance runs any "
+                          f"client's code); pip install -U 'ray>={need}'")
+
+
+def check_local_auth() -> None:
+    """Refuse to start a local instance without token authentication: its GCS and raylets listen
+    on every interface (Ray resolves 127.0.0.1 to the machine's address), and only the token Ray
+    keeps in this user's ``~/.ray/auth_token`` stops another client from running code there. Ray
+    reads ``RAY_AUTH_MODE`` once per process, when it is imported, so it cannot be switched on
+    here: the user's environment must not turn it off."""
+    from ray._raylet import AuthenticationMode, get_authentication_mode  # noqa: PLC0415 (Ray >= 2.59)
+
+    if get_authentication_mode() != AuthenticationMode.TOKEN:
+        raise ConfigError(f"--executor ray: {AUTH_MODE_VAR}={os.environ.get(AUTH_MODE_VAR, '')!r} turns off the "
+                          f"local Ray instance's token authentication (any client reaching its ports could run "
+                          f"code); unset it or set {AUTH_MODE_VAR}={AUTH_MODE}")
 
 
 def _head_address(address: str) -> str | None:
@@ -148,11 +184,15 @@ class RayExecutor:
         """Start or join Ray unless connected already; True when this call connected."""
         if ray.is_initialized():
             return False
+        check_ray_version()
         if self.address:
             probe_head(self.address)
+        else:
+            check_local_auth()
         try:
             # No --address: a private local instance ("local"), never the cluster that
             # RAY_ADDRESS or the last `ray start` on this machine points at (Ray's default).
+            # A cluster's authentication is its own (``ray start`` with RAY_AUTH_MODE=token).
             with _signals_kill():
                 ray.init(address=self.address or "local", num_cpus=None if self.address else self.workers,
                          include_dashboard=False, log_to_driver=False)

@@ -73,6 +73,12 @@ class ObjectSetChoice:
     refs: tuple[Any, ...] = ()
 
 
+def _check_once(names: Sequence[str], spec: str, option: str) -> None:
+    twice = sorted({n for n in names if list(names).count(n) > 1})
+    if twice:
+        raise ConfigError(f"{option} {spec}: {', '.join(twice)} given twice (each object is one of the set)")
+
+
 def resolve_set(spec: str, backend: str, limit: int | None = None, option: str = "--objects") -> ObjectSetChoice:
     """``spec`` on ``backend``: on the cell an object set (a registry set, a shipped set or a TOML
     file, :func:`~grasp_cell.cell.object_sets.load_object_set`, or registry names with commas); on the mechanical model
@@ -97,6 +103,7 @@ def resolve_set(spec: str, backend: str, limit: int | None = None, option: str =
             if bad or not names:
                 raise ConfigError(f"{option} {spec}: on the mechanical model give experiment2, {HELD_OUT_CONES} "
                                   "or cone names (cone00..cone19)")
+        _check_once(names, spec, option)
         return ObjectSetChoice(spec, names[:limit])
     from grasp_cell.cell.object_sets import load_object_set, refs_for_names, set_names  # noqa: PLC0415 (the cell's imports)
     from grasp_cell.cell.objects import object_names  # noqa: PLC0415
@@ -108,6 +115,7 @@ def resolve_set(spec: str, backend: str, limit: int | None = None, option: str =
         if bad or not names:
             raise ConfigError(f"{option} {spec}: unknown object(s) {', '.join(bad)} (registry names, "
                               f"comma-separated, or a set: {', '.join(set_names())}, or a .toml file)")
+        _check_once(names, spec, option)
         refs = refs_for_names(tuple(names))[:limit]
     else:
         refs = load_object_set(spec, limit, option)
