@@ -141,9 +141,9 @@ class GraspCellEnv(gymnasium.Env):
         if (isinstance(success_grade, bool) or not isinstance(success_grade, (int, float, np.number))
                 or not 0.0 < float(success_grade) <= 100.0):  # NaN fails the comparison too
             raise ConfigError(f"GraspCellEnv success_grade={success_grade!r}: must be a grade in (0, 100]")
-        for field, value in (("normalize", normalize), ("channel_axis", channel_axis)):
-            if not isinstance(value, (bool, np.bool_)):  # bool("no") is True
-                raise ConfigError(f"GraspCellEnv {field}={value!r}: must be True or False")
+        for flag, switch in (("normalize", normalize), ("channel_axis", channel_axis)):
+            if not isinstance(switch, (bool, np.bool_)):  # bool("no") is True
+                raise ConfigError(f"GraspCellEnv {flag}={switch!r}: must be True or False")
         if image_size is not None and (not isinstance(image_size, (tuple, list)) or len(image_size) != 2 or not all(
                 isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 8 for v in image_size)):
             raise ConfigError(f"GraspCellEnv image_size={image_size!r}: give (height, width), integers >= 8")

@@ -67,7 +67,8 @@ def check_local_auth() -> None:
     keeps in this user's ``~/.ray/auth_token`` stops another client from running code there. Ray
     reads ``RAY_AUTH_MODE`` once per process, when it is imported, so it cannot be switched on
     here: the user's environment must not turn it off."""
-    from ray._raylet import AuthenticationMode, get_authentication_mode  # noqa: PLC0415 (Ray >= 2.59)
+    # Ray >= 2.59; its stubs lack these
+    from ray._raylet import AuthenticationMode, get_authentication_mode  # type: ignore[attr-defined]  # noqa: PLC0415
 
     if get_authentication_mode() != AuthenticationMode.TOKEN:
         raise ConfigError(f"--executor ray: {AUTH_MODE_VAR}={os.environ.get(AUTH_MODE_VAR, '')!r} turns off the "
