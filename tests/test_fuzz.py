@@ -367,7 +367,7 @@ def test_a_few_in_a_fresh_interpreter(tmp_path: Path) -> None:
 
 
 # ---- what a researcher's bad input got through, and more on the same surfaces -------------------
-# Each case writes its inputs under a folder and returns the argv (CLI) or a call (Python). ISSUE:
+# Each case writes its inputs under a folder and returns the argv (CLI) or a call (Python). FOUND:
 # the cases a review found accepted (or a traceback); MORE: further cases on the same surfaces.
 
 _URDF = """<robot name="{name}"><link name="body"><inertial><mass value="{mass}"/></inertial>
@@ -386,8 +386,8 @@ def _check(folder: Path, body: str) -> list[str]:
 
 
 def _urdf_dataset(folder: Path, mass: str = "0.1", scale: str = "0.01 0.01 0.01", extra: str = "",
-                  size: tuple[float, float, float] = (400, 400, 400)) -> Path:
-    """A cube of ``size`` mesh units and a URDF that scales it (a 4 cm cube at 0.0001 m a unit)."""
+                  size: tuple[float, float, float] = (4, 4, 4)) -> Path:
+    """A cube of ``size`` mesh units and a URDF that scales it (at 0.01 m a unit: a 4 cm cube)."""
     root = folder / "data"
     root.mkdir()
     trimesh.creation.box(extents=size).export(root / "cube.obj")
@@ -434,7 +434,7 @@ def _exp2(out: Path, *args: str) -> list[str]:
 
 CliCase = Callable[[Path, Path], list[str]]  # (input folder, output folder) -> argv
 
-ISSUE_CLI: dict[str, CliCase] = {
+FOUND_CLI: dict[str, CliCase] = {
     "realism-check-read-noise-1e300": lambda f, o: _check(f, "[sensor]\nread_noise_e = 1e300"),
     "render-read-noise-1e300": lambda f, o: ["render", "--realism", str(_profile(f, "[sensor]\nread_noise_e = 1e300")),
                                              "--out", str(o / "x.png")],
@@ -451,8 +451,8 @@ ISSUE_CLI: dict[str, CliCase] = {
     "generalize-train-nosuch": lambda f, o: _gen(o, "--train", "nosuch", "--test", "random-test"),
 }
 
-#: what an issue case's error line must say (the key, value and range; the flag the user gave)
-ISSUE_SAYS = {
+#: what a found case's error line must say (the key, value and range; the flag the user gave)
+FOUND_SAYS = {
     "realism-check-read-noise-1e300": "sensor.read_noise_e = 1e+300: must be within [0, 1000] e- rms",
     "render-read-noise-1e300": "sensor.read_noise_e = 1e+300: must be within [0, 1000] e- rms",
     "blur-400-px": "sensor.blur_px = [400, 400]: must be within [0, 10] px",
@@ -519,11 +519,11 @@ def _cut_mjcf(folder: Path) -> Path:
     return root
 
 
-@pytest.mark.parametrize("case", [*(f"issue:{k}" for k in ISSUE_CLI), *(f"more:{k}" for k in MORE_CLI)])
+@pytest.mark.parametrize("case", [*(f"found:{k}" for k in FOUND_CLI), *(f"more:{k}" for k in MORE_CLI)])
 def test_bad_command_input_is_one_line_and_writes_nothing(case: str, tmp_path: Path,
                                                           capfd: pytest.CaptureFixture[str]) -> None:
     kind, name = case.split(":", 1)
-    make = (ISSUE_CLI if kind == "issue" else MORE_CLI)[name]
+    make = (FOUND_CLI if kind == "found" else MORE_CLI)[name]
     given, out = tmp_path / "in", tmp_path / "out"
     given.mkdir()
     out.mkdir()
@@ -540,8 +540,8 @@ def test_bad_command_input_is_one_line_and_writes_nothing(case: str, tmp_path: P
     # one line: the error (an import may list the files it could not read before it)
     assert lines and all(ln.startswith("malformed: ") for ln in lines[:-1]), lines
     assert ": error: " in lines[-1], lines
-    if kind == "issue":
-        assert ISSUE_SAYS[name] in lines[-1] and "--objects" not in lines[-1], lines[-1]
+    if kind == "found":
+        assert FOUND_SAYS[name] in lines[-1] and "--objects" not in lines[-1], lines[-1]
     assert list(out.iterdir()) == [], f"{argv}: left {list(out.iterdir())}"
     assert sorted(given.rglob("*")) == before and all(p.stat().st_mtime_ns == t for p, t in stamps.items())
 
@@ -582,7 +582,7 @@ def _resume_changed_profile(tmp: Path) -> None:
 
 PyCase = tuple[Callable[[Any, Path], object], str]  # (call(env, tmp), a fragment of the one-line error)
 
-ISSUE_PY: dict[str, PyCase] = {
+FOUND_PY: dict[str, PyCase] = {
     "normalize-no": (lambda e, t: _env(normalize="no"), "normalize='no'"),
     "channel-axis-2": (lambda e, t: _env(channel_axis=2), "channel_axis=2"),
     "channel-axis-no": (lambda e, t: _env(channel_axis="no"), "channel_axis='no'"),
@@ -612,12 +612,12 @@ MORE_PY: dict[str, PyCase] = {
 }
 
 
-@pytest.mark.parametrize("case", [*(f"issue:{k}" for k in ISSUE_PY), *(f"more:{k}" for k in MORE_PY)])
+@pytest.mark.parametrize("case", [*(f"found:{k}" for k in FOUND_PY), *(f"more:{k}" for k in MORE_PY)])
 def test_bad_env_and_python_input_is_one_line_naming_the_value(case: str, fuzz_env: Any, tmp_path: Path) -> None:
     from grasp_cell.errors import ConfigError  # noqa: PLC0415
 
     kind, name = case.split(":", 1)
-    call, fragment = (ISSUE_PY if kind == "issue" else MORE_PY)[name]
+    call, fragment = (FOUND_PY if kind == "found" else MORE_PY)[name]
     fuzz_env.reset(seed=0)
     with pytest.raises((ConfigError, ValueError)) as err:
         call(fuzz_env, tmp_path)

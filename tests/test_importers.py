@@ -186,7 +186,7 @@ def test_objects_that_do_not_fit_are_refused_with_the_count_not_written(tmp_path
 @pytest.mark.parametrize("mass", ["0", "-0.5", "nan", "heavy"])
 def test_a_malformed_urdf_does_not_fall_back_to_its_bare_mesh(mass, tmp_path, capsys):
     root = tmp_path / "data"
-    box_obj(root / "cube.obj", (400, 400, 400))  # 4 m at scale 1: the URDF's scale is 0.01
+    box_obj(root / "cube.obj", (4, 4, 4))  # 4 m at scale 1; the URDF's scale 0.01 makes it 4 cm
     (root / "cube.urdf").write_text(URDF.format(name="cube", mass=mass, mesh="cube.obj", s=0.01))
     out = tmp_path / "cube.toml"
     assert main(["objects", "import", str(root), "--out", str(out), "--no-progress"]) == 2
