@@ -19,7 +19,7 @@ def cmd_generalize(args: argparse.Namespace) -> int:
     check_output_dir(args.out)
     protocol = GeneralizeProtocol(
         args.train, args.test, train_iterations=args.train_iterations, test_iterations=args.test_iterations,
-        policies=tuple(p.strip() for p in args.policies.split(",") if p.strip()),
+        policies=tuple(p.strip() for p in args.policies.split(",")),  # an empty name is refused, not dropped
         train_objects=args.train_objects, test_objects=args.test_objects)
     execution = execution_from_args(args)
     spec = RunSpec(world=args.backend, seeds=args.seeds, run_seed=args.seed,
