@@ -106,7 +106,8 @@ def test_the_same_mesh_under_another_name_is_not_unseen(tmp_path, capsys):
     train = tmp_path / "train.toml"
     train.write_text('[[objects]]\nname = "my_cube"\nmesh = "mine/zero.obj"\nmass = 0.1\nscale = 0.015\n')
     with pytest.raises(ConfigError, match=r"share 1 object\(s\) by content .*my_cube = random_000"):
-        run_generalize(str(train), "random-test", tmp_path / "g", test_objects=1, progress=False)
+        run_generalize(GeneralizeProtocol(str(train), "random-test", test_objects=1), tmp_path / "g",
+                       execution=Execution(progress=False))
     assert not (tmp_path / "g").exists()
 
 
