@@ -23,7 +23,6 @@ import queue as queue_mod
 import uuid
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, as_completed, wait
-from dataclasses import dataclass
 from typing import Any, Protocol
 
 from grasp_cell._gl import DEFAULT_LP_THREADS
@@ -77,11 +76,22 @@ class Executor(Protocol):
         ...
 
 
-@dataclass(frozen=True)
 class LocalExecutor:
-    """``workers`` spawned processes on this machine (1: in the driver's own process)."""
+    """``workers`` spawned processes on this machine (1: in the driver's own process).
 
-    workers: int = 1
+    While it is entered (``with executor:``) one pool serves every run: a command that makes
+    several runs (reproduce's parts, a comparison's policies, a sweep's points) spawns its workers
+    once, and each worker keeps the world of the run it served last. Outside ``with``, a run makes
+    a pool of its own."""
+
+    def __init__(self, workers: int = 1) -> None:
+        self.workers = workers
+        self._pool: ProcessPoolExecutor | None = None
+        self._rows: Any = None
+        self._held = 0
+
+    def __repr__(self) -> str:
+        return f"LocalExecutor(workers={self.workers})"
 
     def run(self, jobs: list[UnitJob], factory: WorldFactory, take: Callable[[dict[str, Any]], None],
             expected: Callable[[], bool]) -> UnitStates:
@@ -95,16 +105,16 @@ class LocalExecutor:
             finally:
                 close_world(world)
             return states
-        ctx = multiprocessing.get_context("spawn")  # a renderer in a forked process hangs
-        rows_q = ctx.Queue()
+        if self._pool is None:  # not entered: a pool for this run only
+            with self:
+                return self.run(jobs, factory, take, expected)
+        pool, rows_q = self._pool, self._rows
         ordered_take = PlanOrder(jobs, take).put
         # Longest units first so the last worker is not left with a long tail.
         ordered = sorted(jobs, key=lambda j: -(j.unit.iterations - len(j.done)))
         token = uuid.uuid4().hex
-        pool = ProcessPoolExecutor(max_workers=min(self.workers, len(jobs)), mp_context=ctx,
-                                   initializer=_unit_worker_init, initargs=(rows_q,))
+        pending = {pool.submit(_unit_worker_run, token, factory, j) for j in ordered}
         try:
-            pending = {pool.submit(_unit_worker_run, token, factory, j) for j in ordered}
             while pending:
                 _drain(rows_q, ordered_take, timeout=0.2)
                 finished, pending = wait(pending, timeout=0, return_when=FIRST_COMPLETED)
@@ -115,10 +125,19 @@ class LocalExecutor:
             while expected():
                 if not _drain(rows_q, ordered_take, timeout=5.0):
                     break
-        finally:
-            # On an error or Ctrl-C do not wait for the queued units: resume redoes them.
-            pool.shutdown(wait=True, cancel_futures=True)
+        except BaseException:
+            # On an error or Ctrl-C do not wait for the queued units (resume redoes them), and
+            # never hand this run's late rows to the next one: the pool and its queue go.
+            for fut in pending:
+                fut.cancel()
+            self._close_pool()
+            raise
         return states
+
+    def _close_pool(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+        self._pool = self._rows = None
 
     def map(self, fn: Callable[[Any], list[dict[str, Any]]], items: Sequence[Any],
             take: Callable[[dict[str, Any]], None], cleanup: Callable[[], None] | None = None) -> None:
@@ -140,7 +159,13 @@ class LocalExecutor:
                 raise
 
     def __enter__(self) -> LocalExecutor:
-        """Nothing to hold: each run starts its own pool."""
+        """Start the worker pool (more than one worker) that the runs until :meth:`__exit__` share."""
+        self._held += 1
+        if self.workers > 1 and self._pool is None:
+            ctx = multiprocessing.get_context("spawn")  # a renderer in a forked process hangs
+            self._rows = ctx.Queue()
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx,
+                                             initializer=_unit_worker_init, initargs=(self._rows,))
         return self
 
     def describe(self) -> str:
@@ -148,7 +173,11 @@ class LocalExecutor:
         return f"{self.workers} worker(s)"
 
     def __exit__(self, *exc: object) -> None:
-        """Nothing to release."""
+        """Stop the pool when the outermost ``with`` ends (its workers close their worlds)."""
+        self._held -= 1
+        if self._held <= 0:
+            self._held = 0
+            self._close_pool()
 
 
 #: the row queue of this pool worker process (set by its initializer)
