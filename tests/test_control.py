@@ -278,7 +278,7 @@ def test_wedge_beyond_the_friction_angle_is_squeezed_out() -> None:
 @pytest.mark.slow
 def test_a_researchers_mesh() -> None:
     mesh = Path(__file__).resolve().parent / "fixtures" / "meshes" / "angle_block.STL"
-    with control.Trial(mesh, scale=0.0254) as t:  # stored in inches (tests/fixtures/meshes/README.md)
+    with control.Trial(objects.get_object(mesh, scale=0.0254)) as t:  # stored in inches (tests/fixtures/meshes/README.md)
         recs = [t.run(s, ExplicitParams(0.0, 0.0)) for s in range(2)]
     assert all(r.reason is None and r.grade >= 90 for r in recs), [r.reason for r in recs]
 

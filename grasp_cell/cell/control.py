@@ -93,8 +93,8 @@ class _Pending:
 class Trial:
     """Grasping trials on one object in the cell; compiled once, reset before each trial.
 
-    ``obj`` is an :class:`~grasp_cell.cell.objects.ObjectSpec` or a registry name / mesh path
-    (then ``mass`` [kg] and ``scale`` apply, as in :func:`grasp_cell.cell.objects.get_object`).
+    ``obj`` is an :class:`~grasp_cell.cell.objects.ObjectSpec` (:func:`grasp_cell.cell.objects.get_object`
+    gives one with another mass [kg] or scale) or a registry name / mesh path as it is.
     ``realism``: a :class:`~grasp_cell.cell.realism.RealismProfile` (None or ``clean``: today's
     cell); the calibration is then made through that profile's camera.
     Use as a context manager (or :meth:`close`) to free the renderers. ``put_back``: run step 8
@@ -105,8 +105,6 @@ class Trial:
         self,
         obj: objects.ObjectSpec | str | Path,
         *,
-        mass: float | None = None,
-        scale: float | None = None,
         config: TrialConfig = TrialConfig(),
         cell_config: WorkcellConfig = WorkcellConfig(),
         action_config: ActionConfig = ActionConfig(),
@@ -117,8 +115,8 @@ class Trial:
         realism: RealismProfile | None = None,
         put_back: bool = True,
     ) -> None:
-        if not isinstance(obj, objects.ObjectSpec):
-            obj = objects.get_object(obj, mass=mass, scale=scale)
+        if not isinstance(obj, objects.ObjectSpec):  # a name or a mesh file, with its own mass and scale
+            obj = objects.get_object(obj)
         if config.side_frames < 1:
             raise ConfigError(f"TrialConfig.side_frames: {config.side_frames} must be >= 1")
         StrategyPolicy(config.strategy)  # the default policy must exist

@@ -79,12 +79,13 @@ def _policy(args: argparse.Namespace):
 def run(args: argparse.Namespace) -> int:
     """Handler of ``grasp-cell trial``; exit 0 when the trial ran (any grade), 1 when a step failed."""
     from grasp_cell.cell import control  # noqa: PLC0415 (keep --help fast)
+    from grasp_cell.cell.objects import get_object  # noqa: PLC0415
     policy = _policy(args)
     if args.video is not None:
         check_output_file(args.video, "--video", VIDEO_SUFFIXES)  # before the trial, not after it
     realism = realism_from_args(args)
-    with control.Trial(args.object, mass=args.mass, scale=args.scale, realism=realism,
-                       put_back=not args.no_put_back) as trial:
+    obj = get_object(args.object, mass=args.mass, scale=args.scale)
+    with control.Trial(obj, realism=realism, put_back=not args.no_put_back) as trial:
         if args.video is not None:
             make_parent(args.video, "--video")
         rec = trial.run(args.seed, policy, video=args.video)
