@@ -219,3 +219,19 @@ def test_out_onto_an_existing_file_needs_force(tmp_path, capsys):
     assert out.read_text() == "# my own set\n"
     assert main(["objects", "import", str(root / "a"), "--out", str(out), "--force", "--no-progress"]) == 0
     assert [r.name for r in load_object_set(out)] == ["a"]
+
+
+def test_a_dataset_format_is_one_registry_entry(tmp_path, monkeypatch):
+    """A format added to FORMATS is read by the same walk, and its meshes are not imported again
+    as bare meshes (a JSON list of {name, mesh, mass, scale} here)."""
+    def read_json(path: Path) -> list[importers.ImportedObject]:
+        items = json.loads(path.read_text())
+        return [importers.ImportedObject(o["name"], (path.parent / o["mesh"],), o["mass"], o["scale"], path,
+                                         referenced=(path.parent / o["mesh"],)) for o in items]
+
+    monkeypatch.setitem(importers.FORMATS, ".json", importers.DatasetFormat("JSON list", read_json))
+    box_obj(tmp_path / "ds" / "brick.obj", (60, 40, 30))  # millimetres
+    (tmp_path / "ds" / "list.json").write_text(json.dumps([{"name": "brick", "mesh": "brick.obj", "mass": 0.2,
+                                                            "scale": 0.001}]))
+    found, malformed = importers.discover([tmp_path / "ds"])
+    assert not malformed and [(o.name, o.mass, o.scale) for o in found] == [("brick", 0.2, 0.001)]

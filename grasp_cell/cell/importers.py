@@ -27,7 +27,7 @@ import math
 import os
 import re
 import xml.etree.ElementTree as ET
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -39,8 +39,10 @@ from grasp_cell.cell.meshes import MESH_EXTENSIONS, load_mesh, mesh_sha256
 from grasp_cell.config import ObjectsConfig
 from grasp_cell.errors import ConfigError, GraspCellError
 from grasp_cell.progress import progress_bar
+from grasp_cell.registry import Registry
 
-__all__ = ["ImportReport", "ImportedObject", "discover", "import_objects", "read_mjcf", "read_urdf", "set_toml",
+__all__ = ["FORMATS", "DatasetFormat", "ImportReport", "ImportedObject", "discover", "import_objects", "read_mjcf",
+           "read_urdf", "set_toml",
            "write_set"]
 
 
@@ -218,6 +220,24 @@ def _named_meshes(path: Path) -> set[Path]:
     return out
 
 
+@dataclass(frozen=True)
+class DatasetFormat:
+    """A file format ``objects import`` reads: ``read`` gives the file's objects (a one-line
+    :class:`~grasp_cell.errors.GraspCellError` when it cannot), ``accepts`` whether a file of its
+    suffix is one (an ``.xml`` that is not MJCF is skipped)."""
+
+    name: str
+    read: Callable[[Path], list[ImportedObject]]
+    accepts: Callable[[Path], bool] = lambda path: True
+
+
+#: the dataset formats by suffix (bare STL/OBJ/PLY meshes are imported on their own after them)
+FORMATS: Registry[DatasetFormat] = Registry("dataset format", {
+    ".urdf": DatasetFormat("URDF", lambda path: [read_urdf(path)]),
+    ".xml": DatasetFormat("MJCF", read_mjcf, _is_mjcf),
+})
+
+
 def discover(paths: Sequence[str | os.PathLike[str]]) -> tuple[list[ImportedObject], list[str]]:
     """Every object under ``paths`` (files, folders walked in name order) and one line per file
     that could not be read. Meshes that a URDF or MJCF uses are not imported again on their own."""
@@ -234,12 +254,10 @@ def discover(paths: Sequence[str | os.PathLike[str]]) -> tuple[list[ImportedObje
     found: list[ImportedObject] = []
     refused: set[Path] = set()
     for f in files:
-        ext = f.suffix.lower()
+        fmt = FORMATS.get(f.suffix.lower())
         try:
-            if ext == ".urdf":
-                found.append(read_urdf(f))
-            elif ext == ".xml" and _is_mjcf(f):
-                found += read_mjcf(f)
+            if fmt is not None and fmt.accepts(f):
+                found += fmt.read(f)
         except GraspCellError as exc:
             malformed.append(str(exc))
             # its meshes without its scale and mass would be another object (a 0.01-scale cube
