@@ -7,8 +7,9 @@ codes; a bar redrawn ten times a second otherwise fills a log with ~100 KB of th
 - :func:`progress_bar` counts units (trials) of one job: ``update(n)``, ``set_postfix_str``,
   ``close()``, and a context manager, like tqdm's.
 - :class:`PartsProgress` is the outer bar of a job made of parts of very different sizes (the
-  parts of ``grasp-cell reproduce``): each part carries a weight (its number of trials, say), and
-  the fraction done and the ETA are by weight, not by the count of parts.
+  parts of ``grasp-cell reproduce``): each part carries a weight (its expected cost in seconds on
+  a reference machine, say), and the fraction done and the ETA are by weight, not by the count of
+  parts; the ETA scales the weight left by how fast this machine did the weight done so far.
 """
 
 from __future__ import annotations
@@ -114,8 +115,9 @@ class PlainBar:
         elapsed = self.clock() - self.start
         pct = f" ({100.0 * self.n / self.total:.0f}%)" if self.total else ""
         head = f"{self.desc}: {_num(self.n)}/{_num(self.total)} {self.unit}s{pct}"
-        if final:
-            text = f"{head}, {format_seconds(elapsed)}"
+        if final:  # the rate too: a part shorter than the interval prints only this line
+            rate = f", {self.rate():.2f} {self.unit}s/s" if self.n > self.initial and elapsed > 0 else ""
+            text = f"{head}, {format_seconds(elapsed)}{rate}"
         else:
             text = f"{head}, {self.rate():.2f} {self.unit}s/s, ETA {format_seconds(self.eta())}"
         text = f"{text} [{self.postfix}]" if self.postfix else text
@@ -207,20 +209,20 @@ class PartsProgress:
     """The outer bar of a job made of weighted parts, done in the order of ``weights``.
 
     ``update(n)`` marks the next ``n`` parts done; ``set_postfix_str(label)`` names the part that
-    starts. The fraction done and the ETA are by weight: with weights in trials, a part of 10
-    trials counts for a hundredth of one of 1000. On a terminal a tqdm bar over the total weight;
-    otherwise one plain line when a part starts and one at the end (the parts' own bars print
-    their lines in between). Parts that finish at once (reused from an earlier run) do not
-    count towards the rate.
+    starts. The fraction done and the ETA are by weight: with weights in expected seconds, a part
+    of 10 s counts for a hundredth of one of 1000 s. On a terminal a tqdm bar over the total
+    weight; otherwise one plain line when a part starts and one at the end (the parts' own bars
+    print their lines in between). Parts that finish at once (reused from an earlier run) do not
+    count towards the rate. ``unit`` names the weight in the lines (``% done by cost``).
     """
 
     def __init__(self, weights: Mapping[str, float], desc: str = "reproduce", *,
                  enabled: bool = True, stream: TextIO | None = None,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic, unit: str = "cost") -> None:
         self.weights = {k: max(0.0, float(v)) for k, v in weights.items()}
         self.names = list(self.weights)
         self.total = sum(self.weights.values())
-        self.desc, self.enabled = desc, enabled
+        self.desc, self.enabled, self.unit = desc, enabled, unit
         self.stream = stream if stream is not None else sys.stderr
         self.clock = clock
         self.index = 0  # parts done
@@ -229,30 +231,49 @@ class PartsProgress:
         self.part_weight_done = 0.0  # of the running part, from its inner bars
         self.unit_weight = 0.0  # weight of one unit of the running part's inner bars
         self.start = self.part_start = clock()
+        self._part_skipped = 0.0  # of the running part's inner weight, done without taking time
         self.label = ""
         self.closed = False
         self._tqdm = None
         if enabled and _is_terminal(self.stream):
-            self._tqdm = tqdm(total=self.total, desc=desc, unit="trial", file=self.stream,
+            self._tqdm = tqdm(total=self.total, desc=desc, unit="s", file=self.stream,
                               dynamic_ncols=True, position=0,
                               bar_format="{l_bar}{bar}| {percentage:3.0f}% [{elapsed}{postfix}]")
         if enabled:
             _ACTIVE.append(self)
 
     def eta(self) -> float:
-        """Seconds left: the remaining weight at the rate of the weight done in this run (not
-        reused), once :data:`MIN_ETA_FRACTION` of the weight to run is done; inf before."""
-        timed = self.done_weight - self.skipped_weight
+        """Seconds left, once :data:`MIN_ETA_FRACTION` of the weight to run is done (inf before).
+
+        The machine's speed is the time taken per weight done in this run (not reused): the
+        finished parts' and, once its inner bars count units, the running part's. The weight left
+        takes that long per unit; a running part whose inner bars count nothing (yet) is assumed
+        to take its weight's time from its start, so the ETA counts down through it.
+        """
+        now = self.clock()
+        elapsed, in_part = now - self.start, now - self.part_start
         to_run = self.total - self.skipped_weight
-        elapsed = self.clock() - self.start
-        if timed <= 0 or elapsed <= 0 or timed < MIN_ETA_FRACTION * to_run:
+        running = self.weights[self.names[self.index]] if self.index < len(self.names) else 0.0
+        inner = self.part_weight_done - self._part_skipped
+        if inner > 0:  # the running part's own rate is part of the measure
+            timed, spent = self.done_weight - self.skipped_weight, elapsed
+            left = max(0.0, self.total - self.done_weight)
+        else:
+            # the finished parts alone: their weight is what is done less the running part's
+            timed, spent = self.done_weight - self.skipped_weight, elapsed - in_part
+            left = max(0.0, self.total - (self.done_weight - self.part_weight_done) - running)
+        if timed <= 0 or spent <= 0 or self.done_weight - self.skipped_weight < MIN_ETA_FRACTION * to_run:
             return math.inf
-        return max(0.0, self.total - self.done_weight) * elapsed / timed
+        speed = spent / timed  # seconds per unit of weight on this machine
+        eta = left * speed
+        if inner <= 0 and self.index < len(self.names):
+            eta += max(0.0, (running - self.part_weight_done) * speed - in_part)
+        return max(0.0, eta)
 
     def status(self) -> str:
-        """``reproduce: 23% by trials, ETA 12 min 10 s`` (appended to the inner bars' lines)."""
+        """``reproduce: 23% by cost, ETA 12 min 10 s`` (appended to the inner bars' lines)."""
         pct = 100.0 * self.done_weight / self.total if self.total else 0.0
-        return f"{self.desc}: {pct:.0f}% by trials, ETA {format_seconds(self.eta())}"
+        return f"{self.desc}: {pct:.0f}% by {self.unit}, ETA {format_seconds(self.eta())}"
 
     def _part_name(self, count: int) -> str:
         k = min(self.index + 1, len(self.names))
@@ -264,11 +285,12 @@ class PartsProgress:
         (:func:`progress_bar` while this bar is open) weighs ``unit_weight``."""
         self.part_start = self.clock()
         self.label, self.unit_weight, self.part_weight_done = label, float(unit_weight), 0.0
+        self._part_skipped = 0.0
         if self._tqdm is not None:
             self._tqdm.set_postfix_str(f"{self._part_name(count)} {label}, ETA {format_seconds(self.eta())}")
         elif self.enabled:
             pct = 100.0 * self.done_weight / self.total if self.total else 0.0
-            print(f"{self.desc}: {self._part_name(count)} {label}: {pct:.0f}% done by trials, "
+            print(f"{self.desc}: {self._part_name(count)} {label}: {pct:.0f}% done by {self.unit}, "
                   f"{format_seconds(self.clock() - self.start)} so far, ETA {format_seconds(self.eta())}",
                   file=self.stream, flush=True)
 
@@ -287,6 +309,7 @@ class PartsProgress:
         self.done_weight += w
         if not timed:
             self.skipped_weight += w
+            self._part_skipped += w
         if self._tqdm is not None and w > 0:
             self._tqdm.update(w)
             self._tqdm.set_postfix_str(f"{self.label}, ETA {format_seconds(self.eta())}", refresh=False)
@@ -303,7 +326,7 @@ class PartsProgress:
         self.done_weight += rest
         if seconds <= 0.5 and self.part_weight_done == 0:  # reused: says nothing of the rate
             self.skipped_weight += rest
-        self.part_weight_done, self.unit_weight = 0.0, 0.0
+        self.part_weight_done, self.unit_weight, self._part_skipped = 0.0, 0.0, 0.0
         self.part_start = self.clock()
         if self._tqdm is not None:
             self._tqdm.update(rest)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 
 import pytest
 
@@ -111,3 +112,33 @@ def test_compare_cli(tmp_path, capsys):
     out = capsys.readouterr().out
     assert all(f"| {p} |" in out for p in C.ABLATION)
     assert main(["compare", "2", "--policies", "designed", "--out", str(tmp_path / "x")]) == 2
+
+
+def _curves(policies: list[str], seeds: int = 4, iterations: int = 6, objects: int = 3) -> dict:
+    """Synthetic grasp grades: every policy near 95-100, a little apart."""
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    return {p: {k: [list(np.clip(95 + i * 0.5 + rng.normal(0, 2, objects), 0, 100)) for _ in range(iterations)]
+                for k in range(seeds)} for i, p in enumerate(policies)}
+
+
+def test_the_comparison_figure_shows_close_curves_apart(tmp_path, monkeypatch):
+    """Five curves near 95-100 on a 0-100 axis lie on top of each other: the lower panels give
+    each policy minus the first, paired by seed, on an axis of their own; no text is cut off, the
+    legend covers no data, the trial axis has whole numbers."""
+    from _figure_checks import capture, clipped_texts, legends_over_axes, non_integer_ticks
+
+    figs = capture(monkeypatch, C)
+    exp = experiment_config("2", "mechanical", iterations=[6])
+    policies = ["designed", "designed-no-knowledge", "designed-no-search", "designed-no-memory", "designed-no-recognition"]
+    result = {"title": "Experiment 2: ablation of the designed policy's four parts", "seeds": 4}
+    C.plot_comparison(_curves(policies), replace(exp, objects=exp.objects[:3]), result, tmp_path / "c.png", 80.0)
+    (fig,) = figs
+    assert (tmp_path / "c.png").stat().st_size > 0
+    assert clipped_texts(fig) == [] and legends_over_axes(fig) == [] and non_integer_ticks(fig) == []
+    diffs = [ax for ax in fig.axes if ax.get_ylabel().startswith("minus designed")]
+    assert len(diffs) == 2
+    lo, hi = diffs[0].get_ylim()
+    assert hi - lo < 20  # zoomed to the differences, not 0-100
+    assert len(diffs[0].get_lines()) == len(policies)  # the reference's zero line and four differences

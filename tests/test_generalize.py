@@ -91,3 +91,26 @@ def test_tiny_generalize_on_the_cell(tmp_path, capsys):
     assert obj["name"] == "random_000" and obj["mass_kg"] == 0.1 and obj["scale"] == 0.015
     assert obj["source"].endswith("random/000/000.urdf") and len(obj["sha256"]) == 64
     assert len(read_trials(out / "test" / "learner-frozen" / "trials.csv")) == 1
+
+
+def test_the_generalize_figure_keeps_its_title_and_integer_iterations(tmp_path, monkeypatch):
+    """Two test iterations: ticks 1 and 2, not 1.0, 1.2, ... 2.0; the title is not clipped at
+    either side; the legend covers no bar or curve."""
+    from _figure_checks import capture, clipped_texts, legends_over_axes, non_integer_ticks
+
+    from grasp_cell.experiments.registry import experiment_config
+    from grasp_cell.report import generalize as G
+
+    figs = capture(monkeypatch, G)
+    arms = ["learner (frozen)", "learner (learning)", "s5"]
+    result = {"arms": {a: {"success": {"mean": 60.0 + i, "ci95": 5.0}} for i, a in enumerate(arms)},
+              "baseline": "s5", "success_grade": 80.0, "seeds": 5,
+              "train": ",".join(experiment_config("2", "cell").objects), "test": "random-test"}
+    curves = {a: [[50.0, 70.0], [60.0, 80.0], [55.0, 65.0]] for a in arms}
+    G._plot(result, curves, tmp_path / "g.png")
+    (fig,) = figs
+    assert clipped_texts(fig) == [] and legends_over_axes(fig) == []
+    assert non_integer_ticks(fig) == []
+    it_ax = next(ax for ax in fig.axes if "iteration" in ax.get_xlabel())
+    lo, hi = it_ax.get_xlim()
+    assert [t for t in it_ax.get_xticks() if lo <= t <= hi] == [1.0, 2.0]

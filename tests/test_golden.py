@@ -264,6 +264,6 @@ def test_a_changed_result_fails_the_comparison(tmp_path):
     assert compare_json(summary, summary) == []
     assert compare_json({**summary, "trials": summary["trials"] + 1}, summary)
     table = (src / "table2.md").read_text()
-    assert compare_text(table.replace("15.1 ± 0.3", "15.2 ± 0.3"), table, "table2.md") == []  # one last-digit unit
-    assert compare_text(table.replace("15.1 ± 0.3", "15.4 ± 0.3"), table, "table2.md")
+    assert compare_text(table.replace("15.1 ± 0.4", "15.2 ± 0.4"), table, "table2.md") == []  # one last-digit unit
+    assert compare_text(table.replace("15.1 ± 0.4", "15.4 ± 0.4"), table, "table2.md")
     assert compare_text(table.replace("a1 | deg", "a1 | rad"), table, "table2.md")

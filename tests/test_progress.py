@@ -36,7 +36,8 @@ def test_a_non_terminal_stream_gets_plain_lines_every_interval() -> None:
     _clean(out.getvalue())
     assert len(lines) == 5  # at 5, 10, 15 and 20 s, and the close
     assert lines[0] == "experiment1: 30/100 trials (30%), 2.00 trials/s, ETA 35 s"
-    assert lines[-1] == "experiment1: 60/100 trials (60%), 20 s [session 2]"
+    # the final line gives the rate too: a part shorter than the interval prints only this one
+    assert lines[-1] == "experiment1: 60/100 trials (60%), 20 s, 2.00 trials/s [session 2]"
 
 
 def test_progress_bar_picks_by_stream(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -63,7 +64,7 @@ def test_progress_bar_picks_by_stream(monkeypatch: pytest.MonkeyPatch) -> None:
     bar.close()
 
 
-def test_parts_eta_is_weighted_by_trials() -> None:
+def test_parts_eta_is_weighted_by_cost() -> None:
     out, clock = io.StringIO(), Clock()
     parts = PartsProgress({"table1": 100, "experiment1": 1000, "report": 0}, stream=out, clock=clock)
     parts.set_postfix_str("Table 1")
@@ -80,9 +81,9 @@ def test_parts_eta_is_weighted_by_trials() -> None:
     text = out.getvalue()
     _clean(text)
     assert text.splitlines() == [
-        "reproduce: part 1/3 Table 1: 0% done by trials, 0 s so far, ETA ?",
-        "reproduce: part 2/3 Experiment 1: 9% done by trials, 1 min 10 s so far, ETA 11 min 40 s",
-        "reproduce: part 3/3 report: 100% done by trials, 10 min 07 s so far, ETA 0 s",
+        "reproduce: part 1/3 Table 1: 0% done by cost, 0 s so far, ETA ?",
+        "reproduce: part 2/3 Experiment 1: 9% done by cost, 1 min 10 s so far, ETA 11 min 40 s",
+        "reproduce: part 3/3 report: 100% done by cost, 10 min 07 s so far, ETA 0 s",
         "reproduce: 3/3 parts in 10 min 07 s",
     ]
 
@@ -142,10 +143,62 @@ def test_inner_bars_drive_the_eta_within_2x_from_5_percent() -> None:
     assert len(checked) > 1000
     assert all(0.5 <= eta / left <= 2.0 for eta, left in checked), max(checked, key=lambda x: abs(x[0] / x[1] - 1))
     lines = out.getvalue().splitlines()
-    assert any("| reproduce: " in line and "% by trials, ETA " in line for line in lines)
+    assert any("| reproduce: " in line and "% by cost, ETA " in line for line in lines)
     assert [line.split(":")[1].split()[1] for line in lines if ": part" in line or ": parts" in line] == [
         "1/5", "2/5", "3/5", "4/5", "5/5"]
 
 
 def test_format_seconds() -> None:
     assert [format_seconds(s) for s in (3.4, 65, 3725, float("inf"))] == ["3 s", "1 min 05 s", "1 h 02 min", "?"]
+
+
+def test_a_part_without_inner_bars_counts_down() -> None:
+    """The generalisation and report parts count no units: their ETA falls with the clock."""
+    clock = Clock()
+    with PartsProgress({"a": 100.0, "b": 100.0, "c": 100.0}, stream=io.StringIO(), clock=clock) as parts:
+        parts.set_postfix_str("a")
+        clock.t = 200.0  # this machine takes 2 s per unit of weight
+        parts.update(1)
+        parts.set_postfix_str("b")
+        assert parts.eta() == pytest.approx(400.0)
+        clock.t = 260.0
+        assert parts.eta() == pytest.approx(340.0)  # 140 s of b left, then c's 200 s
+        clock.t = 500.0  # b overran: only c is left to estimate
+        assert parts.eta() == pytest.approx(200.0)
+
+
+def test_eta_stays_within_a_quarter_on_a_machine_of_other_speed() -> None:
+    """The default reproduce's parts at their measured costs, on a machine 1.6x slower: from 10 %
+    on, every ETA is within ±25 % of the time really left (the report part included)."""
+    from grasp_cell.report import reproduce as R
+    from grasp_cell.report.markdown import part_names
+
+    exps, cexps = R.experiment_configs(R.REPRODUCE_FULL, "cell"), R.experiment_configs(R.REPRODUCE_FULL, "mechanical")
+    weights = R.reproduce_weights(part_names(exps), exps, R.FULL_SEEDS, R.study_config(R.REPRODUCE_FULL, 0),
+                                  "cell", cexps)
+    units = {"experiment1": (1875, R.CELL_TRIAL_S), "experiment2": (1500, R.CELL_TRIAL_S),
+             "comparison": (12750, R.COMPARISON_TRIAL_S)}
+    out, clock, slow = io.StringIO(), Clock(), 1.6
+    seen: list[tuple[float, float, float]] = []
+    with PartsProgress(weights, stream=out, clock=clock) as parts:
+        for name in weights:
+            n, unit = units.get(name, (0, 0.0))
+            parts.start_part(name, unit_weight=unit)
+            if n:
+                bar = progress_bar(n, name, stream=out)
+                for _ in range(n):
+                    clock.t += slow * unit
+                    bar.update(1)
+                    seen.append((clock.t, parts.done_weight / parts.total, parts.eta()))
+                bar.close()
+                clock.t += slow * (weights[name] - n * unit)
+            else:
+                for _ in range(100):
+                    clock.t += slow * weights[name] / 100
+                    seen.append((clock.t, parts.done_weight / parts.total, parts.eta()))
+            parts.update(1)
+        end = clock.t
+    checked = [(eta, end - t) for t, frac, eta in seen if frac >= 0.10 and end - t > 1.0]
+    assert len(checked) > 10000
+    worst = max(checked, key=lambda x: abs(x[0] / x[1] - 1))
+    assert all(0.75 <= eta / left <= 1.25 for eta, left in checked), worst

@@ -169,7 +169,7 @@ def test_cli_reproduce(tmp_path, capsys, monkeypatch):
     text = (out / "report.md").read_text()
     assert "| mode | quick (CI) |" in text and "| seed / seeds | 5 / 1 |" in text
     assert main(argv) == 0
-    assert "computed: nothing; reused:" in capsys.readouterr().out
+    assert "computed: report; reused: table1, tables45," in capsys.readouterr().out  # the report is always rewritten
     assert main([*argv[:-1], "6"]) == 2  # another seed into the same folder
     assert "use another --out" in capsys.readouterr().err
     (tmp_path / "file").write_text("")
@@ -223,8 +223,22 @@ def test_reproduce_weights_follow_the_trial_counts() -> None:
     parts = part_names(exps)
     w = R.reproduce_weights(parts, exps, 1, R.study_config(REPRODUCE_QUICK, 0), "cell")
     assert list(w) == list(parts)
-    assert w["experiment1"] == 45 and w["experiment2"] == 48  # the trials of --quick
-    assert w["table1"] < 0.1 * w["experiment1"]
+    # the trials of --quick, each at a cell trial's measured cost
+    assert w["experiment1"] == pytest.approx(45 * R.CELL_TRIAL_S) and w["experiment2"] == pytest.approx(48 * R.CELL_TRIAL_S)
+    assert w["table1"] < 0.2 * w["experiment1"]
+    assert w["report"] > 0  # claims.md re-runs the study: the report part is not free
+
+
+def test_full_run_weights_count_every_part() -> None:
+    """The default run's parts by their trials: the comparison's 12 750 mechanical trials, the
+    generalisation part's 300 test trials, the report's study claims at 5 seeds."""
+    exps, cexps = R.experiment_configs(R.REPRODUCE_FULL, "cell"), R.experiment_configs(R.REPRODUCE_FULL, "mechanical")
+    assert R.comparison_trials(cexps, R.FULL_SEEDS) == 12750
+    assert R.generalize_trials(exps["2"], "cell", R.FULL_SEEDS, False) == 300
+    w = R.reproduce_weights(part_names(exps), exps, R.FULL_SEEDS, R.study_config(R.REPRODUCE_FULL, 0), "cell", cexps)
+    assert w["comparison"] == pytest.approx(R.COMPARISON_FIXED_S + 12750 * R.COMPARISON_TRIAL_S)
+    assert w["generalize"] == pytest.approx(R.GENERALIZE_FIXED_S + 300 * R.GENERALIZE_TRIAL_S)
+    assert w["report"] == pytest.approx(R.REPORT_FIXED_S + R.REPORT_GRASP_SEED_S * 2000 * R.FULL_SEEDS)
 
 
 def test_progress_numbers_every_part_and_names_the_policies(tmp_path, capsys):

@@ -17,14 +17,16 @@ from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure  # the object API: no pyplot state, no display backend
+from matplotlib.ticker import MaxNLocator
 from scipy import stats
 
 from grasp_cell._io import csv_text, figure_png, write_atomic
 from grasp_cell.config import ExperimentConfig, LearningConfig
 from grasp_cell.grasping.learner.memory import Memory
 
-__all__ = ["GAIN_DEFINITION", "KIND_BASELINE", "KIND_LEARN", "PAPER_TABLE2", "iteration_stats", "last5_gains",
-           "mean_ci_text", "plot_figures", "summarize", "table2_rows", "write_table2"]
+__all__ = ["GAIN_DEFINITION", "KIND_BASELINE", "KIND_LEARN", "PAPER_TABLE2", "SD_LABEL", "iteration_stats",
+           "last5_gains", "mean_ci_text", "plot_figures", "sample_sd", "session_last5", "summarize", "table2_rows",
+           "write_table2"]
 
 #: The paper's Table 2 (learned in Experiment 2): (min, max) in degrees / percent.
 PAPER_TABLE2 = {"a1": (-20.0, 17.0), "a2": (-12.0, 24.0), "d9": (-20.0, 14.0)}
@@ -40,6 +42,29 @@ def ci95(values: Sequence[float]) -> tuple[float, float]:
         return float(v.mean()), 0.0
     return float(v.mean()), float(stats.t.ppf(0.975, len(v) - 1) * v.std(ddof=1)
                                   / math.sqrt(len(v)))
+
+
+#: how every ± SD of the reports is computed (Table 2, report.md)
+SD_LABEL = "± is the sample standard deviation over seeds (n - 1 in the denominator)"
+
+
+def sample_sd(values: Sequence[float]) -> float:
+    """The sample standard deviation (``ddof=1``); 0 for one value (no spread can be estimated)."""
+    v = np.asarray(values, float)
+    return float(v.std(ddof=1)) if len(v) > 1 else 0.0
+
+
+def session_last5(rows: Sequence[dict[str, Any]], sessions: int, seeds: int, success_grade: float
+                  ) -> list[dict[str, tuple[float, float]]]:
+    """Per session: mean and 95 % CI half-width over seeds of the last five iterations' average
+    and minimal grade and success rate [%] (the seed values ``summary.json``'s ``last5`` averages)."""
+    st = iteration_stats(rows, success_grade)
+    out = []
+    for s in range(sessions):
+        keys = [(k, KIND_LEARN, s) for k in range(seeds) if (k, KIND_LEARN, s) in st]
+        out.append({m: ci95([float(np.mean([x[m] for x in st[key][-5:]])) for key in keys])
+                    for m in ("average", "minimum", "success")} if keys else {})
+    return out
 
 
 def mean_ci_text(mean: float, half: float, n: int, nd: int = 1) -> str:
@@ -134,15 +159,16 @@ def _ranges_paper_units(memory: Memory) -> dict[str, list[float]]:
 
 
 def table2_rows(finals: Sequence[Memory]) -> list[dict[str, Any]]:
-    """Learned ranges (mean over the seeds' final memories) beside the paper's Table 2."""
+    """Learned ranges (mean over the seeds' final memories, and their sample SD, n - 1: the
+    convention of every SD the reports print) beside the paper's Table 2."""
     ranges = [_ranges_paper_units(m) for m in finals]
     rows = []
     for name, (pmin, pmax) in PAPER_TABLE2.items():
         lo = [r[name][0] for r in ranges]
         hi = [r[name][1] for r in ranges]
         rows.append({"feature": name, "unit": "deg" if name != "d9" else "%",
-                     "min": float(np.mean(lo)), "min_sd": float(np.std(lo)),
-                     "max": float(np.mean(hi)), "max_sd": float(np.std(hi)),
+                     "min": float(np.mean(lo)), "min_sd": sample_sd(lo),
+                     "max": float(np.mean(hi)), "max_sd": sample_sd(hi),
                      "paper_min": pmin, "paper_max": pmax,
                      "examples": float(np.mean([len(m.examples) for m in finals])),
                      "good_trials": float(np.mean([m.n_good for m in finals]))})
@@ -163,7 +189,8 @@ def write_table2(finals: Sequence[Memory], out: Path) -> list[dict[str, Any]]:
                      f"{r['paper_max']:g} |")
     lines += ["", f"Ours: {rows[0]['examples']:.1f} stored examples after "
               f"{rows[0]['good_trials']:.1f} good trials (mean over {len(finals)} seed(s)); "
-              "paper: 52 examples after 199 good trials (Experiment 2)."]
+              "paper: 52 examples after 199 good trials (Experiment 2)."
+              + (f" {SD_LABEL}." if sd else "")]
     write_atomic(out / "table2.md", "\n".join(lines) + "\n")
     return rows
 
@@ -177,7 +204,9 @@ def plot_figures(summary: dict[str, Any], experiment: ExperimentConfig, out: Pat
     paths = []
     for fname, pair in (("grades.png", ("average", "minimum")),
                         ("success_examples.png", ("success", "examples"))):
-        fig = Figure(figsize=(11, 4))
+        # constrained layout keeps every title and label inside the figure; the legend sits below
+        # the axes, so it covers no curve
+        fig = Figure(figsize=(11, 4.6), layout="constrained")
         axes = fig.subplots(1, 2)
         for ax, m in zip(axes, pair):
             for s in summary["sessions"]:
@@ -197,14 +226,15 @@ def plot_figures(summary: dict[str, Any], experiment: ExperimentConfig, out: Pat
                     ax.axhspan(b["mean"] - b["ci95"], b["mean"] + b["ci95"], color="k",
                                alpha=0.08)
             ax.set_xlabel("trials")
+            ax.xaxis.set_major_locator(MaxNLocator(integer=True))
             ax.set_ylabel(titles[m])
             if m != "examples":
                 ax.set_ylim(0, 105)
             ax.grid(alpha=0.3)
-            ax.legend(fontsize=8)
+        handles, labels = axes[0].get_legend_handles_labels()
+        fig.legend(handles, labels, loc="outside lower center", ncols=len(labels), fontsize=8)
         band = " (mean and 95% band over seeds)" if summary["seeds"] > 1 else ""
         fig.suptitle(f"{experiment.name}{band}")
-        fig.tight_layout()
         p = out / fname
         figure_png(fig, p, dpi=110)
         paths.append(p)

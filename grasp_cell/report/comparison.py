@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 from scipy import stats
 
 from grasp_cell._io import csv_text, figure_png, write_atomic
@@ -315,35 +316,56 @@ def plot_comparison(
     path: Path,
     success_grade: float,
 ) -> Path:
-    """Average grade and success rate per iteration, mean and 95 % band over seeds, per policy."""
-    fig = Figure(figsize=(11, 4))
-    axes = fig.subplots(1, 2)
+    """Average grade and success rate per iteration, mean and 95 % band over seeds, per policy
+    (top row); below, each policy minus the first one, paired by seed (same trials), with its
+    95 % CI, on an axis of its own: curves that lie on top of each other above are told apart."""
+    # constrained layout keeps every text inside the figure; the legend sits below the axes
+    fig = Figure(figsize=(11, 7.5), layout="constrained")
+    axes = fig.subplots(2, 2, sharex=True)
     n_obj = len(experiment.objects)
+    policies = list(curves)
+    ref = policies[0] if policies else ""
+    per_policy: dict[str, tuple[np.ndarray, np.ndarray, list[int]]] = {}
     for p, by_seed in curves.items():
         per = np.array([[np.mean(it) for it in its] for its in by_seed.values()])
         succ = np.array(
             [[100.0 * np.mean(np.asarray(it) >= success_grade) for it in its] for its in by_seed.values()]
         )
+        per_policy[p] = (per, succ, list(by_seed))
+    for i, (p, (per, succ, seeds)) in enumerate(per_policy.items()):
+        color = f"C{i}"
         x = n_obj * (np.arange(per.shape[1]) + 1)
-        for ax, data in zip(axes, (per, succ)):
+        for col, data in enumerate((per, succ)):
+            ax = axes[0, col]
             mean = data.mean(axis=0)
-            half = np.array([ci95(col)[1] for col in data.T])
-            (line,) = ax.plot(x, mean, marker="o", ms=3, label=p)
-            ax.fill_between(
-                x,
-                np.clip(mean - half, 0, 100),
-                np.clip(mean + half, 0, 100),
-                color=line.get_color(),
-                alpha=0.15,
-            )
-    for ax, label in zip(axes, ("average grade", f"success rate (grade ≥ {success_grade:g}) [%]")):
-        ax.set_xlabel("trials (sessions one after another)")
-        ax.set_ylabel(label)
-        ax.set_ylim(0, 105)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-    fig.suptitle(f"{result['title']} (mean and 95% band over {result['seeds']} seed(s))")
-    fig.tight_layout()
+            half = np.array([ci95(c)[1] for c in data.T])
+            ax.plot(x, mean, marker="o", ms=3, label=p, color=color)
+            ax.fill_between(x, np.clip(mean - half, 0, 100), np.clip(mean + half, 0, 100), color=color, alpha=0.15)
+            # paired by seed: the same trials for every policy
+            ref_data = per_policy[ref][col]
+            common = [k for k in seeds if k in per_policy[ref][2]]
+            n = min(data.shape[1], ref_data.shape[1])
+            if p == ref or not common or n == 0:
+                axes[1, col].axhline(0.0, color=color, lw=1.2)
+                continue
+            rows = [seeds.index(k) for k in common]
+            ref_rows = [per_policy[ref][2].index(k) for k in common]
+            diff = data[rows, :n] - ref_data[ref_rows, :n]
+            dmean = diff.mean(axis=0)
+            dhalf = np.array([ci95(c)[1] for c in diff.T])
+            axes[1, col].plot(x[:n], dmean, marker="o", ms=3, color=color)
+            axes[1, col].fill_between(x[:n], dmean - dhalf, dmean + dhalf, color=color, alpha=0.15)
+    for col, label in enumerate(("average grade", f"success rate (grade ≥ {success_grade:g}) [%]")):
+        axes[0, col].set_ylabel(label)
+        axes[0, col].set_ylim(0, 105)
+        axes[1, col].set_ylabel(f"minus {ref} [points]")
+        axes[1, col].set_xlabel("trials (sessions one after another)")
+        for ax in axes[:, col]:
+            ax.grid(alpha=0.3)
+            ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    handles, names = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, names, loc="outside lower center", ncols=min(len(names), 6), fontsize=8)
+    fig.suptitle(f"{result['title']} (mean and 95% band over {result['seeds']} seed(s))", fontsize=10)
     return figure_png(fig, path, dpi=110)
 
 

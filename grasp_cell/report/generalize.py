@@ -29,6 +29,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import textwrap
 from collections import defaultdict
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, replace
@@ -37,6 +38,7 @@ from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from grasp_cell._io import csv_text, figure_png, write_atomic
 from grasp_cell.config import ExperimentConfig, LearningConfig
@@ -300,7 +302,8 @@ def generalize_markdown(result: dict[str, Any]) -> str:
 
 
 def _plot(result: dict[str, Any], curves: dict[str, list[list[float]]], path: Path) -> Path:
-    fig = Figure(figsize=(11, 4))
+    # constrained layout keeps the title inside the figure; the legend sits below the axes
+    fig = Figure(figsize=(11, 4.8), layout="constrained")
     ax_bar, ax_it = fig.subplots(1, 2)
     labels = list(result["arms"])
     means = [result["arms"][a]["success"]["mean"] for a in labels]
@@ -322,11 +325,14 @@ def _plot(result: dict[str, Any], curves: dict[str, list[list[float]]], path: Pa
         ax_it.plot(x, mean, marker="o", ms=3, label=a, color=color)
         ax_it.fill_between(x, np.clip(mean - half, 0, 100), np.clip(mean + half, 0, 100), color=color, alpha=0.12)
     ax_it.set_xlabel("test iteration (every test object once)")
+    ax_it.xaxis.set_major_locator(MaxNLocator(integer=True))  # iterations are whole numbers
     ax_it.set_ylabel("success [%]")
     ax_it.set_ylim(0, 105)
     ax_it.grid(alpha=0.3)
-    ax_it.legend(fontsize=7)
-    fig.suptitle(f"trained on {result.get('train')}, tested on {result.get('test')} "
-                 f"(mean and 95% CI over {result.get('seeds')} seed(s))")
-    fig.tight_layout()
+    handles, names = ax_it.get_legend_handles_labels()
+    fig.legend(handles, names, loc="outside lower center", ncols=min(len(names), 5), fontsize=8)
+    # a train set given as a list of names can be longer than the figure is wide: wrapped
+    title = (f"trained on {result.get('train')}, tested on {result.get('test')} "
+             f"(mean and 95% CI over {result.get('seeds')} seed(s))")
+    fig.suptitle(textwrap.fill(title.replace(",", ", "), 120), fontsize=10)
     return figure_png(fig, path, dpi=110)

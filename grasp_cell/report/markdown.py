@@ -8,13 +8,15 @@ run's ``reproduce.json``) and writes Markdown. Experiments come from the registr
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from grasp_cell._io import write_atomic
-from grasp_cell.config import ExperimentConfig, StudyConfig
+from grasp_cell.config import ExperimentConfig, LearningConfig, StudyConfig
 from grasp_cell.experiments.registry import ExperimentEntry, get_entry
-from grasp_cell.experiments.summary import GAIN_DEFINITION
+from grasp_cell.experiments.results import read_trials
+from grasp_cell.experiments.summary import GAIN_DEFINITION, SD_LABEL, session_last5
 
 __all__ = ["examples_growth", "experiment_table", "part_names", "targets_met", "write_report"]
 
@@ -49,18 +51,20 @@ def examples_growth(summary: dict[str, Any]) -> list[tuple[float, float]]:
     return out
 
 
-def experiment_table(summary: dict[str, Any]) -> str:
-    """Markdown: each session's last five iterations, the baseline and the gains."""
+def experiment_table(summary: dict[str, Any],
+                     last5: Sequence[dict[str, tuple[float, float]]] | None = None) -> str:
+    """Markdown: each session's last five iterations, the baseline and the gains. ``last5``
+    (:func:`~grasp_cell.experiments.summary.session_last5`) gives the sessions' rows their 95 % CI."""
     seeds = summary["seeds"]
     band = " (mean ± 95% CI over seeds)" if seeds > 1 else ""
     lines = [f"| {summary['experiment']}{band} | average grade | minimal grade | "
              "success rate [%] | stored examples (end) |", "|---|---|---|---|---|"]
-    for s, (first, second) in zip(summary["sessions"], examples_growth(summary)):
+    for i, (s, (first, second)) in enumerate(zip(summary["sessions"], examples_growth(summary))):
         c = s["curves"]
         n = min(5, s["iterations"])
-        cells = []
-        for m in ("average", "minimum", "success"):
-            cells.append(f"{s['last5'][m]:.1f}")
+        ci = last5[i] if last5 is not None and i < len(last5) else {}
+        cells = [_pm(s["last5"][m], ci[m][1]) if m in ci else f"{s['last5'][m]:.1f}"
+                 for m in ("average", "minimum", "success")]
         ex_end = c["examples"]["mean"][-1]
         lines.append(f"| session {s['session'] + 1} ({s['iterations']} iterations), last {n} | "
                      + " | ".join(cells) + f" | {ex_end:.1f} ({first:+.1f}, then {second:+.1f}) |")
@@ -121,8 +125,9 @@ def _yes(flag: bool) -> str:
 
 
 def write_report(out: Path, state: dict[str, Any], exps: dict[str, ExperimentConfig],
-                 study_cfg: StudyConfig) -> Path:
+                 study_cfg: StudyConfig, learning: LearningConfig | None = None) -> Path:
     """``report.md`` in ``out``: our tables and figures beside the paper's values."""
+    learning = learning or LearningConfig()
     params = state["params"]
     summaries = {}
     for number in exps:
@@ -132,7 +137,7 @@ def write_report(out: Path, state: dict[str, Any], exps: dict[str, ExperimentCon
     lines = _report_head(params, state) + _claims(params, state, summaries)
     lines += _study_section(out, study_cfg)
     for number, cfg in exps.items():
-        lines += _experiment_section(out, get_entry(number), cfg, summaries.get(number))
+        lines += _experiment_section(out, get_entry(number), cfg, summaries.get(number), learning.success_grade)
     lines += _table3_section(out, study_cfg)
     lines += _parts_section(out, params, state, exps)
     path = out / "report.md"
@@ -208,8 +213,17 @@ def _study_section(out: Path, study_cfg: StudyConfig) -> list[str]:
     return lines
 
 
+def _session_ci(folder: Path, cfg: ExperimentConfig, summary: dict[str, Any], success_grade: float
+                ) -> list[dict[str, tuple[float, float]]] | None:
+    """The sessions' last-five values with their 95 % CI over seeds, from ``trials.csv``."""
+    path = folder / "trials.csv"
+    if not path.exists():
+        return None
+    return session_last5(read_trials(path), len(cfg.iterations), summary["seeds"], success_grade)
+
+
 def _experiment_section(out: Path, entry: ExperimentEntry, cfg: ExperimentConfig,
-                        summary: dict[str, Any] | None) -> list[str]:
+                        summary: dict[str, Any] | None, success_grade: float) -> list[str]:
     number, d = entry.key, f"experiment{entry.key}"
     its = ", ".join(map(str, cfg.iterations))
     title = f"Section {entry.section}: Experiment {number}" if entry.section else f"Experiment {number}"
@@ -226,13 +240,13 @@ def _experiment_section(out: Path, entry: ExperimentEntry, cfg: ExperimentConfig
         label = [f"Figure {f}: " if f else "" for f in fig]
         lines += [f"![{label[0]}average and minimal grade]({d}/grades.png)", "",
                   f"![{label[1]}success rate and stored examples]({d}/success_examples.png)", "",
-                  experiment_table(summary)]
+                  experiment_table(summary, _session_ci(out / d, cfg, summary, success_grade))]
     else:
         lines.append(f"*missing: {d}/summary.json*")
     if entry.table2:
         lines += [f"### Table 2: acceptable ranges learned in Experiment {number}", "",
-                  "Ours: the mean over seeds of each seed's final range, ± its standard deviation (SD) "
-                  "over seeds, not a confidence interval (claims.md gives the 95 % CI of the same ranges).",
+                  "Ours: the mean over seeds of each seed's final range; " + SD_LABEL + ", not a "
+                  "confidence interval (claims.md gives the 95 % CI of the same ranges, from the same sample SD).",
                   "", _include(out / d / "table2.md")]
     lines.append(f"Files: [`{d}/trials.csv`]({d}/trials.csv) (one row per trial), "
                  f"[`{d}/summary.json`]({d}/summary.json), [`{d}/memory.json`]"
@@ -254,7 +268,7 @@ def _parts_section(out: Path, params: dict[str, Any], state: dict[str, Any],
     parts = state.get("parts", {})
     lines = ["## Parts", "", "| part | wall time | computed in the last invocation |",
              "|---|---|---|"]
-    for name in part_names(exps)[:-1]:
+    for name in part_names(exps):  # the report part too: claims.md is most of it
         p = parts.get(name, {})
         lines.append(f"| {name} | {_fmt_s(p.get('seconds'))} | "
                      f"{'yes' if p.get('ran') else 'no (reused)'} |")

@@ -215,31 +215,40 @@ def _table3_part(out: Path, source: str, study_cfg: StudyConfig, parts: _Parts) 
     parts.done("table3", time.perf_counter() - t, memory=digest)
 
 
-# What a study grasp costs in cell trials, measured with `grasp-cell reproduce --quick` on a
-# 2-core CPU machine (2026-12-16): Experiment 1, 45 cell trials in 6.95 s (0.15 s each);
-# Table 1, 2500 graded grasps in 0.30 s; Tables 4 and 5, 500 grasps with features and the
-# regressions in 0.39 s; Table 3, 500 grasps judged in 0.21 s. Rounded: only ratios matter.
-#: a Table 1 grasp (Appendix A grade only) [cell trials]
-TABLE1_GRASP_IN_TRIALS = 1.0 / 1000
-#: a trial of an experiment on the mechanical model (the policy, its memory, the trial log):
-#: measured with the default `grasp-cell reproduce` on the same machine, 2026-12-16: 3375 cell
-#: trials in 370 s (0.11 s each), the comparison's 10500 mechanical trials in 81 s (0.0077 s)
-MECHANICAL_TRIAL_IN_TRIALS = 1.0 / 14
-#: a grasp of Tables 3-5 (with its 20 features) [cell trials]
-FEATURE_GRASP_IN_TRIALS = 1.0 / 200
+# What each part costs [s], measured on the 2-core AMD EPYC VM (Debian 12, Python 3.11.7, OSMesa)
+# on 2026-12-19, from `reproduce --seeds 1` (the default sizes, one seed) and `reproduce --quick`
+# run one after the other: each part's seconds in reproduce.json against its trials or grasps
+# (two sizes give a per-unit cost and a fixed cost). Only the ratios matter: the ETA scales them
+# by how fast the machine running them did the parts done so far.
+#: an experiment's cell trial: Experiment 1, 375 trials in 29.5 s; Experiment 2, 300 in 22.2 s
+CELL_TRIAL_S = 0.077
+#: an experiment's trial on the mechanical model (the policy, its memory, the trial log)
+MECHANICAL_TRIAL_S = 0.0068
+#: the policy comparison, per mechanical trial and per run (2550 trials in 21.9 s, 342 in 7.5 s)
+COMPARISON_TRIAL_S, COMPARISON_FIXED_S = 0.0068, 4.6
+#: a test trial of the generalisation part, its train run replayed and its new objects compiled
+#: (60 test trials in 10.6 s, 9 in 2.3 s)
+GENERALIZE_TRIAL_S, GENERALIZE_FIXED_S = 0.162, 0.8
+#: a Table 1 grasp (Appendix A grade only; 10 000 in 1.7 s)
+TABLE1_GRASP_S = 0.00017
+#: a grasp of Tables 3-5 (with its 20 features), and the regressions' fixed cost
+FEATURE_GRASP_S, FEATURE_FIXED_S = 0.0004, 0.7
+#: the report part, per study grasp and seed: claims.md re-runs the study at every seed (2000
+#: grasps at one seed, claims and report.md, 6.6 s)
+REPORT_GRASP_SEED_S, REPORT_FIXED_S = 0.003, 0.5
 
 
 def reproduce_weights(parts: Sequence[str], experiments: dict[str, ExperimentConfig], seeds: int,
                       study: Any, backend: str,
                       comparison_experiments: dict[str, ExperimentConfig] | None = None,
                       quick: bool = False) -> dict[str, float]:
-    """Weights of ``grasp-cell reproduce``'s parts in cell trials.
+    """Each part of ``grasp-cell reproduce``'s expected cost [s on the reference machine].
 
-    An experiment weighs its trials (a mechanical model's trial :data:`MECHANICAL_TRIAL_IN_TRIALS`,
-    as do the policy comparison's); a study table its mechanically graded grasps times
-    :data:`TABLE1_GRASP_IN_TRIALS` or :data:`FEATURE_GRASP_IN_TRIALS`; the report nothing but a token.
+    An experiment costs its trials times :data:`CELL_TRIAL_S` (or :data:`MECHANICAL_TRIAL_S`), the
+    policy comparison its mechanical trials, the generalisation part its test trials, a study
+    table its graded grasps, the report its study claims at every seed (the constants above).
     """
-    trial = 1.0 if backend == "cell" else MECHANICAL_TRIAL_IN_TRIALS
+    trial = CELL_TRIAL_S if backend == "cell" else MECHANICAL_TRIAL_S
     grasps = study.objects * study.grasps_per_object
     weights: dict[str, float] = {}
     for name in parts:
@@ -248,22 +257,33 @@ def reproduce_weights(parts: Sequence[str], experiments: dict[str, ExperimentCon
             units = plan_units(exp, seeds, baseline=True)
             weights[name] = trial * sum(u.iterations for u in units) * len(exp.objects)
         elif name == "table1":
-            weights[name] = TABLE1_GRASP_IN_TRIALS * grasps * 5  # s1..s5
+            weights[name] = TABLE1_GRASP_S * grasps * 5  # s1..s5
         elif name in ("tables45", "table3"):
-            weights[name] = FEATURE_GRASP_IN_TRIALS * grasps  # the s5 grasps, with features
+            weights[name] = FEATURE_FIXED_S + FEATURE_GRASP_S * grasps  # the s5 grasps, with features
         elif name == "generalize" and "2" in experiments:
-            g = generalize_sizes(experiments["2"], backend, quick)
-            n_test = g["test_objects"] if backend == "cell" else 5
-            # the train run is Experiment 2's, replayed: only the test trials run
-            weights[name] = trial * seeds * (2 * len(g["policies"]) - 1) * g["test_iterations"] * n_test
+            weights[name] = GENERALIZE_FIXED_S + GENERALIZE_TRIAL_S * generalize_trials(
+                experiments["2"], backend, seeds, quick)
         elif name == "comparison" and comparison_experiments:
-            # learning sessions only, one run per policy, on the mechanical model
-            weights[name] = MECHANICAL_TRIAL_IN_TRIALS * sum(
-                len(comparison.policies_for(key)) * sum(u.iterations for u in plan_units(exp, seeds, False))
-                * len(exp.objects) for key, exp in comparison_experiments.items())
+            weights[name] = COMPARISON_FIXED_S + COMPARISON_TRIAL_S * comparison_trials(comparison_experiments, seeds)
+        elif name == "report":
+            weights[name] = REPORT_FIXED_S + REPORT_GRASP_SEED_S * grasps * seeds
         else:
-            weights[name] = TABLE1_GRASP_IN_TRIALS
+            weights[name] = 0.0
     return weights
+
+
+def comparison_trials(comparison_experiments: dict[str, ExperimentConfig], seeds: int) -> int:
+    """The policy comparison's trials: learning sessions only, one run per policy."""
+    return sum(len(comparison.policies_for(key)) * sum(u.iterations for u in plan_units(exp, seeds, False))
+               * len(exp.objects) for key, exp in comparison_experiments.items())
+
+
+def generalize_trials(train: ExperimentConfig, backend: str, seeds: int, quick: bool) -> int:
+    """The generalisation part's test trials (its train run is Experiment 2's, replayed): each
+    learning policy frozen and still learning, and s5, on every test object each iteration."""
+    g = generalize_sizes(train, backend, quick)
+    n_test = g["test_objects"] if backend == "cell" else 5
+    return seeds * (2 * len(g["policies"]) - 1) * g["test_iterations"] * n_test
 
 
 def reproduce(
@@ -323,7 +343,7 @@ def reproduce(
 
         _study_parts(out, study_cfg, parts, between=tables45)
         bar.update(1)
-        trial_weight = 1.0 if backend == "cell" else MECHANICAL_TRIAL_IN_TRIALS
+        trial_weight = CELL_TRIAL_S if backend == "cell" else MECHANICAL_TRIAL_S
         with units_executor:  # one Ray connection for every experiment
             for key, cfg in exps.items():
                 bar.start_part(f"Experiment {key}", unit_weight=trial_weight)
@@ -337,7 +357,7 @@ def reproduce(
             if t2:
                 _table3_part(out, f"experiment{t2[0]}", study_cfg, parts)
             bar.update(1)
-            bar.start_part("comparison", unit_weight=MECHANICAL_TRIAL_IN_TRIALS)
+            bar.start_part("comparison", unit_weight=COMPARISON_TRIAL_S)
             sections = _comparison_part(out, comparison_exps, parts, seeds=seeds, seed=seed, workers=workers,
                                         progress=progress, executor=units_executor)
             bar.update(1)
@@ -348,12 +368,16 @@ def reproduce(
                                              quick=quick, learning=learning or LearningConfig())
             bar.update(1)
         bar.set_postfix_str("report")
+        t_report = time.perf_counter()
+        claims.write_claims(out, study_config=study_cfg)
+        # the report part's own time and the whole invocation's go into report.md: it is written
+        # last, from the finished state
+        parts.done("report", time.perf_counter() - t_report)
         state["last_run"] = {"seconds": round(time.perf_counter() - t_start, 2), "workers": workers,
                              "finished": datetime.now(timezone.utc).isoformat(timespec="seconds"),
                              "versions": versions()}
         _save_state(state_path, state)
-        report = write_report(out, state, exps, study_cfg)
-        claims.write_claims(out, study_config=study_cfg)
+        report = write_report(out, state, exps, study_cfg, learning)
         claims.append_to_report(report, [*sections, ("The paper's claims beside ours", out / "claims.md")])
         bar.update(1)
     finally:
