@@ -232,6 +232,7 @@ class PartsProgress:
         self.unit_weight = 0.0  # weight of one unit of the running part's inner bars
         self.start = self.part_start = clock()
         self._part_skipped = 0.0  # of the running part's inner weight, done without taking time
+        self._segments: list[tuple[float, float]] = []  # (seconds, weight) of each finished, timed part
         self.label = ""
         self.closed = False
         self._tqdm = None
@@ -242,33 +243,42 @@ class PartsProgress:
         if enabled:
             _ACTIVE.append(self)
 
-    def eta(self) -> float:
-        """Seconds left, once :data:`MIN_ETA_FRACTION` of the weight to run is done (inf before).
-
-        The machine's speed is the time taken per weight done in this run (not reused): the
-        finished parts' and, once its inner bars count units, the running part's. The weight left
-        takes that long per unit; a running part whose inner bars count nothing (yet) is assumed
-        to take its weight's time from its start, so the ETA counts down through it.
-        """
-        now = self.clock()
-        elapsed, in_part = now - self.start, now - self.part_start
-        to_run = self.total - self.skipped_weight
-        running = self.weights[self.names[self.index]] if self.index < len(self.names) else 0.0
+    def speed(self) -> float:
+        """Seconds per unit of weight on this machine: the weighted median, by weight, of the
+        finished parts' and the running part's (from its inner bars) time per weight. A small part
+        that ran slowly (a moment of load, its libraries' start-up) moves it little, where a ratio
+        of sums would carry it to the end of the run. nan before any weight was timed."""
+        segments = list(self._segments)
         inner = self.part_weight_done - self._part_skipped
-        if inner > 0:  # the running part's own rate is part of the measure
-            timed, spent = self.done_weight - self.skipped_weight, elapsed
-            left = max(0.0, self.total - self.done_weight)
-        else:
-            # the finished parts alone: their weight is what is done less the running part's
-            timed, spent = self.done_weight - self.skipped_weight, elapsed - in_part
-            left = max(0.0, self.total - (self.done_weight - self.part_weight_done) - running)
-        if timed <= 0 or spent <= 0 or self.done_weight - self.skipped_weight < MIN_ETA_FRACTION * to_run:
+        if inner > 0:
+            segments.append((self.clock() - self.part_start, inner))
+        segments = [(t / w, w) for t, w in segments if w > 0 and t > 0]
+        if not segments:
+            return math.nan
+        segments.sort()
+        half, acc = 0.5 * sum(w for _, w in segments), 0.0
+        for ratio, w in segments:
+            acc += w
+            if acc >= half:
+                return ratio
+        return segments[-1][0]
+
+    def eta(self) -> float:
+        """Seconds left, once :data:`MIN_ETA_FRACTION` of the weight to run is done (inf before):
+        the weight left at :meth:`speed`. A running part whose inner bars count nothing (yet) is
+        assumed to take its weight's time from its start, so the ETA counts down through it."""
+        to_run = self.total - self.skipped_weight
+        speed = self.speed()
+        if not math.isfinite(speed) or self.done_weight - self.skipped_weight < MIN_ETA_FRACTION * to_run:
             return math.inf
-        speed = spent / timed  # seconds per unit of weight on this machine
-        eta = left * speed
-        if inner <= 0 and self.index < len(self.names):
-            eta += max(0.0, (running - self.part_weight_done) * speed - in_part)
-        return max(0.0, eta)
+        running = self.weights[self.names[self.index]] if self.index < len(self.names) else 0.0
+        later = max(0.0, self.total - (self.done_weight - self.part_weight_done) - running)
+        in_part = self.clock() - self.part_start
+        if self.part_weight_done - self._part_skipped > 0:  # the inner bars say how far it is
+            now = max(0.0, running - self.part_weight_done) * speed
+        else:
+            now = max(0.0, (running - self.part_weight_done) * speed - in_part)
+        return later * speed + now
 
     def status(self) -> str:
         """``reproduce: 23% by cost, ETA 12 min 10 s`` (appended to the inner bars' lines)."""
@@ -326,6 +336,8 @@ class PartsProgress:
         self.done_weight += rest
         if seconds <= 0.5 and self.part_weight_done == 0:  # reused: says nothing of the rate
             self.skipped_weight += rest
+        elif weight - self._part_skipped > 0:
+            self._segments.append((seconds, weight - self._part_skipped))
         self.part_weight_done, self.unit_weight, self._part_skipped = 0.0, 0.0, 0.0
         self.part_start = self.clock()
         if self._tqdm is not None:

@@ -202,3 +202,19 @@ def test_eta_stays_within_a_quarter_on_a_machine_of_other_speed() -> None:
     assert len(checked) > 10000
     worst = max(checked, key=lambda x: abs(x[0] / x[1] - 1))
     assert all(0.75 <= eta / left <= 1.25 for eta, left in checked), worst
+
+
+def test_a_small_slow_part_does_not_carry_the_eta() -> None:
+    """A study table that took 60 s for 2 s of weight (a moment of load) moved the ETA of the
+    whole run by a factor of two when the speed was a ratio of sums."""
+    out, clock = io.StringIO(), Clock()
+    with PartsProgress({"tables45": 2.0, "experiment1": 100.0, "comparison": 100.0}, stream=out, clock=clock) as parts:
+        parts.start_part("Tables 4, 5")
+        clock.t = 60.0
+        parts.update(1)
+        parts.start_part("Experiment 1", unit_weight=1.0)
+        bar = progress_bar(100, "experiment1", stream=out)
+        for _ in range(50):
+            clock.t += 1.0
+            bar.update(1)
+        assert parts.eta() == pytest.approx(150.0)  # 50 trials and the comparison's 100 s at 1 s each
