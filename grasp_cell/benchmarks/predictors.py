@@ -220,7 +220,7 @@ def _read_run(grasps_csv: Path) -> tuple[tuple[ObjectRef, ...], PhysicsStudyConf
 def run_predictors(grasps_csv: str | Path, out: str | Path, memory: str | Path | None = None,
                    config: QualityConfig = QualityConfig()) -> dict[str, dict[str, Metrics]]:
     """Score every tried grasp of ``grasps_csv`` by each predictor; write scores.csv,
-    predictors.csv, predictors.md and roc.png into ``out``. Returns metrics[class][predictor]."""
+    predictors.csv, predictors.md and roc.png into ``out``. Returns ``metrics[class][predictor]``."""
     grasps_csv, out = Path(grasps_csv), Path(out)
     refs, study = _read_run(grasps_csv)
     rows = scored_rows(read_grasps(grasps_csv))
