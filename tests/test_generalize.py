@@ -114,3 +114,10 @@ def test_the_generalize_figure_keeps_its_title_and_integer_iterations(tmp_path, 
     it_ax = next(ax for ax in fig.axes if "iteration" in ax.get_xlabel())
     lo, hi = it_ax.get_xlim()
     assert [t for t in it_ax.get_xticks() if lo <= t <= hi] == [1.0, 2.0]
+    assert "dinosaur, tested on" in fig._suptitle.get_text().replace("\n", " ")
+    # one test iteration (reproduce --quick): the tick 1 alone, not 0.945 ... 1.050
+    G._plot(result, {a: [[50.0], [60.0]] for a in arms}, tmp_path / "g1.png")
+    one = next(ax for ax in figs[-1].axes if "iteration" in ax.get_xlabel())
+    assert non_integer_ticks(figs[-1]) == []
+    lo, hi = one.get_xlim()
+    assert [t for t in one.get_xticks() if lo <= t <= hi] == [1.0]

@@ -24,8 +24,8 @@ from grasp_cell._io import csv_text, figure_png, write_atomic
 from grasp_cell.config import ExperimentConfig, LearningConfig
 from grasp_cell.grasping.learner.memory import Memory
 
-__all__ = ["GAIN_DEFINITION", "KIND_BASELINE", "KIND_LEARN", "PAPER_TABLE2", "SD_LABEL", "iteration_stats",
-           "last5_gains", "mean_ci_text", "plot_figures", "sample_sd", "session_last5", "summarize", "table2_rows",
+__all__ = ["GAIN_DEFINITION", "KIND_BASELINE", "KIND_LEARN", "PAPER_TABLE2", "SD_LABEL", "integer_xticks",
+           "iteration_stats", "last5_gains", "mean_ci_text", "plot_figures", "sample_sd", "session_last5", "summarize", "table2_rows",
            "write_table2"]
 
 #: The paper's Table 2 (learned in Experiment 2): (min, max) in degrees / percent.
@@ -195,6 +195,19 @@ def write_table2(finals: Sequence[Memory], out: Path) -> list[dict[str, Any]]:
     return rows
 
 
+def integer_xticks(ax: Any, x: Sequence[float], most: int = 12) -> None:
+    """Whole-number ticks on an axis of iterations or trials: at the points themselves when
+    there are few (one or two iterations get 1 and 2, not 1.0, 1.2, ... 2.0), else whole numbers
+    chosen by matplotlib."""
+    x = sorted({int(round(v)) for v in x})
+    if 0 < len(x) <= most:
+        ax.set_xticks(x)
+        if len(x) == 1:
+            ax.set_xlim(x[0] - 1, x[0] + 1)
+    else:
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+
+
 def plot_figures(summary: dict[str, Any], experiment: ExperimentConfig, out: Path
                  ) -> list[Path]:
     """grades.png (Figures 13/17) and success_examples.png (Figures 14/18)."""
@@ -226,7 +239,7 @@ def plot_figures(summary: dict[str, Any], experiment: ExperimentConfig, out: Pat
                     ax.axhspan(b["mean"] - b["ci95"], b["mean"] + b["ci95"], color="k",
                                alpha=0.08)
             ax.set_xlabel("trials")
-            ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+            integer_xticks(ax, [n_obj * (i + 1) for i in range(max(s["iterations"] for s in summary["sessions"]))])
             ax.set_ylabel(titles[m])
             if m != "examples":
                 ax.set_ylim(0, 105)

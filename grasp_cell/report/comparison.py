@@ -29,7 +29,6 @@ from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
-from matplotlib.ticker import MaxNLocator
 from scipy import stats
 
 from grasp_cell._io import csv_text, figure_png, write_atomic
@@ -38,7 +37,7 @@ from grasp_cell.experiments.executors import Executor
 from grasp_cell.experiments.results import read_trials
 from grasp_cell.experiments.runner import run_experiment
 from grasp_cell.experiments.units import WorldFactory
-from grasp_cell.experiments.summary import KIND_LEARN, ci95, mean_ci_text
+from grasp_cell.experiments.summary import KIND_LEARN, ci95, integer_xticks, mean_ci_text
 from grasp_cell.errors import ConfigError
 from grasp_cell.grasping.policies import policy_factory
 
@@ -332,9 +331,11 @@ def plot_comparison(
             [[100.0 * np.mean(np.asarray(it) >= success_grade) for it in its] for its in by_seed.values()]
         )
         per_policy[p] = (per, succ, list(by_seed))
+    xs: list[float] = []
     for i, (p, (per, succ, seeds)) in enumerate(per_policy.items()):
         color = f"C{i}"
         x = n_obj * (np.arange(per.shape[1]) + 1)
+        xs = list(x) if len(x) > len(xs) else xs
         for col, data in enumerate((per, succ)):
             ax = axes[0, col]
             mean = data.mean(axis=0)
@@ -362,7 +363,7 @@ def plot_comparison(
         axes[1, col].set_xlabel("trials (sessions one after another)")
         for ax in axes[:, col]:
             ax.grid(alpha=0.3)
-            ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+            integer_xticks(ax, xs)
     handles, names = axes[0, 0].get_legend_handles_labels()
     fig.legend(handles, names, loc="outside lower center", ncols=min(len(names), 6), fontsize=8)
     fig.suptitle(f"{result['title']} (mean and 95% band over {result['seeds']} seed(s))", fontsize=10)

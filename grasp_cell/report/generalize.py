@@ -38,7 +38,6 @@ from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
-from matplotlib.ticker import MaxNLocator
 
 from grasp_cell._io import csv_text, figure_png, write_atomic
 from grasp_cell.config import ExperimentConfig, LearningConfig
@@ -47,7 +46,7 @@ from grasp_cell.experiments.executors import Executor
 from grasp_cell.experiments.registry import EXPERIMENTS, WORLDS
 from grasp_cell.experiments.results import read_trials
 from grasp_cell.experiments.runner import check_params, run_experiment
-from grasp_cell.experiments.summary import KIND_LEARN, ci95
+from grasp_cell.experiments.summary import KIND_LEARN, ci95, integer_xticks
 from grasp_cell.grasping.policies import make_policy
 
 __all__ = ["BASELINE", "DEFAULT_POLICIES", "HELD_OUT_CONES", "MODES", "generalize_markdown",
@@ -325,14 +324,14 @@ def _plot(result: dict[str, Any], curves: dict[str, list[list[float]]], path: Pa
         ax_it.plot(x, mean, marker="o", ms=3, label=a, color=color)
         ax_it.fill_between(x, np.clip(mean - half, 0, 100), np.clip(mean + half, 0, 100), color=color, alpha=0.12)
     ax_it.set_xlabel("test iteration (every test object once)")
-    ax_it.xaxis.set_major_locator(MaxNLocator(integer=True))  # iterations are whole numbers
+    integer_xticks(ax_it, range(1, 1 + max((len(c[0]) for c in curves.values() if c), default=1)))
     ax_it.set_ylabel("success [%]")
     ax_it.set_ylim(0, 105)
     ax_it.grid(alpha=0.3)
     handles, names = ax_it.get_legend_handles_labels()
     fig.legend(handles, names, loc="outside lower center", ncols=min(len(names), 5), fontsize=8)
     # a train set given as a list of names can be longer than the figure is wide: wrapped
-    title = (f"trained on {result.get('train')}, tested on {result.get('test')} "
-             f"(mean and 95% CI over {result.get('seeds')} seed(s))")
-    fig.suptitle(textwrap.fill(title.replace(",", ", "), 120), fontsize=10)
+    train = ", ".join(str(result.get("train")).split(","))
+    title = f"trained on {train}, tested on {result.get('test')} (mean and 95% CI over {result.get('seeds')} seed(s))"
+    fig.suptitle(textwrap.fill(title, 120), fontsize=10)
     return figure_png(fig, path, dpi=110)
