@@ -155,12 +155,11 @@ def _parsers(parser):
 
 def test_no_help_prints_a_doubled_percent():
     """Descriptions are not %-formatted by argparse (help strings are): `95%%` showed. The
-    --max-cells help gives the memory a cell costs as the README does."""
+    --max-cells help gives the memory a cell costs (the documentation's command-line reference is
+    this help text, written from the parsers)."""
     parsers = list(_parsers(build_parser()))
     assert len(parsers) > 20
     bad = [p.prog for p in parsers if "%%" in p.format_help()]
     assert bad == []
     experiment = next(p for p in parsers if p.prog.endswith("experiment 2"))
     assert "~1 MB each" in " ".join(experiment.format_help().split())
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
-    assert "keeps every cell, ~1 MB each" in readme
