@@ -215,27 +215,28 @@ def _table3_part(out: Path, source: str, study_cfg: StudyConfig, parts: _Parts) 
     parts.done("table3", time.perf_counter() - t, memory=digest)
 
 
-# What each part costs [s], measured on the 2-core AMD EPYC VM (Debian 12, Python 3.11.7, OSMesa)
-# on 2026-12-19, from `reproduce --seeds 1` (the default sizes, one seed) and `reproduce --quick`
-# run one after the other: each part's seconds in reproduce.json against its trials or grasps
-# (two sizes give a per-unit cost and a fixed cost). Only the ratios matter: the ETA scales them
+# What each part costs [s], measured with the default `grasp-cell reproduce` (5 seeds, 1 worker,
+# OSMesa) on the 2-core AMD EPYC VM (Debian 12, Python 3.11.7) on 2026-12-19, other developers'
+# runs sharing it (load 4-5): each part's seconds in reproduce.json against its trials or grasps;
+# the fixed costs from `reproduce --quick` beside it. Only the ratios matter: the ETA scales them
 # by how fast the machine running them did the parts done so far.
-#: an experiment's cell trial: Experiment 1, 375 trials in 29.5 s; Experiment 2, 300 in 22.2 s
-CELL_TRIAL_S = 0.077
+#: an experiment's cell trial: Experiment 1, 1875 trials in 198.6 s; Experiment 2, 1500 in 162.8 s
+CELL_TRIAL_S = 0.107
 #: an experiment's trial on the mechanical model (the policy, its memory, the trial log)
-MECHANICAL_TRIAL_S = 0.0068
-#: the policy comparison, per mechanical trial and per run (2550 trials in 21.9 s, 342 in 7.5 s)
-COMPARISON_TRIAL_S, COMPARISON_FIXED_S = 0.0068, 4.6
+MECHANICAL_TRIAL_S = 0.0105
+#: the policy comparison, per mechanical trial and per run (12 750 trials in 137.9 s)
+COMPARISON_TRIAL_S, COMPARISON_FIXED_S = 0.0105, 4.0
 #: a test trial of the generalisation part, its train run replayed and its new objects compiled
-#: (60 test trials in 10.6 s, 9 in 2.3 s)
-GENERALIZE_TRIAL_S, GENERALIZE_FIXED_S = 0.162, 0.8
-#: a Table 1 grasp (Appendix A grade only; 10 000 in 1.7 s)
-TABLE1_GRASP_S = 0.00017
-#: a grasp of Tables 3-5 (with its 20 features), and the regressions' fixed cost
-FEATURE_GRASP_S, FEATURE_FIXED_S = 0.0004, 0.7
+#: (300 test trials in 42.0 s)
+GENERALIZE_TRIAL_S, GENERALIZE_FIXED_S = 0.137, 0.8
+#: a Table 1 grasp (Appendix A grade only; 10 000 in 3.8 s)
+TABLE1_GRASP_S = 0.00038
+#: a grasp of Tables 4 and 5 (with its 20 features, and the regressions; 2000 in 7.7 s), of Table 3
+#: (judged by the memory; 2000 in 1.0 s), and their fixed cost
+FEATURE_GRASP_S, TABLE3_GRASP_S, FEATURE_FIXED_S = 0.0035, 0.00015, 0.7
 #: the report part, per study grasp and seed: claims.md re-runs the study at every seed (2000
-#: grasps at one seed, claims and report.md, 6.6 s)
-REPORT_GRASP_SEED_S, REPORT_FIXED_S = 0.003, 0.5
+#: grasps at 5 seeds, claims and report.md, 15.1 s)
+REPORT_GRASP_SEED_S, REPORT_FIXED_S = 0.00145, 0.5
 
 
 def reproduce_weights(parts: Sequence[str], experiments: dict[str, ExperimentConfig], seeds: int,
@@ -258,8 +259,10 @@ def reproduce_weights(parts: Sequence[str], experiments: dict[str, ExperimentCon
             weights[name] = trial * sum(u.iterations for u in units) * len(exp.objects)
         elif name == "table1":
             weights[name] = TABLE1_GRASP_S * grasps * 5  # s1..s5
-        elif name in ("tables45", "table3"):
+        elif name == "tables45":
             weights[name] = FEATURE_FIXED_S + FEATURE_GRASP_S * grasps  # the s5 grasps, with features
+        elif name == "table3":
+            weights[name] = FEATURE_FIXED_S + TABLE3_GRASP_S * grasps
         elif name == "generalize" and "2" in experiments:
             weights[name] = GENERALIZE_FIXED_S + GENERALIZE_TRIAL_S * generalize_trials(
                 experiments["2"], backend, seeds, quick)
