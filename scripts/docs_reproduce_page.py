@@ -15,7 +15,6 @@ import json
 import os
 import platform
 import re
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -23,6 +22,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from eta_table import eta_rows  # noqa: E402
+from PIL import Image  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
@@ -100,7 +100,8 @@ def write_pages(run: Path, log: Path | None, note: str) -> list[Path]:
         if src.exists():
             dest = DOCS / "reproduce" / fig
             dest.parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy(src, dest)
+            # 256 colours: the plots have few, and the site stays small
+            Image.open(src).convert("RGB").quantize(256).save(dest, optimize=True)
             written.append(dest)
     params = state["params"]
     head = [
@@ -114,7 +115,7 @@ def write_pages(run: Path, log: Path | None, note: str) -> list[Path]:
         "small sizes (CI's smoke test). [Benchmarks](benchmarks.md) gives the run's wall times.", "",
     ]
     page = DOCS / "reproducing.md"
-    page.write_text("\n".join(head) + _report_body(run), encoding="utf-8")
+    page.write_text("\n".join(head) + "\n" + _report_body(run), encoding="utf-8")
     written.append(page)
 
     parts = state["parts"]
