@@ -44,8 +44,9 @@ def page_script(page: str) -> str:
         elif lang == "python":
             out += [f"cat > _block{k}.py <<'GRASP_EOF'", code.rstrip("\n"), "GRASP_EOF",
                     f'echo "--- {page} block {k} (python)"', f"PYTHONPATH=. python _block{k}.py"]
-        else:
+        elif lang == "bash":
             out += [f'echo "--- {page} block {k} (bash)"', code.rstrip("\n")]
+        # text: install lines or output, shown and not run (CI runs the install from the README)
     return "\n".join(out) + "\n"
 
 
