@@ -43,6 +43,7 @@ nav:
   - Reference:
       - Command line: cli.md
       - Python API: api.md
+      - Entry points, scripts, outputs: usage.md
       - Architecture: architecture.md
       - Objects: objects.md
       - The section 2 study: features.md
