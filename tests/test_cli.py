@@ -155,7 +155,8 @@ def _parsers(parser):
 
 def test_no_help_prints_a_doubled_percent():
     """Descriptions are not %-formatted by argparse (help strings are): `95%%` showed. The
-    --max-cells help gives the memory a cell costs as the README does."""
+    --max-cells help gives the memory a cell costs (the documentation's command-line reference is
+    this help text, written from the parsers)."""
     parsers = list(_parsers(build_parser()))
     assert len(parsers) > 20
     bad = [p.prog for p in parsers if "%%" in p.format_help()]
