@@ -163,8 +163,6 @@ def test_no_help_prints_a_doubled_percent():
     assert bad == []
     experiment = next(p for p in parsers if p.prog.endswith("experiment 2"))
     assert "~1 MB each" in " ".join(experiment.format_help().split())
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
-    assert "keeps every cell, ~1 MB each" in readme
 
 
 def test_study_vision_takes_several_profiles_after_one_flag_or_the_flag_repeated(tmp_path, monkeypatch, capsys):

@@ -449,6 +449,10 @@ FOUND_CLI: dict[str, CliCase] = {
                                                 "--test-objects", "1"),
     "generalize-policies-comma": lambda f, o: _mech(o, "--train", "cone00", "--test", "cone15", "--policies", ","),
     "generalize-train-nosuch": lambda f, o: _gen(o, "--train", "nosuch", "--test", "random-test"),
+    "worlds-without-warp": lambda f, o: ["experiment", "2", "--worlds", "4", "--out", str(o / "x"), "--no-progress"],
+    "device-without-warp": lambda f, o: ["experiment", "2", "--device", "cuda", "--out", str(o / "x"), "--no-progress"],
+    "renderer-without-warp": lambda f, o: ["experiment", "2", "--renderer", "mujoco", "--out", str(o / "x"),
+                                           "--no-progress"],
 }
 
 #: what a found case's error line must say (the key, value and range; the flag the user gave)
@@ -462,6 +466,8 @@ FOUND_SAYS = {
     "import-unfit-without-fit-only": "1 of 1 object(s) do not fit the cell",
     "import-out-exists": "the file exists; give --force", "generalize-same-sha256": "by content",
     "generalize-policies-comma": "--policies ','", "generalize-train-nosuch": "--train nosuch",
+    **dict.fromkeys(("worlds-without-warp", "device-without-warp", "renderer-without-warp"),
+                    "--engine mujoco with --worlds / --device / --renderer: they set the warp engine"),
 }
 
 MORE_CLI: dict[str, CliCase] = {
