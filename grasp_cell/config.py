@@ -1,6 +1,11 @@
-"""The one typed configuration of grasp_cell.
+"""The software's typed parameters: one frozen section per subsystem.
 
-Frozen dataclasses, one section per subsystem, SI units inside (m, kg, rad, s, N); the paper's
+Three other places hold what is not a software parameter, each once: the cell's physical
+constants are the MJCF's (below); a camera realism profile, with each parameter's unit and
+physical bounds, is :class:`grasp_cell.cell.realism.RealismProfile`; and what decides one run's
+results (these sections among them) is :class:`grasp_cell.experiments.spec.RunSpec`.
+
+Frozen dataclasses, SI units inside (m, kg, rad, s, N); the paper's
 degrees, millimetres and percentages appear only where tables are written. Physical constants of
 the cell itself (masses, friction, solref, camera poses, gripper force) are owned by the MJCF in
 ``scenes/`` and ``assets/``; the sections here hold the software's parameters and, where Python
@@ -12,7 +17,7 @@ Change a value with :func:`dataclasses.replace` on a section, e.g.
 
 Why one file rather than each section beside its owner: it is the one place a researcher reads
 every parameter of a run with its unit (``run.json`` records them as written here); it imports
-nothing from the package, so it sits in the bottom layer (docs/architecture.md) and every layer
+only the error types and the registry from the package, so it sits in the bottom layer (docs/architecture.md) and every layer
 can combine sections (an experiment's run holds the learning, trial and cell sections) without
 an import against the layer order; and the sections that several packages read (``StudyConfig``:
 the study, the designed policy's knowledge, the report; ``LearningConfig``: the learner, the
