@@ -164,3 +164,17 @@ def test_a_ray_without_token_authentication_is_refused():
             check_ray_version(old)
     for new in ("2.59.0", "2.61.0", "3.0.0.dev0"):
         check_ray_version(new)
+
+
+@needs_ray
+def test_the_cell_experiment_starts_its_local_ray_instance(tmp_path: Path) -> None:
+    """Regression: the command imported the cell's modules, CoACD's library before MuJoCo's, and
+    then Ray's GCS client aborted the process ("std::regex_error: Invalid range in brace
+    expression") as the local instance started."""
+    argv = [sys.executable, "-m", "grasp_cell", "experiment", "2", "--executor", "ray", "--workers", "1",
+            "--iterations", "1", "--baseline-iterations", "0", "--objects", "basic", "--out", str(tmp_path / "e"),
+            "--no-progress"]
+    r = subprocess.run(argv, cwd=Path(__file__).resolve().parents[1], capture_output=True, text=True, timeout=600,
+                       check=False)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "Ray, a local instance" in r.stdout

@@ -13,7 +13,6 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any, cast
 
-import coacd
 import numpy as np
 import trimesh
 
@@ -81,7 +80,18 @@ def _write_cache(path: Path, pieces: Sequence[Piece]) -> None:
     write_atomic(path, buf.getvalue())
 
 
+def _coacd() -> Any:
+    """CoACD, imported when a mesh is first decomposed, and after MuJoCo: CoACD's C++ runtime,
+    loaded before the libraries that come after it, breaks their ``std::regex`` (Ray's GCS client
+    then aborts the process: "Invalid range in brace expression")."""
+    import coacd  # noqa: PLC0415
+    import mujoco  # noqa: F401, PLC0415
+
+    return coacd
+
+
 def _decompose(mesh: trimesh.Trimesh, config: ObjectsConfig) -> list[Piece]:
+    coacd = _coacd()
     coacd.set_log_level("error")
     d = asdict(config.decomposition)
     d.pop("convex_volume_ratio")
