@@ -19,9 +19,10 @@ Why one file rather than each section beside its owner: it is the one place a re
 every parameter of a run with its unit (``run.json`` records them as written here); it imports
 only the error types and the registry from the package, so it sits in the bottom layer
 (docs/architecture.md) and every layer can combine sections (an experiment's run holds the
-learning, trial and cell sections) without an import against the layer order; and the sections that several packages read (``StudyConfig``:
-the study, the designed policy's knowledge, the report; ``LearningConfig``: the learner, the
-runner, the sweep, the designed policy) would otherwise need a home of their own.
+learning, trial and cell sections) without an import against the layer order; and the sections
+that several packages read (``StudyConfig``: the study, the designed policy's knowledge, the
+report; ``LearningConfig``: the learner, the runner, the sweep, the designed policy) would
+otherwise need a home of their own.
 """
 
 from __future__ import annotations
