@@ -233,8 +233,9 @@ def test_decomposition_cache_hit_skips_coacd_and_is_identical(tmp_path: Path, cf
     path = tmp_path / "ring.stl"
     trimesh.creation.torus(major_radius=0.03, minor_radius=0.01, major_sections=24, minor_sections=12).export(path)
     runs = []
-    run_coacd = meshes.coacd.run_coacd
-    monkeypatch.setattr(meshes.coacd, "run_coacd", lambda *a, **k: runs.append(1) or run_coacd(*a, **k))
+    coacd = meshes._coacd()
+    run_coacd = coacd.run_coacd
+    monkeypatch.setattr(coacd, "run_coacd", lambda *a, **k: runs.append(1) or run_coacd(*a, **k))
     cold = objects.load_mesh(path, mass=0.1, config=cfg)
     assert len(runs) == 1
     assert "CoACD" in cold.description and "(cached)" not in cold.description
