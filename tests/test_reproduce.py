@@ -252,6 +252,13 @@ def test_full_run_weights_count_every_part() -> None:
     assert w["comparison"] == pytest.approx(R.COMPARISON_FIXED_S + 12750 * R.COMPARISON_TRIAL_S)
     assert w["generalize"] == pytest.approx(R.GENERALIZE_FIXED_S + 300 * R.GENERALIZE_TRIAL_S)
     assert w["report"] == pytest.approx(R.REPORT_FIXED_S + R.REPORT_GRASP_SEED_S * 2000 * R.FULL_SEEDS)
+    # on two workers the parts made of units take half their trials' time; the serial ones the same
+    w2 = R.reproduce_weights(part_names(exps), exps, R.FULL_SEEDS, R.study_config(R.REPRODUCE_FULL, 0), "cell", cexps,
+                             workers=2)
+    assert w2["experiment1"] == pytest.approx(w["experiment1"] / 2)
+    assert w2["comparison"] == pytest.approx(R.COMPARISON_FIXED_S + 12750 * R.COMPARISON_TRIAL_S / 2)
+    assert w2["generalize"] == pytest.approx(R.GENERALIZE_FIXED_S + 300 * R.GENERALIZE_TRIAL_S / 2)
+    assert (w2["report"], w2["table1"]) == (w["report"], w["table1"])
 
 
 def test_progress_numbers_every_part_and_names_the_policies(tmp_path, capsys):

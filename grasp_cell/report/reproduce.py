@@ -244,15 +244,24 @@ FEATURE_GRASP_S, TABLE3_GRASP_S, FEATURE_FIXED_S = 0.0035, 0.00015, 0.7
 REPORT_GRASP_SEED_S, REPORT_FIXED_S = 0.00145, 0.5
 
 
+def parallel(units: int, workers: int) -> int:
+    """How many of a part's units run at once on ``workers``: its trials' time is divided by it
+    (measured at 2 workers, idle, 2-core AMD VM, 2026-12-19: the experiments and the comparison
+    ran 2.1-2.7x faster, the generalisation part 2.0x, the serial parts 1.1-1.4x)."""
+    return max(1, min(workers, units))
+
+
 def reproduce_weights(parts: Sequence[str], experiments: dict[str, ExperimentConfig], seeds: int,
                       study: Any, backend: str,
                       comparison_experiments: dict[str, ExperimentConfig] | None = None,
-                      quick: bool = False) -> dict[str, float]:
+                      quick: bool = False, workers: int = 1) -> dict[str, float]:
     """Each part of ``grasp-cell reproduce``'s expected cost [s on the reference machine].
 
     An experiment costs its trials times :data:`CELL_TRIAL_S` (or :data:`MECHANICAL_TRIAL_S`), the
     policy comparison its mechanical trials, the generalisation part its test trials, a study
-    table its graded grasps, the report its study claims at every seed (the constants above).
+    table its graded grasps, the report its study claims at every seed (the constants above); the
+    parts made of units (experiments, comparison, generalisation) divided by how many of their
+    units run at once on ``workers`` (:func:`parallel`).
     """
     trial = CELL_TRIAL_S if backend == "cell" else MECHANICAL_TRIAL_S
     grasps = study.objects * study.grasps_per_object
@@ -261,7 +270,7 @@ def reproduce_weights(parts: Sequence[str], experiments: dict[str, ExperimentCon
         if name.startswith("experiment"):
             exp = experiments[name.removeprefix("experiment")]
             units = plan_units(exp, seeds, baseline=True)
-            weights[name] = trial * sum(u.iterations for u in units) * len(exp.objects)
+            weights[name] = trial * sum(u.iterations for u in units) * len(exp.objects) / parallel(len(units), workers)
         elif name == "table1":
             weights[name] = TABLE1_GRASP_S * grasps * 5  # s1..s5
         elif name == "tables45":
@@ -270,9 +279,10 @@ def reproduce_weights(parts: Sequence[str], experiments: dict[str, ExperimentCon
             weights[name] = FEATURE_FIXED_S + TABLE3_GRASP_S * grasps
         elif name == "generalize" and "2" in experiments:
             weights[name] = GENERALIZE_FIXED_S + GENERALIZE_TRIAL_S * generalize_trials(
-                experiments["2"], backend, seeds, quick)
+                experiments["2"], backend, seeds, quick) / parallel(seeds, workers)
         elif name == "comparison" and comparison_experiments:
-            weights[name] = COMPARISON_FIXED_S + COMPARISON_TRIAL_S * comparison_trials(comparison_experiments, seeds)
+            weights[name] = COMPARISON_FIXED_S + COMPARISON_TRIAL_S * comparison_trials(
+                comparison_experiments, seeds) / parallel(seeds, workers)
         elif name == "report":
             weights[name] = REPORT_FIXED_S + REPORT_GRASP_SEED_S * grasps * seeds
         else:
@@ -333,7 +343,7 @@ def reproduce(
     exps = experiment_configs(sizes, backend)
     comparison_exps = experiment_configs(sizes, COMPARISON_BACKEND)
     bar = PartsProgress(reproduce_weights(part_names(exps), exps, seeds, study_cfg, backend,
-                                          comparison_exps, quick=quick), enabled=progress)
+                                          comparison_exps, quick=quick, workers=workers), enabled=progress)
     try:
         bar.set_postfix_str("Table 1")
 
@@ -346,7 +356,8 @@ def reproduce(
         trial_weight = CELL_TRIAL_S if backend == "cell" else MECHANICAL_TRIAL_S
         with single_threaded_workers(workers), units:  # one Ray connection for every experiment
             for key, cfg in exps.items():
-                bar.start_part(f"Experiment {key}", unit_weight=trial_weight)
+                bar.start_part(f"Experiment {key}",
+                               unit_weight=trial_weight / parallel(len(plan_units(cfg, seeds, True)), workers))
                 _experiment_part(out, key, spec.replace(experiment=cfg), parts, execution=execution,
                                  executor=units)
                 bar.update(1)
@@ -355,7 +366,7 @@ def reproduce(
             if t2:
                 _table3_part(out, f"experiment{t2[0]}", study_cfg, parts)
             bar.update(1)
-            bar.start_part("comparison", unit_weight=COMPARISON_TRIAL_S)
+            bar.start_part("comparison", unit_weight=COMPARISON_TRIAL_S / parallel(seeds, workers))
             mechanical = spec.replace(world=COMPARISON_BACKEND, realism=None)
             sections = _comparison_part(out, comparison_exps, parts, mechanical, execution=execution, executor=units)
             bar.update(1)
