@@ -43,8 +43,9 @@ def available_cores() -> int:
 class Execution:
     """How a run runs; nothing here changes a result.
 
-    ``executor``: :data:`~grasp_cell.experiments.EXECUTORS` (``local`` or ``ray``); ``workers``:
-    processes (local) or CPUs of a local Ray instance; ``address``: a Ray cluster to join;
+    ``executor``: :data:`~grasp_cell.experiments.EXECUTORS` (``local``, ``ray``; ``lockstep`` is
+    the warp engine's, chosen by :meth:`RunSpec.make_executor`); ``workers``: processes (local) or
+    CPUs of a local Ray instance; ``address``: a Ray cluster to join;
     ``max_cells``: compiled cells a worker keeps (bounded memory on large object sets, cell only);
     ``progress``: progress bars on stderr."""
 
