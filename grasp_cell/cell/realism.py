@@ -115,8 +115,17 @@ def check_parameters(part: Any, section: str) -> None:
             _number(value, f, key)
 
 
+class _Section:
+    """A part of a profile whose defaults are the clean cell: it changes nothing where every
+    parameter is at its default (so a new parameter needs no change here)."""
+
+    @property
+    def neutral(self) -> bool:
+        return self == type(self)()
+
+
 @dataclass(frozen=True)
-class SensorConfig:
+class SensorConfig(_Section):
     """The camera after the lens: what turns the render into an 8-bit CCD frame.
 
     Pipeline per frame: blur (defocus, Gaussian of sigma drawn per trial in ``blur_px``) ->
@@ -153,10 +162,6 @@ class SensorConfig:
     def __post_init__(self) -> None:
         check_parameters(self, "sensor")
 
-    @property
-    def neutral(self) -> bool:
-        return (self.full_well_e == 0 and self.read_noise_e == 0 and self.exposure_sigma == 0
-                and self.vignetting == 0 and self.blur_px == (0.0, 0.0) and self.bits == 8)
 
     def noise_dn(self, level: float) -> float:
         """Expected rms noise [DN] of a flat patch at grey ``level`` [DN], quantisation included."""
@@ -169,7 +174,7 @@ class SensorConfig:
 
 
 @dataclass(frozen=True)
-class LightingConfig:
+class LightingConfig(_Section):
     """The scene's lights per trial (model fields ``light_diffuse``, ``light_dir``, headlight)."""
 
     intensity_sigma: float = field(default=0.0, metadata=_meta(
@@ -191,14 +196,10 @@ class LightingConfig:
     def __post_init__(self) -> None:
         check_parameters(self, "lighting")
 
-    @property
-    def neutral(self) -> bool:
-        return (self.intensity_sigma == 0 and self.direction_sigma_rad == 0 and self.ambient is None
-                and not self.shadows)
 
 
 @dataclass(frozen=True)
-class AppearanceConfig:
+class AppearanceConfig(_Section):
     """Colours: the object's per object, the work surface's per trial (``rgba`` in the model)."""
 
     object_grey: Range | None = field(default=None, metadata=_meta(
@@ -216,13 +217,10 @@ class AppearanceConfig:
     def __post_init__(self) -> None:
         check_parameters(self, "appearance")
 
-    @property
-    def neutral(self) -> bool:
-        return self.object_grey is None and self.object_tint == 0 and self.table_grey is None
 
 
 @dataclass(frozen=True)
-class GeometryConfig:
+class GeometryConfig(_Section):
     """The top camera's lens and mount."""
 
     distortion: float = field(default=0.0, metadata=_meta(
@@ -242,9 +240,6 @@ class GeometryConfig:
     def __post_init__(self) -> None:
         check_parameters(self, "geometry")
 
-    @property
-    def neutral(self) -> bool:
-        return self.distortion == 0 and self.bump_m == 0 and self.bump_rad == 0
 
 
 @dataclass(frozen=True)
