@@ -2,7 +2,7 @@
 
 Three other places hold what is not a software parameter, each once: the cell's physical
 constants are the MJCF's (below); a camera realism profile, with each parameter's unit and
-physical bounds, is :class:`grasp_cell.cell.realism.RealismProfile`; and what decides one run's
+physical bounds, is :class:`grasp_cell.cell.camera.realism.RealismProfile`; and what decides one run's
 results (these sections among them) is :class:`grasp_cell.experiments.spec.RunSpec`.
 
 Frozen dataclasses, SI units inside (m, kg, rad, s, N); the paper's
@@ -205,10 +205,10 @@ class DecompositionConfig:
 
 @dataclass(frozen=True)
 class ObjectsConfig:
-    """Limits and defaults for objects (section "objects", :mod:`grasp_cell.cell.objects`).
+    """Limits and defaults for objects (section "objects", :mod:`grasp_cell.cell.objects.lookup`).
 
     The gripper's opening, pad width, palm height and the work area are the cell's own: read from
-    the compiled model (:class:`grasp_cell.cell.fit.GripperLimits`); only the margins kept from
+    the compiled model (:class:`grasp_cell.cell.objects.fit.GripperLimits`); only the margins kept from
     them live here.
     """
 

@@ -1,4 +1,4 @@
-"""The named object sets of the cell's built-in objects (:mod:`grasp_cell.cell.catalogue`): names
+"""The named object sets of the cell's built-in objects (:mod:`grasp_cell.cell.objects.catalogue`): names
 only, so that the experiment registry (and ``--help``) reads them without importing the cell (which
 picks the OpenGL backend) or any mesh code."""
 

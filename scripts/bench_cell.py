@@ -30,7 +30,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=9)
     args = parser.parse_args()
 
-    from grasp_cell.cell.objects import get_object
+    from grasp_cell.cell.objects.lookup import get_object
 
     obj = get_object(args.object)
     with Workcell(obj) as cell:

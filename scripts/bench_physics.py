@@ -107,7 +107,7 @@ def _done(path: Path) -> set[tuple[str, str, int]]:
 def run(out: Path, settings: list[str], objects: list[str], seeds: int) -> None:
     """Run the missing trials into ``out/trials.csv``: seed by seed over every object, the
     settings in turn on each trial (so an interrupted run is balanced over the objects)."""
-    from grasp_cell.cell import rendering
+    from grasp_cell.cell.camera import rendering
 
     rendering.MAX_CONTEXTS = 10**6  # every cell keeps its render context: no rebuild in a timing
     out.mkdir(parents=True, exist_ok=True)

@@ -15,7 +15,7 @@ import time
 from dataclasses import replace
 
 from grasp_cell.benchmarks.physics import run_physics
-from grasp_cell.cell.object_sets import load_object_set
+from grasp_cell.cell.objects.sets import load_object_set
 from grasp_cell.config import PhysicsStudyConfig
 
 

@@ -45,8 +45,8 @@ import numpy as np
 import grasp_cell.cell  # noqa: F401  (selects the OpenGL backend before mujoco is imported)
 from grasp_cell.cell import control
 from grasp_cell.cell.control import CellWorld
-from grasp_cell.cell.object_sets import ObjectRef
-from grasp_cell.cell.objects import get_object
+from grasp_cell.cell.objects.lookup import get_object
+from grasp_cell.cell.objects.sets import ObjectRef
 from grasp_cell.errors import GraspCellError
 from grasp_cell.experiments.executors import make_executor
 from grasp_cell.experiments.registry import experiment_config
@@ -80,7 +80,7 @@ def _memory_probe(n: int, max_cells: int | None, rounds: int, keep_contexts: boo
     rounds over every object in a random order; RSS at the start, the peak and the end."""
     refs = object_refs(n)
     if keep_contexts:  # every cell keeps a render context of its own: none shared, none evicted
-        from grasp_cell.cell import rendering
+        from grasp_cell.cell.camera import rendering
         rendering.MAX_CONTEXTS = max(rendering.MAX_CONTEXTS, n)
         if hasattr(rendering, "scene_key"):
             rendering.scene_key = lambda model: None

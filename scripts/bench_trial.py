@@ -234,11 +234,12 @@ def compare_realism(args: argparse.Namespace) -> None:
     """Plain against ``--realism``, seed by seed in one process (the load hits both alike)."""
     sys.path.insert(0, str(ROOT))
     import grasp_cell.cell  # noqa: F401, PLC0415  (selects the OpenGL backend before mujoco is imported)
-    from grasp_cell.cell import control, realism  # noqa: PLC0415
+    from grasp_cell.cell import control
+    from grasp_cell.cell.camera import realism, scene  # noqa: PLC0415
 
     profile = realism.load_profile(args.realism)
     post = [0.0]
-    frame = realism.SceneRealism.frame
+    frame = scene.SceneRealism.frame
 
     def timed_frame(self, camera, image):
         t = time.perf_counter()
@@ -246,7 +247,7 @@ def compare_realism(args: argparse.Namespace) -> None:
         post[0] += time.perf_counter() - t
         return out
 
-    realism.SceneRealism.frame = timed_frame
+    scene.SceneRealism.frame = timed_frame
     with control.Trial(args.object) as plain_t, control.Trial(args.object, realism=profile) as real_t:
         plain_t.run(0), real_t.run(0)  # renderer creation, calibration
         plain, real, posts = [], [], []
@@ -260,7 +261,7 @@ def compare_realism(args: argparse.Namespace) -> None:
                     best = (r, post[0])
             real.append(best[0])
             posts.append(best[1])
-    realism.SceneRealism.frame = frame
+    scene.SceneRealism.frame = frame
     med = statistics.median
     pw, rw = [r.wall_s for r in plain], [r.wall_s for r in real]
     print(f"object {args.object}, {args.trials} seeds, profile {profile.name}")

@@ -17,7 +17,8 @@ import numpy as np
 
 import grasp_cell.cell  # noqa: F401  (picks MUJOCO_GL before mujoco is imported)
 from grasp_cell import vision
-from grasp_cell.cell import calibration, grading
+from grasp_cell.cell import grading
+from grasp_cell.cell.camera import calibration
 
 
 def _time_ms(fn, repeat: int) -> tuple[float, float]:
@@ -34,7 +35,7 @@ def _time_ms(fn, repeat: int) -> tuple[float, float]:
 def _present(name: str, calib: calibration.TopCalibration):
     """A real presentation of ``name``: top image, grasp across the axis, side frame."""
     from grasp_cell.cell.action import Arm
-    from grasp_cell.cell.objects import get_object
+    from grasp_cell.cell.objects.lookup import get_object
     from grasp_cell.cell.workcell import Workcell
 
     obj = get_object(name)

@@ -22,8 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from grasp_cell._io import write_atomic
-from grasp_cell.cell.batch import RENDERERS, BatchConfig, BatchTrial, Steps, import_warp
 from grasp_cell.cell.control import Trial
+from grasp_cell.cell.engines.batch import RENDERERS, BatchConfig, BatchTrial, Steps, import_warp
 from grasp_cell.grasping.policies import make_policy
 from grasp_cell.trial import ask_policy
 

@@ -37,7 +37,7 @@ MODULES: dict[str, tuple[str, tuple[str, ...]]] = {
     "strategies": ("grasp_cell/grasping/strategies.py",
                    ("tests/test_strategies.py", "tests/test_strategies_properties.py")),
     "learning": ("grasp_cell/grasping/learner/memory.py", ("tests/test_learner.py", "tests/test_learner_properties.py")),
-    "calibration": ("grasp_cell/cell/calibration.py",
+    "calibration": ("grasp_cell/cell/camera/calibration.py",
                     ("tests/test_calibration.py", "tests/test_calibration_properties.py")),
     "mechanics": ("grasp_cell/study/mechanics.py", ("tests/test_mechanics.py", "tests/test_features_properties.py")),
     "quality": ("grasp_cell/benchmarks/quality.py", ("tests/test_quality.py", "tests/test_quality_properties.py")),

@@ -39,7 +39,9 @@ import mujoco
 import numpy as np
 import trimesh
 
-from grasp_cell.cell import calibration, control, objects
+from grasp_cell.cell import control
+from grasp_cell.cell.camera import calibration
+from grasp_cell.cell.objects import lookup as objects
 from grasp_cell.cell.workcell import PAD_GEOMS
 from grasp_cell.config import TrialConfig, WorkcellConfig
 from grasp_cell.grasping.policies import ExplicitParams, ExplicitPoints

@@ -2,7 +2,7 @@
 """The warp engine against MuJoCo's C path: the same trials (object, seed, s5) on both.
 
 For every object and seed: the C path's :meth:`Trial.run` and the same trial in a batch of
-MuJoCo Warp worlds (:class:`grasp_cell.cell.batch.BatchTrial`, all seeds of an object in one
+MuJoCo Warp worlds (:class:`grasp_cell.cell.engines.batch.BatchTrial`, all seeds of an object in one
 batch). Writes ``agreement.csv`` (one row per trial, both engines' values) and ``agreement.md``
 (the table and the checks: same held / success, grades within 2 points, a1 / a2 / d9 within the
 pixel resolution), and prints the table.
@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from grasp_cell._io import write_atomic
-from grasp_cell.cell.batch import RENDERERS, BatchConfig, BatchTrial
 from grasp_cell.cell.control import Trial
+from grasp_cell.cell.engines.batch import RENDERERS, BatchConfig, BatchTrial
 from grasp_cell.config import LearningConfig, VisionConfig
 from grasp_cell.grasping.policies import make_policy
 from grasp_cell.trial import TrialRecord, ask_policy

@@ -27,9 +27,9 @@ import mujoco
 import numpy as np
 
 from grasp_cell._io import write_atomic
-from grasp_cell.cell import objects
-from grasp_cell.cell.batch import BatchCell, BatchConfig, import_warp
 from grasp_cell.cell.control import Trial
+from grasp_cell.cell.engines.batch import BatchCell, BatchConfig, import_warp
+from grasp_cell.cell.objects import lookup as objects
 from grasp_cell.cell.workcell import PAD_GEOMS, Workcell, compile_cell
 from grasp_cell.config import WorkcellConfig
 

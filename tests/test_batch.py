@@ -1,4 +1,4 @@
-"""Tests of grasp_cell.cell.batch (the warp engine). Without the [warp] extra only the checks that
+"""Tests of grasp_cell.cell.engines.batch (the warp engine). Without the [warp] extra only the checks that
 need no MuJoCo Warp run; the physics tests are slow (Warp's CPU device steps ~10-100 world-steps/s
 and compiles its kernels for minutes on first use) and skip with the reason when it is missing."""
 
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from _runs import PoolBatchWorld
 
-from grasp_cell.cell.batch import WARP_MISSING, BatchConfig, import_warp
+from grasp_cell.cell.engines.batch import WARP_MISSING, BatchConfig, import_warp
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.registry import experiment_config
 from grasp_cell.experiments.spec import Execution, RunSpec
@@ -58,8 +58,8 @@ def test_engine_warp_refuses_workers_and_mechanical(tmp_path):
 
 
 def _batch_records(obj: str, seeds: list[int], renderer: str = "warp"):
-    from grasp_cell.cell.batch import BatchTrial
     from grasp_cell.cell.control import Trial
+    from grasp_cell.cell.engines.batch import BatchTrial
     from grasp_cell.grasping.policies import make_policy
     from grasp_cell.trial import ask_policy
 
@@ -102,7 +102,7 @@ def test_batch_is_deterministic_and_agrees_with_the_c_path():
 class CellsInTurn(PoolBatchWorld):
     """The test suite's stand-in batch world on the MuJoCo C cell: one
     :class:`~grasp_cell.cell.control.CellWorld` per pending trial, served in turn (what
-    :class:`~grasp_cell.cell.batch.BatchWorld` does on Warp, without Warp)."""
+    :class:`~grasp_cell.cell.engines.batch.BatchWorld` does on Warp, without Warp)."""
 
     def __init__(self, objects=(), batch=None, cell_config=None):
         from grasp_cell.cell.control import CellWorld
@@ -113,7 +113,7 @@ class CellsInTurn(PoolBatchWorld):
 def test_experiment_command_on_the_warp_engine_runs_to_the_end(tmp_path, monkeypatch, capsys):
     """``experiment 1 --engine warp`` through the lock-step executor to its summary line, on the
     stand-in batch world; trials.csv has the bytes of the C engine's run of the same cells."""
-    from grasp_cell.cell import batch
+    from grasp_cell.cell.engines import batch
     from grasp_cell.cli import main
 
     monkeypatch.setattr(batch, "BatchWorld", CellsInTurn)

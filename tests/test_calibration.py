@@ -1,4 +1,4 @@
-"""Tests of grasp_cell.cell.calibration: four-point mapping, parallax, storage, and vision on rendered
+"""Tests of grasp_cell.cell.camera.calibration: four-point mapping, parallax, storage, and vision on rendered
 top images (MuJoCo's true geometry is used here only, as the reference)."""
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from grasp_cell import vision
-from grasp_cell.cell import calibration as cal
+from grasp_cell.cell.camera import calibration as cal
 from grasp_cell.cli import main as cli_main
 from grasp_cell.config import CalibrationConfig
 from grasp_cell.errors import CalibrationError
@@ -167,7 +167,7 @@ def _true_silhouette_moments(cell, cam: cal.PinholeCamera) -> tuple[np.ndarray, 
     ("tennis_ball", False),
 ])
 def test_rendered_top_image_centre_and_axis(name, elongated):
-    from grasp_cell.cell.objects import get_object
+    from grasp_cell.cell.objects.lookup import get_object
     from grasp_cell.cell.workcell import Workcell
 
     with Workcell(get_object(name)) as cell:
@@ -198,7 +198,7 @@ def test_parallax_of_a_tall_object_off_the_optical_axis(calib):
     onto its axis at the silhouette height. (The soda can used here before now lies on its side.)"""
     import mujoco
 
-    from grasp_cell.cell.objects import get_object
+    from grasp_cell.cell.objects.lookup import get_object
     from grasp_cell.cell.workcell import Workcell
 
     obj = get_object("cylinder", scale=1.1)

@@ -1,4 +1,4 @@
-"""Property tests of grasp_cell.cell.calibration (Appendix C, hypothesis).
+"""Property tests of grasp_cell.cell.camera.calibration (Appendix C, hypothesis).
 
 - The image -> robot map inverts the camera's projection: a table point at any height in the work
   area, projected by the top camera's pinhole model, maps back within the calibration's stated
@@ -23,7 +23,7 @@ import grasp_cell.cell  # noqa: E402,F401  (the OpenGL backend before mujoco)
 # isort: split
 import mujoco  # noqa: E402
 
-from grasp_cell.cell import calibration as cal  # noqa: E402
+from grasp_cell.cell.camera import calibration as cal  # noqa: E402
 
 work_x = st.floats(0.42, 0.68)  # m, the table area the top camera sees (robot frame)
 work_y = st.floats(-0.16, 0.16)

@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from grasp_cell.cell.fit import cell_limits
+from grasp_cell.cell.objects.fit import cell_limits
 from grasp_cell.cell.workcell import Workcell
 from grasp_cell.config import ObjectsConfig, WorkcellConfig
 
@@ -48,7 +48,7 @@ def test_tallest_object_fits_under_the_palm_at_the_grasping_height(geometry) -> 
 
 
 def test_every_named_object_fits_under_the_palm() -> None:
-    from grasp_cell.cell import objects
+    from grasp_cell.cell.objects import lookup as objects
 
     for name in objects.object_names():
         spec = objects.get_object(name)

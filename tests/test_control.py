@@ -13,7 +13,9 @@ import numpy as np
 import pytest
 from _runs import run as run_kw
 
-from grasp_cell.cell import calibration, control, objects
+from grasp_cell.cell import control
+from grasp_cell.cell.camera import calibration
+from grasp_cell.cell.objects import lookup as objects
 from grasp_cell.cli import main
 from grasp_cell.config import StrategyConfig, TrialConfig
 from grasp_cell.errors import ConfigError

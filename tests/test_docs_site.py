@@ -184,7 +184,7 @@ def test_pages_render_in_chromium(page, tmp_path):
 def test_the_counts_in_the_docs_are_the_codes():
     """Trials per part of the default reproduce (the benchmarks page, from a real run) and objects
     per shipped set (the objects page) against what the code computes."""
-    from grasp_cell.cell.object_sets import load_object_set
+    from grasp_cell.cell.objects.sets import load_object_set
     from grasp_cell.report import reproduce as R
 
     exps = R.experiment_configs(R.REPRODUCE_FULL, "cell")

@@ -17,8 +17,8 @@ gymnasium = pytest.importorskip("gymnasium")
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 import grasp_cell.env  # noqa: E402
-from grasp_cell.cell.batch import BatchConfig  # noqa: E402
 from grasp_cell.cell.control import CellWorld  # noqa: E402
+from grasp_cell.cell.engines.batch import BatchConfig  # noqa: E402
 from grasp_cell.env import ENV_ID, GraspCellEnv  # noqa: E402
 from grasp_cell.errors import ConfigError  # noqa: E402
 

@@ -226,7 +226,7 @@ def test_user_error_in_a_task_is_one_line(tmp_path, ray_instance):
 @needs_ray
 def test_physics_study_on_ray_equals_local(tmp_path, ray_instance):
     from grasp_cell.benchmarks import physics
-    from grasp_cell.cell.object_sets import refs_for_names
+    from grasp_cell.cell.objects.sets import refs_for_names
     from grasp_cell.config import PhysicsStudyConfig
 
     refs = refs_for_names(["o2", "soda_can"])

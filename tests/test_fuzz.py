@@ -577,7 +577,7 @@ def _make(**kwargs: Any) -> Any:
 
 
 def _resume_changed_profile(tmp: Path) -> None:
-    from grasp_cell.cell.realism import PROFILES  # noqa: PLC0415
+    from grasp_cell.cell.camera.realism import PROFILES  # noqa: PLC0415
     from grasp_cell.experiments.runner import check_params  # noqa: PLC0415
 
     paper = PROFILES["paper"]
@@ -636,7 +636,7 @@ def test_bad_env_and_python_input_is_one_line_naming_the_value(case: str, fuzz_e
 def test_what_is_not_an_error_is_not_one() -> None:
     """The other side of the cases: a renamed copy of a profile resumes; a test undefined on the
     data is undefined, not 0; several profiles after one --realism are several."""
-    from grasp_cell.cell.realism import PROFILES  # noqa: PLC0415
+    from grasp_cell.cell.camera.realism import PROFILES  # noqa: PLC0415
     from grasp_cell.experiments.runner import realism_difference  # noqa: PLC0415
     from grasp_cell.report.comparison import stat_text, tests_against  # noqa: PLC0415
 

@@ -15,8 +15,8 @@ import grasp_cell.cell  # noqa: F401  (picks MUJOCO_GL)
 import mujoco
 
 from grasp_cell import vision
-from grasp_cell.cell import calibration as cal
 from grasp_cell.cell import grading as gr
+from grasp_cell.cell.camera import calibration as cal
 from grasp_cell.config import GradingConfig
 
 CFG = GradingConfig()
@@ -213,7 +213,7 @@ def calib() -> cal.TopCalibration:
 def _present(name: str, offset: float, calib: cal.TopCalibration, rng_seed: int = 1):
     """Grasp ``name`` across its main axis at ``offset`` [m] along it, present it; yield the cell."""
     from grasp_cell.cell.action import Arm
-    from grasp_cell.cell.objects import get_object
+    from grasp_cell.cell.objects.lookup import get_object
     from grasp_cell.cell.workcell import Workcell
 
     obj = get_object(name)

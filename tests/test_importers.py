@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 import trimesh
 
-from grasp_cell.cell import importers
-from grasp_cell.cell.meshes import load_mesh
-from grasp_cell.cell.object_sets import load_object_set
+from grasp_cell.cell.objects import importers
+from grasp_cell.cell.objects.meshes import load_mesh
+from grasp_cell.cell.objects.sets import load_object_set
 from grasp_cell.cli import main
 from grasp_cell.errors import ConfigError
 

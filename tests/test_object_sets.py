@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from grasp_cell.cell.object_sets import ObjectRef, load_object_set
+from grasp_cell.cell.objects.sets import ObjectRef, load_object_set
 from grasp_cell.cli import main
 from grasp_cell.errors import ConfigError
 
@@ -93,7 +93,7 @@ def test_shipped_sets_load_offline_with_their_licence():
     import hashlib  # noqa: PLC0415
     import tomllib  # noqa: PLC0415
 
-    from grasp_cell.cell.object_sets import SHIPPED_SETS  # noqa: PLC0415
+    from grasp_cell.cell.objects.sets import SHIPPED_SETS  # noqa: PLC0415
 
     ids = {}
     for name, path in SHIPPED_SETS.items():

@@ -1,4 +1,4 @@
-"""Tests of grasp_cell.cell.objects: registry objects, convex pieces, resting poses, mesh loading, cache."""
+"""Tests of grasp_cell.cell.objects.lookup: registry objects, convex pieces, resting poses, mesh loading, cache."""
 
 from __future__ import annotations
 
@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from grasp_cell.cell import catalogue, meshes, objects
+from grasp_cell.cell.objects import catalogue, meshes
+from grasp_cell.cell.objects import lookup as objects
 from grasp_cell.cli import main as cli_main
 from grasp_cell.config import ObjectsConfig
 from grasp_cell.errors import ConfigError, GraspCellError, MeshError

@@ -11,7 +11,7 @@ import pytest
 
 from grasp_cell.benchmarks import physics
 from grasp_cell.benchmarks import physics_tables as pt
-from grasp_cell.cell.object_sets import refs_for_names
+from grasp_cell.cell.objects.sets import refs_for_names
 from grasp_cell.cli import main
 from grasp_cell.config import PhysicsStudyConfig
 from grasp_cell.errors import ConfigError

@@ -9,7 +9,7 @@ import grasp_cell.cell  # noqa: F401  (picks MUJOCO_GL)
 # isort: split
 import mujoco
 
-from grasp_cell.cell.objects import get_object
+from grasp_cell.cell.objects.lookup import get_object
 from grasp_cell.cell.profiles import PHYSICS_PROFILES, PhysicsProfile, apply_profile, get_profile
 from grasp_cell.cell.workcell import Workcell, compile_cell
 from grasp_cell.config import WorkcellConfig

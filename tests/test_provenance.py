@@ -9,7 +9,7 @@ import pytest
 import trimesh
 from _runs import run as run_kw
 
-from grasp_cell.cell.object_sets import load_object_set
+from grasp_cell.cell.objects.sets import load_object_set
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.provenance import object_records
 from grasp_cell.experiments.registry import experiment_config

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from grasp_cell.benchmarks import quality as q
-from grasp_cell.cell import objects
+from grasp_cell.cell.objects import lookup as objects
 from grasp_cell.cell.workcell import Workcell
 
 R = 0.03  # half the grasp width [m]

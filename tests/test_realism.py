@@ -11,10 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from grasp_cell.cell import calibration, realism
+from grasp_cell.cell.camera import calibration, realism, sensor
+from grasp_cell.cell.camera.realism import PROFILES, SensorConfig, load_profile, profile_from_dict
+from grasp_cell.cell.camera.sensor import Sensor
 from grasp_cell.cell.control import Trial
-from grasp_cell.cell.objects import get_object
-from grasp_cell.cell.realism import PROFILES, Sensor, SensorConfig, load_profile, profile_from_dict
+from grasp_cell.cell.objects.lookup import get_object
 from grasp_cell.cell.workcell import Workcell
 from grasp_cell.cli import main
 from grasp_cell.errors import ConfigError
@@ -126,11 +127,11 @@ def test_distorted_camera_still_calibrates_within_the_stated_error(name: str, tm
 
 
 def test_distortion_maps_move_the_corner_by_the_stated_amount() -> None:
-    mx, my = realism.distortion_maps(768, 576, 1300.0, -0.02)
+    mx, my = sensor.distortion_maps(768, 576, 1300.0, -0.02)
     c = np.array([383.5, 287.5])
     # the distorted corner pixel shows the ideal image 1/(1 - 0.02) further out
     assert np.hypot(mx[0, 0] - c[0], my[0, 0] - c[1]) == pytest.approx(np.hypot(*c) / 0.98, rel=1e-4)
-    back = realism.undistort_points(np.array([[0.0, 0.0]]), 768, 576, 1300.0, -0.02)
+    back = sensor.undistort_points(np.array([[0.0, 0.0]]), 768, 576, 1300.0, -0.02)
     assert back[0] == pytest.approx([mx[0, 0], my[0, 0]], abs=1e-3)
 
 

@@ -36,8 +36,8 @@ def test_entries_can_be_added_and_removed(monkeypatch) -> None:
     ("grasp_cell.experiments.registry:get_entry('9')", "experiment '9': choose one of 1, 2"),
     ("grasp_cell.experiments.worlds:world_factory('gpu')", "--backend 'gpu': choose one of cell, mechanical"),
     ("grasp_cell.experiments.executors:make_executor('dask')", "--executor 'dask': choose one of local, ray"),
-    ("grasp_cell.cell.objects:get_object('teacup')", "unknown object 'teacup': choose one of box, cylinder, o1"),
-    ("grasp_cell.cell.catalogue:object_names('nine')", "unknown object set 'nine': choose one of basic, experiment1"),
+    ("grasp_cell.cell.objects.lookup:get_object('teacup')", "unknown object 'teacup': choose one of box, cylinder, o1"),
+    ("grasp_cell.cell.objects.catalogue:object_names('nine')", "unknown object set 'nine': choose one of basic, experiment1"),
 ])
 def test_every_registry_names_the_valid_entries(lookup: str, message: str) -> None:
     import importlib

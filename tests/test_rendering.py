@@ -1,4 +1,4 @@
-"""Tests of grasp_cell.cell.rendering: cells sharing one GL context give the bytes that a
+"""Tests of grasp_cell.cell.camera.rendering: cells sharing one GL context give the bytes that a
 ``mujoco.Renderer`` per camera and cell gave, and a closed cell leaves the others."""
 
 from __future__ import annotations
@@ -11,9 +11,9 @@ import grasp_cell.cell  # noqa: F401  (picks MUJOCO_GL)
 # isort: split
 import mujoco
 
-from grasp_cell.cell import rendering
 from grasp_cell.cell.action import Arm
-from grasp_cell.cell.objects import get_object
+from grasp_cell.cell.camera import rendering
+from grasp_cell.cell.objects.lookup import get_object
 from grasp_cell.cell.workcell import Workcell
 from grasp_cell.errors import GraspCellError
 

@@ -19,7 +19,7 @@ EXP = replace(experiment_config("1", "mechanical"), iterations=(2,), baseline_it
 
 
 def _paper():
-    from grasp_cell.cell.realism import load_profile
+    from grasp_cell.cell.camera.realism import load_profile
 
     return load_profile("paper")
 
@@ -57,7 +57,7 @@ def test_every_exclusion_is_refused_with_its_one_line():
 
 
 def test_clean_realism_is_no_realism_and_bad_values_are_one_line():
-    from grasp_cell.cell.realism import load_profile
+    from grasp_cell.cell.camera.realism import load_profile
 
     assert RunSpec(EXP, world="mechanical", realism=load_profile("clean")).check().realism is None
     with pytest.raises(ConfigError, match="--seeds 0"):

@@ -21,7 +21,7 @@ from grasp_cell.errors import MeshError, SceneError
 
 @dataclass(frozen=True)
 class _Spec:
-    """Test double of grasp_cell.cell.objects.ObjectSpec (same interface), from trimesh primitives."""
+    """Test double of grasp_cell.cell.objects.lookup.ObjectSpec (same interface), from trimesh primitives."""
 
     name: str
     mass: float
@@ -410,7 +410,7 @@ def test_cli_trial_heavy_mass_is_one_line(capsys) -> None:
 def test_cli_render_without_object_shows_the_trial_default(tmp_path, capsys) -> None:
     import cv2
 
-    from grasp_cell.cell.objects import get_object
+    from grasp_cell.cell.objects.lookup import get_object
 
     out = tmp_path / "top.png"
     assert _exit_code(["render", "--camera", "top", "--out", str(out)]) == 0

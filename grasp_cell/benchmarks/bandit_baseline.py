@@ -23,7 +23,7 @@ from matplotlib.figure import Figure
 
 from grasp_cell._io import figure_png, write_atomic
 from grasp_cell.benchmarks.bandit import train_bandit
-from grasp_cell.cell.object_sets import ObjectRef
+from grasp_cell.cell.objects.sets import ObjectRef
 from grasp_cell.config import BanditConfig, ExperimentConfig, LearningConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.registry import experiment_config

@@ -36,8 +36,8 @@ import numpy as np
 from grasp_cell.cell.control import CellWorld, Trial  # isort: skip
 import mujoco  # noqa: I001  (after the backend choice above)
 
-from grasp_cell.cell.object_sets import ObjectRef
-from grasp_cell.cell.realism import RealismProfile, active
+from grasp_cell.cell.objects.sets import ObjectRef
+from grasp_cell.cell.camera.realism import RealismProfile, active
 from grasp_cell.config import MechanicsConfig, PhysicsStudyConfig, TrialConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.executors import Executor, LocalExecutor

@@ -36,8 +36,8 @@ from scipy.spatial import cKDTree
 from grasp_cell._io import csv_text, figure_png, write_atomic
 from grasp_cell.benchmarks import quality
 from grasp_cell.benchmarks.physics import read_grasps
-from grasp_cell.cell import objects as objects_mod
-from grasp_cell.cell.object_sets import ObjectRef
+from grasp_cell.cell.objects import lookup as objects_mod
+from grasp_cell.cell.objects.sets import ObjectRef
 from grasp_cell.cell.workcell import Workcell
 from grasp_cell.config import MechanicsConfig, PhysicsStudyConfig, QualityConfig
 from grasp_cell.errors import ConfigError

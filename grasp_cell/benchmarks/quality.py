@@ -134,7 +134,7 @@ class ObjectGeometry:
 
     @classmethod
     def from_spec(cls, spec: object) -> ObjectGeometry:
-        """From an :class:`~grasp_cell.cell.objects.ObjectSpec` (uniform density, like MuJoCo)."""
+        """From an :class:`~grasp_cell.cell.objects.lookup.ObjectSpec` (uniform density, like MuJoCo)."""
         planes, vols, coms = [], [], []
         for v, f in spec.pieces:  # type: ignore[attr-defined]
             tri = v[f]

@@ -36,10 +36,12 @@ from typing import Any, cast
 import numpy as np
 
 from grasp_cell import vision
-from grasp_cell.cell import calibration, grading, objects
+from grasp_cell.cell import grading
 from grasp_cell.cell.action import Arm, GripperState
-from grasp_cell.cell.object_sets import ObjectRef, load_ref
-from grasp_cell.cell.realism import RealismProfile
+from grasp_cell.cell.camera import calibration
+from grasp_cell.cell.camera.realism import RealismProfile
+from grasp_cell.cell.objects import lookup as objects
+from grasp_cell.cell.objects.sets import ObjectRef, load_ref
 from grasp_cell.cell.video import VideoRecorder, check_video_path
 from grasp_cell.cell.workcell import Workcell
 from grasp_cell.config import (
@@ -93,9 +95,9 @@ class _Pending:
 class Trial:
     """Grasping trials on one object in the cell; compiled once, reset before each trial.
 
-    ``obj`` is an :class:`~grasp_cell.cell.objects.ObjectSpec` (:func:`grasp_cell.cell.objects.get_object`
+    ``obj`` is an :class:`~grasp_cell.cell.objects.lookup.ObjectSpec` (:func:`grasp_cell.cell.objects.lookup.get_object`
     gives one with another mass [kg] or scale) or a registry name / mesh path as it is.
-    ``realism``: a :class:`~grasp_cell.cell.realism.RealismProfile` (None or ``clean``: today's
+    ``realism``: a :class:`~grasp_cell.cell.camera.realism.RealismProfile` (None or ``clean``: today's
     cell); the calibration is then made through that profile's camera.
     Use as a context manager (or :meth:`close`) to free the renderers. ``put_back``: run step 8
     (and the tidy-up after a failed grasp) after grading; a trial that records a video always does.
@@ -267,7 +269,7 @@ class Trial:
                    ) -> tuple[np.ndarray, np.ndarray, float, float, float]:
         """Steps 4-5 (no physics): the grasp points [px], their features and safety into
         ``log``, and the action (x, y [m], theta [rad]); a refused grasp raises _TrialEnd.
-        Shared with the batch engine (:mod:`grasp_cell.cell.batch`)."""
+        Shared with the batch engine (:mod:`grasp_cell.cell.engines.batch`)."""
         f = log.fields
         if c.p1 is None or c.p2 is None:  # not located
             raise _TrialEnd(c.failure())
@@ -384,7 +386,7 @@ class CellWorld:
     One :class:`Trial` (one compiled cell, with its renderers) per object, built on first use and
     kept; at most ``max_cells`` are kept (least recently used first out), so a worker's memory
     stays bounded on large object sets. ``objects`` maps names to mesh files with their mass and
-    scale (:mod:`grasp_cell.cell.object_sets`); other names are registry objects or mesh paths.
+    scale (:mod:`grasp_cell.cell.objects.sets`); other names are registry objects or mesh paths.
     A zero-argument call builds it, so the class itself is a picklable world factory.
     ``put_back`` (default False): run step 8 after each trial (:class:`Trial`); no result depends
     on it, it only costs time where nobody watches.

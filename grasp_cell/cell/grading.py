@@ -39,7 +39,7 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike
 
-from grasp_cell.cell.calibration import PinholeCamera, TopCalibration, grasp_to_action, image_size
+from grasp_cell.cell.camera.calibration import PinholeCamera, TopCalibration, grasp_to_action, image_size
 from grasp_cell.cell.workcell import FINGER_GEOMS, PAD_GEOMS, PALM_GEOM, TCP_SITE
 from grasp_cell.config import GradingConfig
 from grasp_cell.errors import ConfigError, SceneError
@@ -241,10 +241,10 @@ def near_profile(calib: TopCalibration, sil: Silhouette, p1_px: ArrayLike, p2_px
                  ) -> NearProfile:
     """The :class:`NearProfile` of a grasp, from the top image.
 
-    ``calib`` is a :class:`~grasp_cell.cell.calibration.TopCalibration`, ``sil`` the top
+    ``calib`` is a :class:`~grasp_cell.cell.camera.calibration.TopCalibration`, ``sil`` the top
     :class:`~grasp_cell.vision.Silhouette`, p1/p2 the grasp points [px], ``z`` the height used to
     map them. The tool turns so that the grasping line direction theta (as in
-    :func:`~grasp_cell.cell.calibration.grasp_to_action`) points along world +x, away from the side
+    :func:`~grasp_cell.cell.camera.calibration.grasp_to_action`) points along world +x, away from the side
     camera, at the presentation pose (yaw 0); so the near side is along -theta.
     """
     x, y, theta = grasp_to_action(calib, p1_px, p2_px, z)

@@ -22,11 +22,12 @@ import mujoco
 import numpy as np
 import trimesh
 
-from grasp_cell.cell import realism as _realism
+from grasp_cell.cell.camera import realism as _realism
+from grasp_cell.cell.camera.realism import RealismProfile
+from grasp_cell.cell.camera.rendering import CellRenderer
+from grasp_cell.cell.camera.scene import SceneRealism
+from grasp_cell.cell.objects.solids import ObjectSpec
 from grasp_cell.cell.profiles import apply_profile
-from grasp_cell.cell.realism import RealismProfile
-from grasp_cell.cell.rendering import CellRenderer
-from grasp_cell.cell.solids import ObjectSpec
 from grasp_cell.config import WorkcellConfig
 from grasp_cell.errors import ConfigError, MeshError, SceneError
 
@@ -317,7 +318,7 @@ class Workcell:
         #: the realism profile applied to this cell (None: the clean cell, realism never called)
         self.realism = _realism.active(realism)
         self._scene_realism = (None if self.realism is None else
-                               _realism.SceneRealism(self.realism, self.model, self.names, obj.name if obj else None))
+                               SceneRealism(self.realism, self.model, self.names, obj.name if obj else None))
         mujoco.mj_resetDataKeyframe(self.model, self.data, self.names.home_key)
         mujoco.mj_forward(self.model, self.data)
 
@@ -435,7 +436,7 @@ class Workcell:
         if camera not in self.names.cameras:
             raise SceneError(f"no camera named {camera!r}; cameras are {', '.join(CAMERAS)}")
         if self._renderer is None:
-            # one GL context per thread, shared by every cell (grasp_cell.cell.rendering)
+            # one GL context per thread, shared by every cell (grasp_cell.cell.camera.rendering)
             self._renderer = CellRenderer(self.model)
         width, height = self.model.cam_resolution[self.names.cameras[camera]]
         # kinematics of the current state (cheap), so the image shows exactly qpos.

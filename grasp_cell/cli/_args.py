@@ -121,7 +121,7 @@ def add_realism_argument(parser: argparse.ArgumentParser) -> None:
 
 def realism_from_args(args: argparse.Namespace):  # -> RealismProfile | None (lazy import: fast --help)
     """The profile ``--realism`` names, or None where it changes nothing (clean)."""
-    from grasp_cell.cell.realism import active, load_profile  # noqa: PLC0415
+    from grasp_cell.cell.camera.realism import active, load_profile  # noqa: PLC0415
 
     return active(load_profile(getattr(args, "realism", None)))
 

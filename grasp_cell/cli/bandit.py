@@ -34,7 +34,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run_from_args(args: argparse.Namespace) -> int:
     """Run (or resume) the comparison the parsed ``args`` describe and print its table."""
     from grasp_cell.benchmarks.bandit_baseline import compare_learners, comparison_config, comparison_table  # noqa: PLC0415
-    from grasp_cell.cell.object_sets import load_object_set  # noqa: PLC0415 (keep --help fast)
+    from grasp_cell.cell.objects.sets import load_object_set  # noqa: PLC0415 (keep --help fast)
     from grasp_cell.errors import ConfigError  # noqa: PLC0415
     from grasp_cell.experiments.executors import single_threaded_workers  # noqa: PLC0415
 

@@ -33,7 +33,7 @@ def run(args: argparse.Namespace) -> int:
     """Handler of ``grasp-cell calibrate``."""
     import numpy as np  # noqa: PLC0415
 
-    from grasp_cell.cell import calibration  # noqa: PLC0415 (keeps --help fast: no mujoco import)
+    from grasp_cell.cell.camera import calibration  # noqa: PLC0415 (keeps --help fast: no mujoco import)
     from grasp_cell.config import CalibrationConfig  # noqa: PLC0415
 
     if args.check < 0:

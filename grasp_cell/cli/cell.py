@@ -68,7 +68,7 @@ def _load_object(args: argparse.Namespace):  # -> ObjectSpec | None
         if args.mass is not None or args.scale is not None:
             raise ConfigError("--mass/--scale need --object")
         return None
-    from grasp_cell.cell.objects import get_object  # owned by the objects subsystem
+    from grasp_cell.cell.objects.lookup import get_object  # owned by the objects subsystem
 
     return get_object(args.object, mass=args.mass, scale=args.scale)
 

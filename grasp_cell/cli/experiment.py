@@ -87,7 +87,7 @@ RUN_FILES = ("trials.csv", "summary.json", "memory.json", "table2.md", "grades.p
 
 def spec_from_args(args: argparse.Namespace) -> RunSpec:
     """The run the parsed ``experiment`` command describes (``args.number``: a registry key)."""
-    from grasp_cell.cell.object_sets import load_object_set  # noqa: PLC0415 (keep --help fast)
+    from grasp_cell.cell.objects.sets import load_object_set  # noqa: PLC0415 (keep --help fast)
     from grasp_cell.experiments import registry  # noqa: PLC0415
 
     objects = None if args.objects is None else load_object_set(args.objects)
@@ -114,7 +114,7 @@ def run_experiment_command(number: str, spec: RunSpec, execution: Execution | No
     The same entry point serves ``scripts/experiment1.py`` and ``scripts/experiment2.py``.
     ``out`` defaults to :func:`default_out`; ``execution`` says where the units run (the warp
     engine runs ``spec.batch.worlds`` units in lock-step instead:
-    :mod:`grasp_cell.cell.batch`, :mod:`grasp_cell.experiments.lockstep`).
+    :mod:`grasp_cell.cell.engines.batch`, :mod:`grasp_cell.experiments.lockstep`).
     """
     # imported here so that --help stays fast
     from grasp_cell.experiments.executors import single_threaded_workers  # noqa: PLC0415

@@ -1,6 +1,6 @@
 """``grasp-cell objects``: list the objects (name, mass, size, convex pieces) of the registry, of
 a set (a registry set, a shipped set or a TOML file) or mesh files; ``grasp-cell objects import``
-turns URDF / MJCF / mesh folders into an object-set TOML (:mod:`grasp_cell.cell.importers`)."""
+turns URDF / MJCF / mesh folders into an object-set TOML (:mod:`grasp_cell.cell.objects.importers`)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from grasp_cell.cell import objects
+from grasp_cell.cell.objects import lookup as objects
 from grasp_cell.cli._args import OneLineParser, check_output_file, make_parent
 from grasp_cell.errors import ConfigError
 
@@ -56,7 +56,7 @@ def _import_parser(prog: str) -> argparse.ArgumentParser:
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``objects`` command (and ``objects import``)."""
-    from grasp_cell.cell.object_sets import set_names  # noqa: PLC0415
+    from grasp_cell.cell.objects.sets import set_names  # noqa: PLC0415
 
     p = subparsers.add_parser(
         "objects",
@@ -78,7 +78,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _rows(args: argparse.Namespace) -> list[dict]:
-    from grasp_cell.cell.object_sets import load_object_set, set_names  # noqa: PLC0415
+    from grasp_cell.cell.objects.sets import load_object_set, set_names  # noqa: PLC0415
 
     items = list(args.paths) or ([args.set_name] if args.set_name else [])
     if not items:
@@ -116,7 +116,7 @@ def run_import(args: argparse.Namespace) -> int:
     """Import, write the set, print one line per file that could not be read and per object
     that does not fit. The set holds only objects the cell can use: an object that does not fit
     is refused with the count unless ``--fit-only`` drops it."""
-    from grasp_cell.cell.importers import import_objects, write_set  # noqa: PLC0415
+    from grasp_cell.cell.objects.importers import import_objects, write_set  # noqa: PLC0415
 
     out = check_output_file(args.out, "--out", (".toml",))
     if out.exists() and not args.force:

@@ -21,7 +21,7 @@ def _toml_value(value: object) -> str:
 
 
 def profile_toml(profile) -> str:  # profile: RealismProfile (lazy import keeps --help fast)
-    """``profile`` as a TOML file :func:`~grasp_cell.cell.realism.load_profile` reads back."""
+    """``profile`` as a TOML file :func:`~grasp_cell.cell.camera.realism.load_profile` reads back."""
     d = profile.to_dict()
     lines = [f"{k} = {_toml_value(d[k])}" for k in ("name", "description", "seed", "calibration_error_mm")]
     for section in ("sensor", "lighting", "appearance", "geometry"):
@@ -32,7 +32,7 @@ def profile_toml(profile) -> str:  # profile: RealismProfile (lazy import keeps 
 
 def cmd_realism(args: argparse.Namespace) -> int:
     """List the profiles, check a TOML profile or print one as TOML."""
-    from grasp_cell.cell.realism import PROFILES, describe, load_profile  # noqa: PLC0415
+    from grasp_cell.cell.camera.realism import PROFILES, describe, load_profile  # noqa: PLC0415
 
     if args.check is not None:
         p = load_profile(args.check)

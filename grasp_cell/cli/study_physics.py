@@ -25,7 +25,7 @@ def _strategies(text: str) -> tuple[str, ...]:
 def cmd_physics(args: argparse.Namespace) -> int:
     """Grade the grasps in the cell (resumable), then print the three-way tables."""
     from grasp_cell.benchmarks import physics, physics_tables  # noqa: PLC0415
-    from grasp_cell.cell.object_sets import load_object_set  # noqa: PLC0415 (keep --help fast)
+    from grasp_cell.cell.objects.sets import load_object_set  # noqa: PLC0415 (keep --help fast)
     from grasp_cell.experiments.executors import make_executor  # noqa: PLC0415
 
     cfg = replace(PhysicsStudyConfig(), grasps=args.grasps, table1_grasps=args.table1_grasps,

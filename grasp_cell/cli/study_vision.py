@@ -11,8 +11,8 @@ from grasp_cell.errors import ConfigError
 
 def cmd_vision(args: argparse.Namespace) -> int:
     """Run the study, write its table and figure, print the table."""
-    from grasp_cell.cell.object_sets import load_object_set  # noqa: PLC0415 (keep --help fast)
-    from grasp_cell.cell.realism import load_profile  # noqa: PLC0415
+    from grasp_cell.cell.camera.realism import load_profile  # noqa: PLC0415
+    from grasp_cell.cell.objects.sets import load_object_set  # noqa: PLC0415 (keep --help fast)
     from grasp_cell.study.vision_stability import VisionStudyConfig, run_vision_study  # noqa: PLC0415
 
     check_output_dir(args.out)

@@ -79,7 +79,7 @@ def _policy(args: argparse.Namespace):
 def run(args: argparse.Namespace) -> int:
     """Handler of ``grasp-cell trial``; exit 0 when the trial ran (any grade), 1 when a step failed."""
     from grasp_cell.cell import control  # noqa: PLC0415 (keep --help fast)
-    from grasp_cell.cell.objects import get_object  # noqa: PLC0415
+    from grasp_cell.cell.objects.lookup import get_object  # noqa: PLC0415
     policy = _policy(args)
     if args.video is not None:
         check_output_file(args.video, "--video", VIDEO_SUFFIXES)  # before the trial, not after it

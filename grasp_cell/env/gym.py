@@ -36,11 +36,11 @@ import numpy as np
 from gymnasium import spaces
 
 from grasp_cell._gl import claim_render_process
-from grasp_cell.cell.batch import BatchConfig, BatchWorld
+from grasp_cell.cell.camera.realism import RealismProfile, active, load_profile
 from grasp_cell.cell.control import CellWorld, Trial
-from grasp_cell.cell.object_sets import ObjectRef, load_object_set
-from grasp_cell.cell.objects import get_object
-from grasp_cell.cell.realism import RealismProfile, active, load_profile
+from grasp_cell.cell.engines.batch import BatchConfig, BatchWorld
+from grasp_cell.cell.objects.lookup import get_object
+from grasp_cell.cell.objects.sets import ObjectRef, load_object_set
 from grasp_cell.cell.workcell import compile_cell
 from grasp_cell.config import ENGINES, LearningConfig, StrategyConfig, TrialConfig, WorkcellConfig
 from grasp_cell.errors import ConfigError
@@ -105,9 +105,9 @@ class GraspCellEnv(gymnasium.Env):
     y2) top-image pixels, each snapped to the nearest boundary pixel. ``observation="dict"``:
     {"image": the grey top image, "vector": :data:`VECTOR_FIELDS`}; ``"vector"``: only the vector.
     ``realism``: a realism profile (``"clean"`` default, ``"paper"``, ``"harsh"``, a TOML file or a
-    :class:`~grasp_cell.cell.realism.RealismProfile`): noisy cameras, varied lights and colours.
+    :class:`~grasp_cell.cell.camera.realism.RealismProfile`): noisy cameras, varied lights and colours.
     ``engine="warp"`` runs the trials on MuJoCo Warp (``batch``: a
-    :class:`~grasp_cell.cell.batch.BatchConfig`, default one world on Warp's CPU device; the
+    :class:`~grasp_cell.cell.engines.batch.BatchConfig`, default one world on Warp's CPU device; the
     ``[warp]`` extra), the same observations and records as the C path within the agreement of
     ``scripts/warp_agreement.py``; not with ``render_mode``, ``realism`` or ``max_cells``.
 
@@ -155,7 +155,7 @@ class GraspCellEnv(gymnasium.Env):
             raise ConfigError(f"GraspCellEnv engine={engine!r}: choose one of {', '.join(ENGINES)}")
         if engine == "warp":
             # the warp engine batches the cell's trial script: no overview frames, no realism
-            # post-process and one batch per object (grasp_cell.cell.batch)
+            # post-process and one batch per object (grasp_cell.cell.engines.batch)
             profile = active(load_profile(realism, "GraspCellEnv realism="))
             # the profile as the caller named it (its name, not the dataclass's repr)
             shown = None if profile is None else (profile.name if isinstance(realism, RealismProfile) else str(realism))
@@ -163,7 +163,7 @@ class GraspCellEnv(gymnasium.Env):
                 if value is not None:
                     raise ConfigError(f"GraspCellEnv {field}={value!r}: not with engine='warp' (use engine='mujoco')")
             if batch is not None and not isinstance(batch, BatchConfig):
-                raise ConfigError(f"GraspCellEnv batch={batch!r}: give a grasp_cell.cell.batch.BatchConfig")
+                raise ConfigError(f"GraspCellEnv batch={batch!r}: give a grasp_cell.cell.engines.batch.BatchConfig")
             (batch or BatchConfig(worlds=1)).check()
         elif batch is not None:
             raise ConfigError("GraspCellEnv batch=: only with engine='warp'")
@@ -175,7 +175,7 @@ class GraspCellEnv(gymnasium.Env):
         self.action_mode, self.observation_mode = action, observation
         self.attempts, self.success_grade = int(attempts), float(success_grade)
         self.render_mode = render_mode
-        # a profile name or TOML file (grasp_cell.cell.realism), checked now: clean by default
+        # a profile name or TOML file (grasp_cell.cell.camera.realism), checked now: clean by default
         self.realism = load_profile(realism, "GraspCellEnv realism=")
         self._world_args = (config, strategy_config, max_cells)
         w, h = _top_resolution(WorkcellConfig())

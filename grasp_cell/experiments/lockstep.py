@@ -9,7 +9,7 @@ touches the world (Warp, OpenGL contexts). Policies run in the units' threads, o
 between rounds in effect (the GIL; they are cheap beside the physics).
 
 Results do not depend on the number of worlds through the seeds (each trial's generators are
-functions of its coordinates); the physics of a world is its own (:mod:`grasp_cell.cell.batch`).
+functions of its coordinates); the physics of a world is its own (:mod:`grasp_cell.cell.engines.batch`).
 """
 
 from __future__ import annotations
@@ -93,7 +93,7 @@ def _serve(world: Any, reqs: Sequence[_Request]) -> None:
 @dataclass(frozen=True)
 class LockstepExecutor:
     """Up to ``worlds`` units at once on one batch world (``factory()`` must give a
-    :class:`~grasp_cell.trial.BatchWorld`, e.g. :class:`grasp_cell.cell.batch.BatchWorld`)."""
+    :class:`~grasp_cell.trial.BatchWorld`, e.g. :class:`grasp_cell.cell.engines.batch.BatchWorld`)."""
 
     worlds: int
 

@@ -21,9 +21,9 @@ from typing import Any
 
 import numpy as np
 
-from grasp_cell.cell import objects
-from grasp_cell.cell.catalogue import REGISTRY
-from grasp_cell.cell.object_sets import ObjectRef
+from grasp_cell.cell.objects import lookup as objects
+from grasp_cell.cell.objects.catalogue import REGISTRY
+from grasp_cell.cell.objects.sets import ObjectRef
 from grasp_cell.config import StudyConfig
 from grasp_cell.errors import ConfigError
 

@@ -118,7 +118,7 @@ def experiment_config(
     (``sessions`` of them, else the experiment's number); several values must match the number
     of sessions. ``sessions`` alone keeps the first sessions (repeating the last one's size).
     ``object_indices`` selects objects by index; ``objects`` replaces them (the names of an
-    object set, :func:`grasp_cell.cell.object_sets.load_object_set`).
+    object set, :func:`grasp_cell.cell.objects.sets.load_object_set`).
     """
     WORLDS[world]  # an unknown world lists the valid ones
     entry = get_entry(key)

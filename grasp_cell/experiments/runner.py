@@ -74,7 +74,7 @@ def realism_difference(old: dict[str, Any], params: dict[str, Any], source: Path
         was = "clean" if a is None else a.get("name", "a profile")
         now = "clean" if b is None else b.get("name", "a profile")
         return params, [f"realism: {was} -> {now}"]
-    from grasp_cell.cell.realism import first_difference, profile_from_dict  # noqa: PLC0415 (cv2)
+    from grasp_cell.cell.camera.realism import first_difference, profile_from_dict  # noqa: PLC0415 (cv2)
 
     recorded = profile_from_dict(a, f"{source} realism", a.get("name", "custom"))
     first = first_difference(recorded, profile_from_dict(b, "realism", b.get("name", "custom")))

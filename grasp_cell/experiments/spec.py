@@ -24,8 +24,8 @@ from grasp_cell.experiments import EXECUTORS
 from grasp_cell.experiments.registry import WORLDS
 
 if TYPE_CHECKING:
-    from grasp_cell.cell.object_sets import ObjectRef
-    from grasp_cell.cell.realism import RealismProfile
+    from grasp_cell.cell.camera.realism import RealismProfile
+    from grasp_cell.cell.objects.sets import ObjectRef
     from grasp_cell.experiments.executors import Executor
     from grasp_cell.experiments.units import WorldFactory
 
@@ -70,7 +70,7 @@ class RunSpec:
     command that makes its own experiments from the rest, such as ``generalize``);
     ``world``: :data:`~grasp_cell.experiments.registry.WORLDS` (``cell`` or ``mechanical``);
     ``objects``: how the cell loads the experiment's names (an object set's
-    :class:`~grasp_cell.cell.object_sets.ObjectRef` s; their provenance goes into run.json);
+    :class:`~grasp_cell.cell.objects.sets.ObjectRef` s; their provenance goes into run.json);
     ``realism``: the cameras' and lights' profile (None or ``clean``: the noiseless cell);
     ``cell``: the cell's physics (None: the MJCF's), named by ``variant`` in run.json;
     ``engine``: :data:`ENGINES`, with ``batch`` its worlds per call, device and renderer (warp only);
@@ -119,7 +119,7 @@ class RunSpec:
             raise ConfigError(f"--max-cells {execution.max_cells}: must be >= 1")
         spec = self
         if self.realism is not None:
-            from grasp_cell.cell.realism import active  # noqa: PLC0415 (the cell's imports)
+            from grasp_cell.cell.camera.realism import active  # noqa: PLC0415 (the cell's imports)
 
             spec = replace(self, realism=active(self.realism))
         for rule in EXCLUSIONS:

@@ -32,8 +32,8 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from grasp_cell._io import csv_text, figure_png, write_atomic
-from grasp_cell.cell.fit import cell_limits
-from grasp_cell.cell.objects import get_object
+from grasp_cell.cell.objects.fit import cell_limits
+from grasp_cell.cell.objects.lookup import get_object
 from grasp_cell.cell.workcell import PAD_GEOMS, CellGeometry, CellNames, check_liftable, compile_cell
 from grasp_cell.config import ExperimentConfig, LearningConfig, ObjectsConfig, WorkcellConfig
 from grasp_cell.errors import ConfigError

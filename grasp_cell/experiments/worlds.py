@@ -10,9 +10,9 @@ import functools
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from grasp_cell.cell.camera.realism import RealismProfile, active
 from grasp_cell.cell.control import CellWorld
-from grasp_cell.cell.object_sets import ObjectRef
-from grasp_cell.cell.realism import RealismProfile, active
+from grasp_cell.cell.objects.sets import ObjectRef
 from grasp_cell.config import BatchConfig, WorkcellConfig
 from grasp_cell.experiments.registry import WORLDS
 from grasp_cell.experiments.units import WorldFactory
@@ -28,7 +28,7 @@ def _cell(objects: Sequence[ObjectRef], max_cells: int | None, cell_config: Work
     if cell_config is not None:
         kw["cell_config"] = cell_config
     if batch is not None:
-        from grasp_cell.cell.batch import BatchWorld  # noqa: PLC0415 (the [warp] extra)
+        from grasp_cell.cell.engines.batch import BatchWorld  # noqa: PLC0415 (the [warp] extra)
 
         return functools.partial(BatchWorld, **{"objects": tuple(objects), **kw, "batch": batch})
     if realism is not None:
@@ -53,6 +53,6 @@ def world_factory(name: str, objects: Sequence[ObjectRef] = (), *, max_cells: in
     """The zero-argument factory of world ``name``: ``"cell"`` (the MuJoCo workcell; ``objects``
     tells it how to load the names of an object set, ``max_cells`` bounds the compiled cells a
     worker keeps, ``cell_config`` its physics, ``realism`` its cameras and lights; ``batch``: on
-    MuJoCo Warp, that many worlds per call, :class:`~grasp_cell.cell.batch.BatchWorld`) or
+    MuJoCo Warp, that many worlds per call, :class:`~grasp_cell.cell.engines.batch.BatchWorld`) or
     ``"mechanical"`` (the section 2 model)."""
     return _BUILDERS[name](objects, max_cells, cell_config, active(realism), batch)

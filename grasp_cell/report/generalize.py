@@ -83,7 +83,7 @@ def _check_once(names: Sequence[str], spec: str, option: str) -> None:
 
 def resolve_set(spec: str, backend: str, limit: int | None = None, option: str = "--objects") -> ObjectSetChoice:
     """``spec`` on ``backend``: on the cell an object set (a registry set, a shipped set or a TOML
-    file, :func:`~grasp_cell.cell.object_sets.load_object_set`, or registry names with commas); on the mechanical model
+    file, :func:`~grasp_cell.cell.objects.sets.load_object_set`, or registry names with commas); on the mechanical model
     ``experiment2`` (its 15 cones), ``held-out-cones`` (the other section 2 cones) or cone names
     (``cone15,cone16``). ``limit``: the set's first objects only; ``option``: the flag that gave
     ``spec``, named in errors."""
@@ -107,8 +107,8 @@ def resolve_set(spec: str, backend: str, limit: int | None = None, option: str =
                                   "or cone names (cone00..cone19)")
         _check_once(names, spec, option)
         return ObjectSetChoice(spec, names[:limit])
-    from grasp_cell.cell.object_sets import load_object_set, refs_for_names, set_names  # noqa: PLC0415 (the cell's imports)
-    from grasp_cell.cell.objects import object_names  # noqa: PLC0415
+    from grasp_cell.cell.objects.lookup import object_names  # noqa: PLC0415
+    from grasp_cell.cell.objects.sets import load_object_set, refs_for_names, set_names  # noqa: PLC0415 (the cell's imports)
 
     names = tuple(n.strip() for n in spec.split(",") if n.strip())
     if "," in spec or (names and names[0] in object_names() and spec not in set_names()):

@@ -316,7 +316,7 @@ def reproduce(
 
     ``quick`` uses :data:`grasp_cell.config.REPRODUCE_QUICK` (``sizes`` overrides both presets).
     ``spec`` gives what every part shares: the world of the experiments, seeds, run seed,
-    learning and realism (:mod:`grasp_cell.cell.realism`; the mechanical comparison has none);
+    learning and realism (:mod:`grasp_cell.cell.camera.realism`; the mechanical comparison has none);
     None: the cell, :data:`FULL_SEEDS` seeds (1 with ``quick``), run seed 0. ``execution``: where
     the experiments' units run (:class:`~grasp_cell.experiments.spec.Execution`).
     """

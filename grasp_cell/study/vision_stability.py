@@ -35,10 +35,10 @@ import cv2
 import numpy as np
 
 from grasp_cell._io import csv_text, figure_png, write_atomic
-from grasp_cell.cell import objects as objects_mod
+from grasp_cell.cell.camera.realism import RealismProfile
 from grasp_cell.cell.control import Trial
-from grasp_cell.cell.object_sets import ObjectRef
-from grasp_cell.cell.realism import RealismProfile
+from grasp_cell.cell.objects import lookup as objects_mod
+from grasp_cell.cell.objects.sets import ObjectRef
 from grasp_cell.config import LearningConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.grasping.strategies import Grasp

@@ -11,7 +11,7 @@ import cv2
 import numpy as np
 from scipy.ndimage import maximum_filter1d, minimum_filter1d
 
-from grasp_cell.cell.solids import ObjectSpec, footprints
+from grasp_cell.cell.objects.solids import ObjectSpec, footprints
 from grasp_cell.cell.workcell import CellGeometry, CellNames, check_liftable, compile_cell
 from grasp_cell.config import ObjectsConfig, WorkcellConfig
 from grasp_cell.errors import ConfigError, MeshError

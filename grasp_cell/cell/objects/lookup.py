@@ -1,7 +1,7 @@
 """Objects of the cell, by name or file: the one entry point (:func:`get_object`) over the named
-catalogue (box, cylinder, the paper's objects: :mod:`~grasp_cell.cell.catalogue`) and meshes from
-files (STL / OBJ / PLY: :mod:`~grasp_cell.cell.meshes`), each checked against the compiled
-cell's gripper and work area (:mod:`~grasp_cell.cell.fit`). Solids: :mod:`~grasp_cell.cell.solids`.
+catalogue (box, cylinder, the paper's objects: :mod:`~grasp_cell.cell.objects.catalogue`) and meshes from
+files (STL / OBJ / PLY: :mod:`~grasp_cell.cell.objects.meshes`), each checked against the compiled
+cell's gripper and work area (:mod:`~grasp_cell.cell.objects.fit`). Solids: :mod:`~grasp_cell.cell.objects.solids`.
 
 Every object is a set of convex pieces (MuJoCo collides each mesh geom as its convex hull) in the
 *object frame*: the object in its resting pose on the table, z = 0 at its lowest vertex, x-y
@@ -20,11 +20,11 @@ from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 
-from grasp_cell.cell import meshes
-from grasp_cell.cell.catalogue import OBJECT_SETS, REGISTRY, object_names, registry_object
-from grasp_cell.cell.fit import GripperLimits, cell_limits, check_fits, check_mass, grasp_width, narrowest_grasp
-from grasp_cell.cell.meshes import MESH_EXTENSIONS, cache_dir, mesh_sha256
-from grasp_cell.cell.solids import ObjectSpec, check_mass_scale, freeze
+from grasp_cell.cell.objects import meshes
+from grasp_cell.cell.objects.catalogue import OBJECT_SETS, REGISTRY, object_names, registry_object
+from grasp_cell.cell.objects.fit import GripperLimits, cell_limits, check_fits, check_mass, grasp_width, narrowest_grasp
+from grasp_cell.cell.objects.meshes import MESH_EXTENSIONS, cache_dir, mesh_sha256
+from grasp_cell.cell.objects.solids import ObjectSpec, check_mass_scale, freeze
 from grasp_cell.config import ObjectsConfig
 from grasp_cell.errors import ConfigError
 
@@ -56,8 +56,8 @@ def _scaled(spec: ObjectSpec, scale: float) -> ObjectSpec:
 def load_mesh(path: str | os.PathLike[str] | Sequence[str | os.PathLike[str]], *, mass: float | None = None,
               scale: float | None = None, config: ObjectsConfig | None = None) -> ObjectSpec:
     """An object from an STL, OBJ or PLY file, or several (the parts of one body)
-    (:func:`grasp_cell.cell.meshes.load_mesh`), checked to fit the default cell's gripper and work
-    area (:func:`~grasp_cell.cell.fit.check_fits`)."""
+    (:func:`grasp_cell.cell.objects.meshes.load_mesh`), checked to fit the default cell's gripper and work
+    area (:func:`~grasp_cell.cell.objects.fit.check_fits`)."""
     config = config or ObjectsConfig()
     spec = meshes.load_mesh(path, mass=mass, scale=scale, config=config)
     first = path if isinstance(path, (str, os.PathLike)) else list(path)[0]

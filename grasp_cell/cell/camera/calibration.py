@@ -35,8 +35,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from grasp_cell._io import write_atomic
-from grasp_cell.cell import realism as _realism
-from grasp_cell.cell.realism import RealismProfile
+from grasp_cell.cell.camera import realism as _realism
+from grasp_cell.cell.camera.realism import RealismProfile
+from grasp_cell.cell.camera.sensor import calibration_filter
 from grasp_cell.config import CalibrationConfig, WorkcellConfig
 from grasp_cell.errors import CalibrationError, SceneError
 
@@ -329,7 +330,7 @@ def find_marker(image: np.ndarray, threshold: int = 128) -> np.ndarray:
 class MarkerRig:
     """A composed cell with a movable marker and a top-camera renderer (close it, or use ``with``).
 
-    ``realism`` (a :class:`~grasp_cell.cell.realism.RealismProfile`): the marker images go
+    ``realism`` (a :class:`~grasp_cell.cell.camera.realism.RealismProfile`): the marker images go
     through its top camera's lens distortion and sensor, as the real camera's would."""
 
     def __init__(self, scene: Path | str = DEFAULT_SCENE, config: CalibrationConfig = CalibrationConfig(),
@@ -345,7 +346,7 @@ class MarkerRig:
         self.width, self.height = image_size(self.model, config.camera)
         self.renderer = mujoco.Renderer(self.model, self.height, self.width)
         realism = _realism.active(realism)
-        self._post = None if realism is None else _realism.calibration_filter(realism, self.model, config.camera)
+        self._post = None if realism is None else calibration_filter(realism, self.model, config.camera)
 
     def __enter__(self) -> MarkerRig:
         return self

@@ -17,9 +17,9 @@ import numpy as np
 import trimesh
 
 from grasp_cell._io import write_atomic
-from grasp_cell.cell.catalogue import WHITE
-from grasp_cell.cell.meshfile import check_arrays, check_mesh_file
-from grasp_cell.cell.solids import (
+from grasp_cell.cell.objects.catalogue import WHITE
+from grasp_cell.cell.objects.meshfile import check_arrays, check_mesh_file
+from grasp_cell.cell.objects.solids import (
     ObjectSpec,
     Piece,
     centre_of_mass,
@@ -244,7 +244,7 @@ def load_mesh(path: str | os.PathLike[str] | Sequence[str | os.PathLike[str]], *
     CoACD (cached); open meshes become their convex hull (said in the description); triangle
     soups and degenerate meshes are refused. The resting pose is the stable face of lowest centre
     of mass (see ``resting_rotation``). Not checked against the gripper:
-    :func:`grasp_cell.cell.objects.load_mesh` does that (``objects import`` reports it itself).
+    :func:`grasp_cell.cell.objects.lookup.load_mesh` does that (``objects import`` reports it itself).
     """
     config = config or ObjectsConfig()
     check_mass_scale(mass, scale)

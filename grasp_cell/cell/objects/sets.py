@@ -17,7 +17,7 @@ mass and scale (paths relative to the file)::
 
 ``mesh`` may be a list of files: the parts of one body (an MJCF body's collision meshes).
 ``grasp-cell objects import`` writes such files from URDF / MJCF / mesh folders
-(:mod:`grasp_cell.cell.importers`). The sets that ship with the package (:data:`SHIPPED_SETS`:
+(:mod:`grasp_cell.cell.objects.importers`). The sets that ship with the package (:data:`SHIPPED_SETS`:
 ``random-train``, ``random-test``) are such files under ``objects/``; see ``objects/README.md``.
 
 Every entry is loaded (and a mesh decomposed, cached) when the set is read, so a bad entry is a
@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from grasp_cell._io import read_toml
-from grasp_cell.cell import objects
+from grasp_cell.cell.objects import lookup as objects
 from grasp_cell.config import OBJECTS_DIR
 from grasp_cell.errors import ConfigError, GraspCellError
 from grasp_cell.registry import Registry

@@ -40,9 +40,9 @@ import numpy as np
 from grasp_cell import vision
 from grasp_cell.cell import grading
 from grasp_cell.cell.action import GripperState, MoveResult, wrap_angle
-from grasp_cell.cell.calibration import TopCalibration
+from grasp_cell.cell.camera.calibration import TopCalibration
 from grasp_cell.cell.control import Trial, _Log, _TrialEnd
-from grasp_cell.cell.object_sets import ObjectRef, load_ref
+from grasp_cell.cell.objects.sets import ObjectRef, load_ref
 from grasp_cell.config import RENDERERS, BatchConfig, StrategyConfig, TrialConfig, WorkcellConfig
 from grasp_cell.errors import ConfigError, GraspCellError, UnreachableError, VisionError
 from grasp_cell.trial import GraspProposal, Observation, TrialRecord

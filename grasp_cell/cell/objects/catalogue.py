@@ -13,7 +13,7 @@ import numpy as np
 import trimesh
 from numpy.typing import ArrayLike
 
-from grasp_cell.cell.solids import ObjectSpec, Piece, freeze, hull, piece_volume, to_object_frame
+from grasp_cell.cell.objects.solids import ObjectSpec, Piece, freeze, hull, piece_volume, to_object_frame
 from grasp_cell.registry import Registry
 from grasp_cell.sets import OBJECT_SETS
 

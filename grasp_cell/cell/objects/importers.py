@@ -12,8 +12,8 @@ Reads, from files and the folders under them (walked):
 
 Without a mass in the file the mass is ``--mass``, else ``--density`` x the object's volume,
 else :attr:`~grasp_cell.config.ObjectsConfig.default_density_kg_m3` x volume (``--mass`` also
-overrides the files' masses). Every object is built (:func:`~grasp_cell.cell.meshes.load_mesh`)
-and checked against the cell's limits (:func:`~grasp_cell.cell.fit.check_fits`, the pads'
+overrides the files' masses). Every object is built (:func:`~grasp_cell.cell.objects.meshes.load_mesh`)
+and checked against the cell's limits (:func:`~grasp_cell.cell.objects.fit.check_fits`, the pads'
 liftable mass); a file that cannot be read is one line in ``malformed`` and the rest are still
 imported. The set file (:func:`set_toml`) gives each object's mesh(es) relative to itself, its
 mass, scale, the sha256 of its mesh bytes and the file it came from (``source``), and is written
@@ -34,8 +34,8 @@ from pathlib import Path
 import mujoco
 
 from grasp_cell._io import write_atomic
-from grasp_cell.cell.fit import cell_limits, check_fits, check_mass
-from grasp_cell.cell.meshes import MESH_EXTENSIONS, load_mesh, mesh_sha256
+from grasp_cell.cell.objects.fit import cell_limits, check_fits, check_mass
+from grasp_cell.cell.objects.meshes import MESH_EXTENSIONS, load_mesh, mesh_sha256
 from grasp_cell.config import ObjectsConfig
 from grasp_cell.errors import ConfigError, GraspCellError
 from grasp_cell.progress import progress_bar
