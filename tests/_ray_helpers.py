@@ -36,9 +36,11 @@ def foreign_ray_cluster(cpus: int = 1):
             time.sleep(0.5)
         yield address_file.read_text().strip()
     finally:
-        os.killpg(proc.pid, signal.SIGTERM)  # the head and the processes it started, nothing else
         try:
+            os.killpg(proc.pid, signal.SIGTERM)  # the head and the processes it started, nothing else
             proc.wait(timeout=60)
+        except ProcessLookupError:  # it had already exited (the failure above says why)
+            pass
         except subprocess.TimeoutExpired:
             os.killpg(proc.pid, signal.SIGKILL)
         shutil.rmtree(temp, ignore_errors=True)

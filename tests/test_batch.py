@@ -125,3 +125,84 @@ def test_experiment_command_on_the_warp_engine_runs_to_the_end(tmp_path, monkeyp
     assert main([*args, "--workers", "1", "--out", str(tmp_path / "c")]) == 0
     assert (tmp_path / "warp" / "trials.csv").read_bytes() == (tmp_path / "c" / "trials.csv").read_bytes()
     assert '"backend": "cell+warp"' in (tmp_path / "warp" / "run.json").read_text()
+
+
+def _steps_and_frames(monkeypatch: pytest.MonkeyPatch) -> dict[int, list[tuple[str, object]]]:
+    """Every physics step and every image, per MjData (by id), while the patch is in place:
+    consecutive steps merged into one count."""
+    import mujoco
+
+    from grasp_cell.cell.workcell import Workcell
+
+    seen: dict[int, list[tuple[str, object]]] = {}
+
+    def add(key: int, kind: str, value: object) -> None:
+        seq = seen.setdefault(key, [])
+        if kind == "steps" and seq and seq[-1][0] == "steps":
+            seq[-1] = ("steps", int(seq[-1][1]) + int(value))  # type: ignore[call-overload]
+        else:
+            seq.append((kind, value))
+
+    real_step, real_image = mujoco.mj_step, Workcell.image
+
+    def step(m, d, nstep=1):
+        add(id(d), "steps", nstep)
+        real_step(m, d, nstep)
+
+    def image(self, camera, data=None):
+        add(id(self.data if data is None else data), "image", camera)
+        return real_image(self, camera, data)
+
+    monkeypatch.setattr(mujoco, "mj_step", step)
+    monkeypatch.setattr(Workcell, "image", image)
+    return seen
+
+
+def _comparable(record) -> dict:
+    """A record without its wall-clock fields and images (compared apart)."""
+    d = record.to_json()
+    for k in ("wall_s", "timings_s"):
+        d.pop(k, None)
+    return d
+
+
+@pytest.mark.parametrize("obj, seeds", [("o2", [0, 1]), ("o4", [3, 5, 7])])
+def test_both_drivers_issue_the_same_steps_and_frames(monkeypatch, obj, seeds):
+    """The trial's one script on its two drivers: the C path (one world, ``Workcell.run``) and the
+    lock-step driver of the batch engine over plain MuJoCo worlds (no Warp needed) issue, trial for
+    trial, the same physics steps between the same frames, and so give the same records and images."""
+    from grasp_cell.cell.control import Trial
+    from grasp_cell.cell.engines.batch import BatchTrial, MujocoWorlds
+    from grasp_cell.grasping.policies import make_policy
+    from grasp_cell.trial import ask_policy
+
+    with Trial(obj, put_back=False) as c_trial, Trial(obj, calib=c_trial.calib, put_back=False) as b_trial:
+        bt = BatchTrial(b_trial, BatchConfig(worlds=len(seeds)), worlds=MujocoWorlds)
+        seen = _steps_and_frames(monkeypatch)
+        c_records, c_seqs = [], []
+        for s in seeds:
+            c_records.append(c_trial.run(s, make_policy("s5"), keep_images=True))
+            c_seqs.append(seen.pop(id(c_trial.cell.data)))
+        rngs = [np.random.default_rng(s) for s in seeds]
+        obs = bt.observe_many(rngs, seeds, keep_images=True)
+        props = [ask_policy(make_policy("s5"), o, r) for o, r in zip(obs, rngs)]
+        b_records = bt.act_many(list(zip(obs, props)))
+        b_seqs = [seen.pop(id(d)) for d in bt.batch.data]
+    assert not seen  # no other MjData stepped or imaged
+    for s, c_seq, b_seq, c_rec, b_rec in zip(seeds, c_seqs, b_seqs, c_records, b_records):
+        assert sum(1 for kind, _ in c_seq if kind == "image") == c_rec.renders >= 1
+        assert b_seq == c_seq, f"seed {s}: the drivers issued different steps or frames"
+        assert _comparable(b_rec) == _comparable(c_rec)
+        assert c_rec.images.keys() == b_rec.images.keys()
+        assert np.array_equal(c_rec.images["top"], b_rec.images["top"])
+        for a, b in zip(c_rec.images.get("side", []), b_rec.images.get("side", [])):
+            assert np.array_equal(a, b)
+    assert any(r.reason is None for r in c_records)  # at least one trial got to its grade
+
+
+def test_a_batch_trial_never_puts_back():
+    from grasp_cell.cell.control import Trial
+    from grasp_cell.cell.engines.batch import BatchTrial, MujocoWorlds
+
+    with Trial("o1") as t, pytest.raises(ConfigError, match="put_back=False"):
+        BatchTrial(t, BatchConfig(worlds=1), worlds=MujocoWorlds)

@@ -3,8 +3,12 @@
 
 Kinematics are closed form (:class:`ScaraKinematics`, constants read from the compiled model).
 A move follows a minimum-jerk joint trajectory fed to the position servos with velocity
-feed-forward, precomputed in numpy and stepped with little Python per step; the tolerance is
-checked every few steps once the trajectory has ended.
+feed-forward, precomputed in numpy and served as one :class:`~grasp_cell.cell.workcell.Follow`
+request; the tolerance is checked every few steps once the trajectory has ended.
+
+Every motion is written once, as a script on a :class:`~grasp_cell.cell.workcell.Plant`
+(:meth:`Arm.move_script`, :meth:`Arm.grip_script`): :class:`Arm`'s commands run them on the cell's
+own state with the C driver; the batch engine runs the same scripts on many worlds.
 """
 
 from __future__ import annotations
@@ -15,10 +19,9 @@ import time
 from dataclasses import dataclass
 from typing import NamedTuple
 
-import mujoco
 import numpy as np
 
-from grasp_cell.cell.workcell import CellGeometry, Workcell
+from grasp_cell.cell.workcell import CellGeometry, Follow, Plant, Script, Steps, Workcell
 from grasp_cell.config import ActionConfig
 from grasp_cell.errors import ConfigError, SceneError, UnreachableError
 
@@ -156,13 +159,7 @@ class Arm:
 
     def pose(self) -> np.ndarray:
         """Measured tool pose (x, y, z, theta) from the ``gripper_tcp`` site (runs kinematics)."""
-        mujoco.mj_kinematics(self.cell.model, self.cell.data)
-        return self._site_pose()
-
-    def _site_pose(self) -> np.ndarray:
-        d, s = self.cell.data, self.cell.names.tcp_site
-        xmat = d.site_xmat[s]
-        return np.array([*d.site_xpos[s], math.atan2(xmat[3], xmat[0])])
+        return self.cell.plant.pose()
 
     @staticmethod
     def _errors(pose: np.ndarray, target: np.ndarray) -> tuple[float, float]:
@@ -176,16 +173,16 @@ class Arm:
         Done when within ``config.position_tolerance`` and ``config.angle_tolerance``; reports
         ``reached=False`` if the servos do not settle within ``config.settle_timeout``.
         """
-        q_goal = self.kin.ik(x, y, z, theta, wrist_near=float(self.cell.data.qpos[self.cell.names.arm_qpos[3]]))
+        result = self.cell.run(self.move_script(self.cell.plant, x, y, z, theta))
         self._target = np.array([x, y, z, theta], dtype=float)
-        return self._run(q_goal, self._target)
+        return result
 
     def move_joints(self, q_goal: np.ndarray) -> MoveResult:
         """Joint-space move to ``q_goal`` (4,) (e.g. home); its target pose is fk(q_goal)."""
         q_goal = np.asarray(q_goal, dtype=float)
-        target = self.kin.fk(q_goal)
-        self._target = target
-        return self._run(q_goal, target)
+        result = self.cell.run(self.joints_script(self.cell.plant, q_goal))
+        self._target = self.kin.fk(q_goal)
+        return result
 
     def trajectory(self, q0: np.ndarray, q_goal: np.ndarray, carrying: bool) -> np.ndarray:
         """The servo set-points (n, 4) of a move from ``q0`` to ``q_goal``, each held for
@@ -207,69 +204,81 @@ class Arm:
         np.clip(ctrl, self._ctrl_lo, self._ctrl_hi, out=ctrl)
         return ctrl
 
-    def _run(self, q_goal: np.ndarray, target: np.ndarray) -> MoveResult:
-        m, d, cfg = self.cell.model, self.cell.data, self.config
-        wall0, sim0 = time.perf_counter(), d.time
-        ctrl = self.trajectory(self.joints(), q_goal, self.gripper_state() is GripperState.CLOSED_ON_OBJECT)
-        sub = max(1, cfg.servo_substeps)
-        ctrl_view, step = d.ctrl[self._ctrl], mujoco.mj_step
-        for row in ctrl:
-            ctrl_view[:] = row
-            step(m, d, sub)
-        ctrl_view[:] = q_goal
+    # ---- the scripts (one world each; any driver) ------------------------------------------------
+    def move_script(self, w: Plant, x: float, y: float, z: float, theta: float) -> Script[MoveResult]:
+        """:meth:`move` as a script on world ``w`` (the IK refusal is raised when it starts)."""
+        q_goal = self.kin.ik(x, y, z, theta, wrist_near=float(w.qpos[self.cell.names.arm_qpos[3]]))
+        return (yield from self._run(w, q_goal, np.array([x, y, z, theta], dtype=float)))
+
+    def joints_script(self, w: Plant, q_goal: np.ndarray) -> Script[MoveResult]:
+        """:meth:`move_joints` as a script on world ``w``."""
+        q_goal = np.asarray(q_goal, dtype=float)
+        return (yield from self._run(w, q_goal, self.kin.fk(q_goal)))
+
+    def _run(self, w: Plant, q_goal: np.ndarray, target: np.ndarray) -> Script[MoveResult]:
+        cfg, dt = self.config, self.cell.model.opt.timestep
+        wall0, sim0 = time.perf_counter(), w.time
+        q0 = np.asarray(w.qpos[self.cell.names.arm_qpos], dtype=float)
+        carrying = self.state_of(w) is GripperState.CLOSED_ON_OBJECT
+        yield Follow(self.trajectory(q0, q_goal, carrying), max(1, cfg.servo_substeps), self._ctrl)
+        w.ctrl[self._ctrl] = q_goal
         pos_tol, ang_tol, k = cfg.position_tolerance, cfg.angle_tolerance, cfg.check_every
         reached = False
-        xpos, xmat, site = d.site_xpos, d.site_xmat, self.cell.names.tcp_site
         tx, ty, tz, tt = (float(v) for v in target)
-        for _ in range(max(1, math.ceil(cfg.settle_timeout / (k * m.opt.timestep)))):
+        for _ in range(max(1, math.ceil(cfg.settle_timeout / (k * dt)))):
             # cheap check on the kinematics of the last step (plain floats: no numpy temporaries)
-            px, py, pz = xpos[site]
+            (px, py, pz), xmat = w.tool_site()
             e_pos = math.sqrt((px - tx) ** 2 + (py - ty) ** 2 + (pz - tz) ** 2)
-            e_ang = abs(wrap_angle(math.atan2(xmat[site, 3], xmat[site, 0]) - tt))
+            e_ang = abs(wrap_angle(math.atan2(xmat[3], xmat[0]) - tt))
             if e_pos <= pos_tol and e_ang <= ang_tol:
-                mujoco.mj_kinematics(m, d)
-                e_pos, e_ang = self._errors(self._site_pose(), target)
+                e_pos, e_ang = self._errors(w.pose(), target)
                 if e_pos <= pos_tol and e_ang <= ang_tol:
                     reached = True
                     break
-            step(m, d, k)
-        pose = self.pose()
+            yield Steps(k)
+        pose = w.pose()
         e_pos, e_ang = self._errors(pose, target)
         return MoveResult(
             reached=reached,
             pose=tuple(float(v) for v in pose),  # type: ignore[arg-type]
             error_mm=e_pos * 1e3,
             error_deg=math.degrees(e_ang),
-            sim_s=float(d.time - sim0),
+            sim_s=float(w.time - sim0),
             wall_s=time.perf_counter() - wall0,
         )
+
+    def grip_script(self, w: Plant, close: bool) -> Script[GripperState]:
+        """:meth:`open` / :meth:`close` as a script on world ``w``: the state once the fingers stop."""
+        m, cfg, n = self.cell.model, self.config, self.cell.names
+        w.ctrl[n.grip_actuator] = float(m.actuator_ctrlrange[n.grip_actuator, 1 if close else 0])
+        k = cfg.check_every
+        yield Steps(max(1, round(cfg.min_gripper_s / m.opt.timestep)))
+        for _ in range(max(1, math.ceil(cfg.gripper_timeout / (k * m.opt.timestep)))):
+            if np.max(np.abs(w.qvel[n.finger_dof])) < cfg.gripper_still_speed:
+                break
+            yield Steps(k)
+        return self.state_of(w)
+
+    def state_of(self, w: Plant) -> GripperState:
+        """World ``w``'s gripper: open (commanded open), closed on an object (a gripper geom
+        touches it), or closed empty."""
+        n = self.cell.names
+        if w.ctrl[n.grip_actuator] <= self.cell.model.actuator_ctrlrange[n.grip_actuator, 0]:
+            return GripperState.OPEN
+        return GripperState.CLOSED_ON_OBJECT if w.touches_object() else GripperState.CLOSED_EMPTY
 
     # ---- gripper --------------------------------------------------------------------------------
     def open(self) -> GripperState:
         """Open the fingers to the fixed opening; returns the state once they stop."""
-        return self._grip(float(self.cell.model.actuator_ctrlrange[self.cell.names.grip_actuator, 0]))
+        return self.cell.run(self.grip_script(self.cell.plant, close=False))
 
     def close(self) -> GripperState:
         """Close the fingers with the fixed force; returns the state once they stop."""
-        return self._grip(float(self.cell.model.actuator_ctrlrange[self.cell.names.grip_actuator, 1]))
-
-    def _grip(self, ctrl: float) -> GripperState:
-        m, d, cfg, n = self.cell.model, self.cell.data, self.config, self.cell.names
-        d.ctrl[n.grip_actuator] = ctrl
-        k = self.config.check_every
-        mujoco.mj_step(m, d, max(1, round(cfg.min_gripper_s / m.opt.timestep)))
-        for _ in range(max(1, math.ceil(cfg.gripper_timeout / (k * m.opt.timestep)))):
-            if np.max(np.abs(d.qvel[n.finger_dof])) < cfg.gripper_still_speed:
-                break
-            mujoco.mj_step(m, d, k)
-        return self.gripper_state()
+        return self.cell.run(self.grip_script(self.cell.plant, close=True))
 
     def gripper_state(self) -> GripperState:
         """open (commanded open), closed on an object (a gripper geom touches it), or closed empty."""
-        n = self.cell.names
-        if self.cell.data.ctrl[n.grip_actuator] <= self.cell.model.actuator_ctrlrange[n.grip_actuator, 0]:
-            return GripperState.OPEN
-        return GripperState.CLOSED_ON_OBJECT if self.cell.gripper_touches_object() else GripperState.CLOSED_EMPTY
+        return self.state_of(self.cell.plant)
 
     def finger_gap(self) -> float:
         """Current distance between the pad faces [m]."""

@@ -17,6 +17,12 @@ once, reset before every trial). :meth:`Trial.observe` runs the paper's steps 1-
    recorded). The next trial resets the cell, so skipping it changes no grade, reason or
    feature; :class:`CellWorld` (experiments, studies, the env) skips it by default.
 
+Steps 1-2 and 4-8 are written once, as scripts (:mod:`grasp_cell.cell.workcell`):
+:meth:`Trial.observe_script` and :meth:`Trial.act_script` yield physics steps, servo
+trajectories and images and read the world's state through a plant. :meth:`Trial.observe` and
+:meth:`Trial.act` drive them on the cell's own state (the C driver, :meth:`Workcell.run`); the batch
+engine (:mod:`grasp_cell.cell.engines.batch`) drives the same scripts on many worlds at once.
+
 Every step's outcome goes into a frozen :class:`~grasp_cell.trial.TrialRecord`. A failed step
 ends the trial with grade 0 and a one-line ``reason``; :meth:`Trial.act` never raises for a
 failed trial. Errors the user can cause (a bad object path, a bad policy name) are raised
@@ -43,7 +49,7 @@ from grasp_cell.cell.camera.realism import RealismProfile
 from grasp_cell.cell.objects import lookup as objects
 from grasp_cell.cell.objects.sets import ObjectRef, load_ref
 from grasp_cell.cell.video import VideoRecorder, check_video_path
-from grasp_cell.cell.workcell import Workcell
+from grasp_cell.cell.workcell import Image, Plant, Script, Steps, Workcell
 from grasp_cell.config import (
     ActionConfig,
     GradingConfig,
@@ -58,26 +64,39 @@ from grasp_cell.grasping.kit import GraspKit
 from grasp_cell.grasping.simple import StrategyPolicy
 from grasp_cell.trial import GraspPolicy, GraspProposal, Observation, TrialRecord, complete_trial
 
-__all__ = ["CellWorld", "Trial"]
+__all__ = ["CellWorld", "Trial", "TrialLog"]
 
 
 class _TrialEnd(Exception):
-    """A step failed: the trial ends with grade 0 and this reason (never leaves :meth:`Trial.act`)."""
+    """A step failed: the trial ends with grade 0 and this reason (never leaves a trial's script)."""
 
 
 @dataclass
-class _Log:
-    """Mutable per-trial scratch: the record's fields and the wall clock of each step."""
+class TrialLog:
+    """What one trial writes down while its scripts run: the record's fields, the wall clock of
+    each step (``timed=False``: none, for drivers that interleave many trials), the renders."""
 
+    seed: int | None = None
+    keep_images: bool = False
+    timed: bool = True
     fields: dict[str, Any] = field(default_factory=dict)
     timings: dict[str, float] = field(default_factory=dict)
     renders: int = 0
     t: float = field(default_factory=time.perf_counter)
 
     def lap(self, step: str) -> None:
+        """Charge the wall time since the last lap to ``step``."""
+        if not self.timed:
+            return
         now = time.perf_counter()
         self.timings[step] = self.timings.get(step, 0.0) + now - self.t
         self.t = now
+
+    def record(self, object_name: str, wall_s: float, sim_s: float) -> TrialRecord:
+        """The finished trial's record."""
+        images = self.fields.pop("images", {})
+        return TrialRecord(object=object_name, seed=self.seed, renders=self.renders, timings=dict(self.timings),
+                           wall_s=wall_s, images=images, sim_s=sim_s, **self.fields)
 
 
 @dataclass
@@ -85,10 +104,8 @@ class _Pending:
     """The trial between observe() and act(): its observation, log and video recorder."""
 
     obs: Observation
-    log: _Log
+    log: TrialLog
     t0: float
-    seed: int | None
-    keep_images: bool
     recorder: VideoRecorder | None
 
 
@@ -179,27 +196,16 @@ class Trial:
         gen = np.random.default_rng(seed) if isinstance(rng, (int, np.integer)) else rng
         if self._pending is not None and self._pending.recorder is not None:
             self._pending.recorder.stop()
-        log = _Log()
+        log = TrialLog(seed=seed, keep_images=keep_images)
         t0 = log.t
-        self.cell.reset(gen)
+        w = self.cell.plant
+        self.cell.run(self.cell.place_script(w, gen))
         log.lap("place")
         recorder = VideoRecorder(self.cell, self.config) if self._video is not None else None
-        if recorder is not None:
+        if recorder is not None:  # the video starts once the object rests
             recorder.start()
-        top = self.cell.render_top()
-        log.renders += 1
-        log.lap("render_top")
-        if keep_images:
-            log.fields["images"] = {"top": top}
-        sil, failure = None, None
-        try:
-            sil = vision.analyse(top, self.vision_config)
-        except VisionError as exc:
-            failure = f"no object seen: {exc}"
-        log.lap("vision")
-        obs = Observation(object=self.obj.name, image=top, silhouette=sil, kit=self.kit,
-                          calibration=self.calib, failure=failure)
-        self._pending = _Pending(obs, log, t0, seed, keep_images, recorder)
+        obs = self.cell.run(self.look_script(w, log))
+        self._pending = _Pending(obs, log, t0, recorder)
         return obs
 
     def act(self, obs: Observation, proposal: GraspProposal) -> TrialRecord:
@@ -209,26 +215,15 @@ class Trial:
         if p is None or p.obs is not obs:
             raise ConfigError("Trial.act: give it the observation of this trial's latest observe()")
         self._pending = None
-        log = p.log
         try:
-            if obs.silhouette is None:
-                raise _TrialEnd(obs.failure)
-            self._steps(obs.silhouette, proposal, log, p.keep_images)
-        except _TrialEnd as end:
-            log.fields["reason"] = str(end)
-            log.fields["grade"] = 0.0
-        except GraspCellError as exc:  # a module below refused this trial's data: still a failed trial
-            log.fields["reason"] = f"{type(exc).__name__}: {exc}"
-            log.fields["grade"] = 0.0
+            sim_s = self.cell.run(self.act_script(self.cell.plant, obs, proposal, p.log))
         finally:
             if p.recorder is not None:
                 p.recorder.stop()
         wall = time.perf_counter() - p.t0  # the trial itself; the video is encoded afterwards
         if p.recorder is not None and self._video is not None:
             p.recorder.write(self._video)
-        images = log.fields.pop("images", {})
-        return TrialRecord(object=self.obj.name, seed=p.seed, renders=log.renders, timings=log.timings,
-                           wall_s=wall, images=images, sim_s=float(self.cell.data.time), **log.fields)
+        return p.log.record(self.obj.name, wall, sim_s)
 
     def run(
         self,
@@ -257,19 +252,55 @@ class Trial:
         finally:
             self._video = None
 
-    # ---- steps 4-8 ------------------------------------------------------------------------------
-    def _steps(self, sil: vision.Silhouette, c: GraspProposal, log: _Log, keep_images: bool) -> None:
-        p1, p2, x, y, theta = self.plan_grasp(sil, c, log)
-        tcp_z_close = self._grasp(x, y, theta, log)
-        self._present_and_grade(sil, p1, p2, tcp_z_close, log, keep_images)
-        if self._seen():
-            self._put_back(x, y, theta, log)
+    # ---- the trial's script: steps 1-2 ----------------------------------------------------------
+    def observe_script(self, w: Plant, rng: np.random.Generator, log: TrialLog) -> Script[Observation]:
+        """Steps 1-2 as one script on world ``w``: place and settle, then :meth:`look_script`."""
+        yield from self.cell.place_script(w, rng)
+        log.lap("place")
+        return (yield from self.look_script(w, log))
 
-    def plan_grasp(self, sil: vision.Silhouette, c: GraspProposal, log: _Log
+    def look_script(self, w: Plant, log: TrialLog) -> Script[Observation]:
+        """Step 2 as a script: the top image of world ``w`` and its vision."""
+        top = yield Image("top")
+        log.renders += 1
+        log.lap("render_top")
+        if log.keep_images:
+            log.fields["images"] = {"top": top}
+        sil, failure = None, None
+        try:
+            sil = vision.analyse(top, self.vision_config)
+        except VisionError as exc:
+            failure = f"no object seen: {exc}"
+        log.lap("vision")
+        return Observation(object=self.obj.name, image=top, silhouette=sil, kit=self.kit,
+                           calibration=self.calib, failure=failure)
+
+    # ---- the trial's script: steps 4-8 ----------------------------------------------------------
+    def act_script(self, w: Plant, obs: Observation, proposal: GraspProposal, log: TrialLog) -> Script[float]:
+        """Steps 4-8 on ``proposal`` as one script on world ``w``; returns the simulated time at
+        its end [s]. A failed step ends it with grade 0 and ``reason`` in ``log`` (never raises
+        for a failed trial)."""
+        try:
+            if obs.silhouette is None:
+                raise _TrialEnd(obs.failure)
+            sil = obs.silhouette
+            p1, p2, x, y, theta = self.plan_grasp(sil, proposal, log)
+            tcp_z_close = yield from self._grasp(w, x, y, theta, log)
+            yield from self._present_and_grade(w, sil, p1, p2, tcp_z_close, log)
+            if self._seen():
+                yield from self._put_back(w, x, y, theta, log)
+        except _TrialEnd as end:
+            log.fields["reason"] = str(end)
+            log.fields["grade"] = 0.0
+        except GraspCellError as exc:  # a module below refused this trial's data: still a failed trial
+            log.fields["reason"] = f"{type(exc).__name__}: {exc}"
+            log.fields["grade"] = 0.0
+        return w.time
+
+    def plan_grasp(self, sil: vision.Silhouette, c: GraspProposal, log: TrialLog
                    ) -> tuple[np.ndarray, np.ndarray, float, float, float]:
         """Steps 4-5 (no physics): the grasp points [px], their features and safety into
-        ``log``, and the action (x, y [m], theta [rad]); a refused grasp raises _TrialEnd.
-        Shared with the batch engine (:mod:`grasp_cell.cell.engines.batch`)."""
+        ``log``, and the action (x, y [m], theta [rad]); a refused grasp raises _TrialEnd."""
         f = log.fields
         if c.p1 is None or c.p2 is None:  # not located
             raise _TrialEnd(c.failure())
@@ -301,11 +332,11 @@ class Trial:
         """Whether the motions after grading are wanted: step 8 asked for, or a video recorded."""
         return self.put_back or self._video is not None
 
-    def _grasp(self, x: float, y: float, theta: float, log: _Log) -> float:
+    def _grasp(self, w: Plant, x: float, y: float, theta: float, log: TrialLog) -> Script[float]:
         """Step 6: approach, descend, close, lift; returns the tool height at closing [m]."""
-        arm, f, moves = self.arm, log.fields, log.fields["moves"]
+        arm, g, f, moves = self.arm, self.cell.geometry, log.fields, log.fields["moves"]
         try:
-            r = arm.approach(x, y, theta)
+            r = yield from arm.move_script(w, x, y, g.approach_height, theta)
         except UnreachableError as exc:
             log.lap("approach")
             raise _TrialEnd(f"unreachable: {exc}") from None
@@ -313,40 +344,47 @@ class Trial:
         moves["approach"] = (r.reached, r.error_mm / 1e3)
         if not r.reached:
             raise _TrialEnd(f"approach did not reach ({r.error_mm:.1f} mm off)")
-        r = arm.descend()
+        r = yield from arm.move_script(w, x, y, g.grasp_height, theta)
         log.lap("descend")
         moves["descend"] = (r.reached, r.error_mm / 1e3)
         if not r.reached:
-            self._abort_up()
+            yield from self._abort_up(w, x, y, theta)
             raise _TrialEnd(f"descend blocked {r.error_mm:.1f} mm above the grasping height")
-        state = arm.close()
-        tcp_z_close = float(arm.pose()[2])
+        state = yield from arm.grip_script(w, close=True)
+        tcp_z_close = float(w.pose()[2])
         f["gripper"] = state.value
         log.lap("close")
         if state is not GripperState.CLOSED_ON_OBJECT:
-            self._abort_up()
+            yield from self._abort_up(w, x, y, theta)
             raise _TrialEnd("nothing in the gripper after closing")
-        r = arm.lift()
+        r = yield from arm.move_script(w, x, y, g.approach_height, theta)
         log.lap("lift")
         moves["lift"] = (r.reached, r.error_mm / 1e3)
         return tcp_z_close
 
-    def _present_and_grade(self, sil: vision.Silhouette, p1: np.ndarray, p2: np.ndarray,
-                           tcp_z_close: float, log: _Log, keep_images: bool) -> None:
+    def _present_and_grade(self, w: Plant, sil: vision.Silhouette, p1: np.ndarray, p2: np.ndarray,
+                           tcp_z_close: float, log: TrialLog) -> Script[None]:
         """Step 7: carry to the side camera, take the side frames, grade the minimal height."""
-        cell, arm, f = self.cell, self.arm, log.fields
-        r = arm.present()
+        g, f, dt = self.cell.geometry, log.fields, self.cell.model.opt.timestep
+        px, py, pz, pt = (float(v) for v in g.present_pose)
+        r = yield from self.arm.move_script(w, px, py, pz, pt)
         f["moves"]["present"] = (r.reached, r.error_mm / 1e3)
-        cell.step(max(0, round(self.config.present_settle_s / cell.model.opt.timestep)))
-        tcp_z_present = float(arm.pose()[2])
+        yield Steps(round(self.config.present_settle_s / dt))
+        tcp_z_present = float(w.pose()[2])
         log.lap("present")
-        optimal = grading.optimal_height(tcp_z_close, tcp_z_present, cell.geometry.table_z)
+        optimal = grading.optimal_height(tcp_z_close, tcp_z_present, g.table_z)
+        # the side frames: one now, then one every side_interval_s of simulated time
+        frames: list[np.ndarray] = []
         lows: list[float] = []  # MuJoCo's truth at each frame, for checking only (sag_true)
-        frames = grading.capture_frames(cell, self.config.side_frames, self.config.side_interval_s,
-                                        observe=lambda: lows.append(cell.object_lowest_z()))
+        interval = max(0, round(self.config.side_interval_s / dt))
+        for i in range(self.config.side_frames):
+            if i and interval:
+                yield Steps(interval)
+            frames.append((yield Image("side")))
+            lows.append(w.object_lowest_z())
         log.renders += len(frames)
         log.lap("render_side")
-        if keep_images:
+        if log.keep_images:
             f["images"]["side"] = frames
         near = grading.near_profile(self.calib, sil, p1, p2, self.map_height)
         res = grading.grade_presentation(frames, self.side_view, optimal, near, self.grading_config)
@@ -354,30 +392,33 @@ class Trial:
                  sag_true=optimal - min(lows), grading_reason=res.reason)
         log.lap("grade")
 
-    def _put_back(self, x: float, y: float, theta: float, log: _Log) -> None:
+    def _put_back(self, w: Plant, x: float, y: float, theta: float, log: TrialLog) -> Script[None]:
         """Step 8: put the object down where it was taken, open, retreat."""
-        arm, f, moves = self.arm, log.fields, log.fields["moves"]
-        if arm.gripper_state() is GripperState.CLOSED_ON_OBJECT:
+        arm, g, f, moves = self.arm, self.cell.geometry, log.fields, log.fields["moves"]
+        if arm.state_of(w) is GripperState.CLOSED_ON_OBJECT:
             try:
-                back = arm.put_back(x, y, theta)
+                back = [(yield from arm.move_script(w, x, y, g.approach_height, theta)),
+                        (yield from arm.move_script(w, x, y, g.grasp_height, theta))]
+                yield from arm.grip_script(w, close=False)
+                back.append((yield from arm.move_script(w, x, y, g.approach_height, theta)))
                 f["put_back"] = all(m.reached for m in back)
                 moves["put_back"] = (f["put_back"], max(m.error_mm for m in back) / 1e3)
             except UnreachableError:
                 f["put_back"] = False
         else:
-            arm.open()
+            yield from arm.grip_script(w, close=False)
         log.lap("put_back")
-        r = arm.retreat()
+        r = yield from arm.joints_script(w, g.home_arm_qpos)
         moves["retreat"] = (r.reached, r.error_mm / 1e3)
         log.lap("retreat")
 
-    def _abort_up(self) -> None:
+    def _abort_up(self, w: Plant, x: float, y: float, theta: float) -> Script[None]:
         """After a failed grasp: open, rise to the approach height and retreat (tidy for videos)."""
         if not self._seen():
             return
-        self.arm.open()
-        self.arm.lift()
-        self.arm.retreat()
+        yield from self.arm.grip_script(w, close=False)
+        yield from self.arm.move_script(w, x, y, self.cell.geometry.approach_height, theta)
+        yield from self.arm.joints_script(w, self.cell.geometry.home_arm_qpos)
 
 
 class CellWorld:

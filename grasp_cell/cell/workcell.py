@@ -10,13 +10,22 @@ placed by hand near the work-area centre, and renders the three cameras:
 - ``side``: 640 x 480 RGB uint8 (black table and backdrop, orange gripper, light object), from
   :meth:`Workcell.render_side`;
 - ``overview``: 640 x 480 RGB, for videos.
+
+The trial is written once, as *scripts*: generators that read and set one world's state through a
+:class:`Plant` and yield what they need from a driver — :class:`Steps` (physics steps with the
+current controls), :class:`Follow` (servo set-points, each held a few steps) or :class:`Image` (a
+camera's image of the current state, sent back). :meth:`Workcell.run` is the C driver: one world,
+MuJoCo's ``mj_step`` and this cell's renderers. The batch engine
+(:mod:`grasp_cell.cell.engines.batch`) drives the same scripts on many worlds at once.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Generator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, Protocol, TypeVar
 
 import mujoco
 import numpy as np
@@ -48,6 +57,76 @@ VIEWING_HEADLIGHT = (0.55, 0.75)
 OBJECT_BODY = "object"
 OBJECT_JOINT = "object"
 HOME_KEY = "home"
+
+
+# ---- scripts: the requests a world's script yields, and the state it reads --------------------
+
+
+@dataclass(frozen=True)
+class Steps:
+    """A script's request: ``n`` physics steps with the current controls (none when ``n <= 0``)."""
+
+    n: int
+
+
+@dataclass(frozen=True, eq=False)
+class Follow:
+    """A script's request: each row of ``rows`` written to the controls ``ctrl`` (a slice), then
+    held for ``hold`` physics steps (a servo trajectory: one request, not one per set-point)."""
+
+    rows: np.ndarray
+    hold: int
+    ctrl: slice
+
+
+@dataclass(frozen=True)
+class Image:
+    """A script's request: ``camera``'s image of the current state, as the trial reads it (sent
+    back): ``top`` the 8-bit grey image vision reads, ``side`` the RGB frame grading reads, any
+    other camera its RGB image."""
+
+    camera: str
+
+
+Request = Steps | Follow | Image
+T = TypeVar("T")
+#: a world's script: yields requests, receives an image after an :class:`Image`, returns its result
+Script = Generator[Request, Any, T]
+
+
+class Plant(Protocol):
+    """One world's state as a script reads and sets it (arrays are views a script may write)."""
+
+    @property
+    def ctrl(self) -> np.ndarray: ...
+    @property
+    def qpos(self) -> np.ndarray: ...
+    @property
+    def qvel(self) -> np.ndarray: ...
+    @property
+    def time(self) -> float: ...
+
+    def set_time(self, t: float) -> None:
+        """Set the simulated time [s]."""
+
+    def tool_site(self) -> tuple[np.ndarray, np.ndarray]:
+        """The tool site's position (3,) and rotation matrix (9,) as the last step computed them."""
+
+    def pose(self) -> np.ndarray:
+        """The tool pose (x, y, z [m], theta [rad]) of the current qpos (kinematics run)."""
+
+    def touches_object(self) -> bool:
+        """Whether a gripper geom touches the object in the last step's contacts."""
+
+    def object_lowest_z(self) -> float:
+        """The object's lowest vertex [m] in the current state."""
+
+    def reset_keyframe(self) -> None:
+        """The ``home`` keyframe: arm, fingers, controls; velocities and time zero."""
+
+    def forward(self) -> None:
+        """The derived quantities of the current state (MuJoCo's ``mj_forward``), where the
+        driver keeps them between steps."""
 
 
 def _id(model: mujoco.MjModel, obj: mujoco.mjtObj, name: str) -> int:
@@ -321,51 +400,89 @@ class Workcell:
                                SceneRealism(self.realism, self.model, self.names, obj.name if obj else None))
         mujoco.mj_resetDataKeyframe(self.model, self.data, self.names.home_key)
         mujoco.mj_forward(self.model, self.data)
+        #: this cell's own state as a script's world (:meth:`run` drives scripts on it)
+        self.plant = CellPlant(self, self.data)
 
     # ---- state ----------------------------------------------------------------------------------
     def reset(self, rng: np.random.Generator) -> None:
-        """Home keyframe; the object placed by hand near the work-area centre, then settled.
+        """Home keyframe; the object placed by hand near the work-area centre, then settled
+        (:meth:`place_script` on this cell's own state)."""
+        self.run(self.place_script(self.plant, rng))
+
+    def place_script(self, w: Plant, rng: np.random.Generator) -> Script[None]:
+        """The placement as a script on world ``w``: the home keyframe, the object dropped at a
+        seeded pose and stepped (arm at home) until it rests; time starts at zero.
 
         The position jitter (uniform, +-``config.place_jitter`` in x and y) and the yaw (uniform in
-        [0, 2 pi)) are drawn from ``rng``; the object falls ``config.drop_gap`` onto the table and
-        is stepped (arm at home) until it rests.
+        [0, 2 pi)) are drawn from ``rng``; the object falls ``config.drop_gap`` onto the table.
         """
-        m, d, n = self.model, self.data, self.names
         if self._scene_realism is not None:  # reads rng's state, draws nothing from it
             self._scene_realism.begin_trial(rng)
-        mujoco.mj_resetDataKeyframe(m, d, n.home_key)
-        if n.object_qpos is not None:
+        w.reset_keyframe()
+        if self.names.object_qpos is not None:
             jitter = rng.uniform(-self.config.place_jitter, self.config.place_jitter, size=2)
             yaw = rng.uniform(0.0, 2.0 * math.pi)
             x, y = self.geometry.work_area_center + jitter
-            self.place_object(float(x), float(y), yaw)
-        d.time = 0.0
-        mujoco.mj_forward(m, d)
+            yield from self.drop_script(w, float(x), float(y), yaw)
+        w.set_time(0.0)
+        w.forward()
 
     def place_object(self, x: float, y: float, yaw: float, settle: bool = True) -> None:
         """Put the object (in its resting pose) with its frame origin at (x, y) [m] and ``yaw``
         [rad] about the vertical, just above the table; optionally step until it rests."""
-        a = self.names.object_qpos
-        if a is None or self.names.object_dof is None:
-            raise SceneError("this cell has no object")
-        d = self.data
-        d.qpos[a : a + 3] = [x, y, self.geometry.table_z + self.config.drop_gap]
-        d.qpos[a + 3 : a + 7] = [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
-        d.qvel[self.names.object_dof : self.names.object_dof + 6] = 0.0
-        if settle:
-            self._settle_object()
-        mujoco.mj_forward(self.model, d)
+        self.run(self.drop_script(self.plant, x, y, yaw, settle))
 
-    def _settle_object(self) -> None:
-        m, d, cfg = self.model, self.data, self.config
-        dof = self.names.object_dof
-        assert dof is not None
-        chunk = max(1, round(cfg.settle_hold_s / m.opt.timestep))
-        for _ in range(max(1, math.ceil(cfg.settle_max_s / (chunk * m.opt.timestep)))):
-            mujoco.mj_step(m, d, chunk)
-            v = d.qvel[dof : dof + 6]
-            if np.linalg.norm(v[:3]) < cfg.settle_speed and np.linalg.norm(v[3:]) < cfg.settle_spin:
-                return
+    def drop_script(self, w: Plant, x: float, y: float, yaw: float, settle: bool = True) -> Script[None]:
+        """:meth:`place_object` as a script on world ``w``."""
+        a, dof = self.names.object_qpos, self.names.object_dof
+        if a is None or dof is None:
+            raise SceneError("this cell has no object")
+        w.qpos[a : a + 3] = [x, y, self.geometry.table_z + self.config.drop_gap]
+        w.qpos[a + 3 : a + 7] = [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
+        w.qvel[dof : dof + 6] = 0.0
+        if settle:
+            cfg, dt = self.config, self.model.opt.timestep
+            chunk = max(1, round(cfg.settle_hold_s / dt))
+            for _ in range(max(1, math.ceil(cfg.settle_max_s / (chunk * dt)))):
+                yield Steps(chunk)
+                v = np.asarray(w.qvel[dof : dof + 6], dtype=float)
+                if np.linalg.norm(v[:3]) < cfg.settle_speed and np.linalg.norm(v[3:]) < cfg.settle_spin:
+                    break
+        w.forward()
+
+    def run(self, script: Script[T]) -> T:
+        """The C driver: serve ``script``'s requests on this cell's own state (``mj_step``, this
+        cell's renderers) and return its result."""
+        m, d, step = self.model, self.data, mujoco.mj_step
+        send, value = script.send, None
+        while True:
+            try:
+                req = send(value)
+            except StopIteration as stop:
+                return stop.value
+            value = None
+            if type(req) is Follow:
+                view, hold = d.ctrl[req.ctrl], req.hold
+                for row in req.rows:
+                    view[:] = row
+                    step(m, d, hold)
+            elif type(req) is Steps:
+                if req.n > 0:
+                    step(m, d, req.n)
+            elif type(req) is Image:
+                value = self.image(req.camera)
+            else:
+                raise TypeError(f"a script yielded {req!r}")
+
+    def image(self, camera: str, data: mujoco.MjData | None = None) -> np.ndarray:
+        """``camera``'s image as a script's :class:`Image` request gets it: :meth:`render_top` for
+        ``top``, :meth:`render_side` for ``side``, else :meth:`render` (of ``data``, default
+        this cell's own)."""
+        if camera == "top":
+            return self.render_top(data)
+        if camera == "side":
+            return self.render_side(data)
+        return self.render(camera, data=data)
 
     def step(self, nstep: int = 1) -> None:
         """Advance the physics ``nstep`` steps with the current controls."""
@@ -378,11 +495,12 @@ class Workcell:
             raise SceneError("this cell has no object")
         return self.data.qpos[a : a + 3].copy(), self.data.qpos[a + 3 : a + 7].copy()
 
-    def object_lowest_z(self) -> float:
-        """Height [m] of the object's lowest vertex in the current state."""
+    def object_lowest_z(self, data: mujoco.MjData | None = None) -> float:
+        """Height [m] of the object's lowest vertex in the current state (of ``data``, default
+        this cell's own)."""
         if not self.names.object_geoms:
             raise SceneError("this cell has no object")
-        m, d = self.model, self.data
+        m, d = self.model, self.data if data is None else data
         mujoco.mj_kinematics(m, d)  # geom poses of the current qpos (mj_step leaves pre-step ones)
         lows = []
         for g in self.names.object_geoms:
@@ -405,11 +523,12 @@ class Workcell:
                     out[side] += f6[0]
         return out
 
-    def gripper_touches_object(self) -> bool:
-        """Whether any gripper geom (pads, fingers, palm) is in contact with the object."""
-        n = self.names
-        for i in range(self.data.ncon):
-            c = self.data.contact[i]
+    def gripper_touches_object(self, data: mujoco.MjData | None = None) -> bool:
+        """Whether any gripper geom (pads, fingers, palm) is in contact with the object (in the
+        last step's contacts of ``data``, default this cell's own)."""
+        n, d = self.names, self.data if data is None else data
+        for i in range(d.ncon):
+            c = d.contact[i]
             g1, g2 = int(c.geom1), int(c.geom2)
             if (g1 in n.gripper_geoms and g2 in n.object_geoms) or (g2 in n.gripper_geoms and g1 in n.object_geoms):
                 return True
@@ -430,34 +549,36 @@ class Workcell:
         finally:
             light.ambient[:], light.diffuse[:] = saved
 
-    def render(self, camera: str, grey: bool = False) -> np.ndarray:
+    def render(self, camera: str, grey: bool = False, data: mujoco.MjData | None = None) -> np.ndarray:
         """RGB uint8 (H, W, 3) image of a named camera at its MJCF resolution (row 0 at the top);
-        ``grey``: its 8-bit grey (H, W) instead (OpenCV's RGB-to-grey of the same bytes)."""
+        ``grey``: its 8-bit grey (H, W) instead (OpenCV's RGB-to-grey of the same bytes).
+        ``data``: the state to show (default this cell's own)."""
         if camera not in self.names.cameras:
             raise SceneError(f"no camera named {camera!r}; cameras are {', '.join(CAMERAS)}")
         if self._renderer is None:
             # one GL context per thread, shared by every cell (grasp_cell.cell.camera.rendering)
             self._renderer = CellRenderer(self.model)
         width, height = self.model.cam_resolution[self.names.cameras[camera]]
+        d = self.data if data is None else data
         # kinematics of the current state (cheap), so the image shows exactly qpos.
-        mujoco.mj_kinematics(self.model, self.data)
-        mujoco.mj_camlight(self.model, self.data)
-        return self._renderer.render(self.data, self.names.cameras[camera], int(width), int(height), grey)
+        mujoco.mj_kinematics(self.model, d)
+        mujoco.mj_camlight(self.model, d)
+        return self._renderer.render(d, self.names.cameras[camera], int(width), int(height), grey)
 
-    def render_top(self) -> np.ndarray:
+    def render_top(self, data: mujoco.MjData | None = None) -> np.ndarray:
         """The top camera's 8-bit grey image, (576, 768) uint8: what vision sees (through the
-        realism profile's lens and sensor, if any)."""
-        grey = self.render("top", grey=True)
+        realism profile's lens and sensor, if any); of ``data`` (default this cell's own)."""
+        grey = self.render("top", grey=True, data=data)
         return grey if self._scene_realism is None else self._scene_realism.frame("top", grey)
 
-    def render_side(self) -> np.ndarray:
-        """The side camera's RGB image, (480, 640, 3) uint8.
+    def render_side(self, data: mujoco.MjData | None = None) -> np.ndarray:
+        """The side camera's RGB image, (480, 640, 3) uint8, of ``data`` (default this cell's own).
 
         Colours (for grading): table and backdrop black (~8/255), gripper orange (R high, B low),
         arm dark blue-grey, objects light (their ObjectSpec rgba); through the realism profile's
         sensor, if any.
         """
-        rgb = self.render("side")
+        rgb = self.render("side", data=data)
         return rgb if self._scene_realism is None else self._scene_realism.frame("side", rgb)
 
     def close(self) -> None:
@@ -471,3 +592,58 @@ class Workcell:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+class CellPlant:
+    """A :class:`Plant` over an MjData of a :class:`Workcell`'s model: its arrays are the MjData's
+    own, its kinematics MuJoCo's (the C driver's world, :meth:`Workcell.run`)."""
+
+    def __init__(self, cell: Workcell, data: mujoco.MjData) -> None:
+        self.cell, self.data = cell, data
+        self._site = cell.names.tcp_site
+
+    @property
+    def ctrl(self) -> np.ndarray:
+        return self.data.ctrl
+
+    @property
+    def qpos(self) -> np.ndarray:
+        return self.data.qpos
+
+    @property
+    def qvel(self) -> np.ndarray:
+        return self.data.qvel
+
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    def set_time(self, t: float) -> None:
+        """Set the simulated time [s]."""
+        self.data.time = t
+
+    def tool_site(self) -> tuple[np.ndarray, np.ndarray]:
+        """The tool site's position and rotation of the last step."""
+        return self.data.site_xpos[self._site], self.data.site_xmat[self._site]
+
+    def pose(self) -> np.ndarray:
+        """The tool pose of the current qpos (``mj_kinematics``)."""
+        mujoco.mj_kinematics(self.cell.model, self.data)
+        xpos, xmat = self.tool_site()
+        return np.array([*xpos, math.atan2(xmat[3], xmat[0])])
+
+    def touches_object(self) -> bool:
+        """Whether a gripper geom touches the object (the last step's contacts)."""
+        return self.cell.gripper_touches_object(self.data)
+
+    def object_lowest_z(self) -> float:
+        """The object's lowest vertex [m] in the current state."""
+        return self.cell.object_lowest_z(self.data)
+
+    def reset_keyframe(self) -> None:
+        """The ``home`` keyframe (``mj_resetDataKeyframe``)."""
+        mujoco.mj_resetDataKeyframe(self.cell.model, self.data, self.cell.names.home_key)
+
+    def forward(self) -> None:
+        """``mj_forward`` of the current state."""
+        mujoco.mj_forward(self.cell.model, self.data)
