@@ -37,9 +37,9 @@ from pathlib import Path
 import numpy as np
 
 import grasp_cell.cell  # noqa: F401  (selects the OpenGL backend before mujoco is imported)
-from grasp_cell.cell import grading
 from grasp_cell.cell.control import CellWorld
 from grasp_cell.cell.profiles import PHYSICS_PROFILES, PhysicsProfile
+from grasp_cell.cell.workcell import Workcell
 from grasp_cell.config import WorkcellConfig
 from grasp_cell.experiments.registry import experiment_config
 from grasp_cell.grasping.policies import make_policy
@@ -64,37 +64,42 @@ SUCCESS = 80.0
 
 
 class _SlipMeter:
-    """Wraps grading.capture_frames: the object's pose in the tool frame at each side frame."""
+    """Wraps Workcell.image: the object's pose in the tool frame at each side frame of a trial
+    (the trial's script asks for the side frames one by one; the first and the last give the slip)."""
 
     def __init__(self) -> None:
-        self.last: tuple[float, float] = (math.nan, math.nan)
-        self._orig = grading.capture_frames
+        self.poses: list[tuple[float, np.ndarray, np.ndarray]] = []
+        self._orig = Workcell.image
 
     def install(self) -> None:
-        grading.capture_frames = self._capture
+        meter = self
 
-    def _capture(self, cell, n_frames=5, interval_s=0.1, observe=None):
-        poses: list[tuple[float, np.ndarray, np.ndarray]] = []
-        body, site = cell.names.object_body, cell.names.tcp_site
+        def image(cell, camera, data=None):
+            frame = meter._orig(cell, camera, data)
+            if camera == "side":
+                import mujoco
 
-        def look() -> None:
-            if observe is not None:
-                observe()  # the cell's lowest-point probe runs the kinematics of this frame
-            import mujoco
-            mujoco.mj_kinematics(cell.model, cell.data)
-            d = cell.data
-            r = d.site_xmat[site].reshape(3, 3)
-            poses.append((float(d.time), r.T @ (d.xpos[body] - d.site_xpos[site]), r.T @ d.xmat[body].reshape(3, 3)))
+                d = cell.data if data is None else data
+                body, site = cell.names.object_body, cell.names.tcp_site
+                mujoco.mj_kinematics(cell.model, d)
+                r = d.site_xmat[site].reshape(3, 3)
+                meter.poses.append((float(d.time), r.T @ (d.xpos[body] - d.site_xpos[site]),
+                                    r.T @ d.xmat[body].reshape(3, 3)))
+            return frame
 
-        frames = self._orig(cell, n_frames, interval_s, observe=look)
-        (t0, p0, r0), (t1, p1, r1) = poses[0], poses[-1]
+        Workcell.image = image  # type: ignore[method-assign]
+
+    @property
+    def last(self) -> tuple[float, float]:
+        """Slip speed [um/s] and turn rate [deg/s] over the last trial's side frames."""
+        if len(self.poses) < 2:
+            return (math.nan, math.nan)
+        (t0, p0, r0), (t1, p1, r1) = self.poses[0], self.poses[-1]
         dt = t1 - t0
-        if dt > 0:
-            turn = math.degrees(math.acos(max(-1.0, min(1.0, (np.trace(r0.T @ r1) - 1) / 2))))
-            self.last = (1e6 * float(np.linalg.norm(p1 - p0)) / dt, turn / dt)
-        else:
-            self.last = (math.nan, math.nan)
-        return frames
+        if dt <= 0:
+            return (math.nan, math.nan)
+        turn = math.degrees(math.acos(max(-1.0, min(1.0, (np.trace(r0.T @ r1) - 1) / 2))))
+        return (1e6 * float(np.linalg.norm(p1 - p0)) / dt, turn / dt)
 
 
 def _done(path: Path) -> set[tuple[str, str, int]]:
@@ -132,10 +137,11 @@ def run(out: Path, settings: list[str], objects: list[str], seeds: int) -> None:
                     for s in settings:
                         if (s, name, k) in done:
                             continue
+                        meter.poses.clear()
                         rec = run_trial(worlds[s], name, policy, np.random.default_rng(k),
                                         policy_rng=np.random.default_rng((k, 1))).record
                         slip = meter.last if rec.held else (math.nan, math.nan)
-                        meter.last = (math.nan, math.nan)
+                        meter.poses.clear()
                         w.writerow({"setting": s, "object": name, "seed": k, "grade": rec.grade,
                                     "held": int(rec.held), "success": int(rec.grade >= SUCCESS),
                                     "reason": rec.reason or "", "grading_reason": rec.grading_reason,

@@ -9,7 +9,6 @@ import sys
 
 import numpy as np
 import pytest
-from _runs import PoolBatchWorld
 
 from grasp_cell.cell.engines.batch import WARP_MISSING, BatchConfig, import_warp
 from grasp_cell.errors import ConfigError
@@ -99,24 +98,14 @@ def test_batch_is_deterministic_and_agrees_with_the_c_path():
         assert w.put_back is None and w.sim_s > 2.0 and w.renders == 1 + t.config.side_frames
 
 
-class CellsInTurn(PoolBatchWorld):
-    """The test suite's stand-in batch world on the MuJoCo C cell: one
-    :class:`~grasp_cell.cell.control.CellWorld` per pending trial, served in turn (what
-    :class:`~grasp_cell.cell.engines.batch.BatchWorld` does on Warp, without Warp)."""
-
-    def __init__(self, objects=(), batch=None, cell_config=None):
-        from grasp_cell.cell.control import CellWorld
-
-        super().__init__(lambda: CellWorld(objects=objects))
-
-
 def test_experiment_command_on_the_warp_engine_runs_to_the_end(tmp_path, monkeypatch, capsys):
-    """``experiment 1 --engine warp`` through the lock-step executor to its summary line, on the
-    stand-in batch world; trials.csv has the bytes of the C engine's run of the same cells."""
+    """``experiment 1 --engine warp`` through the lock-step executor to its summary line, its batch
+    world's driver on plain MuJoCo worlds; trials.csv has the bytes of the C engine's run."""
     from grasp_cell.cell.engines import batch
     from grasp_cell.cli import main
 
-    monkeypatch.setattr(batch, "BatchWorld", CellsInTurn)
+    real = batch.BatchWorld
+    monkeypatch.setattr(batch, "BatchWorld", lambda **kw: real(**kw, worlds=batch.MujocoWorlds))
     args = ["experiment", "1", "--sessions", "1", "--iterations", "1", "--baseline-iterations", "1",
             "--no-progress"]
     assert main([*args, "--engine", "warp", "--worlds", "2", "--out", str(tmp_path / "warp")]) == 0

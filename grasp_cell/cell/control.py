@@ -373,15 +373,9 @@ class Trial:
         tcp_z_present = float(w.pose()[2])
         log.lap("present")
         optimal = grading.optimal_height(tcp_z_close, tcp_z_present, g.table_z)
-        # the side frames: one now, then one every side_interval_s of simulated time
-        frames: list[np.ndarray] = []
         lows: list[float] = []  # MuJoCo's truth at each frame, for checking only (sag_true)
-        interval = max(0, round(self.config.side_interval_s / dt))
-        for i in range(self.config.side_frames):
-            if i and interval:
-                yield Steps(interval)
-            frames.append((yield Image("side")))
-            lows.append(w.object_lowest_z())
+        frames = yield from grading.frames_script(w, self.config.side_frames, self.config.side_interval_s, dt,
+                                                  observe=lambda: lows.append(w.object_lowest_z()))
         log.renders += len(frames)
         log.lap("render_side")
         if log.keep_images:

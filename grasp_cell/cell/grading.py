@@ -40,7 +40,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from grasp_cell.cell.camera.calibration import PinholeCamera, TopCalibration, grasp_to_action, image_size
-from grasp_cell.cell.workcell import FINGER_GEOMS, PAD_GEOMS, PALM_GEOM, TCP_SITE
+from grasp_cell.cell.workcell import FINGER_GEOMS, PAD_GEOMS, PALM_GEOM, TCP_SITE, Image, Plant, Script, Steps
 from grasp_cell.config import GradingConfig
 from grasp_cell.errors import ConfigError, SceneError
 
@@ -60,6 +60,7 @@ __all__ = [
     "optimal_height",
     "grade_presentation",
     "capture_frames",
+    "frames_script",
     "BACKGROUND",
     "GRIPPER",
     "OBJECT",
@@ -340,20 +341,27 @@ def grade_presentation(frames: Sequence[np.ndarray], view: SideView, optimal: fl
 
 def capture_frames(cell: Workcell, n_frames: int = 5, interval_s: float = 0.1,
                    observe: Callable[[], object] | None = None) -> list[np.ndarray]:
-    """Side frames of the presentation: one now, then one every ``interval_s`` of simulated time.
+    """Side frames of the presentation: one now, then one every ``interval_s`` of simulated time
+    (:func:`frames_script` on the cell's own state).
 
     ``cell`` is a :class:`grasp_cell.cell.workcell.Workcell`; the arm's servos keep their targets.
     ``observe`` (optional) is called right after each frame, on the state that frame shows (e.g.
     to read MuJoCo's true lowest point for checking).
     """
+    return cell.run(frames_script(cell.plant, n_frames, interval_s, cell.model.opt.timestep, observe))
+
+
+def frames_script(w: Plant, n_frames: int, interval_s: float, timestep: float,
+                  observe: Callable[[], object] | None = None) -> Script[list[np.ndarray]]:
+    """:func:`capture_frames` as a script on world ``w`` (physics ``timestep`` [s])."""
     if n_frames < 1 or interval_s < 0:
         raise ConfigError(f"capture_frames: n_frames {n_frames} must be >= 1, interval_s >= 0")
-    steps = max(0, round(interval_s / cell.model.opt.timestep))
+    steps = max(0, round(interval_s / timestep))
     frames = []
     for i in range(n_frames):
         if i and steps:
-            cell.step(steps)
-        frames.append(cell.render_side())
+            yield Steps(steps)
+        frames.append((yield Image("side")))
         if observe is not None:
             observe()
     return frames
