@@ -282,7 +282,8 @@ def _efficiency_sample(policy: str, pr: Protocol, sets: _Sets, spec: RunSpec, st
                 seed = int(np.random.SeedSequence(spec.run_seed, spawn_key=(29, k, j)).generate_state(1)[0])
                 obj = sets.seen.names[int(np.random.default_rng(seed).integers(len(sets.seen.names)))]
                 t0 = time.perf_counter()
-                res = run_trial(world, obj, p, np.random.default_rng((seed, 0)), policy_rng=np.random.default_rng((seed, 1)))
+                res = run_trial(world, obj, p, np.random.default_rng((seed, 0)),
+                                policy_rng=np.random.default_rng((seed, 1)))
                 w_sum += time.perf_counter() - t0
                 s_sum += float(res.record.sim_s)
             sim.append(s_sum / pr.efficiency_trials)
@@ -379,17 +380,18 @@ def _measure(values: Sequence[float], base: Sequence[float] | None) -> dict[str,
     from scipy import stats  # noqa: PLC0415
 
     v = np.asarray(values, float)
-    m, h = ci95(v)
+    m, h = ci95(v.tolist())
     out: dict[str, Any] = {"mean": _finite(m), "ci95": _finite(h), "per_seed": [_finite(x) for x in v]}
     if base is not None:
         b = np.asarray(base, float)
-        bm, bh = ci95(b)
-        gm, gh = ci95(v - b)
-        p = math.nan
-        if len(v) >= 2 and np.any(v - b != (v - b)[0]):
+        bm, bh = ci95(b.tolist())
+        gm, gh = ci95((v - b).tolist())
+        d = v - b
+        p = math.nan  # undefined: one seed, or the same nonzero difference on every seed (no variance)
+        if len(v) >= 2 and not np.allclose(d, d[0]):
             p = float(stats.ttest_rel(v, b).pvalue)
-        elif len(v) >= 2:
-            p = 1.0 if np.all(v == b) else 0.0  # the same difference on every seed: no variance to test
+        elif len(v) >= 2 and np.allclose(d, 0.0):
+            p = 1.0
         out.update({"baseline": {"mean": _finite(bm), "ci95": _finite(bh)},
                     "gain": {"mean": _finite(gm), "ci95": _finite(gh)}, "paired_p": _finite(p)})
     return out
@@ -580,7 +582,8 @@ def card_markdown(card: dict[str, Any]) -> str:
     """The card as Markdown: what was measured, on what, and every measure against the baseline."""
     pr = card["protocol"]
     b = card["baseline"]
-    note = "" if pr["comparable"] else f" **Sizes overridden ({json.dumps(pr['overrides'])}): not comparable to full {pr['name']} cards.**"
+    note = "" if pr["comparable"] else (f" **Sizes overridden ({json.dumps(pr['overrides'])}): not comparable "
+                                        f"to full {pr['name']} cards.**")
     lines = [f"# Benchmark card: {card['policy']}", "",
              f"Protocol {pr['name']} (sha256 `{pr['sha256'][:16]}…`), {card['seeds']} seed(s), world {card['world']}, "
              f"grasp_cell {card['package']['version']} at {card['package']['git_commit'] or 'no git commit'}; "
@@ -594,7 +597,8 @@ def card_markdown(card: dict[str, Any]) -> str:
              f"| measure | realism | {card['policy']} | {b} | gain over {b} |", "|---|---|---|---|---|"]
     for prof, s in card["seen"].items():
         for key, label in (("success", "seen success, last iterations [%]"), ("grade", "seen grade, last iterations"),
-                           ("trials_to_target", f"seen trials to {card['target_success']:g} % success"), ("auc", "seen area under the curve [%]")):
+                           ("trials_to_target", f"seen trials to {card['target_success']:g} % success"),
+                           ("auc", "seen area under the curve [%]")):
             m = s[key]
             lines.append(f"| {label} | {prof} | {_ci(m)} | {_ci(m['baseline'])} | {_gain(m)} |")
         for mode in ("frozen", "learning"):
@@ -611,7 +615,8 @@ def card_markdown(card: dict[str, Any]) -> str:
     e = card["efficiency"]
     for key, label, fmt in (("sim_s_per_trial", "simulated s per trial", ".2f"), ("mpph", "simulated MPPH", ".0f"),
                             ("wall_s_per_trial", "wall s per trial (this machine)", ".2f")):
-        lines.append(f"| {label} | {first} | {_ci(e[key], fmt)} | {_ci(e[key]['baseline'], fmt)} | {_gain(e[key], fmt)} |")
+        m = e[key]
+        lines.append(f"| {label} | {first} | {_ci(m, fmt)} | {_ci(m['baseline'], fmt)} | {_gain(m, fmt)} |")
     sets = card["object_sets"]
     reached = ", ".join(f"{p}: {s['reached_target']}" for p, s in card["seen"].items())
     lines += ["", f"Seen: {sets['seen']['name']} ({len(sets['seen']['objects'])} objects, sha256 "
