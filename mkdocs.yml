@@ -49,4 +49,5 @@ nav:
       - The section 2 study: features.md
       - Parameters: parameters.md
       - Camera realism: realism.md
+      - Benchmarking a policy: policy-benchmark.md
   - Benchmarks: benchmarks.md

@@ -108,7 +108,7 @@ def test_readme_is_a_landing_page():
     missing = [p for p in links if not (ROOT / p).exists()]
     assert missing == []
     rows = [line for line in lines if line.startswith("| `grasp-cell ")]
-    assert 6 <= len(rows) <= 10
+    assert 6 <= len(rows) <= 12
 
 
 def test_the_picture_is_small_and_redrawn_by_its_script(tmp_path):

@@ -13,7 +13,9 @@ workers must be spawned (a renderer is never forked)::
     gymnasium.make_vec("grasp_cell/GraspCell-v0", num_envs=2, vectorization_mode="async",
                        vector_kwargs={"context": "spawn"})
 
-:mod:`.gym` is the environment, :mod:`.dm` the ``dm_env.Environment`` adapter. A generic
+:mod:`.gym` is the environment, :mod:`.dm` the ``dm_env.Environment`` adapter,
+:mod:`.observation_policy` a function of the env's observation as a grasp policy (so an agent
+trained through the env is benchmarked like any other, :mod:`grasp_cell.report.benchmark`). A generic
 contextual-bandit learner trained through the environment, and its comparison with the paper's
 learner and s5, are experiments that use the env: :mod:`grasp_cell.benchmarks.bandit`.
 """
