@@ -52,7 +52,7 @@ from grasp_cell.experiments.registry import EXPERIMENTS, WORLDS
 from grasp_cell.experiments.results import read_trials
 from grasp_cell.experiments.runner import check_params, run_experiment
 from grasp_cell.experiments.spec import Execution, RunSpec, available_cores
-from grasp_cell.experiments.summary import KIND_LEARN, ci95
+from grasp_cell.experiments.summary import KIND_LEARN, ci95, integer_xticks
 from grasp_cell.grasping.policies import POLICIES, PolicyEntry, make_policy
 from grasp_cell.report.generalize import HELD_OUT_CONES, ObjectSetChoice, held_out_seed, resolve_set
 from grasp_cell.trial import GraspPolicy, run_trial
@@ -644,6 +644,7 @@ def plot_card(card: dict[str, Any], path: Path) -> Path:
     ax_c.fill_between(x, np.clip(mean - half, 0, 100), np.clip(mean + half, 0, 100), color="C0", alpha=0.18)
     ax_c.plot(x, [np.nan if v is None else v for v in c["baseline_mean"]], ls="--", color="0.4", label=card["baseline"])
     ax_c.set_xlabel("seen iteration (every object once)")
+    integer_xticks(ax_c, x.tolist())
     ax_c.set_ylabel("success [%]")
     ax_c.set_ylim(0, 105)
     ax_c.grid(alpha=0.3)
@@ -663,7 +664,10 @@ def plot_card(card: dict[str, Any], path: Path) -> Path:
 
     for off, ms, color, name in ((-0.2, ours, "C0", card["policy"]), (0.2, theirs, "0.6", card["baseline"])):
         v, e = vals(ms)
-        ax_b.bar(xs + off, v, 0.4, yerr=e, capsize=3, color=color, label=name)
+        mean_v, half_v = np.asarray(v, float), np.asarray(e, float)
+        # the CI drawn within 0..100 % (a few seeds' t interval can reach past both ends)
+        err = np.vstack([np.minimum(half_v, mean_v), np.minimum(half_v, 100.0 - mean_v)])
+        ax_b.bar(xs + off, v, 0.4, yerr=err, capsize=3, color=color, label=name, ecolor="0.2")
     ax_b.set_xticks(xs, labels, fontsize=7)
     ax_b.set_ylabel("success [%]")
     ax_b.set_ylim(0, 105)
