@@ -176,6 +176,18 @@ def test_bad_input_is_one_line_and_loses_nothing(cards, tmp_path, capsys):
     assert "KEY one of" in capsys.readouterr().err
 
 
+def test_the_command_writes_the_card_and_prints_it(tmp_path, capsys):
+    sizes = "world=mechanical,seen_iterations=2,last_iterations=1,unseen_iterations=1,efficiency_trials=1"
+    out = tmp_path / "s5"
+    assert main(["benchmark", "--policy", "s5", "--sizes", sizes, "--seeds", "2", "--workers", "1", "--out", str(out),
+                 "--no-progress"]) == 0
+    text = capsys.readouterr().out
+    assert "# Benchmark card: s5" in text and (out / "card.json").exists()
+    assert read_card(out)["protocol"]["overrides"]["seen_iterations"] == 2
+    assert main(["leaderboard", str(out), "--out", str(tmp_path / "board.md")]) == 0
+    assert (tmp_path / "board.png").exists()
+
+
 class Centre(ExplicitParams):
     """A grasp through the centre of mass, square to the axis: a policy object for the API."""
 

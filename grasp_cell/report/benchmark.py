@@ -716,13 +716,3 @@ def benchmark_env(act: Any, out: str | os.PathLike[str], *, env_kwargs: dict[str
     from grasp_cell.env.observation_policy import ObservationPolicy  # noqa: PLC0415 (the [env] extra)
 
     return benchmark(ObservationPolicy(act, **(env_kwargs or {})), out, protocol=protocol, sizes=sizes, seeds=seeds)
-
-
-def trials_per_card(pr: Protocol, seeds: int | None = None) -> int:
-    """The trials one card runs (a learning policy, the baseline apart), for planning."""
-    sets = _sets(pr)
-    n = pr.seeds if seeds is None else seeds
-    seen = len(sets.seen.names) * pr.seen_iterations
-    unseen = len(sets.unseen.names) * pr.unseen_iterations
-    return n * (len(pr.profiles) * (2 * seen + 3 * unseen) + 2 * pr.efficiency_trials)
-
