@@ -172,6 +172,7 @@ def apply_sizes(pr: Protocol, sizes: Sizes) -> Protocol:
             raise ConfigError(f"benchmark size {k} = {v!r}: must be an integer >= 1")
     if "world" in given:
         WORLDS[given["world"]]
+    given = {k: v for k, v in given.items() if getattr(pr, k) != v}  # the protocol's own value: no override
     changes = {k: v for k, v in given.items() if k != "seen_objects"}
     out = replace(pr, **changes, seen_objects=sizes.seen_objects, overrides={**pr.overrides, **given})
     if out.world == "mechanical":
