@@ -340,6 +340,7 @@ def run_benchmark(policy: str, out: str | os.PathLike[str], protocol: Protocol |
     params = {"policy": policy, "protocol": pr.identity(), "seeds": n_seeds, "world": pr.world}
     check_params(out, params, "benchmark.json", holds="another benchmark")
     t0 = time.perf_counter()
+    commit = git_commit()  # the code that runs the trials (a commit made while it runs is not it)
     ran = 0
 
     def run(spec: RunSpec, folder: Path) -> Any:
@@ -362,7 +363,8 @@ def run_benchmark(policy: str, out: str | os.PathLike[str], protocol: Protocol |
         write_atomic(eff_file, json.dumps(eff, indent=1) + "\n")
     wall_file = out / "wall.json"
     walls = json.loads(wall_file.read_text(encoding="utf-8")) if wall_file.exists() else []
-    walls.append({"wall_s": round(time.perf_counter() - t0, 3), "trials_run": ran, "machine": machine()["host"]})
+    walls.append({"wall_s": round(time.perf_counter() - t0, 3), "trials_run": ran, "machine": machine()["host"],
+                  "git_commit": commit})
     write_atomic(wall_file, json.dumps(walls, indent=1) + "\n")
     card = build_card(policy, pr, sets, arms, eff, n_seeds, profiles, walls)
     write_card(card, out)
@@ -513,7 +515,7 @@ def build_card(policy: str, pr: Protocol, sets: _Sets, arms: dict[str, _Arms], e
         "protocol": {**pr.identity(), "comparable": not pr.overrides},
         "seeds": seeds, "run_seed": pr.run_seed, "world": pr.world, "success_grade": pr.success_grade,
         "target_success": pr.target_success,
-        "package": {"name": "grasp_cell", "version": __version__, "git_commit": git_commit()},
+        "package": {"name": "grasp_cell", "version": __version__, "git_commit": walls[-1].get("git_commit")},
         "object_sets": {"seen": _set_record(sets.seen), "unseen": _set_record(sets.unseen)},
         "realism": {n: (None if p is None else p.parameters()) for n, p in profiles.items()},
         "machine": machine(),
