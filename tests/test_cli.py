@@ -11,7 +11,7 @@ import pytest
 from grasp_cell.cli import build_parser, main
 
 COMMANDS = ("render", "move", "objects", "vision", "calibrate", "trial", "study", "experiment", "reproduce",
-            "bandit", "realism", "generalize")
+            "bandit", "realism", "generalize", "benchmark", "leaderboard")
 
 
 def test_every_command_group_is_registered() -> None:
