@@ -231,3 +231,20 @@ def test_a_tiny_card_on_the_cell_under_both_realism_profiles(tmp_path):
     assert list(card["seen"]) == ["clean", "paper"] and card["realism"]["paper"]
     assert card["object_sets"]["unseen"]["name"] == "random-test"
     assert card["efficiency"]["sim_s_per_trial"]["mean"] > 0 and card["efficiency"]["mpph"]["mean"] is not None
+
+
+@pytest.mark.slow
+def test_a_card_on_ray_has_the_local_runs_rows(cards, tmp_path):
+    pytest.importorskip("ray")
+    from grasp_cell.experiments.executors import make_executor
+
+    execution = Execution(executor="ray", workers=2, progress=False)
+    with make_executor("ray", workers=2) as executor:
+        card = run_benchmark("learner", tmp_path / "ray", load_protocol("v1", TINY), seeds=2, execution=execution,
+                             executor=executor)
+    root, by = cards
+    logs = sorted((root / "learner").rglob("trials.csv"))
+    assert len(logs) == 5  # seen: the policy and s5; unseen: frozen, learning, s5
+    for f in logs:
+        assert (tmp_path / "ray" / f.relative_to(root / "learner")).read_bytes() == f.read_bytes()
+    assert card["seen"] == by["learner"]["seen"] and card["unseen"] == by["learner"]["unseen"]
