@@ -36,7 +36,7 @@ import platform
 import re
 import subprocess
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from importlib import resources
 from pathlib import Path
@@ -50,7 +50,7 @@ from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.executors import Executor
 from grasp_cell.experiments.registry import EXPERIMENTS, WORLDS
 from grasp_cell.experiments.results import read_trials
-from grasp_cell.experiments.runner import check_params, run_experiment
+from grasp_cell.experiments.runner import RunResult, check_params, run_experiment
 from grasp_cell.experiments.spec import Execution, RunSpec, available_cores
 from grasp_cell.experiments.summary import KIND_LEARN, ci95, integer_xticks
 from grasp_cell.grasping.policies import POLICIES, PolicyEntry, make_policy
@@ -229,7 +229,8 @@ class _Arms:
 
 
 def _run_profile(policy: str, pr: Protocol, sets: _Sets, base_spec: RunSpec, out: Path,
-                 run: Any) -> _Arms:
+                 run: Callable[[RunSpec, Path], RunResult]) -> _Arms:
+    """Run (or resume) one realism profile's seen and unseen runs of ``policy`` and the baseline."""
     seen_cfg = replace(EXPERIMENTS["2"].config, name="benchmark-seen", objects=sets.seen.names,
                        iterations=(pr.seen_iterations,), baseline_iterations=0)
     test_cfg = replace(seen_cfg, name="benchmark-unseen", objects=sets.unseen.names,
@@ -343,7 +344,7 @@ def run_benchmark(policy: str, out: str | os.PathLike[str], protocol: Protocol |
     commit = git_commit()  # the code that runs the trials (a commit made while it runs is not it)
     ran = 0
 
-    def run(spec: RunSpec, folder: Path) -> Any:
+    def run(spec: RunSpec, folder: Path) -> RunResult:
         nonlocal ran
         res = run_experiment(spec, folder, execution=execution, executor=executor, figures=False)
         ran += res.trials
