@@ -1,6 +1,7 @@
-"""Every run command against the axes a user turns: the number of workers (results must not depend
-on it), realism and the kind of object set (each must run to the end). Small sizes: the mechanical
-model for the executor axis, a tiny cell run for realism x object set."""
+"""Every run command against the axes a user turns: the executor and the number of workers (results
+must not depend on them: 1 local worker, 2, Ray), realism and the kind of object set (each must run
+to the end). Small sizes: the mechanical model for the executor axis, a tiny cell run for realism x
+object set. The warp engine's path to the end of its command: tests/test_batch.py."""
 
 from __future__ import annotations
 
@@ -39,6 +40,29 @@ def test_one_worker_and_two_give_the_same_bytes(name, args, tmp_path, capsys):
         assert main([*args, "--workers", workers, "--out", str(out), "--no-progress"]) == 0, capsys.readouterr().err
         outs[workers] = _result_files(out)
     assert outs["1"] and outs["1"] == outs["2"], name
+
+
+@pytest.fixture(scope="module")
+def ray_local():
+    """One private local Ray instance (2 CPUs) for the module; the commands' Ray executor uses an
+    instance its caller started."""
+    ray = pytest.importorskip("ray", reason='Ray is not installed (pip install -e ".[ray]")')
+    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        yield ray
+    finally:
+        ray.shutdown()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("name", "args"), MECHANICAL, ids=[m[0] for m in MECHANICAL])
+def test_ray_gives_one_local_workers_bytes(name, args, tmp_path, capsys, ray_local):
+    outs = {}
+    for how in (["--workers", "1"], ["--executor", "ray", "--workers", "2"]):
+        out = tmp_path / how[-1]
+        assert main([*args, *how, "--out", str(out), "--no-progress"]) == 0, capsys.readouterr().err
+        outs[how[1]] = _result_files(out)
+    assert outs["1"] and outs["1"] == outs["ray"], name
 
 
 def _toml_set(tmp_path: Path) -> Path:

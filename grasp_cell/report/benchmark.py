@@ -206,7 +206,7 @@ def _sets(pr: Protocol) -> _Sets:
 
 
 def _profile(name: str) -> Any:
-    from grasp_cell.cell.realism import active, load_profile  # noqa: PLC0415 (the cell's imports)
+    from grasp_cell.cell.camera.realism import active, load_profile  # noqa: PLC0415 (the cell's imports)
 
     return active(load_profile(name, "protocol realism"))
 
