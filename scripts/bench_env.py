@@ -27,6 +27,7 @@ import numpy as np
 import grasp_cell.env
 from grasp_cell.cell.control import Trial
 from grasp_cell.env import ENV_ID, GraspCellEnv
+from grasp_cell.env.gym import env_spec
 from grasp_cell.experiments.executors import single_threaded_workers
 from grasp_cell.grasping.policies import ExplicitParams
 from grasp_cell.trial import ask_policy
@@ -53,7 +54,7 @@ def _episode(env: GraspCellEnv, seed: int) -> float:
 
 def bench_single(obj: str, steps: int, observation: str) -> tuple[list[float], list[float]]:
     """Per-seed wall times [s] of env episodes and of direct trials, interleaved."""
-    env = GraspCellEnv(objects=[obj], observation=observation)
+    env = GraspCellEnv(env_spec([obj]), observation=observation)
     trial = Trial(obj)
     try:
         for s in range(3):  # warm up: compile, calibration, renderers

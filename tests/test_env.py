@@ -20,6 +20,7 @@ import grasp_cell.env  # noqa: E402
 from grasp_cell.cell.control import CellWorld  # noqa: E402
 from grasp_cell.cell.engines.batch import BatchConfig  # noqa: E402
 from grasp_cell.env import ENV_ID, GraspCellEnv  # noqa: E402
+from grasp_cell.env.gym import EnvRunSpec, env_spec, make_env  # noqa: E402
 from grasp_cell.errors import ConfigError  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -27,7 +28,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 @pytest.fixture(scope="module")
 def env():
-    e = GraspCellEnv(objects=["o2", "cup"])
+    e = GraspCellEnv(env_spec(["o2", "cup"]))
     yield e
     e.close()
 
@@ -42,7 +43,7 @@ def _same_info(a: dict, b: dict) -> None:
                                     {"render_mode": "rgb_array", "attempts": 2}],
                          ids=["params", "points", "vector-only", "render-attempts"])
 def test_check_env_passes(kwargs):
-    e = GraspCellEnv(objects=["o2"], **kwargs)
+    e = make_env(objects=["o2"], **kwargs)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # e.g. "use a [-1, 1] Box": f2 is the paper's +-90 deg
@@ -107,7 +108,7 @@ def test_placement_is_the_experiments_placement(env):
 
 
 def test_same_seed_and_action_give_identical_results(env):
-    other = GraspCellEnv(objects=["o2", "cup"])
+    other = make_env(objects=["o2", "cup"])
     try:
         runs = []
         for e in (env, other, env):
@@ -142,7 +143,7 @@ def test_bad_action_is_a_value_error_naming_the_field(env, action, field):
 
 
 def test_bad_action_shape_and_points_field():
-    e = GraspCellEnv(objects=["o2"], action="points")
+    e = make_env(objects=["o2"], action="points")
     try:
         e.reset(seed=0)
         with pytest.raises(ValueError, match=r"shape \(2,\), expected \(4,\)"):
@@ -158,7 +159,7 @@ def test_bad_action_shape_and_points_field():
 
 
 def test_points_action_grasps_between_two_image_points(env):
-    e = GraspCellEnv(objects=["o2"], action="points")
+    e = make_env(objects=["o2"], action="points")
     try:
         obs, _ = e.reset(seed=0)
         cx, cy, angle = (float(v) for v in obs["vector"][:3])
@@ -179,7 +180,7 @@ def test_unlocatable_and_unsafe_are_outcomes_not_exceptions(env):
 
 
 def test_attempts_put_the_object_back_where_it_lay():
-    e = GraspCellEnv(objects=["o2"], attempts=3)
+    e = make_env(objects=["o2"], attempts=3)
     try:
         obs0, _ = e.reset(seed=5)
         obs1, r, terminated, truncated, info = e.step([0.5, -0.2])  # unsafe: another attempt
@@ -203,11 +204,11 @@ def test_options_and_constructor_errors(env):
     with pytest.raises(ValueError, match=r"options\['object'\]='o9'"):
         env.reset(options={"object": "o9"})
     with pytest.raises(ConfigError, match="action='xy'"):
-        GraspCellEnv(objects=["o2"], action="xy")
+        make_env(objects=["o2"], action="xy")
     with pytest.raises(ConfigError, match="attempts=0"):
-        GraspCellEnv(objects=["o2"], attempts=0)
+        make_env(objects=["o2"], attempts=0)
     with pytest.raises(ConfigError, match="nosuch"):
-        GraspCellEnv(objects="nosuch")
+        make_env(objects="nosuch")
 
 
 @pytest.mark.parametrize("kwargs, message", [
@@ -221,12 +222,12 @@ def test_options_and_constructor_errors(env):
 def test_bad_constructor_values_are_one_line_errors(kwargs, message):
     """Regression: these were accepted (success_grade) or a bare TypeError (objects=42)."""
     with pytest.raises(ConfigError, match=r"^GraspCellEnv " + message):
-        GraspCellEnv(**{"objects": ["o2"], **kwargs})
-    assert GraspCellEnv(objects=["o2"], success_grade=100).success_grade == 100.0
+        make_env(**{"objects": ["o2"], **kwargs})
+    assert make_env(objects=["o2"], success_grade=100).success_grade == 100.0
 
 
 def test_render_is_the_overview_frame():
-    e = GraspCellEnv(objects=["o2"], render_mode="rgb_array")
+    e = make_env(objects=["o2"], render_mode="rgb_array")
     try:
         e.reset(seed=0)
         frame = e.render()
@@ -265,7 +266,7 @@ def test_forked_workers_refuse_to_render(env):
     env.reset(seed=0)
     if "fork" not in multiprocessing.get_all_start_methods():
         pytest.skip("no fork on this platform")
-    venv = gymnasium.vector.AsyncVectorEnv([lambda: GraspCellEnv(objects=["o2"], observation="vector")],
+    venv = gymnasium.vector.AsyncVectorEnv([lambda: make_env(objects=["o2"], observation="vector")],
                                            context="fork")
     try:
         with pytest.raises(Exception, match="spawn"):
@@ -299,7 +300,7 @@ def test_valid_actions_are_sampled_and_masked(env):
 
 
 def test_normalised_spaces_channel_axis_and_resize():
-    e = GraspCellEnv(objects=["o2"], normalize=True, channel_axis=True, image_size=(96, 128))
+    e = make_env(objects=["o2"], normalize=True, channel_axis=True, image_size=(96, 128))
     try:
         assert e.observation_space["image"].shape == (96, 128, 1)
         assert e.observation_space["vector"].low.min() == -1.0 and e.observation_space["vector"].high.max() == 1.0
@@ -314,15 +315,68 @@ def test_normalised_spaces_channel_axis_and_resize():
             e.step([0.0, 1.5])
         from gymnasium.utils.env_checker import check_env
 
-        check_env(e, skip_render_check=True)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # "the environment is different from the unwrapped version"
+            check_env(e, skip_render_check=True)
     finally:
         e.close()
     with pytest.raises(ConfigError, match="image_size"):
-        GraspCellEnv(objects=["o2"], image_size=(4, 4))
+        make_env(objects=["o2"], image_size=(4, 4))
+
+
+def test_the_wrappers_are_the_presentation_and_keep_the_spaces_right():
+    """Each wrapper alone: its space holds what it returns; the base env is the same numbers."""
+    from grasp_cell.env.wrappers import ChannelAxis, NormalizeAction, NormalizeVector, ResizeImage
+
+    base = GraspCellEnv(env_spec(["o2"]))
+    raw, _ = base.reset(seed=2)
+    for wrap in (NormalizeVector, lambda e: ResizeImage(e, (64, 80)), ChannelAxis, NormalizeAction,
+                 lambda e: ChannelAxis(ResizeImage(e, (64, 80)))):
+        w = wrap(base)
+        obs, _ = w.reset(seed=2)
+        assert w.observation_space.contains(obs), w
+        assert w.action_space.contains(w.action_space.sample())
+    assert ResizeImage(base, (64, 80)).observation_space["image"].shape == (64, 80)
+    assert np.array_equal(NormalizeVector(base).observation(raw)["image"], raw["image"])
+    vec = GraspCellEnv(env_spec(["o2"]), observation="vector")
+    assert NormalizeVector(vec).observation_space.shape == (6,)
+    for wrapper in (ChannelAxis, lambda e: ResizeImage(e, (64, 80))):
+        with pytest.raises(ConfigError, match="no image"):
+            wrapper(vec)
+    with pytest.raises(ConfigError, match="size=5"):
+        ResizeImage(base, 5)
+    base.close()
+
+
+def test_the_env_takes_the_runs_description():
+    """GraspCellEnv(spec): the objects, realism, engine, success grade of a RunSpec; bad specs
+    are refused by the run's own rules, naming the env's arguments."""
+    import inspect
+
+    from grasp_cell.cell.objects.sets import refs_for_names
+    from grasp_cell.config import LearningConfig
+    from grasp_cell.experiments.spec import RunSpec
+
+    assert len(inspect.signature(GraspCellEnv).parameters) <= 10
+    run = RunSpec(objects=refs_for_names(["o2"]), learning=LearningConfig(success_grade=90.0))
+    e = GraspCellEnv(run, attempts=2)
+    assert e.object_names == ("o2",) and e.success_grade == 90.0 and e.run_spec == EnvRunSpec(run)
+    assert GraspCellEnv().object_names == tuple(r.name for r in env_spec().run.objects)
+    for bad, message in ((RunSpec(world="mechanical"), "world='mechanical'"),
+                         (RunSpec(engine="warp", batch=BatchConfig(worlds=1), objects=run.objects),
+                          None), ("o2", "spec='o2'")):
+        if message is None:
+            with pytest.raises(ConfigError, match="max_cells=3: not with engine='warp'"):
+                GraspCellEnv(bad, max_cells=3)
+            continue
+        with pytest.raises(ConfigError, match=message):
+            GraspCellEnv(bad)
+    with pytest.raises(ConfigError, match="spec= with objects="):
+        make_env(spec=EnvRunSpec(run), objects=["o2"])
 
 
 def test_overview_frame_is_lit_and_the_trial_images_are_not_changed():
-    e = GraspCellEnv(objects=["o2"], render_mode="rgb_array")
+    e = make_env(objects=["o2"], render_mode="rgb_array")
     try:
         e.reset(seed=0)
         cell = e._world_now().trial("o2").cell
@@ -345,7 +399,7 @@ def test_overview_frame_is_lit_and_the_trial_images_are_not_changed():
 ])
 def test_engine_arguments_are_checked(kwargs, message):
     with pytest.raises(ConfigError) as err:
-        GraspCellEnv(objects=["o2"], **kwargs)
+        make_env(objects=["o2"], **kwargs)
     assert message in str(err.value) and "\n" not in str(err.value)
 
 
@@ -354,7 +408,7 @@ def test_warp_engine_env_steps_like_the_c_path():
     """The env on MuJoCo Warp (Warp's CPU device): the same placement and image-derived
     observation as the C path within the agreement tolerances, and a graded grasp."""
     pytest.importorskip("mujoco_warp", reason='the warp engine needs pip install -e ".[warp]"')
-    c, w = GraspCellEnv(objects=["o2"]), GraspCellEnv(objects=["o2"], engine="warp")
+    c, w = make_env(objects=["o2"]), make_env(objects=["o2"], engine="warp")
     try:
         oc, _ = c.reset(seed=3)
         ow, _ = w.reset(seed=3)
@@ -382,7 +436,7 @@ def test_warp_engine_env_steps_like_the_c_path():
 ])
 def test_constructor_values_are_checked_and_errors_name_the_envs_arguments(kwargs, message):
     with pytest.raises(ConfigError) as err:
-        GraspCellEnv(**{"objects": ["o2"], **kwargs})
+        make_env(**{"objects": ["o2"], **kwargs})
     text = str(err.value)
     assert text.startswith("GraspCellEnv ") and message in text, text
     assert "--" not in text and "RealismProfile(" not in text and "\n" not in text, text
@@ -399,7 +453,7 @@ def test_an_action_of_anything_but_real_numbers_is_refused(env, action):
 
 
 def test_helper_arguments_are_one_line_errors_naming_the_value():
-    e = GraspCellEnv(objects=["o2"])
+    e = make_env(objects=["o2"])
     for call, message in ((lambda: e.action_grid(-1), "action_grid n=-1"), (lambda: e.action_grid(2.5), "n=2.5"),
                           (lambda: e.action_mask(0), "n=0"),
                           (lambda: e.sample_valid_action(None), "sample_valid_action rng=None"),

@@ -12,11 +12,12 @@ from __future__ import annotations
 from typing import Any, cast
 
 import dm_env
+import gymnasium
 import numpy as np
 from dm_env import specs
 from gymnasium import spaces
 
-from grasp_cell.env.gym import ACTION_FIELDS, GraspCellEnv
+from grasp_cell.env.gym import ACTION_FIELDS, GraspCellEnv, make_env
 
 __all__ = ["DmGraspCell"]
 
@@ -26,10 +27,12 @@ def _box_spec(box: spaces.Box, name: str) -> specs.BoundedArray:
 
 
 class DmGraspCell(dm_env.Environment):
-    """``dm_env`` view of :class:`GraspCellEnv` (``env``, or one built from ``env_kwargs``)."""
+    """``dm_env`` view of :class:`GraspCellEnv` (``env``, wrapped or not, or one built from
+    ``env_kwargs``: :func:`~grasp_cell.env.gym.make_env`'s keyword arguments)."""
 
-    def __init__(self, env: GraspCellEnv | None = None, seed: int | None = None, **env_kwargs: Any) -> None:
-        self.env = env if env is not None else GraspCellEnv(**env_kwargs)
+    def __init__(self, env: gymnasium.Env[Any, Any] | None = None, seed: int | None = None,
+                 **env_kwargs: Any) -> None:
+        self.env = env if env is not None else make_env(**env_kwargs)
         self._seed = seed
         self._seeded = False
         self._needs_reset = True
@@ -63,7 +66,8 @@ class DmGraspCell(dm_env.Environment):
         return _box_spec(cast(spaces.Box, space), "vector")  # the observation spaces are Boxes
 
     def action_spec(self) -> specs.BoundedArray:
-        return _box_spec(self.env.action_space, "_".join(ACTION_FIELDS[self.env.action_mode]))
+        cell = cast(GraspCellEnv, self.env.unwrapped)
+        return _box_spec(cast(spaces.Box, self.env.action_space), "_".join(ACTION_FIELDS[cell.action_mode]))
 
     def reward_spec(self) -> specs.BoundedArray:
         return specs.BoundedArray(shape=(), dtype=np.float64, minimum=0.0, maximum=1.0, name="reward")

@@ -16,6 +16,14 @@ so an unlocatable or unsafe grasp is an ordinary outcome (reward 0, ``info["reas
 ``grading_reason``, ``min_height`` [m], ``f1_px``/``f1_m``/``f2``, ``p1_px``/``p2_px`` and the
 policy ``path``; None where the trial did not get that far.
 
+What decides the results is one value, :class:`EnvRunSpec` (the run's
+:class:`~grasp_cell.experiments.spec.RunSpec`: objects, realism, the cell's physics, engine and
+batch, success grade; and the trial's sections), checked by the run's own rules
+(:data:`~grasp_cell.experiments.spec.EXCLUSIONS`); how the observation and action are presented
+to a learner (normalised, resized, a channel axis) is Gymnasium wrappers
+(:mod:`grasp_cell.env.wrappers`). :func:`make_env`, ``gymnasium.make``'s entry point, builds
+both from keyword arguments.
+
 The cell (MuJoCo model, renderers, calibration) is built on the first ``reset``, never in
 ``__init__``: Gymnasium's ``AsyncVectorEnv`` builds one env in the parent to read its spaces, and
 a renderer must not be inherited by forked workers (use ``vector_kwargs={"context": "spawn"}``).
@@ -28,9 +36,9 @@ import functools
 import math
 import os
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
 from typing import Any, SupportsFloat
 
-import cv2
 import gymnasium
 import numpy as np
 from gymnasium import spaces
@@ -44,10 +52,12 @@ from grasp_cell.cell.objects.sets import ObjectRef, load_object_set
 from grasp_cell.cell.workcell import compile_cell
 from grasp_cell.config import ENGINES, LearningConfig, StrategyConfig, TrialConfig, WorkcellConfig
 from grasp_cell.errors import ConfigError
+from grasp_cell.experiments.spec import EXCLUSIONS, Execution, RunSpec
 from grasp_cell.grasping.simple import ExplicitParams, ExplicitPoints
 from grasp_cell.trial import GraspPolicy, GraspProposal, Observation, TrialRecord, ask_policy
 
-__all__ = ["ACTION_FIELDS", "ACTION_MODES", "OBSERVATION_MODES", "VECTOR_FIELDS", "GraspCellEnv", "make_env"]
+__all__ = ["ACTION_FIELDS", "ACTION_MODES", "OBSERVATION_MODES", "VECTOR_FIELDS", "EnvRunSpec", "GraspCellEnv",
+           "check_action", "env_spec", "make_env"]
 
 #: the action's components, by action mode
 ACTION_FIELDS = {"params": ("f1", "f2"), "points": ("x1", "y1", "x2", "y2")}
@@ -87,6 +97,29 @@ def _object_refs(objects: str | os.PathLike[str] | Sequence[str | ObjectRef]) ->
     return refs
 
 
+def check_action(action: Any, names: Sequence[str], space: spaces.Box) -> np.ndarray:
+    """``action`` as float64 in ``space`` (components ``names``), or a ValueError naming the
+    component that is not a finite number in the space."""
+    try:
+        raw = np.asarray(action)
+    except (TypeError, ValueError):
+        raw = np.asarray(None)
+    # real numbers only: strings ('0'), booleans and complex numbers would all convert to floats
+    if raw.dtype.kind not in "iuf":
+        raise ValueError(f"GraspCellEnv action {action!r}: expected {len(names)} real numbers "
+                         f"({', '.join(names)})")
+    a = raw.astype(np.float64)
+    if a.shape != (len(names),):
+        raise ValueError(f"GraspCellEnv action: shape {a.shape}, expected ({len(names)},) "
+                         f"({', '.join(names)})")
+    low, high = space.low.astype(np.float64), space.high.astype(np.float64)
+    for name, v, lo, hi in zip(names, a, low, high):
+        if not (math.isfinite(v) and lo <= v <= hi):
+            raise ValueError(f"GraspCellEnv action {name} = {v!r}: must be a finite number in "
+                             f"[{lo:g}, {hi:g}]")
+    return a
+
+
 @functools.lru_cache(maxsize=4)
 def _top_resolution(config: WorkcellConfig) -> tuple[int, int]:
     """(width, height) of the top camera, read from the scene (no renderer is made; once per
@@ -96,24 +129,99 @@ def _top_resolution(config: WorkcellConfig) -> tuple[int, int]:
     return int(w), int(h)
 
 
+@dataclass(frozen=True)
+class EnvRunSpec:
+    """What decides an env's results: the run's :class:`~grasp_cell.experiments.spec.RunSpec` and
+    the trial's own sections.
+
+    From ``run``: ``objects`` (empty: the ``experiment``'s names, else the ``experiment2`` set),
+    ``realism``, ``cell`` (the cell's physics), ``engine`` and ``batch``, and
+    ``learning.success_grade`` (a success ends an episode); the protocol's sizes, seeds and
+    baseline are an experiment's and unused here (the env's user is the policy, seeded by
+    ``reset``). ``trial`` and ``strategy`` are the env's own: a :class:`RunSpec` has no such
+    sections (every experiment runs the default trial, and its ``run.json`` stays as it is), so
+    they sit beside it rather than in it. Build one from the env's keyword arguments with
+    :func:`env_spec`."""
+
+    run: RunSpec = field(default_factory=RunSpec)
+    trial: TrialConfig = field(default_factory=TrialConfig)
+    strategy: StrategyConfig = field(default_factory=StrategyConfig)
+
+
+def env_spec(objects: str | os.PathLike[str] | Sequence[str | ObjectRef] = "experiment2", *,
+             realism: str | os.PathLike[str] | RealismProfile | None = None, engine: str = "mujoco",
+             batch: BatchConfig | None = None, success_grade: float = LearningConfig().success_grade,
+             config: TrialConfig = TrialConfig(), strategy_config: StrategyConfig = StrategyConfig()) -> EnvRunSpec:
+    """The :class:`EnvRunSpec` of the env's keyword arguments (each bad value a one-line
+    :class:`~grasp_cell.errors.ConfigError` naming the argument): ``objects`` an object set's name
+    or TOML file, or registry names / :class:`~grasp_cell.cell.objects.sets.ObjectRef` s;
+    ``realism`` a profile name, TOML file or :class:`~grasp_cell.cell.camera.realism.RealismProfile`;
+    ``engine``/``batch`` the simulator (:data:`~grasp_cell.config.ENGINES`); ``success_grade`` the
+    grade that ends an episode; ``config``/``strategy_config`` the trial's sections."""
+    if (isinstance(success_grade, bool) or not isinstance(success_grade, (int, float, np.number))
+            or not 0.0 < float(success_grade) <= 100.0):  # NaN fails the comparison too
+        raise ConfigError(f"GraspCellEnv success_grade={success_grade!r}: must be a grade in (0, 100]")
+    if engine not in ENGINES:
+        raise ConfigError(f"GraspCellEnv engine={engine!r}: choose one of {', '.join(ENGINES)}")
+    if batch is not None and not isinstance(batch, BatchConfig):
+        raise ConfigError(f"GraspCellEnv batch={batch!r}: give a grasp_cell.cell.engines.batch.BatchConfig")
+    refs = _object_refs(objects)
+    # a profile name or TOML file (grasp_cell.cell.camera.realism), checked now: clean by default
+    profile = active(load_profile(realism, "GraspCellEnv realism="))
+    learning = replace(LearningConfig(), success_grade=float(success_grade))
+    run = RunSpec(learning=learning, objects=refs, realism=profile, engine=engine,
+                  batch=(batch or BatchConfig(worlds=1)) if engine == "warp" else batch)
+    return EnvRunSpec(run, config, strategy_config)
+
+
+#: the env's argument for each setting an exclusion names (its errors name the env's arguments)
+_ARGUMENTS = {"--realism": "realism", "--max-cells": "max_cells", "--worlds / --device / --renderer": "batch",
+              "--backend mechanical": "world"}
+
+
+def _check_exclusions(spec: EnvRunSpec, max_cells: int | None) -> RunSpec:
+    """The run's checks (:meth:`RunSpec.check`, :data:`~grasp_cell.experiments.spec.EXCLUSIONS`),
+    each error naming the env's argument; the spec with clean realism as None."""
+    run, execution = spec.run.replace(realism=active(spec.run.realism)), Execution(max_cells=max_cells)
+    for rule in EXCLUSIONS:
+        if not rule.applies(run, execution):
+            continue
+        if rule.first == "--engine mujoco":
+            raise ConfigError(f"GraspCellEnv {_ARGUMENTS.get(rule.second, rule.second)}=: only with engine='warp'")
+        name = _ARGUMENTS.get(rule.second, _ARGUMENTS.get(rule.first, rule.second))
+        value = {"realism": None if run.realism is None else run.realism.name, "max_cells": max_cells,
+                 "world": run.world}.get(name)
+        fix = "use engine='mujoco'" if rule.first == "--engine warp" else rule.why
+        raise ConfigError(f"GraspCellEnv {name}={value!r}: not with "
+                          f"{'engine=' + repr(run.engine) if rule.first == '--engine warp' else rule.first} ({fix})")
+    return run.check(execution)
+
+
 class GraspCellEnv(gymnasium.Env):
     """The MuJoCo cell, one grasp per step (see the module docstring).
 
+    ``spec``: what decides the results (:class:`EnvRunSpec`, or a
+    :class:`~grasp_cell.experiments.spec.RunSpec` with the default trial; None: the
+    ``experiment2`` objects, clean cell); :func:`env_spec` builds one from keyword arguments, and
+    :func:`make_env` (``gymnasium.make``'s entry point) takes them all.
     ``action="params"``: (f1, f2), f1 in [-1, 1] along the main axis from the centre of mass,
     normalised by the silhouette's extent on that side (-1: the h1 end, +1: the h2 end), f2 [rad]
     in [-pi/2, pi/2] from the internal normal at p1 (Figure 8). ``action="points"``: (x1, y1, x2,
     y2) top-image pixels, each snapped to the nearest boundary pixel. ``observation="dict"``:
     {"image": the grey top image, "vector": :data:`VECTOR_FIELDS`}; ``"vector"``: only the vector.
-    ``realism``: a realism profile (``"clean"`` default, ``"paper"``, ``"harsh"``, a TOML file or a
-    :class:`~grasp_cell.cell.camera.realism.RealismProfile`): noisy cameras, varied lights and colours.
-    ``engine="warp"`` runs the trials on MuJoCo Warp (``batch``: a
-    :class:`~grasp_cell.cell.engines.batch.BatchConfig`, default one world on Warp's CPU device; the
-    ``[warp]`` extra), the same observations and records as the C path within the agreement of
-    ``scripts/warp_agreement.py``; not with ``render_mode``, ``realism`` or ``max_cells``.
+    ``attempts``: grasps per episode; ``render_mode="rgb_array"``: :meth:`render` shows the cell;
+    ``max_cells``: compiled cells kept (how it runs, never a result; cell engine only).
+    The spec's ``realism`` gives noisy cameras, varied lights and colours; its ``engine="warp"``
+    runs the trials on MuJoCo Warp (``batch``: a :class:`~grasp_cell.cell.engines.batch.BatchConfig`,
+    default one world on Warp's CPU device; the ``[warp]`` extra), the same observations and
+    records as the C path within the agreement of ``scripts/warp_agreement.py``; not with
+    ``render_mode``, ``realism`` or ``max_cells``.
 
-    For learners: ``normalize=True`` maps every action component and the vector to [-1, 1]
-    (:meth:`to_native` gives the action in the units above); ``channel_axis=True`` gives the
-    image as (H, W, 1) and ``image_size=(H, W)`` resizes it (area averaging) for CNN policies.
+    For learners, the presentation is Gymnasium wrappers (:mod:`grasp_cell.env.wrappers`):
+    :class:`~grasp_cell.env.wrappers.NormalizeVector` and
+    :class:`~grasp_cell.env.wrappers.NormalizeAction` map the vector and every action component
+    to [-1, 1], :class:`~grasp_cell.env.wrappers.ResizeImage` and
+    :class:`~grasp_cell.env.wrappers.ChannelAxis` give a resized (H, W, 1) image for CNN policies.
     Most uniformly drawn actions name a grasp the cell refuses (unlocatable, or the open gripper
     would hit the object): :meth:`action_valid` checks one without running physics,
     :meth:`sample_valid_action` draws a valid one, :meth:`action_mask` masks an n x n grid of
@@ -123,82 +231,61 @@ class GraspCellEnv(gymnasium.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": TrialConfig().video_fps}
     action_space: spaces.Box  # a Box in every action mode
 
-    def __init__(self, objects: str | os.PathLike[str] | Sequence[str | ObjectRef] = "experiment2",
-                 action: str = "params", observation: str = "dict", attempts: int = 1,
-                 render_mode: str | None = None, success_grade: float = LearningConfig().success_grade,
-                 config: TrialConfig = TrialConfig(), strategy_config: StrategyConfig = StrategyConfig(),
-                 max_cells: int | None = None, normalize: bool = False, channel_axis: bool = False,
-                 image_size: tuple[int, int] | None = None,
-                 realism: str | os.PathLike[str] | RealismProfile | None = None,
-                 engine: str = "mujoco", batch: BatchConfig | None = None) -> None:
+    def __init__(self, spec: EnvRunSpec | RunSpec | None = None, *, action: str = "params",
+                 observation: str = "dict", attempts: int = 1, render_mode: str | None = None,
+                 max_cells: int | None = None) -> None:
         value: object  # the arguments checked below, of several types
-        for field, value, valid in (("action", action, ACTION_MODES),
-                                    ("observation", observation, OBSERVATION_MODES),
-                                    ("render_mode", render_mode, (None, *self.metadata["render_modes"]))):
+        for field_name, value, valid in (("action", action, ACTION_MODES),
+                                         ("observation", observation, OBSERVATION_MODES),
+                                         ("render_mode", render_mode, (None, *self.metadata["render_modes"]))):
             if value not in valid:
-                raise ConfigError(f"GraspCellEnv {field}={value!r}: choose one of {', '.join(map(str, valid))}")
+                raise ConfigError(f"GraspCellEnv {field_name}={value!r}: choose one of {', '.join(map(str, valid))}")
         if isinstance(attempts, bool) or not isinstance(attempts, (int, np.integer)) or attempts < 1:
             raise ConfigError(f"GraspCellEnv attempts={attempts!r}: must be an integer >= 1")
-        if (isinstance(success_grade, bool) or not isinstance(success_grade, (int, float, np.number))
-                or not 0.0 < float(success_grade) <= 100.0):  # NaN fails the comparison too
-            raise ConfigError(f"GraspCellEnv success_grade={success_grade!r}: must be a grade in (0, 100]")
-        for flag, switch in (("normalize", normalize), ("channel_axis", channel_axis)):
-            if not isinstance(switch, (bool, np.bool_)):  # bool("no") is True
-                raise ConfigError(f"GraspCellEnv {flag}={switch!r}: must be True or False")
-        if image_size is not None and (not isinstance(image_size, (tuple, list)) or len(image_size) != 2 or not all(
-                isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 8 for v in image_size)):
-            raise ConfigError(f"GraspCellEnv image_size={image_size!r}: give (height, width), integers >= 8")
         if max_cells is not None and (isinstance(max_cells, bool) or not isinstance(max_cells, (int, np.integer))
                                       or max_cells < 1):
             raise ConfigError(f"GraspCellEnv max_cells={max_cells!r}: must be an integer >= 1 (or None: all)")
-        if engine not in ENGINES:
-            raise ConfigError(f"GraspCellEnv engine={engine!r}: choose one of {', '.join(ENGINES)}")
-        if engine == "warp":
-            # the warp engine batches the cell's trial script: no overview frames, no realism
-            # post-process and one batch per object (grasp_cell.cell.engines.batch)
-            profile = active(load_profile(realism, "GraspCellEnv realism="))
-            # the profile as the caller named it (its name, not the dataclass's repr)
-            shown = None if profile is None else (profile.name if isinstance(realism, RealismProfile) else str(realism))
-            for field, value in (("render_mode", render_mode), ("realism", shown), ("max_cells", max_cells)):
-                if value is not None:
-                    raise ConfigError(f"GraspCellEnv {field}={value!r}: not with engine='warp' (use engine='mujoco')")
-            if batch is not None and not isinstance(batch, BatchConfig):
-                raise ConfigError(f"GraspCellEnv batch={batch!r}: give a grasp_cell.cell.engines.batch.BatchConfig")
-            (batch or BatchConfig(worlds=1)).check()
-        elif batch is not None:
-            raise ConfigError("GraspCellEnv batch=: only with engine='warp'")
-        self.engine, self._batch = engine, batch or BatchConfig(worlds=1)
-        self.normalize, self.channel_axis = bool(normalize), bool(channel_axis)  # checked above
-        self.image_size = None if image_size is None else (int(image_size[0]), int(image_size[1]))
-        self.refs = _object_refs(objects)
+        if spec is None:
+            spec = env_spec()
+        elif isinstance(spec, RunSpec):
+            spec = EnvRunSpec(spec)
+        elif not isinstance(spec, EnvRunSpec):
+            raise ConfigError(f"GraspCellEnv spec={spec!r}: give a grasp_cell.env.gym.EnvRunSpec or a RunSpec")
+        if spec.run.world != "cell":
+            raise ConfigError(f"GraspCellEnv world={spec.run.world!r}: the env runs the cell (world='cell')")
+        grade = spec.run.learning.success_grade
+        if not 0.0 < float(grade) <= 100.0:
+            raise ConfigError(f"GraspCellEnv success_grade={grade!r}: must be a grade in (0, 100]")
+        if spec.run.engine == "warp" and render_mode is not None:
+            # the warp engine batches the cell's trial script: no overview frames
+            raise ConfigError(f"GraspCellEnv render_mode={render_mode!r}: not with engine='warp' (use engine='mujoco')")
+        run = _check_exclusions(spec, max_cells)
+        if not run.objects:
+            run = run.replace(objects=_object_refs("experiment2" if run.experiment is None
+                                                   else list(run.experiment.objects)))
+        #: what decides this env's results (clean realism as None; the objects resolved)
+        self.run_spec = EnvRunSpec(run, spec.trial, spec.strategy)
+        self.engine, self._batch = run.engine, run.batch or BatchConfig(worlds=1)
+        self.refs = run.objects
         self.object_names = tuple(r.name for r in self.refs)
         self.action_mode, self.observation_mode = action, observation
-        self.attempts, self.success_grade = int(attempts), float(success_grade)
+        self.attempts, self.success_grade = int(attempts), float(grade)
         self.render_mode = render_mode
-        # a profile name or TOML file (grasp_cell.cell.camera.realism), checked now: clean by default
-        self.realism = load_profile(realism, "GraspCellEnv realism=")
-        self._world_args = (config, strategy_config, max_cells)
-        w, h = _top_resolution(WorkcellConfig())
+        self.realism = run.realism
+        self._max_cells = max_cells
+        w, h = _top_resolution(run.cell or WorkcellConfig())
         vec = spaces.Box(low=np.zeros(6, np.float32),
                          high=np.array([w - 1, h - 1, math.pi, math.hypot(w, h), math.hypot(w, h), w * h],
                                        np.float32), dtype=np.float32)
         self._vector_space = vec
-        obs_vec = spaces.Box(-1.0, 1.0, (6,), np.float32) if self.normalize else vec
-        ih, iw = self.image_size or (h, w)
-        image = spaces.Box(0, 255, (ih, iw, 1) if self.channel_axis else (ih, iw), np.uint8)
-        self.observation_space = obs_vec if observation == "vector" else spaces.Dict(
-            {"image": image, "vector": obs_vec})
+        self.observation_space = vec if observation == "vector" else spaces.Dict(
+            {"image": spaces.Box(0, 255, (h, w), np.uint8), "vector": vec})
         if action == "params":
-            native = spaces.Box(np.array([-1.0, -math.pi / 2], np.float32),
-                                np.array([1.0, math.pi / 2], np.float32), dtype=np.float32)
+            self.action_space = spaces.Box(np.array([-1.0, -math.pi / 2], np.float32),
+                                           np.array([1.0, math.pi / 2], np.float32), dtype=np.float32)
         else:
-            native = spaces.Box(np.zeros(4, np.float32),
-                                np.array([w - 1, h - 1, w - 1, h - 1], np.float32), dtype=np.float32)
-        #: the action in the env's own units (f1 in [-1, 1], f2 [rad]; or pixels), whatever ``normalize``
-        self.native_action_space = native
-        n = len(ACTION_FIELDS[action])
-        self.action_space = spaces.Box(-np.ones(n, np.float32), np.ones(n, np.float32), dtype=np.float32) \
-            if self.normalize else native
+            self.action_space = spaces.Box(np.zeros(4, np.float32),
+                                           np.array([w - 1, h - 1, w - 1, h - 1], np.float32), dtype=np.float32)
         self._world: CellWorld | BatchWorld | None = None
         self._obs: Observation | None = None
         self._object: str | None = None
@@ -277,49 +364,20 @@ class GraspCellEnv(gymnasium.Env):
     def _world_now(self) -> CellWorld | BatchWorld:
         if self._world is None:
             _claim_renderer()
-            config, strategy_config, max_cells = self._world_args
+            spec, run = self.run_spec, self.run_spec.run
+            cell = run.cell or WorkcellConfig()
             if self.engine == "warp":  # one episode at a time: a batch of one world per call
-                self._world = BatchWorld(config, strategy_config, objects=self.refs, batch=self._batch)
+                self._world = BatchWorld(spec.trial, spec.strategy, objects=self.refs, cell_config=cell,
+                                         batch=self._batch)
                 return self._world
             # step 8 (put back, retreat) only where render() can show it
-            self._world = CellWorld(config, strategy_config, objects=self.refs, max_cells=max_cells,
-                                    realism=active(self.realism), put_back=self.render_mode is not None)
+            self._world = CellWorld(spec.trial, spec.strategy, objects=self.refs, max_cells=self._max_cells,
+                                    cell_config=cell, realism=run.realism, put_back=self.render_mode is not None)
         return self._world
 
     def _check_action(self, action: Any) -> np.ndarray:
         """The action as float64, or a ValueError naming the field that is out of the space."""
-        names = ACTION_FIELDS[self.action_mode]
-        try:
-            raw = np.asarray(action)
-        except (TypeError, ValueError):
-            raw = np.asarray(None)
-        # real numbers only: strings ('0'), booleans and complex numbers would all convert to floats
-        if raw.dtype.kind not in "iuf":
-            raise ValueError(f"GraspCellEnv action {action!r}: expected {len(names)} real numbers "
-                             f"({', '.join(names)})")
-        a = raw.astype(np.float64)
-        if a.shape != (len(names),):
-            raise ValueError(f"GraspCellEnv action: shape {a.shape}, expected ({len(names)},) "
-                             f"({', '.join(names)})")
-        low, high = self.action_space.low.astype(np.float64), self.action_space.high.astype(np.float64)
-        for name, v, lo, hi in zip(names, a, low, high):
-            if not (math.isfinite(v) and lo <= v <= hi):
-                raise ValueError(f"GraspCellEnv action {name} = {v!r}: must be a finite number in "
-                                 f"[{lo:g}, {hi:g}]")
-        return self.to_native(a) if self.normalize else a
-
-    def to_native(self, action: Any) -> np.ndarray:
-        """A normalised action ([-1, 1] per component) in the env's own units
-        (:attr:`native_action_space`: f1 in [-1, 1] and f2 [rad], or pixels)."""
-        lo = self.native_action_space.low.astype(np.float64)
-        hi = self.native_action_space.high.astype(np.float64)
-        return lo + (np.asarray(action, np.float64) + 1.0) * 0.5 * (hi - lo)
-
-    def from_native(self, action: Any) -> np.ndarray:
-        """The inverse of :meth:`to_native`."""
-        lo = self.native_action_space.low.astype(np.float64)
-        hi = self.native_action_space.high.astype(np.float64)
-        return 2.0 * (np.asarray(action, np.float64) - lo) / (hi - lo) - 1.0
+        return check_action(action, ACTION_FIELDS[self.action_mode], self.action_space)
 
     # ---- valid actions (the cell refuses most random grasps as unlocatable or unsafe) ----------
     def action_valid(self, action: Any) -> bool:
@@ -381,18 +439,10 @@ class GraspCellEnv(gymnasium.Env):
                np.array([s.center[0], s.center[1], s.axis_angle, s.h1, s.h2, s.area_px], np.float32))
         # float32 rounding may nudge a value just past the space's bound
         vec = np.clip(vec, self._vector_space.low, self._vector_space.high)
-        if self.normalize:
-            lo, hi = self._vector_space.low, self._vector_space.high
-            vec = np.clip(2.0 * (vec - lo) / (hi - lo) - 1.0, -1.0, 1.0).astype(np.float32)
         if self.observation_mode == "vector":
             return vec
         # a fresh image every call: callers keep observations (the final one repeats the last seen)
-        image = obs.image.copy()
-        if self.image_size is not None:  # area averaging: no aliasing of the silhouette's edge
-            image = cv2.resize(image, (self.image_size[1], self.image_size[0]), interpolation=cv2.INTER_AREA)
-        if self.channel_axis:
-            image = image[:, :, None]
-        return {"image": image, "vector": vec}
+        return {"image": obs.image.copy(), "vector": vec}
 
     def _info(self, record: TrialRecord, proposal: GraspProposal) -> dict[str, Any]:
         return {
@@ -406,14 +456,51 @@ class GraspCellEnv(gymnasium.Env):
         }
 
 
+#: make_env's keyword arguments that build the spec (env_spec) and the presentation wrappers
+_SPEC_KWARGS = ("objects", "realism", "engine", "batch", "success_grade", "config", "strategy_config")
+_WRAPPER_KWARGS = ("normalize", "channel_axis", "image_size")
+
+
 def make_env(**kwargs: Any) -> gymnasium.Env:
-    """``gymnasium.make``'s entry point for :class:`GraspCellEnv`. A function, not the class:
-    ``make`` reads a class's ``metadata`` and wraps a ``render_mode`` it does not declare (``"human"``
-    becomes ``rgb_array`` under ``HumanRendering``, which fails at ``reset`` without pygame);
-    through this the env itself refuses every mode but :attr:`GraspCellEnv.metadata`'s at
-    construction. ``"rgb_array_list"`` is Gymnasium's collection of ``rgb_array`` frames."""
-    if kwargs.get("render_mode") == "rgb_array_list":
+    """``gymnasium.make``'s entry point: the env from keyword arguments. Those of :func:`env_spec`
+    (``objects``, ``realism``, ``engine``, ``batch``, ``success_grade``, ``config``,
+    ``strategy_config``) build its :class:`EnvRunSpec` (or give ``spec=``); ``action``,
+    ``observation``, ``attempts``, ``render_mode``, ``max_cells`` go to :class:`GraspCellEnv`;
+    ``normalize=True`` (vector and actions in [-1, 1]), ``channel_axis=True`` (image (H, W, 1))
+    and ``image_size=(H, W)`` (area-averaged resize) wrap it (:func:`grasp_cell.env.wrappers.present`).
+
+    A function, not the class: ``make`` reads a class's ``metadata`` and wraps a ``render_mode``
+    it does not declare (``"human"`` becomes ``rgb_array`` under ``HumanRendering``, which fails
+    at ``reset`` without pygame); through this the env itself refuses every mode but
+    :attr:`GraspCellEnv.metadata`'s at construction. ``"rgb_array_list"`` is Gymnasium's
+    collection of ``rgb_array`` frames."""
+    from grasp_cell.env.wrappers import present  # noqa: PLC0415 (the wrappers import this module)
+
+    spec_kw = {k: kwargs.pop(k) for k in _SPEC_KWARGS if k in kwargs}
+    shown = {k: kwargs.pop(k) for k in _WRAPPER_KWARGS if k in kwargs}
+    if "spec" in kwargs and spec_kw:
+        raise ConfigError(f"GraspCellEnv spec= with {', '.join(spec_kw)}=: give the spec or its arguments")
+    collect = kwargs.get("render_mode") == "rgb_array_list"
+    if collect:
+        kwargs["render_mode"] = "rgb_array"
+    present_args = present_arguments(**shown)  # checked before the env is built
+    env: gymnasium.Env = GraspCellEnv(kwargs.pop("spec", None) or env_spec(**spec_kw), **kwargs)
+    env = present(env, *present_args)
+    if collect:
         from gymnasium.wrappers import RenderCollection  # noqa: PLC0415
 
-        return RenderCollection(GraspCellEnv(**{**kwargs, "render_mode": "rgb_array"}))
-    return GraspCellEnv(**kwargs)
+        return RenderCollection(env)
+    return env
+
+
+def present_arguments(normalize: bool = False, channel_axis: bool = False,
+                      image_size: tuple[int, int] | None = None) -> tuple[bool, bool, tuple[int, int] | None]:
+    """make_env's presentation arguments, checked (one-line errors naming them)."""
+    for flag, switch in (("normalize", normalize), ("channel_axis", channel_axis)):
+        if not isinstance(switch, (bool, np.bool_)):  # bool("no") is True
+            raise ConfigError(f"GraspCellEnv {flag}={switch!r}: must be True or False")
+    if image_size is not None and (not isinstance(image_size, (tuple, list)) or len(image_size) != 2 or not all(
+            isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 8 for v in image_size)):
+        raise ConfigError(f"GraspCellEnv image_size={image_size!r}: give (height, width), integers >= 8")
+    return bool(normalize), bool(channel_axis), None if image_size is None else (int(image_size[0]),
+                                                                                 int(image_size[1]))
