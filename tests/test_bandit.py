@@ -18,6 +18,7 @@ from grasp_cell.benchmarks.bandit_baseline import ARMS, compare_learners, compar
 from grasp_cell.config import BanditConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.results import read_trials
+from grasp_cell.experiments.spec import Execution, RunSpec
 
 ROOT = Path(__file__).resolve().parents[1]
 LOW, HIGH = np.array([-1.0, -np.pi / 2]), np.array([1.0, np.pi / 2])
@@ -63,7 +64,8 @@ def test_tiny_comparison_by_the_script_resumes_and_uses_the_same_trials(tmp_path
     assert "| generic k-NN bandit |" in out.stdout
     cfg = comparison_config("2", iterations=2, object_indices=[0, 9])
     summary = json.loads((tmp_path / "comparison.json").read_text())
-    res = compare_learners(cfg, tmp_path, seeds=2, progress=False)  # all done: only the summary again
+    spec = RunSpec(cfg, seeds=2, baseline=False)
+    res = compare_learners(spec, tmp_path, Execution(progress=False))  # all done: only the summary again
     assert summary == json.loads(json.dumps(res.summary))
     assert set(summary["arms"]) == set(ARMS) and summary["trials_per_seed"] == 4
     table = (tmp_path / "comparison.md").read_text()
@@ -79,7 +81,7 @@ def test_tiny_comparison_by_the_script_resumes_and_uses_the_same_trials(tmp_path
     csv = tmp_path / "knn" / "trials.csv"
     lines = csv.read_text().splitlines(keepends=True)
     csv.write_text("".join(lines[:-3]))
-    train_bandit(cfg, tmp_path / "knn", seeds=2, progress=False)
+    train_bandit(spec, tmp_path / "knn", progress=False)
     assert csv.read_text() == "".join(lines)
     # a tampered log does not replay
     kept = lines[:-3]
@@ -88,7 +90,7 @@ def test_tiny_comparison_by_the_script_resumes_and_uses_the_same_trials(tmp_path
     kept[-1] = ",".join(cells)
     csv.write_text("".join(kept))
     with pytest.raises(ConfigError, match="does not replay"):
-        train_bandit(cfg, tmp_path / "knn", seeds=2, progress=False)
+        train_bandit(spec, tmp_path / "knn", progress=False)
 
 
 def test_cli_bandit_errors_are_one_line(tmp_path):

@@ -29,6 +29,7 @@ from grasp_cell.env.gym import GraspCellEnv
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.results import CsvSink, read_trials
 from grasp_cell.experiments.runner import check_params
+from grasp_cell.experiments.spec import RunSpec
 from grasp_cell.experiments.summary import KIND_LEARN
 from grasp_cell.experiments.units import Unit, object_order, plan_units, trial_seed
 from grasp_cell.progress import progress_bar
@@ -147,24 +148,31 @@ def run_bandit_unit(env: GraspCellEnv, experiment: ExperimentConfig, run_seed: i
     return learner
 
 
-def train_bandit(experiment: ExperimentConfig, out: str | Path, *, seeds: int = 1, run_seed: int = 0,
-                 config: BanditConfig = BanditConfig(), progress: bool = True,
-                 env_kwargs: dict[str, Any] | None = None) -> list[dict[str, Any]]:
-    """Train :class:`KnnBandit` on ``experiment`` (every seed and session) into ``out``
-    (``run.json``, ``trials.csv``); returns all rows. Reruns resume."""
-    if seeds < 1:
-        raise ConfigError(f"seeds ({seeds}) must be >= 1")
+def train_bandit(spec: RunSpec, out: str | Path, *, config: BanditConfig = BanditConfig(),
+                 progress: bool = True) -> list[dict[str, Any]]:
+    """Train :class:`KnnBandit` on the run ``spec`` describes (its experiment's every seed and
+    session, ``spec.seeds`` and ``spec.run_seed``; the env on its objects, realism and success
+    grade) into ``out`` (``run.json``, ``trials.csv``); returns all rows. Reruns resume."""
+    experiment = spec.experiment
+    if experiment is None:
+        raise ConfigError("train_bandit: the spec has no experiment (RunSpec.experiment)")
+    if spec.seeds < 1:
+        raise ConfigError(f"seeds ({spec.seeds}) must be >= 1")
+    seeds, run_seed = spec.seeds, spec.run_seed
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    check_params(out, {"experiment": asdict(experiment), "seeds": seeds, "run_seed": run_seed,
-                        "learner": "KnnBandit", "bandit": asdict(config)})
+    params: dict[str, Any] = {"experiment": asdict(experiment), "seeds": seeds, "run_seed": run_seed,
+                              "learner": "KnnBandit", "bandit": asdict(config)}
+    if spec.realism is not None:
+        params["realism"] = spec.realism.to_dict()
+    check_params(out, params)
     csv_path = out / "trials.csv"
     by_unit: dict[tuple[int, str, int], list[dict[str, Any]]] = defaultdict(list)
     for r in read_trials(csv_path):
         by_unit[(r["seed_index"], r["kind"], r["session"])].append(r)
     units = plan_units(experiment, seeds, baseline=False)
     per_unit = len(experiment.objects)
-    env = GraspCellEnv(**{"objects": experiment.objects, "observation": "vector", **(env_kwargs or {})})
+    env = GraspCellEnv(spec, observation="vector")
     sink = CsvSink(csv_path)
     total = sum(u.iterations for u in units) * per_unit
     bar = progress_bar(total, f"{experiment.name} knn", initial=sum(map(len, by_unit.values())),

@@ -24,7 +24,7 @@ from matplotlib.figure import Figure
 from grasp_cell._io import figure_png, write_atomic
 from grasp_cell.benchmarks.bandit import train_bandit
 from grasp_cell.cell.objects.sets import ObjectRef
-from grasp_cell.config import BanditConfig, ExperimentConfig, LearningConfig
+from grasp_cell.config import BanditConfig, ExperimentConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.registry import experiment_config
 from grasp_cell.experiments.results import read_trials
@@ -114,23 +114,24 @@ def _plot(summary: dict[str, Any], out: Path) -> Path:
     return figure_png(fig, out / "comparison.png", dpi=110)
 
 
-def compare_learners(experiment: ExperimentConfig, out: str | Path, *, seeds: int = 5, run_seed: int = 0,
-                     workers: int = 1, bandit: BanditConfig = BanditConfig(),
-                     objects: Sequence[ObjectRef] = (), learning: LearningConfig = LearningConfig(),
-                     progress: bool = True) -> Comparison:
-    """Run (or resume) the three arms on ``experiment`` (one session) and write the comparison."""
-    if len(experiment.iterations) != 1:
+def compare_learners(spec: RunSpec, out: str | Path, execution: Execution | None = None, *,
+                     bandit: BanditConfig = BanditConfig()) -> Comparison:
+    """Run (or resume) the three arms on the run ``spec`` describes (its experiment one session,
+    :func:`comparison_config`; seeds, run seed, objects, realism, learning) and write the
+    comparison; ``execution``: where the paper's learner and s5 run (the bandit runs here)."""
+    experiment = spec.experiment
+    if experiment is None or len(experiment.iterations) != 1:
         raise ConfigError("comparison: give a one-session experiment (comparison_config)")
+    execution = execution or Execution(workers=1)
+    spec = spec.replace(baseline=False).check(execution)
     out = Path(out)
-    spec = RunSpec(experiment, seeds=seeds, run_seed=run_seed, learning=learning, baseline=False,
-                   objects=tuple(objects))
-    execution = Execution(workers=workers, progress=progress)
-    for arm in ("learner", "s5"):
-        run_experiment(spec.replace(experiment=replace(experiment, policy=arm)), out / arm, execution=execution,
-                       figures=False)
-    env_kwargs = {"objects": tuple(objects)} if objects else None
-    train_bandit(experiment, out / "knn", seeds=seeds, run_seed=run_seed, config=bandit,
-                 progress=progress, env_kwargs=env_kwargs)
+    seeds, run_seed, learning = spec.seeds, spec.run_seed, spec.learning
+    # connected (to Ray) once for both arms
+    with spec.make_executor(execution) as executor:
+        for arm in ("learner", "s5"):
+            run_experiment(spec.replace(experiment=replace(experiment, policy=arm)), out / arm,
+                           execution=execution, executor=executor, figures=False)
+    train_bandit(spec, out / "knn", config=bandit, progress=execution.progress)
     from_csv = {arm: read_trials(out / arm / "trials.csv") for arm in ARMS}
     n = experiment.iterations[0]
     summary: dict[str, Any] = {

@@ -8,7 +8,8 @@ from __future__ import annotations
 import argparse
 import time
 
-from grasp_cell.cli._args import check_output_dir, positive, seed_arg
+from grasp_cell.cli._args import add_realism_argument, check_output_dir, positive, realism_from_args, seed_arg
+from grasp_cell.cli._executor import add_executor_arguments, execution_from_args
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -26,6 +27,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", metavar="S", type=seed_arg, default=0, help="the run's seed (default 0)")
     parser.add_argument("--workers", metavar="N", type=positive, default=1,
                         help="worker processes for the paper's learner and s5 (default 1)")
+    add_executor_arguments(parser)
+    add_realism_argument(parser)
     parser.add_argument("--out", metavar="DIR", default="out/bandit",
                         help="output folder; rerun with the same one to resume (default out/bandit)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
@@ -37,6 +40,7 @@ def run_from_args(args: argparse.Namespace) -> int:
     from grasp_cell.cell.objects.sets import load_object_set  # noqa: PLC0415 (keep --help fast)
     from grasp_cell.errors import ConfigError  # noqa: PLC0415
     from grasp_cell.experiments.executors import single_threaded_workers  # noqa: PLC0415
+    from grasp_cell.experiments.spec import RunSpec  # noqa: PLC0415
 
     check_output_dir(args.out)
     objects = None if args.objects is None else load_object_set(args.objects)
@@ -47,10 +51,13 @@ def run_from_args(args: argparse.Namespace) -> int:
         except ValueError:
             raise ConfigError(f"--object-indices {args.object_indices!r}: give integers like 0,5,8") from None
     cfg = comparison_config(args.experiment, args.iterations, object_indices=indices, objects=objects)
+    spec = RunSpec(cfg, seeds=args.seeds, run_seed=args.seed, baseline=False, objects=tuple(objects or ()),
+                   realism=realism_from_args(args))
+    execution = execution_from_args(args)
+    spec = spec.check(execution)  # every bad combination before any file is written
     t = time.perf_counter()
-    with single_threaded_workers(args.workers):
-        res = compare_learners(cfg, args.out, seeds=args.seeds, run_seed=args.seed, workers=args.workers,
-                               objects=objects or (), progress=not args.no_progress)
+    with single_threaded_workers(execution.workers):
+        res = compare_learners(spec, args.out, execution)
     print(comparison_table(res.summary), end="")
     print(f"in {time.perf_counter() - t:.1f} s; wrote {res.out / 'comparison.md'}, comparison.json, "
           "comparison.png and the arms' trials.csv")
