@@ -1,5 +1,6 @@
 """The package's layer order (docs/architecture.md, "Layers") holds: every import of a grasp_cell
-module goes to its own layer or a lower one, and no module imports itself back through others.
+module goes to its own layer or a lower one, and no module imports itself back through others;
+no public function takes more than ten parameters.
 
 Imports are read with :mod:`ast`, so function-level (lazy) imports and ``TYPE_CHECKING`` imports
 count like the others."""
@@ -7,8 +8,15 @@ count like the others."""
 from __future__ import annotations
 
 import ast
+import dataclasses
+import importlib
+import inspect
+import pkgutil
 import re
+import types
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -210,3 +218,94 @@ def test_the_architecture_pages_code_runs(tmp_path: Path, monkeypatch: pytest.Mo
     monkeypatch.chdir(tmp_path)
     for code in blocks:
         exec(compile(code, "docs/architecture.md", "exec"), {"__name__": "__docs__"})
+
+
+# ---- signatures ------------------------------------------------------------------------------------
+
+#: the most parameters a public function or method of the package takes (self / cls not counted)
+MAX_PARAMETERS = 10
+
+
+def _public_functions(module: types.ModuleType) -> list[tuple[str, Callable[..., Any]]]:
+    """The module's own public functions, and the public methods and ``__init__`` of its own
+    public classes; ``__init__`` s a dataclass writes are left out (their fields are the value's)."""
+    out: list[tuple[str, Callable[..., Any]]] = []
+    for name, obj in vars(module).items():
+        if name.startswith("_") or getattr(obj, "__module__", None) != module.__name__:
+            continue
+        if inspect.isfunction(obj):
+            out.append((name, obj))
+        elif inspect.isclass(obj):
+            for attr, member in vars(obj).items():
+                if isinstance(member, (staticmethod, classmethod)):
+                    member = member.__func__
+                if not inspect.isfunction(member) or (attr.startswith("_") and attr != "__init__"):
+                    continue
+                if attr == "__init__" and dataclasses.is_dataclass(obj) and member.__code__.co_filename == "<string>":
+                    continue  # written by @dataclass
+                out.append((f"{name}.{attr}", member))
+    return out
+
+
+def long_signatures(module: types.ModuleType, limit: int = MAX_PARAMETERS) -> list[str]:
+    """``module.function (n)`` for each public function or method of more than ``limit``
+    parameters (``self`` and ``cls`` not counted)."""
+    found = []
+    for qual, fn in _public_functions(module):
+        n = sum(p not in ("self", "cls") for p in inspect.signature(fn).parameters)
+        if n > limit:
+            found.append(f"{module.__name__}.{qual} ({n})")
+    return found
+
+
+def test_no_public_function_takes_more_than_ten_parameters() -> None:
+    """A run is one value (RunSpec, Execution): no public function or method of the package takes
+    more than ten parameters. Modules of an extra that is not installed are skipped."""
+    import grasp_cell
+    from grasp_cell.errors import MissingExtraError
+
+    found, imported = [], 0
+    for info in pkgutil.walk_packages(grasp_cell.__path__, "grasp_cell."):
+        if info.name == "grasp_cell.__main__":
+            continue  # running it is the CLI
+        try:
+            module = importlib.import_module(info.name)
+        except (ImportError, MissingExtraError):
+            continue  # an optional extra (gymnasium, ray, mujoco_warp) is missing
+        imported += 1
+        found += long_signatures(module)
+    assert imported > 50
+    assert not found, f"more than {MAX_PARAMETERS} parameters: {', '.join(found)}"
+
+
+def test_the_signature_check_catches_a_long_one() -> None:
+    module = types.ModuleType("grasp_cell_probe")
+
+    def wide(a, b, c, d, e, f, g, h, i, j, k):  # (eleven)
+        return a
+
+    class Wide:
+        def method(self, a, b, c, d, e, f, g, h, i, j, k):  # (self and eleven)
+            return a
+
+        def narrow(self, a, b, c, d, e, f, g, h, i, j):  # (self and ten)
+            return a
+
+    @dataclasses.dataclass
+    class Fields:
+        a: int = 0
+        b: int = 0
+        c: int = 0
+        d: int = 0
+        e: int = 0
+        f: int = 0
+        g: int = 0
+        h: int = 0
+        i: int = 0
+        j: int = 0
+        k: int = 0
+
+    for obj in (wide, Wide, Fields):
+        obj.__module__ = module.__name__
+        setattr(module, obj.__name__, obj)
+    assert long_signatures(module) == ["grasp_cell_probe.wide (11)", "grasp_cell_probe.Wide.method (11)"]

@@ -19,8 +19,7 @@ from gymnasium.utils.env_checker import check_env  # noqa: E402
 import grasp_cell.env  # noqa: E402
 from grasp_cell.cell.control import CellWorld  # noqa: E402
 from grasp_cell.cell.engines.batch import BatchConfig  # noqa: E402
-from grasp_cell.env import ENV_ID, GraspCellEnv  # noqa: E402
-from grasp_cell.env.gym import EnvRunSpec, env_spec, make_env  # noqa: E402
+from grasp_cell.env import ENV_ID, EnvRunSpec, GraspCellEnv, env_spec, make_env  # noqa: E402
 from grasp_cell.errors import ConfigError  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))

@@ -554,7 +554,7 @@ def test_bad_command_input_is_one_line_and_writes_nothing(case: str, tmp_path: P
 
 @pytest.fixture(scope="module")
 def fuzz_env():
-    from grasp_cell.env.gym import make_env  # noqa: PLC0415
+    from grasp_cell.env import make_env  # noqa: PLC0415
 
     e = make_env(objects=["o2"])
     e.reset(seed=0)
@@ -563,7 +563,7 @@ def fuzz_env():
 
 
 def _env(**kwargs: Any) -> Any:
-    from grasp_cell.env.gym import make_env  # noqa: PLC0415
+    from grasp_cell.env import make_env  # noqa: PLC0415
 
     return make_env(**{"objects": ["o2"], **kwargs})
 

@@ -17,7 +17,8 @@ import numpy as np
 from dm_env import specs
 from gymnasium import spaces
 
-from grasp_cell.env.gym import ACTION_FIELDS, GraspCellEnv, make_env
+from grasp_cell.env.gym import ACTION_FIELDS, GraspCellEnv
+from grasp_cell.env.wrappers import make_env
 
 __all__ = ["DmGraspCell"]
 
@@ -28,7 +29,7 @@ def _box_spec(box: spaces.Box, name: str) -> specs.BoundedArray:
 
 class DmGraspCell(dm_env.Environment):
     """``dm_env`` view of :class:`GraspCellEnv` (``env``, wrapped or not, or one built from
-    ``env_kwargs``: :func:`~grasp_cell.env.gym.make_env`'s keyword arguments)."""
+    ``env_kwargs``: :func:`~grasp_cell.env.wrappers.make_env`'s keyword arguments)."""
 
     def __init__(self, env: gymnasium.Env[Any, Any] | None = None, seed: int | None = None,
                  **env_kwargs: Any) -> None:

@@ -21,7 +21,7 @@ What decides the results is one value, :class:`EnvRunSpec` (the run's
 batch, success grade; and the trial's sections), checked by the run's own rules
 (:data:`~grasp_cell.experiments.spec.EXCLUSIONS`); how the observation and action are presented
 to a learner (normalised, resized, a channel axis) is Gymnasium wrappers
-(:mod:`grasp_cell.env.wrappers`). :func:`make_env`, ``gymnasium.make``'s entry point, builds
+(:mod:`grasp_cell.env.wrappers`). :func:`~grasp_cell.env.wrappers.make_env`, ``gymnasium.make``'s entry point, builds
 both from keyword arguments.
 
 The cell (MuJoCo model, renderers, calibration) is built on the first ``reset``, never in
@@ -57,7 +57,7 @@ from grasp_cell.grasping.simple import ExplicitParams, ExplicitPoints
 from grasp_cell.trial import GraspPolicy, GraspProposal, Observation, TrialRecord, ask_policy
 
 __all__ = ["ACTION_FIELDS", "ACTION_MODES", "OBSERVATION_MODES", "VECTOR_FIELDS", "EnvRunSpec", "GraspCellEnv",
-           "check_action", "env_spec", "make_env"]
+           "check_action", "env_spec"]
 
 #: the action's components, by action mode
 ACTION_FIELDS = {"params": ("f1", "f2"), "points": ("x1", "y1", "x2", "y2")}
@@ -203,7 +203,7 @@ class GraspCellEnv(gymnasium.Env):
     ``spec``: what decides the results (:class:`EnvRunSpec`, or a
     :class:`~grasp_cell.experiments.spec.RunSpec` with the default trial; None: the
     ``experiment2`` objects, clean cell); :func:`env_spec` builds one from keyword arguments, and
-    :func:`make_env` (``gymnasium.make``'s entry point) takes them all.
+    :func:`~grasp_cell.env.wrappers.make_env` (``gymnasium.make``'s entry point) takes them all.
     ``action="params"``: (f1, f2), f1 in [-1, 1] along the main axis from the centre of mass,
     normalised by the silhouette's extent on that side (-1: the h1 end, +1: the h2 end), f2 [rad]
     in [-pi/2, pi/2] from the internal normal at p1 (Figure 8). ``action="points"``: (x1, y1, x2,
@@ -454,53 +454,3 @@ class GraspCellEnv(gymnasium.Env):
             "f1_px": record.f1, "f1_m": record.f1_m, "f2": record.f2, "p1_px": record.p1_px, "p2_px": record.p2_px,
             "path": record.path or proposal.path,
         }
-
-
-#: make_env's keyword arguments that build the spec (env_spec) and the presentation wrappers
-_SPEC_KWARGS = ("objects", "realism", "engine", "batch", "success_grade", "config", "strategy_config")
-_WRAPPER_KWARGS = ("normalize", "channel_axis", "image_size")
-
-
-def make_env(**kwargs: Any) -> gymnasium.Env:
-    """``gymnasium.make``'s entry point: the env from keyword arguments. Those of :func:`env_spec`
-    (``objects``, ``realism``, ``engine``, ``batch``, ``success_grade``, ``config``,
-    ``strategy_config``) build its :class:`EnvRunSpec` (or give ``spec=``); ``action``,
-    ``observation``, ``attempts``, ``render_mode``, ``max_cells`` go to :class:`GraspCellEnv`;
-    ``normalize=True`` (vector and actions in [-1, 1]), ``channel_axis=True`` (image (H, W, 1))
-    and ``image_size=(H, W)`` (area-averaged resize) wrap it (:func:`grasp_cell.env.wrappers.present`).
-
-    A function, not the class: ``make`` reads a class's ``metadata`` and wraps a ``render_mode``
-    it does not declare (``"human"`` becomes ``rgb_array`` under ``HumanRendering``, which fails
-    at ``reset`` without pygame); through this the env itself refuses every mode but
-    :attr:`GraspCellEnv.metadata`'s at construction. ``"rgb_array_list"`` is Gymnasium's
-    collection of ``rgb_array`` frames."""
-    from grasp_cell.env.wrappers import present  # noqa: PLC0415 (the wrappers import this module)
-
-    spec_kw = {k: kwargs.pop(k) for k in _SPEC_KWARGS if k in kwargs}
-    shown = {k: kwargs.pop(k) for k in _WRAPPER_KWARGS if k in kwargs}
-    if "spec" in kwargs and spec_kw:
-        raise ConfigError(f"GraspCellEnv spec= with {', '.join(spec_kw)}=: give the spec or its arguments")
-    collect = kwargs.get("render_mode") == "rgb_array_list"
-    if collect:
-        kwargs["render_mode"] = "rgb_array"
-    present_args = present_arguments(**shown)  # checked before the env is built
-    env: gymnasium.Env = GraspCellEnv(kwargs.pop("spec", None) or env_spec(**spec_kw), **kwargs)
-    env = present(env, *present_args)
-    if collect:
-        from gymnasium.wrappers import RenderCollection  # noqa: PLC0415
-
-        return RenderCollection(env)
-    return env
-
-
-def present_arguments(normalize: bool = False, channel_axis: bool = False,
-                      image_size: tuple[int, int] | None = None) -> tuple[bool, bool, tuple[int, int] | None]:
-    """make_env's presentation arguments, checked (one-line errors naming them)."""
-    for flag, switch in (("normalize", normalize), ("channel_axis", channel_axis)):
-        if not isinstance(switch, (bool, np.bool_)):  # bool("no") is True
-            raise ConfigError(f"GraspCellEnv {flag}={switch!r}: must be True or False")
-    if image_size is not None and (not isinstance(image_size, (tuple, list)) or len(image_size) != 2 or not all(
-            isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 8 for v in image_size)):
-        raise ConfigError(f"GraspCellEnv image_size={image_size!r}: give (height, width), integers >= 8")
-    return bool(normalize), bool(channel_axis), None if image_size is None else (int(image_size[0]),
-                                                                                 int(image_size[1]))

@@ -12,7 +12,8 @@ change only the presentation, never a result:
 - :class:`ChannelAxis`: the image as (H, W, 1) for CNN policies.
 
 :func:`present` applies them in that order, as ``gymnasium.make``'s ``normalize``,
-``image_size`` and ``channel_axis`` do (:func:`grasp_cell.env.gym.make_env`)::
+``image_size`` and ``channel_axis`` do (:func:`make_env`, its entry point, which builds the env
+and these wrappers from keyword arguments)::
 
     env = ChannelAxis(ResizeImage(NormalizeVector(GraspCellEnv()), (96, 128)))
 """
@@ -26,10 +27,11 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from grasp_cell.env.gym import ACTION_FIELDS, GraspCellEnv, check_action
+from grasp_cell.env.gym import ACTION_FIELDS, GraspCellEnv, check_action, env_spec
 from grasp_cell.errors import ConfigError
 
-__all__ = ["ChannelAxis", "NormalizeAction", "NormalizeVector", "ResizeImage", "present"]
+__all__ = ["ChannelAxis", "NormalizeAction", "NormalizeVector", "ResizeImage", "make_env", "present",
+           "present_arguments"]
 
 
 def _image_space(env: gymnasium.Env, wrapper: str) -> spaces.Box:
@@ -188,3 +190,51 @@ def present(env: gymnasium.Env[Any, Any], normalize: bool = False, channel_axis:
     if normalize:
         env = NormalizeAction(env)
     return env
+
+
+#: make_env's keyword arguments that build the spec (env_spec) and the presentation wrappers
+_SPEC_KWARGS = ("objects", "realism", "engine", "batch", "success_grade", "config", "strategy_config")
+_WRAPPER_KWARGS = ("normalize", "channel_axis", "image_size")
+
+
+def make_env(**kwargs: Any) -> gymnasium.Env:
+    """``gymnasium.make``'s entry point: the env from keyword arguments. Those of :func:`~grasp_cell.env.gym.env_spec`
+    (``objects``, ``realism``, ``engine``, ``batch``, ``success_grade``, ``config``,
+    ``strategy_config``) build its :class:`~grasp_cell.env.gym.EnvRunSpec` (or give ``spec=``); ``action``,
+    ``observation``, ``attempts``, ``render_mode``, ``max_cells`` go to :class:`~grasp_cell.env.gym.GraspCellEnv`;
+    ``normalize=True`` (vector and actions in [-1, 1]), ``channel_axis=True`` (image (H, W, 1))
+    and ``image_size=(H, W)`` (area-averaged resize) wrap it (:func:`present`).
+
+    A function, not the class: ``make`` reads a class's ``metadata`` and wraps a ``render_mode``
+    it does not declare (``"human"`` becomes ``rgb_array`` under ``HumanRendering``, which fails
+    at ``reset`` without pygame); through this the env itself refuses every mode but
+    :attr:`~grasp_cell.env.gym.GraspCellEnv.metadata` at construction. ``"rgb_array_list"`` is Gymnasium's
+    collection of ``rgb_array`` frames."""
+    spec_kw = {k: kwargs.pop(k) for k in _SPEC_KWARGS if k in kwargs}
+    shown = {k: kwargs.pop(k) for k in _WRAPPER_KWARGS if k in kwargs}
+    if "spec" in kwargs and spec_kw:
+        raise ConfigError(f"GraspCellEnv spec= with {', '.join(spec_kw)}=: give the spec or its arguments")
+    collect = kwargs.get("render_mode") == "rgb_array_list"
+    if collect:
+        kwargs["render_mode"] = "rgb_array"
+    present_args = present_arguments(**shown)  # checked before the env is built
+    env: gymnasium.Env = GraspCellEnv(kwargs.pop("spec", None) or env_spec(**spec_kw), **kwargs)
+    env = present(env, *present_args)
+    if collect:
+        from gymnasium.wrappers import RenderCollection  # noqa: PLC0415
+
+        return RenderCollection(env)
+    return env
+
+
+def present_arguments(normalize: bool = False, channel_axis: bool = False,
+                      image_size: tuple[int, int] | None = None) -> tuple[bool, bool, tuple[int, int] | None]:
+    """make_env's presentation arguments, checked (one-line errors naming them)."""
+    for flag, switch in (("normalize", normalize), ("channel_axis", channel_axis)):
+        if not isinstance(switch, (bool, np.bool_)):  # bool("no") is True
+            raise ConfigError(f"GraspCellEnv {flag}={switch!r}: must be True or False")
+    if image_size is not None and (not isinstance(image_size, (tuple, list)) or len(image_size) != 2 or not all(
+            isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 8 for v in image_size)):
+        raise ConfigError(f"GraspCellEnv image_size={image_size!r}: give (height, width), integers >= 8")
+    return bool(normalize), bool(channel_axis), None if image_size is None else (int(image_size[0]),
+                                                                                 int(image_size[1]))
