@@ -427,6 +427,8 @@ class PhysicsStudyConfig:
     grasps: int = 134  # x 15 objects = 2010 s5 grasps, the size of the paper's Table 5 study
     table1_grasps: int = 10
     strategies: tuple[str, ...] = ("s1", "s2", "s3", "s4", "s5")
+    #: seed indices and the run seed, as run.json records them: run_physics writes the run's own
+    #: (RunSpec.seeds and run_seed) here
     seeds: int = 1
     seed: int = 0
     chunk: int = 20  # grasps per unit of work (one object, strategy and seed)

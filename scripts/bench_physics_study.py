@@ -17,6 +17,7 @@ from dataclasses import replace
 from grasp_cell.benchmarks.physics import run_physics
 from grasp_cell.cell.objects.sets import load_object_set
 from grasp_cell.config import PhysicsStudyConfig
+from grasp_cell.experiments.spec import Execution, RunSpec
 
 
 def main() -> int:
@@ -32,7 +33,7 @@ def main() -> int:
     default_n = len(refs) * (default.grasps + default.table1_grasps * (len(default.strategies) - 1))
     with tempfile.TemporaryDirectory() as out:
         t0 = time.perf_counter()
-        run = run_physics(refs, out, cfg, workers=args.workers, progress=False)
+        run = run_physics(RunSpec(objects=refs), out, cfg, Execution(workers=args.workers, progress=False))
         wall = time.perf_counter() - t0
     per = wall / run.ran
     print(f"{run.ran} graded grasps on {len(refs)} objects with {args.workers} worker(s): "

@@ -228,11 +228,12 @@ def test_physics_study_on_ray_equals_local(tmp_path, ray_instance):
     from grasp_cell.benchmarks import physics
     from grasp_cell.cell.objects.sets import refs_for_names
     from grasp_cell.config import PhysicsStudyConfig
+    from grasp_cell.experiments.spec import Execution, RunSpec
 
     refs = refs_for_names(["o2", "soda_can"])
     cfg = PhysicsStudyConfig(grasps=2, table1_grasps=0, strategies=("s5",), chunk=1)
-    local = physics.run_physics(refs, tmp_path / "local", cfg, progress=False)
-    on_ray = physics.run_physics(refs, tmp_path / "ray", cfg, progress=False,
-                                 executor=make_executor("ray", workers=2))
+    quiet, spec = Execution(progress=False), RunSpec(objects=refs)
+    local = physics.run_physics(spec, tmp_path / "local", cfg, quiet)
+    on_ray = physics.run_physics(spec, tmp_path / "ray", cfg, quiet, executor=make_executor("ray", workers=2))
     assert on_ray.ran == local.ran == 4
     assert physics.read_grasps(on_ray.grasps_csv) == physics.read_grasps(local.grasps_csv)

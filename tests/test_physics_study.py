@@ -15,11 +15,18 @@ from grasp_cell.cell.objects.sets import refs_for_names
 from grasp_cell.cli import main
 from grasp_cell.config import PhysicsStudyConfig
 from grasp_cell.errors import ConfigError
+from grasp_cell.experiments.spec import Execution, RunSpec
 from grasp_cell.grasping import features as feat
 from grasp_cell.study import tables
 
 FIXTURE = Path(__file__).parent / "fixtures" / "physics_study" / "grasps.csv"
 SMALL = PhysicsStudyConfig(grasps=5, table1_grasps=0, strategies=("s5",), chunk=3)
+QUIET = Execution(progress=False)
+
+
+def _spec(refs: tuple, seed: int = 0) -> RunSpec:
+    """The study's run: its objects, one seed, run seed ``seed``."""
+    return RunSpec(objects=tuple(refs), run_seed=seed)
 
 
 def test_grasp_seed_depends_on_coordinates_only():
@@ -44,7 +51,7 @@ def test_plan_chunks_skips_done_grasps():
 
 def test_physics_study_two_objects_five_grasps_resumes(tmp_path):
     refs = refs_for_names(["o2", "soda_can"])
-    run = physics.run_physics(refs, tmp_path / "a", SMALL, progress=False)
+    run = physics.run_physics(_spec(refs), tmp_path / "a", SMALL, QUIET)
     assert (run.ran, run.total) == (10, 10)
     rows = physics.read_grasps(run.grasps_csv)
     assert [(r["object"], r["grasp"]) for r in rows] == [(o, i) for o in ("o2", "soda_can") for i in range(5)]
@@ -60,20 +67,20 @@ def test_physics_study_two_objects_five_grasps_resumes(tmp_path):
     (tmp_path / "b").mkdir()
     shutil.copy(tmp_path / "a" / "run.json", tmp_path / "b" / "run.json")
     (tmp_path / "b" / "grasps.csv").write_text(cut + "0,s5,soda")
-    again = physics.run_physics(refs, tmp_path / "b", SMALL, progress=False)
+    again = physics.run_physics(_spec(refs), tmp_path / "b", SMALL, QUIET)
     assert again.ran == 1
     assert (tmp_path / "b" / "grasps.csv").read_text() == text
-    assert physics.run_physics(refs, tmp_path / "a", SMALL, progress=False).ran == 0
+    assert physics.run_physics(_spec(refs), tmp_path / "a", SMALL, QUIET).ran == 0
     with pytest.raises(ConfigError, match="other parameters"):
-        physics.run_physics(refs, tmp_path / "a", replace(SMALL, seed=3), progress=False)
+        physics.run_physics(_spec(refs, seed=3), tmp_path / "a", SMALL, QUIET)
 
 
 @pytest.mark.slow
 def test_physics_study_same_grasps_with_two_workers(tmp_path):
     refs = refs_for_names(["o2", "soda_can"])
     cfg = replace(SMALL, grasps=2, chunk=1)
-    one = physics.run_physics(refs, tmp_path / "one", cfg, progress=False)
-    two = physics.run_physics(refs, tmp_path / "two", cfg, workers=2, progress=False)
+    one = physics.run_physics(_spec(refs), tmp_path / "one", cfg, QUIET)
+    two = physics.run_physics(_spec(refs), tmp_path / "two", cfg, Execution(workers=2, progress=False))
     assert physics.read_grasps(one.grasps_csv) == physics.read_grasps(two.grasps_csv)
 
 

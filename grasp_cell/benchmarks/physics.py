@@ -26,7 +26,7 @@ import math
 import zlib
 from collections.abc import Sequence
 from collections.abc import Set as AbstractSet
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -37,12 +37,13 @@ from grasp_cell.cell.control import CellWorld, Trial  # isort: skip
 import mujoco  # noqa: I001  (after the backend choice above)
 
 from grasp_cell.cell.objects.sets import ObjectRef
-from grasp_cell.cell.camera.realism import RealismProfile, active
+from grasp_cell.cell.camera.realism import RealismProfile
 from grasp_cell.config import MechanicsConfig, PhysicsStudyConfig, TrialConfig
 from grasp_cell.errors import ConfigError
-from grasp_cell.experiments.executors import Executor, LocalExecutor
+from grasp_cell.experiments.executors import Executor
 from grasp_cell.experiments.results import CsvSink
 from grasp_cell.experiments.runner import check_params
+from grasp_cell.experiments.spec import Execution, RunSpec
 from grasp_cell.experiments.units import process_world, release_process_world
 from grasp_cell.grasping import features as feat
 from grasp_cell.grasping.policies import make_policy
@@ -242,17 +243,26 @@ class PhysicsRun:
     total: int
 
 
-def run_physics(objects: Sequence[ObjectRef], out: str | Path,
-                config: PhysicsStudyConfig = PhysicsStudyConfig(), *, workers: int = 1,
-                trial: TrialConfig = TrialConfig(), progress: bool = True,
-                executor: Executor | None = None, realism: RealismProfile | None = None) -> PhysicsRun:
-    """Grade (or finish grading) the study's grasps into ``out/grasps.csv``; the chunks run on
-    ``executor`` (default: ``workers`` local processes; rows are sorted on read, so the tables
-    do not depend on where or in which order chunks ran). ``realism``: the cell's cameras and
-    lights (recorded in run.json)."""
-    realism = active(realism)
-    if workers < 1 or config.seeds < 1 or config.grasps < 1 or config.chunk < 1:
-        raise ConfigError("--workers, --seeds, --grasps and the chunk size must be >= 1")
+def run_physics(spec: RunSpec, out: str | Path, config: PhysicsStudyConfig = PhysicsStudyConfig(),
+                execution: Execution | None = None, *, trial: TrialConfig = TrialConfig(),
+                executor: Executor | None = None) -> PhysicsRun:
+    """Grade (or finish grading) the study's grasps into ``out/grasps.csv``.
+
+    ``spec`` is the run (:class:`~grasp_cell.experiments.spec.RunSpec`, checked as every
+    command's): its ``objects``, its ``realism`` (the cell's cameras and lights) and its
+    ``seeds`` and ``run_seed``, which are the study's (they replace ``config``'s ``seeds`` and
+    ``seed``); all are recorded in run.json, which a resume compares. The chunks run where
+    ``execution`` says (default: one local process), or on ``executor``, one already made; rows
+    are sorted on read, so the tables do not depend on where or in which order chunks ran."""
+    execution = execution or Execution(workers=1)
+    spec = spec.check(execution)
+    if spec.world != "cell" or spec.engine != "mujoco" or spec.cell is not None or spec.batch is not None:
+        raise ConfigError("study physics: grades in the cell on MuJoCo's C library, with the scene's physics "
+                          "(world='cell', engine='mujoco', no cell=)")
+    config = replace(config, seeds=spec.seeds, seed=spec.run_seed)
+    objects, realism = spec.objects, spec.realism
+    if config.grasps < 1 or config.chunk < 1:
+        raise ConfigError("--grasps and the chunk size must be >= 1")
     if not objects:
         raise ConfigError("--objects: the set is empty")
     out = Path(out)
@@ -266,10 +276,10 @@ def run_physics(objects: Sequence[ObjectRef], out: str | Path,
     done = {(r["seed_index"], r["strategy"], r["object"], r["grasp"]) for r in done_rows}
     total = sum(len(c.grasps) for c in plan_chunks(objects, config, frozenset(), trial))
     chunks = plan_chunks(objects, config, done, trial, realism)
-    bar = progress_bar(total, "physics study", initial=len(done), enabled=progress, unit="grasp")
+    bar = progress_bar(total, "physics study", initial=len(done), enabled=execution.progress, unit="grasp")
     sink = _Sink(csv_path, bar)
     try:
-        (executor or LocalExecutor(workers)).map(grade_chunk, chunks, sink.write, cleanup=release_process_world)
+        (executor or execution.make_executor()).map(grade_chunk, chunks, sink.write, cleanup=release_process_world)
     finally:
         bar.close()
         sink.close()

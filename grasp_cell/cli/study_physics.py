@@ -9,7 +9,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from grasp_cell.cli._args import add_realism_argument, non_negative, positive, realism_from_args, seed_arg
-from grasp_cell.cli._executor import add_executor_arguments
+from grasp_cell.cli._executor import add_executor_arguments, execution_from_args
 from grasp_cell.cli.study import _out
 from grasp_cell.config import PhysicsStudyConfig, QualityConfig
 from grasp_cell.errors import ConfigError
@@ -26,26 +26,26 @@ def cmd_physics(args: argparse.Namespace) -> int:
     """Grade the grasps in the cell (resumable), then print the three-way tables."""
     from grasp_cell.benchmarks import physics, physics_tables  # noqa: PLC0415
     from grasp_cell.cell.objects.sets import load_object_set  # noqa: PLC0415 (keep --help fast)
-    from grasp_cell.experiments.executors import make_executor  # noqa: PLC0415
+    from grasp_cell.experiments.spec import RunSpec  # noqa: PLC0415
 
     cfg = replace(PhysicsStudyConfig(), grasps=args.grasps, table1_grasps=args.table1_grasps,
                   strategies=args.strategies, seeds=args.seeds, seed=args.seed)
     if "s5" not in cfg.strategies:
         raise ConfigError("--strategies: s5 is needed (Tables 4 and 5 use its grasps)")
-    objects = load_object_set(args.objects)  # checked before --out is created
-    executor = make_executor(args.executor, workers=args.workers, address=args.address)
+    execution = execution_from_args(args)
+    # the objects are checked before --out is created, and every bad combination
+    spec = RunSpec(seeds=args.seeds, run_seed=args.seed, objects=load_object_set(args.objects),
+                   realism=realism_from_args(args)).check(execution)
     out = _out(args)
     t0 = time.perf_counter()
-    run = physics.run_physics(objects, out, cfg, workers=args.workers,
-                              progress=not args.no_progress, executor=executor,
-                              realism=realism_from_args(args))
+    run = physics.run_physics(spec, out, cfg, execution)
     graded = time.perf_counter() - t0
     rows = physics.read_grasps(run.grasps_csv)
     paths = physics_tables.write_physics_tables(out, rows, physics_tables.compute_tables(rows),
                                                 physics_tables.model_tables())
     print(paths[0].read_text(encoding="utf-8"), end="")
     print(f"graded {run.ran} grasps now ({run.total} in all) in {graded:.0f} s with "
-          f"{args.workers} worker(s) ({args.executor}); wrote {run.grasps_csv} and {paths[0]}")
+          f"{execution.workers} worker(s) ({execution.executor}); wrote {run.grasps_csv} and {paths[0]}")
     return 0
 
 
