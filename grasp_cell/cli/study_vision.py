@@ -10,9 +10,15 @@ from grasp_cell.errors import ConfigError
 
 
 def cmd_vision(args: argparse.Namespace) -> int:
-    """Run the study, write its table and figure, print the table."""
+    """Run the study, write its table and figure, print the table.
+
+    The command builds the run as every command does (:class:`~grasp_cell.experiments.spec.RunSpec`:
+    the objects and the placements' seed, one run per profile, each checked); the study measures
+    the profiles side by side (:func:`~grasp_cell.study.vision_stability.run_vision_study`, in
+    the worlds' layer, takes the spec's parts)."""
     from grasp_cell.cell.camera.realism import load_profile  # noqa: PLC0415
     from grasp_cell.cell.objects.sets import load_object_set  # noqa: PLC0415 (keep --help fast)
+    from grasp_cell.experiments.spec import Execution, RunSpec  # noqa: PLC0415
     from grasp_cell.study.vision_stability import VisionStudyConfig, run_vision_study  # noqa: PLC0415
 
     check_output_dir(args.out)
@@ -21,9 +27,13 @@ def cmd_vision(args: argparse.Namespace) -> int:
     if twice:
         raise ConfigError(f"--realism {twice[0]}: given twice (each profile is measured once)")
     profiles = [load_profile(p) for p in given]
-    res = run_vision_study(load_object_set(args.objects), profiles, args.out,
-                           VisionStudyConfig(placements=args.placements, seed=args.seed),
-                           progress=not args.no_progress)
+    execution = Execution(progress=not args.no_progress)
+    spec = RunSpec(run_seed=args.seed, objects=load_object_set(args.objects)).check(execution)
+    for profile in profiles:
+        spec.replace(realism=profile).check(execution)
+    res = run_vision_study(spec.objects, profiles, args.out,
+                           VisionStudyConfig(placements=args.placements, seed=spec.run_seed),
+                           progress=execution.progress)
     print(res["paths"]["md"].read_text(encoding="utf-8"), end="")
     print(f"wrote {res['paths']['md']}, vision_stability.csv, vision_stability.png, placements.csv")
     return 0
