@@ -361,6 +361,10 @@ def test_the_env_takes_the_runs_description():
     e = GraspCellEnv(run, attempts=2)
     assert e.object_names == ("o2",) and e.success_grade == 90.0 and e.run_spec == EnvRunSpec(run)
     assert GraspCellEnv().object_names == tuple(r.name for r in env_spec().run.objects)
+    from grasp_cell.experiments.registry import EXPERIMENTS
+
+    one = EXPERIMENTS["1"].config  # no objects given: the experiment's
+    assert GraspCellEnv(RunSpec(one)).object_names == tuple(one.objects)
     for bad, message in ((RunSpec(world="mechanical"), "world='mechanical'"),
                          (RunSpec(engine="warp", batch=BatchConfig(worlds=1), objects=run.objects),
                           None), ("o2", "spec='o2'")):

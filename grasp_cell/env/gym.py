@@ -174,26 +174,25 @@ def env_spec(objects: str | os.PathLike[str] | Sequence[str | ObjectRef] = "expe
     return EnvRunSpec(run, config, strategy_config)
 
 
-#: the env's argument for each setting an exclusion names (its errors name the env's arguments)
-_ARGUMENTS = {"--realism": "realism", "--max-cells": "max_cells", "--worlds / --device / --renderer": "batch",
-              "--backend mechanical": "world"}
+#: the env's argument for each setting of the warp engine's exclusions (its errors name them)
+_ARGUMENTS = {"--realism": "realism", "--max-cells": "max_cells", "--worlds / --device / --renderer": "batch"}
 
 
 def _check_exclusions(spec: EnvRunSpec, max_cells: int | None) -> RunSpec:
-    """The run's checks (:meth:`RunSpec.check`, :data:`~grasp_cell.experiments.spec.EXCLUSIONS`),
-    each error naming the env's argument; the spec with clean realism as None."""
+    """The run's checks (:meth:`RunSpec.check`, :data:`~grasp_cell.experiments.spec.EXCLUSIONS`):
+    the combinations come from the run's rules, the errors name the env's arguments; the spec
+    with clean realism as None."""
     run, execution = spec.run.replace(realism=active(spec.run.realism)), Execution(max_cells=max_cells)
     for rule in EXCLUSIONS:
         if not rule.applies(run, execution):
             continue
-        if rule.first == "--engine mujoco":
-            raise ConfigError(f"GraspCellEnv {_ARGUMENTS.get(rule.second, rule.second)}=: only with engine='warp'")
-        name = _ARGUMENTS.get(rule.second, _ARGUMENTS.get(rule.first, rule.second))
-        value = {"realism": None if run.realism is None else run.realism.name, "max_cells": max_cells,
-                 "world": run.world}.get(name)
-        fix = "use engine='mujoco'" if rule.first == "--engine warp" else rule.why
-        raise ConfigError(f"GraspCellEnv {name}={value!r}: not with "
-                          f"{'engine=' + repr(run.engine) if rule.first == '--engine warp' else rule.first} ({fix})")
+        if rule.first == "--engine mujoco" and rule.second in _ARGUMENTS:
+            raise ConfigError(f"GraspCellEnv {_ARGUMENTS[rule.second]}=: only with engine='warp'")
+        if rule.first == "--engine warp" and rule.second in _ARGUMENTS:
+            name = _ARGUMENTS[rule.second]
+            value = run.realism.name if name == "realism" and run.realism is not None else max_cells
+            raise ConfigError(f"GraspCellEnv {name}={value!r}: not with engine='warp' (use engine='mujoco')")
+        raise ConfigError(f"GraspCellEnv: {rule.first} with {rule.second}: {rule.why}")
     return run.check(execution)
 
 
