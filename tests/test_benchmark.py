@@ -248,3 +248,27 @@ def test_a_card_on_ray_has_the_local_runs_rows(cards, tmp_path):
     for f in logs:
         assert (tmp_path / "ray" / f.relative_to(root / "learner")).read_bytes() == f.read_bytes()
     assert card["seen"] == by["learner"]["seen"] and card["unseen"] == by["learner"]["unseen"]
+
+
+def test_an_observation_policy_sees_and_acts_through_the_envs_wrappers():
+    """With ``normalize=True`` the function sees the normalised vector and answers in [-1, 1]: the
+    grasp is the one its native action names without the wrappers."""
+    from grasp_cell.cell.control import Trial
+    from grasp_cell.env.observation_policy import ObservationPolicy
+
+    native = np.array([0.3, 0.2], np.float32)
+    seen = {}
+
+    def plain(o):
+        seen["plain"] = o
+        return native
+
+    norm = ObservationPolicy(lambda o: seen.setdefault("norm", o) is not None and wrapped.from_native(native),
+                             observation="vector", normalize=True)
+    wrapped = norm.env
+    with Trial("o2") as t:
+        obs = t.observe(0)
+    a = ObservationPolicy(plain, observation="vector").propose(obs, np.random.default_rng(0))
+    b = norm.propose(obs, np.random.default_rng(0))
+    assert (a.p1, a.p2, a.f1, a.f2) == (b.p1, b.p2, b.f1, b.f2)
+    assert np.all(np.abs(seen["norm"]) <= 1.0) and not np.allclose(seen["norm"], seen["plain"])

@@ -12,11 +12,12 @@ nothing here: the function is scored as it is.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
 from grasp_cell.env.gym import GraspCellEnv
+from grasp_cell.env.wrappers import action_through, make_env, observation_through
 from grasp_cell.errors import ConfigError
 from grasp_cell.trial import GraspPolicy, GraspProposal, Observation
 
@@ -38,14 +39,14 @@ class ObservationPolicy(GraspPolicy):
         if bad:
             raise ConfigError(f"ObservationPolicy: {', '.join(bad)}: not an observation or action setting of the env")
         self.act = act
-        self.env = GraspCellEnv(**env_kwargs)
+        self.env = make_env(**env_kwargs)  # the env as a learner sees it: its wrappers included
 
     def propose(self, obs: Observation, rng: np.random.Generator) -> GraspProposal:
         """The grasp the env's ``step`` makes of ``act``'s action on ``obs``."""
-        action = self.act(self.env._observation(obs))
+        base = cast(GraspCellEnv, self.env.unwrapped)
+        action = self.act(observation_through(self.env, base.observation_of(obs)))
         try:
-            native = self.env._check_action(action)
+            native = base.native_action(action_through(self.env, action))
         except ValueError as exc:
             raise ConfigError(f"ObservationPolicy: {exc}") from None
-        proposal = self.env._policy(native, obs).propose(obs, rng)
-        return proposal
+        return base.policy_for(native, obs).propose(obs, rng)
