@@ -42,6 +42,24 @@ def test_one_worker_and_two_give_the_same_bytes(name, args, tmp_path, capsys):
     assert outs["1"] and outs["1"] == outs["2"], name
 
 
+#: (name, arguments) of the commands that run on the cell only, at the smallest sizes
+CELL_ONLY = [
+    ("study-physics", ["study", "physics", "--objects", "experiment1", "--grasps", "4", "--table1-grasps", "1"]),
+    ("bandit", ["bandit", "--experiment", "1", "--iterations", "1", "--seeds", "2", "--object-indices", "0"]),
+]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("name", "args"), CELL_ONLY, ids=[m[0] for m in CELL_ONLY])
+def test_cell_only_commands_give_the_same_bytes_on_one_worker_and_two(name, args, tmp_path, capsys):
+    outs = {}
+    for workers in ("1", "2"):
+        out = tmp_path / f"w{workers}"
+        assert main([*args, "--workers", workers, "--out", str(out), "--no-progress"]) == 0, capsys.readouterr().err
+        outs[workers] = {str(p.relative_to(out)): p.read_bytes() for p in sorted(out.rglob("*.csv"))}
+    assert outs["1"] and outs["1"] == outs["2"], name
+
+
 @pytest.fixture(scope="module")
 def ray_local():
     """One private local Ray instance (2 CPUs) for the module; the commands' Ray executor uses an

@@ -44,7 +44,7 @@ from grasp_cell.experiments.executors import Executor
 from grasp_cell.experiments.results import CsvSink
 from grasp_cell.experiments.runner import check_params
 from grasp_cell.experiments.spec import Execution, RunSpec
-from grasp_cell.experiments.units import process_world, release_process_world
+from grasp_cell.experiments.units import InPlanOrder, process_world, release_process_world
 from grasp_cell.grasping import features as feat
 from grasp_cell.grasping.policies import make_policy
 from grasp_cell.grasping.strategies import STRATEGIES
@@ -278,8 +278,12 @@ def run_physics(spec: RunSpec, out: str | Path, config: PhysicsStudyConfig = Phy
     chunks = plan_chunks(objects, config, done, trial, realism)
     bar = progress_bar(total, "physics study", initial=len(done), enabled=execution.progress, unit="grasp")
     sink = _Sink(csv_path, bar)
+    # grasps.csv in the plan's order whatever order the chunks finish in: one worker's bytes
+    chunk_of = {(c.seed_index, c.strategy, c.obj.name, g): i for i, c in enumerate(chunks) for g in c.grasps}
+    ordered = InPlanOrder([(i, len(c.grasps)) for i, c in enumerate(chunks)],
+                          lambda r: chunk_of[(r["seed_index"], r["strategy"], r["object"], r["grasp"])], sink.write)
     try:
-        (executor or execution.make_executor()).map(grade_chunk, chunks, sink.write, cleanup=release_process_world)
+        (executor or execution.make_executor()).map(grade_chunk, chunks, ordered.put, cleanup=release_process_world)
     finally:
         bar.close()
         sink.close()

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import atexit
 import json
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Hashable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -27,8 +27,8 @@ from grasp_cell.grasping.learner.memory import Memory
 from grasp_cell.grasping.policies import GraspPolicy, PaperLearner, make_policy, outcome_values
 from grasp_cell.trial import REPLAY_OBSERVATIONS, GraspProposal, Learned, TrialRecord, World, run_trial
 
-__all__ = ["PlanOrder", "Unit", "UnitJob", "WorldFactory", "close_world", "map_here", "object_order", "plan_units",
-           "process_world", "release_process_world", "replay", "replay_policy", "run_unit", "trial_seed"]
+__all__ = ["InPlanOrder", "PlanOrder", "Unit", "UnitJob", "WorldFactory", "close_world", "map_here", "object_order",
+           "plan_units", "process_world", "release_process_world", "replay", "replay_policy", "run_unit", "trial_seed"]
 
 _KIND_CODE = {KIND_LEARN: 0, KIND_BASELINE: 1}
 _ORDER_KEY = 1_000_000  # spawn-key slot of the per-iteration object order (never an object index)
@@ -199,29 +199,30 @@ def run_unit(job: UnitJob, world: World, sink: Callable[[dict[str, Any]], None])
 # ---- rows in the plan's order, items in this process ---------------------------------------------
 
 
-class PlanOrder:
-    """Rows to ``take`` in the plan's order, whatever order the units finish in: the first
-    unfinished unit's rows at once, a later unit's when every unit planned before it is done (a
-    unit is done when all its rows arrived). So ``trials.csv`` has the bytes of one worker's run
-    on every executor; rows held at an interrupt are lost, and the resume reruns them."""
+class InPlanOrder:
+    """Rows to ``take`` in the plan's order, whatever order its parts finish in: ``parts`` are
+    (key, rows expected) in plan order, ``part_of(row)`` a row's key. The first unfinished part's
+    rows go at once, a later part's when every part planned before it is done (all its rows
+    arrived). So a run's CSV has the bytes of one worker's run on every executor; rows held at an
+    interrupt are lost, and the resume reruns them."""
 
-    def __init__(self, jobs: Sequence[UnitJob], take: Callable[[dict[str, Any]], None]) -> None:
-        self.take = take
-        self.order = [j.unit.key for j in jobs]
-        self.left = {j.unit.key: j.unit.iterations * len(j.experiment.objects) - len(j.done) for j in jobs}
-        self.held: dict[tuple[int, str, int], list[dict[str, Any]]] = {k: [] for k in self.order}
+    def __init__(self, parts: Sequence[tuple[Hashable, int]], part_of: Callable[[dict[str, Any]], Hashable],
+                 take: Callable[[dict[str, Any]], None]) -> None:
+        self.take, self.part_of = take, part_of
+        self.order = [k for k, _ in parts]
+        self.left = dict(parts)
+        self.held: dict[Hashable, list[dict[str, Any]]] = {k: [] for k in self.order}
         self.head = 0
 
     def put(self, row: dict[str, Any]) -> None:
-        """Hold ``row`` (of the unit its seed index, kind and session name), then release what
-        the plan's order allows."""
-        key = (row["seed_index"], row["kind"], row["session"])
+        """Hold ``row`` (of its part), then release what the plan's order allows."""
+        key = self.part_of(row)
         self.held[key].append(row)
         self.left[key] -= 1
         self.flush()
 
     def flush(self) -> None:
-        """Release the head unit's rows, and move on past every finished unit."""
+        """Release the head part's rows, and move on past every finished part."""
         while self.head < len(self.order):
             key = self.order[self.head]
             for row in self.held[key]:
@@ -230,6 +231,15 @@ class PlanOrder:
             if self.left[key] > 0:
                 return
             self.head += 1
+
+
+class PlanOrder(InPlanOrder):
+    """:class:`InPlanOrder` over experiment units: a unit's rows are its trials still to run, a
+    row's unit its (seed index, kind, session)."""
+
+    def __init__(self, jobs: Sequence[UnitJob], take: Callable[[dict[str, Any]], None]) -> None:
+        super().__init__([(j.unit.key, j.unit.iterations * len(j.experiment.objects) - len(j.done)) for j in jobs],
+                         lambda row: (row["seed_index"], row["kind"], row["session"]), take)
 
 
 def map_here(fn: Callable[[Any], list[dict[str, Any]]], items: Sequence[Any],
