@@ -16,13 +16,76 @@ from grasp_cell.report import claims as K
 from grasp_cell.report import reproduce as R
 
 
-def test_differs_uses_the_ci_or_the_target():
-    assert not K._claim("T", "x", 10.0, [9.0, 11.0]).differs  # 10 inside 10 ± CI
-    assert K._claim("T", "x", 20.0, [9.0, 11.0, 10.0]).differs
-    assert K._claim("T", "gain", 20.0, [18.0, 19.0], target=True).differs
-    assert not K._claim("T", "gain", 20.0, [25.0, 30.0], target=True).differs
+def test_outside_ci_uses_the_ci_or_the_target():
+    assert not K._claim("T", "x", 10.0, [9.0, 11.0]).outside_ci  # 10 inside 10 ± CI
+    assert K._claim("T", "x", 20.0, [9.0, 11.0, 10.0]).outside_ci
+    assert K._claim("T", "gain", 20.0, [18.0, 19.0], target=True).outside_ci
+    assert not K._claim("T", "gain", 20.0, [25.0, 30.0], target=True).outside_ci
     nan = K._claim("T", "x", 1.0, [])
-    assert nan.n == 0 and math.isnan(nan.mean) and not nan.differs
+    assert nan.n == 0 and math.isnan(nan.mean) and not nan.differs and nan.verdict == K.INCONCLUSIVE
+
+
+def _at(mean: float, ci: float, paper: float, kind: str, target: bool = False) -> str:
+    return K.Claim("T", "x", paper, mean, ci, 5, target=target, kind=kind).verdict
+
+
+def test_verdict_is_the_ci_against_the_margin():
+    """Agrees: the CI inside paper ± margin; differs: the CI entirely outside; else inconclusive."""
+    assert K.MARGINS["grade"].value == 5.0
+    assert _at(71.0, 2.0, 70.0, "grade") == K.AGREES  # [69, 73] inside [65, 75]
+    assert _at(73.4, 3.6, 70.0, "grade") == K.INCONCLUSIVE  # [69.8, 77] crosses 75
+    assert _at(81.0, 0.5, 70.0, "grade") == K.DIFFERS  # [80.5, 81.5] above 75
+    assert _at(58.0, 1.0, 70.0, "grade") == K.DIFFERS  # below 65
+    assert _at(70.0, 6.0, 70.0, "grade") == K.INCONCLUSIVE  # centred, but wider than the margin
+    # the edges belong to the margin (agrees), a hair beyond does not
+    assert _at(72.0, 3.0, 70.0, "grade") == K.AGREES
+    assert _at(72.0, 3.01, 70.0, "grade") == K.INCONCLUSIVE
+    assert _at(77.0, 1.99, 70.0, "grade") == K.DIFFERS and _at(77.0, 2.0, 70.0, "grade") == K.INCONCLUSIVE
+    # a statistically clear difference inside the margin agrees; outside_ci alone would call it different
+    small = K.Claim("T", "x", 70.0, 73.0, 1.0, 10, kind="grade")
+    assert small.outside_ci and small.verdict == K.AGREES and not small.differs
+    # per kind: R^2 ± 0.05, shares ± 10 points, counts ± 25 % of the paper's count
+    assert _at(0.739, 0.02, 0.82, "r2") == K.DIFFERS and _at(0.80, 0.02, 0.82, "r2") == K.AGREES
+    assert _at(48.0, 5.0, 57.0, "share") == K.INCONCLUSIVE and _at(50.0, 2.0, 57.0, "share") == K.AGREES
+    assert K.Claim("T", "n", 52.0, 27.2, 6.2, 5, kind="count").margin == pytest.approx(13.0)
+    assert _at(27.2, 6.2, 52.0, "count") == K.DIFFERS and _at(45.0, 5.0, 52.0, "count") == K.AGREES
+    # no margin (kind ""): agreement needs a CI of zero width; differs is outside_ci
+    assert _at(10.0, 0.0, 10.0, "") == K.AGREES and _at(10.5, 1.0, 10.0, "") == K.INCONCLUSIVE
+    assert _at(12.0, 1.0, 10.0, "") == K.DIFFERS
+
+
+def test_verdict_of_a_target_is_one_sided():
+    """">= target": agrees when the CI lies above target - margin, however high; differs when it
+    lies entirely below it."""
+    assert _at(18.7, 7.5, 20.0, "share", target=True) == K.AGREES  # 11.2 >= 10
+    assert _at(90.0, 5.0, 20.0, "share", target=True) == K.AGREES
+    assert _at(12.0, 5.0, 20.0, "share", target=True) == K.INCONCLUSIVE  # [7, 17] crosses 10
+    assert _at(4.0, 5.0, 20.0, "share", target=True) == K.DIFFERS  # [-1, 9] below 10
+    assert _at(9.0, 9.2, 0.0, "share", target=True) == K.AGREES  # [-0.2, 18.2] above -10
+
+
+def test_every_claim_of_the_study_has_a_margin_of_its_kind():
+    cs = K.study_claims(StudyConfig(objects=3, grasps_per_object=20), seeds=2)
+    assert all(c.kind in K.MARGINS and c.margin > 0 for c in cs)
+    assert {c.kind for c in cs} == {"grade", "share", "r2"}
+    record = cs[0].record()
+    assert record["margin"] == 5.0 and record["verdict"] == cs[0].verdict and "outside_ci" in record
+
+
+def test_markdown_shows_margin_ci_and_verdict():
+    cs = [K.Claim("Table 1", "s5 mean grade", 70.0, 73.4, 3.6, 5, kind="grade"),
+          K.Claim("Section 4.2", "stored examples", 52.0, 27.2, 6.2, 5, kind="count"),
+          K.Claim("Experiment 2", "success gain", 20.0, 18.7, 7.5, 5, target=True, kind="share")]
+    rows = [r for r in K.claims_markdown(cs).splitlines() if r.startswith("| ") and "---" not in r]
+    assert rows[0] == "| where | claim | paper | margin | ours (mean ± 95 % CI) | n | verdict |"
+    assert rows[1] == "| Table 1 | s5 mean grade | 70 | ± 5 | 73.4 ± 3.6 | 5 | inconclusive |"
+    assert rows[2] == "| Section 4.2 | stored examples | 52 | ± 13 (25 %) | 27.2 ± 6.2 | 5 | **differs** |"
+    assert rows[3] == "| Experiment 2 | success gain | ≥ 20 | − 10 | 18.7 ± 7.5 | 5 | agrees |"
+    md = K.claims_markdown(cs)
+    assert "3 claims with an interval: 1 agrees, 1 differs, 1 inconclusive." in md
+    assert "without a measured reason yet: Section 4.2 stored examples." in md
+    table = K.margins_markdown()
+    assert all(f"| {k} |" in table for k in K.MARGINS if k) and "± 25 % of the paper's count" in table
 
 
 def test_one_seed_has_no_interval_and_never_differs():
@@ -57,7 +120,7 @@ def test_markdown_lists_reasons_only_for_differences():
         K.Claim("Table 2", "d9 max", 14.0, 50.0, 5.0, 3),
     ]
     md = K.claims_markdown(cs)
-    assert "measured because" in md and "(within our CI): not shown" in md
+    assert "measured because" in md and "(inconclusive): not shown" in md
     assert "without a measured reason yet: Table 2 d9 max" in md
 
 

@@ -5,9 +5,13 @@ Table 4's first step and full model, Table 5's (a2, d9) pair and (a1, a2, d9) tr
 ``reproduce`` folder's Experiments 1 and 2 (``trials.csv``: last-five gains over the baseline;
 ``memories/seedK-session0.json``: Table 2's ranges, the stored examples, Table 3's rows).
 
-A claim *differs* when the paper's value lies outside our 95 % CI (a target such as "gain >= 20":
-when our mean misses it); from one seed there is no interval and no claim differs. Four differences
-get a diagnosis measured here, not argued:
+Each claim has a practical-equivalence margin set by its kind (:data:`MARGINS`: grades +- 5 points,
+shares +- 10 points, R^2 +- 0.05, angles +- 5 deg, d9 +- 5 points, counts +- 25 %), fixed before
+any number was looked at, and a verdict (:meth:`Claim.verdict`) as two one-sided tests (TOST) at
+2.5 % each would give it: *agrees* when our 95 % CI lies inside the margin around the paper's value
+(a target such as "gain >= 20": the CI lies above the target minus the margin), *differs* when the
+CI lies entirely outside it, *inconclusive* otherwise; from one seed there is no interval and the
+verdict is inconclusive. Four claims get a diagnosis measured here, not argued:
 
 * Table 4's first R^2 - the same a2 explained by its 10-degree bins' mean grade (a step, like
   Appendix A's friction cone) against the cubic polynomial terms the regression may use;
@@ -51,11 +55,17 @@ from grasp_cell.study import tables as study
 from grasp_cell.study.knowledge import embedded_ranges
 
 __all__ = [
+    "AGREES",
+    "DIFFERS",
+    "INCONCLUSIVE",
+    "MARGINS",
     "Claim",
+    "Margin",
     "append_to_report",
     "claims_markdown",
     "experiment_claims",
     "generalize_claims",
+    "margins_markdown",
     "study_claims",
     "write_claims",
 ]
@@ -66,8 +76,54 @@ QUALITY = ("a1", "a2", "d9")
 
 
 @dataclass(frozen=True)
+class Margin:
+    """A practical-equivalence margin: +- ``value`` around the paper's value (``relative``: a
+    fraction of the paper's value), in ``unit``, and why it is that wide."""
+
+    value: float
+    relative: bool
+    unit: str
+    why: str
+
+    def around(self, paper: float) -> float:
+        """The margin's half-width around ``paper`` [the claim's unit]."""
+        return self.value * abs(paper) if self.relative else self.value
+
+
+#: The margins by claim kind, fixed a priori (before any number of ours was looked at) and never
+#: tuned to a result; "" is no margin (the paper's value alone: agreement needs a CI of zero width).
+MARGINS: dict[str, Margin] = {
+    "grade": Margin(5.0, False, "grade points", (
+        "a twentieth of the 0-100 grade; the paper's own finest grade distinction is 5 points wide "
+        "(Table 3's 91-95 and 96-100 rows), and its grades are read from one camera image of one run")),
+    "share": Margin(10.0, False, "percentage points", (
+        "success rates and shares of grasps; the paper's come from one run of 50-200 trials, and a "
+        "binomial rate near 50 % from 100 trials has a 95 % CI of about ± 10 points, so the paper's "
+        "own value is known no better than that")),
+    "r2": Margin(0.05, False, "", (
+        "R^2 and prediction quality (1 - SSE/SST) on their 0-1 scale; the paper gives them to two "
+        "digits, and the steps it reports as meaningful (Table 4's first two steps, its 0.95 and "
+        "0.97 of Table 5) are 0.02-0.08 apart")),
+    "angle": Margin(5.0, False, "deg", (
+        "learned angle ranges; half the 10-degree bins the paper's study puts angles in (section "
+        "2.3), about the error of a boundary orientation from one segmented image")),
+    "d9": Margin(5.0, False, "points of d9 [%]", (
+        "the learned range of d9, the grasp line's distance from the centre of mass in % of the "
+        "short half-length: 5 points is a few millimetres on the paper's objects")),
+    "count": Margin(0.25, True, "of the paper's count", (
+        "a count of one run (the stored examples), which depends on the objects' order and on "
+        "which trials reach the storage grade: a quarter of the paper's count")),
+    "": Margin(0.0, False, "", "no margin: the paper's value alone"),
+}
+
+#: The verdicts of :meth:`Claim.verdict`.
+AGREES, DIFFERS, INCONCLUSIVE = "agrees", "differs", "inconclusive"
+
+
+@dataclass(frozen=True)
 class Claim:
-    """One claim: the paper's value, ours (mean, 95 % CI half-width, n seeds) and why they differ."""
+    """One claim: the paper's value, ours (mean, 95 % CI half-width, n seeds), the kind that sets
+    its margin (:data:`MARGINS`) and why they differ."""
 
     where: str
     what: str
@@ -77,15 +133,49 @@ class Claim:
     n: int
     target: bool = False  # the paper's value is a lower bound (">= paper")
     reason: str = ""
+    kind: str = ""  # a key of MARGINS
+
+    @property
+    def margin(self) -> float:
+        """The practical-equivalence margin around the paper's value [the claim's unit]."""
+        return MARGINS[self.kind].around(self.paper)
+
+    @property
+    def verdict(self) -> str:
+        """:data:`AGREES` when our 95 % CI lies inside paper +- margin (a target: above paper -
+        margin), :data:`DIFFERS` when it lies entirely outside, :data:`INCONCLUSIVE` otherwise and
+        from fewer than 2 seeds (no interval). The 95 % CI's ends are one-sided 97.5 % bounds, so
+        this is TOST at 2.5 % each side (agrees) and its mirror, the margin rejected (differs)."""
+        if not math.isfinite(self.mean) or self.n < 2:
+            return INCONCLUSIVE
+        lo, hi = self.mean - self.ci, self.mean + self.ci
+        low = self.paper - self.margin
+        high = math.inf if self.target else self.paper + self.margin
+        if lo >= low and hi <= high:
+            return AGREES
+        if hi < low or lo > high:
+            return DIFFERS
+        return INCONCLUSIVE
 
     @property
     def differs(self) -> bool:
-        """Outside our CI (or short of a target); never from fewer than 2 seeds (no interval)."""
+        """The verdict is :data:`DIFFERS`."""
+        return self.verdict == DIFFERS
+
+    @property
+    def outside_ci(self) -> bool:
+        """The paper's value lies outside our CI (a target: our mean misses it); never from fewer
+        than 2 seeds. The statistical difference, whatever its size (no margin)."""
         if not math.isfinite(self.mean) or self.n < 2:
             return False
         if self.target:
             return self.mean < self.paper
         return abs(self.mean - self.paper) > self.ci
+
+    def record(self) -> dict[str, Any]:
+        """claims.json's entry: the fields, the margin and the verdict."""
+        return self.__dict__ | {"margin": self.margin, "verdict": self.verdict, "differs": self.differs,
+                                "outside_ci": self.outside_ci}
 
 
 def _claim(where: str, what: str, paper: float, values: list[float], **kw: Any) -> Claim:
@@ -129,11 +219,13 @@ def study_claims(config: StudyConfig, seeds: int) -> list[Claim]:
     per = [_study_seed(replace(config, seed=config.seed + k)) for k in range(seeds)]
     col = {k: [p[k] for p in per] for k in per[0]}
     out = [
-        _claim("Table 1", f"{n} mean grade", study.PAPER_TABLE1[n][0], col[f"{n}_mean"])
+        _claim("Table 1", f"{n} mean grade", study.PAPER_TABLE1[n][0], col[f"{n}_mean"], kind="grade")
         for n in ("s1", "s2", "s3", "s4", "s5")
     ]
-    out.append(_claim("Table 1", "s5 grasps graded >= 80 [%]", study.PAPER_TABLE1["s5"][2], col["s5_prob80"]))
-    out.append(_claim("Table 1", "s5 better than s4 (mean difference)", 0.0, col["s5_minus_s4"], target=True))
+    out.append(_claim("Table 1", "s5 grasps graded >= 80 [%]", study.PAPER_TABLE1["s5"][2], col["s5_prob80"],
+                      kind="share"))
+    out.append(_claim("Table 1", "s5 better than s4 (mean difference)", 0.0, col["s5_minus_s4"], target=True,
+                      kind="grade"))
     first_a2 = sum(col["t4_first_is_a2sq"])
     binned, poly = ci95(col["t4_a2_binned"]), ci95(col["t4_a2_poly"])
     reason = (
@@ -150,12 +242,15 @@ def study_claims(config: StudyConfig, seeds: int) -> list[Claim]:
             study.PAPER_TABLE4[0][1],
             col["t4_first"],
             reason=reason,
+            kind="r2",
         )
     )
-    out.append(_claim("Table 4", "R^2 of the full model", study.PAPER_FULL_R2, col["t4_full"]))
-    out.append(_claim("Table 5", "prediction quality of (a2, d9)", study.PAPER_TABLE5[0][1], col["t5_a2_d9"]))
+    out.append(_claim("Table 4", "R^2 of the full model", study.PAPER_FULL_R2, col["t4_full"], kind="r2"))
+    out.append(_claim("Table 5", "prediction quality of (a2, d9)", study.PAPER_TABLE5[0][1], col["t5_a2_d9"],
+                      kind="r2"))
     out.append(
-        _claim("Table 5", "prediction quality of (a1, a2, d9)", study.PAPER_TRIPLET, col["t5_triplet"])
+        _claim("Table 5", "prediction quality of (a1, a2, d9)", study.PAPER_TRIPLET, col["t5_triplet"],
+               kind="r2")
     )
     return out
 
@@ -269,6 +364,7 @@ def _table2_claims(folder: Path, rows: list[dict[str, Any]]) -> list[Claim]:
                     PAPER_TABLE2[name][j],
                     vals,
                     reason=reason,
+                    kind="d9" if name == "d9" else "angle",
                 )
             )
     out.append(
@@ -277,6 +373,7 @@ def _table2_claims(folder: Path, rows: list[dict[str, Any]]) -> list[Claim]:
             "stored examples at the end of Experiment 2",
             52.0,
             [float(len(m.examples)) for m in mems],
+            kind="count",
         )
     )
     return out
@@ -310,6 +407,7 @@ def _table3_claims(mems: list[Memory], study_cfg: StudyConfig) -> list[Claim]:
                 compare.PAPER_TABLE3[str(row["range"])][0],
                 [float(p[k]["not_acceptable"]) for p in per],
                 reason=reason if row["range"] == "96-100" else "",
+                kind="share",
             )
         )
     out.append(
@@ -318,6 +416,7 @@ def _table3_claims(mems: list[Memory], study_cfg: StudyConfig) -> list[Claim]:
             "96-100: matched within 5 [%]",
             compare.PAPER_TABLE3["96-100"][2],
             [float(p[-1]["diff5"]) for p in per],
+            kind="share",
         )
     )
     return out
@@ -347,7 +446,8 @@ def experiment_claims(folder: Path, key: str, learning: LearningConfig = Learnin
     )
     where = f"Experiment {key}"
     return [
-        _claim(where, "grade gain over the baseline (last 5 iterations of each session)", 10.0, g, target=True),
+        _claim(where, "grade gain over the baseline (last 5 iterations of each session)", 10.0, g, target=True,
+               kind="grade"),
         _claim(
             where,
             "success gain over the baseline [points] (last 5 iterations of each session)",
@@ -355,6 +455,7 @@ def experiment_claims(folder: Path, key: str, learning: LearningConfig = Learnin
             s,
             target=True,
             reason=reason if key == "2" else "",
+            kind="share",
         ),
     ]
 
@@ -385,33 +486,62 @@ def generalize_claims(folder: Path) -> list[Claim]:
             reason += (f"; still learning on the test set: {learning['success']['mean']:.1f} ± "
                        f"{learning['success']['ci95']:.1f} %")
         out.append(_claim("Section 4.2", f"new objects grasped: test-set success gain over s5, {arm} [points]",
-                          0.0, gain, target=True, reason=reason))
+                          0.0, gain, target=True, reason=reason,
+                          kind="share"))
     return out
 
 
 # ---- the report -----------------------------------------------------------------------------------
 
 
+def _margin_text(c: Claim) -> str:
+    m = MARGINS[c.kind]
+    if m.value == 0.0:
+        return "–"
+    text = f"{'−' if c.target else '±'} {c.margin:.3g}"
+    return text + (f" ({100 * m.value:.0f} %)" if m.relative else "")
+
+
+def _verdict_text(c: Claim) -> str:
+    if not math.isfinite(c.mean) or c.n == 0:
+        return "–"
+    if c.n < 2:
+        return "– (one seed)"
+    return f"**{DIFFERS}**" if c.differs else c.verdict
+
+
+#: What claims.md's verdict column means, once under the table.
+VERDICT_NOTE = (
+    "margin: the practical-equivalence margin of the claim's kind, fixed before any result was seen "
+    "(a target: how far below it still agrees); verdict, as two one-sided tests at 2.5 % each: "
+    "*agrees* when our 95 % CI lies inside the paper's value ± the margin (a target: above it minus "
+    "the margin), *differs* when the CI lies entirely outside, *inconclusive* otherwise (more seeds "
+    "would decide it, or the CI is wider than the margin)."
+)
+
+
 def claims_markdown(claims: list[Claim]) -> str:
-    """The claims as a table, then each measured reason for a difference."""
-    lines = ["| where | claim | paper | ours (mean ± 95 % CI) | n | differs |", "|---|---|---|---|---|---|"]
+    """The claims as a table (the paper's value, the margin, ours with its CI, the verdict), then
+    each measured reason for a difference."""
+    lines = ["| where | claim | paper | margin | ours (mean ± 95 % CI) | n | verdict |",
+             "|---|---|---|---|---|---|---|"]
     for c in claims:
         if not math.isfinite(c.mean):
             ours = "–"
         else:
             ours = f"{c.mean:.3g} ± {c.ci:.2g}" if c.n >= 2 else f"{c.mean:.3g} (no CI)"
         paper = f"≥ {c.paper:g}" if c.target else f"{c.paper:g}"
-        verdict = "**yes**" if c.differs else ("no" if c.n >= 2 else "– (one seed)")
-        lines.append(f"| {c.where} | {c.what} | {paper} | {ours} | {c.n} | {verdict} |")
-    lines += ["", f"n: the values the CI is over, one per seed; for the experiments' gains one per seed and "
+        lines.append(f"| {c.where} | {c.what} | {paper} | {_margin_text(c)} | {ours} | {c.n} | {_verdict_text(c)} |")
+    counted = [c for c in claims if math.isfinite(c.mean) and c.n >= 2]
+    tally = ", ".join(f"{sum(c.verdict == v for c in counted)} {v}" for v in (AGREES, DIFFERS, INCONCLUSIVE))
+    lines += ["", f"{len(counted)} claims with an interval: {tally}. " + VERDICT_NOTE,
+              "", f"n: the values the CI is over, one per seed; for the experiments' gains one per seed and "
               f"session ({GAIN_DEFINITION}, as in report.md)."]
     why = [c for c in claims if c.reason]
     if why:
-        lines += ["", "Measured diagnoses (given whether or not the claim differs at these seeds):", ""]
+        lines += ["", "Measured diagnoses (given whatever the verdict at these seeds):", ""]
         lines += [
-            f"- **{c.where}, {c.what}** "
-            f"({'differs' if c.differs else 'within our CI' if c.n >= 2 else 'one seed: no CI'}): "
-            f"{c.reason}"
+            f"- **{c.where}, {c.what}** ({c.verdict if c.n >= 2 else 'one seed: no CI'}): {c.reason}"
             for c in why
         ]
     rest = [c for c in claims if c.differs and not c.reason]
@@ -422,6 +552,17 @@ def claims_markdown(claims: list[Claim]) -> str:
             + "; ".join(f"{c.where} {c.what}" for c in rest)
             + ".",
         ]
+    return "\n".join(lines)
+
+
+def margins_markdown() -> str:
+    """The margins by claim kind as a Markdown table, with why each is that wide (the docs)."""
+    lines = ["| kind | margin | why |", "|---|---|---|"]
+    for kind, m in MARGINS.items():
+        if not kind:
+            continue
+        width = f"± {100 * m.value:.0f} % {m.unit}" if m.relative else f"± {m.value:g} {m.unit}".rstrip()
+        lines.append(f"| {kind} | {width} | {m.why} |")
     return "\n".join(lines)
 
 
@@ -486,7 +627,7 @@ def write_claims(
     write_atomic(folder / "claims.md", text + "\n")
     write_atomic(
         folder / "claims.json",
-        json.dumps([c.__dict__ | {"differs": c.differs} for c in claims], indent=1) + "\n",
+        json.dumps([c.record() for c in claims], indent=1) + "\n",
     )
     return text
 

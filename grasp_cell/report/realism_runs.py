@@ -122,9 +122,10 @@ def realism_claims(result: dict[str, Any], experiment: str = "2") -> list[Claim]
     where = f"Section 4.2 (Experiment {experiment}, realism {real})"
     return [
         _claim(where, "tolerated instability of the vision subsystem: grade gain over the baseline", 10.0, g,
-               target=True, reason=reason),
-        _claim(where, "tolerated instability: success gain over the baseline [points]", 20.0, s, target=True),
-        _claim(where, f"grade gain under {real} minus under {ref} (same seeds; tolerated: 0)", 0.0, d),
+               target=True, reason=reason, kind="grade"),
+        _claim(where, "tolerated instability: success gain over the baseline [points]", 20.0, s,
+               target=True, kind="share"),
+        _claim(where, f"grade gain under {real} minus under {ref} (same seeds; tolerated: 0)", 0.0, d, kind="grade"),
     ]
 
 
@@ -193,6 +194,6 @@ def write_comparison(out: str | Path, experiments: dict[str, dict[str, Path]]) -
     lines += ["## Claims", "", claims_markdown(claims)]
     write_atomic(out / "realism_runs.md", "\n".join(lines) + "\n")
     write_atomic(out / "realism_runs.json", json.dumps(
-        {"experiments": results, "claims": [c.__dict__ | {"differs": c.differs} for c in claims]}, indent=1) + "\n")
+        {"experiments": results, "claims": [c.record() for c in claims]}, indent=1) + "\n")
     _plot(out / "realism_runs.png", results)
     return {"experiments": results, "claims": claims}
