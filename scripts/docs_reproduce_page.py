@@ -24,6 +24,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from eta_table import eta_rows
 from PIL import Image
 
+from grasp_cell.report.claims import margins_markdown
+
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 #: the figures of a run, and the report section each goes under (None: already in report.md)
@@ -35,6 +37,7 @@ FIGURES = {
     "comparison/experiment2/comparison.png": "## Comparison, Experiment 2",
     "comparison/experiment2/ablation/comparison.png": "## Ablation, Experiment 2",
     "generalize/generalize.png": "## Generalisation to new objects (section 4.2)",
+    "vision/vision.png": None,
 }
 LINK = re.compile(r"(!?)\[([^\]]*)\]\(([^)]+)\)")
 
@@ -87,6 +90,30 @@ def trials_in(run: Path, pattern: str) -> int:
     return sum(max(0, len(f.read_text(encoding="utf-8").splitlines()) - 1) for f in run.glob(pattern))
 
 
+def agreement_section() -> list[str]:
+    """The page's section on how a claim is judged: the margins by kind (from the code's table,
+    :data:`grasp_cell.report.claims.MARGINS`) and what each verdict means."""
+    return [
+        "## Agreement with the paper: margins and verdicts", "",
+        "The paper reports one run of a real system, so no claim can be held to its single value, and "
+        "\"the paper's value lies outside our 95 % CI\" turns every small difference into a difference as "
+        "seeds grow. Each claim therefore has a practical-equivalence margin set by its kind, fixed in "
+        "the code (`grasp_cell.report.claims.MARGINS`, one table) before our numbers were put beside "
+        "the paper's, and never tuned to a result. `claims.md` gives each claim a verdict as an "
+        "equivalence test (two one-sided tests, TOST, at 2.5 % each) would: **agrees** when our 95 % CI "
+        "over seeds lies inside the paper's value ± the margin (a target such as \"gain ≥ 20\": above the "
+        "target minus the margin), **differs** when the CI lies entirely outside it, **inconclusive** "
+        "otherwise. More seeds narrow the CI and turn *inconclusive* into one of the other two; they "
+        "never make a difference smaller than the margin a *differs*. From one seed there is no "
+        "interval and no verdict.", "",
+        margins_markdown(), "",
+        "Section 4.2's \"the system successfully tolerated instability of the vision subsystem\" is "
+        "measured by the reproduce part `vision`: Experiment 2 again at the run's own sizes and seeds "
+        "(the same placements) under the `paper` realism profile ([Realism](realism.md)), beside the "
+        "clean run; its rows are the gains under `paper` and `paper` minus clean, paired by seed.", "",
+    ]
+
+
 def write_pages(run: Path, log: Path | None, note: str) -> list[Path]:
     """Both pages and the figures; returns what was written."""
     state = json.loads((run / "reproduce.json").read_text(encoding="utf-8"))
@@ -113,6 +140,7 @@ def write_pages(run: Path, log: Path | None, note: str) -> list[Path]:
         "a 95 % CI. This page is written by `scripts/docs_reproduce_page.py` from that run's folder.", "",
         "Rerun it with the README's first command; `grasp-cell reproduce --quick` runs every part at "
         "small sizes (CI's smoke test). [Benchmarks](benchmarks.md) gives the run's wall times.", "",
+        *agreement_section(),
     ]
     page = DOCS / "reproducing.md"
     page.write_text("\n".join(head) + "\n" + _report_body(run), encoding="utf-8")

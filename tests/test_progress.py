@@ -174,10 +174,10 @@ def test_eta_stays_within_a_quarter_on_a_machine_of_other_speed() -> None:
     from grasp_cell.report.markdown import part_names
 
     exps, cexps = R.experiment_configs(R.REPRODUCE_FULL, "cell"), R.experiment_configs(R.REPRODUCE_FULL, "mechanical")
-    weights = R.reproduce_weights(part_names(exps), exps, R.FULL_SEEDS, R.study_config(R.REPRODUCE_FULL, 0),
-                                  "cell", cexps)
+    weights = R.reproduce_weights(part_names(exps, vision=True), exps, R.FULL_SEEDS,
+                                  R.study_config(R.REPRODUCE_FULL, 0), "cell", cexps)
     units = {"experiment1": (1875, R.CELL_TRIAL_S), "experiment2": (1500, R.CELL_TRIAL_S),
-             "comparison": (12750, R.COMPARISON_TRIAL_S)}
+             "vision": (1500, R.REALISM_TRIAL_S), "comparison": (12750, R.COMPARISON_TRIAL_S)}
     out, clock, slow = io.StringIO(), Clock(), 1.6
     seen: list[tuple[float, float, float]] = []
     with PartsProgress(weights, stream=out, clock=clock) as parts:

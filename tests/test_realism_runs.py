@@ -48,3 +48,35 @@ def test_claims_rows_against_targets_and_clean(monkeypatch: pytest.MonkeyPatch, 
     assert claims[0].mean == pytest.approx(70.0 - 45.0) and not claims[0].differs  # >= 10
     assert claims[2].mean == pytest.approx((70.0 - 45.0) - (60.0 - 50.0)) and claims[2].differs
     assert "slope" in claims[0].reason
+
+
+def test_vision_part_writes_its_page_and_the_claims_rows(tmp_path) -> None:
+    """reproduce's vision part: two Experiment 2 folders side by side, named relative to the
+    reproduce folder in vision.json, and section 4.2's rows in claims.md from their trials."""
+    import json
+    import shutil
+    from dataclasses import replace
+
+    from _runs import run
+
+    from grasp_cell.config import StudyConfig
+    from grasp_cell.experiments.registry import experiment_config
+    from grasp_cell.report import claims as K
+    from grasp_cell.study.world import MechanicalWorld
+
+    exp = replace(experiment_config("2", "mechanical", object_indices=(0, 1)), iterations=(3,), baseline_iterations=1)
+    run(exp, MechanicalWorld, tmp_path / "experiment2", seeds=2, figures=False)
+    shutil.copytree(tmp_path / "experiment2", tmp_path / "vision" / "experiment2-paper")  # the same trials
+    runs = {"clean": tmp_path / "experiment2", "paper": tmp_path / "vision" / "experiment2-paper"}
+    rr.write_vision(tmp_path / "vision", runs, "2 seeds, 2 objects")
+    saved = json.loads((tmp_path / "vision" / "vision.json").read_text())
+    assert saved["runs"] == {"clean": "experiment2", "paper": "vision/experiment2-paper"}
+    page = (tmp_path / "vision" / "vision.md").read_text()
+    assert "(2 seeds, 2 objects)" in page and "| paper - clean (paired) | 2 |" in page
+    assert (tmp_path / "vision" / "vision.png").stat().st_size > 0
+    rows = rr.vision_claims(tmp_path)
+    assert [c.kind for c in rows] == ["grade", "share", "grade"]
+    assert rows[2].mean == 0.0 and rows[2].ci == 0.0 and rows[2].verdict == K.AGREES  # same trials: no difference
+    text = K.write_claims(tmp_path, study_seeds=1, study_config=StudyConfig(objects=2, grasps_per_object=10))
+    assert "| Section 4.2 (Experiment 2, realism paper) | grade gain under paper minus under clean" in text
+    assert rr.vision_claims(tmp_path / "vision") == []  # no vision part there

@@ -55,6 +55,7 @@ def test_every_part_is_written(done):
               "generalize/generalize.md", "generalize/generalize.png", "reproduce.json"):
         assert (out / f).stat().st_size > 0, f
     assert all(res.parts[p]["ran"] for p in PARTS[:-1])
+    assert "vision" not in res.parts and not (out / "vision").exists()  # the mechanical model has no cameras
     # Sizes reached the parts: Experiment 1 = (3 + 2 + 2 baseline) iterations x 5 cones.
     assert len(trials(out / "experiment1" / "trials.csv")) - 1 == 7 * 5
     e2 = trials(out / "experiment2" / "trials.csv")
@@ -193,6 +194,12 @@ def test_reproduce_quick_on_the_cell(tmp_path):
     assert (out / "table3" / "table3.md").is_file()
     for link in re.findall(r"!\[[^\]]*\]\(([^)]+)\)", text):
         assert (out / link).is_file()
+    # section 4.2's vision claim: Experiment 2 again under the paper profile, its rows in claims.md
+    assert json.loads((out / "vision/experiment2-paper/run.json").read_text())["realism"]["name"] == "paper"
+    assert "## Experiment 2 under the paper realism profile (section 4.2)" in text
+    claims = (out / "claims.md").read_text()
+    assert "| Section 4.2 (Experiment 2, realism paper) | tolerated instability of the vision subsystem" in claims
+    assert "grade gain under paper minus under clean" in claims
 
 
 @pytest.mark.slow
@@ -207,6 +214,9 @@ def test_reproduce_quick_under_the_paper_profile(tmp_path):
                      "generalize/test/s5/run.json"):
         assert json.loads((out / run_json).read_text())["realism"]["name"] == "paper", run_json
     assert "realism" not in json.loads((out / "comparison/experiment1/designed/run.json").read_text())
+    # the vision part runs the clean cell beside it: paper minus clean all the same
+    assert "realism" not in json.loads((out / "vision/experiment2-clean/run.json").read_text())
+    assert "grade gain under paper minus under clean" in (out / "claims.md").read_text()
 
 
 def test_workers_get_single_threaded_renderers(monkeypatch):
@@ -240,6 +250,31 @@ def test_reproduce_weights_follow_the_trial_counts() -> None:
     assert w["experiment1"] == pytest.approx(45 * R.CELL_TRIAL_S) and w["experiment2"] == pytest.approx(48 * R.CELL_TRIAL_S)
     assert w["table1"] < 0.2 * w["experiment1"]
     assert w["report"] > 0  # claims.md re-runs the study: the report part is not free
+
+
+def test_vision_part_weighs_experiment2_under_the_other_profile() -> None:
+    """The vision part runs Experiment 2's trials again under the paper profile (1.5x a clean
+    cell trial); under --realism paper the experiments cost that and the vision part's clean run less."""
+    exps = R.experiment_configs(REPRODUCE_QUICK, "cell")
+    parts = part_names(exps, vision=True)
+    assert parts.index("vision") == parts.index("table3") + 1 and "vision" not in part_names(exps)
+    w = R.reproduce_weights(parts, exps, 1, R.study_config(REPRODUCE_QUICK, 0), "cell")
+    assert w["vision"] == pytest.approx(48 * R.REALISM_TRIAL_S) and w["experiment2"] == pytest.approx(48 * R.CELL_TRIAL_S)
+    paper = R.reproduce_weights(parts, exps, 1, R.study_config(REPRODUCE_QUICK, 0), "cell", realism=True)
+    assert paper["vision"] == pytest.approx(w["experiment2"]) and paper["experiment2"] == pytest.approx(w["vision"])
+    w2 = R.reproduce_weights(parts, exps, 5, R.study_config(REPRODUCE_QUICK, 0), "cell", workers=2)
+    assert w2["vision"] == pytest.approx(5 * 48 * R.REALISM_TRIAL_S / 2)
+
+
+def test_vision_part_runs_the_other_profile_where_the_cell_renders_one() -> None:
+    from grasp_cell.cell.realism import load_profile
+
+    name, paper = R.vision_spec(RunSpec(world="cell", seeds=3).check())
+    assert name == "paper" and paper.realism is not None and paper.realism.name == "paper" and paper.seeds == 3
+    name, clean = R.vision_spec(RunSpec(world="cell", realism=load_profile("paper")).check())
+    assert name == "clean" and clean.realism is None
+    assert R.vision_spec(RunSpec(world="mechanical")) is None
+    assert R.vision_spec(RunSpec(world="cell", engine="warp"), Execution()) is None  # warp renders clean only
 
 
 def test_full_run_weights_count_every_part() -> None:

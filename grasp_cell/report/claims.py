@@ -109,7 +109,7 @@ MARGINS: dict[str, Margin] = {
         "2.3), about the error of a boundary orientation from one segmented image")),
     "d9": Margin(5.0, False, "points of d9 [%]", (
         "the learned range of d9, the grasp line's distance from the centre of mass in % of the "
-        "short half-length: 5 points is a few millimetres on the paper's objects")),
+        "short half-length: 5 points is 1-2 mm on objects a few centimetres across")),
     "count": Margin(0.25, True, "of the paper's count", (
         "a count of one run (the stored examples), which depends on the objects' order and on "
         "which trials reach the storage grade: a quarter of the paper's count")),
@@ -587,8 +587,10 @@ def write_claims(
 ) -> str:
     """claims.md and claims.json for a reproduce folder; returns the Markdown. A folder that holds
     no experiment run (missing, a file, empty, a bare experiment folder) is a one-line
-    :class:`ConfigError`, before anything is written. ``extra``: further rows (e.g. section 4.2's
-    under a realism profile, :func:`grasp_cell.report.realism_runs.folder_claims`)."""
+    :class:`ConfigError`, before anything is written. Section 4.2's vision rows come from the
+    folder's vision part where it ran (:func:`grasp_cell.report.realism_runs.vision_claims`);
+    ``extra``: further rows (e.g. under another realism run,
+    :func:`grasp_cell.report.realism_runs.folder_claims`)."""
     folder = Path(folder)
     check_claims_folder(folder)
     state_file = folder / "reproduce.json"
@@ -619,6 +621,9 @@ def write_claims(
         claims += _table2_claims(e2, rows)
         claims += _table3_claims(_memories(e2), study_config)
     claims += generalize_claims(folder / "generalize")
+    from grasp_cell.report.realism_runs import vision_claims  # noqa: PLC0415 (it imports this module)
+
+    claims += vision_claims(folder)
     claims += list(extra)
     text = (
         f"Claims of the paper beside ours: experiments on the {params.get('backend', 'given')} backend with "

@@ -28,11 +28,12 @@ TARGET_WALL_S = 15 * 60.0  # a full reproduce on the 2-core machine
 MIN_LEVEL_ITERATIONS = 6
 
 
-def part_names(exps: dict[str, ExperimentConfig]) -> tuple[str, ...]:
-    """The parts of a reproduce run, in order: the study, each experiment, Table 3, the policy
-    comparison, the generalisation to new objects, the report."""
-    return ("table1", "tables45", *(f"experiment{k}" for k in exps), "table3", "comparison", "generalize",
-            "report")
+def part_names(exps: dict[str, ExperimentConfig], vision: bool = False) -> tuple[str, ...]:
+    """The parts of a reproduce run, in order: the study, each experiment, Table 3, with ``vision``
+    Experiment 2 under a second realism profile (the cell's runs), the policy comparison, the
+    generalisation to new objects, the report."""
+    return ("table1", "tables45", *(f"experiment{k}" for k in exps), "table3", *(("vision",) if vision else ()),
+            "comparison", "generalize", "report")
 
 
 def _pm(mean: float, ci: float, nd: int = 1) -> str:
@@ -268,7 +269,7 @@ def _parts_section(out: Path, params: dict[str, Any], state: dict[str, Any],
     parts = state.get("parts", {})
     lines = ["## Parts", "", "| part | wall time | computed in the last invocation |",
              "|---|---|---|"]
-    for name in part_names(exps):  # the report part too: claims.md is most of it
+    for name in part_names(exps, "vision" in parts):  # the report part too: claims.md is most of it
         p = parts.get(name, {})
         lines.append(f"| {name} | {_fmt_s(p.get('seconds'))} | "
                      f"{'yes' if p.get('ran') else 'no (reused)'} |")

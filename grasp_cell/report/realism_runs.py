@@ -25,7 +25,8 @@ from grasp_cell.experiments.results import read_trials
 from grasp_cell.experiments.summary import KIND_BASELINE, KIND_LEARN, ci95
 from grasp_cell.report.claims import Claim, _claim, claims_markdown
 
-__all__ = ["compare_profiles", "folder_claims", "per_seed", "realism_claims", "write_comparison"]
+__all__ = ["compare_profiles", "folder_claims", "per_seed", "profiles_table", "realism_claims", "vision_claims",
+           "write_comparison", "write_vision"]
 
 SLOPE_ITERATIONS = 5  #: the slope of the learned average over the first five iterations
 
@@ -167,6 +168,26 @@ def _plot(path: Path, results: dict[str, dict[str, Any]]) -> None:
     plt.close(fig)
 
 
+def profiles_table(result: dict[str, Any]) -> list[str]:
+    """One experiment's profiles side by side (:func:`compare_profiles`) as Markdown table lines."""
+    lines = ["| profile | seeds | baseline | learned, first it. | learned, last it. | "
+             "grade gain | success gain [points] | slope, first 5 it. [grade/it.] | stored grasps in it. 1 [%] |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for p, v in result["profiles"].items():
+        f = lambda key, nd=1: f"{v[key]['mean']:.{nd}f} ± {v[key]['ci95']:.{nd}f}"  # noqa: E731, B023 (called in this iteration)
+        lines.append(f"| {p} | {v['grade_gain']['n']} | {f('baseline')} | {f('first')} | {f('last')} | "
+                     f"{f('grade_gain')} | {f('success_gain')} | {f('slope', 2)} | {f('stored_first', 0)} |")
+    for name, d in result["paired"].items():
+        lines.append(f"| {name} (paired) | {d['grade_gain']['n']} | {d['baseline']['mean']:+.1f} ± "
+                     f"{d['baseline']['ci95']:.1f} | {d['first']['mean']:+.1f} ± {d['first']['ci95']:.1f} | "
+                     f"{d['last']['mean']:+.1f} ± {d['last']['ci95']:.1f} | "
+                     f"{d['grade_gain']['mean']:+.1f} ± {d['grade_gain']['ci95']:.1f} | "
+                     f"{d['success_gain']['mean']:+.1f} ± {d['success_gain']['ci95']:.1f} | "
+                     f"{d['slope']['mean']:+.2f} ± {d['slope']['ci95']:.2f} | "
+                     f"{d['stored_first']['mean']:+.0f} ± {d['stored_first']['ci95']:.0f} |")
+    return lines
+
+
 def write_comparison(out: str | Path, experiments: dict[str, dict[str, Path]]) -> dict[str, Any]:
     """``experiments``: key ("1", "2") -> {profile: folder}. Writes realism_runs.json/.md/.png."""
     out = Path(out)
@@ -175,25 +196,54 @@ def write_comparison(out: str | Path, experiments: dict[str, dict[str, Path]]) -
     claims = [c for k, r in results.items() for c in realism_claims(r, k)]
     lines = ["# Experiments under realism profiles", ""]
     for k, r in results.items():
-        lines += [f"## Experiment {k}", "", "| profile | seeds | baseline | learned, first it. | learned, last it. | "
-                  "grade gain | success gain [points] | slope, first 5 it. [grade/it.] | stored grasps in it. 1 [%] |",
-                  "|---|---|---|---|---|---|---|---|---|"]
-        for p, v in r["profiles"].items():
-            f = lambda key, nd=1: f"{v[key]['mean']:.{nd}f} ± {v[key]['ci95']:.{nd}f}"  # noqa: E731, B023 (called in this iteration)
-            lines.append(f"| {p} | {v['grade_gain']['n']} | {f('baseline')} | {f('first')} | {f('last')} | "
-                         f"{f('grade_gain')} | {f('success_gain')} | {f('slope', 2)} | {f('stored_first', 0)} |")
-        for name, d in r["paired"].items():
-            lines.append(f"| {name} (paired) | {d['grade_gain']['n']} | {d['baseline']['mean']:+.1f} ± "
-                         f"{d['baseline']['ci95']:.1f} | {d['first']['mean']:+.1f} ± {d['first']['ci95']:.1f} | "
-                         f"{d['last']['mean']:+.1f} ± {d['last']['ci95']:.1f} | "
-                         f"{d['grade_gain']['mean']:+.1f} ± {d['grade_gain']['ci95']:.1f} | "
-                         f"{d['success_gain']['mean']:+.1f} ± {d['success_gain']['ci95']:.1f} | "
-                         f"{d['slope']['mean']:+.2f} ± {d['slope']['ci95']:.2f} | "
-                         f"{d['stored_first']['mean']:+.0f} ± {d['stored_first']['ci95']:.0f} |")
-        lines.append("")
+        lines += [f"## Experiment {k}", "", *profiles_table(r), ""]
     lines += ["## Claims", "", claims_markdown(claims)]
     write_atomic(out / "realism_runs.md", "\n".join(lines) + "\n")
     write_atomic(out / "realism_runs.json", json.dumps(
         {"experiments": results, "claims": [c.record() for c in claims]}, indent=1) + "\n")
     _plot(out / "realism_runs.png", results)
     return {"experiments": results, "claims": claims}
+
+
+#: The files of ``reproduce``'s vision part, in its folder (``vision/``).
+VISION_FILES = ("vision.json", "vision.md", "vision.png")
+
+
+def write_vision(out: str | Path, runs: dict[str, Path], sizes: str) -> dict[str, Any]:
+    """``reproduce``'s vision part: Experiment 2 on the clean cell (the first of ``runs``) and under a
+    realism profile (the second), same seeds and sizes (``sizes``, in words), side by side:
+    vision.json (the runs' folders relative to the reproduce folder, ``out``'s parent, and the
+    comparison), vision.md (the table and figure, for report.md) and vision.png."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    result = compare_profiles(runs)
+    root = out.parent.resolve()
+    names = list(runs)
+    rel = {p: Path(d).resolve().relative_to(root).as_posix() for p, d in runs.items()}
+    write_atomic(out / "vision.json", json.dumps({"runs": rel, "sizes": sizes, "comparison": result},
+                                                  indent=1) + "\n")
+    _plot(out / "vision.png", {"2": result})
+    lines = [f"Section 4.2's \"the system successfully tolerated instability of the vision subsystem\": "
+             f"Experiment 2 on the {names[0]} cell (`{rel[names[0]]}/`) and under the `{names[1]}` realism "
+             f"profile (`{rel[names[1]]}/`; its sensor, lighting, appearance and lens: the Realism page), "
+             f"at the same seeds and sizes ({sizes}), so every trial's placement is the same in both and "
+             "the differences are paired by seed. The claims rows are in the claims below.", "",
+             f"![Experiment 2 under {names[1]} beside {names[0]}: learned average grade, 95 % band]"
+             f"({out.name}/vision.png)", "", *profiles_table(result), "",
+             "Mean ± 95 % CI over seeds (first session); gains: the last five iterations minus the "
+             "seed's heuristic baseline."]
+    write_atomic(out / "vision.md", "\n".join(lines) + "\n")
+    return result
+
+
+def vision_claims(reproduce_folder: str | Path) -> list[Claim]:
+    """Section 4.2's rows from a reproduce folder's vision part (``vision/vision.json``,
+    :func:`write_vision`), recomputed from the runs' trials; none where the part did not run."""
+    root = Path(reproduce_folder)
+    path = root / "vision" / "vision.json"
+    if not path.exists():
+        return []
+    runs = {p: root / d for p, d in json.loads(path.read_text(encoding="utf-8"))["runs"].items()}
+    if not all((d / "trials.csv").exists() for d in runs.values()):
+        return []
+    return realism_claims(compare_profiles(runs))

@@ -9,6 +9,8 @@ table1         section 2.1, strategies s1..s5       ``study/table1.csv``, ``.md`
 tables45       sections 2.2-2.3, Tables 4 and 5     ``study/table4.*``, ``study/table5.*``
 experimentK    each registry experiment (4.1, 4.2)  ``experimentK/`` (:mod:`grasp_cell.experiments`)
 table3         section 5.3, Experiment 2's memory   ``table3/table3.csv``, ``.md``
+vision         section 4.2: Experiment 2 under      ``vision/`` (:func:`~grasp_cell.report.realism_runs.write_vision`)
+               ``paper`` beside clean (cell only)
 comparison     section 5.4's policy, the ablation   ``comparison/`` (on the mechanical model)
 generalize     section 4.2: new objects             ``generalize/`` (:mod:`grasp_cell.report.generalize`)
 report         everything beside the paper          ``report.md``, ``reproduce.json``
@@ -79,6 +81,11 @@ GENERALIZE_TEST = {"cell": "random-test", "mechanical": "held-out-cones"}
 GENERALIZE_POLICIES = ("learner", "s5")
 #: (test objects, test iterations): default and --quick
 GENERALIZE_SIZES = {False: (10, 2), True: (3, 1)}
+#: The vision part (section 4.2's "tolerated instability of the vision subsystem"): Experiment 2
+#: again at the run's own sizes and seeds (the same placements: paired trial for trial) under this
+#: realism profile beside the run's clean one; a run under a profile gets the clean cell beside it.
+#: Only the cell has cameras, and only the mujoco engine renders a profile.
+VISION_PROFILE = "paper"
 
 
 @dataclass(frozen=True)
@@ -227,6 +234,10 @@ def _table3_part(out: Path, source: str, study_cfg: StudyConfig, parts: _Parts) 
 # by how fast the machine running them did the parts done so far.
 #: an experiment's cell trial: Experiment 1, 1875 trials in 198.6 s; Experiment 2, 1500 in 162.8 s
 CELL_TRIAL_S = 0.107
+#: a cell trial under the ``paper`` realism profile (the sensor model on both cameras, the lens
+#: remap): 1.5x a clean one (Experiment 2, 1 worker, same seeds, 2026-12-22 on the same VM: 60
+#: trials in 6.8 s against 4.4 s, 75 in 8.5 s against 5.6 s)
+REALISM_TRIAL_S = 1.5 * CELL_TRIAL_S
 #: an experiment's trial on the mechanical model (the policy, its memory, the trial log)
 MECHANICAL_TRIAL_S = 0.0105
 #: the policy comparison, per mechanical trial and per run (12 750 trials in 137.9 s)
@@ -254,23 +265,30 @@ def parallel(units: int, workers: int) -> int:
 def reproduce_weights(parts: Sequence[str], experiments: dict[str, ExperimentConfig], seeds: int,
                       study: Any, backend: str,
                       comparison_experiments: dict[str, ExperimentConfig] | None = None,
-                      quick: bool = False, workers: int = 1) -> dict[str, float]:
+                      quick: bool = False, workers: int = 1, realism: bool = False) -> dict[str, float]:
     """Each part of ``grasp-cell reproduce``'s expected cost [s on the reference machine].
 
-    An experiment costs its trials times :data:`CELL_TRIAL_S` (or :data:`MECHANICAL_TRIAL_S`), the
-    policy comparison its mechanical trials, the generalisation part its test trials, a study
-    table its graded grasps, the report its study claims at every seed (the constants above); the
-    parts made of units (experiments, comparison, generalisation) divided by how many of their
-    units run at once on ``workers`` (:func:`parallel`).
+    An experiment costs its trials times :data:`CELL_TRIAL_S` (:data:`REALISM_TRIAL_S` under a
+    realism profile, ``realism``; :data:`MECHANICAL_TRIAL_S` on the mechanical model), the vision
+    part Experiment 2's trials under the other profile, the policy comparison its mechanical
+    trials, the generalisation part its test trials, a study table its graded grasps, the report
+    its study claims at every seed (the constants above); the parts made of units (experiments,
+    vision, comparison, generalisation) divided by how many of their units run at once on
+    ``workers`` (:func:`parallel`).
     """
-    trial = CELL_TRIAL_S if backend == "cell" else MECHANICAL_TRIAL_S
+    trial = (REALISM_TRIAL_S if realism else CELL_TRIAL_S) if backend == "cell" else MECHANICAL_TRIAL_S
     grasps = study.objects * study.grasps_per_object
     weights: dict[str, float] = {}
+
+    def experiment_s(exp: ExperimentConfig, per_trial: float) -> float:
+        units = plan_units(exp, seeds, baseline=True)
+        return per_trial * sum(u.iterations for u in units) * len(exp.objects) / parallel(len(units), workers)
+
     for name in parts:
         if name.startswith("experiment"):
-            exp = experiments[name.removeprefix("experiment")]
-            units = plan_units(exp, seeds, baseline=True)
-            weights[name] = trial * sum(u.iterations for u in units) * len(exp.objects) / parallel(len(units), workers)
+            weights[name] = experiment_s(experiments[name.removeprefix("experiment")], trial)
+        elif name == "vision" and "2" in experiments:
+            weights[name] = experiment_s(experiments["2"], CELL_TRIAL_S if realism else REALISM_TRIAL_S)
         elif name == "table1":
             weights[name] = TABLE1_GRASP_S * grasps * 5  # s1..s5
         elif name == "tables45":
@@ -342,8 +360,10 @@ def reproduce(
     study_cfg = study_config(sizes, seed)
     exps = experiment_configs(sizes, backend)
     comparison_exps = experiment_configs(sizes, COMPARISON_BACKEND)
-    bar = PartsProgress(reproduce_weights(part_names(exps), exps, seeds, study_cfg, backend,
-                                          comparison_exps, quick=quick, workers=workers), enabled=progress)
+    vision = vision_spec(spec, execution) if "2" in exps else None
+    bar = PartsProgress(reproduce_weights(part_names(exps, vision is not None), exps, seeds, study_cfg, backend,
+                                          comparison_exps, quick=quick, workers=workers,
+                                          realism=realism is not None), enabled=progress)
     try:
         bar.set_postfix_str("Table 1")
 
@@ -366,9 +386,17 @@ def reproduce(
             if t2:
                 _table3_part(out, f"experiment{t2[0]}", study_cfg, parts)
             bar.update(1)
+            sections: list[tuple[str, Path]] = []
+            if vision is not None:
+                bar.start_part("vision", unit_weight=(CELL_TRIAL_S if realism else REALISM_TRIAL_S)
+                               / parallel(len(plan_units(exps["2"], seeds, True)), workers))
+                sections += _vision_part(out, exps["2"], parts, spec, vision, sizes_text(exps["2"], seeds),
+                                         execution=execution, executor=units)
+                bar.update(1)
             bar.start_part("comparison", unit_weight=COMPARISON_TRIAL_S / parallel(seeds, workers))
             mechanical = spec.replace(world=COMPARISON_BACKEND, realism=None)
-            sections = _comparison_part(out, comparison_exps, parts, mechanical, execution=execution, executor=units)
+            sections += _comparison_part(out, comparison_exps, parts, mechanical, execution=execution,
+                                         executor=units)
             bar.update(1)
             if "2" in exps:
                 bar.set_postfix_str("generalize")
@@ -433,6 +461,53 @@ def _generalize_part(out: Path, train: ExperimentConfig, parts: _Parts, spec: Ru
     return [("Generalisation to new objects (section 4.2)", out / "generalize" / "generalize.md")]
 
 
+def vision_spec(spec: RunSpec, execution: Execution | None = None) -> tuple[str, RunSpec] | None:
+    """The vision part's run beside the reproduce run ``spec`` (checked): (its profile's name, its
+    spec), :data:`VISION_PROFILE` beside a clean run and the clean cell beside a run under a profile;
+    None where no profile can run (the mechanical model, the warp engine)."""
+    from grasp_cell.cell.realism import load_profile  # noqa: PLC0415 (the cell's imports)
+
+    other = spec.replace(realism=None if spec.realism is not None else load_profile(VISION_PROFILE))
+    if spec.world != "cell":
+        return None
+    try:
+        checked = other.check(execution)
+    except ConfigError:
+        return None
+    return ("clean" if spec.realism is not None else VISION_PROFILE), checked
+
+
+def sizes_text(exp: ExperimentConfig, seeds: int) -> str:
+    """An experiment's sizes in words, for the vision part's page."""
+    return (f"{seeds} seed(s), {len(exp.objects)} objects, {' + '.join(map(str, exp.iterations))} iterations, "
+            f"{exp.baseline_iterations} baseline iterations")
+
+
+def _vision_part(out: Path, exp: ExperimentConfig, parts: _Parts, spec: RunSpec, vision: tuple[str, RunSpec],
+                 sizes: str, *, execution: Execution, executor: Executor) -> list[tuple[str, Path]]:
+    """Section 4.2's "tolerated instability of the vision subsystem": Experiment 2 (``exp``) as
+    ``vision`` (:func:`vision_spec`) says into ``out/vision/experiment2-<profile>/``, resumed from its
+    trials.csv, beside the run's own ``out/experiment2``; the (title, vision.md) section."""
+    from grasp_cell.report.realism_runs import write_vision  # noqa: PLC0415
+
+    name, other = vision
+    folder = out / "vision" / f"experiment2-{name}"
+    t = time.perf_counter()
+    res = run_experiment(other.replace(experiment=exp), folder, execution=execution, executor=executor,
+                         figures=False)
+    if res.trials or "seconds" not in parts.parts.get("vision", {}):
+        prev = parts.parts.get("vision", {}).get("seconds", 0.0) if res.trials else 0.0
+        parts.done("vision", prev + time.perf_counter() - t, trials=res.summary["trials"])
+    else:
+        parts.reused("vision")
+    own = spec.realism.name if spec.realism is not None else "clean"
+    runs = {"clean": folder, own: out / "experiment2"} if name == "clean" else {"clean": out / "experiment2",
+                                                                                  name: folder}
+    write_vision(out / "vision", runs, sizes)
+    profile = own if name == "clean" else name
+    return [(f"Experiment 2 under the {profile} realism profile (section 4.2)", out / "vision" / "vision.md")]
+
+
 def _experiment_part(out: Path, key: str, spec: RunSpec, parts: _Parts, *, execution: Execution,
                      executor: Executor) -> None:
     """One experiment, resumed from its own trials.csv; its time sums the invocations that ran."""
@@ -447,5 +522,6 @@ def _experiment_part(out: Path, key: str, spec: RunSpec, parts: _Parts, *, execu
 
 
 __all__ = [
-    "BACKENDS", "ReproduceResult", "experiment_configs", "reproduce", "study_config", "versions",
+    "BACKENDS", "ReproduceResult", "experiment_configs", "reproduce", "sizes_text", "study_config", "versions",
+    "vision_spec",
 ]
