@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import math
 
+import numpy as np
 import pytest
 from _runs import run as run_kw
 
@@ -182,3 +183,84 @@ def test_experiment_gain_is_one_definition_in_summary_report_and_claims(tmp_path
     assert "each session" in grade.what
     assert GAIN_DEFINITION in experiment_table(res.summary)
     assert GAIN_DEFINITION in K.claims_markdown([grade, success])
+
+
+@pytest.fixture(scope="module")
+def tiny_experiment2(tmp_path_factory):
+    """A finished Experiment 2 on the mechanical model, 2 seeds: its folder and trial rows."""
+    from dataclasses import replace
+
+    from grasp_cell.experiments.registry import experiment_config
+    from grasp_cell.experiments.results import read_trials
+    from grasp_cell.study.world import MechanicalWorld
+
+    folder = tmp_path_factory.mktemp("claims") / "experiment2"
+    exp = replace(experiment_config("2", "mechanical", object_indices=(0, 3, 5, 9)), iterations=(6,),
+                  baseline_iterations=1)
+    run_kw(exp, MechanicalWorld, folder, seeds=2, figures=False)
+    return folder, read_trials(folder / "trials.csv")
+
+
+def test_stored_examples_diagnosis_counts_the_trials_by_the_literal_rule(tiny_experiment2):
+    folder, rows = tiny_experiment2
+    claims = {c.what: c for c in K._table2_claims(folder, rows)}
+    stored = claims["stored examples at the end of Experiment 2"]
+    learn = [r for r in rows if r["kind"] == "learn" and r["session"] == 0]
+    storable = [float(sum(r["grade"] >= 95.0 for r in learn if r["seed_index"] == k)) for k in (0, 1)]
+    success = [float(sum(r["grade"] >= 80.0 for r in learn if r["seed_index"] == k)) for k in (0, 1)]
+    assert f"none removed) gives {K._pm(storable)} examples" in stored.reason
+    assert f"per seed {K._pm(success)} successful trials (the paper: 199)" in stored.reason
+    added = [float(sum(r["stored_example"] is not None for r in learn if r["seed_index"] == k)) for k in (0, 1)]
+    assert f"; {K._pm(added)} were stored" in stored.reason
+    assert stored.mean <= max(storable)  # the final examples are some of the storable trials
+
+
+def test_range_diagnosis_reads_portion_by_the_stored_examples(tiny_experiment2):
+    from grasp_cell.grasping.learner.memory import portion
+
+    folder, rows = tiny_experiment2
+    claims = {c.what: c for c in K._table2_claims(folder, rows)}
+    mems = K._memories(folder)
+    for m in mems:
+        by_ex = K.portion_by_examples(m)
+        q = np.array([e.quality for e in m.examples])
+        gap = q.min(axis=0) - (-np.array([m.config.angle_limit, m.config.angle_limit, m.config.d9_limit]))
+        assert np.allclose(by_ex.low, q.min(axis=0) - portion(len(m.examples), m.config) * gap)
+    alt = [K.portion_by_examples(m).low[0] * K.DEG for m in mems]
+    a1_min = claims["learned a1 min [deg]"]
+    assert f"the range's min becomes {K._pm(alt)} deg" in a1_min.reason
+    learn = [r for r in rows if r["kind"] == "learn" and r["session"] == 0]
+    tried = [min(r["a1_rad"] * K.DEG for r in learn if r["seed_index"] == k and r["a1_rad"] is not None)
+             for k in (0, 1)]
+    assert f"among all trials tried {K._pm(tried)} deg" in a1_min.reason
+    assert all(claims[f"learned {n} {s} [deg]"].reason for n in ("a1", "a2") for s in ("min", "max"))
+
+
+def test_table3_diagnoses_judge_with_the_papers_ranges(tiny_experiment2):
+    from grasp_cell.study import compare
+
+    folder, _ = tiny_experiment2
+    cfg = StudyConfig(objects=4, grasps_per_object=40)
+    mems = K._memories(folder)
+    claims = {c.what: c for c in K._table3_claims(mems, cfg)}
+    q, g = compare.study_grasps(cfg)
+    paper = K.paper_ranges()
+    assert paper.low[0] == pytest.approx(math.radians(-20)) and paper.high[2] == pytest.approx(0.14)
+    # the paper's ranges in place of ours: judged grasp by grasp, as the table computes it
+    sel = (np.rint(g) >= 96)
+    theirs = [float(100.0 * np.mean([not paper.contains(tuple(x)) for x in q[sel]])) for _ in mems]
+    reason = claims["96-100: not acceptable [%]"].reason
+    assert f"(the same stored examples) {K._pm(theirs, 0)} % of the row is not acceptable" in reason
+    assert reason.startswith("of the model's 96-100 grasps, outside each learned range")
+    assert claims["96-100: matched within 5 [%]"].reason
+    rows = compare.table3_rows(mems[0], q, g)
+    assert rows == compare.table3_rows(mems[0], q, g, ranges=mems[0].ranges())  # its own ranges: the same table
+
+
+def test_full_model_diagnosis_adds_the_angle_steps():
+    per = K._study_seed(StudyConfig(objects=4, grasps_per_object=40))
+    assert per["t4_full"] <= per["t4_full_steps"] + 1e-9 <= 1.0 + 1e-9  # more columns never fit worse
+    assert 0.0 <= per["t4_full_above0"] <= 1.0
+    cs = K.study_claims(StudyConfig(objects=4, grasps_per_object=30), seeds=2)
+    full = next(c for c in cs if c.what == "R^2 of the full model")
+    assert "indicator columns" in full.reason and "graded above 0" in full.reason

@@ -48,7 +48,7 @@ from grasp_cell.experiments.summary import (
     last5_gains,
 )
 from grasp_cell.grasping import features as feat
-from grasp_cell.grasping.learner.memory import Memory
+from grasp_cell.grasping.learner.memory import Memory, Ranges, acceptable_ranges
 from grasp_cell.report.comparison import stat_text
 from grasp_cell.study import compare
 from grasp_cell.study import tables as study
@@ -187,6 +187,13 @@ def _claim(where: str, what: str, paper: float, values: list[float], **kw: Any) 
 # ---- the study ------------------------------------------------------------------------------------
 
 
+def _indicators(codes: np.ndarray) -> np.ndarray:
+    """One centred indicator column per distinct value of ``codes`` (n,): a step function's basis."""
+    values, inverse = np.unique(codes, return_inverse=True)
+    onehot = (inverse.reshape(-1, 1) == np.arange(len(values))).astype(float)
+    return onehot - onehot.mean(axis=0)
+
+
 def _study_seed(cfg: StudyConfig) -> dict[str, float]:
     """One study seed's numbers behind Tables 1, 4, 5 and the Table 4 diagnosis."""
     objects = study.prepare_objects(cfg)
@@ -205,6 +212,13 @@ def _study_seed(cfg: StudyConfig) -> dict[str, float]:
     out["t4_full"] = study.r_squared(X, y, list(range(X.shape[1])))
     ia = feat.INDEX
     a2_bins = np.floor(F[:, [ia["a2"]]] / cfg.angle_bin).astype(np.int64)
+    # the full model's diagnosis: the same terms with the angles' steps added as indicators, and
+    # the same terms on the grasps graded above 0 (no step left to fit)
+    steps = np.hstack([X, *(_indicators(np.floor(F[:, ia[n]] / cfg.angle_bin)) for n in ("a1", "a2"))])
+    out["t4_full_steps"] = study.r_squared(steps, y, list(range(steps.shape[1])))
+    above = y > 0.0
+    Xa, _ = study.design_matrix(F[above])
+    out["t4_full_above0"] = study.r_squared(Xa, y[above], list(range(Xa.shape[1])))
     out["t4_a2_binned"] = study.prediction_quality(a2_bins, y)
     pb = study.feature_bins(F, cfg.pair_bins, cfg.angle_bin)
     tb = study.feature_bins(F, cfg.triplet_bins, cfg.angle_bin)
@@ -245,7 +259,15 @@ def study_claims(config: StudyConfig, seeds: int) -> list[Claim]:
             kind="r2",
         )
     )
-    out.append(_claim("Table 4", "R^2 of the full model", study.PAPER_FULL_R2, col["t4_full"], kind="r2"))
+    steps, above = ci95(col["t4_full_steps"]), ci95(col["t4_full_above0"])
+    full_reason = (
+        f"the grade is a step at the friction cone and x, x^2, x^3 are smooth: the same 60 terms with the "
+        f"10-degree bins of a1 and a2 added as indicator columns (a step each) explain R^2 = "
+        f"{steps[0]:.2f} ± {steps[1]:.2f}; on the grasps graded above 0 alone (no step to fit) the 60 terms "
+        f"explain {above[0]:.2f} ± {above[1]:.2f}."
+    )
+    out.append(_claim("Table 4", "R^2 of the full model", study.PAPER_FULL_R2, col["t4_full"], kind="r2",
+                      reason=full_reason))
     out.append(_claim("Table 5", "prediction quality of (a2, d9)", study.PAPER_TABLE5[0][1], col["t5_a2_d9"],
                       kind="r2"))
     out.append(
@@ -345,6 +367,80 @@ def _d9_reason(mems: list[Memory], rows: list[dict[str, Any]], d9_max: list[floa
     )
 
 
+def _learning_trials(rows: list[dict[str, Any]]) -> dict[int, list[dict[str, Any]]]:
+    """The first session's learning trials, by seed."""
+    out: dict[int, list[dict[str, Any]]] = defaultdict(list)
+    for r in rows:
+        if r["kind"] == KIND_LEARN and r["session"] == 0:
+            out[r["seed_index"]].append(r)
+    return dict(sorted(out.items()))
+
+
+def portion_by_examples(memory: Memory) -> Ranges:
+    """Section 3.7.3's ranges with Portion = exp(-n / 10) read with n the stored examples (the
+    text's "it decreases as the number of examples increases") instead of the good trials."""
+    return acceptable_ranges(memory.examples, len(memory.examples), memory.config)
+
+
+def _pm(values: Sequence[float], nd: int = 1) -> str:
+    m, c = ci95(list(values)) if len(values) else (math.nan, math.nan)
+    return f"{m:.{nd}f} ± {c:.{nd}f}"
+
+
+def _angle_reason(mems: list[Memory], rows: list[dict[str, Any]], i: int, j: int) -> str:
+    """Table 2's angle range ``i`` (a1, a2), side ``j`` (min, max): what the trials offered and the
+    range with Portion read by the stored examples (:func:`portion_by_examples`)."""
+    name, side = QUALITY[i], ("min", "max")[j]
+    col = f"{name}_rad"
+    ext = min if j == 0 else max
+    store = mems[0].config.store_grade
+    tried, good = [], []
+    for trials in _learning_trials(rows).values():
+        v = [r[col] * DEG for r in trials if r[col] is not None]
+        g = [r[col] * DEG for r in trials if r[col] is not None and r["grade"] >= store]
+        if v:
+            tried.append(ext(v))
+        if g:
+            good.append(ext(g))
+    with_ex = [m for m in mems if m.examples]
+    hull = [_hull(m)[j][i] for m in with_ex]
+    margin = [abs((m.ranges().low if j == 0 else m.ranges().high)[i] * DEG - h) for m, h in zip(with_ex, hull)]
+    alt = [(portion_by_examples(m).low if j == 0 else portion_by_examples(m).high)[i] * DEG for m in with_ex]
+    return (
+        f"the stored examples' own {side} {name} is {_pm(hull)} deg and section 3.7.3's Portion margin, "
+        f"exp(-good trials / 10), adds {_pm(margin)} deg. The trials: the {side} {name} among those graded "
+        f">= {store:g} (the storable ones) is {_pm(good)} deg, among all trials tried {_pm(tried)} deg. With "
+        f"Portion read by the stored examples instead (exp(-examples / 10), the text's \"decreases as the "
+        f"number of examples increases\") the range's {side} becomes {_pm(alt)} deg."
+    )
+
+
+#: The paper's section 4.2: 52 stored examples after 199 successful trials of Experiment 2.
+PAPER_STORED, PAPER_SUCCESSFUL = 52.0, 199.0
+
+
+def _stored_reason(mems: list[Memory], rows: list[dict[str, Any]]) -> str:
+    """The stored-example count: the trials that could be stored, the paper's storage rule read
+    literally (every grasp graded >= the storage grade stored, none removed), the rate per success."""
+    cfg = mems[0].config
+    per = _learning_trials(rows).values()
+    success = [float(sum(r["grade"] >= cfg.success_grade for r in t)) for t in per]
+    storable = [float(sum(r["grade"] >= cfg.store_grade for r in t)) for t in per]
+    added = [float(sum(r["stored_example"] is not None for r in t)) for t in per]
+    removed = [float(sum(r["removed_example"] is not None for r in t)) for t in per]
+    rate = [100.0 * len(m.examples) / s for m, s in zip(mems, success) if s > 0]
+    literal = f"every grasp graded >= {cfg.store_grade:g} stored, none removed"
+    return (
+        f"per seed {_pm(success)} successful trials (the paper: {PAPER_SUCCESSFUL:g}), {_pm(storable)} of "
+        f"them graded >= {cfg.store_grade:g}; {_pm(added)} were stored (a grasp inside the "
+        f"{cfg.duplicate_box:g}-unit duplicate box of an example is not stored again) and {_pm(removed)} "
+        f"removed after failed matches. The paper's rule read literally ({literal}) gives {_pm(storable)} "
+        f"examples; without our duplicate box, with our removals, "
+        f"{_pm([s - r for s, r in zip(storable, removed)])}. Ours keep {_pm(rate, 0)} % of the successful "
+        f"trials as examples, the paper {100 * PAPER_STORED / PAPER_SUCCESSFUL:.0f} %."
+    )
+
+
 def _table2_claims(folder: Path, rows: list[dict[str, Any]]) -> list[Claim]:
     mems = _memories(folder)
     if not mems:
@@ -357,6 +453,8 @@ def _table2_claims(folder: Path, rows: list[dict[str, Any]]) -> list[Claim]:
             reason = ""
             if name == "d9" and side == "max":
                 reason = _d9_reason(mems, rows, vals)
+            elif name != "d9":
+                reason = _angle_reason(mems, rows, i, j)
             out.append(
                 _claim(
                     "Table 2",
@@ -371,12 +469,44 @@ def _table2_claims(folder: Path, rows: list[dict[str, Any]]) -> list[Claim]:
         _claim(
             "Section 4.2",
             "stored examples at the end of Experiment 2",
-            52.0,
+            PAPER_STORED,
             [float(len(m.examples)) for m in mems],
             kind="count",
+            reason=_stored_reason(mems, rows),
         )
     )
     return out
+
+
+def paper_ranges() -> Ranges:
+    """The paper's Table 2 ranges as acceptable ranges (a1, a2 [rad], d9 [fraction])."""
+    low, high = zip(*(PAPER_TABLE2[n] for n in QUALITY))
+    lo = [v / s for v, s in zip(low, SCALE)]
+    hi = [v / s for v, s in zip(high, SCALE)]
+    return Ranges((lo[0], lo[1], lo[2]), (hi[0], hi[1], hi[2]))
+
+
+def _outside(mems: list[Memory], q: np.ndarray, sel: np.ndarray) -> str:
+    """Of the grasps ``sel``, the share outside each learned range (mean ± CI over memories)."""
+    out_of: dict[str, list[float]] = {n: [] for n in QUALITY}
+    for m in mems:
+        r = m.ranges()
+        for i, n in enumerate(QUALITY):
+            out_of[n].append(float(100.0 * np.mean((q[sel, i] < r.low[i]) | (q[sel, i] > r.high[i]))))
+    return "; ".join(f"{n} {ci95(v)[0]:.0f} ± {ci95(v)[1]:.0f} %" for n, v in out_of.items())
+
+
+def _matched(mems: list[Memory], q: np.ndarray, g: np.ndarray, sel: np.ndarray, ranges: Ranges | None
+             ) -> tuple[list[float], list[float]]:
+    """Per memory, of the grasps ``sel``: the share [%] in range and matching a stored example, and
+    the share matching within 5 grade points (``ranges`` in place of each memory's own)."""
+    any_match, within = [], []
+    for m in mems:
+        judged = [compare.judge(m, tuple(x), m.ranges() if ranges is None else ranges) for x in q[sel]]
+        learned = np.array([np.nan if j.learned_grade is None else j.learned_grade for j in judged])
+        any_match.append(float(100.0 * np.mean(np.isfinite(learned))))
+        within.append(float(100.0 * np.mean(np.abs(learned - g[sel]) <= compare.DIFF_EDGES[0])))
+    return any_match, within
 
 
 def _table3_claims(mems: list[Memory], study_cfg: StudyConfig) -> list[Claim]:
@@ -384,19 +514,41 @@ def _table3_claims(mems: list[Memory], study_cfg: StudyConfig) -> list[Claim]:
         return []
     q, g = compare.study_grasps(study_cfg)
     per = [compare.table3_rows(m, q, g) for m in mems]
-    top = np.rint(g) >= 96
-    out_of: dict[str, list[float]] = {n: [] for n in QUALITY}
-    for m in mems:
-        r = m.ranges()
-        for i, n in enumerate(QUALITY):
-            out_of[n].append(float(100.0 * np.mean((q[top, i] < r.low[i]) | (q[top, i] > r.high[i]))))
+    # the same memories judged with the paper's Table 2 ranges, and with Portion by the examples
+    theirs = [compare.table3_rows(m, q, g, ranges=paper_ranges()) for m in mems]
+    by_examples = [compare.table3_rows(m, q, g, ranges=portion_by_examples(m)) for m in mems]
+    rounded = np.rint(g)
+    top = rounded >= 96
     emb = embedded_ranges(study_cfg)
     emb_out = 100.0 * np.mean([not emb.contains(tuple(x)) for x in q[top]])
-    parts = "; ".join(f"{n} {ci95(v)[0]:.0f} ± {ci95(v)[1]:.0f} %" for n, v in out_of.items())
-    reason = (
-        f"of the model's 96-100 grasps, outside each learned range: {parts}. The embedded ranges "
-        f"the designed policy derives from the study itself rule out {emb_out:.0f} %: the ranges "
-        "Experiment 2 learned and the mechanical model disagree about which grasps are good."
+
+    def switched(k: int) -> str:
+        return (f"With the paper's Table 2 ranges in place of ours (the same stored examples) "
+                f"{_pm([float(p[k]['not_acceptable']) for p in theirs], 0)} % of the row is not acceptable; "
+                f"with ours read with Portion by the stored examples, "
+                f"{_pm([float(p[k]['not_acceptable']) for p in by_examples], 0)} %.")
+
+    reasons = {}
+    for k, row in enumerate(per[0]):
+        lo, hi = (int(v) for v in str(row["range"]).split("-"))
+        sel = (rounded >= lo) & (rounded <= hi)
+        if row["range"] == "96-100":
+            reasons[k] = (
+                f"of the model's 96-100 grasps, outside each learned range: {_outside(mems, q, top)}. The "
+                f"embedded ranges the designed policy derives from the study itself rule out {emb_out:.0f} %: "
+                "the ranges Experiment 2 learned and the mechanical model disagree about which grasps are "
+                "good. " + switched(k))
+        elif lo >= 81 and sel.any():
+            reasons[k] = (f"of the model's {row['range']} grasps, outside each learned range: "
+                          f"{_outside(mems, q, sel)}. " + switched(k))
+    ours_any, ours_5 = _matched(mems, q, g, top, None)
+    paper_any, paper_5 = _matched(mems, q, g, top, paper_ranges())
+    n_ex = [float(len(m.examples)) for m in mems]
+    matched_reason = (
+        f"of the model's 96-100 grasps {_pm(ours_any, 0)} % lie in our ranges and match a stored example "
+        f"at all, {_pm(ours_5, 0)} % within 5; with the paper's Table 2 ranges {_pm(paper_any, 0)} % match, "
+        f"{_pm(paper_5, 0)} % within 5. The memories hold {_pm(n_ex, 0)} examples (the paper: "
+        f"{PAPER_STORED:g}), each matching a box around itself: most top grasps find no example to match."
     )
     out = []
     for k, row in enumerate(per[0]):
@@ -406,7 +558,7 @@ def _table3_claims(mems: list[Memory], study_cfg: StudyConfig) -> list[Claim]:
                 f"{row['range']}: not acceptable [%]",
                 compare.PAPER_TABLE3[str(row["range"])][0],
                 [float(p[k]["not_acceptable"]) for p in per],
-                reason=reason if row["range"] == "96-100" else "",
+                reason=reasons.get(k, ""),
                 kind="share",
             )
         )
@@ -416,6 +568,7 @@ def _table3_claims(mems: list[Memory], study_cfg: StudyConfig) -> list[Claim]:
             "96-100: matched within 5 [%]",
             compare.PAPER_TABLE3["96-100"][2],
             [float(p[-1]["diff5"]) for p in per],
+            reason=matched_reason,
             kind="share",
         )
     )

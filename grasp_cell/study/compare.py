@@ -18,7 +18,7 @@ import numpy as np
 from grasp_cell._io import csv_text, write_atomic
 from grasp_cell.config import StudyConfig
 from grasp_cell.grasping import features
-from grasp_cell.grasping.learner.memory import Memory
+from grasp_cell.grasping.learner.memory import Memory, Ranges
 from grasp_cell.study import tables as study
 
 #: Rows: model-grade bins (inclusive low, inclusive high) as the paper labels them; a grade g
@@ -45,20 +45,23 @@ class Judgement:
     learned_grade: float | None  # the matched example's average, None without a match
 
 
-def judge(memory: Memory, quality: tuple[float, float, float]) -> Judgement:
-    """Range check, then nearest-neighbour match (section 5.3)."""
-    if not memory.ranges().contains(quality):
+def judge(memory: Memory, quality: tuple[float, float, float], ranges: Ranges | None = None) -> Judgement:
+    """Range check, then nearest-neighbour match (section 5.3); ``ranges`` in place of the
+    memory's own (None: its own)."""
+    if not (memory.ranges() if ranges is None else ranges).contains(quality):
         return Judgement(False, None)
     m = memory.match(quality)
     return Judgement(True, None if m is None else m.expected_grade)
 
 
-def table3_rows(memory: Memory, quality: np.ndarray, model_grade: np.ndarray
+def table3_rows(memory: Memory, quality: np.ndarray, model_grade: np.ndarray, ranges: Ranges | None = None
                 ) -> list[dict[str, float | str | int]]:
-    """Table 3 from quality parameters ((n, 3): a1, a2 [rad], d9) and model grades ((n,))."""
+    """Table 3 from quality parameters ((n, 3): a1, a2 [rad], d9) and model grades ((n,));
+    ``ranges`` in place of the memory's acceptable ranges (None: its own)."""
     quality = np.asarray(quality, float)
     model_grade = np.asarray(model_grade, float)
-    judged = [judge(memory, tuple(q)) for q in quality]
+    own = memory.ranges() if ranges is None else ranges
+    judged = [judge(memory, tuple(q), own) for q in quality]
     acceptable = np.array([j.acceptable for j in judged])
     learned = np.array([np.nan if j.learned_grade is None else j.learned_grade for j in judged])
     diff = np.abs(learned - model_grade)
