@@ -251,8 +251,9 @@ TABLE1_GRASP_S = 0.00038
 #: (judged by the memory; 2000 in 1.0 s), and their fixed cost
 FEATURE_GRASP_S, TABLE3_GRASP_S, FEATURE_FIXED_S = 0.0035, 0.00015, 0.7
 #: the report part, per study grasp and seed: claims.md re-runs the study at every seed (2000
-#: grasps at 5 seeds, claims and report.md, 15.1 s)
-REPORT_GRASP_SEED_S, REPORT_FIXED_S = 0.00145, 0.5
+#: grasps at 5 seeds, claims and report.md, 15.1 s) and judges each seed's Experiment 2 memory
+#: three ways for the diagnoses (2.7 s more CPU for the 5 memories, 2026-12-22: 17.8 s)
+REPORT_GRASP_SEED_S, REPORT_FIXED_S = 0.00173, 0.5
 
 
 def parallel(units: int, workers: int) -> int:
