@@ -264,3 +264,23 @@ def test_full_model_diagnosis_adds_the_angle_steps():
     cs = K.study_claims(StudyConfig(objects=4, grasps_per_object=30), seeds=2)
     full = next(c for c in cs if c.what == "R^2 of the full model")
     assert "indicator columns" in full.reason and "graded above 0" in full.reason
+
+
+def test_table5_diagnosis_measures_the_boxes_twice_as_fine_and_coarse():
+    from grasp_cell.grasping import features as feat
+    from grasp_cell.study import tables as study
+
+    cfg = StudyConfig(objects=4, grasps_per_object=40)
+    per = K._study_seed(cfg)
+    s5 = study.run_strategy(study.prepare_objects(cfg), "s5", cfg)
+    keep = ~np.isnan(s5.features).any(axis=1)
+    F, y = s5.features[keep], s5.grade[keep]
+    ia = feat.INDEX
+    fine = study.feature_bins(F, 2 * cfg.pair_bins, cfg.angle_bin / 2)
+    assert per["t5_a2_d9_fine"] == pytest.approx(study.prediction_quality(fine[:, [ia["a2"], ia["d9"]]], y))
+    coarse = study.feature_bins(F, cfg.triplet_bins // 2, cfg.angle_bin * 2)
+    assert per["t5_triplet_coarse"] == pytest.approx(
+        study.prediction_quality(coarse[:, [ia["a1"], ia["a2"], ia["d9"]]], y))
+    cs = {c.what: c for c in K.study_claims(cfg, seeds=2)}
+    assert "Twice as fine (16 bins, 5 degrees)" in cs["prediction quality of (a2, d9)"].reason
+    assert "twice as coarse (3 bins, 20 degrees)" in cs["prediction quality of (a1, a2, d9)"].reason

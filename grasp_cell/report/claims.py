@@ -11,14 +11,27 @@ any number was looked at, and a verdict (:meth:`Claim.verdict`) as two one-sided
 2.5 % each would give it: *agrees* when our 95 % CI lies inside the margin around the paper's value
 (a target such as "gain >= 20": the CI lies above the target minus the margin), *differs* when the
 CI lies entirely outside it, *inconclusive* otherwise; from one seed there is no interval and the
-verdict is inconclusive. Four claims get a diagnosis measured here, not argued:
+verdict is inconclusive. These claims get a diagnosis measured here, not argued: what the claim
+becomes when the suspected cause is removed or read otherwise, on the same data:
 
 * Table 4's first R^2 - the same a2 explained by its 10-degree bins' mean grade (a step, like
   Appendix A's friction cone) against the cubic polynomial terms the regression may use;
+* Table 4's full model - the same 60 terms with the a1 and a2 bins added as indicators (steps),
+  and the 60 terms on the grasps graded above 0 (no step to fit);
+* Table 5's pair and triplet - the same measure with boxes twice as fine and twice as coarse (the
+  paper does not state its boxes);
+* Table 2's angle ranges - the examples' hull and the Portion margin, the extremes of the trials
+  graded >= the storage grade and of all trials tried, and the range with Portion read by the
+  stored examples instead of the good trials (:func:`portion_by_examples`);
 * Table 2's d9 range - the stored examples' own d9 hull against the range after section 3.7.3's
   Portion margin, and the objects the out-of-range examples were stored on;
-* Table 3's 96-100 row - which of the three learned ranges rules those grasps out, and the share
-  the designed policy's embedded ranges (derived from the study) rule out instead;
+* the stored examples - the trials graded >= the storage grade (the paper's storage rule read
+  literally), those stored and removed, the examples per successful trial against the paper's;
+* Table 3's 81-90, 91-95 and 96-100 rows - which of the three learned ranges rules those grasps out,
+  the share with the paper's Table 2 ranges in place of ours (:func:`paper_ranges`) and with Portion
+  read by the examples, and (96-100) the share the designed policy's embedded ranges (derived from
+  the study) rule out instead; the 96-100 matches - the top grasps matching any example, ours and
+  under the paper's ranges;
 * Experiment 2's success gain - each object's gain and the room its baseline left (100 - success).
 """
 
@@ -66,6 +79,8 @@ __all__ = [
     "experiment_claims",
     "generalize_claims",
     "margins_markdown",
+    "paper_ranges",
+    "portion_by_examples",
     "study_claims",
     "write_claims",
 ]
@@ -187,6 +202,10 @@ def _claim(where: str, what: str, paper: float, values: list[float], **kw: Any) 
 # ---- the study ------------------------------------------------------------------------------------
 
 
+#: Table 5's boxes in the diagnosis: each feature's bins this many times as fine as ours.
+BOX_VARIANTS = {"fine": 2.0, "coarse": 0.5}
+
+
 def _indicators(codes: np.ndarray) -> np.ndarray:
     """One centred indicator column per distinct value of ``codes`` (n,): a step function's basis."""
     values, inverse = np.unique(codes, return_inverse=True)
@@ -224,6 +243,13 @@ def _study_seed(cfg: StudyConfig) -> dict[str, float]:
     tb = study.feature_bins(F, cfg.triplet_bins, cfg.angle_bin)
     out["t5_a2_d9"] = study.prediction_quality(pb[:, [ia["a2"], ia["d9"]]], y)
     out["t5_triplet"] = study.prediction_quality(tb[:, [ia["a1"], ia["a2"], ia["d9"]]], y)
+    # Table 5's diagnosis: the paper does not state its boxes; the same measure with boxes twice as
+    # fine and twice as coarse as ours (distance bins x 2 or / 2, the angle bin / 2 or x 2)
+    for label, f in BOX_VARIANTS.items():
+        pb = study.feature_bins(F, max(2, round(cfg.pair_bins * f)), cfg.angle_bin / f)
+        tb = study.feature_bins(F, max(2, round(cfg.triplet_bins * f)), cfg.angle_bin / f)
+        out[f"t5_a2_d9_{label}"] = study.prediction_quality(pb[:, [ia["a2"], ia["d9"]]], y)
+        out[f"t5_triplet_{label}"] = study.prediction_quality(tb[:, [ia["a1"], ia["a2"], ia["d9"]]], y)
     out["zero_share"] = float(100.0 * np.mean(y == 0.0))
     return out
 
@@ -268,11 +294,21 @@ def study_claims(config: StudyConfig, seeds: int) -> list[Claim]:
     )
     out.append(_claim("Table 4", "R^2 of the full model", study.PAPER_FULL_R2, col["t4_full"], kind="r2",
                       reason=full_reason))
+    deg = math.degrees(config.angle_bin)
+
+    def boxes(key: str, bins: int) -> str:
+        fine, coarse = ci95(col[f"{key}_fine"]), ci95(col[f"{key}_coarse"])
+        return (f"the paper does not state its boxes; ours are {bins} equal-frequency bins of d9 and "
+                f"{deg:g}-degree bins of the angles. Twice as fine ({2 * bins} bins, {deg / 2:g} degrees) the "
+                f"same measure is {fine[0]:.3f} ± {fine[1]:.3f}, twice as coarse ({max(2, round(bins / 2))} bins, "
+                f"{2 * deg:g} degrees) {coarse[0]:.3f} ± {coarse[1]:.3f}: finer boxes leave fewer grasps per box "
+                "and a larger share of the variance explained, so the unstated box size moves the value.")
+
     out.append(_claim("Table 5", "prediction quality of (a2, d9)", study.PAPER_TABLE5[0][1], col["t5_a2_d9"],
-                      kind="r2"))
+                      kind="r2", reason=boxes("t5_a2_d9", config.pair_bins)))
     out.append(
         _claim("Table 5", "prediction quality of (a1, a2, d9)", study.PAPER_TRIPLET, col["t5_triplet"],
-               kind="r2")
+               kind="r2", reason=boxes("t5_triplet", config.triplet_bins))
     )
     return out
 
