@@ -77,6 +77,12 @@ def test_vision_part_writes_its_page_and_the_claims_rows(tmp_path) -> None:
     rows = rr.vision_claims(tmp_path)
     assert [c.kind for c in rows] == ["grade", "share", "grade"]
     assert rows[2].mean == 0.0 and rows[2].ci == 0.0 and rows[2].verdict == K.AGREES  # same trials: no difference
-    text = K.write_claims(tmp_path, study_seeds=1, study_config=StudyConfig(objects=2, grasps_per_object=10))
+    text = K.write_claims(tmp_path, study_seeds=1, study_config=StudyConfig(objects=2, grasps_per_object=10),
+                          extra=rows)
     assert "| Section 4.2 (Experiment 2, realism paper) | grade gain under paper minus under clean" in text
     assert rr.vision_claims(tmp_path / "vision") == []  # no vision part there
+    # the claims command adds them from the folder too
+    from grasp_cell.cli import main
+
+    assert main(["claims", str(tmp_path), "--study-seeds", "1"]) == 0
+    assert "grade gain under paper minus under clean" in (tmp_path / "claims.md").read_text()

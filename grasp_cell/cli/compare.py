@@ -58,12 +58,11 @@ def cmd_compare(args: argparse.Namespace) -> int:
 def cmd_claims(args: argparse.Namespace) -> int:
     """Write claims.md for a finished reproduce folder and print it."""
     from grasp_cell.report import claims  # noqa: PLC0415
+    from grasp_cell.report.realism_runs import folder_claims, vision_claims  # noqa: PLC0415
 
-    extra = []
+    extra = vision_claims(args.dir)  # the folder's vision part, where it ran
     if args.realism_run is not None:
-        from grasp_cell.report.realism_runs import folder_claims  # noqa: PLC0415
-
-        extra = folder_claims(args.dir, args.realism_run)
+        extra += folder_claims(args.dir, args.realism_run)
     text = claims.write_claims(args.dir, study_seeds=args.study_seeds, extra=extra)
     print(text)
     return 0

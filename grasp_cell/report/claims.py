@@ -776,9 +776,9 @@ def write_claims(
 ) -> str:
     """claims.md and claims.json for a reproduce folder; returns the Markdown. A folder that holds
     no experiment run (missing, a file, empty, a bare experiment folder) is a one-line
-    :class:`ConfigError`, before anything is written. Section 4.2's vision rows come from the
-    folder's vision part where it ran (:func:`grasp_cell.report.realism_runs.vision_claims`);
-    ``extra``: further rows (e.g. under another realism run,
+    :class:`ConfigError`, before anything is written. ``extra``: further rows (section 4.2's
+    under a realism profile: the folder's vision part,
+    :func:`grasp_cell.report.realism_runs.vision_claims`, or another run,
     :func:`grasp_cell.report.realism_runs.folder_claims`)."""
     folder = Path(folder)
     check_claims_folder(folder)
@@ -810,9 +810,6 @@ def write_claims(
         claims += _table2_claims(e2, rows)
         claims += _table3_claims(_memories(e2), study_config)
     claims += generalize_claims(folder / "generalize")
-    from grasp_cell.report.realism_runs import vision_claims  # noqa: PLC0415 (it imports this module)
-
-    claims += vision_claims(folder)
     claims += list(extra)
     text = (
         f"Claims of the paper beside ours: experiments on the {params.get('backend', 'given')} backend with "

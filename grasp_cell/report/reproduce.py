@@ -406,7 +406,9 @@ def reproduce(
             bar.update(1)
         bar.set_postfix_str("report")
         t_report = time.perf_counter()
-        claims.write_claims(out, study_config=study_cfg)
+        from grasp_cell.report.realism_runs import vision_claims  # noqa: PLC0415
+
+        claims.write_claims(out, study_config=study_cfg, extra=vision_claims(out))
         # the report part's own time and the whole invocation's go into report.md: it is written
         # last, from the finished state
         parts.done("report", time.perf_counter() - t_report)
