@@ -83,7 +83,7 @@ def test_markdown_shows_margin_ci_and_verdict():
     assert rows[2] == "| Section 4.2 | stored examples | 52 | ± 13 (25 %) | 27.2 ± 6.2 | 5 | **differs** |"
     assert rows[3] == "| Experiment 2 | success gain | ≥ 20 | − 10 | 18.7 ± 7.5 | 5 | agrees |"
     md = K.claims_markdown(cs)
-    assert "3 claims with an interval: 1 agrees, 1 differs, 1 inconclusive." in md
+    assert "3 claims with an interval: 1 agree, 1 differ, 1 inconclusive." in md
     assert "without a measured reason yet: Section 4.2 stored examples." in md
     table = K.margins_markdown()
     assert all(f"| {k} |" in table for k in K.MARGINS if k) and "± 25 % of the paper's count" in table

@@ -722,7 +722,8 @@ def claims_markdown(claims: list[Claim]) -> str:
         paper = f"≥ {c.paper:g}" if c.target else f"{c.paper:g}"
         lines.append(f"| {c.where} | {c.what} | {paper} | {_margin_text(c)} | {ours} | {c.n} | {_verdict_text(c)} |")
     counted = [c for c in claims if math.isfinite(c.mean) and c.n >= 2]
-    tally = ", ".join(f"{sum(c.verdict == v for c in counted)} {v}" for v in (AGREES, DIFFERS, INCONCLUSIVE))
+    tally = ", ".join(f"{sum(c.verdict == v for c in counted)} {word}"
+                      for v, word in ((AGREES, "agree"), (DIFFERS, "differ"), (INCONCLUSIVE, "inconclusive")))
     head = f"{len(counted)} claims with an interval: {tally}. " if counted else "No claim has an interval (one seed). "
     lines += ["", head + VERDICT_NOTE,
               "", f"n: the values the CI is over, one per seed; for the experiments' gains one per seed and "
