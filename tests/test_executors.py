@@ -14,10 +14,11 @@ import pytest
 from _ray_helpers import foreign_ray_cluster
 from _runs import run as run_kw
 
-from grasp_cell.config import ExperimentConfig
+from grasp_cell.config import ExperimentConfig, LearningConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.executors import RAY_MISSING, LocalExecutor, make_executor
 from grasp_cell.experiments.registry import experiment_config
+from grasp_cell.experiments.units import UnitJob, longest_first, plan_units
 from grasp_cell.study.world import MechanicalWorld
 
 try:
@@ -49,27 +50,53 @@ def local_tiny(tmp_path_factory):
     return out
 
 
+#: TINY's units in its plan's order, and longest first (most trials; ties in plan order)
+PLAN = [(0, "learn", 0), (0, "learn", 1), (1, "learn", 0), (1, "learn", 1), (0, "baseline", 0), (1, "baseline", 0)]
+LONGEST_FIRST = [(0, "learn", 0), (1, "learn", 0), (0, "learn", 1), (1, "learn", 1), (0, "baseline", 0),
+                 (1, "baseline", 0)]
+
+
 def test_local_executor_is_the_pool(tmp_path, local_tiny, monkeypatch):
-    # LocalExecutor(2) must run its units in a pool of 2 spawned workers (not in the driver) and
-    # give the bytes of the in-process run: comparing LocalExecutor(1) with the default would
-    # compare one code path with itself
+    # LocalExecutor(2) must run its units in a pool of 2 spawned workers (not in the driver),
+    # hand them over longest first, and give the bytes of the in-process run: comparing
+    # LocalExecutor(1) with the default would compare one code path with itself
     from grasp_cell.experiments import executors
 
-    seen = []
-    pool = executors.ProcessPoolExecutor
+    seen, submitted = [], []
 
-    def spy(*args, **kwargs):
-        seen.append(kwargs.get("max_workers"))
-        return pool(*args, **kwargs)
+    class SpyPool(executors.ProcessPoolExecutor):
+        def __init__(self, *args, **kwargs):
+            seen.append(kwargs.get("max_workers"))
+            super().__init__(*args, **kwargs)
 
-    monkeypatch.setattr(executors, "ProcessPoolExecutor", spy)
+        def submit(self, fn, /, *args, **kwargs):
+            submitted.append(args[-1].unit.key)  # the UnitJob
+            return super().submit(fn, *args, **kwargs)
+
+    monkeypatch.setattr(executors, "ProcessPoolExecutor", SpyPool)
     run(TINY, tmp_path, LocalExecutor(2))
     assert seen == [2]
-    same_bytes(local_tiny, tmp_path, [n for n in OUTPUTS if n != "trials.csv"])
-    # the pool's rows arrive as trials end: the same rows, in another order
+    assert submitted == LONGEST_FIRST
+    # rows arrive as trials end, in any order, and are written in the plan's order
+    same_bytes(local_tiny, tmp_path)
     rows = (tmp_path / "trials.csv").read_text().splitlines()
-    assert sorted(rows) == sorted((local_tiny / "trials.csv").read_text().splitlines())
     assert {r.split(",")[0] for r in rows[1:]} == {"0", "1"}, "both seeds ran"
+
+
+def test_units_are_taken_longest_first():
+    exp = replace(TINY, iterations=(4, 3), baseline_iterations=5)
+    jobs = [UnitJob(u, exp, 0, LearningConfig(), ()) for u in plan_units(exp, 2)]
+    assert [j.unit.key for j in jobs] == PLAN
+    sizes = {j.unit.key: j.trials_left for j in jobs}
+    assert sizes[(0, "learn", 0)] == 4 * len(exp.objects)
+    order = [j.unit.key for j in longest_first(jobs)]
+    assert order == [(0, "baseline", 0), (1, "baseline", 0), (0, "learn", 0), (1, "learn", 0), (0, "learn", 1),
+                     (1, "learn", 1)]
+    # a resumed unit counts the trials it has left: 1 of its 5 iterations done, 4 left (ties: plan order)
+    row = {"iteration": 0, "position": 0}
+    done = replace(jobs[4], done=(row,) * len(exp.objects))
+    resumed = [j.unit.key for j in longest_first([*jobs[:4], done, jobs[5]])]
+    assert resumed[0] == (1, "baseline", 0) and resumed.index((0, "baseline", 0)) == 3
 
 
 def test_bad_executor_options():
@@ -151,8 +178,27 @@ def ray_instance(tmp_path_factory):
 
 
 @needs_ray
-def test_ray_equals_local_bytes(tmp_path, local_tiny, ray_instance):
+def test_ray_equals_local_bytes(tmp_path, local_tiny, ray_instance, monkeypatch):
+    from grasp_cell.experiments import ray_executor
+
+    submitted = []
+    task = ray_executor._run_unit_task
+
+    class SpyTask:  # records the order the units' tasks are submitted in
+        def options(self, **kw):
+            options = task.options(**kw)
+
+            class Submit:
+                @staticmethod
+                def remote(token, factory, job):
+                    submitted.append(job.unit.key)
+                    return options.remote(token, factory, job)
+
+            return Submit
+
+    monkeypatch.setattr(ray_executor, "_run_unit_task", SpyTask())
     run(TINY, tmp_path, make_executor("ray", workers=2))
+    assert submitted == LONGEST_FIRST
     same_bytes(local_tiny, tmp_path)
     assert ray.is_initialized()  # an instance the caller started is left running
 

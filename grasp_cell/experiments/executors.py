@@ -5,11 +5,12 @@ finished trial's row to the driver's ``take`` (which alone writes ``trials.csv``
 unit's final policy state. Results do not depend on the executor: every trial's seeds are a
 function of its coordinates (:func:`~grasp_cell.experiments.units.trial_seed`).
 
-- :class:`LocalExecutor`: the spawn pool (``--workers N``); rows reach the driver as trials end
-  and are written in the plan's order (:class:`PlanOrder`).
+- :class:`LocalExecutor`: the spawn pool (``--workers N``); units are taken longest first
+  (:func:`~grasp_cell.experiments.units.longest_first`), rows reach the driver as trials end and
+  are written in the plan's order (:class:`PlanOrder`).
 - ``RayExecutor`` (:mod:`grasp_cell.experiments.ray_executor`, imported only when chosen so that
   Ray stays an optional extra): one Ray task per unit, retried when its worker dies; a unit's rows
-  reach the driver when it ends, in the order of the plan.
+  reach the driver when it ends, in the order of the plan; the tasks are submitted longest first.
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ from grasp_cell.experiments.units import (
     UnitJob,
     WorldFactory,
     close_world,
+    longest_first,
     map_here,
     process_world,
     run_unit,
@@ -110,10 +112,9 @@ class LocalExecutor:
                 return self.run(jobs, factory, take, expected)
         pool, rows_q = self._pool, self._rows
         ordered_take = PlanOrder(jobs, take).put
-        # Longest units first so the last worker is not left with a long tail.
-        ordered = sorted(jobs, key=lambda j: -(j.unit.iterations - len(j.done)))
         token = uuid.uuid4().hex
-        pending = {pool.submit(_unit_worker_run, token, factory, j) for j in ordered}
+        # the pool starts them in the order submitted: the longest first (results in plan order)
+        pending = {pool.submit(_unit_worker_run, token, factory, j) for j in longest_first(jobs)}
         try:
             while pending:
                 _drain(rows_q, ordered_take, timeout=0.2)

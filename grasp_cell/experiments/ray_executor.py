@@ -1,13 +1,15 @@
 """The Ray executor (``--executor ray``): one Ray task per unit of an experiment.
 
 Imported only when Ray is asked for (:func:`grasp_cell.experiments.executors.make_executor`), so
-Ray stays an optional extra. Each task runs one unit (:func:`~grasp_cell.experiments.units.run_unit`)
-and returns its rows and the policy's final state; a Ray worker process keeps the world it built
-(one compiled cell per object, bounded by ``CellWorld(max_cells=...)``) for the next units of the
-same run. A task whose worker dies is retried by Ray (``max_retries``); it reruns the unit from
-the rows the driver had when it was submitted, so the retried result is the same. The driver
-writes a unit's rows when that unit and every unit planned before it are done: ``trials.csv``
-then has the same bytes as a one-worker local run, whatever the number of Ray workers.
+Ray stays an optional extra. The tasks are submitted longest first
+(:func:`~grasp_cell.experiments.units.longest_first`); each runs one unit
+(:func:`~grasp_cell.experiments.units.run_unit`) and returns its rows and the policy's final
+state; a Ray worker process keeps the world it built (one compiled cell per object, bounded by
+``CellWorld(max_cells=...)``) for the next units of the same run. A task whose worker dies is
+retried by Ray (``max_retries``); it reruns the unit from the rows the driver had when it was
+submitted, so the retried result is the same. The driver writes a unit's rows when that unit and
+every unit planned before it are done: ``trials.csv`` then has the same bytes as a one-worker
+local run, whatever the number of Ray workers.
 
 A local instance starts only with token authentication (``RAY_AUTH_MODE=token``, Ray >= 2.59's
 default; a user's ``RAY_AUTH_MODE=disabled`` is refused): a client without this user's
@@ -35,7 +37,7 @@ from typing import Any
 import ray
 
 from grasp_cell.errors import ConfigError, GraspCellError
-from grasp_cell.experiments.units import UnitJob, WorldFactory, process_world, run_unit
+from grasp_cell.experiments.units import UnitJob, WorldFactory, longest_first, process_world, run_unit
 
 __all__ = ["MIN_RAY", "RayExecutor", "check_local_auth", "check_ray_version", "probe_head"]
 
@@ -220,7 +222,9 @@ class RayExecutor:
             factory_ref = ray.put(factory)
             token = uuid.uuid4().hex
             task = _run_unit_task.options(max_retries=self.max_retries)
-            pending = {task.remote(token, factory_ref, job): i for i, job in enumerate(jobs)}
+            # submitted longest first (Ray starts tasks in about that order); released in plan order
+            plan_index = {job.unit.key: i for i, job in enumerate(jobs)}
+            pending = {task.remote(token, factory_ref, job): plan_index[job.unit.key] for job in longest_first(jobs)}
             return self._collect(jobs, pending, take)
         finally:
             for ref in pending:  # on an error or Ctrl-C: resume redoes the units not written

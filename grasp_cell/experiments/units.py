@@ -27,8 +27,9 @@ from grasp_cell.grasping.learner.memory import Memory
 from grasp_cell.grasping.policies import GraspPolicy, PaperLearner, make_policy, outcome_values
 from grasp_cell.trial import REPLAY_OBSERVATIONS, GraspProposal, Learned, TrialRecord, World, run_trial
 
-__all__ = ["PlanOrder", "Unit", "UnitJob", "WorldFactory", "close_world", "map_here", "object_order", "plan_units",
-           "process_world", "release_process_world", "replay", "replay_policy", "run_unit", "trial_seed"]
+__all__ = ["PlanOrder", "Unit", "UnitJob", "WorldFactory", "close_world", "longest_first", "map_here", "object_order",
+           "plan_units", "process_world", "release_process_world", "replay", "replay_policy", "run_unit",
+           "trial_seed"]
 
 _KIND_CODE = {KIND_LEARN: 0, KIND_BASELINE: 1}
 _ORDER_KEY = 1_000_000  # spawn-key slot of the per-iteration object order (never an object index)
@@ -94,9 +95,23 @@ class UnitJob:
     frozen: bool = False
 
     @property
+    def trials_left(self) -> int:
+        """The trials this job still runs: the unit's iterations x objects, less those done."""
+        return self.unit.iterations * len(self.experiment.objects) - len(self.done)
+
+    @property
     def policy_name(self) -> str:
         """The policy this unit runs: the experiment's learner or its baseline."""
         return self.experiment.policy if self.unit.kind == KIND_LEARN else self.experiment.baseline_policy
+
+
+def longest_first(jobs: Sequence[UnitJob]) -> list[UnitJob]:
+    """``jobs`` in the order to hand them to workers: most trials left first, ties in the plan's
+    order (a stable sort). A pool that takes a long unit last runs it alone at the end; taken
+    first, the short ones fill in beside it. The order units run in changes no result (each
+    trial's seeds are its coordinates'), and the rows are still written in the plan's order
+    (:class:`PlanOrder`)."""
+    return sorted(jobs, key=lambda j: -j.trials_left)
 
 
 def _row_trial(row: dict[str, Any]) -> tuple[GraspProposal, TrialRecord]:
@@ -208,7 +223,7 @@ class PlanOrder:
     def __init__(self, jobs: Sequence[UnitJob], take: Callable[[dict[str, Any]], None]) -> None:
         self.take = take
         self.order = [j.unit.key for j in jobs]
-        self.left = {j.unit.key: j.unit.iterations * len(j.experiment.objects) - len(j.done) for j in jobs}
+        self.left = {j.unit.key: j.trials_left for j in jobs}
         self.held: dict[tuple[int, str, int], list[dict[str, Any]]] = {k: [] for k in self.order}
         self.head = 0
 
