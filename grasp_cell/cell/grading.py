@@ -32,7 +32,8 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from functools import cached_property
+from typing import TYPE_CHECKING, NamedTuple
 
 import cv2
 import mujoco
@@ -110,6 +111,21 @@ class SideView:
         """Image row [px] of the palm's underside at the tool point's depth."""
         return float(self.camera.project(self.tcp + [0.0, 0.0, self.palm_above_tcp])[0, 1])
 
+    @cached_property
+    def _fixed(self) -> _ViewConstants:
+        """What every frame of this view measures against, computed once (the view is frozen)."""
+        return _ViewConstants(cut_row=int(math.floor(self.palm_row())) + 1,
+                              tcp_depth=float(self.camera.depth_of(self.tcp)[0]),
+                              tcp_col=float(self.camera.project(self.tcp)[0, 0]))
+
+
+class _ViewConstants(NamedTuple):
+    """A :class:`SideView`'s numbers that every side frame uses."""
+
+    cut_row: int  #: the first image row below the palm's underside (:func:`_cut_row`)
+    tcp_depth: float  #: m, the tool point's depth along the camera's axis
+    tcp_col: float  #: px, the tool point's image column
+
 
 @dataclass(frozen=True)
 class SideMeasurement:
@@ -173,43 +189,70 @@ def _segment_box(image: np.ndarray, view: SideView, config: GradingConfig, first
     dark: BACKGROUND) from row ``first_row`` down: ``((x0, y0), labels of the box)``, or
     ``(None, empty)`` when all is dark. The side frames are mostly black backdrop, so this is
     3-10x less work per frame."""
-    if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
-        raise ConfigError(f"side image: expected (H, W, 3) uint8 RGB, got {image.shape} {image.dtype}")
-    v_min = config.dark_value + 1
-    first_row = min(max(0, first_row), image.shape[0])
-    part = image[first_row:]
-    # OpenCV's HSV value of a uint8 pixel is max(R, G, B): bright = some channel >= v_min
-    dark = cv2.inRange(part, (0, 0, 0), (v_min - 1,) * 3)
-    x0, y0, w, h = cv2.boundingRect(cv2.bitwise_not(dark))
-    if w == 0:
+    masks = _side_masks(image, view, config, first_row)
+    if masks is None:
         return None, np.zeros((0, 0), np.uint8)
-    y0 += first_row
-    hsv = cv2.cvtColor(np.ascontiguousarray(image[y0:y0 + h, x0:x0 + w]), cv2.COLOR_RGB2HSV)
-    # the gripper's hues widened by the margin, wrapping around red (OpenCV hue is 0..179)
-    lo, hi = view.gripper_hues[0] - config.gripper_hue_margin, view.gripper_hues[1] + config.gripper_hue_margin
-    gripper = np.zeros(hsv.shape[:2], np.uint8)
-    for a, b in ((lo, hi), (lo + 180, hi + 180), (lo - 180, hi - 180)):
-        a, b = max(a, 0), min(b, 179)
-        if a <= b:
-            gripper |= cv2.inRange(hsv, (a, config.gripper_saturation_min, v_min), (b, 255, 255))
-    bright = hsv[:, :, 2] >= v_min
-    labels = np.where(bright, OBJECT, BACKGROUND).astype(np.uint8)
+    (x0, y0), bright, gripper = masks
+    labels = np.where(bright > 0, OBJECT, BACKGROUND).astype(np.uint8)
     cut = _cut_row(view) - y0  # rows above the palm's underside, in the box
     if cut > 0:
-        labels[: min(cut, labels.shape[0])][bright[: min(cut, labels.shape[0])]] = IGNORED
+        top = labels[: min(cut, labels.shape[0])]
+        top[top == OBJECT] = IGNORED
     labels[gripper > 0] = GRIPPER
     return (x0, y0), labels
 
 
+def _side_masks(image: np.ndarray, view: SideView, config: GradingConfig, first_row: int
+                ) -> tuple[tuple[int, int], np.ndarray, np.ndarray] | None:
+    """The bounding box of the bright pixels from row ``first_row`` down, and two uint8 0/255
+    masks of it: bright (HSV value > ``dark_value``) and gripper (bright, of the gripper's hues,
+    saturated); None when all is dark."""
+    if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
+        raise ConfigError(f"side image: expected (H, W, 3) uint8 RGB, got {image.shape} {image.dtype}")
+    v_min = config.dark_value + 1
+    first_row = min(max(0, first_row), image.shape[0])
+    part = np.ascontiguousarray(image[first_row:])
+    if part.size == 0:
+        return None
+    # OpenCV's HSV value of a uint8 pixel is max(R, G, B): bright = some channel >= v_min, so the
+    # bright box is that of the bright bytes, a row's bytes read as 3 columns a pixel (numpy's
+    # row and column maxima: one pass each, faster here than OpenCV's threshold and boundingRect)
+    rows, cols = part.shape[:2]
+    flat = part.reshape(rows, 3 * cols)
+    bright_rows = np.flatnonzero(flat.max(axis=1) >= v_min)
+    if len(bright_rows) == 0:
+        return None
+    y0, y1 = int(bright_rows[0]), int(bright_rows[-1])
+    bright_bytes = np.flatnonzero(flat[y0:y1 + 1].max(axis=0) >= v_min)
+    x0, x1 = int(bright_bytes[0]) // 3, int(bright_bytes[-1]) // 3
+    w, h = x1 - x0 + 1, y1 - y0 + 1
+    y0 += first_row
+    hsv = cv2.cvtColor(np.ascontiguousarray(image[y0:y0 + h, x0:x0 + w]), cv2.COLOR_RGB2HSV)
+    # the gripper's hues widened by the margin, wrapping around red (OpenCV hue is 0..179)
+    lo, hi = view.gripper_hues[0] - config.gripper_hue_margin, view.gripper_hues[1] + config.gripper_hue_margin
+    gripper: np.ndarray | None = None
+    for a, b in ((lo, hi), (lo + 180, hi + 180), (lo - 180, hi - 180)):
+        a, b = max(a, 0), min(b, 179)
+        if a <= b:
+            part_gripper = cv2.inRange(hsv, (a, config.gripper_saturation_min, v_min), (b, 255, 255))
+            gripper = part_gripper if gripper is None else cv2.bitwise_or(gripper, part_gripper)
+    if gripper is None:
+        gripper = np.zeros(hsv.shape[:2], np.uint8)
+    _, bright = cv2.threshold(cv2.extractChannel(hsv, 2), v_min - 1, 255, cv2.THRESH_BINARY)
+    return (x0, y0), bright, gripper
+
+
 def _cut_row(view: SideView) -> int:
     """The first image row below the palm's underside: bright pixels above it are the arm."""
-    return int(math.floor(view.palm_row())) + 1
+    return view._fixed.cut_row
 
 
 #: :func:`measure_height`'s touch test dilates the gripper by this square [px]; so it still
 #: labels half of it (2 rows) above the cut: gripper pixels that far above an object pixel count
 _TOUCH_KERNEL_PX = 5
 _TOUCH_ROWS = _TOUCH_KERNEL_PX // 2
+#: rows :func:`measure_height` searches at a time, from the bottom, for the held object's lowest
+_BAND_ROWS = 16
 
 
 @dataclass(frozen=True)
@@ -263,34 +306,48 @@ def measure_height(image: np.ndarray, view: SideView, near: NearProfile | None =
     # Object pixels lie below the cut (the bright ones above are the arm), and only gripper
     # pixels within the touch test's reach of them matter: the rows above are never labelled
     # (the same result as labelling the whole frame, in half the pixels: the arm fills the top).
-    box, crop = _segment_box(image, view, config, first_row=_cut_row(view) - _TOUCH_ROWS)
-    if box is None:
+    fixed = view._fixed
+    masks = _side_masks(image, view, config, fixed.cut_row - _TOUCH_ROWS)
+    if masks is None:
         return SideMeasurement(None, None, 0, image, view, config)
-    x0, y0 = box
-    # components, touch and stats on the bright box: every object and gripper pixel lies in it
-    obj = (crop == OBJECT).astype(np.uint8)
-    n, lab, stats, _ = cv2.connectedComponentsWithStats(obj, connectivity=8)
+    (x0, y0), bright, gripper = masks
+    # components, touch and areas on the bright box: every object and gripper pixel lies in it;
+    # the object is what segment_side labels OBJECT: bright, not gripper, below the cut
+    obj = cv2.subtract(bright, gripper)  # the gripper's pixels are bright: bright and not gripper
+    cut = fixed.cut_row - y0
+    if cut > 0:
+        obj[:cut] = 0
+    n, cc = cv2.connectedComponents(obj, connectivity=8)
+    lab = np.asarray(cc, np.int32)  # (no copy: OpenCV's labels are int32)
+    areas = np.bincount(lab.ravel(), minlength=n)  # OpenCV's component statistics cost 5x the labelling
     # Only parts touching the gripper are held (a fallen object lies apart, on the table);
     # specks where a dark face grazes the threshold are not the object either.
-    touch = cv2.dilate((crop == GRIPPER).astype(np.uint8), np.ones((_TOUCH_KERNEL_PX,) * 2, np.uint8))
+    touch = cv2.dilate(gripper, np.ones((_TOUCH_KERNEL_PX,) * 2, np.uint8))
     touching = np.zeros(n, bool)
-    touching[np.unique(lab[(touch > 0) & (obj > 0)])] = True
+    touching[lab[cv2.bitwise_and(touch, obj) > 0]] = True
     touching[0] = False
-    keep = np.flatnonzero(touching & (stats[:, cv2.CC_STAT_AREA] >= 3))
-    total = int(stats[keep, cv2.CC_STAT_AREA].sum()) if len(keep) else 0
+    kept = touching & (areas >= 3)
+    total = int(areas[kept].sum())
     if total < config.min_object_px:
         return SideMeasurement(None, None, total, image, view, config)
-    bottoms = stats[keep, cv2.CC_STAT_TOP] + stats[keep, cv2.CC_STAT_HEIGHT] - 1
-    row_box = int(bottoms.max())
-    cols = np.flatnonzero(np.isin(lab[row_box], keep[bottoms == row_box])) + x0
+    # the lowest row with a held part's pixel (looked for from the bottom, a band of rows at a
+    # time: it is mostly the box's last row), and that row's held pixels (every held part seen
+    # there has its lowest row there)
+    row_box = -1
+    for end in range(lab.shape[0], 0, -_BAND_ROWS):
+        band = np.flatnonzero(np.take(kept, lab[max(0, end - _BAND_ROWS):end]).any(axis=1))
+        if len(band):
+            row_box = max(0, end - _BAND_ROWS) + int(band[-1])
+            break
+    cols = np.flatnonzero(np.take(kept, lab[row_box])) + x0
     row = row_box + y0
     col = float(cols.mean())
     # The object's edge lies between the last object row and the next: take the middle.
     px = np.array([[col, row + 0.5]])
-    depth = float(view.camera.depth_of(view.tcp)[0])
+    depth = fixed.tcp_depth
     if near is not None:
         # image right = world -y = -lateral; lateral offset measured at the tool point's depth
-        lateral = -(col - float(view.camera.project(view.tcp)[0, 0])) * depth / view.camera.focal_px
+        lateral = -(col - fixed.tcp_col) * depth / view.camera.focal_px
         depth -= config.depth_fraction * near.at(lateral, config.profile_window)
     point = view.camera.position + depth * view.camera.rays(px)[0]
     return SideMeasurement(float(point[2]), (col, float(row)), total, image, view, config)
