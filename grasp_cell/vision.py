@@ -84,8 +84,9 @@ def to_grey(image: np.ndarray) -> np.ndarray:
 
 def _remove_small(mask: np.ndarray, min_px: int) -> tuple[np.ndarray, np.ndarray]:
     """Drop 8-connected patches smaller than ``min_px``; return (labels, areas of kept labels)."""
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
-    areas = stats[:, cv2.CC_STAT_AREA].copy()
+    # the labels alone, and their areas by counting: OpenCV's statistics cost 5x the labelling
+    n, labels = cv2.connectedComponents(mask, connectivity=8)
+    areas = np.bincount(labels.ravel(), minlength=n)
     areas[0] = 0  # label 0 is the background
     keep = areas >= min_px
     keep[0] = False
@@ -107,19 +108,25 @@ def segment(image: np.ndarray, config: VisionConfig = _DEFAULT) -> tuple[np.ndar
     of objects that remained after cleaning. Raises :class:`NoObjectError` if none remains.
     """
     grey = to_grey(image)
+    box, (x0, y0), n_objects = _segment_box(grey, config)
+    full = np.zeros_like(grey)
+    full[y0:y0 + box.shape[0], x0:x0 + box.shape[1]] = box
+    return full, n_objects
+
+
+def _segment_box(grey: np.ndarray, config: VisionConfig) -> tuple[np.ndarray, tuple[int, int], int]:
+    """:func:`segment` on the bounding box of the bright pixels, padded by more than the kernel
+    (so the morphology gives what it would on the whole image; objects cover a small part of the
+    frame): ``(mask of the box, (x0, y0) of the box, n_objects)``; every pixel outside is 0."""
     _, binary = cv2.threshold(grey, config.threshold, 1, cv2.THRESH_BINARY)
-    full = np.zeros_like(binary)
     x, y, w, h = cv2.boundingRect(binary)
     if w == 0:
         raise NoObjectError(f"no pixel brighter than threshold {config.threshold}")
-    # Work on the bounding box of the bright pixels, padded by more than the kernel so the
-    # morphology gives what it would on the whole image; objects cover a small part of the frame.
     pad = max(config.smooth_kernel_px, 1) + 2
     y0, x0 = max(y - pad, 0), max(x - pad, 0)
     y1, x1 = min(y + h + pad, binary.shape[0]), min(x + w + pad, binary.shape[1])
     mask, n_objects = _segment_binary(np.ascontiguousarray(binary[y0:y1, x0:x1]), config)
-    full[y0:y1, x0:x1] = mask
-    return full, n_objects
+    return mask, (x0, y0), n_objects
 
 
 def _segment_binary(binary: np.ndarray, config: VisionConfig) -> tuple[np.ndarray, int]:
@@ -128,7 +135,8 @@ def _segment_binary(binary: np.ndarray, config: VisionConfig) -> tuple[np.ndarra
     if not areas.any():
         raise NoObjectError(f"no object brighter than threshold {config.threshold} "
                             f"with at least {config.min_patch_px} px")
-    mask = (areas[labels] > 0).astype(np.uint8)
+    # every patch kept (the usual case): the mask is the binary image itself
+    mask = binary if np.all(areas[1:] > 0) else (areas[labels] > 0).astype(np.uint8)
     mask = _fill_holes(mask)
     if config.smooth_kernel_px > 1:
         # Opening removes spurs and thin bridges, closing fills notches and slits: both are the
@@ -140,7 +148,8 @@ def _segment_binary(binary: np.ndarray, config: VisionConfig) -> tuple[np.ndarra
     n_objects = int(np.count_nonzero(areas))
     if n_objects == 0:
         raise NoObjectError(f"no object left after smoothing (kernel {config.smooth_kernel_px} px)")
-    mask = (labels == int(np.argmax(areas))).astype(np.uint8)
+    if len(areas) > 2:  # else one patch, all of the mask: it stays as it is
+        mask = (labels == int(np.argmax(areas))).astype(np.uint8)
     return _fill_holes(mask), n_objects
 
 
@@ -153,6 +162,11 @@ def _outer_contour(mask: np.ndarray) -> np.ndarray:
     return c[:, 0, :].astype(np.int64)
 
 
+def _roll(a: np.ndarray, shift: int) -> np.ndarray:
+    """``np.roll(a, shift, axis=0)`` for ``0 < |shift| < len(a)``, without its generic set-up."""
+    return np.concatenate((a[-shift:], a[:-shift]))
+
+
 def _drop_redundant(pts: np.ndarray) -> np.ndarray:
     """Remove pixels not needed for 8-connectivity of the closed curve, and repeated pixels.
 
@@ -161,15 +175,15 @@ def _drop_redundant(pts: np.ndarray) -> np.ndarray:
     are removed one at a time from their start so the curve never disconnects.
     """
     while len(pts) > 3:
-        same = np.all(pts == np.roll(pts, -1, axis=0), axis=1)
+        same = np.all(pts == _roll(pts, -1), axis=1)
         if same.any():
             pts = pts[~same]
             continue
-        prev, nxt = np.roll(pts, 1, axis=0), np.roll(pts, -1, axis=0)
+        prev, nxt = _roll(pts, 1), _roll(pts, -1)
         redundant = np.max(np.abs(nxt - prev), axis=1) <= 1
         if not redundant.any():
             break
-        first_of_run = redundant & ~np.roll(redundant, 1)
+        first_of_run = redundant & ~_roll(redundant, 1)
         if not first_of_run.any():  # every pixel redundant: a tiny blob
             first_of_run = np.zeros_like(redundant)
             first_of_run[0] = True
@@ -267,20 +281,26 @@ def analyse(image: np.ndarray, config: VisionConfig = _DEFAULT) -> Silhouette:
     Raises :class:`NoObjectError` when no object is found, :class:`BorderError` when it touches
     the image border (its silhouette would be incomplete).
     """
-    mask, n_objects = segment(image, config)
-    h, w = mask.shape
-    if mask[0].any() or mask[-1].any() or mask[:, 0].any() or mask[:, -1].any():
+    grey = to_grey(image)
+    h, w = grey.shape
+    box, (bx0, by0), n_objects = _segment_box(grey, config)
+    bh, bw = box.shape
+    # the object touches the image border where the box does and has object pixels there
+    if ((by0 == 0 and box[0].any()) or (by0 + bh == h and box[-1].any())
+            or (bx0 == 0 and box[:, 0].any()) or (bx0 + bw == w and box[:, -1].any())):
         raise BorderError(f"the object touches the image border ({w}x{h} image)")
     # Boundary and moments on the object's padded bounding box, then shifted back to the image.
-    x, y, bw, bh = cv2.boundingRect(mask)
+    x, y, ow, oh = cv2.boundingRect(box)
+    x, y = x + bx0, y + by0
     x0, y0 = x - 2, y - 2  # the border check guarantees x, y >= 1; 2 px keeps the contour off the edge
     x0, y0 = max(x0, 0), max(y0, 0)
-    sub = np.ascontiguousarray(mask[y0:y + bh + 2, x0:x + bw + 2])
+    # within the box: it reaches more than 2 px past the object's pixels, or the image's edge
+    sub = np.ascontiguousarray(box[y0 - by0:y + oh + 2 - by0, x0 - bx0:x + ow + 2 - bx0])
     boundary, _, sub = _thin_boundary(sub, config)
     boundary = _orient(boundary)
     m = cv2.moments(sub, binaryImage=True)
     boundary = boundary + np.array([x0, y0])
-    mask = np.zeros_like(mask)
+    mask = np.zeros((h, w), bool)
     mask[y0:y0 + sub.shape[0], x0:x0 + sub.shape[1]] = sub
     index_map = np.full(mask.shape, -1, dtype=np.int32)
     index_map[boundary[:, 1], boundary[:, 0]] = np.arange(len(boundary), dtype=np.int32)
@@ -298,7 +318,7 @@ def analyse(image: np.ndarray, config: VisionConfig = _DEFAULT) -> Silhouette:
 
     normals = boundary_normals(boundary, config.normal_neighbour_px, config.max_turn_angle)
     return Silhouette(
-        mask=mask.astype(bool), area_px=area, center=center, axis=axis, axis_angle=theta,
+        mask=mask, area_px=area, center=center, axis=axis, axis_angle=theta,
         h1=h1, h2=h2, boundary=boundary, n_objects=n_objects, normals=normals,
         bbox=(int(boundary[:, 0].min()), int(boundary[:, 1].min()),
               int(boundary[:, 0].max()), int(boundary[:, 1].max())),
