@@ -86,7 +86,11 @@ def _remove_small(mask: np.ndarray, min_px: int) -> tuple[np.ndarray, np.ndarray
     """Drop 8-connected patches smaller than ``min_px``; return (labels, areas of kept labels)."""
     # the labels alone, and their areas by counting: OpenCV's statistics cost 5x the labelling
     n, labels = cv2.connectedComponents(mask, connectivity=8)
-    areas = np.bincount(labels.ravel(), minlength=n)
+    if n <= 2:  # one patch at most (the usual case): its area is the count of set pixels
+        areas = np.zeros(n, np.int64)
+        areas[1:] = cv2.countNonZero(mask)
+    else:
+        areas = np.bincount(labels.ravel(), minlength=n)
     areas[0] = 0  # label 0 is the background
     keep = areas >= min_px
     keep[0] = False
@@ -163,8 +167,9 @@ def _outer_contour(mask: np.ndarray) -> np.ndarray:
 
 
 def _roll(a: np.ndarray, shift: int) -> np.ndarray:
-    """``np.roll(a, shift, axis=0)`` for ``0 < |shift| < len(a)``, without its generic set-up."""
-    return np.concatenate((a[-shift:], a[:-shift]))
+    """``np.roll(a, shift, axis=0)`` (a new array), without its generic set-up."""
+    s = shift % len(a) if len(a) else 0
+    return np.concatenate((a[-s:], a[:-s])) if s else a.copy()
 
 
 def _drop_redundant(pts: np.ndarray) -> np.ndarray:
@@ -198,7 +203,8 @@ def _violations(pts: np.ndarray, shape: tuple[int, int]) -> tuple[np.ndarray, np
     index_map[ys, xs] = np.arange(len(pts), dtype=np.int32)
     repeated = index_map[ys, xs] != np.arange(len(pts))
     on = (index_map >= 0).astype(np.uint8)
-    counts = cv2.filter2D(on, cv2.CV_16S, np.ones((3, 3), np.float32), borderType=cv2.BORDER_CONSTANT)
+    # the set pixels of each 3 x 3 neighbourhood, the pixel included (integer sums)
+    counts = cv2.boxFilter(on, cv2.CV_16S, (3, 3), normalize=False, borderType=cv2.BORDER_CONSTANT)
     bad = repeated | (counts[ys, xs] - 1 != 2)
     return bad, index_map
 
@@ -232,7 +238,7 @@ def _thin_boundary(mask: np.ndarray, config: VisionConfig) -> tuple[np.ndarray, 
 def _orient(pts: np.ndarray) -> np.ndarray:
     """Order the curve so the interior is on the left of the walking direction in (x, y)."""
     x, y = pts[:, 0].astype(float), pts[:, 1].astype(float)
-    signed = np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y)
+    signed = np.sum(x * _roll(y, -1) - _roll(x, -1) * y)
     # Positive shoelace sum in (x, y) = counter-clockwise in that frame = interior to the left.
     return pts if signed > 0 else pts[::-1].copy()
 
@@ -245,7 +251,7 @@ def boundary_normals(boundary: np.ndarray, k: int, max_turn: float) -> np.ndarra
     turn by more than ``max_turn`` [rad] (curvature too high: corners, tight bends).
     """
     p = boundary.astype(float)
-    a, b = np.roll(p, k, axis=0), np.roll(p, -k, axis=0)
+    a, b = _roll(p, k), _roll(p, -k)
     u, v = p - a, b - p
     cross = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
     dot = np.sum(u * v, axis=1)
@@ -359,8 +365,8 @@ def _ray_pixels(start: np.ndarray, direction: np.ndarray, shape: tuple[int, int]
             cuts.append((edges - p0) / dp)
     t = np.unique(np.concatenate(cuts))
     tm = 0.5 * (t[:-1] + t[1:]) if len(t) > 1 else t
-    cols = np.clip(np.floor(x0 + dx * tm + 0.5).astype(np.intp), 0, w - 1)
-    rows = np.clip(np.floor(y0 + dy * tm + 0.5).astype(np.intp), 0, h - 1)
+    cols = np.minimum(np.maximum(np.floor(x0 + dx * tm + 0.5).astype(np.intp), 0), w - 1)  # np.clip, less set-up
+    rows = np.minimum(np.maximum(np.floor(y0 + dy * tm + 0.5).astype(np.intp), 0), h - 1)
     return tm, rows, cols
 
 

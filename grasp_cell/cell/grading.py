@@ -319,7 +319,12 @@ def measure_height(image: np.ndarray, view: SideView, near: NearProfile | None =
         obj[:cut] = 0
     n, cc = cv2.connectedComponents(obj, connectivity=8)
     lab = np.asarray(cc, np.int32)  # (no copy: OpenCV's labels are int32)
-    areas = np.bincount(lab.ravel(), minlength=n)  # OpenCV's component statistics cost 5x the labelling
+    # OpenCV's component statistics cost 5x the labelling: the areas by counting
+    if n <= 2:
+        areas = np.zeros(n, np.int64)
+        areas[1:] = cv2.countNonZero(obj)
+    else:
+        areas = np.bincount(lab.ravel(), minlength=n)
     # Only parts touching the gripper are held (a fallen object lies apart, on the table);
     # specks where a dark face grazes the threshold are not the object either.
     touch = cv2.dilate(gripper, np.ones((_TOUCH_KERNEL_PX,) * 2, np.uint8))
