@@ -114,9 +114,15 @@ def box_half_widths(box: float) -> np.ndarray:
 
 def in_box(q: Quality, centre: Quality, box: float) -> bool:
     """True when ``q`` lies in the box of size ``box`` (paper units) centred at ``centre``."""
-    diff = np.abs(np.asarray(q, float) - np.asarray(centre, float))
     # A tiny tolerance so that points exactly on the box surface, as written in degrees, match.
-    return bool(np.all(diff <= box_half_widths(box) * (1 + 1e-12)))
+    # Plain floats (the same IEEE operations as box_half_widths' array): a match tests every
+    # stored example, so numpy's per-call set-up would dominate.
+    if len(q) != 3 or len(centre) != 3:
+        raise ValueError(f"in_box: qualities have 3 values, got {len(q)} and {len(centre)}")
+    angle = math.radians(box) * (1 + 1e-12)
+    a1, a2, d9 = (float(v) for v in q)
+    c1, c2, c9 = (float(v) for v in centre)
+    return abs(a1 - c1) <= angle and abs(a2 - c2) <= angle and abs(d9 - c9) <= box / 100.0 * (1 + 1e-12)
 
 
 def sort_examples(examples: Iterable[StoredGrasp]) -> list[StoredGrasp]:
