@@ -363,7 +363,9 @@ def _ray_pixels(start: np.ndarray, direction: np.ndarray, shape: tuple[int, int]
             lo, hi = sorted((p0, p0 + dp * tmax))
             edges = np.arange(math.ceil(lo - 0.5), math.floor(hi - 0.5) + 1) + 0.5
             cuts.append((edges - p0) / dp)
-    t = np.unique(np.concatenate(cuts))
+    t = np.concatenate(cuts)
+    t.sort()  # np.unique's sort and de-duplication, without its set-up (no NaN can occur here)
+    t = t[np.concatenate(([True], t[1:] != t[:-1]))]
     tm = 0.5 * (t[:-1] + t[1:]) if len(t) > 1 else t
     cols = np.minimum(np.maximum(np.floor(x0 + dx * tm + 0.5).astype(np.intp), 0), w - 1)  # np.clip, less set-up
     rows = np.minimum(np.maximum(np.floor(y0 + dy * tm + 0.5).astype(np.intp), 0), h - 1)
