@@ -1,16 +1,16 @@
 """Where an experiment's units run: the local process pool or a Ray cluster.
 
 An :class:`Executor` runs :class:`~grasp_cell.experiments.units.UnitJob` s and hands every
-finished trial's row to the driver's ``take`` (which alone writes ``trials.csv``), returning each
-unit's final policy state. Results do not depend on the executor: every trial's seeds are a
-function of its coordinates (:func:`~grasp_cell.experiments.units.trial_seed`).
+finished trial's row to the driver's ``take`` as it arrives, in any order (the driver alone writes
+``trials.csv``, in the plan's order: :class:`PlanOrder`), returning each unit's final policy state.
+Results do not depend on the executor: every trial's seeds are a function of its coordinates
+(:func:`~grasp_cell.experiments.units.trial_seed`).
 
 - :class:`LocalExecutor`: the spawn pool (``--workers N``); units are taken longest first
-  (:func:`~grasp_cell.experiments.units.longest_first`), rows reach the driver as trials end and
-  are written in the plan's order (:class:`PlanOrder`).
+  (:func:`~grasp_cell.experiments.units.longest_first`), rows reach the driver as trials end.
 - ``RayExecutor`` (:mod:`grasp_cell.experiments.ray_executor`, imported only when chosen so that
   Ray stays an optional extra): one Ray task per unit, retried when its worker dies; a unit's rows
-  reach the driver when it ends, in the order of the plan; the tasks are submitted longest first.
+  reach the driver when it ends; the tasks are submitted longest first.
 """
 
 from __future__ import annotations
@@ -56,7 +56,8 @@ class Executor(Protocol):
 
     def run(self, jobs: list[UnitJob], factory: WorldFactory, take: Callable[[dict[str, Any]], None],
             expected: Callable[[], bool]) -> UnitStates:
-        """Run ``jobs``, every row to ``take``; ``expected()`` is True while rows are missing."""
+        """Run ``jobs``, every row to ``take`` as it arrives (any order); ``expected()`` is True
+        while rows are missing."""
         ...
 
     def map(self, fn: Callable[[Any], list[dict[str, Any]]], items: Sequence[Any],
@@ -97,7 +98,7 @@ class LocalExecutor:
 
     def run(self, jobs: list[UnitJob], factory: WorldFactory, take: Callable[[dict[str, Any]], None],
             expected: Callable[[], bool]) -> UnitStates:
-        """Every job's final policy state; rows go to ``take`` in the plan's order (:class:`PlanOrder`)."""
+        """Every job's final policy state; rows go to ``take`` as trials end."""
         states: UnitStates = {}
         if self.workers == 1:
             world = factory()
@@ -111,20 +112,19 @@ class LocalExecutor:
             with self:
                 return self.run(jobs, factory, take, expected)
         pool, rows_q = self._pool, self._rows
-        ordered_take = PlanOrder(jobs, take).put
         token = uuid.uuid4().hex
-        # the pool starts them in the order submitted: the longest first (results in plan order)
+        # the pool starts them in the order submitted: the longest first (the driver writes the plan's order)
         pending = {pool.submit(_unit_worker_run, token, factory, j) for j in longest_first(jobs)}
         try:
             while pending:
-                _drain(rows_q, ordered_take, timeout=0.2)
+                _drain(rows_q, take, timeout=0.2)
                 finished, pending = wait(pending, timeout=0, return_when=FIRST_COMPLETED)
                 for fut in finished:
                     key, state = fut.result()
                     states[key] = state
             # Rows put just before a worker returned may still be in the pipe.
             while expected():
-                if not _drain(rows_q, ordered_take, timeout=5.0):
+                if not _drain(rows_q, take, timeout=5.0):
                     break
         except BaseException:
             # On an error or Ctrl-C do not wait for the queued units (resume redoes them), and

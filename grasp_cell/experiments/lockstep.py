@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from grasp_cell.errors import ConfigError
-from grasp_cell.experiments.units import PlanOrder, UnitJob, WorldFactory, close_world, map_here, run_unit
+from grasp_cell.experiments.units import UnitJob, WorldFactory, close_world, map_here, run_unit
 from grasp_cell.trial import BatchWorld, GraspProposal, Observation, TrialRecord
 
 __all__ = ["LockstepExecutor"]
@@ -112,13 +112,11 @@ class LockstepExecutor:
             todo.put(j)
         states: dict[tuple[int, str, int], dict[str, Any] | None] = {}
         errors: list[BaseException] = []
-        # rows reach ``take`` in the plan's order (trials.csv as one local worker writes it)
-        plan = PlanOrder(jobs, take)
-        take_lock = threading.Lock()
+        take_lock = threading.Lock()  # the units' threads hand rows to one driver
 
         def unit_take(row: dict[str, Any]) -> None:
             with take_lock:
-                plan.put(row)
+                take(row)
 
         def unit_thread() -> None:
             proxy = _UnitWorld(rounds)

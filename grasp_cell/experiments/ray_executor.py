@@ -215,17 +215,16 @@ class RayExecutor:
 
     def run(self, jobs: list[UnitJob], factory: WorldFactory, take: Callable[[dict[str, Any]], None],
             expected: Callable[[], bool]) -> dict[tuple[int, str, int], Any]:
-        """Run ``jobs`` as tasks; each unit's rows go to ``take`` in plan order (module doc)."""
+        """Run ``jobs`` as tasks; each unit's rows go to ``take`` when it ends (module doc)."""
         started = self._connect()
-        pending: dict[Any, int] = {}
+        pending: dict[Any, tuple[int, str, int]] = {}
         try:
             factory_ref = ray.put(factory)
             token = uuid.uuid4().hex
             task = _run_unit_task.options(max_retries=self.max_retries)
-            # submitted longest first (Ray starts tasks in about that order); released in plan order
-            plan_index = {job.unit.key: i for i, job in enumerate(jobs)}
-            pending = {task.remote(token, factory_ref, job): plan_index[job.unit.key] for job in longest_first(jobs)}
-            return self._collect(jobs, pending, take)
+            # submitted longest first (Ray starts tasks in about that order)
+            pending = {task.remote(token, factory_ref, job): job.unit.key for job in longest_first(jobs)}
+            return self._collect(pending, take)
         finally:
             for ref in pending:  # on an error or Ctrl-C: resume redoes the units not written
                 ray.cancel(ref, force=True)
@@ -253,20 +252,16 @@ class RayExecutor:
                 ray.shutdown()
 
     @staticmethod
-    def _collect(jobs: list[UnitJob], pending: dict[Any, int],
+    def _collect(pending: dict[Any, tuple[int, str, int]],
                  take: Callable[[dict[str, Any]], None]) -> dict[tuple[int, str, int], Any]:
-        """Wait for the tasks; release finished units to ``take`` in plan order."""
+        """Wait for the tasks; each finished unit's rows to ``take``, its state returned."""
         states: dict[tuple[int, str, int], Any] = {}
-        finished: dict[int, tuple[list[dict[str, Any]], Any]] = {}
-        released = 0
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1)
             for ref in ready:
-                finished[pending.pop(ref)] = _result(ref)
-            while released in finished:
-                rows, state = finished.pop(released)
+                key = pending.pop(ref)
+                rows, state = _result(ref)
                 for row in rows:
                     take(row)
-                states[jobs[released].unit.key] = state
-                released += 1
+                states[key] = state
         return states

@@ -28,7 +28,7 @@ from grasp_cell.experiments.executors import Executor
 from grasp_cell.experiments.results import CsvSink, read_trials
 from grasp_cell.experiments.spec import Execution, RunSpec
 from grasp_cell.experiments.summary import KIND_LEARN, plot_figures, summarize, write_table2
-from grasp_cell.experiments.units import UnitJob, WorldFactory, plan_units
+from grasp_cell.experiments.units import PlanOrder, UnitJob, WorldFactory, plan_units
 from grasp_cell.grasping.learner.memory import Memory
 from grasp_cell.grasping.policies import make_policy
 from grasp_cell.progress import progress_bar
@@ -167,9 +167,13 @@ def run_experiment(
                        enabled=execution.progress)
     ran = 0
 
+    # trials.csv in the plan's order whatever order the executor hands the rows in (the bytes of
+    # one worker's run); the bar counts rows as they arrive, so it moves with the work
+    ordered = PlanOrder(jobs, sink.write)
+
     def take(row: dict[str, Any]) -> None:
         nonlocal ran
-        sink.write(row)
+        ordered.put(row)
         ran += 1
         bar.update(1)
 
