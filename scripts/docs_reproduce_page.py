@@ -178,7 +178,7 @@ def write_pages(run: Path, log: Path | None, note: str) -> list[Path]:
               "`bench_trial.py` (trials/s and the per-trial breakdown), `bench_cell.py` (physics steps/s, "
               "render times), `bench_vision.py`, `bench_scale.py` (workers, Ray, memory per cell), "
               "`bench_physics.py` (accuracy against speed of physics settings), `bench_env.py`, "
-              "`bench_warp.py`.", ""]
+              "`bench_warp.py`, `bench_robosuite.py` (robosuite's Lift beside our graded trial).", ""]
     page = DOCS / "benchmarks.md"
     page.write_text("\n".join(bench), encoding="utf-8")
     written.append(page)

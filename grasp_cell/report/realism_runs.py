@@ -147,7 +147,7 @@ def _plot(path: Path, results: dict[str, dict[str, Any]]) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt  # noqa: PLC0415
 
-    fig, axes = plt.subplots(1, len(results), figsize=(6 * len(results), 4.2), squeeze=False)
+    fig, axes = plt.subplots(1, len(results), figsize=(6 * len(results), 4.6), squeeze=False, layout="constrained")
     for ax, (exp, res) in zip(axes[0], results.items()):
         for i, (p, r) in enumerate(res["profiles"].items()):
             m, c = np.asarray(r["curve_mean"]), np.asarray(r["curve_ci95"])
@@ -162,8 +162,9 @@ def _plot(path: Path, results: dict[str, dict[str, Any]]) -> None:
         ax.set_xlabel("iteration")
         ax.set_ylabel("average grade")
         ax.set_title(f"Experiment {exp}: learned average grade, 95 % band")
-        ax.legend(fontsize=8)
-    fig.tight_layout()
+    handles, names = axes[0, 0].get_legend_handles_labels()
+    # below the axes: inside, it would cover the baselines or the bands
+    fig.legend(handles, names, loc="outside lower center", ncols=2, fontsize=8)
     figure_png(fig, path)
     plt.close(fig)
 
