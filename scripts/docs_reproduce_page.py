@@ -3,7 +3,7 @@ table, figure and number on them comes from a ``grasp-cell reproduce`` folder (i
 reproduce.json and figures) and, for the ETA table, from the run's timestamped progress log
 (``scripts/eta_table.py``).
 
-    python scripts/docs_reproduce_page.py report/ --log eta.log --note "idle"
+    python scripts/docs_reproduce_page.py report/ --log eta.log --note "idle" [--seeds10 report10/]
 
 Writes ``docs/reproducing.md``, ``docs/benchmarks.md`` and the figures under ``docs/reproduce/``.
 """
@@ -114,8 +114,22 @@ def agreement_section() -> list[str]:
     ]
 
 
-def write_pages(run: Path, log: Path | None, note: str) -> list[Path]:
-    """Both pages and the figures; returns what was written."""
+def seeds10_section(run10: Path) -> list[str]:
+    """The claims of a ``reproduce --seeds 10`` run (its claims.md as written) and its wall time."""
+    state = json.loads((run10 / "reproduce.json").read_text(encoding="utf-8"))
+    last = state["last_run"]
+    claims_md = (run10 / "claims.md").read_text(encoding="utf-8").strip()
+    return [
+        "## The claims at 10 seeds", "",
+        f"`grasp-cell reproduce --seeds {state['params']['seeds']} --out report10/` ({last['workers']} workers, "
+        f"{last['seconds'] / 60:.1f} min on the same machine, {last['finished'][:10]}): narrower CIs turn "
+        "inconclusive verdicts into agreements or differences; the margins stay the same.", "",
+        claims_md, "",
+    ]
+
+
+def write_pages(run: Path, log: Path | None, note: str, run10: Path | None = None) -> list[Path]:
+    """Both pages and the figures (and the 10-seed claims of ``run10``); returns what was written."""
     state = json.loads((run / "reproduce.json").read_text(encoding="utf-8"))
     last = state["last_run"]
     when = last["finished"][:10]
@@ -143,7 +157,8 @@ def write_pages(run: Path, log: Path | None, note: str) -> list[Path]:
         *agreement_section(),
     ]
     page = DOCS / "reproducing.md"
-    page.write_text("\n".join(head) + "\n" + _report_body(run), encoding="utf-8")
+    tail = "\n".join(seeds10_section(run10)) + "\n" if run10 is not None else ""
+    page.write_text("\n".join(head) + "\n" + _report_body(run) + ("\n" + tail if tail else ""), encoding="utf-8")
     written.append(page)
 
     parts = state["parts"]
@@ -191,8 +206,9 @@ def main() -> None:
     ap.add_argument("run", type=Path, help="a finished grasp-cell reproduce folder")
     ap.add_argument("--log", type=Path, help="its timestamped progress log (scripts/eta_table.py)")
     ap.add_argument("--note", default="nothing else running", help="the machine's load during the run")
+    ap.add_argument("--seeds10", type=Path, help="a finished reproduce --seeds 10 folder: its claims on the page")
     args = ap.parse_args()
-    for p in write_pages(args.run, args.log, args.note):
+    for p in write_pages(args.run, args.log, args.note, args.seeds10):
         print(p.relative_to(ROOT))
 
 
