@@ -36,8 +36,11 @@ KIND_BASELINE = "baseline"
 
 
 def ci95(values: Sequence[float] | Sequence[np.floating]) -> tuple[float, float]:
-    """Mean and the half-width of its 95% confidence interval (Student t; 0 for one value)."""
+    """Mean and the half-width of its 95% confidence interval (Student t; 0 for one value; nan
+    and 0 for none)."""
     v = np.asarray(values, float)
+    if len(v) == 0:
+        return math.nan, 0.0
     if len(v) < 2:
         return float(v.mean()), 0.0
     return float(v.mean()), float(stats.t.ppf(0.975, len(v) - 1) * v.std(ddof=1)
