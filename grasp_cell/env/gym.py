@@ -35,7 +35,7 @@ import copy
 import functools
 import math
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any, SupportsFloat
 
@@ -118,6 +118,22 @@ def check_action(action: Any, names: Sequence[str], space: spaces.Box) -> np.nda
             raise ValueError(f"GraspCellEnv action {name} = {v!r}: must be a finite number in "
                              f"[{lo:g}, {hi:g}]")
     return a
+
+
+def sample_valid(rng: np.random.Generator, tries: int, space: spaces.Box,
+                 valid: Callable[[np.ndarray], bool]) -> np.ndarray | None:
+    """A uniform draw from ``space`` that ``valid`` accepts, or None after ``tries`` draws
+    (``rng``: the caller's seeded generator; both checked, one-line errors)."""
+    if not isinstance(rng, np.random.Generator):
+        raise ConfigError(f"GraspCellEnv.sample_valid_action rng={rng!r}: give a numpy.random.Generator "
+                          "(np.random.default_rng(seed))")
+    if isinstance(tries, bool) or not isinstance(tries, (int, np.integer)) or tries < 1:
+        raise ConfigError(f"GraspCellEnv.sample_valid_action tries={tries!r}: must be an integer >= 1")
+    for _ in range(tries):
+        a = rng.uniform(space.low, space.high).astype(np.float32)
+        if valid(a):
+            return a
+    return None
 
 
 @functools.lru_cache(maxsize=4)
@@ -396,16 +412,7 @@ class GraspCellEnv(gymnasium.Env):
     def sample_valid_action(self, rng: np.random.Generator, tries: int = 200) -> np.ndarray | None:
         """A uniform draw from the action space (``rng``: the caller's seeded generator) that
         :meth:`action_valid` accepts, or None after ``tries`` draws."""
-        if not isinstance(rng, np.random.Generator):
-            raise ConfigError(f"GraspCellEnv.sample_valid_action rng={rng!r}: give a numpy.random.Generator "
-                              "(np.random.default_rng(seed))")
-        if isinstance(tries, bool) or not isinstance(tries, (int, np.integer)) or tries < 1:
-            raise ConfigError(f"GraspCellEnv.sample_valid_action tries={tries!r}: must be an integer >= 1")
-        for _ in range(tries):
-            a = rng.uniform(self.action_space.low, self.action_space.high).astype(np.float32)
-            if self.action_valid(a):
-                return a
-        return None
+        return sample_valid(rng, tries, self.action_space, self.action_valid)
 
     def action_grid(self, n: int = 9) -> np.ndarray:
         """``action="params"`` only: the (n*n, 2) actions of an n x n grid over the action space

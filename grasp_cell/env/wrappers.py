@@ -27,7 +27,7 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from grasp_cell.env.gym import ACTION_FIELDS, GraspCellEnv, check_action, env_spec
+from grasp_cell.env.gym import ACTION_FIELDS, GraspCellEnv, check_action, env_spec, sample_valid
 from grasp_cell.errors import ConfigError
 
 __all__ = ["ChannelAxis", "NormalizeAction", "NormalizeVector", "ResizeImage", "action_through", "make_env",
@@ -153,16 +153,7 @@ class NormalizeAction(gymnasium.ActionWrapper[Any, Any, Any]):
     def sample_valid_action(self, rng: np.random.Generator, tries: int = 200) -> np.ndarray | None:
         """A uniform draw from the normalised action space that :meth:`action_valid` accepts,
         or None after ``tries`` draws (the same checks as the env's)."""
-        if not isinstance(rng, np.random.Generator):
-            raise ConfigError(f"GraspCellEnv.sample_valid_action rng={rng!r}: give a numpy.random.Generator "
-                              "(np.random.default_rng(seed))")
-        if isinstance(tries, bool) or not isinstance(tries, (int, np.integer)) or tries < 1:
-            raise ConfigError(f"GraspCellEnv.sample_valid_action tries={tries!r}: must be an integer >= 1")
-        for _ in range(tries):
-            a = rng.uniform(self._unit.low, self._unit.high).astype(np.float32)
-            if self.action_valid(a):
-                return a
-        return None
+        return sample_valid(rng, tries, self._unit, self.action_valid)
 
     def action_grid(self, n: int = 9) -> np.ndarray:
         """The env's :meth:`~GraspCellEnv.action_grid` over the normalised space (f1 slowest)."""

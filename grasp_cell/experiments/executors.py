@@ -2,7 +2,8 @@
 
 An :class:`Executor` runs :class:`~grasp_cell.experiments.units.UnitJob` s and hands every
 finished trial's row to the driver's ``take`` as it arrives, in any order (the driver alone writes
-``trials.csv``, in the plan's order: :class:`PlanOrder`), returning each unit's final policy state.
+``trials.csv``, in the plan's order: :class:`~grasp_cell.experiments.units.PlanOrder`), returning
+each unit's final policy state.
 Results do not depend on the executor: every trial's seeds are a function of its coordinates
 (:func:`~grasp_cell.experiments.units.trial_seed`).
 
@@ -30,7 +31,6 @@ from grasp_cell._gl import DEFAULT_LP_THREADS
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments import EXECUTORS
 from grasp_cell.experiments.units import (
-    PlanOrder,
     UnitJob,
     WorldFactory,
     close_world,
@@ -41,7 +41,7 @@ from grasp_cell.experiments.units import (
 )
 from grasp_cell.registry import Registry
 
-__all__ = ["EXECUTORS", "WORKER_THREAD_VARS", "Executor", "LocalExecutor", "PlanOrder", "UnitStates", "make_executor",
+__all__ = ["EXECUTORS", "WORKER_THREAD_VARS", "Executor", "LocalExecutor", "UnitStates", "make_executor",
            "map_here", "single_threaded_workers"]
 
 

@@ -7,9 +7,9 @@ Ray stays an optional extra. The tasks are submitted longest first
 state; a Ray worker process keeps the world it built (one compiled cell per object, bounded by
 ``CellWorld(max_cells=...)``) for the next units of the same run. A task whose worker dies is
 retried by Ray (``max_retries``); it reruns the unit from the rows the driver had when it was
-submitted, so the retried result is the same. The driver writes a unit's rows when that unit and
-every unit planned before it are done: ``trials.csv`` then has the same bytes as a one-worker
-local run, whatever the number of Ray workers.
+submitted, so the retried result is the same. A unit's rows reach the driver when the unit ends;
+the driver writes them in the plan's order (:class:`~grasp_cell.experiments.units.PlanOrder`):
+``trials.csv`` then has the same bytes as a one-worker local run, whatever the number of Ray workers.
 
 A local instance starts only with token authentication (``RAY_AUTH_MODE=token``, Ray >= 2.59's
 default; a user's ``RAY_AUTH_MODE=disabled`` is refused): a client without this user's
