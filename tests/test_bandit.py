@@ -108,3 +108,53 @@ def test_bandit_baseline_script_full_size(tmp_path):
     assert out.returncode == 0, out.stderr
     summary = json.loads((tmp_path / "comparison.json").read_text())
     assert summary["trials_per_seed"] == 225 and summary["seeds"] == 5
+
+
+def _knn_spec(iterations: int = 4) -> RunSpec:
+    from dataclasses import replace  # noqa: PLC0415
+
+    from grasp_cell.experiments.registry import EXPERIMENTS  # noqa: PLC0415
+
+    cfg = replace(EXPERIMENTS["2"].config, objects=EXPERIMENTS["2"].config.objects[:4], iterations=(iterations,),
+                  baseline_iterations=0, policy="knn")
+    return RunSpec(cfg, seeds=1, baseline=False)
+
+
+def test_the_knn_policy_run_by_the_runner_makes_train_bandits_trials_and_resumes_exactly(tmp_path):
+    """The registry's ``knn`` (KnnBanditPolicy) under the runner gives train_bandit's grades and
+    actions trial by trial, past the warm-up (so the learned state matters); a run cut inside the
+    unit resumes to the same bytes (the retold trials' actions drawn again from their seeds)."""
+    from grasp_cell.experiments.runner import run_experiment  # noqa: PLC0415
+
+    spec = _knn_spec()
+    bandit_rows = train_bandit(spec, tmp_path / "b", progress=False)
+    run_experiment(spec, tmp_path / "r", execution=Execution(progress=False), figures=False)
+    csv = tmp_path / "r" / "trials.csv"
+    rows = read_trials(csv)
+    assert len(rows) == len(bandit_rows) == 16 > BanditConfig().warmup
+    for a, b in zip(bandit_rows, rows, strict=True):
+        assert (a["object"], a["trial_seed"], a["grade"], a["f1"], a["f2_rad"], a["reason"]) == \
+               (b["object"], b["trial_seed"], b["grade"], b["f1"], b["f2_rad"], b["reason"])
+    assert {r["path"] for r in rows} == {"knn"} and [r["n_examples"] for r in rows] == list(range(1, 17))
+    whole = csv.read_text()
+    lines = whole.splitlines(keepends=True)
+    csv.write_text("".join(lines[:-4]))  # cut after the warm-up: the resumed bandit must have learned
+    for extra in ("memory.json", "summary.json"):
+        (tmp_path / "r" / extra).unlink(missing_ok=True)
+    run_experiment(spec, tmp_path / "r", execution=Execution(progress=False), figures=False)
+    assert csv.read_text() == whole
+
+
+def test_the_knn_policy_state_round_trips_and_refuses_a_foreign_state():
+    from grasp_cell.grasping.policies import make_policy  # noqa: PLC0415
+
+    p = make_policy("knn")
+    p.bandit.update(np.arange(6.0), np.array([0.5, -0.25], np.float32), 0.75)
+    q = make_policy("knn")
+    q.set_state(json.loads(json.dumps(p.state())), "seed 0's state")
+    assert q.n_examples() == 1 and q.bandit.rewards == [0.75]
+    assert np.array_equal(q.bandit.contexts[0], np.arange(6.0)) and q.bandit.actions[0].tolist() == [0.5, -0.25]
+    with pytest.raises(ConfigError, match="seed 0's state: not a k-NN bandit state"):
+        q.set_state({"format": "grasp_cell.memory"}, "seed 0's state")
+    with pytest.raises(ConfigError, match="as many"):
+        q.set_state({**p.state(), "rewards": []}, "s")

@@ -27,6 +27,7 @@ from grasp_cell.report.benchmark import (
     protocol_path,
     read_card,
     run_benchmark,
+    run_board,
     validate_card,
 )
 from grasp_cell.report.leaderboard import holm, leaderboard
@@ -272,3 +273,30 @@ def test_an_observation_policy_sees_and_acts_through_the_envs_wrappers():
     b = norm.propose(obs, np.random.default_rng(0))
     assert (a.p1, a.p2, a.f1, a.f2) == (b.p1, b.p2, b.f1, b.f2)
     assert np.all(np.abs(seen["norm"]) <= 1.0) and not np.allclose(seen["norm"], seen["plain"])
+
+
+def test_a_board_makes_the_baselines_runs_once_and_each_card_as_alone(cards, tmp_path, capsys):
+    """``run_board``: the cards of a board equal the cards run alone (the measures; wall times
+    differ), the baseline's runs live in its own folder only, and the board ranks them."""
+    root, by = cards
+    board = run_board(["learner", "designed", "s5"], tmp_path / "board", load_protocol("v1", TINY), seeds=2,
+                      execution=Execution(progress=False))
+    for p in ("learner", "designed", "s5"):
+        card = read_card(tmp_path / "board" / p / "card.json")
+        for key in ("seen", "unseen", "difficulty", "score", "object_sets", "protocol"):
+            assert card[key] == by[p][key], (p, key)
+    assert not list((tmp_path / "board" / "learner").rglob("s5"))  # read from board/s5/, not made again
+    profiles = list(by["s5"]["seen"])  # seen and unseen of s5 under each realism profile, nothing else
+    assert sorted(f.parent.name for f in (tmp_path / "board" / "s5").rglob("trials.csv")) == ["s5"] * 2 * len(profiles)
+    assert {r["policy"] for r in board["rows"]} == {"learner", "designed", "s5"}
+    assert (tmp_path / "board" / "board.md").read_text().count("\n| ") >= 3
+    assert (tmp_path / "board" / "board.png").stat().st_size > 10_000
+    with pytest.raises(ConfigError, match="nosuch"):
+        run_board(["learner", "nosuch"], tmp_path / "board2", load_protocol("v1", TINY), seeds=2)
+    assert not (tmp_path / "board2").exists()
+
+
+def test_the_knn_bandit_has_a_card(tmp_path):
+    card = tiny("knn", tmp_path / "knn", seeds=2)
+    assert card["policy"] == "knn" and card["seen"]["clean"]["success"]["mean"] is not None
+    assert (tmp_path / "knn" / "clean" / "unseen" / "knn-frozen" / "trials.csv").exists()

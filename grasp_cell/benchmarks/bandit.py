@@ -15,6 +15,7 @@ come out the same.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import defaultdict
 from collections.abc import Callable, Sequence
@@ -33,11 +34,14 @@ from grasp_cell.experiments.spec import RunSpec
 from grasp_cell.experiments.summary import KIND_LEARN
 from grasp_cell.experiments.units import Unit, object_order, plan_units, trial_seed
 from grasp_cell.progress import progress_bar
+from grasp_cell.trial import REPLAY_OBSERVATIONS, GraspPolicy, GraspProposal, Learned, Observation, TrialRecord
 
-__all__ = ["BANDIT_PATH", "KnnBandit", "train_bandit"]
+__all__ = ["BANDIT_PATH", "KNN_FORMAT", "KnnBandit", "KnnBanditPolicy", "train_bandit"]
 
 #: the ``path`` column of the bandit's trials
 BANDIT_PATH = "knn"
+#: the ``format`` field of :meth:`KnnBanditPolicy.state`
+KNN_FORMAT = "grasp_cell.knn_bandit"
 
 
 class KnnBandit:
@@ -192,3 +196,76 @@ def train_bandit(spec: RunSpec, out: str | Path, *, config: BanditConfig = Bandi
         sink.close()
         env.close()
     return [r for r in read_trials(csv_path) if r["kind"] == KIND_LEARN]
+
+
+class KnnBanditPolicy(GraspPolicy):
+    """:class:`KnnBandit` as a :class:`~grasp_cell.trial.GraspPolicy` (registry name ``knn``), so the
+    runner, the benchmark and the leaderboard score it on the same trials as every other policy.
+
+    It sees what the env's agent sees: the env's observation vector
+    (:meth:`~grasp_cell.env.gym.GraspCellEnv.observation_of`) and acts in its ``params`` box
+    (f1 as a share of the half-length, f2 in rad), reward = grade / 100, the bandit's draws from
+    the policy's ``rng``. Run by the runner it makes :func:`train_bandit`'s trials. A resumed run
+    retells the logged trials with their observations rebuilt; the action of each is drawn again
+    from the trial seed's policy stream (``(seed, 1)``, as the runner gives it), so the resumed
+    bandit learns exactly what the uninterrupted one did.
+    """
+
+    name = "knn"
+    replay = REPLAY_OBSERVATIONS
+
+    def __init__(self, config: BanditConfig = BanditConfig()) -> None:
+        self.env = GraspCellEnv(observation="vector")  # converts observations and actions; builds no cell
+        self.bandit = KnnBandit(self.env.action_space.low, self.env.action_space.high, config)
+        self._pending: tuple[Observation, np.ndarray] | None = None
+
+    def propose(self, obs: Observation, rng: np.random.Generator) -> GraspProposal:
+        """The bandit's action on the env's observation of ``obs``, as the grasp ``step`` makes of it."""
+        action = self.bandit.act(self.env.observation_of(obs), rng)
+        self._pending = (obs, action)
+        proposal = self.env.policy_for(self.env.native_action(action), obs).propose(obs, rng)
+        return dataclasses.replace(proposal, path=BANDIT_PATH)
+
+    def update(self, obs: Observation | None, proposal: GraspProposal, record: TrialRecord) -> Learned:
+        """Learn (observation, action, grade / 100) of one trial."""
+        if obs is None:
+            raise ConfigError(f"policy {self.name!r} learns from observations: replay it with "
+                              "observe= (grasp_cell.experiments.units.replay_policy)")
+        ctx = self.env.observation_of(obs)
+        if self._pending is not None and self._pending[0] is obs:
+            action = self._pending[1]
+        elif record.seed is None:
+            raise ConfigError(f"policy {self.name!r}: a retold trial without its seed cannot be learned again")
+        else:  # a retold trial: the same draw again, from the trial seed's policy stream (the runner's)
+            action = self.bandit.act(ctx, np.random.default_rng((int(record.seed), 1)))
+        self._pending = None
+        self.bandit.update(ctx, action, float(record.grade) / 100.0)
+        return {"n_examples": self.bandit.n}
+
+    def n_examples(self) -> int:
+        """Trials learned from (the bandit keeps every one)."""
+        return self.bandit.n
+
+    def state(self) -> dict[str, Any] | None:
+        b = self.bandit
+        return {"format": KNN_FORMAT, "version": 1, "config": asdict(b.config),
+                "contexts": [c.tolist() for c in b.contexts], "actions": [a.tolist() for a in b.actions],
+                "rewards": list(b.rewards)}
+
+    def set_state(self, state: dict[str, Any], source: str = "state") -> None:
+        if not isinstance(state, dict) or state.get("format") != KNN_FORMAT:
+            raise ConfigError(f"{source}: not a k-NN bandit state (format field)")
+        try:
+            contexts = [np.asarray(c, np.float64) for c in state["contexts"]]
+            actions = [np.asarray(a, np.float64) for a in state["actions"]]
+            rewards = [float(r) for r in state["rewards"]]
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ConfigError(f"{source}: missing or invalid field ({exc!s})") from None
+        if not len(contexts) == len(actions) == len(rewards) or any(
+                c.shape != (6,) for c in contexts) or any(a.shape != (2,) for a in actions):
+            raise ConfigError(f"{source}: contexts, actions and rewards must be as many, of 6 and 2 values")
+        self.bandit.contexts, self.bandit.actions, self.bandit.rewards = contexts, actions, rewards
+
+    def close(self) -> None:
+        """Free the env (it holds no cell)."""
+        self.env.close()

@@ -38,12 +38,28 @@ def _sizes(text: str | None) -> Any:
 def cmd_benchmark(args: argparse.Namespace) -> int:
     """Run (or resume) the benchmark and print the card."""
     from grasp_cell.experiments.executors import single_threaded_workers  # noqa: PLC0415 (keep --help fast)
-    from grasp_cell.report.benchmark import card_markdown, load_protocol, run_benchmark  # noqa: PLC0415
+    from grasp_cell.report.benchmark import (  # noqa: PLC0415
+        BUILTIN_BOARD,
+        card_markdown,
+        load_protocol,
+        run_benchmark,
+        run_board,
+    )
+    from grasp_cell.report.leaderboard import leaderboard_markdown  # noqa: PLC0415
 
     check_output_dir(args.out)
+    if args.policy is None and not args.board:
+        raise ConfigError("benchmark: give --policy NAME, or --board for the built-in board")
     protocol = load_protocol(args.protocol, _sizes(args.sizes))
     execution = execution_from_args(args)
     executor = execution.make_executor()
+    if args.board:
+        names = BUILTIN_BOARD if args.policy is None else [n.strip() for n in args.policy.split(",") if n.strip()]
+        with single_threaded_workers(execution.workers), executor:
+            board = run_board(names, args.out, protocol, seeds=args.seeds, execution=execution, executor=executor)
+        print(leaderboard_markdown(board))
+        print(f"wrote {args.out}/<policy>/card.json ... and {args.out}/board.md, board.png")
+        return 0
     with single_threaded_workers(execution.workers), executor:
         card = run_benchmark(args.policy, args.out, protocol, seeds=args.seeds, execution=execution,
                              executor=executor)
@@ -62,8 +78,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "under the clean and paper realism, the unseen objects by difficulty, and simulated/wall time per "
         "trial. Writes card.json (validated against the package's JSON Schema), card.md and card.png; "
         "rerun with the same --out to resume.")
-    p.add_argument("--policy", required=True, metavar="NAME|module:Class",
-                   help="a registered policy (e.g. learner, designed, s5) or a GraspPolicy class by import path")
+    p.add_argument("--policy", default=None, metavar="NAME|module:Class",
+                   help="a registered policy (e.g. learner, designed, knn, s5) or a GraspPolicy class by import "
+                   "path; with --board, a comma-separated list")
+    p.add_argument("--board", action="store_true",
+                   help="a board: one card per policy in OUT/<policy>/ (the built-in board without --policy: "
+                   "s1-s5, heuristic, learner, designed and its four ablations, knn), the baseline's runs made "
+                   "once in OUT/s5/, ranked into OUT/board.md and board.png")
     p.add_argument("--protocol", default="v1", metavar="NAME", help="the protocol (default v1, the only one)")
     p.add_argument("--seeds", metavar="N", type=positive, default=None,
                    help="independent repetitions (default: the protocol's, 10)")
@@ -73,6 +94,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    "card, which is then not comparable to the full protocol's")
     add_workers_argument(p)
     add_executor_arguments(p)
-    p.add_argument("--out", metavar="DIR", required=True, help="output folder (one policy's card)")
+    p.add_argument("--out", metavar="DIR", required=True, help="output folder (one policy's card, or the board)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_benchmark)

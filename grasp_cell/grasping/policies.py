@@ -7,7 +7,8 @@ builds a fresh one by name or import path and checks it against the contract. Th
 ``heuristic`` (the learner's heuristic path alone: the experiments' baseline),
 :mod:`grasp_cell.grasping.learner`; ``designed`` and its ablations ``designed-no-PART`` (section
 5.4), :mod:`grasp_cell.grasping.designed`, given the embedded knowledge of the section 2 study
-(:mod:`grasp_cell.study.knowledge`; so this registry sits above the worlds). A researcher's own
+(:mod:`grasp_cell.study.knowledge`; so this registry sits above the worlds); ``knn``, the generic
+k-NN contextual bandit of the env (:mod:`grasp_cell.benchmarks.bandit`). A researcher's own
 class is given by import path, ``"mypkg.module:MyPolicy"``.
 """
 
@@ -20,7 +21,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from grasp_cell.config import DesignedConfig, LearningConfig, StudyConfig
+from grasp_cell.config import BanditConfig, DesignedConfig, LearningConfig, StudyConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.grasping import strategies
 from grasp_cell.grasping.designed import DesignedPolicy, designed_parts
@@ -52,6 +53,14 @@ def designed_policy(variant: str = "designed", config: LearningConfig = Learning
     return DesignedPolicy(config, **parts, design=design, embedded=embedded)
 
 
+def knn_bandit_policy(config: BanditConfig = BanditConfig()) -> GraspPolicy:
+    """The generic k-NN contextual bandit (:class:`grasp_cell.benchmarks.bandit.KnnBanditPolicy`),
+    which knows nothing of the paper."""
+    from grasp_cell.benchmarks.bandit import KnnBanditPolicy  # noqa: PLC0415  (it sits above the env)
+
+    return KnnBanditPolicy(config)
+
+
 #: Section 5.4's designed system and its ablations (:mod:`grasp_cell.grasping.designed`).
 DESIGNED = ("designed", *(f"designed-no-{p}" for p in ("knowledge", "search", "memory", "recognition")))
 
@@ -73,6 +82,7 @@ POLICIES: Registry[PolicyEntry] = Registry("policy", {
     "learner": PolicyEntry(PaperLearner, learning=True),
     "heuristic": PolicyEntry(lambda config=LearningConfig(): PaperLearner(config, learn=False), learning=True),
     **{name: PolicyEntry(functools.partial(designed_policy, name), learning=True) for name in DESIGNED},
+    "knn": PolicyEntry(knn_bandit_policy),
 }, hint=", or give a class by import path (module:Class)")
 
 

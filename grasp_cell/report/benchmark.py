@@ -57,8 +57,9 @@ from grasp_cell.grasping.policies import POLICIES, PolicyEntry, make_policy
 from grasp_cell.report.generalize import HELD_OUT_CONES, ObjectSetChoice, held_out_seed, resolve_set
 from grasp_cell.trial import GraspPolicy, run_trial
 
-__all__ = ["CARD_VERSION", "PROTOCOLS", "Protocol", "Sizes", "benchmark", "benchmark_env", "card_markdown",
-           "load_protocol", "protocol_path", "read_card", "run_benchmark", "validate_card"]
+__all__ = ["BUILTIN_BOARD", "CARD_VERSION", "PROTOCOLS", "Protocol", "Sizes", "benchmark", "benchmark_env",
+           "card_markdown", "load_protocol", "protocol_path", "read_card", "run_benchmark", "run_board",
+           "validate_card"]
 
 #: the card format's version (card.schema.json's ``card_version``)
 CARD_VERSION = 1
@@ -229,8 +230,9 @@ class _Arms:
 
 
 def _run_profile(policy: str, pr: Protocol, sets: _Sets, base_spec: RunSpec, out: Path,
-                 run: Callable[[RunSpec, Path], RunResult]) -> _Arms:
-    """Run (or resume) one realism profile's seen and unseen runs of ``policy`` and the baseline."""
+                 run: Callable[[RunSpec, Path], RunResult], base_out: Path) -> _Arms:
+    """Run (or resume) one realism profile's seen and unseen runs of ``policy`` into ``out`` and
+    the baseline's into ``base_out`` (``out`` itself, or the profile folder of a card that has them)."""
     seen_cfg = replace(EXPERIMENTS["2"].config, name="benchmark-seen", objects=sets.seen.names,
                        iterations=(pr.seen_iterations,), baseline_iterations=0)
     test_cfg = replace(seen_cfg, name="benchmark-unseen", objects=sets.unseen.names,
@@ -242,12 +244,12 @@ def _run_profile(policy: str, pr: Protocol, sets: _Sets, base_spec: RunSpec, out
     seen_dirs = {}
     states: dict[int, str] = {}
     for p in dict.fromkeys((policy, pr.baseline)):
-        d = out / "seen" / folder[p]
+        d = (base_out if p == pr.baseline else out) / "seen" / folder[p]
         res = run(seen_spec.replace(experiment=replace(seen_cfg, policy=p)), d)
         seen_dirs[p] = d
         if p == policy:
             states = _state_texts(res.states)
-    base = out / "unseen" / folder[pr.baseline]
+    base = base_out / "unseen" / folder[pr.baseline]
     run(test_spec.replace(experiment=replace(test_cfg, policy=pr.baseline)), base)
     if states and policy != pr.baseline:
         arms = {}
@@ -258,7 +260,7 @@ def _run_profile(policy: str, pr: Protocol, sets: _Sets, base_spec: RunSpec, out
             arms[mode] = d
         frozen, learning = arms["frozen"], arms["learning"]
     else:  # nothing learned to carry over: the unseen trials once, frozen and learning alike
-        frozen = learning = out / "unseen" / folder[policy]
+        frozen = learning = (base_out if policy == pr.baseline else out) / "unseen" / folder[policy]
         if policy != pr.baseline:
             run(test_spec.replace(experiment=replace(test_cfg, policy=policy)), frozen)
     return _Arms(seen_dirs[policy], seen_dirs[pr.baseline], frozen, learning, base, states)
@@ -325,10 +327,13 @@ def git_commit() -> str | None:
 
 def run_benchmark(policy: str, out: str | os.PathLike[str], protocol: Protocol | None = None, *,
                   seeds: int | None = None, execution: Execution | None = None,
-                  executor: Executor | None = None) -> dict[str, Any]:
+                  executor: Executor | None = None, baseline_from: str | os.PathLike[str] | None = None
+                  ) -> dict[str, Any]:
     """Run (or resume) ``protocol`` (default v1) for the policy ``policy`` (a registry name or
     ``module:Class``) into ``out``; write and return the card (see the module docstring).
-    ``seeds`` replaces the protocol's number of seeds (recorded in the card)."""
+    ``seeds`` replaces the protocol's number of seeds (recorded in the card). ``baseline_from``:
+    another card's folder of the same protocol and seeds, whose baseline runs this card reads
+    (and completes) instead of making its own; the card is the same either way."""
     pr = protocol or load_protocol()
     execution = execution or Execution()
     make_policy(policy)  # an unknown policy, or one failing the contract, before anything is written
@@ -350,7 +355,8 @@ def run_benchmark(policy: str, out: str | os.PathLike[str], protocol: Protocol |
         ran += res.trials
         return res
 
-    arms = {name: _run_profile(policy, pr, sets, base_spec.replace(realism=prof), out / name, run)
+    base_root = out if baseline_from is None else Path(baseline_from)
+    arms = {name: _run_profile(policy, pr, sets, base_spec.replace(realism=prof), out / name, run, base_root / name)
             for name, prof in profiles.items()}
     first = pr.profiles[0]
     eff_file = out / "efficiency.json"
@@ -681,6 +687,39 @@ def plot_card(card: dict[str, Any], path: Path) -> Path:
     fig.suptitle(f"{card['policy']}: protocol {pr['name']}{'' if pr['comparable'] else ' (sizes overridden)'}, "
                  f"{card['seeds']} seed(s)", fontsize=10)
     return figure_png(fig, path, dpi=110)
+
+
+# ---- a board of policies ----------------------------------------------------------------------------
+
+#: The built-in board: the paper's heuristics, its learner and baseline, section 5.4's design and
+#: its ablations, and the generic k-NN bandit.
+BUILTIN_BOARD = ("s1", "s2", "s3", "s4", "s5", "heuristic", "learner", "designed", "designed-no-knowledge",
+                 "designed-no-search", "designed-no-memory", "designed-no-recognition", "knn")
+
+
+def run_board(policies: Sequence[str], out: str | os.PathLike[str], protocol: Protocol | None = None, *,
+              seeds: int | None = None, execution: Execution | None = None,
+              executor: Executor | None = None) -> dict[str, Any]:
+    """Run (or resume) one card per policy into ``out/<policy>/`` and rank them into
+    ``out/board.md`` (and board.png). The baseline's runs are made once, in the baseline's own
+    card folder (``out/s5/``), and read by every other card: each card has the bytes it would
+    have alone, apart from its wall times. Returns the board."""
+    from grasp_cell.report.leaderboard import leaderboard  # noqa: PLC0415 (it reads cards of this module)
+
+    pr = protocol or load_protocol()
+    names = list(dict.fromkeys(policies))
+    if not names:
+        raise ConfigError("benchmark board: give one or more policies")
+    for name in names:  # every name checked before anything runs
+        make_policy(name)
+    out = Path(out)
+    base = out / _slug(pr.baseline)
+    order = [pr.baseline, *(n for n in names if n != pr.baseline)]
+    for name in order:
+        run_benchmark(name, out / _slug(name), pr, seeds=seeds, execution=execution, executor=executor,
+                      baseline_from=base)
+    keep = set(names)
+    return leaderboard([out / _slug(n) / "card.json" for n in order if n in keep], out / "board.md")
 
 
 # ---- from Python ----------------------------------------------------------------------------------
