@@ -40,7 +40,8 @@ def cell_world():
 #: the trials below that fail, and the step they fail at, for these seeds: every other policy's
 #: trial must run to the end (a policy that always fails must not pass)
 MECHANICAL_FAILS = {"points": "no grasp located"}  # the explicit pixels lie off the model's image
-CELL_FAILS = {"s1": "no safe grasp in 20 s1 draws", "points": "unsafe grasp: finger at p1"}
+CELL_FAILS = {"s1": "no safe grasp in 20 s1 draws", "points": "unsafe grasp: finger at p1",
+              "knn": "unsafe grasp: finger at p2"}  # knn: its warm-up's uniform draw
 
 
 @pytest.mark.parametrize("name", list(POLICIES))
