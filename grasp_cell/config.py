@@ -144,6 +144,13 @@ class WorkcellConfig:
     #: None keeps assets/gripper.xml's (10 N). The servo saturates (an exact force whatever the
     #: object's width) up to kp x its smallest overshoot: 2000 x 0.032 = 64 N.
     grip_force: float | None = None
+    #: the pads' contact solref (time constant [s], damping ratio) set on the compiled model through
+    #: MjSpec: a longer time constant is a softer pad. None keeps assets/gripper.xml's (0.004, 1):
+    #: 2 x the timestep, the stiffest MuJoCo accepts.
+    pad_solref: tuple[float, float] | None = None
+    #: every object's mass is multiplied by this when it is composed into the cell (the sensitivity
+    #: study's object mass scale); 1 keeps the masses the objects' files and catalogue give
+    object_mass_scale: float = 1.0
     #: the solver settings: a profile name of grasp_cell.cell.profiles.PHYSICS_PROFILES or a
     #: PhysicsProfile; "default" is the MJCF as written (every recorded grade was made with it)
     physics: str | PhysicsProfile = "default"

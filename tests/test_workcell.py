@@ -430,3 +430,25 @@ def test_cli_render_into_a_file_says_it_is_a_file(tmp_path, capsys) -> None:
     assert _exit_code(["render", "--out", str(blocker / "x.png")]) == 2
     err = capsys.readouterr().err.strip()
     assert err.endswith("is a file, not a folder") and "File exists" not in err
+
+
+def test_pad_solref_and_the_object_mass_scale_are_set_through_mjspec() -> None:
+    """The sensitivity study's pad softness and mass scale change the compiled cell only; the
+    defaults compile the MJCF's values, and a scaled mass the cell cannot lift is refused."""
+    from grasp_cell.errors import ConfigError
+
+    obj = box_spec(0.06, 0.04, 0.04, 0.1)
+    with Workcell(obj) as plain:
+        assert plain.model.geom("gripper_pad_left").solref.tolist() == pytest.approx([0.004, 1.0])
+        mass = float(plain.model.body("object").mass[0])
+    with Workcell(obj, WorkcellConfig(pad_solref=(0.01, 0.8), object_mass_scale=2.0)) as cell:
+        for name in ("gripper_pad_left", "gripper_pad_right"):
+            assert cell.model.geom(name).solref.tolist() == pytest.approx([0.01, 0.8])
+        assert float(cell.model.body("object").mass[0]) == pytest.approx(2.0 * mass)
+    assert mass == pytest.approx(0.1)
+    with pytest.raises(SceneError, match="pad_solref"):
+        compile_cell(None, WorkcellConfig(pad_solref=(0.0, 1.0)))
+    with pytest.raises(SceneError, match="object_mass_scale"):
+        compile_cell(None, WorkcellConfig(object_mass_scale=-1.0))
+    with pytest.raises(ConfigError, match="more than the gripper can lift"):
+        Workcell(obj, WorkcellConfig(object_mass_scale=1e4))

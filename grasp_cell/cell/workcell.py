@@ -21,6 +21,7 @@ MuJoCo's ``mj_step`` and this cell's renderers. The batch engine
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Generator
 from dataclasses import dataclass
@@ -284,6 +285,11 @@ class CellGeometry:
         )
 
 
+def scaled_mass(obj: ObjectSpec | None, scale: float) -> ObjectSpec | None:
+    """``obj`` with its mass times ``scale`` (WorkcellConfig.object_mass_scale), as the cell composes it."""
+    return obj if obj is None or scale == 1.0 else dataclasses.replace(obj, mass=obj.mass * scale)
+
+
 def check_liftable(obj: ObjectSpec | None, geometry: CellGeometry) -> None:
     """Raise ConfigError when ``obj`` is heavier than the gripper can lift at all
     (:attr:`CellGeometry.liftable_mass`), before any motion is spent on it."""
@@ -306,7 +312,8 @@ def _yaw(xmat: np.ndarray) -> float:
 
 def compose(obj: ObjectSpec | None, scene: Path,
             pad_friction: tuple[float, float, float] | None = None,
-            grip_force: float | None = None) -> mujoco.MjModel:
+            grip_force: float | None = None, *, pad_solref: tuple[float, float] | None = None,
+            mass_scale: float = 1.0) -> mujoco.MjModel:
     """Compile the scene with ``obj`` added as body/joint ``object`` (class ``object``).
 
     The object's mass is spread over its convex pieces in proportion to their volumes, so MuJoCo
@@ -326,8 +333,16 @@ def compose(obj: ObjectSpec | None, scene: Path,
             spec.geom(name).friction = [float(v) for v in pad_friction]
     if grip_force is not None:
         _set_grip_force(spec, grip_force)
-    if obj is not None:
-        _add_object(spec, obj)
+    if pad_solref is not None:
+        if len(pad_solref) != 2 or not all(math.isfinite(v) and v > 0 for v in pad_solref):
+            raise SceneError(f"pad_solref {pad_solref}: expected a time constant [s] and a damping ratio, both > 0")
+        for name in PAD_GEOMS:
+            spec.geom(name).solref = [float(v) for v in pad_solref]
+    if not (math.isfinite(mass_scale) and mass_scale > 0):
+        raise SceneError(f"object_mass_scale {mass_scale}: expected a finite factor > 0")
+    scaled = scaled_mass(obj, mass_scale)
+    if scaled is not None:
+        _add_object(spec, scaled)
     try:
         return spec.compile()
     except ValueError as exc:
@@ -344,8 +359,10 @@ def _set_grip_force(spec: mujoco.MjSpec, force: float) -> None:
 
 
 def compile_cell(obj: ObjectSpec | None, config: WorkcellConfig) -> mujoco.MjModel:
-    """:func:`compose` with every setting of ``config`` (scene, pad friction, grip force)."""
-    return compose(obj, config.scene, config.pad_friction, config.grip_force)
+    """:func:`compose` with every setting of ``config`` (scene, pad friction, torsion and solref,
+    grip force, object mass scale)."""
+    return compose(obj, config.scene, config.pad_friction, config.grip_force, pad_solref=config.pad_solref,
+                   mass_scale=config.object_mass_scale)
 
 
 def _add_object(spec: mujoco.MjSpec, obj: ObjectSpec) -> None:
@@ -392,7 +409,8 @@ class Workcell:
         apply_profile(self.model, config.physics, sorted(self.names.object_geoms))
         self.data = mujoco.MjData(self.model)
         self.geometry = CellGeometry.read(self.model, self.names)
-        check_liftable(obj, self.geometry)  # every path to a trial builds a Workcell
+        # every path to a trial builds a Workcell
+        check_liftable(scaled_mass(obj, config.object_mass_scale), self.geometry)
         self._renderer: CellRenderer | None = None
         #: the realism profile applied to this cell (None: the clean cell, realism never called)
         self.realism = _realism.active(realism)

@@ -21,7 +21,7 @@ from grasp_cell.errors import GraspCellError
 # Command-group modules, in the order their commands appear in --help. A module that is missing
 # (not yet written) is skipped so that the others still work.
 _GROUPS = ("cell", "objects", "vision", "calibrate", "trial", "study", "experiment", "reproduce", "bandit",
-           "compare", "sweep", "realism", "generalize", "benchmark", "leaderboard")
+           "compare", "sweep", "sensitivity", "realism", "generalize", "benchmark", "leaderboard")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -13,7 +13,7 @@ seed's units), and writes
 - ``sweep.png``: the gains against each swept parameter with 95% bands (a heatmap of the grade
   gain for two parameters).
 
-Physical parameters (``gripper.*``) change the compiled cell through ``MjSpec``
+Physical parameters (``gripper.*``, ``object.mass_scale``) change the compiled cell through ``MjSpec``
 (:class:`~grasp_cell.config.WorkcellConfig`); learning parameters (``learning.*``) the
 :class:`~grasp_cell.config.LearningConfig`. Every name and value is checked before any trial.
 """
@@ -34,7 +34,7 @@ from matplotlib.figure import Figure
 from grasp_cell._io import csv_text, figure_png, write_atomic
 from grasp_cell.cell.objects.fit import cell_limits
 from grasp_cell.cell.objects.lookup import get_object
-from grasp_cell.cell.workcell import PAD_GEOMS, CellGeometry, CellNames, check_liftable, compile_cell
+from grasp_cell.cell.workcell import PAD_GEOMS, CellGeometry, CellNames, check_liftable, compile_cell, scaled_mass
 from grasp_cell.config import ExperimentConfig, LearningConfig, ObjectsConfig, WorkcellConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.executors import Executor
@@ -63,7 +63,7 @@ class SweepParameter:
     @property
     def physical(self) -> bool:
         """Changes the compiled cell (so needs ``--backend cell``)."""
-        return self.name.startswith("gripper.")
+        return self.name.startswith(("gripper.", "object."))
 
 
 #: The sweepable parameters. Ranges: where the model still means what it says (the pads' torsion
@@ -74,6 +74,9 @@ PARAMETERS: Registry[SweepParameter] = Registry("--set", {p.name: p for p in (
     SweepParameter("gripper.pad_torsion", "m", 0.0, 0.03,
                    "pads' torsional friction: soft-finger resistance to spin about the grip axis"),
     SweepParameter("gripper.force", "N", 1.0, 64.0, "squeeze per pad when the gripper is closed"),
+    SweepParameter("gripper.pad_solref", "s", 0.004, 0.05,
+                   "pads' contact time constant (solref[0]): longer is softer; 0.004 = 2 x timestep, the stiffest"),
+    SweepParameter("object.mass_scale", "-", 0.1, 5.0, "every object's mass times this"),
     SweepParameter("learning.store_grade", "grade", 50.0, 100.0, "a trial graded >= this is stored"),
     SweepParameter("learning.remove_average", "grade", 0.0, 100.0,
                    "an example whose average falls below this is removed"),
@@ -98,12 +101,16 @@ def current_values(cell: WorkcellConfig = WorkcellConfig(),
 
 
 def _cell_values(cell: WorkcellConfig) -> dict[str, float]:
-    """The pads' friction (sliding, torsional, rolling) and the grip force of the compiled cell."""
+    """The pads' friction (sliding, torsional, rolling) and solref, the grip force of the compiled
+    cell, and the object mass scale."""
     model = compile_cell(None, cell)
     geometry = CellGeometry.read(model, CellNames.resolve(model))
-    friction = model.geom_friction[model.geom(PAD_GEOMS[0]).id]
+    pad = model.geom(PAD_GEOMS[0]).id
+    friction = model.geom_friction[pad]
     return {"gripper.pad_friction": float(friction[0]), "gripper.pad_torsion": float(friction[1]),
-            "gripper.pad_rolling": float(friction[2]), "gripper.force": float(geometry.grip_force)}
+            "gripper.pad_rolling": float(friction[2]), "gripper.force": float(geometry.grip_force),
+            "gripper.pad_solref": float(model.geom_solref[pad][0]),
+            "gripper.pad_dampratio": float(model.geom_solref[pad][1]), "object.mass_scale": cell.object_mass_scale}
 
 
 def parse_set(text: str) -> tuple[str, tuple[float, ...]]:
@@ -156,7 +163,10 @@ def configs(point: dict[str, float], learning: LearningConfig = LearningConfig()
         friction = (physical.get("gripper.pad_friction", now["gripper.pad_friction"]),
                     physical.get("gripper.pad_torsion", now["gripper.pad_torsion"]),
                     now["gripper.pad_rolling"])
-        cell = WorkcellConfig(pad_friction=friction, grip_force=physical.get("gripper.force"))
+        solref = (None if "gripper.pad_solref" not in physical else
+                  (physical["gripper.pad_solref"], now["gripper.pad_dampratio"]))
+        cell = WorkcellConfig(pad_friction=friction, grip_force=physical.get("gripper.force"), pad_solref=solref,
+                              object_mass_scale=physical.get("object.mass_scale", 1.0))
     changes: dict[str, Any] = {k.split(".", 1)[1]: (int(v) if PARAMETERS[k].integer else v)
                for k, v in point.items() if k.startswith("learning.")}
     return cell, replace(learning, **changes)
@@ -173,7 +183,7 @@ def check_objects_liftable(experiment: ExperimentConfig, points: list[dict[str, 
         geometry = cell_limits(ObjectsConfig(), cell).geometry
         for spec in specs:
             try:
-                check_liftable(spec, geometry)
+                check_liftable(scaled_mass(spec, cell.object_mass_scale), geometry)
             except ConfigError as exc:
                 raise ConfigError(f"--set {_point_label(point)}: {exc}".split("; give a")[0]) from None
 
