@@ -32,6 +32,7 @@ nav:
   - Home: index.md
   - Getting started: getting-started.md
   - Reproducing the paper: reproducing.md
+  - Sensitivity to the cell's constants: sensitivity.md
   - Tutorials:
       - Your own objects and datasets: tutorials/objects.md
       - Your own policy: tutorials/policy.md

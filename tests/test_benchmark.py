@@ -300,3 +300,22 @@ def test_the_knn_bandit_has_a_card(tmp_path):
     card = tiny("knn", tmp_path / "knn", seeds=2)
     assert card["policy"] == "knn" and card["seen"]["clean"]["success"]["mean"] is not None
     assert (tmp_path / "knn" / "clean" / "unseen" / "knn-frozen" / "trials.csv").exists()
+
+
+@pytest.mark.slow
+def test_a_board_on_ray_has_the_local_boards_bytes(tmp_path):
+    """The built-in board's policies (a learning one, the bandit, a heuristic, the baseline) on Ray
+    write every trials.csv and card measure as the local pool does."""
+    pytest.importorskip("ray")
+    from grasp_cell.experiments.executors import make_executor
+
+    names, pr = ["learner", "knn", "s3", "s5"], load_protocol("v1", TINY)
+    local = run_board(names, tmp_path / "local", pr, seeds=2, execution=Execution(workers=2, progress=False))
+    execution = Execution(executor="ray", workers=2, progress=False)
+    with make_executor("ray", workers=2) as executor:
+        ray = run_board(names, tmp_path / "ray", pr, seeds=2, execution=execution, executor=executor)
+    logs = sorted((tmp_path / "local").rglob("trials.csv"))
+    assert len(logs) == 2 + 3 * 2 + 2  # s5's seen and unseen; learner and knn: seen, frozen, learning; s3's two
+    for f in logs:
+        assert (tmp_path / "ray" / f.relative_to(tmp_path / "local")).read_bytes() == f.read_bytes(), f
+    assert [(r["policy"], r["score"]) for r in ray["rows"]] == [(r["policy"], r["score"]) for r in local["rows"]]

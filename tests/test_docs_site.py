@@ -202,3 +202,26 @@ def test_the_counts_in_the_docs_are_the_codes():
     objects = (DOCS / "objects.md").read_text(encoding="utf-8")
     for name in ("random-train", "random-test"):
         assert f"`{name}` ({len(load_object_set(name))})" in objects, name
+
+
+def test_the_built_in_board_in_the_docs_is_ranked_from_its_cards():
+    """The board on the benchmarking page is the leaderboard of the cards in docs/board/."""
+    from docs_board_page import BEGIN, END, board_cards
+
+    from grasp_cell.report.leaderboard import leaderboard, leaderboard_markdown
+
+    text = (DOCS / "policy-benchmark.md").read_text(encoding="utf-8")
+    section = text.split(BEGIN, 1)[1].split(END, 1)[0]
+    cards = board_cards(DOCS / "board")
+    assert len(cards) == 13  # s1-s5, heuristic, learner, designed and four ablations, knn
+    assert leaderboard_markdown(leaderboard(cards)) in section
+    assert all(f"| {c.stem} |" in section for c in cards)
+
+
+def test_the_sensitivity_page_is_written_from_its_study():
+    from grasp_cell.report.sensitivity import read_study, study_markdown
+
+    study, constants = read_study(DOCS / "sensitivity" / "sensitivity.json")
+    body = study_markdown(study, constants).split("\n", 1)[1].lstrip("\n")
+    assert body in (DOCS / "sensitivity.md").read_text(encoding="utf-8")
+    assert len(study.settings) == 11 and study.seeds >= 5 and set(study.claims) == {"1", "2"}

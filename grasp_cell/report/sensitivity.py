@@ -57,7 +57,7 @@ from grasp_cell.report.claims import (
 from grasp_cell.study import tables as study
 
 __all__ = ["CONSTANTS", "Constant", "SensitivityResult", "SensitivityStudy", "folder_claims", "quick_experiments",
-           "run_sensitivity",
+           "read_study", "run_sensitivity",
            "sensitivity_markdown", "study_markdown", "study_verdicts", "sweep_claims", "write_sensitivity"]
 
 
@@ -295,7 +295,12 @@ def run_sensitivity(out: str | os.PathLike[str], *, seeds: int = 5, run_seed: in
             run_sweep(spec, [(c.name, c.values)], folder / c.name, execution=execution, executor=executor)
             per += [folder_claims(folder / c.name / f"point{i:02d}", key, study_config) for i in range(len(c.values))]
         claims[key] = per
-    result = SensitivityStudy(settings, today, claims, seeds, round(time.perf_counter() - t0, 1))
+    # every run of the study into ``out`` (a resumed one adds what it ran): the study's wall time is their sum
+    wall_file = out / "wall.json"
+    walls = json.loads(wall_file.read_text(encoding="utf-8")) if wall_file.exists() else []
+    walls.append({"wall_s": round(time.perf_counter() - t0, 1)})
+    write_atomic(wall_file, json.dumps(walls, indent=1) + "\n")
+    result = SensitivityStudy(settings, today, claims, seeds, round(sum(w["wall_s"] for w in walls), 1))
     write_study(result, out, constants)
     return result
 
@@ -405,19 +410,22 @@ def plot_study(result: SensitivityStudy, path: Path) -> Path:
         per = result.claims[key]
         c0 = per[0][k]
         ax.axhline(c0.paper, color="C3", lw=1)
-        low = c0.paper - c0.margin
-        ax.axhspan(low, c0.paper + (c0.margin if not c0.target else 3 * c0.margin), color="C3", alpha=0.1)
         ax.errorbar([0], [c0.mean], yerr=[c0.ci], fmt="s", color="k", ms=4, capsize=2)
         for g, name in enumerate(names):
             idx = [i for i, (n, v) in enumerate(result.settings) if n == name]
             xs = [1 + g + d for d in (-0.15, 0.15)][:len(idx)]
             ax.errorbar(xs, [per[i][k].mean for i in idx], yerr=[per[i][k].ci for i in idx], fmt="o", ms=3,
                         capsize=2, color=f"C{g}")
+        # the margin: around the paper's value, or (a target) everything above it minus the margin
+        ylim = ax.get_ylim()
+        top = max(ylim[1], c0.paper + c0.margin) if c0.target else c0.paper + c0.margin
+        ax.axhspan(c0.paper - c0.margin, top, color="C3", alpha=0.1)
+        ax.set_ylim(min(ylim[0], c0.paper - 1.2 * c0.margin), max(ylim[1], top if not c0.target else ylim[1]))
         ax.set_xticks(range(len(names) + 1), ["today", *short], rotation=35, fontsize=6)
         ax.tick_params(labelsize=6)
         ax.set_title(f"Exp {key}: {c0.what}"[:50], fontsize=7)
-    fig.suptitle("Claims at today's cell and at each constant's low / high value (95 % CI; red: the paper and "
-                 "its margin)", fontsize=9)
+    fig.suptitle("Claims at today's cell (black) and at each constant's low (left) and high (right) value "
+                 "(95 % CI; red: the paper's value and its margin, a target's margin shaded upward)", fontsize=9)
     return figure_png(fig, path, dpi=100)
 
 
@@ -432,3 +440,19 @@ def write_study(result: SensitivityStudy, out: Path, constants: tuple[Constant, 
         "claims": {key: [[c.record() for c in pc] for pc in per] for key, per in result.claims.items()},
         "verdicts": study_verdicts(result)}, indent=1) + "\n")
     plot_study(result, out / "sensitivity.png")
+
+
+def read_study(path: str | os.PathLike[str]) -> tuple[SensitivityStudy, tuple[Constant, ...]]:
+    """A study and its constants back from its sensitivity.json (what :func:`write_study` wrote)."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+        keep = {f for f in Claim.__dataclass_fields__}
+        claims = {key: [[Claim(**{k: v for k, v in c.items() if k in keep}) for c in pc] for pc in per]
+                  for key, per in data["claims"].items()}
+        constants = tuple(Constant(c["name"], tuple(c["values"]), c["source"]) for c in data["constants"])
+        settings = [(str(n), None if v is None else float(v)) for n, v in data["settings"]]
+        study_ = SensitivityStudy(settings, data["today"], claims, int(data["seeds"]), float(data["wall_s"]))
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise ConfigError(f"{path}: not a sensitivity study's sensitivity.json ({exc})") from None
+    return study_, constants
