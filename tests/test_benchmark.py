@@ -27,10 +27,9 @@ from grasp_cell.report.benchmark import (
     protocol_path,
     read_card,
     run_benchmark,
-    run_board,
     validate_card,
 )
-from grasp_cell.report.leaderboard import holm, leaderboard
+from grasp_cell.report.leaderboard import holm, leaderboard, run_board
 
 ROOT = Path(__file__).resolve().parents[1]
 #: the smallest protocol: the mechanical model, a few iterations (not comparable to v1's full cards)

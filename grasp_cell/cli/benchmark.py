@@ -38,14 +38,8 @@ def _sizes(text: str | None) -> Any:
 def cmd_benchmark(args: argparse.Namespace) -> int:
     """Run (or resume) the benchmark and print the card."""
     from grasp_cell.experiments.executors import single_threaded_workers  # noqa: PLC0415 (keep --help fast)
-    from grasp_cell.report.benchmark import (  # noqa: PLC0415
-        BUILTIN_BOARD,
-        card_markdown,
-        load_protocol,
-        run_benchmark,
-        run_board,
-    )
-    from grasp_cell.report.leaderboard import leaderboard_markdown  # noqa: PLC0415
+    from grasp_cell.report.benchmark import card_markdown, load_protocol, run_benchmark  # noqa: PLC0415
+    from grasp_cell.report.leaderboard import BUILTIN_BOARD, leaderboard_markdown, run_board  # noqa: PLC0415
 
     check_output_dir(args.out)
     if args.policy is None and not args.board:

@@ -43,7 +43,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "object mass), one at a time",
         description="Runs Experiments 1 and 2 at today's cell and, through sweep, at two values around "
         "today's of each constant the paper's gripper leaves open (one at a time), at the same seeds; "
-        "writes claim x setting with 95 %% CIs, margins and verdicts, which setting moves each claim toward "
+        "writes claim x setting with 95 % CIs, margins and verdicts, which setting moves each claim toward "
         "the paper, and a figure (sensitivity.md/.json/.png). Rerun with the same --out to resume.")
     p.add_argument("--seeds", metavar="N", type=positive, default=5, help="seeds per setting (default 5, at least 2)")
     p.add_argument("--seed", metavar="S", type=seed_arg, default=0, help="the run's seed (default 0)")

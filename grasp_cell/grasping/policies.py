@@ -32,7 +32,7 @@ from grasp_cell.study.knowledge import embedded_ranges
 from grasp_cell.trial import GraspPolicy, check_policy, outcome_values
 
 __all__ = [
-    "DESIGNED", "POLICIES", "ExplicitParams", "ExplicitPoints", "GraspPolicy", "PaperLearner", "PolicyEntry",
+    "ALIASES", "DESIGNED", "POLICIES", "ExplicitParams", "ExplicitPoints", "GraspPolicy", "PaperLearner", "PolicyEntry",
     "StrategyPolicy", "designed_policy", "make_policy", "outcome_values", "policy_factory", "policy_names",
 ]
 
@@ -53,12 +53,16 @@ def designed_policy(variant: str = "designed", config: LearningConfig = Learning
     return DesignedPolicy(config, **parts, design=design, embedded=embedded)
 
 
-def knn_bandit_policy(config: BanditConfig = BanditConfig()) -> GraspPolicy:
-    """The generic k-NN contextual bandit (:class:`grasp_cell.benchmarks.bandit.KnnBanditPolicy`),
-    which knows nothing of the paper."""
-    from grasp_cell.benchmarks.bandit import KnnBanditPolicy  # noqa: PLC0415  (it sits above the env)
+#: Registry names of policies that live above this registry (they use the env), by import path:
+#: made as a researcher's ``module:Class`` is, so the registry imports nothing above it.
+ALIASES = {"knn": "grasp_cell.benchmarks.bandit:KnnBanditPolicy"}
 
-    return KnnBanditPolicy(config)
+
+def knn_bandit_policy(config: BanditConfig = BanditConfig()) -> GraspPolicy:
+    """The generic k-NN contextual bandit (:class:`grasp_cell.benchmarks.bandit.KnnBanditPolicy`,
+    by its import path), which knows nothing of the paper."""
+    factory: Callable[..., GraspPolicy] = _import_policy(ALIASES["knn"])
+    return factory(config)
 
 
 #: Section 5.4's designed system and its ablations (:mod:`grasp_cell.grasping.designed`).

@@ -57,9 +57,8 @@ from grasp_cell.grasping.policies import POLICIES, PolicyEntry, make_policy
 from grasp_cell.report.generalize import HELD_OUT_CONES, ObjectSetChoice, held_out_seed, resolve_set
 from grasp_cell.trial import GraspPolicy, run_trial
 
-__all__ = ["BUILTIN_BOARD", "CARD_VERSION", "PROTOCOLS", "Protocol", "Sizes", "benchmark", "benchmark_env",
-           "card_markdown", "load_protocol", "protocol_path", "read_card", "run_benchmark", "run_board",
-           "validate_card"]
+__all__ = ["CARD_VERSION", "PROTOCOLS", "Protocol", "Sizes", "benchmark", "benchmark_env", "card_markdown",
+           "load_protocol", "protocol_path", "read_card", "run_benchmark", "slug", "validate_card"]
 
 #: the card format's version (card.schema.json's ``card_version``)
 CARD_VERSION = 1
@@ -186,7 +185,7 @@ def apply_sizes(pr: Protocol, sizes: Sizes) -> Protocol:
 
 # ---- the runs -------------------------------------------------------------------------------------
 
-def _slug(policy: str) -> str:
+def slug(policy: str) -> str:
     """A folder name for a policy name (an import path's colon and dots kept readable)."""
     return re.sub(r"[^A-Za-z0-9_.+-]", "_", policy)
 
@@ -240,7 +239,7 @@ def _run_profile(policy: str, pr: Protocol, sets: _Sets, base_spec: RunSpec, out
     seen_spec = base_spec.replace(objects=tuple(sets.seen.refs), baseline=False)
     test_spec = base_spec.replace(objects=tuple(sets.unseen.refs), baseline=False,
                                   run_seed=held_out_seed(base_spec.run_seed))
-    folder = {p: _slug(p) for p in (policy, pr.baseline)}
+    folder = {p: slug(p) for p in (policy, pr.baseline)}
     seen_dirs = {}
     states: dict[int, str] = {}
     for p in dict.fromkeys((policy, pr.baseline)):
@@ -687,39 +686,6 @@ def plot_card(card: dict[str, Any], path: Path) -> Path:
     fig.suptitle(f"{card['policy']}: protocol {pr['name']}{'' if pr['comparable'] else ' (sizes overridden)'}, "
                  f"{card['seeds']} seed(s)", fontsize=10)
     return figure_png(fig, path, dpi=110)
-
-
-# ---- a board of policies ----------------------------------------------------------------------------
-
-#: The built-in board: the paper's heuristics, its learner and baseline, section 5.4's design and
-#: its ablations, and the generic k-NN bandit.
-BUILTIN_BOARD = ("s1", "s2", "s3", "s4", "s5", "heuristic", "learner", "designed", "designed-no-knowledge",
-                 "designed-no-search", "designed-no-memory", "designed-no-recognition", "knn")
-
-
-def run_board(policies: Sequence[str], out: str | os.PathLike[str], protocol: Protocol | None = None, *,
-              seeds: int | None = None, execution: Execution | None = None,
-              executor: Executor | None = None) -> dict[str, Any]:
-    """Run (or resume) one card per policy into ``out/<policy>/`` and rank them into
-    ``out/board.md`` (and board.png). The baseline's runs are made once, in the baseline's own
-    card folder (``out/s5/``), and read by every other card: each card has the bytes it would
-    have alone, apart from its wall times. Returns the board."""
-    from grasp_cell.report.leaderboard import leaderboard  # noqa: PLC0415 (it reads cards of this module)
-
-    pr = protocol or load_protocol()
-    names = list(dict.fromkeys(policies))
-    if not names:
-        raise ConfigError("benchmark board: give one or more policies")
-    for name in names:  # every name checked before anything runs
-        make_policy(name)
-    out = Path(out)
-    base = out / _slug(pr.baseline)
-    order = [pr.baseline, *(n for n in names if n != pr.baseline)]
-    for name in order:
-        run_benchmark(name, out / _slug(name), pr, seeds=seeds, execution=execution, executor=executor,
-                      baseline_from=base)
-    keep = set(names)
-    return leaderboard([out / _slug(n) / "card.json" for n in order if n in keep], out / "board.md")
 
 
 # ---- from Python ----------------------------------------------------------------------------------

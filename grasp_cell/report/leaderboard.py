@@ -5,7 +5,8 @@ folder), refuses a card that does not validate or that another protocol made (it
 or size overrides: one line naming the difference), ranks the policies by the protocol's score
 (mean and 95 % CI over seeds) and tests each against the best: a paired t-test over seeds where
 both cards have the same seeds of the same run seed (the same trials), else Welch's; the p-values
-Holm-corrected over the comparisons. ``board.md`` and ``board.png``.
+Holm-corrected over the comparisons. ``board.md`` and ``board.png``. :func:`run_board` runs a
+board's cards (``grasp-cell benchmark --board``) and ranks them.
 """
 
 from __future__ import annotations
@@ -21,9 +22,12 @@ import numpy as np
 
 from grasp_cell._io import figure_png, write_atomic
 from grasp_cell.errors import ConfigError
-from grasp_cell.report.benchmark import read_card
+from grasp_cell.experiments.executors import Executor
+from grasp_cell.experiments.spec import Execution
+from grasp_cell.grasping.policies import make_policy
+from grasp_cell.report.benchmark import Protocol, load_protocol, read_card, run_benchmark, slug
 
-__all__ = ["find_cards", "holm", "leaderboard", "leaderboard_markdown"]
+__all__ = ["BUILTIN_BOARD", "find_cards", "holm", "leaderboard", "leaderboard_markdown", "run_board"]
 
 
 def find_cards(paths: Sequence[str | os.PathLike[str]]) -> list[Path]:
@@ -172,3 +176,34 @@ def plot_board(board: dict[str, Any], path: Path) -> Path:
     ax.grid(axis="x", alpha=0.3)
     ax.set_title(f"protocol {board['protocol']['name']}", fontsize=9)
     return figure_png(fig, path, dpi=110)
+
+
+# ---- a board of policies ----------------------------------------------------------------------------
+
+#: The built-in board: the paper's heuristics, its learner and baseline, section 5.4's design and
+#: its ablations, and the generic k-NN bandit.
+BUILTIN_BOARD = ("s1", "s2", "s3", "s4", "s5", "heuristic", "learner", "designed", "designed-no-knowledge",
+                 "designed-no-search", "designed-no-memory", "designed-no-recognition", "knn")
+
+
+def run_board(policies: Sequence[str], out: str | os.PathLike[str], protocol: Protocol | None = None, *,
+              seeds: int | None = None, execution: Execution | None = None,
+              executor: Executor | None = None) -> dict[str, Any]:
+    """Run (or resume) one card per policy into ``out/<policy>/`` and rank them into
+    ``out/board.md`` (and board.png). The baseline's runs are made once, in the baseline's own
+    card folder (``out/s5/``), and read by every other card: each card has the bytes it would
+    have alone, apart from its wall times. Returns the board."""
+    pr = protocol or load_protocol()
+    names = list(dict.fromkeys(policies))
+    if not names:
+        raise ConfigError("benchmark board: give one or more policies")
+    for name in names:  # every name checked before anything runs
+        make_policy(name)
+    out = Path(out)
+    base = out / slug(pr.baseline)
+    order = [pr.baseline, *(n for n in names if n != pr.baseline)]
+    for name in order:
+        run_benchmark(name, out / slug(name), pr, seeds=seeds, execution=execution, executor=executor,
+                      baseline_from=base)
+    keep = set(names)
+    return leaderboard([out / slug(n) / "card.json" for n in order if n in keep], out / "board.md")

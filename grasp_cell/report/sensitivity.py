@@ -377,13 +377,19 @@ def study_markdown(result: SensitivityStudy, constants: tuple[Constant, ...] = C
         today = {AGREES: "agrees", DIFFERS: "differs"}.get(c["today_verdict"], "inconclusive")
         lines.append(f"| Exp {c['experiment']} · {c['claim']} | {c['paper']:g} | {c['today']:.3g} ({today}) | "
                      f"{c['best_setting']} | {c['best_value']:.3g} ({verdict}) | {c['closer_by_margins']:.2f} |")
-    lines += ["", "Per setting, against today's verdicts:", ""]
-    for s in v["settings"]:
+    def tally(i: int) -> str:
+        cs = [pc for per in result.claims.values() for pc in per[i]]
+        return f"{sum(c.verdict == AGREES for c in cs)} agree, {sum(c.verdict == DIFFERS for c in cs)} differ"
+
+    lines += ["", f"Per setting, against today's verdicts (today: {tally(0)} of "
+              f"{sum(len(per[0]) for per in result.claims.values())} claims):", ""]
+    for i, s in enumerate(v["settings"], start=1):
         parts = [f"into agreement: {', '.join(s['into_agreement']) or 'none'}",
                  f"out of agreement: {', '.join(s['out_of_agreement']) or 'none'}",
                  f"no longer differing: {', '.join(s['no_longer_differing']) or 'none'}",
                  f"newly differing: {', '.join(s['newly_differing']) or 'none'}"]
-        lines.append(f"- **{s['setting']}**{' (gains without a loss)' if s['pure_gain'] else ''}: " + "; ".join(parts))
+        lines.append(f"- **{s['setting']}** ({tally(i)}){' (gains without a loss)' if s['pure_gain'] else ''}: "
+                     + "; ".join(parts))
     gains = [s["setting"] for s in v["settings"] if s["pure_gain"]]
     lines += ["", ("Settings that bring claims toward agreement without moving any out: " + ", ".join(gains) + "."
                    if gains else "No single setting brings a claim into agreement (or out of differing) without "
