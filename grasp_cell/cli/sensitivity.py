@@ -4,6 +4,7 @@ constants one at a time (:mod:`grasp_cell.report.sensitivity`)."""
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from grasp_cell.cli._args import check_output_dir, positive, seed_arg
 from grasp_cell.cli._executor import add_executor_arguments, add_workers_argument, execution_from_args
@@ -31,7 +32,7 @@ def cmd_sensitivity(args: argparse.Namespace) -> int:
     with single_threaded_workers(execution.workers), executor:
         res = run_sensitivity(args.out, seeds=args.seeds, run_seed=args.seed, experiments=experiments,
                               constants=tuple(by_name[n] for n in names), execution=execution, executor=executor)
-    print(open(f"{args.out}/sensitivity.md", encoding="utf-8").read(), end="")
+    print((Path(args.out) / "sensitivity.md").read_text(encoding="utf-8"), end="")
     print(f"wrote {args.out}/sensitivity.md, sensitivity.json, sensitivity.png ({res.wall_s:.0f} s)")
     return 0
 

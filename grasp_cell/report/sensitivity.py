@@ -26,6 +26,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import time
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -35,7 +36,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from grasp_cell._io import figure_png, write_atomic
-from grasp_cell.config import ExperimentConfig, StudyConfig
+from grasp_cell.config import ExperimentConfig, LearningConfig, StudyConfig
 from grasp_cell.errors import ConfigError
 from grasp_cell.experiments.executors import Executor
 from grasp_cell.experiments.registry import EXPERIMENTS
@@ -105,10 +106,10 @@ def folder_claims(folder: Path, key: str, study_config: StudyConfig | None = Non
     claims = experiment_claims(folder, key)
     if key == "2":
         rows = read_trials(folder / "trials.csv")
-        claims += _s5_in_the_cell(rows, 80.0)
+        claims += _s5_in_the_cell(rows, LearningConfig().success_grade)
         claims += _table2_claims(folder, rows)
         claims += _table3_claims(_memories(folder), study_config or StudyConfig())
-    return [Claim(c.where, c.what, c.paper, c.mean, c.ci, c.n, c.target, "", c.kind) for c in claims]
+    return [replace(c, reason="") for c in claims]
 
 
 def _label(point: dict[str, float]) -> str:
@@ -260,15 +261,13 @@ def run_sensitivity(out: str | os.PathLike[str], *, seeds: int = 5, run_seed: in
     to a resized :class:`~grasp_cell.config.ExperimentConfig`), today's cell (``out/expK/today``)
     and one ``sweep`` per constant over its two values (``out/expK/<constant>``), all at ``seeds``
     seeds from ``run_seed``; then write sensitivity.json/.md/.png into ``out`` and return it."""
-    import time  # noqa: PLC0415
-
     if seeds < 2:
         raise ConfigError(f"sensitivity: seeds ({seeds}) must be >= 2 (a claim's verdict needs an interval)")
-    configs = (dict(experiments) if isinstance(experiments, Mapping)
-               else {k: EXPERIMENTS[k].config for k in experiments if k in ("1", "2")})
     for key in experiments:
         if key not in ("1", "2"):
             raise ConfigError(f"sensitivity: experiment {key!r}: choose 1 or 2")
+    configs = (dict(experiments) if isinstance(experiments, Mapping)
+               else {k: EXPERIMENTS[k].config for k in experiments})
     if not configs:
         raise ConfigError("sensitivity: give experiment 1, 2 or both")
     for c in constants:
