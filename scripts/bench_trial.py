@@ -14,8 +14,10 @@ twice on each tree:
    attribute): the bare physics and render time per trial, the physics steps and frames.
 
 Breakdown per trial: physics (bare mj_step), renders, vision (top analysis + side grading, the
-trial's own timings), other (the rest: Python, kinematics, safety, calibration). The grade and
-reason of every trial must be the same on both trees (printed).
+trial's own timings), other (the rest: Python, kinematics, safety, calibration), and each tree's
+wall over its floor (physics + renders), beside the targets (>= 20 graded trials/s on one core,
+wall/floor <= 1.10, vision + other <= 4.5 ms). The grade and reason of every trial must be the
+same on both trees (printed).
 
     python scripts/bench_trial.py [--objects exp2|NAME,NAME] [--seeds 2] [--rounds 3]
                                   [--baseline 2ca7e30 | --baseline-tree DIR] [--cpu N]
@@ -41,6 +43,9 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+#: the trial-at-its-floor targets: graded trials/s on one pinned core, wall over the floor (the
+#: physics steps and the frames), and vision + the Python around the physics per trial [s]
+TARGET_RATE, TARGET_OVER_FLOOR, TARGET_OVERHEAD_S = 20.0, 1.10, 0.0045
 
 
 # ---- the worker (runs on either tree: only APIs both have) ---------------------------------------
@@ -212,18 +217,23 @@ def main() -> None:
     pinned = "" if args.cpu is None else f", both pinned to CPU {args.cpu}"
     print(f"\n{len(objects)} objects x {args.seeds} seeds x {args.rounds} rounds, strategy s5, one process each{pinned}")
     rate = {k: sum(x["n"] for x in v) / sum(x["wall"] for x in v) for k, v in res.items()}
-    print(f"trials/s: old {rate['old']:.2f}, new {rate['new']:.2f}: {rate['new'] / rate['old']:.2f}x (target >= 2x)")
-    print("per trial (medians)      wall     physics  renders  vision   other    steps  frames")
+    print(f"trials/s: old {rate['old']:.2f}, new {rate['new']:.2f}: {rate['new'] / rate['old']:.2f}x "
+          f"(target: >= {TARGET_RATE:g} graded trials/s on one core)")
+    print("per trial (medians)      wall     physics  renders  vision   other    steps  frames  wall/floor")
     for label in ("old", "new"):
         rows = [row for x in res[label] for row in x["rows"]]
         walls = [w for x in res[label] for w in x["walls"]]
         other = [r["wall"] - r["physics"] - r["render"] - r["vision"] for r in rows]
+        # the floor: the physics steps and the frames that enter the result
+        floor = med([r["physics"] for r in rows]) + med([r["render"] for r in rows])
         print(f"{label:<22} {med(walls):8.4f} {med([r['physics'] for r in rows]):8.4f} "
               f"{med([r['render'] for r in rows]):8.4f} {med([r['vision'] for r in rows]):8.4f} "
-              f"{med(other):8.4f} {med([r['steps'] for r in rows]):8.0f} {med([r['frames'] for r in rows]):6.0f}")
+              f"{med(other):8.4f} {med([r['steps'] for r in rows]):8.0f} {med([r['frames'] for r in rows]):6.0f}"
+              f"  {med(walls) / floor:10.3f}")
         print(f"{'':<22} mean wall {statistics.fmean(walls):.4f} s; totals: physics "
               f"{sum(r['physics'] for r in rows):.1f} s, renders {sum(r['render'] for r in rows):.1f} s, vision "
               f"{sum(r['vision'] for r in rows):.1f} s, other {sum(other):.1f} s over {len(rows)} instrumented trials")
+    print(f"targets: wall/floor <= {TARGET_OVER_FLOOR:g}; vision + other <= {1e3 * TARGET_OVERHEAD_S:g} ms a trial")
     same = [x["results"] for x in res["old"]] == [x["results"] for x in res["new"]]
     n = sum(x["n"] for x in res["new"])
     print(f"grades and reasons identical on both trees: {same} ({n} trials)")
