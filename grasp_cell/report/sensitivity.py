@@ -371,11 +371,11 @@ def study_markdown(result: SensitivityStudy, constants: tuple[Constant, ...] = C
               "how much nearer than today's, in margins.", "",
               "| claim | paper | today | nearest the paper | there | nearer by [margins] |",
               "|---|---|---|---|---|---|"]
-    for c in v["claims"]:
-        verdict = {AGREES: "agrees", DIFFERS: "differs"}.get(c["best_verdict"], "inconclusive")
-        today = {AGREES: "agrees", DIFFERS: "differs"}.get(c["today_verdict"], "inconclusive")
-        lines.append(f"| Exp {c['experiment']} · {c['claim']} | {c['paper']:g} | {c['today']:.3g} ({today}) | "
-                     f"{c['best_setting']} | {c['best_value']:.3g} ({verdict}) | {c['closer_by_margins']:.2f} |")
+    for c in v["claims"]:  # a verdict is its own word (claims.AGREES = "agrees", ...)
+        lines.append(f"| Exp {c['experiment']} · {c['claim']} | {c['paper']:g} | {c['today']:.3g} "
+                     f"({c['today_verdict']}) | {c['best_setting']} | {c['best_value']:.3g} ({c['best_verdict']}) | "
+                     f"{c['closer_by_margins']:.2f} |")
+
     def tally(i: int) -> str:
         cs = [pc for per in result.claims.values() for pc in per[i]]
         return f"{sum(c.verdict == AGREES for c in cs)} agree, {sum(c.verdict == DIFFERS for c in cs)} differ"
